@@ -1,0 +1,49 @@
+"""rtref: a reference renderer in Dr.Jit, validated against Mitsuba 3.
+
+The public API of ``shared/spec/interfaces.md``::
+
+    scene = rtref.load("scenes/default.xml")
+    img = rtref.render(scene, integrator="whitted", spp=16)  # TensorXf (H, W, 3)
+    rtref.write("out.exr", img)
+
+Importing ``rtref`` does not import Dr.Jit; the first render does (after
+:mod:`rtref._llvm` has chosen a libLLVM that works).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from rtref.scene import SceneError, SceneWarning, load, loads
+
+__version__ = "0.1.0"
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rtref.backend import TensorXf
+    from rtref.scene.description import Scene
+
+
+def render(scene: Scene, **options: Any) -> TensorXf:
+    """Render ``scene``; returns linear radiance as a Dr.Jit ``TensorXf`` (H, W, 3).
+
+    Options (all optional, overriding the scene's ``<render>``): ``integrator``,
+    ``spp``, ``width``, ``height``, ``aa``, ``plots``, ``rays``, ``max_depth``,
+    ``photons``, ``k``, ``radius``, ``seed``, ``aa_threshold``, ``aa_depth``.
+    Raises :class:`SceneError` for bad options or what cannot be rendered.
+    """
+    from rtref.render import render_result
+
+    return render_result(scene, **options).film.image
+
+
+def write(path, image, exposure: float = 0.0) -> None:
+    """Write ``image`` (anything ``numpy.asarray`` takes, (H, W, 3)) atomically.
+
+    ``.exr``: linear float32 R, G, B; ``.png``: 8-bit sRGB after ``exposure`` stops.
+    """
+    from rtref.io.images import write_image
+
+    write_image(path, image, exposure=exposure)
+
+
+__all__ = ["SceneError", "SceneWarning", "__version__", "load", "loads", "render", "write"]

@@ -1,0 +1,81 @@
+"""The pinhole camera of the scene format and the antialiasing patterns.
+
+The camera looks along its local +x with +z up and +y to the image's left; the image
+plane lies at distance 1, ``2 tan(fov/2)`` wide and ``width * H / W`` high; pixel (0, 0)
+is the top-left (the report's 4.2.2 and 11.6.3-4). A film position ``(x, y)`` in pixel
+units maps to the local direction ``(1, (W/2 - x) s, (H/2 - y) s)`` with
+``s = 2 tan(fov/2) / W``.
+
+Antialiasing (the report's chapter 9) decides the film positions of a pixel's camera
+rays; :func:`sample_offsets` gives the offset inside the pixel of ray ``j`` of ``spp``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rtref.backend import Array2f, Array3f, Float, Matrix3f, UInt32, dr
+from rtref.geometry.ray import INF, Ray
+from rtref.scene.description import Camera as CameraDescription
+
+AA_MODES = ("none", "super", "stochastic", "adaptive")
+
+
+@dataclass
+class Camera:
+    rotation: Matrix3f  # to world
+    position: Array3f
+    scale: Float  # 2 tan(fov/2) / W: image-plane units per pixel
+    width: int
+    height: int
+
+    @classmethod
+    def from_description(cls, cam: CameraDescription, width: int, height: int) -> Camera:
+        R = cam.transform.rotation_matrix().astype(np.float32)
+        scale = 2.0 * math.tan(math.radians(cam.fov) / 2.0) / width
+        # Opaque, so that moving the camera reuses the compiled kernel.
+        rotation, position = Matrix3f(R), Array3f(*cam.transform.position)
+        dr.make_opaque(rotation, position)
+        return cls(rotation, position, dr.opaque(Float, scale), width, height)
+
+    def ray(self, film: Array2f) -> Ray:
+        """The camera ray through film position ``film`` (pixels, from the top-left)."""
+        d = Array3f(1.0, (0.5 * self.width - film.x) * self.scale,
+                    (0.5 * self.height - film.y) * self.scale)
+        return Ray(Array3f(self.position), dr.normalize(self.rotation @ d), Float(INF))
+
+
+def grid_size(spp: int, rays: int) -> int:
+    """The default number of cells per pixel side: the largest g with g^2 r <= spp."""
+    return max(1, math.isqrt(max(1, spp // max(1, rays))))
+
+
+def sample_offsets(mode: str, j: UInt32, plots: int, rays: int, u: Array2f) -> Array2f:
+    """Offset inside the pixel ([0, 1)^2) of camera ray ``j`` of a pixel.
+
+    ``none``: the pixel centre. ``super``: the centre of cell ``j mod g^2`` of a regular
+    g x g grid. ``stochastic``: a uniform point (from ``u``) in cell ``(j // r) mod g^2``,
+    so each run of ``g^2 r`` rays puts ``r`` jittered rays in every cell.
+    """
+    if mode == "none":
+        return Array2f(0.5, 0.5)
+    g = plots
+    if mode == "super":
+        cell = j % (g * g)
+        u = Array2f(0.5, 0.5)
+    else:
+        cell = (j // rays) % (g * g)
+    cx = Float(cell % g)
+    cy = Float(cell // g)
+    return Array2f((cx + u.x) / g, (cy + u.y) / g)
+
+
+def pixel_coords(index: UInt32, width: int) -> Array2f:
+    """Film position of the top-left corner of pixel ``index`` (row-major)."""
+    return Array2f(Float(index % width), Float(index // width))
+
+
+__all__ = ["AA_MODES", "Camera", "grid_size", "pixel_coords", "sample_offsets"]

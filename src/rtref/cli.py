@@ -1,0 +1,172 @@
+"""The ``rtref`` command line (``shared/spec/interfaces.md``).
+
+Exit status: 0 on success, 2 on bad input (usage, scene or file errors), 1 on an
+internal failure. Messages go to stderr; nothing is written unless the render finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import traceback
+import warnings
+from pathlib import Path
+
+from rtref import __version__
+from rtref.scene import SceneError
+
+OUTPUT_SUFFIXES = (".exr", ".png", ".jpg", ".jpeg")
+
+
+class UsageError(Exception):
+    """A command-line option that cannot be used (exit status 2)."""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, found {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {v}")
+    return v
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, found {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, found {v}")
+    return v
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, found {text!r}") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number, found {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rtref", description="A reference renderer in Dr.Jit.")
+    p.add_argument("--version", action="version", version=f"rtref {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    r = sub.add_parser("render", help="render a scene file")
+    r.add_argument("scene", type=Path, help="scene file (XML)")
+    r.add_argument("-o", "--output", type=Path,
+                   help="output image: .exr (linear float32) or .png (sRGB); default: the "
+                        "scene's name with .exr, next to the scene")
+    r.add_argument("--integrator", choices=("auto", "whitted", "path", "photon", "sppm"))
+    r.add_argument("--spp", type=_positive_int, help="samples (camera rays) per pixel")
+    r.add_argument("--width", type=_positive_int)
+    r.add_argument("--height", type=_positive_int)
+    r.add_argument("--aa", choices=("none", "super", "stochastic", "adaptive"))
+    r.add_argument("--plots", type=_positive_int, help="antialiasing cells per pixel side")
+    r.add_argument("--rays", type=_positive_int, help="rays per antialiasing cell")
+    r.add_argument("--aa-threshold", type=_finite,
+                   help="adaptive: corner difference that triggers subdivision (0.05)")
+    r.add_argument("--aa-depth", type=_nonneg_int, help="adaptive: subdivision levels (2)")
+    r.add_argument("--max-depth", type=_positive_int,
+                   help="longest path in segments, as Mitsuba's max_depth (default 8)")
+    r.add_argument("--photons", type=_positive_int)
+    r.add_argument("--k", type=_positive_int)
+    r.add_argument("--radius", type=_finite)
+    r.add_argument("--paths", metavar="EXPR", help="only light paths matching EXPR")
+    r.add_argument("--seed", type=_nonneg_int, help="random seed (default 0)")
+    r.add_argument("--exposure", type=_finite, default=0.0, help="PNG exposure, stops")
+    r.add_argument("--variance", type=Path, help="also write the per-pixel variance (EXR)")
+    r.add_argument("--allow-outside-paths", action="store_true",
+                   help="let the scene read image files outside its folder")
+    r.add_argument("--show", action="store_true", help="display the image when done")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--progress", action="store_true",
+                   help="show the progress bar even when stderr is not a terminal")
+    return p
+
+
+def _check_output(path: Path, what: str, suffixes=OUTPUT_SUFFIXES) -> None:
+    if path.suffix.lower() not in suffixes:
+        raise UsageError(f"{what} {str(path)!r}: expected a file name ending in "
+                         f"{', '.join(suffixes)}")
+    if not path.parent.is_dir():
+        raise UsageError(f"{what} {str(path)!r}: folder {str(path.parent)!r} does not exist")
+
+
+def _render(args) -> int:
+    import rtref
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scene = rtref.load(args.scene, allow_outside_paths=args.allow_outside_paths)
+    for w in caught:
+        print(f"rtref: warning: {w.message}", file=sys.stderr)
+    output = args.output or args.scene.with_suffix(".exr")
+    _check_output(output, "output")
+    if args.variance is not None:
+        _check_output(args.variance, "--variance", (".exr",))
+    if args.paths is not None:
+        raise UsageError("--paths: light path expressions are not implemented in this "
+                         "version of rtref")
+    options = {k: getattr(args, k) for k in (
+        "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
+        "aa_depth", "max_depth", "photons", "k", "radius", "seed")}
+
+    from rtref.progress import Progress
+    from rtref.render import render_result, resolve_options
+
+    opts = resolve_options(scene, **options)
+    show_bar = not args.quiet and (args.progress or sys.stderr.isatty())
+    with Progress(total=opts.spp, enabled=show_bar) as bar:
+        result = render_result(scene, progress=bar.update, **options)
+    film, t = result.film, result.film.timing
+    print(f"rtref: integrator {result.integrator}"
+          f"{' (auto)' if opts.integrator == 'auto' else ''}; effects: "
+          f"{result.effects.describe()}", file=sys.stderr)
+    rtref.write(output, film.image, exposure=args.exposure)
+    if args.variance is not None:
+        rtref.write(args.variance, film.variance)
+    print(f"rtref: {opts.width}x{opts.height}, {film.spp} spp ({opts.aa}): wall time "
+          f"{t.wall:.3f} s (kernel compilation {t.compile:.3f} s, execution "
+          f"{t.execute:.3f} s), {t.samples_per_second / 1e6:.2f} M samples/s",
+          file=sys.stderr)
+    print(f"rtref: wrote {output}", file=sys.stderr)
+    if args.show:
+        from rtref.show import show
+
+        show(film.image, exposure=args.exposure, title=str(output))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)  # exits with 2 on a usage error
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return _render(args)
+    except (SceneError, UsageError) as e:
+        print(f"rtref: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"rtref: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rtref: interrupted; nothing written", file=sys.stderr)
+        return 130
+    except Exception as e:  # an internal failure: say so, keep the details
+        if os.environ.get("RTREF_DEBUG"):
+            traceback.print_exc()
+        print(f"rtref: internal error: {type(e).__name__}: {e} (set RTREF_DEBUG=1 for the "
+              "traceback)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""The device scene: the scene description turned into Dr.Jit arrays.
+
+Built once per render from :mod:`rtref.scene.description` and read by every integrator.
+One block of arrays per primitive kind, one for materials, one for point lights, plus
+the camera and the background. The values are AD-capable arrays: :func:`rtref.traverse`
+(a later issue) exposes them as differentiable parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rtref.backend import Array3f, Color3f, Float, Matrix3f, UInt32, dr
+from rtref.camera import Camera
+from rtref.effects import Effects, analyse, primitives
+from rtref.geometry.scene_geometry import SceneGeometry
+from rtref.geometry.shapes import GROUPS
+from rtref.lights import PointLights
+from rtref.materials.surface import Material, Materials
+from rtref.scene.description import Scene, Surface
+from rtref.scene.errors import SceneError
+
+
+def _array3(tp, rows) -> Array3f:
+    a = np.asarray(rows, dtype=np.float32).reshape(-1, 3)
+    return tp(a[:, 0], a[:, 1], a[:, 2])
+
+
+def _matrices(rows: list[np.ndarray]) -> Matrix3f:
+    a = np.asarray(rows, dtype=np.float32).reshape(-1, 3, 3)
+    return Matrix3f([[Float(a[:, r, c]) for c in range(3)] for r in range(3)])
+
+
+def _material(surfaces: list[Surface], outside_ior: float) -> Material:
+    def f(values):
+        return Float(np.asarray(values, dtype=np.float32))
+
+    return Material(
+        color=_array3(Color3f, [s.color for s in surfaces]),
+        kd=f([s.diffuse_amount for s in surfaces]),
+        ks=f([s.specular_amount for s in surfaces]),
+        exponent=f([s.specular_exp for s in surfaces]),
+        kr=f([s.reflection for s in surfaces]),
+        kt=f([s.refraction_amount for s in surfaces]),
+        eta=f([s.ior / outside_ior for s in surfaces]),
+        emission=_array3(Color3f, [s.emission or (0, 0, 0) for s in surfaces]),
+    )
+
+
+@dataclass
+class DeviceScene:
+    effects: Effects
+    geometry: SceneGeometry
+    materials: Materials
+    lights: PointLights
+    camera: Camera
+    background: Color3f
+    outside_ior: float
+
+
+def _unsupported(effects: Effects, scene: Scene) -> None:
+    """Refuse, clearly, what no integrator renders yet rather than rendering it wrongly."""
+    missing = [name for name, on in (
+        ("CSG nodes (issue 3)", effects.csg), ("textures (issue 4)", effects.textures),
+        ("bump maps (issue 4)", effects.bumpmaps)) if on]
+    if missing:
+        raise SceneError(f"{scene.source or '<scene>'}: this version of rtref cannot render "
+                         + ", ".join(missing) + " yet")
+
+
+def build(scene: Scene, width: int, height: int) -> DeviceScene:
+    effects = analyse(scene)
+    _unsupported(effects, scene)
+    prims = primitives(scene)
+    groups = []
+    surfaces: list[Surface] = []
+    for kind, cls in GROUPS.items():
+        mine = [(o, s) for o, s in prims if type(o).__name__.lower() == kind]
+        if not mine:
+            continue
+        first = len(surfaces)
+        surfaces += [s for _, s in mine]
+        extra = {}
+        if kind in ("sphere", "cylinder"):
+            extra["radius"] = Float(np.array([o.radius for o, _ in mine], np.float32))
+        if kind == "cylinder":
+            extra["height"] = Float(np.array([o.height for o, _ in mine], np.float32))
+        groups.append(cls(
+            rotation=_matrices([o.transform.rotation_matrix() for o, _ in mine]),
+            position=_array3(Array3f, [o.transform.position for o, _ in mine]),
+            material=dr.arange(UInt32, first, first + len(mine)),
+            count=len(mine), **extra))
+    outside = scene.background.ior
+    materials = Materials(_material(surfaces or [Surface()], outside))
+    lit = [light for light in scene.lights]
+    lights = PointLights(
+        position=_array3(Array3f, [light.position for light in lit] or [(0, 0, 0)]),
+        intensity=_array3(Color3f, [tuple(light.intensity * c for c in light.color)
+                                    for light in lit] or [(0, 0, 0)]),
+        count=len(lit))
+    camera = Camera.from_description(scene.camera, width, height)
+    return DeviceScene(effects, SceneGeometry(groups), materials, lights, camera,
+                       Color3f(*scene.background.color), outside)

@@ -1,0 +1,195 @@
+"""The primitive solids, one structure-of-arrays group per kind.
+
+A group holds every primitive of its kind: to-world rotation ``R`` and ``position`` (the
+scene format's ``p_parent = R p_local + position``), the kind's own sizes and each
+primitive's material index. Values are Dr.Jit arrays, never literals in the kernel, so a
+change of radius or colour reuses the compiled kernel and gradients reach them.
+
+Each kind answers two questions for primitive ``i`` (a literal or a per-lane index):
+``interval`` (where the ray's line is inside the solid) and ``surface`` (normal and UV at
+a point on face ``face``). Rays are moved into the primitive's frame, where the maths is
+that of an axis-aligned solid at the origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rtref.backend import Array2f, Array3f, Bool, Float, Matrix3f, UInt32, dr
+from rtref.geometry.ray import INF, Interval, Ray
+
+INV_TWO_PI = 0.5 / dr.pi
+
+
+def _gather(tp, source, index, active=True):
+    return dr.gather(tp, source, index, active)
+
+
+def solve_quadratic(a: Float, b_half: Float, c: Float, disc: Float) -> tuple[Float, Float, Bool]:
+    """Roots of ``a t^2 + 2 b_half t + c = 0`` given the quarter discriminant ``disc``.
+
+    Uses ``q = -(b + sign(b) sqrt(disc))``, ``t0 = q / a``, ``t1 = c / q`` (Numerical
+    Recipes 5.6; Ray Tracing Gems ch. 7), which never subtracts two nearly equal numbers.
+    Returns the sorted roots and whether they exist.
+    """
+    found = disc >= 0
+    q = -(b_half + dr.copysign(dr.safe_sqrt(disc), b_half))
+    t0 = q / a
+    t1 = dr.select(q != 0, c / q, t0)
+    return dr.minimum(t0, t1), dr.maximum(t0, t1), found
+
+
+def transpose(m: Matrix3f) -> Matrix3f:
+    """Transpose of a 3x3 matrix (the inverse of a rotation)."""
+    return Matrix3f([[m[c][r] for c in range(3)] for r in range(3)])
+
+
+@dataclass
+class ShapeGroup:
+    """Base of the per-kind groups: transforms, materials, ids."""
+
+    rotation: Matrix3f  # to world
+    position: Array3f
+    material: UInt32
+    count: int
+
+    kind = "shape"
+
+    def to_local(self, i, ray: Ray) -> tuple[Array3f, Array3f, Matrix3f, Array3f]:
+        """The ray in primitive ``i``'s frame: ``o_l = R^T (o - pos)``, ``d_l = R^T d``."""
+        R = _gather(Matrix3f, self.rotation, i)
+        pos = _gather(Array3f, self.position, i)
+        Rt = transpose(R)
+        return Rt @ (ray.o - pos), Rt @ ray.d, R, pos
+
+    def interval(self, i, ray: Ray) -> Interval:
+        o, d, _, _ = self.to_local(i, ray)
+        return self.local_interval(i, o, d)
+
+    def surface(self, i, p: Array3f, face: UInt32, active: Bool) -> tuple[Array3f, Array2f]:
+        """Outward unit normal (world) and UV at world point ``p`` on ``face``."""
+        R = _gather(Matrix3f, self.rotation, i, active)
+        pos = _gather(Array3f, self.position, i, active)
+        p_local = transpose(R) @ (p - pos)
+        n_local, uv = self.local_surface(i, p_local, face, active)
+        return dr.normalize(R @ n_local), uv
+
+    def local_interval(self, i, o: Array3f, d: Array3f) -> Interval:  # pragma: no cover
+        raise NotImplementedError
+
+    def local_surface(self, i, p, face, active):  # pragma: no cover
+        raise NotImplementedError
+
+
+def _sphere_uv(p: Array3f, r: Float) -> Array2f:
+    phi = dr.atan2(p.y, p.x)
+    phi = dr.select(phi < 0, phi + 2 * dr.pi, phi)
+    theta = dr.safe_acos(p.z / r)
+    return Array2f(phi * INV_TWO_PI, theta / dr.pi)
+
+
+@dataclass
+class SphereGroup(ShapeGroup):
+    """Spheres of ``radius`` about the local origin."""
+
+    radius: Float = None
+
+    kind = "sphere"
+
+    def local_interval(self, i, o, d):
+        r = _gather(Float, self.radius, i)
+        a = dr.squared_norm(d)
+        b = dr.dot(o, d)
+        c = dr.squared_norm(o) - r * r
+        # disc/4 = b^2 - a c = a (r^2 - |o - (b/a) d|^2): the second form does not cancel
+        # when the sphere is far away (Ray Tracing Gems, ch. 7).
+        l = dr.fma(d, -b / a, o)
+        disc = a * (r * r - dr.squared_norm(l))
+        t0, t1, found = solve_quadratic(a, b, c, disc)
+        return Interval(dr.select(found, t0, INF), dr.select(found, t1, -INF),
+                        UInt32(0), UInt32(0))
+
+    def local_surface(self, i, p, face, active):
+        r = _gather(Float, self.radius, i, active)
+        return p / r, _sphere_uv(p, r)
+
+
+@dataclass
+class PlaneGroup(ShapeGroup):
+    """The plane z = 0 (normal +z); as a solid, the half-space z <= 0."""
+
+    kind = "plane"
+
+    def local_interval(self, i, o, d):
+        t = -o.z / d.z
+        down = d.z < 0
+        up = d.z > 0
+        inside = o.z <= 0
+        # Parallel to the plane: the whole line is inside or outside.
+        t_in = dr.select(down, t, dr.select(up | inside, -INF, INF))
+        t_out = dr.select(up, t, dr.select(down | inside, INF, -INF))
+        return Interval(t_in, t_out, UInt32(0), UInt32(0))
+
+    def local_surface(self, i, p, face, active):
+        return Array3f(0, 0, 1), Array2f(p.x, p.y)
+
+
+# Faces of a cylinder.
+SIDE, TOP, BOTTOM = 0, 1, 2
+
+
+@dataclass
+class CylinderGroup(ShapeGroup):
+    """Capped cylinders about z: ``x^2 + y^2 <= radius^2``, ``|z| <= height / 2``."""
+
+    radius: Float = None
+    height: Float = None
+
+    kind = "cylinder"
+
+    def local_interval(self, i, o, d):
+        r = _gather(Float, self.radius, i)
+        h2 = 0.5 * _gather(Float, self.height, i)
+        # ---- Infinite side: the same stable quadratic, in the xy plane ----
+        a = dr.fma(d.x, d.x, d.y * d.y)
+        b = dr.fma(o.x, d.x, o.y * d.y)
+        c = dr.fma(o.x, o.x, o.y * o.y) - r * r
+        lx, ly = dr.fma(d.x, -b / a, o.x), dr.fma(d.y, -b / a, o.y)
+        disc = a * (r * r - dr.fma(lx, lx, ly * ly))
+        s0, s1, found = solve_quadratic(a, b, c, disc)
+        parallel = a == 0
+        s0 = dr.select(parallel, dr.select(c <= 0, -INF, INF), dr.select(found, s0, INF))
+        s1 = dr.select(parallel, dr.select(c <= 0, INF, -INF), dr.select(found, s1, -INF))
+        # ---- Slab between the caps ----
+        z0 = (-h2 - o.z) / d.z
+        z1 = (h2 - o.z) / d.z
+        flat = d.z == 0
+        in_slab = dr.abs(o.z) <= h2
+        swap = z0 > z1
+        zin = dr.select(flat, dr.select(in_slab, -INF, INF), dr.minimum(z0, z1))
+        zout = dr.select(flat, dr.select(in_slab, INF, -INF), dr.maximum(z0, z1))
+        face_zin = dr.select(swap, UInt32(TOP), UInt32(BOTTOM))
+        face_zout = dr.select(swap, UInt32(BOTTOM), UInt32(TOP))
+        # ---- Intersection of the two intervals ----
+        side_in = s0 >= zin
+        side_out = s1 <= zout
+        return Interval(
+            dr.select(side_in, s0, zin), dr.select(side_out, s1, zout),
+            dr.select(side_in, UInt32(SIDE), face_zin),
+            dr.select(side_out, UInt32(SIDE), face_zout),
+        )
+
+    def local_surface(self, i, p, face, active):
+        r = _gather(Float, self.radius, i, active)
+        h = _gather(Float, self.height, i, active)
+        side = face == SIDE
+        phi = dr.atan2(p.y, p.x)
+        phi = dr.select(phi < 0, phi + 2 * dr.pi, phi)
+        n_side = Array3f(p.x / r, p.y / r, 0)
+        n_cap = Array3f(0, 0, dr.select(face == TOP, 1.0, -1.0))
+        uv_side = Array2f(phi * INV_TWO_PI, p.z / h + 0.5)
+        uv_cap = Array2f(p.x / (2 * r) + 0.5, p.y / (2 * r) + 0.5)
+        return dr.select(side, n_side, n_cap), dr.select(side, uv_side, uv_cap)
+
+
+GROUPS = {"sphere": SphereGroup, "plane": PlaneGroup, "cylinder": CylinderGroup}

@@ -1,0 +1,1 @@
+"""Integrators: each estimates the radiance arriving along a wavefront of camera rays."""

@@ -1,0 +1,152 @@
+"""The Whitted ray tracer of the report (4.1, 5.4), made physical.
+
+Direct light from every point light through the smooth lobes (diffuse and normalised
+Phong), with a shadow ray each; mirror and dielectric rays followed recursively, each
+branch weighted by its lobe's weight (and Fresnel's split for the dielectric) until a
+branch's importance, the largest channel of the product of the weights along it, falls
+below ``IMPORTANCE_CUTOFF`` or the path reaches ``max_depth`` segments. Escaping camera,
+mirror and refraction rays see the background; the smooth lobes are lit by the point
+lights alone (scene format, "background").
+
+The recursion is a wavefront: one Dr.Jit loop over all rays of a pass, with a per-lane
+stack in local memory for the branches not yet taken (a dielectric splits a ray in two).
+Depth counts segments like Mitsuba's ``max_depth``: the camera ray is segment 1; light
+reached through segment ``s`` counts while ``s <= max_depth``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.device import DeviceScene
+from rtref.geometry.ray import INF, Ray, offset_origin, spawn_ray_to
+from rtref.geometry.scene_geometry import Hit
+from rtref.materials.surface import (
+    Material,
+    eval_smooth,
+    facing,
+    fresnel_dielectric,
+    reflect,
+    refract,
+)
+
+IMPORTANCE_CUTOFF = 1e-3
+
+
+@dataclass
+class Branch:
+    """A ray still to be traced: origin, direction, weight, and its segment number."""
+
+    o: Array3f = field(default_factory=Array3f)
+    d: Array3f = field(default_factory=Array3f)
+    beta: Color3f = field(default_factory=Color3f)
+    depth: UInt32 = field(default_factory=UInt32)
+
+
+def direct_light(scene: DeviceScene, hit: Hit, m: Material, wo: Array3f, active: Bool) -> Color3f:
+    """Radiance toward ``wo`` from all point lights through the smooth lobes.
+
+    ``L = sum_lights f(wo, wi) I cos(theta) / r^2`` over the lights that a shadow ray
+    reaches. The normal is turned toward the viewer (the opaque lobes are two-sided).
+    """
+    n = facing(hit.n, wo)
+    L = Color3f(0.0)
+    for i in range(scene.lights.count):
+        pos, intensity = scene.lights.at(UInt32(i))
+        shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
+        wi = shadow.d
+        cos_theta = dr.dot(n, wi)
+        lit = active & (cos_theta > 0)
+        lit &= ~scene.geometry.occluded(shadow, lit)
+        E = intensity * (cos_theta / (dist * dist))
+        L += dr.select(lit, eval_smooth(m, n, wo, wi) * E, 0.0)
+    return L
+
+
+def shade(scene: DeviceScene, br: Branch, max_depth: int, active: Bool):
+    """Trace one branch: its emitted, background and direct light, and the hit."""
+    fx = scene.effects
+    hit = scene.geometry.intersect(Ray(br.o, br.d, Float(INF)), active)
+    L = Color3f(0.0)
+    if fx.background:
+        L += dr.select(active & ~hit.valid, br.beta * scene.background, 0.0)
+    m = scene.materials.at(hit.material, hit.valid)
+    wo = -br.d
+    if fx.emitters:
+        front = hit.valid & (dr.dot(hit.n, wo) > 0)
+        L += dr.select(front, br.beta * m.emission, 0.0)
+    if fx.point_lights and (fx.diffuse or fx.phong):
+        lit = hit.valid & (br.depth + 1 <= max_depth)
+        L += br.beta * direct_light(scene, hit, m, wo, lit)
+    return L, hit, m
+
+
+def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, active: Bool):
+    """The mirror-direction and the transmitted branch of a hit, each with its weight.
+
+    The mirror lobe and the dielectric's Fresnel reflection share one direction, so a
+    hit spawns at most two rays: reflected with ``k_r + k_t F`` and transmitted with
+    ``k_t (1 - F) (eta_i / eta_t)^2`` (radiance is compressed into the denser medium, as
+    in Mitsuba's ``dielectric``).
+    """
+    fx = scene.effects
+    d, n = br.d, hit.n
+    w_r = m.kr if fx.mirror else Float(0.0)
+    d_r = reflect(d, n)
+    refl = Branch(offset_origin(hit.p, n, d_r), d_r, br.beta * w_r, br.depth + 1)
+    if not fx.dielectric:
+        return refl, None
+    cos_i = -dr.dot(d, n)
+    F, cos_t, eta_it = fresnel_dielectric(cos_i, m.eta)
+    refl.beta = br.beta * (w_r + m.kt * F)
+    d_t = refract(d, n, cos_i, cos_t, eta_it)
+    scale = m.kt * (1.0 - F) / (eta_it * eta_it)
+    trans = Branch(offset_origin(hit.p, n, d_t), d_t, br.beta * scale, br.depth + 1)
+    return refl, trans
+
+
+def _important(br: Branch) -> Bool:
+    return dr.max(br.beta) > IMPORTANCE_CUTOFF
+
+
+def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool) -> Color3f:
+    """Radiance along the camera rays ``ray`` (the Whitted estimate; no randomness)."""
+    first = Branch(ray.o, ray.d, Color3f(1.0), UInt32(1))
+    if not scene.effects.specular or max_depth < 2:
+        return shade(scene, first, max_depth, active)[0]
+
+    # ---- Loop state ----
+    stack = dr.alloc_local(Branch, max_depth)  # branches not taken yet (at most one a level)
+    sp = UInt32(0)  # stack size
+    L = Color3f(0.0)  # radiance gathered so far
+    # (and ``br``, the branch being traced, starts as ``first``)
+
+    def body(active, br, L, sp, stack):
+        Lb, hit, m = shade(scene, br, max_depth, active)
+        L += Lb
+        # ---- Specular continuations ----
+        go_on = active & hit.valid & (br.depth + 1 <= max_depth)
+        refl, trans = continuations(scene, br, hit, m, go_on)
+        go_r = go_on & _important(refl)
+        nxt = refl
+        if trans is not None:
+            go_t = go_on & _important(trans)
+            # Follow the reflection, keep the transmission for later (or follow it alone).
+            push = go_r & go_t
+            stack.write(trans, sp, push)
+            sp = dr.select(push, sp + 1, sp)
+            nxt = dr.select(go_r, refl, trans)
+            go_r |= go_t
+        # ---- Pop a pending branch where this one ends ----
+        pop = active & ~go_r & (sp > 0)
+        sp = dr.select(pop, sp - 1, sp)
+        pending = stack.read(sp, pop)
+        br = dr.select(pop, pending, nxt)
+        return go_r | pop, br, L, sp, stack
+
+    # The number of branches is bounded by the importance cutoff, not by a constant.
+    _, _, L, _, _ = dr.while_loop(
+        (active, first, L, sp, stack), lambda active, *_: active, body,
+        labels=("active", "br", "L", "sp", "stack"), label="rtref.whitted")
+    return L

@@ -1,0 +1,33 @@
+"""Image input and output: linear float32 RGB in memory; EXR, PNG and JPEG on disk.
+
+Numpy only (no Dr.Jit): every function accepts what ``numpy.asarray`` converts,
+Dr.Jit tensors included. Files are written atomically (:mod:`rtref.io.atomic`).
+"""
+
+from rtref.io.atomic import ImageWriteError, atomic_path, atomic_write
+from rtref.io.images import (
+    WRITE_SUFFIXES,
+    ImageReadError,
+    read_image,
+    srgb_decode,
+    srgb_encode,
+    to_srgb8,
+    write_exr,
+    write_image,
+    write_png,
+)
+
+__all__ = [
+    "WRITE_SUFFIXES",
+    "ImageReadError",
+    "ImageWriteError",
+    "atomic_path",
+    "atomic_write",
+    "read_image",
+    "srgb_decode",
+    "srgb_encode",
+    "to_srgb8",
+    "write_exr",
+    "write_image",
+    "write_png",
+]

@@ -1,0 +1,1 @@
+"""The surface mixture of the scene format: its lobes, Fresnel and (later) textures."""

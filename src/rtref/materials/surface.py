@@ -1,0 +1,112 @@
+"""The surface mixture ``f = k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
+
+One :class:`Materials` block holds every material of a scene as arrays; integrators gather
+the row of the material hit (:meth:`Materials.at`) and call the lobe functions below.
+The smooth lobes (diffuse, Phong) are evaluated; the delta lobes (mirror, dielectric) are
+followed by the integrators along :func:`reflect` and :func:`refract`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
+
+INV_PI = 1.0 / dr.pi
+INV_TWO_PI = 0.5 / dr.pi
+
+
+@dataclass
+class Material:
+    """One material's values (a row of :class:`Materials`, or all rows as arrays)."""
+
+    color: Color3f = field(default_factory=Color3f)  # C, diffuse albedo
+    kd: Float = field(default_factory=Float)  # diffuse weight 1 - ks - kr - kt
+    ks: Float = field(default_factory=Float)  # Phong weight
+    exponent: Float = field(default_factory=Float)  # Phong n
+    kr: Float = field(default_factory=Float)  # mirror weight
+    kt: Float = field(default_factory=Float)  # dielectric weight
+    eta: Float = field(default_factory=Float)  # interior / exterior index of refraction
+    emission: Color3f = field(default_factory=Color3f)  # emitted radiance
+
+
+class Materials:
+    """Every material of a scene, structure of arrays."""
+
+    def __init__(self, rows: Material):
+        self.rows = rows
+
+    def at(self, index: UInt32, active: Bool) -> Material:
+        return dr.gather(Material, self.rows, index, active)
+
+
+def reflect(d: Array3f, n: Array3f) -> Array3f:
+    """Mirror direction of incident direction ``d`` about unit ``n``: ``d - 2 (d.n) n``."""
+    return dr.fma(n, -2.0 * dr.dot(d, n), d)
+
+
+def fresnel_dielectric(cos_i: Float, eta: Float) -> tuple[Float, Float, Float]:
+    """Unpolarised Fresnel reflectance of a smooth dielectric interface (exact, not Schlick).
+
+    Parameters
+    ----------
+    cos_i : cosine between the direction toward the incident side and the normal that
+        points *outside* (negative when the ray arrives from inside).
+    eta : relative index of refraction, interior over exterior.
+
+    Returns
+    -------
+    (F, cos_t, eta_it) : reflectance; cosine of the transmitted direction, signed like
+    Mitsuba's ``fresnel()`` (negative, i.e. on the other side); and the ratio of
+    indices ``eta_t / eta_i`` seen from the incident side. Past the critical angle
+    F = 1 (total internal reflection) and cos_t = 0.
+    """
+    outside = cos_i >= 0
+    eta_it = dr.select(outside, eta, dr.rcp(eta))
+    eta_ti = dr.rcp(eta_it)
+    # Snell: sin^2 t = (eta_i / eta_t)^2 sin^2 i
+    cos_t_sqr = dr.fma(-dr.fma(-cos_i, cos_i, 1.0), eta_ti * eta_ti, 1.0)
+    ci = dr.abs(cos_i)
+    ct = dr.safe_sqrt(cos_t_sqr)
+    a_s = dr.fma(-eta_it, ct, ci) / dr.fma(eta_it, ct, ci)
+    a_p = dr.fma(-eta_it, ci, ct) / dr.fma(eta_it, ci, ct)
+    F = 0.5 * (a_s * a_s + a_p * a_p)
+    tir = cos_t_sqr <= 0
+    F = dr.select(tir | (eta == 1), dr.select(tir, 1.0, 0.0), F)
+    ct = dr.select(tir, 0.0, ct)
+    return F, dr.select(outside, -ct, ct), eta_it
+
+
+def refract(d: Array3f, n: Array3f, cos_i: Float, cos_t: Float, eta_it: Float) -> Array3f:
+    """Refracted direction of incident direction ``d`` (toward the surface).
+
+    ``n`` is the outward normal, ``cos_i = -d.n`` and ``cos_t``, ``eta_it`` come from
+    :func:`fresnel_dielectric`: ``t = d / eta_it + n (cos_i / eta_it + cos_t)``.
+    """
+    eta_ti = dr.rcp(eta_it)
+    return dr.normalize(dr.fma(n, dr.fma(cos_i, eta_ti, cos_t), d * eta_ti))
+
+
+def facing(n: Array3f, wo: Array3f) -> Array3f:
+    """The normal turned toward ``wo``: the one place that makes the opaque lobes
+    two-sided (scene format: a surface seen from its back is shaded as from its front)."""
+    return dr.select(dr.dot(n, wo) < 0, -n, n)
+
+
+def eval_smooth(m: Material, n: Array3f, wo: Array3f, wi: Array3f) -> Color3f:
+    """``k_d C/pi + k_s (n+2)/(2 pi) cos^n(alpha)`` for unit ``wo`` (toward the viewer),
+    ``wi`` (toward the light) and ``n`` facing ``wo``; zero where ``wi`` is below.
+
+    ``alpha`` is the angle between the mirror direction of ``wi`` and ``wo`` (the
+    normalised modified Phong lobe, Lafortune & Willems 1994); the lobe is white.
+    Not multiplied by the cosine: callers do that with the irradiance.
+    """
+    cos_wi = dr.dot(n, wi)
+    above = (cos_wi > 0) & (dr.dot(n, wo) > 0)
+    f = m.color * (m.kd * INV_PI)
+    cos_alpha = dr.maximum(dr.dot(reflect(-wi, n), wo), 0.0)
+    # power() goes through log2, so cos_alpha = 0 needs its own case (0^0 = 1).
+    lobe = dr.select(cos_alpha > 0, dr.power(cos_alpha, m.exponent),
+                     dr.select(m.exponent == 0, 1.0, 0.0))
+    phong = m.ks * (m.exponent + 2.0) * INV_TWO_PI * lobe
+    return dr.select(above, f + phong, 0.0)

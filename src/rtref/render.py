@@ -1,0 +1,141 @@
+"""``rtref.render``: options, integrator choice and the film, behind one call.
+
+Options come from three places, highest first: the caller's arguments (the command
+line's flags), the scene's ``<render>`` element, then rtref's defaults below.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, fields
+
+from rtref import device as device_mod
+from rtref.camera import AA_MODES, grid_size
+from rtref.effects import Effects
+from rtref.film import FilmResult, render_film
+from rtref.integrators import whitted
+from rtref.scene.description import Scene
+from rtref.scene.errors import SceneError
+
+INTEGRATORS = ("auto", "whitted", "path", "photon", "sppm")
+IMPLEMENTED = ("whitted",)
+
+
+@dataclass
+class Options:
+    """Every render option, after defaults were applied (see the module docstring)."""
+
+    integrator: str = "auto"
+    width: int = 256
+    height: int = 192
+    spp: int = 16
+    aa: str = "stochastic"
+    plots: int | None = None  # cells per pixel side; default from spp and rays
+    rays: int = 1  # rays per cell
+    max_depth: int = 8
+    photons: int = 100_000
+    k: int = 50
+    radius: float = 0.1
+    seed: int = 0
+    aa_threshold: float = 0.05  # adaptive: largest corner difference left alone
+    aa_depth: int = 2  # adaptive: subdivision levels
+
+
+def _check_int(name: str, value, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise SceneError(f"option {name}: found {value!r}, expected an integer >= {low}")
+    return value
+
+
+def resolve_options(scene: Scene, **given) -> Options:
+    """Merge the caller's options over the scene's ``<render>`` over the defaults."""
+    names = {f.name for f in fields(Options)}
+    unknown = sorted(set(given) - names)
+    if unknown:
+        raise SceneError(f"unknown render option(s) {', '.join(unknown)}; expected one "
+                         f"of {', '.join(sorted(names))}")
+    opts = Options()
+    for f in fields(Options):
+        v = given.get(f.name)
+        if v is None:
+            v = getattr(scene.render, f.name, None)
+        if v is not None:
+            setattr(opts, f.name, v)
+    for name, low in (("width", 1), ("height", 1), ("spp", 1), ("rays", 1),
+                      ("max_depth", 1), ("photons", 1), ("k", 1), ("seed", 0),
+                      ("aa_depth", 0)):
+        _check_int(name, getattr(opts, name), low)
+    if opts.plots is not None:
+        _check_int("plots", opts.plots, 1)
+    else:
+        opts.plots = grid_size(opts.spp, opts.rays)
+    if opts.integrator not in INTEGRATORS:
+        raise SceneError(f"option integrator: found {opts.integrator!r}, expected one of "
+                         f"{', '.join(INTEGRATORS)}")
+    if opts.aa not in AA_MODES:
+        raise SceneError(f"option aa: found {opts.aa!r}, expected one of "
+                         f"{', '.join(AA_MODES)}")
+    check_memory(opts)
+    return opts
+
+
+def check_memory(opts: Options) -> None:
+    """Refuse a resolution whose buffers could not fit in this machine's memory."""
+    pixels = opts.width * opts.height
+    # Four RGB float32 accumulators per pixel, plus the image and variance tensors.
+    need = pixels * 6 * 3 * 4
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return
+    if need > have:
+        raise SceneError(
+            f"resolution {opts.width} x {opts.height}: needs about {need / 2**30:.1f} GiB "
+            f"of image buffers, more than this machine's {have / 2**30:.1f} GiB")
+
+
+def choose_integrator(name: str, effects: Effects) -> str:
+    """The integrator ``auto`` stands for: the only one so far is Whitted's."""
+    if name == "auto":
+        return "whitted"
+    if name not in IMPLEMENTED:
+        raise SceneError(f"integrator {name!r} is not implemented in this version of rtref; "
+                         f"available: {', '.join(IMPLEMENTED)} (or auto)")
+    return name
+
+
+@dataclass
+class RenderResult:
+    film: FilmResult
+    integrator: str
+    effects: Effects
+    options: Options
+
+
+def render_result(scene: Scene, progress=None, **options) -> RenderResult:
+    """Render and return the image with its variance, timing and what was chosen."""
+    opts = resolve_options(scene, **options)
+    dev = device_mod.build(scene, opts.width, opts.height)
+    integrator = choose_integrator(opts.integrator, dev.effects)
+    max_depth = opts.max_depth
+
+    def radiance(scene_dev, ray, rng, active):
+        return whitted.radiance(scene_dev, ray, max_depth, active)
+
+    spp = opts.spp
+    if integrator == "whitted":
+        # Deterministic: a camera ray traced twice returns the same radiance, so fixed
+        # ray positions are traced once each (the pixel centre, or the g x g grid).
+        if opts.aa == "none":
+            spp = 1
+        elif opts.aa == "super":
+            spp = min(spp, opts.plots**2)
+    if opts.aa == "adaptive":
+        from rtref.adaptive import render_adaptive
+
+        film = render_adaptive(dev, radiance, opts, progress,
+                               deterministic=integrator == "whitted")
+    else:
+        film = render_film(dev, radiance, spp, opts.aa, opts.plots, opts.rays, opts.seed,
+                           progress)
+    return RenderResult(film, integrator, dev.effects, opts)

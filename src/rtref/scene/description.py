@@ -1,0 +1,234 @@
+"""The scene description: plain Python data, independent of Dr.Jit.
+
+Everything the XML reader (or a Python user) says about a scene lives here, with the
+source location of each element so that later stages can still report errors precisely.
+Values are in the units of ``shared/spec/scene-format.md``: lengths in scene units,
+rotations in fractions of a full turn, colours linear Rec. 709 RGB.
+
+The device scene (``rtref.device``) is built from this and never the other way round;
+the Mitsuba converter reads the same objects.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Location:
+    """Where an element was written: file, 1-based line and 1-based column."""
+
+    file: str = "<python>"
+    line: int = 0
+    column: int = 0
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}"
+
+
+@dataclass
+class Transform:
+    """``p_parent = R p_local + position`` with ``R = Rz(z) Ry(y) Rx(x)``.
+
+    ``rotate`` holds fractions of a full turn (1.0 = 360 degrees); each rotation is
+    right-handed about the parent's fixed axes (``Rz(0.25)`` maps +x to +y).
+    """
+
+    position: Vec3 = (0.0, 0.0, 0.0)
+    rotate: Vec3 = (0.0, 0.0, 0.0)
+
+    def rotation_matrix(self) -> np.ndarray:
+        """The 3x3 rotation R (float64)."""
+        ax, ay, az = (2.0 * math.pi * a for a in self.rotate)
+        cx, sx, cy, sy, cz, sz = (math.cos(ax), math.sin(ax), math.cos(ay),
+                                  math.sin(ay), math.cos(az), math.sin(az))
+        rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        return rz @ ry @ rx
+
+    def matrix(self) -> np.ndarray:
+        """The 4x4 affine matrix of this transform (float64)."""
+        m = np.eye(4)
+        m[:3, :3] = self.rotation_matrix()
+        m[:3, 3] = self.position
+        return m
+
+
+@dataclass
+class ImageMap:
+    """An image placed on a surface's UV: ``(s, t) = (u sx + ox, v sy + oy)``, repeated.
+
+    ``pixels`` is linear RGB, float32, shape (H, W, 3), row 0 the image's *top* row
+    (t = 0 is the bottom row, so lookups flip). Loaded when the scene is read, so that a
+    missing or broken file is reported with the element's location.
+    """
+
+    file: Path
+    pixels: np.ndarray
+    scale: tuple[float, float] = (1.0, 1.0)
+    offset: tuple[float, float] = (0.0, 0.0)
+    location: Location = field(default_factory=Location)
+
+
+@dataclass
+class BumpMap(ImageMap):
+    """A grey-scale height field: height ``h = height * g`` along the normal, g in [0, 1]."""
+
+    height: float = 1.0
+
+
+@dataclass
+class Surface:
+    """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
+
+    ``k_d = 1 - k_s - k_r - k_t``; the reader has already rescaled the three weights if
+    they summed to more than one (and warned). ``ior`` is the interior's index of
+    refraction; the relative index is ``ior / background.ior``.
+    """
+
+    color: Vec3 = (0.8, 0.8, 0.8)
+    reflection: float = 0.0  # k_r, perfect mirror
+    refraction_amount: float = 0.0  # k_t, smooth dielectric
+    ior: float = 1.5
+    specular_amount: float = 0.0  # k_s, normalised modified Phong
+    specular_exp: float = 20.0  # Phong exponent n
+    texture: ImageMap | None = None
+    bumpmap: BumpMap | None = None
+    emission: Vec3 | None = None  # emitted radiance (area light), extension
+    location: Location = field(default_factory=Location)
+
+    @property
+    def diffuse_amount(self) -> float:
+        """k_d = 1 - k_s - k_r - k_t."""
+        return max(0.0, 1.0 - self.specular_amount - self.reflection - self.refraction_amount)
+
+
+@dataclass
+class Object:
+    """Base of every object: a closed solid with a name, a transform and a surface.
+
+    ``surface`` is None where the file gave none; ``rtref.scene.resolve`` decides what
+    such an object shows (the enclosing CSG node's surface, else the default).
+    """
+
+    name: str | None = None
+    transform: Transform = field(default_factory=Transform)
+    surface: Surface | None = None
+    location: Location = field(default_factory=Location)
+
+
+@dataclass
+class Sphere(Object):
+    """A sphere of ``radius`` centred at the local origin."""
+
+    radius: float = 1.0
+
+
+@dataclass
+class Plane(Object):
+    """The plane z = 0 with normal +z; as a solid, the half-space z <= 0."""
+
+
+@dataclass
+class Cylinder(Object):
+    """A capped cylinder about the z axis, z in [-height/2, height/2]."""
+
+    radius: float = 1.0
+    height: float = 1.0
+
+
+@dataclass
+class CSG(Object):
+    """``op`` in {"union", "intersection", "difference"} of the objects named ``left``,
+    ``right``. ``left_obj`` / ``right_obj`` are filled in once names are resolved."""
+
+    op: str = "union"
+    left: str = ""
+    right: str = ""
+    left_obj: Object | None = None
+    right_obj: Object | None = None
+
+
+@dataclass
+class Light:
+    """A point light of radiant intensity ``intensity * color`` [W/sr per channel]."""
+
+    intensity: float = 1.0
+    color: Vec3 = (1.0, 1.0, 1.0)
+    position: Vec3 = (0.0, 0.0, 0.0)
+    name: str | None = None
+    location: Location = field(default_factory=Location)
+
+
+@dataclass
+class Background:
+    """A uniform environment of radiance ``color``; ``ior`` fills the space between objects."""
+
+    color: Vec3 = (0.0, 0.0, 0.0)
+    ior: float = 1.0
+    location: Location = field(default_factory=Location)
+
+
+@dataclass
+class Camera:
+    """A pinhole looking along its local +x, +z up, ``fov`` horizontal degrees."""
+
+    fov: float = 45.0
+    transform: Transform = field(default_factory=Transform)
+    location: Location = field(default_factory=Location)
+
+
+@dataclass
+class RenderSettings:
+    """The optional ``<render>`` element: defaults that the command line overrides.
+
+    None means "not given": the renderer applies its own default.
+    """
+
+    width: int | None = None
+    height: int | None = None
+    spp: int | None = None
+    integrator: str | None = None
+    max_depth: int | None = None
+    aa: str | None = None
+    plots: int | None = None
+    rays: int | None = None
+    photons: int | None = None
+    k: int | None = None
+    radius: float | None = None
+    seed: int | None = None
+    location: Location = field(default_factory=Location)
+
+
+@dataclass
+class Scene:
+    """A whole scene description.
+
+    ``objects`` lists every object in file order (CSG children included); ``roots`` are
+    the ones rendered on their own (not referenced by any CSG node).
+    """
+
+    objects: list[Object] = field(default_factory=list)
+    lights: list[Light] = field(default_factory=list)
+    background: Background = field(default_factory=Background)
+    camera: Camera = field(default_factory=Camera)
+    render: RenderSettings = field(default_factory=RenderSettings)
+    source: Path | None = None
+    base_dir: Path | None = None
+
+    @property
+    def roots(self) -> list[Object]:
+        referenced = {id(o) for c in self.objects if isinstance(c, CSG)
+                      for o in (c.left_obj, c.right_obj) if o is not None}
+        return [o for o in self.objects if id(o) not in referenced]
+
+    @property
+    def name(self) -> str:
+        return self.source.stem if self.source is not None else "scene"
