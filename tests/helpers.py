@@ -32,6 +32,6 @@ def surface(**kw) -> Surface:
 
 
 def render_np(scene: Scene, **options) -> np.ndarray:
-    from rtref.render import render_result
+    from rtref.rendering import render_result
 
     return np.asarray(render_result(scene, **options).film.image)

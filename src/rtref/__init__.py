@@ -6,15 +6,21 @@ The public API of ``shared/spec/interfaces.md``::
     img = rtref.render(scene, integrator="whitted", spp=16)  # TensorXf (H, W, 3)
     rtref.write("out.exr", img)
 
-Importing ``rtref`` does not import Dr.Jit; the first render does (after
-:mod:`rtref._llvm` has chosen a libLLVM that works).
+Importing ``rtref`` does not import Dr.Jit (the first render does), but it sets
+``DRJIT_LIBLLVM_PATH`` to a libLLVM that works (:mod:`rtref._llvm`), so import rtref
+before drjit or mitsuba.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from rtref import _llvm
 from rtref.scene import SceneError, SceneWarning, load, loads
+
+# Choose a working libLLVM now, cheaply, so that importing drjit or mitsuba after rtref
+# is safe too.
+_llvm.configure()
 
 __version__ = "0.1.0"
 
@@ -31,7 +37,7 @@ def render(scene: Scene, **options: Any) -> TensorXf:
     ``photons``, ``k``, ``radius``, ``seed``, ``aa_threshold``, ``aa_depth``.
     Raises :class:`SceneError` for bad options or what cannot be rendered.
     """
-    from rtref.render import render_result
+    from rtref.rendering import render_result
 
     return render_result(scene, **options).film.image
 

@@ -103,8 +103,35 @@ def find_libllvm(environ: dict | None = None) -> Path:
     )
 
 
-def configure() -> Path:
-    """Choose the library and export it as ``DRJIT_LIBLLVM_PATH``; return its path."""
+def configure() -> Path | None:
+    """Choose the library and export it as ``DRJIT_LIBLLVM_PATH``; return its path.
+
+    Does nothing once Dr.Jit is imported (it loaded its libLLVM then);
+    :func:`check_loaded` tells whether that one works.
+    """
+    if "drjit" in sys.modules:
+        return None
     path = find_libllvm()
     os.environ["DRJIT_LIBLLVM_PATH"] = str(path)
     return path
+
+
+def check_loaded(dr) -> None:
+    """Refuse to go on with a libLLVM that would crash the first compilation.
+
+    That happens when ``drjit`` (or ``mitsuba``) was imported before ``rtref`` without
+    ``DRJIT_LIBLLVM_PATH``: Dr.Jit then picked the newest system library, e.g. 15.
+    """
+    if not dr.has_backend(dr.JitBackend.LLVM):
+        return
+    version = dr.detail.llvm_version()
+    if version[0] < MIN_VERSION:
+        try:
+            hint = f"DRJIT_LIBLLVM_PATH={find_libllvm({})}"
+        except LLVMNotFoundError as e:
+            hint = str(e)
+        raise LLVMNotFoundError(
+            f"Dr.Jit loaded libLLVM {'.'.join(map(str, version))}, which crashes while "
+            f"compiling (it needs >= {MIN_VERSION}). This happens when drjit or mitsuba is "
+            f"imported before rtref: import rtref first, or set {hint}"
+        )

@@ -108,6 +108,7 @@ def render_adaptive(dev, radiance, opts, progress=None, deterministic: bool = Tr
         timing.samples += rays
         if progress is not None:
             progress(opts.spp if deterministic else 1)
+    dr.sync_thread()  # kernels run asynchronously: wait before reading the clock
     timing.wall = time.perf_counter() - t0
     collect_kernel_times(timing)
     stack = np.stack(images)

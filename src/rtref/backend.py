@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from rtref import _llvm
 
-# Must run before Dr.Jit first loads libLLVM; harmless if the user already chose one.
+# Must run before Dr.Jit first loads libLLVM (``import drjit`` does); ``import rtref``
+# already did it, this covers ``import rtref.backend`` alone.
 _llvm.configure()
 
 import drjit as dr  # noqa: E402
@@ -27,6 +28,8 @@ from drjit.auto.ad import (  # noqa: E402
     UInt32,
     UInt64,
 )
+
+_llvm.check_loaded(dr)
 
 Color3f = Array3f
 

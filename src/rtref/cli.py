@@ -118,7 +118,7 @@ def _render(args) -> int:
         "aa_depth", "max_depth", "photons", "k", "radius", "seed")}
 
     from rtref.progress import Progress
-    from rtref.render import render_result, resolve_options
+    from rtref.rendering import render_result, resolve_options
 
     opts = resolve_options(scene, **options)
     show_bar = not args.quiet and (args.progress or sys.stderr.isatty())

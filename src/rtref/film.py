@@ -106,6 +106,7 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
         index += 1
         if progress is not None:
             progress(k)
+    dr.sync_thread()  # kernels run asynchronously: wait before reading the clock
     timing.wall = time.perf_counter() - t0
     collect_kernel_times(timing)
     timing.samples = n_pix * spp
