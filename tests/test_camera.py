@@ -1,0 +1,107 @@
+"""Camera orientation and the antialiasing patterns."""
+
+import numpy as np
+import pytest
+
+from helpers import at, render_np, scene_of, surface
+from rtref.backend import Array2f, Float, UInt32
+from rtref.camera import grid_size, sample_offsets
+from rtref.rendering import resolve_options
+from rtref.scene.description import Camera, Scene, Sphere, Transform
+
+W, H = 40, 30
+
+
+def lit_sphere(pos, camera=None):
+    return scene_of(Sphere(radius=0.5, transform=at(*pos), surface=surface(color=(1, 1, 1))),
+                    lights=[(50.0, (0, 0, 0))], camera=camera)
+
+
+def centroid(img):
+    m = img.sum(axis=2)
+    ys, xs = np.nonzero(m > 0)
+    return xs.mean(), ys.mean()
+
+
+def test_object_at_plus_y_appears_on_the_left():
+    x, y = centroid(render_np(lit_sphere((5, 1.5, 0)), width=W, height=H, aa="none"))
+    assert x < W / 2 - 5 and abs(y - H / 2) < 1
+
+
+def test_object_at_plus_z_appears_at_the_top():
+    x, y = centroid(render_np(lit_sphere((5, 0, 1.2)), width=W, height=H, aa="none"))
+    assert y < H / 2 - 3 and abs(x - W / 2) < 1
+
+
+def test_rotated_camera_looks_along_plus_y():
+    # Rz(0.25 turn) maps +x to +y: the camera looks along +y.
+    cam = Camera(transform=Transform(rotate=(0, 0, 0.25)))
+    img = render_np(lit_sphere((0, 5, 0), cam), width=W, height=H, aa="none")
+    x, y = centroid(img)
+    assert abs(x - (W - 1) / 2) < 0.5 and abs(y - (H - 1) / 2) < 0.5
+    assert render_np(lit_sphere((5, 0, 0), cam), width=W, height=H, aa="none").max() == 0
+
+
+def test_camera_position_shifts_the_view():
+    cam = Camera(transform=Transform(position=(0, -1.5, 0)))
+    x, _ = centroid(render_np(lit_sphere((5, 0, 0), cam), width=W, height=H, aa="none"))
+    assert x < W / 2 - 5  # the sphere is now to the camera's left
+
+
+def test_fov_is_horizontal():
+    """A sphere of angular radius a fills a disc of radius tan(a) W / (2 tan(fov/2))."""
+    img = render_np(lit_sphere((10, 0, 0)), width=201, height=101, aa="none")
+    width_px = (img.sum(axis=2)[50] > 0).sum()
+    a = np.arcsin(0.5 / 10)
+    expect = 2 * np.tan(a) * 201 / (2 * np.tan(np.radians(22.5)))
+    assert width_px == pytest.approx(expect, abs=2)
+
+
+def test_stochastic_offsets_stratify_and_super_is_regular():
+    g, r = 2, 3
+    j = UInt32(np.arange(g * g * r))
+    u = Array2f(Float(np.full(12, 0.25)), Float(np.full(12, 0.75)))
+    o = sample_offsets("stochastic", j, g, r, u)
+    cells = np.floor(np.stack([np.asarray(o.x), np.asarray(o.y)], 1) * g)
+    # Every cell receives exactly r rays.
+    _, counts = np.unique(cells, axis=0, return_counts=True)
+    assert list(counts) == [r] * (g * g)
+    s = sample_offsets("super", UInt32(np.arange(4)), 2, 1, u)
+    assert sorted(zip(np.asarray(s.x), np.asarray(s.y))) == [
+        (0.25, 0.25), (0.25, 0.75), (0.75, 0.25), (0.75, 0.75)]
+    assert grid_size(16, 1) == 4 and grid_size(18, 2) == 3 and grid_size(1, 4) == 1
+
+
+def test_seeds_reproduce_and_differ():
+    s = lit_sphere((4, 0.3, 0.2))
+    a = render_np(s, width=W, height=H, spp=4, seed=1)
+    b = render_np(s, width=W, height=H, spp=4, seed=1)
+    c = render_np(s, width=W, height=H, spp=4, seed=2)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_antialiasing_modes_agree_on_the_edge_coverage():
+    """Every mode estimates the same pixel integral: the sphere's total image radiance."""
+    s = lit_sphere((6, 0.2, 0.1))
+    ref = render_np(s, width=W, height=H, aa="super", plots=8).sum()
+    for aa, kw in (("stochastic", {"spp": 64}), ("adaptive", {"aa_depth": 3}),
+                   ("none", {})):
+        assert render_np(s, width=W, height=H, aa=aa, **kw).sum() == pytest.approx(
+            ref, rel=0.02), aa
+
+
+def test_adaptive_on_a_smooth_image_traces_only_corners():
+    from rtref.rendering import render_result
+
+    s = scene_of(background=(0.3, 0.3, 0.3))
+    r = render_result(s, width=W, height=H, aa="adaptive")
+    assert r.film.timing.samples == (W + 1) * (H + 1)
+    assert np.asarray(r.film.image) == pytest.approx(0.3)
+
+
+def test_options_precedence_and_defaults():
+    s = Scene()
+    s.render.width, s.render.spp = 100, 9
+    o = resolve_options(s, width=50)
+    assert (o.width, o.height, o.spp, o.plots, o.aa, o.max_depth) == (
+        50, 192, 9, 3, "stochastic", 8)
