@@ -67,7 +67,7 @@ def test_stochastic_offsets_stratify_and_super_is_regular():
     _, counts = np.unique(cells, axis=0, return_counts=True)
     assert list(counts) == [r] * (g * g)
     s = sample_offsets("super", UInt32(np.arange(4)), 2, 1, u)
-    assert sorted(zip(np.asarray(s.x), np.asarray(s.y))) == [
+    assert sorted(zip(np.asarray(s.x), np.asarray(s.y), strict=True)) == [
         (0.25, 0.25), (0.25, 0.75), (0.75, 0.25), (0.75, 0.75)]
     assert grid_size(16, 1) == 4 and grid_size(18, 2) == 3 and grid_size(1, 4) == 1
 
