@@ -23,20 +23,28 @@ from rtref.scene.description import Scene, Surface
 from rtref.scene.errors import SceneError
 
 
+def _floats(values) -> Float:
+    # From a Python list, not a NumPy view: Dr.Jit takes the alignment of a NumPy
+    # buffer into the kernel's code, so arrays made from views of varying alignment
+    # compiled a new kernel for the same scene. Opaque, because a size-1 array would
+    # otherwise be a literal baked into the kernel (one sphere, one light).
+    x = Float(np.asarray(values, dtype=np.float32).ravel().tolist())
+    dr.make_opaque(x)
+    return x
+
+
 def _array3(tp, rows) -> Array3f:
     a = np.asarray(rows, dtype=np.float32).reshape(-1, 3)
-    return tp(a[:, 0], a[:, 1], a[:, 2])
+    return tp(*(_floats(a[:, c]) for c in range(3)))
 
 
 def _matrices(rows: list[np.ndarray]) -> Matrix3f:
     a = np.asarray(rows, dtype=np.float32).reshape(-1, 3, 3)
-    return Matrix3f([[Float(a[:, r, c]) for c in range(3)] for r in range(3)])
+    return Matrix3f([[_floats(a[:, r, c]) for c in range(3)] for r in range(3)])
 
 
 def _material(surfaces: list[Surface], outside_ior: float) -> Material:
-    def f(values):
-        return Float(np.asarray(values, dtype=np.float32))
-
+    f = _floats
     return Material(
         color=_array3(Color3f, [s.color for s in surfaces]),
         kd=f([s.diffuse_amount for s in surfaces]),
@@ -84,9 +92,9 @@ def build(scene: Scene, width: int, height: int) -> DeviceScene:
         surfaces += [s for _, s in mine]
         extra = {}
         if kind in ("sphere", "cylinder"):
-            extra["radius"] = Float(np.array([o.radius for o, _ in mine], np.float32))
+            extra["radius"] = _floats([o.radius for o, _ in mine])
         if kind == "cylinder":
-            extra["height"] = Float(np.array([o.height for o, _ in mine], np.float32))
+            extra["height"] = _floats([o.height for o, _ in mine])
         groups.append(cls(
             rotation=_matrices([o.transform.rotation_matrix() for o, _ in mine]),
             position=_array3(Array3f, [o.transform.position for o, _ in mine]),

@@ -63,7 +63,8 @@ class SceneGeometry:
         for k, g in enumerate(self.groups):
             if g.count <= UNROLL_LIMIT:
                 for i in range(g.count):
-                    best = _consider(best, g.interval(UInt32(i), ray), best.t, k, UInt32(i))
+                    idx = dr.opaque(UInt32, i)
+                    best = _consider(best, g.interval(idx, ray), best.t, k, idx)
             else:
                 best = self._loop(g, k, ray, best)
         return best

@@ -53,7 +53,7 @@ def direct_light(scene: DeviceScene, hit: Hit, m: Material, wo: Array3f, active:
     n = facing(hit.n, wo)
     L = Color3f(0.0)
     for i in range(scene.lights.count):
-        pos, intensity = scene.lights.at(UInt32(i))
+        pos, intensity = scene.lights.at(dr.opaque(UInt32, i))
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
         wi = shadow.d
         cos_theta = dr.dot(n, wi)
