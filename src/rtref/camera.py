@@ -62,15 +62,16 @@ def sample_offsets(mode: str, j: UInt32, plots: int, rays: int, u: Array2f) -> A
     """
     if mode == "none":
         return Array2f(0.5, 0.5)
-    g = plots
+    # Opaque: a change of grid reuses the compiled kernel.
+    g = dr.opaque(UInt32, plots)
+    g2 = dr.opaque(UInt32, plots * plots)
     if mode == "super":
-        cell = j % (g * g)
+        cell = j % g2
         u = Array2f(0.5, 0.5)
     else:
-        cell = (j // rays) % (g * g)
-    cx = Float(cell % g)
-    cy = Float(cell // g)
-    return Array2f((cx + u.x) / g, (cy + u.y) / g)
+        cell = (j // dr.opaque(UInt32, rays)) % g2
+    inv_g = dr.opaque(Float, 1.0 / plots)
+    return Array2f((Float(cell % g) + u.x) * inv_g, (Float(cell // g) + u.y) * inv_g)
 
 
 def pixel_coords(index: UInt32, width: int) -> Array2f:
@@ -78,4 +79,3 @@ def pixel_coords(index: UInt32, width: int) -> Array2f:
     return Array2f(Float(index % width), Float(index // width))
 
 
-__all__ = ["AA_MODES", "Camera", "grid_size", "pixel_coords", "sample_offsets"]

@@ -135,7 +135,7 @@ def _render(args) -> int:
           f"{t.wall:.3f} s (kernel compilation {t.compile:.3f} s, execution "
           f"{t.execute:.3f} s), {t.samples_per_second / 1e6:.2f} M samples/s",
           file=sys.stderr)
-    print(f"rtref: wrote {output}", file=sys.stderr)
+    print(f"rtref: wrote {output.resolve()}", file=sys.stderr)
     if args.show:
         from rtref.show import show
 

@@ -23,6 +23,7 @@ from rtref.device import DeviceScene
 from rtref.geometry.ray import Ray
 
 MAX_LANES = 1 << 22
+MIN_PASSES = 8
 
 # radiance(scene, rays, sampler, active) -> Color3f
 Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
@@ -80,7 +81,8 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
     """Average ``spp`` camera rays per pixel (laid out by ``aa``) through ``radiance``."""
     W, H = scene.camera.width, scene.camera.height
     n_pix = W * H
-    spp_pass = max(1, min(spp, MAX_LANES // n_pix))
+    # At least MIN_PASSES passes where spp allows, so that the progress bar moves.
+    spp_pass = max(1, min(spp, MAX_LANES // n_pix, -(-spp // MIN_PASSES)))
     # Interleaved RGB sums of L and L^2, laid out as the (H, W, 3) image.
     sum1 = dr.zeros(Float, 3 * n_pix)
     sum2 = dr.zeros(Float, 3 * n_pix)
@@ -91,8 +93,10 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
     while done < spp:
         k = min(spp_pass, spp - done)
         lane = dr.arange(UInt32, n_pix * k)
-        pixel = lane // k
-        j = lane % k + dr.opaque(UInt32, done)
+        # k is opaque: the last, shorter pass runs the same kernel.
+        k_var = dr.opaque(UInt32, k)
+        pixel = lane // k_var
+        j = lane % k_var + dr.opaque(UInt32, done)
         rng = PCG32(n_pix * k, dr.opaque(UInt64, pass_seed(seed, index)))
         u = Array2f(rng.next_float32(), rng.next_float32())
         film = pixel_coords(pixel, W) + sample_offsets(aa, j, plots, rays, u)
@@ -105,6 +109,7 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
         done += k
         index += 1
         if progress is not None:
+            dr.sync_thread()  # the bar reports finished work, not queued kernels
             progress(k)
     dr.sync_thread()  # kernels run asynchronously: wait before reading the clock
     timing.wall = time.perf_counter() - t0
