@@ -20,7 +20,7 @@ def hit(objects, o, d, tmax=math.inf):
     g = geometry(*objects) if isinstance(objects, tuple) else geometry(objects)
     d = np.asarray(d, float) / np.linalg.norm(d)
     ray = Ray(Array3f(*map(float, o)), Array3f(*map(float, d)), Float(tmax))
-    h = g.intersect(ray, Bool(True))
+    h = g.intersect(ray, Bool(True), need_uv=True)
     return (bool(h.valid[0]), float(h.t[0]), np.array([h.n[i][0] for i in range(3)]),
             (float(h.uv.x[0]), float(h.uv.y[0])))
 

@@ -1,8 +1,7 @@
 """The film: camera rays in passes, per-pixel mean and variance, progress and timing.
 
-A pass traces ``spp_pass`` rays for every pixel (at most ``MAX_LANES`` rays in all), so
-memory stays bounded for any sample count. Lanes are pixel-major: lane ``k`` belongs to
-pixel ``k // spp_pass`` and is that pixel's sample ``start + k % spp_pass``. Each pass
+A pass traces ``k`` rays for every pixel, one lane per pixel looping over its samples,
+so memory is bounded by the resolution for any sample count. Each pass
 draws from its own PCG32 streams seeded from ``(seed, pass)``, so passes and seeds are
 independent and a render is reproducible. The seed enters the kernel as an opaque
 value: every full pass runs the same compiled kernel.
@@ -17,12 +16,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, TensorXf, UInt32, UInt64, dr
+from rtref.backend import PCG32, Array2f, Bool, Color3f, TensorXf, UInt32, UInt64, dr
 from rtref.camera import pixel_coords, sample_offsets
 from rtref.device import DeviceScene
 from rtref.geometry.ray import Ray
 
-MAX_LANES = 1 << 22
+MAX_LANES = 1 << 22  # rays traced at once where rays are listed (adaptive AA)
 MIN_PASSES = 8
 
 # radiance(scene, rays, sampler, active) -> Color3f
@@ -76,53 +75,81 @@ class FilmResult:
     timing: Timing = field(default_factory=Timing)
 
 
+def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, rays: int,
+                state: int, start: int, k: int) -> tuple[Color3f, Color3f]:
+    """Sums of ``L`` and ``L^2`` over samples ``start .. start + k`` of every pixel.
+
+    One lane per pixel; a lane loops over its ``k`` samples, so nothing is reduced
+    across lanes (no atomics, no reduction kernels) and the pass is one kernel.
+    """
+    W, n_pix = scene.camera.width, scene.camera.width * scene.camera.height
+    pixel = dr.arange(UInt32, n_pix)
+    corner = pixel_coords(pixel, W)
+    rng = PCG32(n_pix, dr.opaque(UInt64, state))
+
+    def sample(j: UInt32, rng: PCG32) -> Color3f:
+        u = Array2f(rng.next_float32(), rng.next_float32())
+        film = corner + sample_offsets(aa, j, plots, rays, u)
+        return radiance(scene, scene.camera.ray(film), rng, Bool(True))
+
+    j = dr.opaque(UInt32, start)
+    if k == 1:
+        L = sample(j, rng)
+        return L, L * L
+    # ---- Loop state ----
+    s1 = dr.zeros(Color3f, n_pix)  # sum of L
+    s2 = dr.zeros(Color3f, n_pix)  # sum of L^2
+    end = dr.opaque(UInt32, start + k)  # opaque: the last, shorter pass reuses the kernel
+
+    def body(j, rng, s1, s2):
+        L = sample(j, rng)
+        return j + 1, rng, s1 + L, dr.fma(L, L, s2)
+
+    _, _, s1, s2 = dr.while_loop((j, rng, s1, s2), lambda j, *_: j < end, body,
+                                 labels=("j", "rng", "s1", "s2"), label="rtref.samples",
+                                 max_iterations=k)
+    return s1, s2
+
+
 def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plots: int,
                 rays: int, seed: int, progress=None) -> FilmResult:
     """Average ``spp`` camera rays per pixel (laid out by ``aa``) through ``radiance``."""
     W, H = scene.camera.width, scene.camera.height
-    n_pix = W * H
     # At least MIN_PASSES passes where spp allows, so that the progress bar moves.
-    spp_pass = max(1, min(spp, MAX_LANES // n_pix, -(-spp // MIN_PASSES)))
-    # Interleaved RGB sums of L and L^2, laid out as the (H, W, 3) image.
-    sum1 = dr.zeros(Float, 3 * n_pix)
-    sum2 = dr.zeros(Float, 3 * n_pix)
+    spp_pass = max(1, -(-spp // MIN_PASSES))
     timing = Timing()
     start_kernel_history()
     t0 = time.perf_counter()
+    sum1 = sum2 = None
     done, index = 0, 0
     while done < spp:
         k = min(spp_pass, spp - done)
-        lane = dr.arange(UInt32, n_pix * k)
-        # k is opaque: the last, shorter pass runs the same kernel.
-        k_var = dr.opaque(UInt32, k)
-        pixel = lane // k_var
-        j = lane % k_var + dr.opaque(UInt32, done)
-        rng = PCG32(n_pix * k, dr.opaque(UInt64, pass_seed(seed, index)))
-        u = Array2f(rng.next_float32(), rng.next_float32())
-        film = pixel_coords(pixel, W) + sample_offsets(aa, j, plots, rays, u)
-        L = radiance(scene, scene.camera.ray(film), rng, Bool(True))
-        # Accumulating in the same kernel that traces (one kernel per pass).
-        for c in range(3):
-            dr.scatter_add(sum1, L[c], pixel * 3 + c)
-            dr.scatter_add(sum2, L[c] * L[c], pixel * 3 + c)
-        dr.eval(sum1, sum2)
+        s1, s2 = _trace_pass(scene, radiance, aa, plots, rays, pass_seed(seed, index), done, k)
+        sum1, sum2 = (s1, s2) if sum1 is None else (sum1 + s1, sum2 + s2)
         done += k
         index += 1
-        if progress is not None:
-            dr.sync_thread()  # the bar reports finished work, not queued kernels
-            progress(k)
-    dr.sync_thread()  # kernels run asynchronously: wait before reading the clock
-    timing.wall = time.perf_counter() - t0
-    collect_kernel_times(timing)
-    timing.samples = n_pix * spp
+        if done < spp:  # the last pass is evaluated with the image below: one kernel less
+            dr.eval(sum1, sum2)
+            if progress is not None:
+                dr.sync_thread()  # the bar reports finished work, not queued kernels
+                progress(k)
+    shape = (H, W, 3)
     mean = sum1 / spp
+    image = TensorXf(dr.ravel(mean), shape)
     if spp > 1:
         # Variance of the mean: the sample variance over spp.
         var = dr.maximum(sum2 / spp - mean * mean, 0.0) / (spp - 1)
+        variance = TensorXf(dr.ravel(var), shape)
     else:
-        var = dr.zeros(Float, 3 * n_pix)
-    shape = (H, W, 3)
-    return FilmResult(TensorXf(mean, shape), TensorXf(var, shape), spp, timing)
+        variance = dr.zeros(TensorXf, shape)
+    dr.eval(image, variance)
+    dr.sync_thread()  # kernels run asynchronously: wait before reading the clock
+    if progress is not None:
+        progress(k)
+    timing.wall = time.perf_counter() - t0
+    collect_kernel_times(timing)
+    timing.samples = W * H * spp
+    return FilmResult(image, variance, spp, timing)
 
 
 def as_numpy(t: TensorXf) -> np.ndarray:

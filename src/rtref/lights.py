@@ -6,9 +6,9 @@ irradiance ``E = I cos(theta) / r^2`` (scene format, "Frame and units").
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from rtref.backend import Array3f, Color3f, dr
+from rtref.backend import Array3f, Color3f, UInt32, dr
 
 
 @dataclass
@@ -16,6 +16,15 @@ class PointLights:
     position: Array3f
     intensity: Color3f  # I * color, per channel
     count: int
+    _rows: list = field(default_factory=list)
 
-    def at(self, i) -> tuple[Array3f, Color3f]:
-        return (dr.gather(Array3f, self.position, i), dr.gather(Color3f, self.intensity, i))
+    def __post_init__(self):
+        # One broadcast scalar per light, for the unrolled loop over lights (gathered,
+        # so gradients reach the arrays; evaluated once).
+        self._rows = [(dr.gather(Array3f, self.position, UInt32(i)),
+                       dr.gather(Color3f, self.intensity, UInt32(i)))
+                      for i in range(self.count)]
+        dr.eval(self._rows)
+
+    def at(self, i: int) -> tuple[Array3f, Color3f]:
+        return self._rows[i]

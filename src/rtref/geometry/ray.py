@@ -24,7 +24,8 @@ SHADOW_EPSILON = 2.0**-12
 
 @dataclass
 class Ray:
-    """A ray ``o + t d`` for ``t`` in ``(0, tmax)``; ``d`` need not be normalised."""
+    """A ray ``o + t d`` for ``t`` in ``(0, tmax)``; ``d`` is a unit vector (the sphere
+    test relies on it, and ``t`` is then a distance)."""
 
     o: Array3f = field(default_factory=Array3f)
     d: Array3f = field(default_factory=Array3f)

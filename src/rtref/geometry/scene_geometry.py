@@ -56,6 +56,9 @@ class SceneGeometry:
 
     def __init__(self, groups: list[ShapeGroup]):
         self.groups = [g for g in groups if g.count > 0]
+        for g in self.groups:
+            if g.count <= UNROLL_LIMIT:
+                g.prepare()
 
     # ---- Closest hit ----
     def _scan(self, ray: Ray, active: Bool) -> _Best:
@@ -63,8 +66,7 @@ class SceneGeometry:
         for k, g in enumerate(self.groups):
             if g.count <= UNROLL_LIMIT:
                 for i in range(g.count):
-                    idx = dr.opaque(UInt32, i)
-                    best = _consider(best, g.interval(idx, ray), best.t, k, idx)
+                    best = _consider(best, g.interval(i, ray), best.t, k, UInt32(i))
             else:
                 best = self._loop(g, k, ray, best)
         return best
@@ -81,8 +83,9 @@ class SceneGeometry:
             labels=("i", "best"), label=f"rtref.scan_{g.kind}s", max_iterations=g.count)
         return best
 
-    def intersect(self, ray: Ray, active: Bool) -> Hit:
-        """Closest hit in ``(0, ray.tmax)`` for the lanes in ``active``."""
+    def intersect(self, ray: Ray, active: Bool, need_uv: bool = False) -> Hit:
+        """Closest hit in ``(0, ray.tmax)`` for the lanes in ``active``; ``uv`` is
+        computed only if ``need_uv`` (textures and bump maps), else left zero."""
         best = self._scan(ray, active)
         valid = active & (best.t < ray.tmax) & dr.isfinite(best.t)
         t = dr.select(valid, best.t, INF)
@@ -91,14 +94,32 @@ class SceneGeometry:
         # ---- Surface of the primitive hit, computed once per kind ----
         for k, g in enumerate(self.groups):
             mask = valid & (best.kind == k) if len(self.groups) > 1 else valid
-            nk, uvk = g.surface(best.prim, p, best.face, mask)
+            nk, uvk = g.surface(best.prim, p, best.face, mask, need_uv)
             n = dr.select(mask, nk, n)
-            uv = dr.select(mask, uvk, uv)
+            if need_uv:
+                uv = dr.select(mask, uvk, uv)
             mat = dr.select(mask, dr.gather(UInt32, g.material, best.prim, mask), mat)
         return Hit(valid, t, p, n, uv, mat)
 
     # ---- Shadow rays ----
     def occluded(self, ray: Ray, active: Bool) -> Bool:
-        """Whether anything lies in ``(0, ray.tmax)`` along the ray."""
-        best = self._scan(ray, active)
-        return active & (best.t < ray.tmax)
+        """Whether anything lies in ``(0, ray.tmax)`` along the ray (any hit, not the
+        closest: no distances to compare)."""
+        hit = Bool(False)
+        for g in self.groups:
+            if g.count <= UNROLL_LIMIT:
+                for i in range(g.count):
+                    hit |= g.interval(i, ray).first_hit(ray.tmax)[2]
+            else:
+                hit |= self._loop_any(g, ray, active)
+        return active & hit
+
+    @staticmethod
+    def _loop_any(g: ShapeGroup, ray: Ray, active: Bool) -> Bool:
+        def body(i, hit):
+            return i + 1, hit | g.interval(i, ray).first_hit(ray.tmax)[2]
+
+        _, hit = dr.while_loop(
+            (UInt32(0), ~active), lambda i, hit: (i < g.count) & ~hit, body,
+            labels=("i", "hit"), label=f"rtref.any_{g.kind}", max_iterations=g.count)
+        return hit & active

@@ -14,6 +14,7 @@ that of an axis-aligned solid at the origin.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from rtref.backend import Array2f, Array3f, Bool, Float, Matrix3f, UInt32, dr
 from rtref.geometry.ray import INF, Interval, Ray
@@ -46,7 +47,12 @@ def transpose(m: Matrix3f) -> Matrix3f:
 
 @dataclass
 class ShapeGroup:
-    """Base of the per-kind groups: transforms, materials, ids."""
+    """Base of the per-kind groups: transforms, materials, ids.
+
+    A primitive index ``i`` is either a Python ``int`` (the primitive loop is unrolled:
+    its values come from :meth:`prepare`'s per-primitive scalars, broadcast to every lane)
+    or a ``UInt32`` per lane (values gathered from the arrays).
+    """
 
     rotation: Matrix3f  # to world
     position: Array3f
@@ -54,25 +60,58 @@ class ShapeGroup:
     count: int
 
     kind = "shape"
+    # Arrays that :meth:`interval` reads, by attribute name.
+    interval_fields: ClassVar[tuple[str, ...]] = ("rotation", "position")
 
-    def to_local(self, i, ray: Ray) -> tuple[Array3f, Array3f, Matrix3f, Array3f]:
+    def __post_init__(self):
+        self._rows: list[dict] = []
+
+    def prepare(self) -> None:
+        """Evaluate one scalar per primitive and field, for unrolled loops.
+
+        Gathered (so gradients still reach the arrays) and evaluated once per render; a
+        broadcast scalar costs a lane nothing, a gather in the kernel costs a lot.
+        """
+        self._rows = []
+        for i in range(self.count):
+            row = {}
+            for name in self.interval_fields:
+                arr = getattr(self, name)
+                row[name] = dr.gather(type(arr), arr, UInt32(i))
+            self._rows.append(row)
+        dr.eval(self._rows)
+
+    def value(self, name: str, i, active=True):
+        """Field ``name`` of primitive ``i`` (see the class docstring)."""
+        if isinstance(i, int):
+            return self._rows[i][name]
+        arr = getattr(self, name)
+        return dr.gather(type(arr), arr, i, active)
+
+    def to_local(self, i, ray: Ray) -> tuple[Array3f, Array3f]:
         """The ray in primitive ``i``'s frame: ``o_l = R^T (o - pos)``, ``d_l = R^T d``."""
-        R = _gather(Matrix3f, self.rotation, i)
-        pos = _gather(Array3f, self.position, i)
-        Rt = transpose(R)
-        return Rt @ (ray.o - pos), Rt @ ray.d, R, pos
+        Rt = transpose(self.value("rotation", i))
+        return Rt @ (ray.o - self.value("position", i)), Rt @ ray.d
 
     def interval(self, i, ray: Ray) -> Interval:
-        o, d, _, _ = self.to_local(i, ray)
+        o, d = self.to_local(i, ray)
         return self.local_interval(i, o, d)
 
-    def surface(self, i, p: Array3f, face: UInt32, active: Bool) -> tuple[Array3f, Array2f]:
-        """Outward unit normal (world) and UV at world point ``p`` on ``face``."""
+    def surface(self, i, p: Array3f, face: UInt32, active: Bool,
+                need_uv: bool) -> tuple[Array3f, Array2f | None]:
+        """Outward unit normal (world) and, if ``need_uv``, UV at world point ``p`` on
+        ``face``. ``i`` is a per-lane index (the primitive each lane hit)."""
         R = _gather(Matrix3f, self.rotation, i, active)
         pos = _gather(Array3f, self.position, i, active)
         p_local = transpose(R) @ (p - pos)
         n_local, uv = self.local_surface(i, p_local, face, active)
-        return dr.normalize(R @ n_local), uv
+        return dr.normalize(R @ n_local), uv if need_uv else None
+
+    def local_uv(self, i, p, active) -> Array2f:
+        """UV at ``p`` in primitive ``i``'s frame (per-lane ``i``)."""
+        R = _gather(Matrix3f, self.rotation, i, active)
+        pos = _gather(Array3f, self.position, i, active)
+        return self.local_surface(i, transpose(R) @ (p - pos), UInt32(0), active)[1]
 
     def local_interval(self, i, o: Array3f, d: Array3f) -> Interval:  # pragma: no cover
         raise NotImplementedError
@@ -95,19 +134,33 @@ class SphereGroup(ShapeGroup):
     radius: Float = None
 
     kind = "sphere"
+    interval_fields = ("position", "radius")
+
+    def interval(self, i, ray: Ray) -> Interval:
+        # A sphere needs no rotation: intersect in world space.
+        o = ray.o - self.value("position", i)
+        return self.local_interval(i, o, ray.d)
 
     def local_interval(self, i, o, d):
-        r = _gather(Float, self.radius, i)
-        a = dr.squared_norm(d)
+        """``|o + t d|^2 = r^2`` for a unit ``d`` (so ``a = 1``)."""
+        r = self.value("radius", i)
         b = dr.dot(o, d)
         c = dr.squared_norm(o) - r * r
-        # disc/4 = b^2 - a c = a (r^2 - |o - (b/a) d|^2): the second form does not cancel
-        # when the sphere is far away (Ray Tracing Gems, ch. 7).
-        l = dr.fma(d, -b / a, o)
-        disc = a * (r * r - dr.squared_norm(l))
-        t0, t1, found = solve_quadratic(a, b, c, disc)
+        # disc/4 = b^2 - c = r^2 - |o - b d|^2: the second form does not cancel when the
+        # sphere is far away (Ray Tracing Gems, ch. 7).
+        l = dr.fma(d, -b, o)
+        disc = r * r - dr.squared_norm(l)
+        t0, t1, found = solve_quadratic(1.0, b, c, disc)
         return Interval(dr.select(found, t0, INF), dr.select(found, t1, -INF),
                         UInt32(0), UInt32(0))
+
+    def surface(self, i, p, face, active, need_uv):
+        c = _gather(Array3f, self.position, i, active)
+        # No rotation needed. Normalised rather than divided by r: (p - c) / r is off by
+        # the hit point's rounding, which a chain of refractions compounds (the glass
+        # furnace test lost 8% of its energy that way).
+        n = dr.normalize(p - c)
+        return n, self.local_uv(i, p, active) if need_uv else None
 
     def local_surface(self, i, p, face, active):
         r = _gather(Float, self.radius, i, active)
@@ -119,6 +172,18 @@ class PlaneGroup(ShapeGroup):
     """The plane z = 0 (normal +z); as a solid, the half-space z <= 0."""
 
     kind = "plane"
+    interval_fields = ("normal", "offset")
+
+    def __post_init__(self):
+        super().__post_init__()
+        # World normal R e_z and offset n . position: the plane is {x : n . x = offset}.
+        self.normal = Array3f(self.rotation[0][2], self.rotation[1][2], self.rotation[2][2])
+        self.offset = dr.dot(self.normal, self.position)
+
+    def interval(self, i, ray: Ray) -> Interval:
+        n = self.value("normal", i)
+        h = dr.dot(n, ray.o) - self.value("offset", i)  # signed height of the origin
+        return self.local_interval(i, Array3f(0, 0, h), Array3f(0, 0, dr.dot(n, ray.d)))
 
     def local_interval(self, i, o, d):
         t = -o.z / d.z
@@ -129,6 +194,10 @@ class PlaneGroup(ShapeGroup):
         t_in = dr.select(down, t, dr.select(up | inside, -INF, INF))
         t_out = dr.select(up, t, dr.select(down | inside, INF, -INF))
         return Interval(t_in, t_out, UInt32(0), UInt32(0))
+
+    def surface(self, i, p, face, active, need_uv):
+        n = _gather(Array3f, self.normal, i, active)
+        return n, self.local_uv(i, p, active) if need_uv else None
 
     def local_surface(self, i, p, face, active):
         return Array3f(0, 0, 1), Array2f(p.x, p.y)
@@ -146,10 +215,11 @@ class CylinderGroup(ShapeGroup):
     height: Float = None
 
     kind = "cylinder"
+    interval_fields = ("rotation", "position", "radius", "height")
 
     def local_interval(self, i, o, d):
-        r = _gather(Float, self.radius, i)
-        h2 = 0.5 * _gather(Float, self.height, i)
+        r = self.value("radius", i)
+        h2 = 0.5 * self.value("height", i)
         # ---- Infinite side: the same stable quadratic, in the xy plane ----
         a = dr.fma(d.x, d.x, d.y * d.y)
         b = dr.fma(o.x, d.x, o.y * d.y)

@@ -53,14 +53,15 @@ def direct_light(scene: DeviceScene, hit: Hit, m: Material, wo: Array3f, active:
     n = facing(hit.n, wo)
     L = Color3f(0.0)
     for i in range(scene.lights.count):
-        pos, intensity = scene.lights.at(dr.opaque(UInt32, i))
+        pos, intensity = scene.lights.at(i)
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
         wi = shadow.d
         cos_theta = dr.dot(n, wi)
         lit = active & (cos_theta > 0)
         lit &= ~scene.geometry.occluded(shadow, lit)
         E = intensity * (cos_theta / (dist * dist))
-        L += dr.select(lit, eval_smooth(m, n, wo, wi) * E, 0.0)
+        f = eval_smooth(m, n, wo, wi, scene.effects.diffuse, scene.effects.phong)
+        L += dr.select(lit, f * E, 0.0)
     return L
 
 
@@ -71,7 +72,7 @@ def shade(scene: DeviceScene, br: Branch, max_depth: int, active: Bool):
     L = Color3f(0.0)
     if fx.background:
         L += dr.select(active & ~hit.valid, br.beta * scene.background, 0.0)
-    m = scene.materials.at(hit.material, hit.valid)
+    m = scene.materials.at(hit.material, hit.valid, fx)
     wo = -br.d
     if fx.emitters:
         front = hit.valid & (dr.dot(hit.n, wo) > 0)

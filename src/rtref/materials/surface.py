@@ -30,14 +30,30 @@ class Material:
     emission: Color3f = field(default_factory=Color3f)  # emitted radiance
 
 
+# The fields each lobe reads; a scene without that lobe never gathers them.
+LOBE_FIELDS = {
+    "diffuse": ("color", "kd"), "phong": ("ks", "exponent"), "mirror": ("kr",),
+    "dielectric": ("kt", "eta"), "emitters": ("emission",),
+}
+
+
 class Materials:
     """Every material of a scene, structure of arrays."""
 
     def __init__(self, rows: Material):
         self.rows = rows
 
-    def at(self, index: UInt32, active: Bool) -> Material:
-        return dr.gather(Material, self.rows, index, active)
+    def at(self, index: UInt32, active: Bool, effects) -> Material:
+        """The materials of the hits ``index``: only the fields of the lobes that
+        ``effects`` (an :class:`rtref.effects.Effects`) has; the others stay zero."""
+        m = Material(Color3f(0.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
+                     Float(0.0), Float(1.0), Color3f(0.0))
+        for lobe, names in LOBE_FIELDS.items():
+            if getattr(effects, lobe):
+                for name in names:
+                    arr = getattr(self.rows, name)
+                    setattr(m, name, dr.gather(type(arr), arr, index, active))
+        return m
 
 
 def reflect(d: Array3f, n: Array3f) -> Array3f:
@@ -93,17 +109,21 @@ def facing(n: Array3f, wo: Array3f) -> Array3f:
     return dr.select(dr.dot(n, wo) < 0, -n, n)
 
 
-def eval_smooth(m: Material, n: Array3f, wo: Array3f, wi: Array3f) -> Color3f:
+def eval_smooth(m: Material, n: Array3f, wo: Array3f, wi: Array3f, diffuse: bool = True,
+                phong: bool = True) -> Color3f:
     """``k_d C/pi + k_s (n+2)/(2 pi) cos^n(alpha)`` for unit ``wo`` (toward the viewer),
     ``wi`` (toward the light) and ``n`` facing ``wo``; zero where ``wi`` is below.
 
     ``alpha`` is the angle between the mirror direction of ``wi`` and ``wo`` (the
     normalised modified Phong lobe, Lafortune & Willems 1994); the lobe is white.
-    Not multiplied by the cosine: callers do that with the irradiance.
+    Not multiplied by the cosine: callers do that with the irradiance. ``diffuse`` and
+    ``phong`` say which lobes the scene has (the others are not traced).
     """
     cos_wi = dr.dot(n, wi)
     above = (cos_wi > 0) & (dr.dot(n, wo) > 0)
-    f = m.color * (m.kd * INV_PI)
+    f = m.color * (m.kd * INV_PI) if diffuse else Color3f(0.0)
+    if not phong:
+        return dr.select(above, f, 0.0)
     cos_alpha = dr.maximum(dr.dot(reflect(-wi, n), wo), 0.0)
     # power() goes through log2, so cos_alpha = 0 needs its own case (0^0 = 1).
     lobe = dr.select(cos_alpha > 0, dr.power(cos_alpha, m.exponent),
