@@ -111,3 +111,9 @@ def test_the_console_script_is_installed():
     exe = shutil.which("rtref", path=os.pathsep.join(
         [str(Path(os.sys.executable).parent), os.environ.get("PATH", "")]))
     assert exe is not None
+
+
+def test_huge_photon_count_is_refused(scene_dir, capsys):
+    rc = main(["render", str(scene_dir / "s.xml"), "--integrator", "photon", "--photons",
+               str(10**12), "--quiet"])
+    assert rc == 2 and "photons" in capsys.readouterr().err

@@ -79,19 +79,28 @@ def resolve_options(scene: Scene, **given) -> Options:
     return opts
 
 
+# Bytes a stored photon takes: position, power and direction (float32 x 3 each), flags.
+PHOTON_BYTES = 40
+
+
 def check_memory(opts: Options) -> None:
-    """Refuse a resolution whose buffers could not fit in this machine's memory."""
-    pixels = opts.width * opts.height
-    # Four RGB float32 accumulators per pixel, plus the image and variance tensors.
-    need = pixels * 6 * 3 * 4
+    """Refuse a resolution or photon count whose buffers cannot fit in this machine's
+    memory, before anything is allocated."""
     try:
         have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
         return
-    if need > have:
+    # Per pixel: two RGB float32 sums, the mean, variance and the two output tensors.
+    pixels = opts.width * opts.height * 6 * 3 * 4
+    if pixels > have:
         raise SceneError(
-            f"resolution {opts.width} x {opts.height}: needs about {need / 2**30:.1f} GiB "
-            f"of image buffers, more than this machine's {have / 2**30:.1f} GiB")
+            f"resolution {opts.width} x {opts.height}: needs about {pixels / 2**30:.1f} "
+            f"GiB of image buffers, more than this machine's {have / 2**30:.1f} GiB")
+    photons = opts.photons * PHOTON_BYTES
+    if opts.integrator in ("photon", "sppm") and photons > have:
+        raise SceneError(
+            f"photons {opts.photons}: needs about {photons / 2**30:.1f} GiB, more than "
+            f"this machine's {have / 2**30:.1f} GiB")
 
 
 def choose_integrator(name: str, effects: Effects) -> str:
