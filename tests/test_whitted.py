@@ -176,3 +176,24 @@ def test_no_nan_or_inf_in_hard_views():
     for aa in ("none", "stochastic", "adaptive"):
         img = render_np(s, width=40, height=30, aa=aa, spp=4)
         assert np.isfinite(img).all(), aa
+
+
+def test_symbolic_and_evaluated_loops_agree():
+    """The recursion must not depend on how Dr.Jit runs the loop (a local-memory stack
+    once lost writes in symbolic mode when lanes diverged)."""
+    from helpers import render_np as rn
+    from rtref.backend import dr
+    from rtref.scene.description import CSG
+
+    glass = surface(refraction_amount=0.9, reflection=0.05, ior=1.5)
+    lens = CSG(op="intersection", left_obj=Sphere(radius=2, transform=at(4.5, 0, 0)),
+               right_obj=Sphere(radius=2, transform=at(1.5, 0, 0)), surface=glass)
+    s = scene_of(lens, Sphere(radius=0.5, transform=at(6, 1, 0), surface=glass),
+                 background=(1, 0.5, 0.25))
+    a = rn(s, width=W, height=H, aa="none")
+    dr.set_flag(dr.JitFlag.SymbolicLoops, False)
+    try:
+        b = rn(s, width=W, height=H, aa="none")
+    finally:
+        dr.set_flag(dr.JitFlag.SymbolicLoops, True)
+    assert a == pytest.approx(b, abs=1e-6)

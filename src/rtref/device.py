@@ -14,7 +14,8 @@ import numpy as np
 
 from rtref.backend import Array3f, Color3f, Float, Matrix3f, UInt32, dr
 from rtref.camera import Camera
-from rtref.effects import Effects, analyse, primitives
+from rtref.effects import Effects, analyse, placed
+from rtref.geometry.csg import CSGSolid
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.lights import PointLights
@@ -71,35 +72,47 @@ class DeviceScene:
 def _unsupported(effects: Effects, scene: Scene) -> None:
     """Refuse, clearly, what no integrator renders yet rather than rendering it wrongly."""
     missing = [name for name, on in (
-        ("CSG nodes (issue 3)", effects.csg), ("textures (issue 4)", effects.textures),
+        ("textures (issue 4)", effects.textures),
         ("bump maps (issue 4)", effects.bumpmaps)) if on]
     if missing:
         raise SceneError(f"{scene.source or '<scene>'}: this version of rtref cannot render "
                          + ", ".join(missing) + " yet")
 
 
+def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface]]:
+    """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces."""
+    free, trees = placed(scene)
+    groups, n_free, surfaces = [], [], []
+    where: dict[int, tuple[int, int]] = {}  # id(Placed) -> (group position, index)
+    for kind, cls in GROUPS.items():
+        leaves = [leaf for tree in trees for leaf in tree.leaves if leaf.kind == kind]
+        mine = [p for p in free if p.kind == kind] + leaves
+        if not mine:
+            continue
+        for i, p in enumerate(mine):
+            where[id(p)] = (len(groups), i)
+        first = len(surfaces)
+        surfaces += [p.surface for p in mine]
+        extra = {}
+        if kind in ("sphere", "cylinder"):
+            extra["radius"] = _floats([p.obj.radius for p in mine])
+        if kind == "cylinder":
+            extra["height"] = _floats([p.obj.height for p in mine])
+        groups.append(cls(
+            rotation=_matrices([p.rotation for p in mine]),
+            position=_array3(Array3f, [p.position for p in mine]),
+            material=dr.arange(UInt32, first, first + len(mine)),
+            count=len(mine), **extra))
+        n_free.append(len(mine) - len(leaves))
+    solids = [CSGSolid(t.expr, [where[id(leaf)] for leaf in t.leaves], t.depth)
+              for t in trees]
+    return SceneGeometry(groups, n_free, solids), surfaces
+
+
 def build(scene: Scene, width: int, height: int) -> DeviceScene:
     effects = analyse(scene)
     _unsupported(effects, scene)
-    prims = primitives(scene)
-    groups = []
-    surfaces: list[Surface] = []
-    for kind, cls in GROUPS.items():
-        mine = [(o, s) for o, s in prims if type(o).__name__.lower() == kind]
-        if not mine:
-            continue
-        first = len(surfaces)
-        surfaces += [s for _, s in mine]
-        extra = {}
-        if kind in ("sphere", "cylinder"):
-            extra["radius"] = _floats([o.radius for o, _ in mine])
-        if kind == "cylinder":
-            extra["height"] = _floats([o.height for o, _ in mine])
-        groups.append(cls(
-            rotation=_matrices([o.transform.rotation_matrix() for o, _ in mine]),
-            position=_array3(Array3f, [o.transform.position for o, _ in mine]),
-            material=dr.arange(UInt32, first, first + len(mine)),
-            count=len(mine), **extra))
+    geometry, surfaces = _geometry(scene)
     outside = scene.background.ior
     materials = Materials(_material(surfaces or [Surface()], outside))
     lit = [light for light in scene.lights]
@@ -109,5 +122,5 @@ def build(scene: Scene, width: int, height: int) -> DeviceScene:
                                     for light in lit] or [(0, 0, 0)]),
         count=len(lit))
     camera = Camera.from_description(scene.camera, width, height)
-    return DeviceScene(effects, SceneGeometry(groups), materials, lights, camera,
+    return DeviceScene(effects, geometry, materials, lights, camera,
                        Color3f(*scene.background.color), outside)

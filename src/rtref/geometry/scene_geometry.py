@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from rtref.backend import Array2f, Array3f, Bool, Float, UInt32, dr
+from rtref.geometry.csg import AS_IS, FACE_AWAY, FACE_RAY, CSGSolid
 from rtref.geometry.ray import INF, Interval, Ray
 from rtref.geometry.shapes import ShapeGroup
 
@@ -42,45 +43,72 @@ class _Best:
     kind: UInt32
     prim: UInt32
     face: UInt32
+    orient: UInt32  # AS_IS for a primitive, else how a CSG solid turns the normal
+
+
+def _closer(best: _Best, found: Bool, t: Float, kind: int, prim, face, orient) -> _Best:
+    closer = found & (t < best.t)
+    return _Best(dr.select(closer, t, best.t), dr.select(closer, UInt32(kind), best.kind),
+                 dr.select(closer, prim, best.prim), dr.select(closer, face, best.face),
+                 dr.select(closer, orient, best.orient))
 
 
 def _consider(best: _Best, iv: Interval, tmax: Float, kind: int, prim) -> _Best:
     t, face, found = iv.first_hit(tmax)
-    closer = found & (t < best.t)
-    return _Best(dr.select(closer, t, best.t), dr.select(closer, UInt32(kind), best.kind),
-                 dr.select(closer, prim, best.prim), dr.select(closer, face, best.face))
+    return _closer(best, found, t, kind, prim, face, UInt32(AS_IS))
 
 
 class SceneGeometry:
-    """All primitive groups of a scene (only the kinds present)."""
+    """All primitive groups of a scene (only the kinds present) and its CSG solids.
 
-    def __init__(self, groups: list[ShapeGroup]):
-        self.groups = [g for g in groups if g.count > 0]
-        for g in self.groups:
-            if g.count <= UNROLL_LIMIT:
-                g.prepare()
+    In each group the first ``free[k]`` primitives are rendered on their own; the rest
+    are CSG leaves, reached only through ``solids``.
+    """
+
+    def __init__(self, groups: list[ShapeGroup], free: list[int] | None = None,
+                 solids: list[CSGSolid] | None = None):
+        keep = [k for k, g in enumerate(groups) if g.count > 0]
+        self.groups = [groups[k] for k in keep]
+        self.free = [(free[k] if free is not None else groups[k].count) for k in keep]
+        remap = {old: new for new, old in enumerate(keep)}
+        self.solids = solids or []
+        for solid in self.solids:
+            solid.leaves = [(remap[k], i) for k, i in solid.leaves]
+        for k, g in enumerate(self.groups):
+            unrolled = range(self.free[k]) if self.free[k] <= UNROLL_LIMIT else range(0)
+            leaves = [i for s in self.solids for kk, i in s.leaves if kk == k]
+            g.prepare(list(unrolled) + leaves)
 
     # ---- Closest hit ----
     def _scan(self, ray: Ray, active: Bool) -> _Best:
-        best = _Best(dr.select(active, ray.tmax, 0.0), UInt32(0), UInt32(0), UInt32(0))
+        best = _Best(dr.select(active, ray.tmax, 0.0), UInt32(0), UInt32(0), UInt32(0),
+                     UInt32(AS_IS))
         for k, g in enumerate(self.groups):
-            if g.count <= UNROLL_LIMIT:
-                for i in range(g.count):
+            n = self.free[k]
+            if n <= UNROLL_LIMIT:
+                for i in range(n):
                     best = _consider(best, g.interval(i, ray), best.t, k, UInt32(i))
             else:
-                best = self._loop(g, k, ray, best)
+                best = self._loop(g, k, n, ray, best)
+        # ---- CSG solids: the first event where membership changes ----
+        for solid in self.solids:
+            for ev in solid.events(self.groups, ray):
+                k, i = solid.leaves[ev.leaf]
+                found = ev.boundary & (ev.t > 0)
+                orient = dr.select(ev.entering, UInt32(FACE_RAY), UInt32(FACE_AWAY))
+                best = _closer(best, found, ev.t, k, UInt32(i), ev.face, orient)
         return best
 
     @staticmethod
-    def _loop(g: ShapeGroup, k: int, ray: Ray, best: _Best) -> _Best:
+    def _loop(g: ShapeGroup, k: int, n: int, ray: Ray, best: _Best) -> _Best:
         i = UInt32(0)
 
         def body(i, best):
             return i + 1, _consider(best, g.interval(i, ray), best.t, k, i)
 
         _, best = dr.while_loop(
-            (i, best), lambda i, best: i < g.count, body,
-            labels=("i", "best"), label=f"rtref.scan_{g.kind}s", max_iterations=g.count)
+            (i, best), lambda i, best: i < n, body,
+            labels=("i", "best"), label=f"rtref.scan_{g.kind}s", max_iterations=n)
         return best
 
     def intersect(self, ray: Ray, active: Bool, need_uv: bool = False) -> Hit:
@@ -99,6 +127,11 @@ class SceneGeometry:
             if need_uv:
                 uv = dr.select(mask, uvk, uv)
             mat = dr.select(mask, dr.gather(UInt32, g.material, best.prim, mask), mat)
+        if self.solids:
+            # A CSG boundary's normal faces out of its solid (see rtref.geometry.csg).
+            dn = dr.dot(n, ray.d)
+            flip = ((best.orient == FACE_RAY) & (dn > 0)) | ((best.orient == FACE_AWAY) & (dn < 0))
+            n = dr.select(flip, -n, n)
         return Hit(valid, t, p, n, uv, mat)
 
     # ---- Shadow rays ----
@@ -106,20 +139,24 @@ class SceneGeometry:
         """Whether anything lies in ``(0, ray.tmax)`` along the ray (any hit, not the
         closest: no distances to compare)."""
         hit = Bool(False)
-        for g in self.groups:
-            if g.count <= UNROLL_LIMIT:
-                for i in range(g.count):
+        for k, g in enumerate(self.groups):
+            n = self.free[k]
+            if n <= UNROLL_LIMIT:
+                for i in range(n):
                     hit |= g.interval(i, ray).first_hit(ray.tmax)[2]
             else:
-                hit |= self._loop_any(g, ray, active)
+                hit |= self._loop_any(g, n, ray, active)
+        for solid in self.solids:
+            for ev in solid.events(self.groups, ray):
+                hit |= ev.boundary & (ev.t > 0) & (ev.t < ray.tmax)
         return active & hit
 
     @staticmethod
-    def _loop_any(g: ShapeGroup, ray: Ray, active: Bool) -> Bool:
+    def _loop_any(g: ShapeGroup, n: int, ray: Ray, active: Bool) -> Bool:
         def body(i, hit):
             return i + 1, hit | g.interval(i, ray).first_hit(ray.tmax)[2]
 
         _, hit = dr.while_loop(
-            (UInt32(0), ~active), lambda i, hit: (i < g.count) & ~hit, body,
-            labels=("i", "hit"), label=f"rtref.any_{g.kind}", max_iterations=g.count)
+            (UInt32(0), ~active), lambda i, hit: (i < n) & ~hit, body,
+            labels=("i", "hit"), label=f"rtref.any_{g.kind}", max_iterations=n)
         return hit & active

@@ -64,21 +64,19 @@ class ShapeGroup:
     interval_fields: ClassVar[tuple[str, ...]] = ("rotation", "position")
 
     def __post_init__(self):
-        self._rows: list[dict] = []
+        self._rows: dict[int, dict] = {}
 
-    def prepare(self) -> None:
-        """Evaluate one scalar per primitive and field, for unrolled loops.
+    def prepare(self, indices) -> None:
+        """Evaluate one scalar per field for each primitive in ``indices``, which
+        unrolled loops then address with a Python ``int``.
 
         Gathered (so gradients still reach the arrays) and evaluated once per render; a
         broadcast scalar costs a lane nothing, a gather in the kernel costs a lot.
         """
-        self._rows = []
-        for i in range(self.count):
-            row = {}
-            for name in self.interval_fields:
-                arr = getattr(self, name)
-                row[name] = dr.gather(type(arr), arr, UInt32(i))
-            self._rows.append(row)
+        for i in indices:
+            self._rows[i] = {name: dr.gather(type(arr), arr, UInt32(i))
+                             for name in self.interval_fields
+                             for arr in (getattr(self, name),)}
         dr.eval(self._rows)
 
     def value(self, name: str, i, active=True):

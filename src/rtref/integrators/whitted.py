@@ -8,8 +8,8 @@ below ``IMPORTANCE_CUTOFF`` or the path reaches ``max_depth`` segments. Escaping
 mirror and refraction rays see the background; the smooth lobes are lit by the point
 lights alone (scene format, "background").
 
-The recursion is a wavefront: one Dr.Jit loop over all rays of a pass, with a per-lane
-stack in local memory for the branches not yet taken (a dielectric splits a ray in two).
+The recursion is a wavefront: one Dr.Jit loop over all rays of a pass, with per-lane
+slots for the branches not yet taken (a dielectric splits a ray in two).
 Depth counts segments like Mitsuba's ``max_depth``: the camera ray is segment 1; light
 reached through segment ``s`` counts while ``s <= max_depth``.
 """
@@ -118,12 +118,18 @@ def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool) -> Colo
         return shade(scene, first, max_depth, active)[0]
 
     # ---- Loop state ----
-    stack = dr.alloc_local(Branch, max_depth)  # branches not taken yet (at most one a level)
-    sp = UInt32(0)  # stack size
+    # Branches not taken yet: at most one per depth level (the transmitted ray pushed at
+    # depth d - 1 has depth d), so level d has its own slot and ``waiting[d]`` flag, and
+    # the deepest waiting branch is the next one (depth-first order). Plain loop state,
+    # not a local-memory stack: Dr.Jit 1.5's LLVM backend lost masked writes to local
+    # memory in this loop when lanes wrote different slots (the CSG lens test).
+    levels = range(2, max_depth + 1)
+    slots = [Branch(Array3f(0.0), Array3f(0.0), Color3f(0.0), UInt32(d)) for d in levels]
+    waiting = [Bool(False) for _ in levels]
     L = Color3f(0.0)  # radiance gathered so far
     # (and ``br``, the branch being traced, starts as ``first``)
 
-    def body(active, br, L, sp, stack):
+    def body(active, br, L, slots, waiting):
         Lb, hit, m = shade(scene, br, max_depth, active)
         L += Lb
         # ---- Specular continuations ----
@@ -135,19 +141,24 @@ def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool) -> Colo
             go_t = go_on & _important(trans)
             # Follow the reflection, keep the transmission for later (or follow it alone).
             push = go_r & go_t
-            stack.write(trans, sp, push)
-            sp = dr.select(push, sp + 1, sp)
+            for k, d in enumerate(levels):
+                here = push & (trans.depth == d)
+                slots[k] = dr.select(here, trans, slots[k])
+                waiting[k] = waiting[k] | here
             nxt = dr.select(go_r, refl, trans)
             go_r |= go_t
-        # ---- Pop a pending branch where this one ends ----
-        pop = active & ~go_r & (sp > 0)
-        sp = dr.select(pop, sp - 1, sp)
-        pending = stack.read(sp, pop)
-        br = dr.select(pop, pending, nxt)
-        return go_r | pop, br, L, sp, stack
+        # ---- Take the deepest waiting branch where this one ends ----
+        pop = active & ~go_r
+        found = Bool(False)
+        for k in reversed(range(len(slots))):
+            take = pop & waiting[k] & ~found
+            nxt = dr.select(take, slots[k], nxt)
+            waiting[k] = waiting[k] & ~take
+            found |= take
+        return go_r | found, nxt, L, slots, waiting
 
     # The number of branches is bounded by the importance cutoff, not by a constant.
     _, _, L, _, _ = dr.while_loop(
-        (active, first, L, sp, stack), lambda active, *_: active, body,
-        labels=("active", "br", "L", "sp", "stack"), label="rtref.whitted")
+        (active, first, L, slots, waiting), lambda active, *_: active, body,
+        labels=("active", "br", "L", "slots", "waiting"), label="rtref.whitted")
     return L

@@ -1,0 +1,204 @@
+"""Image textures on a surface's UV: bilinear, repeated, in Dr.Jit's ``Texture2f``.
+
+An :class:`ImageTexture` is the device-side form of an :class:`~rtref.scene.ImageMap`
+(``<texture>``) or :class:`~rtref.scene.BumpMap` (``<bumpmap>``) of
+``shared/spec/scene-format.md``:
+
+* texture coordinates ``(s, t) = (u * scalex + offsetx, v * scaley + offsety)``;
+* repeat wrapping in both directions, bilinear interpolation between texel centres;
+* ``t = 0`` at the image's *bottom* row (the pixel array has row 0 at the top).
+
+Texel centres. Texel ``(i, j)`` (row ``i`` from the top of an ``H x W`` image, column
+``j`` from the left) is centred at::
+
+    s = (j + 0.5) / W,        t = 1 - (i + 0.5) / H
+
+so ``(s, t) = (0.5/W, 0.5/H)`` returns the bottom-left texel exactly, and a lookup
+midway between two centres returns their mean. This is what Mitsuba 3's ``bitmap``
+texture does (``src/textures/bitmap.cpp``, ``bilinear_weights``: pixel coordinate
+``uv * res - 0.5``), given Mitsuba's own vertical convention.
+
+Mapping to Mitsuba. Mitsuba's ``bitmap`` puts ``v = 0`` at the image's *top* row (the
+first row of its data), rtref puts ``t = 0`` at the bottom. The same image data therefore
+gives the same values when Mitsuba's texture coordinate is ``(s, 1 - t)``; as a ``to_uv``
+transform acting on rtref's ``(u, v)``::
+
+    to_uv = [[scalex,       0, offsetx    ],
+             [     0, -scaley, 1 - offsety],
+             [     0,       0, 1          ]]
+
+composed (on the right) with whatever affine map takes the Mitsuba shape's own ``uv`` to
+rtref's ``(u, v)``: the identity for ``sphere`` and for the side of ``cylinder`` (same
+formulas), ``u = S (2 u_m - 1)`` and likewise ``v`` for a ``rectangle`` scaled by ``S``
+standing in for rtref's plane. Mitsuba's ``disk`` has polar UVs, which no affine ``to_uv``
+turns into rtref's cap UVs: a textured cap needs a mesh with per-vertex UVs (exact, as the
+cap UVs are affine in x, y). Pass ``raw: True`` and the linear pixels as ``data`` so that
+Mitsuba applies no colour transform of its own, and ``accel: False`` on CUDA (hardware
+texture units round the bilinear weights to 8 bits; rtref never uses them).
+
+Grey values (bump maps). ``g`` is the Rec. 709 luminance
+``0.212671 R + 0.715160 G + 0.072169 B`` of the linear pixel, the coefficients of
+Mitsuba's ``luminance()`` that its ``bitmap.eval_1`` / ``eval_1_grad`` use on a 3-channel
+texture, so that a colour bump image gives the same heights in both renderers. For a grey
+image (R = G = B) it is that value. A bump texture stores ``g`` only (one channel, a
+quarter of the memory traffic of RGB).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rtref.backend import Array2f, Bool, Color3f, Float, TensorXf, dr
+from rtref.scene.description import BumpMap, ImageMap
+
+__all__ = ["LUMINANCE", "ImageTexture", "as_rgb"]
+
+# After rtref.backend, which chose libLLVM and the backend (drjit.auto.ad); backend.py
+# exports no texture types.
+from drjit.auto.ad import Texture2f  # noqa: E402
+
+# Rec. 709 / sRGB luminance weights, as in Mitsuba 3's ``luminance()`` (spectrum.h).
+LUMINANCE = (0.212671, 0.715160, 0.072169)
+
+
+def as_rgb(pixels: np.ndarray) -> np.ndarray:
+    """Linear pixels of shape (H, W), (H, W, 1), (H, W, 3) or (H, W, 4) as (H, W, 3).
+
+    Grey is repeated into three channels; a fourth channel (alpha) is ignored, as the
+    scene format has no transparency. Values are not decoded: they must already be
+    linear floats (the scene reader decodes sRGB files, :func:`rtref.io.images.read_image`).
+
+    Raises
+    ------
+    ValueError
+        For another shape, an empty image, integer data (encoded, not linear) or values
+        that are not finite.
+    """
+    a = np.asarray(pixels)
+    if not np.issubdtype(a.dtype, np.floating):
+        raise ValueError(f"texture pixels have dtype {a.dtype}, expected linear floats "
+                         "(decode 8- or 16-bit data with rtref.io.images.srgb_decode)")
+    if a.ndim == 2:
+        a = a[..., None]
+    if a.ndim != 3 or a.shape[2] not in (1, 3, 4) or 0 in a.shape:
+        raise ValueError(f"texture pixels have shape {np.shape(pixels)}, expected (H, W), "
+                         "(H, W, 1), (H, W, 3) or (H, W, 4)")
+    if a.shape[2] == 1:
+        a = np.repeat(a, 3, axis=2)
+    a = a[..., :3].astype(np.float32)
+    if not np.all(np.isfinite(a)):
+        raise ValueError("texture pixels contain NaN or infinite values")
+    return a
+
+
+class ImageTexture:
+    """A repeated, bilinearly filtered image on UV, evaluated on the device.
+
+    Parameters
+    ----------
+    pixels : numpy.ndarray
+        Linear RGB (see :func:`as_rgb` for accepted shapes), row 0 = the image's top.
+    scale, offset : (float, float)
+        ``(scalex, scaley)`` and ``(offsetx, offsety)`` of ``(s, t) = uv * scale +
+        offset``. Kept as opaque Dr.Jit values so that a change reuses the kernel.
+    grey : bool
+        Store the luminance ``g`` only (bump maps). :meth:`lookup` then returns
+        ``(g, g, g)``.
+
+    Notes
+    -----
+    The texture holds the rows bottom-up, so that Dr.Jit's texture coordinate ``y`` *is*
+    ``t`` (its texel ``k`` is centred at ``(k + 0.5) / H``). Values live in a Dr.Jit
+    tensor (:attr:`tensor`), so they can be made differentiable later
+    (``dr.enable_grad`` on the tensor, then :meth:`set_tensor`).
+    """
+
+    def __init__(self, pixels: np.ndarray, scale: tuple[float, float] = (1.0, 1.0),
+                 offset: tuple[float, float] = (0.0, 0.0), grey: bool = False):
+        rgb = as_rgb(pixels)
+        self.height_px, self.width_px = rgb.shape[:2]
+        self.is_grey = grey
+        if grey:
+            # float64 sum, then rounded once: the same g wherever it is computed.
+            data = (rgb.astype(np.float64) @ np.array(LUMINANCE))[..., None]
+        else:
+            data = rgb
+        data = np.ascontiguousarray(np.flipud(data), dtype=np.float32)
+        # use_accel=False: exact float bilinear weights on CUDA too (no-op on the CPU).
+        self.texture = Texture2f(TensorXf(data), use_accel=False,
+                                 filter_mode=dr.FilterMode.Linear,
+                                 wrap_mode=dr.WrapMode.Repeat)
+        self.scale = Array2f(dr.opaque(Float, scale[0]), dr.opaque(Float, scale[1]))
+        self.offset = Array2f(dr.opaque(Float, offset[0]), dr.opaque(Float, offset[1]))
+        self.resolution = Array2f(float(self.width_px), float(self.height_px))
+
+    @classmethod
+    def from_map(cls, image_map: ImageMap) -> ImageTexture:
+        """The texture of a ``<texture>`` (RGB) or a ``<bumpmap>`` (grey, see module)."""
+        return cls(image_map.pixels, image_map.scale, image_map.offset,
+                   grey=isinstance(image_map, BumpMap))
+
+    # ---- Values ----
+
+    @property
+    def tensor(self) -> TensorXf:
+        """The stored texels, shape (H, W, C), rows bottom-up (C = 1 if grey, else 3)."""
+        return self.texture.tensor()
+
+    def set_tensor(self, tensor: TensorXf) -> None:
+        """Replace the texels (same layout as :attr:`tensor`), e.g. by a grad-enabled copy."""
+        self.texture.set_tensor(tensor)
+
+    def st(self, uv: Array2f) -> Array2f:
+        """Texture coordinates ``(s, t) = (u scalex + offsetx, v scaley + offsety)``."""
+        return dr.fma(uv, self.scale, self.offset)
+
+    # ---- Lookups ----
+
+    def lookup(self, uv: Array2f, active: Bool | bool = True) -> Color3f:
+        """Linear RGB at surface coordinates ``uv``: bilinear between texel centres,
+        repeated; zero where ``active`` is false."""
+        c = self.texture.eval(self.st(uv), active)
+        if self.is_grey:
+            return Color3f(c[0], c[0], c[0])
+        return Color3f(c[0], c[1], c[2])
+
+    def grey(self, uv: Array2f, active: Bool | bool = True) -> Float:
+        """The grey value ``g`` at ``uv``: luminance of the bilinear RGB (which equals
+        the bilinear interpolation of the texels' luminances, both being linear)."""
+        c = self.texture.eval(self.st(uv), active)
+        if self.is_grey:
+            return Float(c[0])
+        return dr.fma(c[0], LUMINANCE[0], dr.fma(c[1], LUMINANCE[1], c[2] * LUMINANCE[2]))
+
+    def grey_grad(self, uv: Array2f, active: Bool | bool = True) -> Array2f:
+        """``(dg/du, dg/dv)``, the gradient of the bilinear grey value in surface UV.
+
+        With the pixel coordinate ``p = (s W - 1/2, t H - 1/2)``, the four texels around
+        it ``f00, f10, f01, f11`` (first index along s) and the weights
+        ``w1 = p - floor(p)``, ``w0 = 1 - w1``, the bilinear interpolant has::
+
+            dg/ds = W (w0_t (f10 - f00) + w1_t (f11 - f01))
+            dg/dt = H (w0_s (f01 - f00) + w1_s (f11 - f10))
+
+        and by the chain rule ``dg/du = scalex dg/ds``, ``dg/dv = scaley dg/dt``. This is
+        Mitsuba 3's ``bitmap.eval_1_grad`` (``src/textures/bitmap.cpp``) in rtref's
+        ``t``; exactly on a texel edge it is the one-sided derivative of the cell above.
+        Units: grey value per unit of u (resp. v).
+        """
+        st = self.st(uv)
+        texels = self.texture.eval_fetch(st, active)
+        if self.is_grey:
+            f00, f10, f01, f11 = (Float(c[0]) for c in texels)
+        else:
+            f00, f10, f01, f11 = (
+                dr.fma(c[0], LUMINANCE[0], dr.fma(c[1], LUMINANCE[1], c[2] * LUMINANCE[2]))
+                for c in texels)
+        # The same pixel coordinate and weights as Dr.Jit's own bilinear lookup.
+        p = dr.fma(st, self.resolution, -0.5)
+        w1 = p - dr.floor(p)
+        w0 = 1.0 - w1
+        dg_ds = dr.fma(w0.y, f10 - f00, w1.y * (f11 - f01))
+        dg_dt = dr.fma(w0.x, f01 - f00, w1.x * (f11 - f10))
+        grad = Array2f(dg_ds, dg_dt) * self.resolution * self.scale
+        return dr.select(active, grad, 0.0)
