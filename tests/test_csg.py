@@ -9,7 +9,7 @@ from helpers import at, render_np, scene_of, surface
 from rtref.backend import Array3f, Bool, Float
 from rtref.device import build
 from rtref.geometry.ray import Ray
-from rtref.scene.description import CSG, Cylinder, Plane, Scene, Sphere, Transform
+from rtref.scene.description import CSG, Cylinder, Plane, Sphere, Transform
 
 # ---- An independent point-membership oracle (NumPy, the set definition) ----
 
@@ -23,7 +23,9 @@ def inside_leaf(obj, R, t, p):
     return (q[:, 0] ** 2 + q[:, 1] ** 2 <= obj.radius**2) & (np.abs(q[:, 2]) <= obj.height / 2)
 
 
-def inside(obj, p, R=np.eye(3), t=np.zeros(3)):
+def inside(obj, p, R=None, t=None):
+    R = np.eye(3) if R is None else R
+    t = np.zeros(3) if t is None else t
     R2 = R @ obj.transform.rotation_matrix()
     t2 = R @ np.asarray(obj.transform.position, float) + t
     if not isinstance(obj, CSG):
@@ -52,14 +54,9 @@ def random_tree(rng, depth, top=True):
                transform=tr)
 
 
-def scene_with(root) -> Scene:
-    s = scene_of(root)
-    # Children referenced by a CSG node are not roots: only the tree's root is listed.
-    return s
-
-
 def geometry(root):
-    return build(scene_with(root), 4, 4).geometry
+    # Only the tree's root is listed: children referenced by a CSG node are not roots.
+    return build(scene_of(root), 4, 4).geometry
 
 
 def rays(rng, n):
