@@ -29,7 +29,7 @@ SEED = 20020601  # fixed: the images are part of the scenes
 CHECKER_SIZE, CHECKS = 64, 8
 CHECKER_LIGHT, CHECKER_DARK = 230, 40  # sRGB-encoded 8-bit values
 BUMPS_SIZE = 128
-BUMPS_FEATURE = 12.0  # pixels: the Gaussian low-pass's standard deviation in space
+BUMPS_FEATURE = 4.0  # pixels: the Gaussian low-pass's standard deviation in space
 
 
 def srgb_encode(x: np.ndarray) -> np.ndarray:
@@ -63,9 +63,9 @@ def bumps() -> np.ndarray:
 
 def main() -> None:
     OUT.mkdir(exist_ok=True)
-    Image.fromarray(checker(), mode="RGB").save(OUT / "checker.png", optimize=True)
-    # Pillow writes mode "I;16" as a 16-bit grey PNG.
-    Image.fromarray(bumps(), mode="I;16").save(OUT / "bumps.png", optimize=True)
+    Image.fromarray(checker()).save(OUT / "checker.png", optimize=True)
+    # A uint16 array is Pillow mode "I;16", written as a 16-bit grey PNG.
+    Image.fromarray(bumps()).save(OUT / "bumps.png", optimize=True)
     for name in ("checker.png", "bumps.png"):
         print(f"wrote {OUT / name} ({(OUT / name).stat().st_size} bytes)")
 

@@ -97,14 +97,16 @@ def check_against_oracle(root, rng, n_rays=400) -> int:
     checked = 0
     dense_all = np.linspace(-8, 8, 1601)
     for r in range(len(o)):
-        ts = np.unique(t[r][b[r]])  # distinct boundaries (coincident events counted once)
+        # Distinct finite boundaries (coincident events counted once; infinite endpoints
+        # of half-spaces are events but never boundaries in (0, tmax)).
+        ts = np.unique(t[r][b[r] & np.isfinite(t[r])])
         # Between consecutive boundaries membership is constant; across each it flips.
         if len(ts):
             probes = np.concatenate([[ts[0] - 1], (ts[:-1] + ts[1:]) / 2, [ts[-1] + 1]])
             ins = inside(root, o[r] + probes[:, None] * d[r])
             assert np.all(ins[:-1] != ins[1:]), (r, ts, ins)
             # The entering flags agree: entered where the solid is inside just after.
-            for e in np.nonzero(b[r])[0]:
+            for e in np.nonzero(b[r] & np.isfinite(t[r]))[0]:
                 assert ent[r][e] == ins[np.searchsorted(ts, t[r][e]) + 1]
         else:
             ins = inside(root, o[r][None] + 0 * d[r][None])
@@ -272,3 +274,33 @@ def test_child_surfaces_fall_back_to_the_node_then_the_default():
     img = render_np(s, width=41, height=21, aa="none")
     left, right = img[10, 12], img[10, 28]  # +y is the image's left
     assert left[0] > 0 and left[1] == 0 and right[1] > 0 and right[0] == 0
+
+
+@pytest.mark.parametrize("name,left,right", [
+    ("5-csg-union", 2, 0), ("6-csg-intersection", 0, 2)])
+def test_report_scenes_show_their_colours(name, left, right):
+    """Scene 5: blue on the left; scene 6: red on the left, blue on the right."""
+    from pathlib import Path
+
+    import rtref
+
+    path = Path(__file__).parent.parent / "scenes" / f"{name}.xml"
+    img = render_np(rtref.load(path), width=64, height=48, aa="none")
+    lit = img.sum(axis=2) > 0.2
+    cols = np.nonzero(lit.any(axis=0))[0]
+    # The outer fifths of the object's extent.
+    a, b = cols.min() + (cols.max() - cols.min()) // 5, cols.max() - (cols.max() - cols.min()) // 5
+    lhs, rhs = img[:, :a][lit[:, :a]].mean(0), img[:, b:][lit[:, b:]].mean(0)
+    assert lhs[left] > lhs[right] and rhs[right] > rhs[left]
+
+
+def test_difference_scene_hole_is_blue():
+    from pathlib import Path
+
+    import rtref
+
+    path = Path(__file__).parent.parent / "scenes" / "7-csg-difference.xml"
+    img = render_np(rtref.load(path), width=64, height=48, aa="none")
+    blue = (img[..., 2] > 2 * img[..., 0]) & (img[..., 2] > 0.1)
+    red = (img[..., 0] > 2 * img[..., 2]) & (img[..., 0] > 0.1)
+    assert blue.sum() > 200 and red.sum() > 100

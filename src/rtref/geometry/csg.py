@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rtref.backend import Bool, Float, UInt32, dr
+from rtref.backend import Bool, Float, UInt32
 from rtref.effects import Expr
 from rtref.geometry.ray import Interval, Ray
 
@@ -74,13 +74,24 @@ class CSGSolid:
         return [groups[k].interval(i, ray) for k, i in self.leaves]
 
     def events(self, groups, ray: Ray) -> list[Event]:
-        """Every leaf endpoint, with whether the solid's boundary lies there."""
+        """Every leaf endpoint, with whether the solid's boundary lies there.
+
+        Infinite endpoints (a plane's half-line) are reported too; they are never
+        boundaries inside ``(0, tmax)``, which is all a caller asks about.
+        """
         ivs = self.intervals(groups, ray)
         out = []
         for j, iv in enumerate(ivs):
-            for e, face in ((iv.t_in, iv.face_in), (iv.t_out, iv.face_out)):
-                before = evaluate(self.expr, [(v.t_in < e) & (e <= v.t_out) for v in ivs])
-                after = evaluate(self.expr, [(v.t_in <= e) & (e < v.t_out) for v in ivs])
-                boundary = (before != after) & dr.isfinite(e)
-                out.append(Event(e, j, face, boundary, after))
+            nonempty = iv.t_in < iv.t_out
+            for end, (e, face) in enumerate(((iv.t_in, iv.face_in), (iv.t_out, iv.face_out))):
+                before, after = [], []
+                for i, v in enumerate(ivs):
+                    if i == j:  # the leaf's own endpoint: it is entered or left here
+                        before.append(nonempty if end else Bool(False))
+                        after.append(Bool(False) if end else nonempty)
+                    else:
+                        before.append((v.t_in < e) & (e <= v.t_out))
+                        after.append((v.t_in <= e) & (e < v.t_out))
+                a = evaluate(self.expr, after)
+                out.append(Event(e, j, face, evaluate(self.expr, before) != a, a))
         return out
