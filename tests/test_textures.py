@@ -35,11 +35,12 @@ def np2(a) -> np.ndarray:
 
 
 def v3(a: np.ndarray) -> Array3f:
-    return Array3f(*(Float(np.ascontiguousarray(a[:, k], dtype=np.float32)) for k in range(3)))
+    """numpy (lanes, 3) as an Array3f; :func:`v2` likewise for (lanes, 2)."""
+    return Array3f(*(Float(np.ascontiguousarray(c, dtype=np.float32)) for c in a.T))
 
 
 def v2(a: np.ndarray) -> Array2f:
-    return Array2f(*(Float(np.ascontiguousarray(a[:, k], dtype=np.float32)) for k in range(2)))
+    return Array2f(*(Float(np.ascontiguousarray(c, dtype=np.float32)) for c in a.T))
 
 
 def reference_bilinear(pixels: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -96,22 +97,15 @@ def test_wrap_around_scale_and_offset(image):
                                atol=1e-5)
 
 
-def test_bilinear_midpoints(image):
+def test_bilinear_midpoints_and_random_points(image):
     h, w = image.shape[:2]
     tex = ImageTexture(image)
     # Halfway between columns 1 and 2 of row 2, and between rows 0 and 1 of column 4.
-    a = lookup(tex, [2.0 / w], [1 - 2.5 / h])[0]
-    b = lookup(tex, [4.5 / w], [1 - 1.0 / h])[0]
+    a, b = lookup(tex, [2.0 / w, 4.5 / w], [1 - 2.5 / h, 1 - 1.0 / h])
     np.testing.assert_allclose(a, 0.5 * (image[2, 1] + image[2, 2]), atol=1e-6)
     np.testing.assert_allclose(b, 0.5 * (image[0, 4] + image[1, 4]), atol=1e-6)
-
-
-def test_matches_reference_at_random_points(image):
-    rng = np.random.default_rng(RNG_SEED)
-    s, t = rng.uniform(-3, 3, 2000), rng.uniform(-3, 3, 2000)
-    got = lookup(ImageTexture(image), s.astype(np.float32), t.astype(np.float32))
-    want = reference_bilinear(image, s.astype(np.float32), t.astype(np.float32))
-    np.testing.assert_allclose(got, want, atol=1e-5)
+    st = np.random.default_rng(RNG_SEED).uniform(-3, 3, (2, 2000)).astype(np.float32)
+    np.testing.assert_allclose(lookup(tex, *st), reference_bilinear(image, *st), atol=1e-5)
 
 
 def test_grey_is_luminance_and_bump_maps_store_grey(image):
@@ -174,14 +168,12 @@ def test_array_shapes_and_rejections():
 # ---- Bump maps: analytic ----
 
 
-def plane_bump(pixels, height, scale, u, v, wo=None):
+def plane_bump(pixels, height, scale, u, v):
+    """The shading normal of the plane z = 0 (u = x, v = y) under a grey bump map."""
     tex = ImageTexture(pixels, scale=scale, grey=True)
-    n_u = len(u)
-    uv = Array2f(Float(u), Float(v))
-    p = Array3f(Float(u), Float(v), dr.zeros(Float, n_u))
-    du, dv = plane_dpdu_dpdv(p)
-    n = Array3f(dr.zeros(Float, n_u), dr.zeros(Float, n_u), dr.zeros(Float, n_u) + 1)
-    return np2(shading_normal(tex, height, uv, n, du, dv, wo))
+    p = np.c_[u, v, 0 * u]
+    du, dv = plane_dpdu_dpdv(v3(p))
+    return np2(shading_normal(tex, height, v2(p[:, :2]), v3(0 * p + [0, 0, 1]), du, dv))
 
 
 def test_constant_bump_map_changes_nothing():
@@ -295,11 +287,11 @@ def mi():
     return mi
 
 
-def mitsuba_to_uv(scale, offset, shape_uv=np.eye(3)) -> np.ndarray:
+def mitsuba_to_uv(scale, offset, shape_uv=None) -> np.ndarray:
     """rtref's (s, t) as Mitsuba's texture uv (s, 1 - t), after ``shape_uv`` (the
     Mitsuba shape's uv -> rtref's (u, v)), as a 3x3 affine matrix."""
     tex = np.array([[scale[0], 0, offset[0]], [0, -scale[1], 1 - offset[1]], [0, 0, 1]])
-    return (tex @ shape_uv).astype(np.float32)
+    return (tex @ (np.eye(3) if shape_uv is None else shape_uv)).astype(np.float32)
 
 
 def bitmap(mi, pixels, to_uv):
@@ -332,67 +324,52 @@ def test_lookup_and_grey_gradient_agree_with_mitsuba_bitmap(mi, image):
                                np2(mtex.eval_1_grad(si))[ok], rtol=1e-4, atol=1e-4)
 
 
-def rotation(rotate) -> np.ndarray:
-    return Transform(rotate=rotate).rotation_matrix()
-
-
-def affine(R, pos, S=np.eye(3), post=np.eye(4)) -> np.ndarray:
+def to_world(R, pos, S, z_shift=0.0) -> np.ndarray:
+    """4x4 float32 ``T(pos) R S T(0, 0, z_shift)``."""
     m = np.eye(4)
     m[:3, :3] = R @ S
-    m[:3, 3] = pos
-    return (m @ post).astype(np.float32)
+    m[:3, 3] = pos + R @ S @ [0, 0, z_shift]
+    return m.astype(np.float32)
 
 
 def shape_case(name, R, pos):
-    """(Mitsuba shape dict pieces, shape uv -> rtref uv, rtref local (p -> uv, n, dp/du,
-    dp/dv)) for each kind. Sizes: sphere r = 1.3; rectangle half-size 4 for the plane;
-    cylinder r = 0.9, h = 2.2; its top cap as a rectangle of half-size r at z = h/2."""
-    r, h = 1.3, 2.2
+    """The Mitsuba shape, its uv -> rtref's (u, v) (3x3 affine), and rtref's local maths
+    (p -> uv, outward n, dp/du, dp/dv). Sphere r = 1.3; the plane as a rectangle of
+    half-size 4; cylinder r = 0.9, h = 2.2 (Mitsuba's local z runs over [0, 1]); its top
+    cap as a rectangle of half-size r at z = h/2 (rtref's cap UV is affine, as is the
+    rectangle's; Mitsuba's disk is polar)."""
+    r, h, S, eye = 0.9, 2.2, 4.0, np.eye(3)
+    up = np.array([0, 0, 1.0])
     if name == "sphere":
-        def local(p):
-            uv = np2(_sphere_uv(v3(p), Float(r)))
-            return uv, p / r, *(np2(a) for a in sphere_dpdu_dpdv(v3(p), r))
-        return {"type": "sphere", "to_world": affine(R, pos, r * np.eye(3))}, np.eye(3), local
+        return ({"type": "sphere", "to_world": to_world(R, pos, 1.3 * eye)}, eye,
+                lambda p: (np2(_sphere_uv(v3(p), Float(1.3))), p / 1.3,
+                           sphere_dpdu_dpdv(v3(p), 1.3)))
     if name == "plane":
-        S = 4.0
-
-        def local(p):
-            du, dv = plane_dpdu_dpdv(v3(p))
-            return p[:, :2], np.tile([0, 0, 1.0], (len(p), 1)), np2(du), np2(dv)
-        a = np.array([[2 * S, 0, -S], [0, 2 * S, -S], [0, 0, 1]])
-        return {"type": "rectangle", "to_world": affine(R, pos, S * np.eye(3))}, a, local
-    r = 0.9
+        return ({"type": "rectangle", "to_world": to_world(R, pos, S * eye)},
+                np.array([[2 * S, 0, -S], [0, 2 * S, -S], [0, 0, 1]]),
+                lambda p: (p[:, :2], up + 0 * p, plane_dpdu_dpdv(v3(p))))
     if name == "cylinder side":
         def local(p):
             phi = np.mod(np.arctan2(p[:, 1], p[:, 0]), 2 * np.pi)
-            uv = np.c_[phi / (2 * np.pi), p[:, 2] / h + 0.5]
-            du, dv = cylinder_dpdu_dpdv(v3(p), r, h, UInt32(SIDE))
-            return uv, np.c_[p[:, :2] / r, 0 * p[:, 0]], np2(du), np2(dv)
-        post = np.eye(4)
-        post[2, 3] = -0.5  # Mitsuba's cylinder runs over local z in [0, 1]
-        return ({"type": "cylinder", "to_world": affine(R, pos, np.diag([r, r, h]), post)},
-                np.eye(3), local)
-
-    def local(p):  # top cap
-        du, dv = cylinder_dpdu_dpdv(v3(p), r, h, UInt32(TOP))
-        return (p[:, :2] / (2 * r) + 0.5, np.tile([0, 0, 1.0], (len(p), 1)), np2(du),
-                np2(dv))
-    post = np.eye(4)
-    post[2, 3] = h / 2 / r
-    return ({"type": "rectangle", "to_world": affine(R, pos, r * np.eye(3), post)},
-            np.eye(3), local)
+            return (np.c_[phi / (2 * np.pi), p[:, 2] / h + 0.5], np.c_[p[:, :2] / r, 0 * phi],
+                    cylinder_dpdu_dpdv(v3(p), r, h, UInt32(SIDE)))
+        return ({"type": "cylinder", "to_world": to_world(R, pos, np.diag([r, r, h]), -0.5)},
+                eye, local)
+    return ({"type": "rectangle", "to_world": to_world(R, pos, r * eye, h / 2 / r)}, eye,
+            lambda p: (p[:, :2] / (2 * r) + 0.5, up + 0 * p,
+                       cylinder_dpdu_dpdv(v3(p), r, h, UInt32(TOP))))
 
 
 @pytest.mark.parametrize("name", ["sphere", "plane", "cylinder side", "top cap"])
 def test_bump_normal_agrees_with_mitsuba_bumpmap(mi, name):
     """Rays from outside hit a Mitsuba shape; a ``bumpmap`` around a perfect mirror
-    reflects the ray about Mitsuba's shading normal, which is ``normalize(wo + wi)``.
-    rtref's normal from the same hit point (its own UV, normal and dp/du, dp/dv, rotated)
-    must match, and so must the mask of valid reflections (:func:`light_mask`)."""
+    reflects the ray about Mitsuba's shading normal, so it is ``normalize(wo + wr)``.
+    rtref's normal at the same hit points (its own UV, normal and dp/du, dp/dv, rotated)
+    must match, and so must the set of valid reflections (:func:`light_mask`)."""
     rng = np.random.default_rng(RNG_SEED)
     pixels = np.dstack([read_image("scenes/textures/bumps.png")[..., 0]] * 3)
     height, scale, offset = 0.04, (3.0, 2.0), (0.1, 0.6)
-    R, pos = rotation((0.1, -0.07, 0.3)), np.array([0.5, -1.0, 2.0])
+    R, pos = Transform(rotate=(0.1, -0.07, 0.3)).rotation_matrix(), np.array([0.5, -1, 2])
     shape, shape_uv, local = shape_case(name, R, pos)
     shape["to_world"] = mi.ScalarTransform4f(shape["to_world"])
     scene = mi.load_dict({"type": "scene", "s": shape})
@@ -400,59 +377,53 @@ def test_bump_normal_agrees_with_mitsuba_bumpmap(mi, name):
         "type": "bumpmap", "scale": height, "use_shadowing_function": False,
         "tex": bitmap(mi, pixels, mitsuba_to_uv(scale, offset, shape_uv)),
         "bsdf": {"type": "conductor", "material": "none"}})
-    # Rays toward the centre from random directions, a little off axis.
+    # ---- Rays from random directions toward points of the shape's local z = 0 ----
     n_rays = 3000
     d_out = rng.normal(size=(n_rays, 3))
-    d_out /= np.linalg.norm(d_out, axis=1, keepdims=True)
-    if name in ("plane", "top cap"):
+    target = rng.uniform(-0.8, 0.8, (n_rays, 3)) * [1, 1, 0]
+    if name in ("plane", "top cap"):  # from above
         d_out[:, 2] = np.abs(d_out[:, 2]) + 0.2
-        d_out /= np.linalg.norm(d_out, axis=1, keepdims=True)
-    size = 3.5 if name == "plane" else 0.8
-    target_local = rng.uniform(-size, size, (n_rays, 3)) * [1, 1, 0.0 if name != "sphere"
-                                                             else 1]
-    if name == "top cap":
-        target_local[:, 2] = 1.1
-    o = (target_local + 8 * d_out) @ R.T + pos
-    d = -(d_out @ R.T)
-    ray = mi.Ray3f(mi.Point3f(*o.T.astype(np.float32)), mi.Vector3f(*d.T.astype(np.float32)))
-    si = scene.ray_intersect(ray)
-    hit = np.asarray(si.is_valid())
+        target *= [4, 4, 1] if name == "plane" else 1
+        target[:, 2] = 1.1 if name == "top cap" else 0
+    d_out /= np.linalg.norm(d_out, axis=1, keepdims=True)
+    if name == "sphere":  # hit at n . wo = c in [0.005, 0.4]: many near-grazing views
+        side = np.cross(d_out, rng.normal(size=(n_rays, 3)))
+        c = rng.uniform(0.005, 0.4, (n_rays, 1))
+        target = side / np.linalg.norm(side, axis=1, keepdims=True) * 1.3 * np.sqrt(1 - c * c)
+    o, d = (target + 8 * d_out) @ R.T + pos, -(d_out @ R.T)
+    si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*o.T), mi.Vector3f(*d.T)))
     bs, weight = bsdf.sample(mi.BSDFContext(), si, 0.5, mi.Point2f(0.5, 0.5))
     wr = np2(si.to_world(bs.wo))
     valid_m = np.asarray(weight)[0] > 0
-    ns_m = wr - d
-    ns_m /= np.linalg.norm(ns_m, axis=1, keepdims=True)
-    # ---- rtref from the same hit points ----
-    p = np2(si.p)
-    uv, n_l, du_l, dv_l = local((p - pos) @ R)
-    np.testing.assert_allclose((np.c_[np2(si.uv), np.ones(n_rays)] @ shape_uv.T)[hit, :2],
-                               uv[hit], atol=2e-5)  # the stated UV mapping
+    ns_m = (wr - d) / np.linalg.norm(wr - d, axis=1, keepdims=True)
+    # ---- rtref at the same hit points ----
+    uv, n_l, (du_l, dv_l) = local((np2(si.p) - pos) @ R)
+    uv_m = (np.c_[np2(si.uv), np.ones(n_rays)] @ shape_uv.T)[:, :2]
+    hit = np.asarray(si.is_valid())
+    np.testing.assert_allclose(uv_m[hit], uv[hit], atol=2e-5)  # the stated UV mapping
     tex = ImageTexture(pixels, scale, offset, grey=True)
-    n, du, dv = (v3(a @ R.T) for a in (n_l, du_l, dv_l))
+    n, du, dv = (v3(a @ R.T) for a in (n_l, np2(du_l), np2(dv_l)))
     wo = v3(-d)
     ns = shading_normal(tex, height, v2(uv), n, du, dv, wo)
-    mask = np.asarray(light_mask(n, ns, v3(wr)))
-    ok = hit & away_from_texel_edges(tex, uv) & (np.abs(np.sum(np2(n) * wr, 1)) > 1e-3)
-    if name == "sphere":  # near the poles dp/du -> 0 amplifies float rounding
-        ok &= np.abs(n_l[:, 2]) < 0.98
-    assert ok.sum() > 0.5 * n_rays
-    # Seen from the front (a conductor is one-sided; rtref turns n toward the viewer).
-    ok &= np.sum(np2(n) * np2(wo), 1) > 0
+    flipped = np.any(np2(ns) != np2(shading_normal(tex, height, v2(uv), n, du, dv)), axis=1)
+    # Front hits (a conductor is one-sided; rtref turns n toward the viewer), away from
+    # texel edges, grazing reflections and (sphere) the poles, where dp/du -> 0 amplifies
+    # rounding.
+    ok = (hit & away_from_texel_edges(tex, uv) & (np.sum(np2(n) * np2(wo), 1) > 0)
+          & (np.abs(np.sum(np2(n) * wr, 1)) > 1e-3)
+          & ((name != "sphere") | (np.abs(n_l[:, 2]) < 0.98)))
     assert ok.sum() > 0.4 * n_rays
-    assert np.array_equal(mask[ok], valid_m[ok])
+    assert np.array_equal(np.asarray(light_mask(n, ns, v3(wr)))[ok], valid_m[ok])
     ok &= valid_m
+    assert (flipped & ok).sum() > 5  # the flip_invalid_normals branch is exercised
     tilt = np.degrees(np.arccos(np.clip(np.sum(np2(ns) * np2(n), 1), -1, 1)))
     assert np.median(tilt[ok]) > 2.0  # the bumps matter
-    # The formula alone: the same, at Mitsuba's own uv (float32 rounding only) ...
-    uv_m = np.c_[np2(si.uv), np.ones(n_rays)] @ shape_uv.T
-    ns_at_m = np2(shading_normal(tex, height, v2(uv_m[:, :2]), n, du, dv, wo))
-    err = np.arccos(np.clip(np.sum(ns_at_m[ok] * ns_m[ok], 1), -1, 1))
-    # ... and end to end, at rtref's uv of the hit point (uv differs by ~1e-5).
-    err_uv = np.arccos(np.clip(np.sum(np2(ns)[ok] * ns_m[ok], 1), -1, 1))
-    print(name, np.median(tilt[ok]), ok.sum(), err.max(), err_uv.max())
-    import sys; k = np.flatnonzero(ok)[np.argsort(err)[-5:]]; st = uv_m[k, :2] * scale + offset; print(np.sort(err)[-10:], st * [128, 128] - 0.5, n_l[k], tilt[k], np.sum(np2(n) * np2(wo), 1)[k], file=sys.stderr)
-    assert err.max() < 1e-4, f"max angle {err.max()} rad"
-    assert err_uv.max() < 1e-3, f"max angle {err_uv.max()} rad"
+    # |a - b| is the angle in radians (arccos of a float32 dot near 1 is not accurate).
+    # The formula alone, at Mitsuba's uv (float32 rounding only) ...
+    ns_at_m = np2(shading_normal(tex, height, v2(uv_m), n, du, dv, wo))
+    assert np.linalg.norm(ns_at_m - ns_m, axis=1)[ok].max() < 1e-4
+    # ... and end to end, at rtref's own uv of the hit point.
+    assert np.linalg.norm(np2(ns) - ns_m, axis=1)[ok].max() < 2e-4
 
 
 def test_masks_and_shadowing_agree_with_mitsuba_diffuse(mi):

@@ -97,8 +97,9 @@ def shading_normal(texture: ImageTexture, height: Float | float, uv: Array2f, n:
                    active: Bool | bool = True) -> Array3f:
     """:func:`bump_normal` with ``dh/duv = height * dg/duv`` from a (grey) texture.
 
-    ``height`` is the ``<bumpmap>``'s height [scene units per unit grey value]; ``uv``
-    the surface coordinates of the hit. Inactive lanes get ``n``.
+    ``height`` is the ``<bumpmap>``'s height [scene units per unit grey value] (an
+    opaque ``Float``, so that changing it reuses the kernel); ``uv`` the surface
+    coordinates of the hit. Inactive lanes get ``n``.
     """
     grad = texture.grey_grad(uv, active) * height
     return dr.select(active, bump_normal(n, dp_du, dp_dv, grad, wo), n)

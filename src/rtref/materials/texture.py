@@ -13,7 +13,7 @@ Texel centres. Texel ``(i, j)`` (row ``i`` from the top of an ``H x W`` image, c
 
     s = (j + 0.5) / W,        t = 1 - (i + 0.5) / H
 
-so ``(s, t) = (0.5/W, 0.5/H)`` returns the bottom-left texel exactly, and a lookup
+so ``(s, t) = (0.5/W, 0.5/H)`` returns the bottom-left texel (to rounding), a lookup
 midway between two centres returns their mean. This is what Mitsuba 3's ``bitmap``
 texture does (``src/textures/bitmap.cpp``, ``bilinear_weights``: pixel coordinate
 ``uv * res - 0.5``), given Mitsuba's own vertical convention.
@@ -32,7 +32,8 @@ rtref's ``(u, v)``: the identity for ``sphere`` and for the side of ``cylinder``
 formulas), ``u = S (2 u_m - 1)`` and likewise ``v`` for a ``rectangle`` scaled by ``S``
 standing in for rtref's plane. Mitsuba's ``disk`` has polar UVs, which no affine ``to_uv``
 turns into rtref's cap UVs: a textured cap needs a mesh with per-vertex UVs (exact, as the
-cap UVs are affine in x, y). Pass ``raw: True`` and the linear pixels as ``data`` so that
+cap UVs are affine in x, y; a ``rectangle`` of half-size r has exactly the cap's uv, which
+the tests use). Pass ``raw: True`` and the linear pixels as ``data`` so that
 Mitsuba applies no colour transform of its own, and ``accel: False`` on CUDA (hardware
 texture units round the bilinear weights to 8 bits; rtref never uses them).
 
