@@ -2,7 +2,8 @@
 
     python scenes/make_images.py          # writes scenes/textures/*.png
 
-* ``textures/checker.png``: 64 x 64 pixels, 8 x 8 checks of 8 pixels, 8-bit sRGB RGB,
+* ``textures/checker.png``: 512 x 512 pixels, 8 x 8 checks of 64 pixels (crisp under
+  bilinear magnification), 8-bit sRGB RGB,
   alternating light and dark grey; the bottom-left check is light. Each check is a
   whole number of texels, so with bilinear filtering a check's interior is exact and
   only a one-texel band at its edges blends.
@@ -26,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 OUT = HERE / "textures"
 
 SEED = 20020601  # fixed: the images are part of the scenes
-CHECKER_SIZE, CHECKS = 64, 8
+CHECKER_SIZE, CHECKS = 512, 8
 CHECKER_LIGHT, CHECKER_DARK = 230, 40  # sRGB-encoded 8-bit values
 BUMPS_SIZE = 128
 BUMPS_FEATURE = 4.0  # pixels: the Gaussian low-pass's standard deviation in space

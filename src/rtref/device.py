@@ -19,7 +19,9 @@ from rtref.geometry.csg import CSGSolid
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.lights import PointLights
+from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
+from rtref.materials.texture import ImageTexture
 from rtref.scene.description import Scene, Surface
 from rtref.scene.errors import SceneError
 
@@ -67,16 +69,25 @@ class DeviceScene:
     camera: Camera
     background: Color3f
     outside_ior: float
+    shading: Shading
 
 
-def _unsupported(effects: Effects, scene: Scene) -> None:
-    """Refuse, clearly, what no integrator renders yet rather than rendering it wrongly."""
-    missing = [name for name, on in (
-        ("textures (issue 4)", effects.textures),
-        ("bump maps (issue 4)", effects.bumpmaps)) if on]
-    if missing:
-        raise SceneError(f"{scene.source or '<scene>'}: this version of rtref cannot render "
-                         + ", ".join(missing) + " yet")
+def _shading(surfaces: list[Surface]) -> Shading:
+    """Device textures of the surfaces that have them (material index = surface index)."""
+    textures, bumps = [], []
+    for k, surface in enumerate(surfaces):
+        for image_map in (surface.texture, surface.bumpmap):
+            if image_map is None:
+                continue
+            try:
+                tex = ImageTexture.from_map(image_map)
+            except ValueError as e:
+                raise SceneError(f"image {image_map.file}: {e}", image_map.location) from None
+            if image_map is surface.texture:
+                textures.append((k, tex))
+            else:
+                bumps.append((k, tex, dr.opaque(Float, image_map.height)))
+    return Shading(textures, bumps)
 
 
 def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface]]:
@@ -111,7 +122,6 @@ def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface]]:
 
 def build(scene: Scene, width: int, height: int) -> DeviceScene:
     effects = analyse(scene)
-    _unsupported(effects, scene)
     geometry, surfaces = _geometry(scene)
     outside = scene.background.ior
     materials = Materials(_material(surfaces or [Surface()], outside))
@@ -123,4 +133,4 @@ def build(scene: Scene, width: int, height: int) -> DeviceScene:
         count=len(lit))
     camera = Camera.from_description(scene.camera, width, height)
     return DeviceScene(effects, geometry, materials, lights, camera,
-                       Color3f(*scene.background.color), outside)
+                       Color3f(*scene.background.color), outside, _shading(surfaces))

@@ -35,6 +35,8 @@ class Hit:
     n: Array3f = field(default_factory=Array3f)
     uv: Array2f = field(default_factory=Array2f)
     material: UInt32 = field(default_factory=UInt32)
+    dp_du: Array3f = field(default_factory=Array3f)  # zero unless asked for
+    dp_dv: Array3f = field(default_factory=Array3f)
 
 
 @dataclass
@@ -111,28 +113,34 @@ class SceneGeometry:
             labels=("i", "best"), label=f"rtref.scan_{g.kind}s", max_iterations=n)
         return best
 
-    def intersect(self, ray: Ray, active: Bool, need_uv: bool = False) -> Hit:
-        """Closest hit in ``(0, ray.tmax)`` for the lanes in ``active``; ``uv`` is
-        computed only if ``need_uv`` (textures and bump maps), else left zero."""
+    def intersect(self, ray: Ray, active: Bool, need_uv: bool = False,
+                  need_dp: bool = False) -> Hit:
+        """Closest hit in ``(0, ray.tmax)`` for the lanes in ``active``. ``uv`` is computed
+        only if ``need_uv`` (textures), ``dp_du``/``dp_dv`` only if ``need_dp`` (bump maps);
+        otherwise they stay zero."""
         best = self._scan(ray, active)
         valid = active & (best.t < ray.tmax) & dr.isfinite(best.t)
         t = dr.select(valid, best.t, INF)
         p = ray(t)
+        need_uv |= need_dp
         n, uv, mat = Array3f(0, 0, 1), Array2f(0, 0), UInt32(0)
+        du, dv = Array3f(0.0), Array3f(0.0)
         # ---- Surface of the primitive hit, computed once per kind ----
         for k, g in enumerate(self.groups):
             mask = valid & (best.kind == k) if len(self.groups) > 1 else valid
-            nk, uvk = g.surface(best.prim, p, best.face, mask, need_uv)
-            n = dr.select(mask, nk, n)
+            sg = g.surface(best.prim, p, best.face, mask, need_uv, need_dp)
+            n = dr.select(mask, sg.n, n)
             if need_uv:
-                uv = dr.select(mask, uvk, uv)
+                uv = dr.select(mask, sg.uv, uv)
+            if need_dp:
+                du, dv = dr.select(mask, sg.dp_du, du), dr.select(mask, sg.dp_dv, dv)
             mat = dr.select(mask, dr.gather(UInt32, g.material, best.prim, mask), mat)
         if self.solids:
             # A CSG boundary's normal faces out of its solid (see rtref.geometry.csg).
             dn = dr.dot(n, ray.d)
             flip = ((best.orient == FACE_RAY) & (dn > 0)) | ((best.orient == FACE_AWAY) & (dn < 0))
             n = dr.select(flip, -n, n)
-        return Hit(valid, t, p, n, uv, mat)
+        return Hit(valid, t, p, n, uv, mat, du, dv)
 
     # ---- Shadow rays ----
     def occluded(self, ray: Ray, active: Bool) -> Bool:

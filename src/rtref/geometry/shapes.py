@@ -17,6 +17,14 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from rtref.backend import Array2f, Array3f, Bool, Float, Matrix3f, UInt32, dr
+from rtref.geometry.derivatives import (
+    BOTTOM,
+    SIDE,
+    TOP,
+    cylinder_dpdu_dpdv,
+    plane_dpdu_dpdv,
+    sphere_dpdu_dpdv,
+)
 from rtref.geometry.ray import INF, Interval, Ray
 
 INV_TWO_PI = 0.5 / dr.pi
@@ -38,6 +46,16 @@ def solve_quadratic(a: Float, b_half: Float, c: Float, disc: Float) -> tuple[Flo
     t0 = q / a
     t1 = dr.select(q != 0, c / q, t0)
     return dr.minimum(t0, t1), dr.maximum(t0, t1), found
+
+
+@dataclass
+class SurfaceGeometry:
+    """What a hit's primitive says about the surface there (world space)."""
+
+    n: Array3f  # outward unit normal
+    uv: Array2f | None = None
+    dp_du: Array3f | None = None
+    dp_dv: Array3f | None = None
 
 
 def transpose(m: Matrix3f) -> Matrix3f:
@@ -95,21 +113,32 @@ class ShapeGroup:
         o, d = self.to_local(i, ray)
         return self.local_interval(i, o, d)
 
-    def surface(self, i, p: Array3f, face: UInt32, active: Bool,
-                need_uv: bool) -> tuple[Array3f, Array2f | None]:
-        """Outward unit normal (world) and, if ``need_uv``, UV at world point ``p`` on
-        ``face``. ``i`` is a per-lane index (the primitive each lane hit)."""
-        R = _gather(Matrix3f, self.rotation, i, active)
-        pos = _gather(Array3f, self.position, i, active)
-        p_local = transpose(R) @ (p - pos)
+    def surface(self, i, p: Array3f, face: UInt32, active: Bool, need_uv: bool,
+                need_dp: bool = False) -> SurfaceGeometry:
+        """Outward unit normal (world) at world point ``p`` on ``face``, and, where asked
+        for, its UV and the world derivatives ``dp/du``, ``dp/dv`` of the scene format's
+        parameterisation. ``i`` is a per-lane index (the primitive each lane hit)."""
+        R, p_local = self._local(i, p, active)
         n_local, uv = self.local_surface(i, p_local, face, active)
-        return dr.normalize(R @ n_local), uv if need_uv else None
+        return self._extras(dr.normalize(R @ n_local), i, R, p_local, face, active,
+                            need_uv, need_dp, uv)
 
-    def local_uv(self, i, p, active) -> Array2f:
-        """UV at ``p`` in primitive ``i``'s frame (per-lane ``i``)."""
+    def _local(self, i, p, active) -> tuple[Matrix3f, Array3f]:
         R = _gather(Matrix3f, self.rotation, i, active)
         pos = _gather(Array3f, self.position, i, active)
-        return self.local_surface(i, transpose(R) @ (p - pos), UInt32(0), active)[1]
+        return R, transpose(R) @ (p - pos)
+
+    def _extras(self, n, i, R, p_local, face, active, need_uv, need_dp, uv=None):
+        if need_uv and uv is None:
+            uv = self.local_surface(i, p_local, face, active)[1]
+        dp_du = dp_dv = None
+        if need_dp:
+            du, dv = self.local_dp(i, p_local, face, active)
+            dp_du, dp_dv = R @ du, R @ dv
+        return SurfaceGeometry(n, uv if need_uv else None, dp_du, dp_dv)
+
+    def local_dp(self, i, p, face, active):  # pragma: no cover
+        raise NotImplementedError
 
     def local_interval(self, i, o: Array3f, d: Array3f) -> Interval:  # pragma: no cover
         raise NotImplementedError
@@ -152,13 +181,19 @@ class SphereGroup(ShapeGroup):
         return Interval(dr.select(found, t0, INF), dr.select(found, t1, -INF),
                         UInt32(0), UInt32(0))
 
-    def surface(self, i, p, face, active, need_uv):
+    def surface(self, i, p, face, active, need_uv, need_dp=False):
         c = _gather(Array3f, self.position, i, active)
         # No rotation needed. Normalised rather than divided by r: (p - c) / r is off by
         # the hit point's rounding, which a chain of refractions compounds (the glass
         # furnace test lost 8% of its energy that way).
         n = dr.normalize(p - c)
-        return n, self.local_uv(i, p, active) if need_uv else None
+        if not (need_uv or need_dp):
+            return SurfaceGeometry(n)
+        R, p_local = self._local(i, p, active)
+        return self._extras(n, i, R, p_local, face, active, need_uv, need_dp)
+
+    def local_dp(self, i, p, face, active):
+        return sphere_dpdu_dpdv(p, _gather(Float, self.radius, i, active))
 
     def local_surface(self, i, p, face, active):
         r = _gather(Float, self.radius, i, active)
@@ -193,16 +228,20 @@ class PlaneGroup(ShapeGroup):
         t_out = dr.select(up, t, dr.select(down | inside, INF, -INF))
         return Interval(t_in, t_out, UInt32(0), UInt32(0))
 
-    def surface(self, i, p, face, active, need_uv):
+    def surface(self, i, p, face, active, need_uv, need_dp=False):
         n = _gather(Array3f, self.normal, i, active)
-        return n, self.local_uv(i, p, active) if need_uv else None
+        if not (need_uv or need_dp):
+            return SurfaceGeometry(n)
+        R, p_local = self._local(i, p, active)
+        return self._extras(n, i, R, p_local, face, active, need_uv, need_dp)
+
+    def local_dp(self, i, p, face, active):
+        return plane_dpdu_dpdv(p)
 
     def local_surface(self, i, p, face, active):
         return Array3f(0, 0, 1), Array2f(p.x, p.y)
 
 
-# Faces of a cylinder.
-SIDE, TOP, BOTTOM = 0, 1, 2
 
 
 @dataclass
@@ -247,6 +286,11 @@ class CylinderGroup(ShapeGroup):
             dr.select(side_out, UInt32(SIDE), face_zout),
         )
 
+    def local_dp(self, i, p, face, active):
+        r = _gather(Float, self.radius, i, active)
+        h = _gather(Float, self.height, i, active)
+        return cylinder_dpdu_dpdv(p, r, h, face)
+
     def local_surface(self, i, p, face, active):
         r = _gather(Float, self.radius, i, active)
         h = _gather(Float, self.height, i, active)
@@ -261,3 +305,58 @@ class CylinderGroup(ShapeGroup):
 
 
 GROUPS = {"sphere": SphereGroup, "plane": PlaneGroup, "cylinder": CylinderGroup}
+
+
+# ---- Sampling points by area (for emitters) ----
+
+
+def _uniform_sphere(u: Array2f) -> Array3f:
+    z = dr.fma(-2.0, u.x, 1.0)
+    r = dr.safe_sqrt(1.0 - z * z)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array3f(r * c, r * s, z)
+
+
+def _uniform_disk(u: Array2f) -> Array2f:
+    r = dr.sqrt(u.x)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array2f(r * c, r * s)
+
+
+def area(obj) -> float | None:
+    """Surface area of a description primitive, or None where it cannot be sampled by
+    area (a plane is infinite)."""
+    import math
+
+    kind = type(obj).__name__.lower()
+    if kind == "sphere":
+        return 4.0 * math.pi * obj.radius**2
+    if kind == "cylinder":
+        return 2.0 * math.pi * obj.radius * (obj.radius + obj.height)
+    return None
+
+
+def sample_area(g: ShapeGroup, i: int, u: Array2f) -> tuple[Array3f, Array3f]:
+    """A point uniformly distributed by area on primitive ``i`` of ``g`` (unrolled
+    index), and its outward normal, both in world space."""
+    R = _gather(Matrix3f, g.rotation, UInt32(i))
+    pos = _gather(Array3f, g.position, UInt32(i))
+    r = _gather(Float, g.radius, UInt32(i))
+    if g.kind == "sphere":
+        n = _uniform_sphere(u)
+        return dr.fma(n, r, pos), n
+    # Cylinder: the side with probability of its share of the area, else a cap.
+    h = _gather(Float, g.height, UInt32(i))
+    side_share = h / (h + r)
+    on_side = u.x < side_share
+    us = Array2f(u.x / side_share, u.y)
+    s, c = dr.sincos(2.0 * dr.pi * us.y)
+    p_side, n_side = Array3f(r * c, r * s, (us.x - 0.5) * h), Array3f(c, s, 0.0)
+    uc = (u.x - side_share) / (1.0 - side_share)
+    top = uc < 0.5
+    d = _uniform_disk(Array2f(dr.select(top, 2 * uc, 2 * uc - 1), u.y)) * r
+    z = dr.select(top, 0.5, -0.5) * h
+    p_cap, n_cap = Array3f(d.x, d.y, z), Array3f(0, 0, dr.select(top, 1.0, -1.0))
+    p = dr.select(on_side, p_side, p_cap)
+    n = dr.select(on_side, n_side, n_cap)
+    return R @ p + pos, R @ n

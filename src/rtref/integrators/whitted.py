@@ -44,20 +44,22 @@ class Branch:
     depth: UInt32 = field(default_factory=UInt32)
 
 
-def direct_light(scene: DeviceScene, hit: Hit, m: Material, wo: Array3f, active: Bool) -> Color3f:
+def direct_light(scene: DeviceScene, hit: Hit, m: Material, ns: Array3f, wo: Array3f,
+                 active: Bool) -> Color3f:
     """Radiance toward ``wo`` from all point lights through the smooth lobes.
 
     ``L = sum_lights f(wo, wi) I cos(theta) / r^2`` over the lights that a shadow ray
-    reaches. The normal is turned toward the viewer (the opaque lobes are two-sided).
+    reaches, with ``theta`` measured from the shading normal ``ns``, turned toward the
+    viewer (the opaque lobes are two-sided).
     """
-    n = facing(hit.n, wo)
+    n = facing(ns, wo)
     L = Color3f(0.0)
     for i in range(scene.lights.count):
         pos, intensity = scene.lights.at(i)
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
         wi = shadow.d
         cos_theta = dr.dot(n, wi)
-        lit = active & (cos_theta > 0)
+        lit = active & (cos_theta > 0) & scene.shading.visible(hit, ns, wi)
         lit &= ~scene.geometry.occluded(shadow, lit)
         E = intensity * (cos_theta / (dist * dist))
         f = eval_smooth(m, n, wo, wi, scene.effects.diffuse, scene.effects.phong)
@@ -68,34 +70,38 @@ def direct_light(scene: DeviceScene, hit: Hit, m: Material, wo: Array3f, active:
 def shade(scene: DeviceScene, br: Branch, max_depth: int, active: Bool):
     """Trace one branch: its emitted, background and direct light, and the hit."""
     fx = scene.effects
-    hit = scene.geometry.intersect(Ray(br.o, br.d, Float(INF)), active)
+    sh = scene.shading
+    hit = scene.geometry.intersect(Ray(br.o, br.d, Float(INF)), active, sh.need_uv, sh.need_dp)
     L = Color3f(0.0)
     if fx.background:
         L += dr.select(active & ~hit.valid, br.beta * scene.background, 0.0)
     m = scene.materials.at(hit.material, hit.valid, fx)
     wo = -br.d
+    m, ns = sh.apply(hit, m, wo, hit.valid)
     if fx.emitters:
         front = hit.valid & (dr.dot(hit.n, wo) > 0)
         L += dr.select(front, br.beta * m.emission, 0.0)
     if fx.point_lights and (fx.diffuse or fx.phong):
         lit = hit.valid & (br.depth + 1 <= max_depth)
-        L += br.beta * direct_light(scene, hit, m, wo, lit)
-    return L, hit, m
+        L += br.beta * direct_light(scene, hit, m, ns, wo, lit)
+    return L, hit, m, ns
 
 
-def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, active: Bool):
+def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, ns: Array3f,
+                  active: Bool):
     """The mirror-direction and the transmitted branch of a hit, each with its weight.
 
     The mirror lobe and the dielectric's Fresnel reflection share one direction, so a
     hit spawns at most two rays: reflected with ``k_r + k_t F`` and transmitted with
     ``k_t (1 - F) (eta_i / eta_t)^2`` (radiance is compressed into the denser medium, as
-    in Mitsuba's ``dielectric``).
+    in Mitsuba's ``dielectric``). Directions follow the shading normal ``ns``; origins
+    are offset along the geometric one.
     """
     fx = scene.effects
-    d, n = br.d, hit.n
+    d, n = br.d, ns
     w_r = m.kr if fx.mirror else Float(0.0)
     d_r = reflect(d, n)
-    refl = Branch(offset_origin(hit.p, n, d_r), d_r, br.beta * w_r, br.depth + 1)
+    refl = Branch(offset_origin(hit.p, hit.n, d_r), d_r, br.beta * w_r, br.depth + 1)
     if not fx.dielectric:
         return refl, None
     cos_i = -dr.dot(d, n)
@@ -103,7 +109,7 @@ def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, active:
     refl.beta = br.beta * (w_r + m.kt * F)
     d_t = refract(d, n, cos_i, cos_t, eta_it)
     scale = m.kt * (1.0 - F) / (eta_it * eta_it)
-    trans = Branch(offset_origin(hit.p, n, d_t), d_t, br.beta * scale, br.depth + 1)
+    trans = Branch(offset_origin(hit.p, hit.n, d_t), d_t, br.beta * scale, br.depth + 1)
     return refl, trans
 
 
@@ -130,11 +136,11 @@ def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool) -> Colo
     # (and ``br``, the branch being traced, starts as ``first``)
 
     def body(active, br, L, slots, waiting):
-        Lb, hit, m = shade(scene, br, max_depth, active)
+        Lb, hit, m, ns = shade(scene, br, max_depth, active)
         L += Lb
         # ---- Specular continuations ----
         go_on = active & hit.valid & (br.depth + 1 <= max_depth)
-        refl, trans = continuations(scene, br, hit, m, go_on)
+        refl, trans = continuations(scene, br, hit, m, ns, go_on)
         go_r = go_on & _important(refl)
         nxt = refl
         if trans is not None:

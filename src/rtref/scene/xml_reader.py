@@ -246,8 +246,8 @@ class _Builder:
     def image_map(self, node: Node) -> ImageMap:
         """A ``<texture>`` or ``<bumpmap>``, its image read now so errors carry its place.
 
-        A bump map keeps all three channels as read; the renderer takes their mean as the
-        grey value g.
+        A bump map keeps all three channels as read; the renderer takes their Rec. 709
+        luminance as the grey value g (rtref.materials.texture).
         """
         a = self.attrs(node)
         path = self.image_path(node, a["file"])

@@ -1,0 +1,58 @@
+"""What a hit looks like: the textured colour and the bump-mapped shading normal.
+
+Both integrators call :meth:`Shading.apply` right after gathering a hit's material.
+Textures and bump maps belong to materials (one per surface); a scene has few of them,
+so each is looked up under the mask of the lanes whose hit uses it (only those lanes
+fetch texels). The shading normal keeps the orientation of the geometric one (out of
+the solid); the integrators turn it toward the viewer where a lobe is two-sided.
+"""
+
+from __future__ import annotations
+
+from rtref.backend import Array3f, Bool, UInt32, dr
+from rtref.materials.bump import light_mask, shading_normal
+from rtref.materials.surface import Material
+from rtref.materials.texture import ImageTexture
+
+
+class Shading:
+    """The textures ``[(material, texture)]`` and bump maps ``[(material, texture,
+    height)]`` of a scene."""
+
+    def __init__(self, textures: list[tuple[int, ImageTexture]],
+                 bumps: list[tuple[int, ImageTexture, object]]):
+        self.textures = textures
+        self.bumps = bumps
+
+    @property
+    def need_uv(self) -> bool:
+        return bool(self.textures or self.bumps)
+
+    @property
+    def need_dp(self) -> bool:
+        return bool(self.bumps)
+
+    def apply(self, hit, m: Material, wo: Array3f, active: Bool) -> tuple[Material, Array3f]:
+        """The material with its texture's colour, and the shading normal.
+
+        ``wo`` points toward the viewer (Mitsuba's ``si.wi``): a bumped normal that
+        would face the other way is mirrored about the geometric one, as Mitsuba's
+        ``bumpmap`` does (``rtref.materials.bump``).
+        """
+        for mat, tex in self.textures:
+            here = active & (hit.material == UInt32(mat))
+            m.color = dr.select(here, tex.lookup(hit.uv, here), m.color)
+        ns = hit.n
+        for mat, tex, height in self.bumps:
+            here = active & (hit.material == UInt32(mat))
+            bumped = shading_normal(tex, height, hit.uv, hit.n, hit.dp_du, hit.dp_dv, wo, here)
+            ns = dr.select(here, bumped, ns)
+        return m, ns
+
+    def visible(self, hit, ns: Array3f, wi: Array3f) -> Bool:
+        """Whether light from ``wi`` may reach the viewer through a bumped normal:
+        ``wi`` must lie on the same side of the geometric and the shading normal
+        (Mitsuba's ``bumpmap`` masks the rest)."""
+        if not self.bumps:
+            return Bool(True)
+        return light_mask(hit.n, ns, wi)
