@@ -94,7 +94,7 @@ def test_adaptive_on_a_smooth_image_traces_only_corners():
     from rtref.rendering import render_result
 
     s = scene_of(background=(0.3, 0.3, 0.3))
-    r = render_result(s, width=W, height=H, aa="adaptive")
+    r = render_result(s, integrator="whitted", width=W, height=H, aa="adaptive")
     assert r.film.timing.samples == (W + 1) * (H + 1)
     assert np.asarray(r.film.image) == pytest.approx(0.3)
 

@@ -79,7 +79,7 @@ def test_bad_output_suffix_or_folder_exit_2(scene_dir, capsys):
 
 
 def test_unimplemented_integrator_is_a_clear_error(scene_dir, capsys):
-    assert main(["render", str(scene_dir / "s.xml"), "--integrator", "path"]) == 2
+    assert main(["render", str(scene_dir / "s.xml"), "--integrator", "photon"]) == 2
     assert "not implemented" in capsys.readouterr().err
 
 

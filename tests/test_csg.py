@@ -262,7 +262,7 @@ def test_glass_lens_conserves_energy():
                Sphere(radius=2, transform=at(1.5, 0, 0)),
                surface=surface(refraction_amount=1.0, ior=1.5))
     s = scene_of(lens, background=(1, 1, 1))
-    img = render_np(s, width=33, height=33, aa="none", max_depth=32)
+    img = render_np(s, integrator="whitted", width=33, height=33, aa="none", max_depth=32)
     assert img.max() <= 1 + 1e-4 and img.min() >= 0.98
 
 

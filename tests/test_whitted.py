@@ -5,10 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from helpers import at, render_np, scene_of, surface
+from helpers import at, scene_of, surface
+from helpers import render_np as _render
 from rtref.backend import Float
 from rtref.materials.surface import fresnel_dielectric
 from rtref.scene.description import Camera, Plane, Sphere, Transform
+
+
+def render_np(scene, **options):
+    """These are Whitted's tests: never let ``auto`` pick another integrator."""
+    return _render(scene, integrator="whitted", **options)
+
 
 # Odd resolutions put a pixel centre exactly on the camera's axis.
 W = H = 33
@@ -181,7 +188,6 @@ def test_no_nan_or_inf_in_hard_views():
 def test_symbolic_and_evaluated_loops_agree():
     """The recursion must not depend on how Dr.Jit runs the loop (a local-memory stack
     once lost writes in symbolic mode when lanes diverged)."""
-    from helpers import render_np as rn
     from rtref.backend import dr
     from rtref.scene.description import CSG
 
@@ -190,10 +196,10 @@ def test_symbolic_and_evaluated_loops_agree():
                right_obj=Sphere(radius=2, transform=at(1.5, 0, 0)), surface=glass)
     s = scene_of(lens, Sphere(radius=0.5, transform=at(6, 1, 0), surface=glass),
                  background=(1, 0.5, 0.25))
-    a = rn(s, width=W, height=H, aa="none")
+    a = render_np(s, width=W, height=H, aa="none")
     dr.set_flag(dr.JitFlag.SymbolicLoops, False)
     try:
-        b = rn(s, width=W, height=H, aa="none")
+        b = render_np(s, width=W, height=H, aa="none")
     finally:
         dr.set_flag(dr.JitFlag.SymbolicLoops, True)
     assert a == pytest.approx(b, abs=1e-6)

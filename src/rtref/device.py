@@ -15,9 +15,10 @@ import numpy as np
 from rtref.backend import Array3f, Color3f, Float, Matrix3f, UInt32, dr
 from rtref.camera import Camera
 from rtref.effects import Effects, analyse, placed
+from rtref.emitters import Emitters
 from rtref.geometry.csg import CSGSolid
 from rtref.geometry.scene_geometry import SceneGeometry
-from rtref.geometry.shapes import GROUPS
+from rtref.geometry.shapes import GROUPS, area
 from rtref.lights import PointLights
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
@@ -70,6 +71,7 @@ class DeviceScene:
     background: Color3f
     outside_ior: float
     shading: Shading
+    emitters: Emitters
 
 
 def _shading(surfaces: list[Surface]) -> Shading:
@@ -90,8 +92,9 @@ def _shading(surfaces: list[Surface]) -> Shading:
     return Shading(textures, bumps)
 
 
-def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface]]:
-    """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces."""
+def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list]:
+    """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces, and
+    the free primitives as ``(placed, group position, index, material)``."""
     free, trees = placed(scene)
     groups, n_free, surfaces = [], [], []
     where: dict[int, tuple[int, int]] = {}  # id(Placed) -> (group position, index)
@@ -117,12 +120,29 @@ def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface]]:
         n_free.append(len(mine) - len(leaves))
     solids = [CSGSolid(t.expr, [where[id(leaf)] for leaf in t.leaves], t.depth)
               for t in trees]
-    return SceneGeometry(groups, n_free, solids), surfaces
+    firsts = np.cumsum([0] + [g.count for g in groups])
+    free_prims = [(p, *where[id(p)], int(firsts[where[id(p)][0]]) + where[id(p)][1])
+                  for p in free]
+    return SceneGeometry(groups, n_free, solids), surfaces, free_prims
+
+
+def _emitters(free_prims, n_materials: int, environment: bool) -> Emitters:
+    """Emitting free spheres and cylinders are sampled by area; planes and CSG parts
+    are found by BSDF sampling only (rtref.emitters)."""
+    area_emitters = [(p, k, i, mat) for p, k, i, mat in free_prims
+                     if p.surface.emission is not None and max(p.surface.emission) > 0
+                     and area(p.obj) is not None]
+    strategies = len(area_emitters) + (1 if environment else 0)
+    pdf = np.zeros(max(n_materials, 1))
+    for p, _, _, mat in area_emitters:
+        pdf[mat] = 1.0 / (strategies * area(p.obj))
+    return Emitters([(k, i, mat) for _, k, i, mat in area_emitters], environment,
+                    _floats(pdf))
 
 
 def build(scene: Scene, width: int, height: int) -> DeviceScene:
     effects = analyse(scene)
-    geometry, surfaces = _geometry(scene)
+    geometry, surfaces, free_prims = _geometry(scene)
     outside = scene.background.ior
     materials = Materials(_material(surfaces or [Surface()], outside))
     lit = [light for light in scene.lights]
@@ -132,5 +152,7 @@ def build(scene: Scene, width: int, height: int) -> DeviceScene:
                                     for light in lit] or [(0, 0, 0)]),
         count=len(lit))
     camera = Camera.from_description(scene.camera, width, height)
+    emitters = _emitters(free_prims, len(surfaces), effects.background)
     return DeviceScene(effects, geometry, materials, lights, camera,
-                       Color3f(*scene.background.color), outside, _shading(surfaces))
+                       Color3f(*scene.background.color), outside, _shading(surfaces),
+                       emitters)

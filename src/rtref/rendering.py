@@ -13,12 +13,12 @@ from rtref import device as device_mod
 from rtref.camera import AA_MODES, grid_size
 from rtref.effects import Effects
 from rtref.film import FilmResult, render_film
-from rtref.integrators import whitted
+from rtref.integrators import path, whitted
 from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
 
 INTEGRATORS = ("auto", "whitted", "path", "photon", "sppm")
-IMPLEMENTED = ("whitted",)
+IMPLEMENTED = ("whitted", "path")
 
 
 @dataclass
@@ -39,6 +39,7 @@ class Options:
     seed: int = 0
     aa_threshold: float = 0.05  # adaptive: largest corner difference left alone
     aa_depth: int = 2  # adaptive: subdivision levels
+    subset: str | None = None  # path: "whitted" renders only Whitted's light paths
 
 
 def _check_int(name: str, value, low: int) -> int:
@@ -72,6 +73,8 @@ def resolve_options(scene: Scene, **given) -> Options:
     if opts.integrator not in INTEGRATORS:
         raise SceneError(f"option integrator: found {opts.integrator!r}, expected one of "
                          f"{', '.join(INTEGRATORS)}")
+    if opts.subset not in (None, "whitted"):
+        raise SceneError(f"option subset: found {opts.subset!r}, expected None or 'whitted'")
     if opts.aa not in AA_MODES:
         raise SceneError(f"option aa: found {opts.aa!r}, expected one of "
                          f"{', '.join(AA_MODES)}")
@@ -104,9 +107,11 @@ def check_memory(opts: Options) -> None:
 
 
 def choose_integrator(name: str, effects: Effects) -> str:
-    """The integrator ``auto`` stands for: the only one so far is Whitted's."""
+    """The integrator ``auto`` stands for: Whitted's where it computes the scene's whole
+    light transport (point lights on opaque surfaces, no emitting surfaces and a black
+    background), else the path tracer."""
     if name == "auto":
-        return "whitted"
+        return "path" if (effects.emitters or effects.background) else "whitted"
     if name not in IMPLEMENTED:
         raise SceneError(f"integrator {name!r} is not implemented in this version of rtref; "
                          f"available: {', '.join(IMPLEMENTED)} (or auto)")
@@ -128,8 +133,14 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
     integrator = choose_integrator(opts.integrator, dev.effects)
     max_depth = opts.max_depth
 
-    def radiance(scene_dev, ray, rng, active):
-        return whitted.radiance(scene_dev, ray, max_depth, active)
+    if integrator == "whitted":
+        def radiance(scene_dev, ray, rng, active):
+            return whitted.radiance(scene_dev, ray, max_depth, active)
+    else:
+        subset = opts.subset
+
+        def radiance(scene_dev, ray, rng, active):
+            return path.radiance(scene_dev, ray, rng, max_depth, active, subset)
 
     spp = opts.spp
     if integrator == "whitted":

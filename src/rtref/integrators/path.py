@@ -1,0 +1,135 @@
+"""The Monte Carlo path tracer (the report's 6.4, made to follow diffuse rays).
+
+At every vertex: emitted light seen along the ray (weighted by MIS against next-event
+estimation), next-event estimation to every point light and to one emitter strategy
+(an emitting sphere or cylinder, or the environment), then one continuation sampled
+from the surface mixture (a lobe by its weight, then a direction). MIS uses the power
+heuristic; Russian roulette starts at ``RR_DEPTH`` bounces and is unbiased. ``max_depth``
+counts segments exactly as Mitsuba's ``path`` does (1: emitters seen directly, 2: direct
+light, ...). One Dr.Jit loop traces all paths of a pass.
+
+``subset="whitted"`` renders exactly what the Whitted integrator estimates: point lights
+reached from a smooth vertex, and delta chains (mirror, dielectric) ending in emitters or
+the background; a smooth vertex ends its path. Its expectation is Whitted's image (up to
+Whitted's importance cutoff), which makes the two integrators comparable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.device import DeviceScene
+from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
+from rtref.materials.bsdf import SurfaceBSDF
+
+RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
+
+
+def mis_power(a: Float, b: Float) -> Float:
+    """Power heuristic weight of strategy ``a`` against ``b`` (Veach 1997)."""
+    a2, b2 = a * a, b * b
+    return dr.select(a2 > 0, a2 / (a2 + b2), 0.0)
+
+
+@dataclass
+class PathState:
+    ray_o: Array3f = field(default_factory=Array3f)
+    ray_d: Array3f = field(default_factory=Array3f)
+    beta: Color3f = field(default_factory=Color3f)  # path throughput
+    L: Color3f = field(default_factory=Color3f)  # radiance gathered
+    eta: Float = field(default_factory=Float)  # product of relative IORs crossed
+    depth: UInt32 = field(default_factory=UInt32)  # bounces so far
+    prev_pdf: Float = field(default_factory=Float)  # BSDF density of the last bounce
+    prev_delta: Bool = field(default_factory=Bool)  # ... or it was a delta (or the camera)
+    prev_p: Array3f = field(default_factory=Array3f)  # where the last bounce happened
+    active: Bool = field(default_factory=Bool)
+
+
+def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Bool,
+             subset: str | None = None) -> Color3f:
+    fx = scene.effects
+    bsdf = SurfaceBSDF(fx)
+    em = scene.emitters
+    sh = scene.shading
+    whitted_only = subset == "whitted"
+    nee_area = em.strategies > 0 and bsdf.smooth and not whitted_only
+    nee_points = fx.point_lights > 0 and bsdf.smooth
+
+    def body(s: PathState, rng: PCG32):
+        hit = scene.geometry.intersect(Ray(s.ray_o, s.ray_d, Float(INF)), s.active,
+                                       sh.need_uv, sh.need_dp)
+        wi = -s.ray_d  # toward the previous vertex
+        seen = s.active if not whitted_only else s.active & s.prev_delta
+        # ---- Emitted light along the ray ----
+        if fx.background:
+            escaped = seen & ~hit.valid
+            w = Float(1.0)
+            if em.environment and not whitted_only:
+                w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, Float(em.pdf_env())))
+            s.L += dr.select(escaped, s.beta * scene.background * w, 0.0)
+        m = scene.materials.at(hit.material, hit.valid, fx)
+        if fx.emitters:
+            front = seen & hit.valid & (dr.dot(hit.n, wi) > 0)
+            w = Float(1.0)
+            if em.area and not whitted_only:
+                # The density with which next-event estimation would have found this
+                # point, as a solid angle density at the previous vertex.
+                pa = dr.gather(Float, em.pdf_area, hit.material, front)
+                dist2 = dr.squared_norm(hit.p - s.prev_p)
+                p_light = pa * dist2 / dr.maximum(dr.dot(hit.n, wi), 1e-20)
+                w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, p_light))
+            s.L += dr.select(front, s.beta * m.emission * w, 0.0)
+        m, ns = sh.apply(hit, m, wi, hit.valid)
+        go_on = s.active & hit.valid & (s.depth + 1 < max_depth)
+        # ---- Next-event estimation: point lights (deltas, no MIS) ----
+        if nee_points:
+            for i in range(scene.lights.count):
+                pos, intensity = scene.lights.at(i)
+                shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
+                f = bsdf.eval(m, ns, wi, shadow.d, go_on) * dr.rcp(dist * dist)
+                lit = go_on & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
+                lit &= ~scene.geometry.occluded(shadow, lit)
+                s.L += dr.select(lit, s.beta * f * intensity, 0.0)
+        # ---- Next-event estimation: one emitter strategy, MIS against the BSDF ----
+        if nee_area:
+            es = em.sample(scene, hit.p, rng.next_float32(),
+                           Array2f(rng.next_float32(), rng.next_float32()), go_on)
+            shadow, dist = spawn_ray_to(hit.p, hit.n, es.p)
+            if em.environment:
+                env_ray = spawn_ray(hit.p, hit.n, es.p)  # es.p holds the direction
+                shadow = Ray(dr.select(es.is_env, env_ray.o, shadow.o),
+                             dr.select(es.is_env, es.p, shadow.d),
+                             dr.select(es.is_env, INF, shadow.tmax))
+            f, pdf_b = bsdf.eval_pdf(m, ns, wi, shadow.d, go_on)
+            ok = go_on & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
+            ok &= ~scene.geometry.occluded(shadow, ok)
+            w = mis_power(es.pdf, pdf_b)
+            s.L += dr.select(ok, s.beta * f * es.Le * w / es.pdf, 0.0)
+        # ---- Continue the path: sample the surface mixture ----
+        bs = bsdf.sample(m, ns, wi, rng.next_float32(),
+                         Array2f(rng.next_float32(), rng.next_float32()), go_on)
+        if sh.need_dp:
+            bs.valid &= sh.visible(hit, ns, bs.wo) | bs.delta
+        cont = go_on & bs.valid
+        if whitted_only:
+            cont &= bs.delta
+        s.beta = dr.select(cont, s.beta * bs.weight, s.beta)
+        s.eta = dr.select(cont, s.eta * bs.eta, s.eta)
+        nxt = spawn_ray(hit.p, hit.n, bs.wo)
+        s.ray_o, s.ray_d = nxt.o, nxt.d
+        s.prev_pdf, s.prev_delta, s.prev_p = bs.pdf, bs.delta, hit.p
+        s.depth += 1
+        # ---- Russian roulette (unbiased: survivors are reweighted) ----
+        q = dr.minimum(dr.max(s.beta) * s.eta * s.eta, 0.95)
+        rr = s.depth >= RR_DEPTH
+        survive = ~rr | (rng.next_float32() < q)
+        s.beta = dr.select(rr & survive, s.beta / q, s.beta)
+        s.active = cont & survive & (dr.max(s.beta) > 0)
+        return s, rng
+
+    s = PathState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
+                  Float(0.0), Bool(True), ray.o, Bool(active))
+    s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body,
+                           labels=("state", "rng"), label="rtref.path")
+    return s.L

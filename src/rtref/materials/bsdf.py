@@ -1,0 +1,171 @@
+"""The surface mixture as a BSDF: ``eval``, ``pdf`` and ``sample`` for the path tracer.
+
+``f = k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)`` (scene format), sampled
+the way the report's DistributedShader chose a shader: a lobe with probability equal to
+its weight (the weights sum to 1), then a direction from that lobe. The smooth lobes'
+densities are combined (one-sample mixture, so ``pdf = k_d pdf_d + k_s pdf_s``) and the
+delta lobes are flagged, so that the integrator applies MIS only where it can.
+
+Conventions follow Mitsuba's: ``wi`` points toward the previous vertex (the camera side),
+``wo`` toward the next one; both are unit world vectors. ``eval`` returns
+``f(wi, wo) |cos theta_o|`` for the smooth lobes. The opaque lobes are two-sided (the
+normal is turned toward ``wi``); the dielectric is not (its side decides the direction of
+refraction). Radiance crossing the dielectric is scaled by ``(eta_i / eta_t)^2``, as
+Mitsuba's ``dielectric`` does in radiance mode.
+
+Lobes (the sampling density of each, solid angle):
+
+- diffuse: cosine-weighted, ``pdf = cos(theta_o) / pi``;
+- normalised Phong ``(n+2)/(2 pi) cos^n(alpha)``: ``alpha`` measured from the mirror
+  direction of ``wi``, sampled as ``cos(alpha) = u^(1/(n+1))``, so
+  ``pdf = (n+1)/(2 pi) cos^n(alpha)``; directions below the surface carry no value
+  (Lafortune & Willems 1994);
+- mirror and dielectric: deltas.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rtref.backend import Array2f, Array3f, Bool, Color3f, Float, dr
+from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
+
+INV_PI = 1.0 / dr.pi
+INV_TWO_PI = 0.5 / dr.pi
+
+
+def coordinate_system(n: Array3f) -> tuple[Array3f, Array3f]:
+    """Two unit vectors completing ``n`` to an orthonormal basis (Duff et al. 2017,
+    "Building an orthonormal basis, revisited"): continuous, no square root."""
+    sign = dr.copysign(1.0, n.z)
+    a = -1.0 / (sign + n.z)
+    b = n.x * n.y * a
+    return (Array3f(dr.fma(n.x * n.x, sign * a, 1.0), sign * b, -sign * n.x),
+            Array3f(b, dr.fma(n.y * n.y, a, sign), -n.y))
+
+
+def from_frame(n: Array3f, v: Array3f) -> Array3f:
+    """The vector with coordinates ``v`` in the frame whose z axis is ``n``."""
+    s, t = coordinate_system(n)
+    return dr.fma(s, v.x, dr.fma(t, v.y, n * v.z))
+
+
+def square_to_cosine_hemisphere(u: Array2f) -> Array3f:
+    """Cosine-weighted direction about +z (Malley: concentric disk, lifted)."""
+    # Shirley-Chiu concentric mapping of [0,1)^2 to the unit disk.
+    a, b = dr.fma(u.x, 2.0, -1.0), dr.fma(u.y, 2.0, -1.0)
+    first = dr.abs(a) > dr.abs(b)
+    r = dr.select(first, a, b)
+    phi = dr.select(first, (dr.pi / 4) * b / a, dr.pi / 2 - (dr.pi / 4) * a / b)
+    phi = dr.select((a == 0) & (b == 0), 0.0, phi)
+    x, y = r * dr.cos(phi), r * dr.sin(phi)
+    return Array3f(x, y, dr.safe_sqrt(1.0 - x * x - y * y))
+
+
+def square_to_phong_lobe(u: Array2f, exponent: Float) -> Array3f:
+    """Direction about +z with density ``(n+1)/(2 pi) cos^n``."""
+    cos_a = dr.power(u.x, dr.rcp(exponent + 1.0))
+    sin_a = dr.safe_sqrt(1.0 - cos_a * cos_a)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array3f(sin_a * c, sin_a * s, cos_a)
+
+
+def _pow(x: Float, n: Float) -> Float:
+    # power() goes through log2, so x = 0 needs its own case (0^0 = 1).
+    return dr.select(x > 0, dr.power(x, n), dr.select(n == 0, 1.0, 0.0))
+
+
+@dataclass
+class BSDFSample:
+    wo: Array3f = field(default_factory=Array3f)
+    weight: Color3f = field(default_factory=Color3f)  # f |cos| / pdf, or a delta's weight
+    pdf: Float = field(default_factory=Float)  # of the smooth lobes (0 for a delta)
+    delta: Bool = field(default_factory=Bool)
+    eta: Float = field(default_factory=Float)  # eta_t / eta_i crossed (1: reflected)
+    valid: Bool = field(default_factory=Bool)
+
+
+class SurfaceBSDF:
+    """The mixture, specialised to the lobes present (an :class:`rtref.effects.Effects`)."""
+
+    def __init__(self, effects):
+        self.diffuse = effects.diffuse
+        self.phong = effects.phong
+        self.mirror = effects.mirror
+        self.dielectric = effects.dielectric
+
+    @property
+    def smooth(self) -> bool:
+        return self.diffuse or self.phong
+
+    # ---- Smooth lobes: value and density ----
+    def eval_pdf(self, m: Material, n: Array3f, wi: Array3f, wo: Array3f,
+                 active: Bool = True) -> tuple[Color3f, Float]:
+        """``f(wi, wo) |cos theta_o|`` of the smooth lobes, and their mixture density."""
+        nf = facing(n, wi)
+        cos_o = dr.dot(nf, wo)
+        ok = active & (cos_o > 0) & (dr.dot(nf, wi) > 0)
+        value, pdf = Color3f(0.0), Float(0.0)
+        if self.diffuse:
+            value += m.color * (m.kd * INV_PI * cos_o)
+            pdf += m.kd * INV_PI * cos_o
+        if self.phong:
+            cos_a = dr.maximum(dr.dot(reflect(-wi, nf), wo), 0.0)
+            lobe = _pow(cos_a, m.exponent) * INV_TWO_PI
+            value += Color3f(m.ks * (m.exponent + 2.0) * lobe * cos_o)
+            pdf += m.ks * (m.exponent + 1.0) * lobe
+        return dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
+
+    def eval(self, m, n, wi, wo, active=True) -> Color3f:
+        return self.eval_pdf(m, n, wi, wo, active)[0]
+
+    def pdf(self, m, n, wi, wo, active=True) -> Float:
+        return self.eval_pdf(m, n, wi, wo, active)[1]
+
+    # ---- Sampling ----
+    def sample(self, m: Material, n: Array3f, wi: Array3f, u1: Float, u2: Array2f,
+               active: Bool = True) -> BSDFSample:
+        """Pick a lobe with probability by weight (``u1``), then a direction (``u2``)."""
+        nf = facing(n, wi)
+        bs = BSDFSample(Array3f(0.0), Color3f(0.0), Float(0.0), Bool(False), Float(1.0),
+                        Bool(False))
+        # Lobe boundaries on u1: [0, kd) diffuse, [kd, kd+ks) Phong, then mirror, then
+        # dielectric. Weights the scene lacks are zero, so their ranges are empty.
+        c_d = m.kd if self.diffuse else Float(0.0)
+        c_s = c_d + (m.ks if self.phong else 0.0)
+        c_r = c_s + (m.kr if self.mirror else 0.0)
+        if self.smooth:
+            pick = active & (u1 < c_s) & (dr.dot(nf, wi) > 0)
+            wo = Array3f(0.0)
+            if self.diffuse:
+                wo = from_frame(nf, square_to_cosine_hemisphere(u2))
+            if self.phong:
+                wo_s = from_frame(reflect(-wi, nf), square_to_phong_lobe(u2, m.exponent))
+                wo = dr.select(u1 >= c_d, wo_s, wo) if self.diffuse else wo_s
+            value, pdf = self.eval_pdf(m, n, wi, wo, pick)
+            ok = pick & (pdf > 0)
+            bs.wo = dr.select(ok, wo, bs.wo)
+            bs.pdf = dr.select(ok, pdf, 0.0)
+            bs.weight = dr.select(ok, value / pdf, bs.weight)
+            bs.valid |= ok
+        if self.mirror:
+            pick = active & (u1 >= c_s) & (u1 < c_r)
+            bs.wo = dr.select(pick, reflect(-wi, nf), bs.wo)
+            bs.weight = dr.select(pick, Color3f(1.0), bs.weight)
+            bs.delta |= pick
+            bs.valid |= pick
+        if self.dielectric:
+            pick = active & (u1 >= c_r) & (m.kt > 0)
+            # Re-use u1 inside the lobe: reflect with probability F.
+            u = (u1 - c_r) / dr.maximum(m.kt, 1e-12)
+            cos_i = dr.dot(wi, n)
+            F, cos_t, eta_it = fresnel_dielectric(cos_i, m.eta)
+            refl = u < F
+            wo_t = refract(-wi, n, cos_i, cos_t, eta_it)
+            bs.wo = dr.select(pick, dr.select(refl, reflect(-wi, n), wo_t), bs.wo)
+            scale = dr.select(refl, 1.0, dr.rcp(eta_it * eta_it))
+            bs.weight = dr.select(pick, Color3f(scale), bs.weight)
+            bs.eta = dr.select(pick & ~refl, eta_it, bs.eta)
+            bs.delta |= pick
+            bs.valid |= pick
+        return bs

@@ -1,0 +1,110 @@
+"""The path tracer against closed forms, furnaces and the Whitted integrator.
+
+Statistical checks use fixed seeds (deterministic outcomes) and a z-test on the image
+mean with the standard error from rtref's own per-pixel variance; the stated
+false-positive rates are those of the tests had the seeds been random.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rtref
+from helpers import at, scene_of, surface
+from rtref.rendering import render_result
+from rtref.scene.description import Sphere
+
+SCENES = Path(__file__).parent.parent / "scenes"
+# Two-sided z bound for a false-positive rate of 1e-4 per check.
+Z = 3.89
+
+
+def mean_and_se(scene, **options):
+    r = render_result(scene, integrator="path", **options)
+    img, var = np.asarray(r.film.image), np.asarray(r.film.variance)
+    n = img[..., 0].size
+    return img, img.mean(axis=(0, 1)), np.sqrt(var.sum(axis=(0, 1))) / n
+
+
+@pytest.mark.parametrize("surf", [
+    {"color": (1, 1, 1)}, {"reflection": 1.0}, {"refraction_amount": 1.0},
+    {"refraction_amount": 1.0, "ior": 1.33},
+    {"color": (1, 1, 1), "reflection": 0.3, "refraction_amount": 0.3}],
+    ids=["diffuse", "mirror", "glass", "water", "mixture"])
+def test_white_furnace(surf):
+    """Lossless surfaces in a uniform white environment: radiance 1 everywhere."""
+    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0), surface=surface(**surf)),
+                 background=(1, 1, 1))
+    img, mean, se = mean_and_se(s, width=32, height=24, spp=64, max_depth=64, seed=1)
+    assert np.isfinite(img).all()
+    assert mean == pytest.approx(1.0, abs=float(Z * se.max()) + 1e-6)
+
+
+def test_phong_furnace_loses_energy_off_normal_incidence():
+    """The normalised modified Phong lobe is lossless only at normal incidence: in the
+    furnace it stays below 1 (the spec's expectation of 1 does not hold for it)."""
+    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0),
+                        surface=surface(specular_amount=1.0, specular_exp=10)),
+                 background=(1, 1, 1))
+    img, mean, se = mean_and_se(s, width=32, height=24, spp=64, max_depth=64, seed=2)
+    assert np.all(mean <= 1 + Z * se) and img.max() < 1.2
+
+
+@pytest.mark.parametrize("D", [2, 3, 5, 40])
+def test_closed_diffuse_sphere_with_a_point_light(D):
+    """Inside a sphere of radius R, albedo rho, light I at the centre: the wall's radiance
+    after at most D segments is rho I / (pi R^2) (1 - rho^(D-1)) / (1 - rho); D -> inf
+    gives rho I / (pi R^2 (1 - rho))."""
+    rho, I, R = 0.5, 10.0, 2.0
+    s = scene_of(Sphere(radius=R, surface=surface(color=(rho,) * 3)), lights=[(I, (0, 0, 0))])
+    img, mean, se = mean_and_se(s, width=16, height=12, spp=128, max_depth=D, seed=3)
+    expect = rho * I / (math.pi * R * R) * (1 - rho ** (D - 1)) / (1 - rho)
+    # Plus float32 rounding of the sums (D = 2 has no noise at all).
+    assert mean == pytest.approx(expect, abs=float(Z * se.max()) + 2e-5 * expect)
+
+
+def test_max_depth_one_sees_only_emitters():
+    s = scene_of(Sphere(radius=0.5, transform=at(4, 0.8, 0),  # black: reflects nothing
+                        surface=surface(emission=(2, 1, 0.5), color=(0, 0, 0))),
+                 Sphere(radius=0.5, transform=at(4, -0.8, 0)), lights=[(10.0, (0, 0, 0))])
+    one, two = (np.asarray(render_result(s, integrator="path", width=33, height=33,
+                                         aa="none", max_depth=d).film.image) for d in (1, 2))
+    assert one[16, 8] == pytest.approx([2, 1, 0.5]) and two[16, 8] == pytest.approx(one[16, 8])
+    # The lit diffuse sphere (on the right) needs a second segment.
+    assert one[16, 24].sum() == 0 and two[16, 24].sum() > 0
+
+
+def test_area_light_irradiance_closed_form():
+    """A small emitting sphere (radius a, radiance Le) seen from a point at distance d
+    along the normal delivers E = pi Le (a/d)^2; a Lambertian floor of albedo rho shows
+    rho Le (a/d)^2 directly below it (two segments)."""
+    from rtref.scene.description import Camera, Plane, Transform
+
+    a, d, Le, rho = 0.25, 2.0, 4.0, 0.5
+    light = Sphere(radius=a, transform=at(0, 0, d), surface=surface(emission=(Le,) * 3))
+    floor = Plane(surface=surface(color=(rho,) * 3))
+    cam = Camera(fov=2, transform=Transform(position=(0, 0, d - 2 * a), rotate=(0, 0.25, 0)))
+    # The camera looks down past the light's underside? It sits below the light.
+    s = scene_of(floor, light, camera=cam)
+    img, mean, se = mean_and_se(s, width=9, height=9, spp=4096, max_depth=2, seed=4)
+    assert mean == pytest.approx(rho * Le * (a / d) ** 2, abs=float(Z * se.max()) + 1e-6)
+
+
+@pytest.mark.parametrize("name", ["1-transmission", "2-mirror", "3-highlight", "4-diffuse"])
+def test_whitted_equals_the_path_tracers_whitted_subset(name):
+    """Per pixel, Whitted (deterministic) against the path tracer restricted to Whitted's
+    paths (unbiased): a z-test with Sidak's correction over the pixels (family-wise
+    false-positive rate 1e-3), plus a bound for Whitted's importance cutoff (0.001)."""
+    scene = rtref.load(SCENES / f"{name}.xml")
+    opts = dict(width=24, height=18, aa="none", max_depth=6)
+    w = np.asarray(render_result(scene, integrator="whitted", **opts).film.image)
+    r = render_result(scene, integrator="path", subset="whitted", spp=512, seed=5, **opts)
+    p, var = np.asarray(r.film.image), np.asarray(r.film.variance)
+    n = p.size
+    from scipy.stats import norm
+
+    z = norm.isf(0.5 * (1 - (1 - 1e-3) ** (1 / n)))
+    cutoff = 1e-3 * np.maximum(w, p)
+    assert np.all(np.abs(w - p) <= z * np.sqrt(var) + cutoff + 1e-6)
