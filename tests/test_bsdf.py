@@ -158,3 +158,82 @@ def test_below_the_surface_is_black_for_opaque_lobes_seen_from_above():
     down = bsdf.eval(m, N, Array3f(0, 0.6, -0.8), Array3f(0.6, 0, -0.8))
     assert float(up.x[0]) == pytest.approx(float(down.x[0]))
     assert Bool  # type used by adapters
+
+
+# ---- Schlick's 1994 BRDF (model="schlick") ----
+
+
+class SchlickLobes(Lobes):
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.schlick = True
+
+
+def schlick_material(r, kd=1.0, ks=0.0, color=(0.9, 0.5, 0.2)):
+    m = material(kd=kd, ks=ks, color=color)
+    m.schlick, m.roughness = Float(1.0), Float(r)
+    return m
+
+
+def schlick_adapters(r, theta_deg, ks=0.0):
+    m = schlick_material(r, kd=1.0 - ks, ks=ks)
+    bsdf = SurfaceBSDF(SchlickLobes(diffuse=True, phong=ks > 0))
+    t = math.radians(theta_deg)
+    wi = Array3f(math.sin(t), 0, math.cos(t))
+
+    def sample(s):
+        bs = bsdf.sample(m, N, wi, s[0], Array2f(s[1], s[2]))
+        return mi.Vector3f(bs.wo), mi.Float(dr.select(bs.valid, 1.0, 0.0))
+
+    def pdf(wo):
+        return mi.Float(bsdf.pdf(m, N, wi, Array3f(wo)))
+
+    return sample, pdf, m, bsdf, wi
+
+
+@pytest.mark.parametrize("r", [0.05, 0.3, 1.0])
+@pytest.mark.parametrize("theta", [0.0, 50.0, 85.0])
+def test_schlick_sampling_matches_its_density_chi2(r, theta):
+    sample, pdf, *_ = schlick_adapters(r, theta, ks=0.2)
+    test = chi2.ChiSquareTest(domain=chi2.SphericalDomain(), sample_func=sample,
+                              pdf_func=pdf, sample_dim=3, sample_count=400_000, seed=11,
+                              res=201, ires=8)
+    assert test.run(), test.messages
+
+
+def _schlick_albedo(r, theta):
+    *_, m, bsdf, wi = schlick_adapters(r, theta)
+    m.color = Color3f(1.0)  # white: the largest albedo
+    rng = np.random.default_rng(13)
+    n = 400_000
+    u = rng.random((3, n)).astype(np.float32)
+    bs = bsdf.sample(m, N, wi, Float(u[0]), Array2f(Float(u[1]), Float(u[2])))
+    w = np.asarray(bs.weight.x)
+    return w.mean(), w.std() / math.sqrt(n)
+
+
+@pytest.mark.parametrize("r", [0.01, 0.05, 0.3, 1.0])
+@pytest.mark.parametrize("theta", [0.0, 45.0, 70.0, 85.0, 89.0])
+def test_schlick_albedo_at_most_one(r, theta):
+    mean, se = _schlick_albedo(r, theta)
+    assert mean <= 1 + 5 * se
+
+
+def test_schlick_is_reciprocal_and_coloured_where_light_arrives_head_on():
+    m = schlick_material(0.2)
+    bsdf = SurfaceBSDF(SchlickLobes(diffuse=True))
+    rng = np.random.default_rng(17)
+    a, b = rng.normal(size=(3, 500)), rng.normal(size=(3, 500))
+    a[2], b[2] = np.abs(a[2]), np.abs(b[2])
+    a /= np.linalg.norm(a, axis=0)
+    b /= np.linalg.norm(b, axis=0)
+    wa, wb = Array3f(*map(Float, a)), Array3f(*map(Float, b))
+    f_ab = np.asarray(bsdf.eval(m, N, wa, wb).x) / b[2]
+    f_ba = np.asarray(bsdf.eval(m, N, wb, wa).x) / a[2]
+    assert f_ab == pytest.approx(f_ba, rel=1e-4, abs=1e-7)
+    head_on = bsdf.eval(m, N, Array3f(0, 0, 1), Array3f(0, 0, 1))
+    rgb = np.array([float(head_on[c][0]) for c in range(3)])
+    assert rgb / rgb[0] == pytest.approx([1, 0.5 / 0.9, 0.2 / 0.9], rel=1e-5)
+    grazing = bsdf.eval(m, N, Array3f(0.999, 0, 0.0447), Array3f(-0.999, 0, 0.0447))
+    g = np.array([float(grazing[c][0]) for c in range(3)])
+    assert g[2] / g[0] > 0.5  # towards white at grazing angles (Schlick's Fresnel)

@@ -446,3 +446,19 @@ def test_missing_or_broken_images_are_refused(tmp_path, images, tag):
         "readable image", at=(5, 1), base_dir=tmp_path)
     bad(tex_scene("folder.png", tag), "found 'folder.png' (a folder", at=(5, 1),
         base_dir=tmp_path)
+
+
+def test_schlick_model_and_roughness():
+    from rtref.scene import loads as _loads
+
+    light = '<light int="1"/>'
+    s = _loads(f'<scene><camera/>{light}<sphere><surface model="schlick" roughness="0.2">'
+               '<color r="0.9" g="0.5" b="0.2"/></surface></sphere></scene>')
+    surf = s.objects[0].surface
+    assert (surf.model, surf.roughness) == ("schlick", 0.2)
+    default = _loads(f"<scene><camera/>{light}<sphere><surface/></sphere></scene>")
+    default = default.objects[0].surface
+    assert (default.model, default.roughness) == ("mixture", 0.5)
+    for bad in ('model="cook"', 'model="schlick" roughness="0"', 'roughness="1.5"'):
+        with pytest.raises(SceneError, match="surface"):
+            _loads(f"<scene><camera/>{light}<sphere><surface {bad}/></sphere></scene>")

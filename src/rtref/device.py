@@ -58,6 +58,8 @@ def _material(surfaces: list[Surface], outside_ior: float) -> Material:
         kt=f([s.refraction_amount for s in surfaces]),
         eta=f([s.ior / outside_ior for s in surfaces]),
         emission=_array3(Color3f, [s.emission or (0, 0, 0) for s in surfaces]),
+        schlick=f([1.0 if s.model == "schlick" else 0.0 for s in surfaces]),
+        roughness=f([s.roughness for s in surfaces]),
     )
 
 

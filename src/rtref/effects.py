@@ -30,6 +30,7 @@ class Effects:
     point_lights: int
     emitters: bool
     background: bool  # a non-black environment
+    schlick: bool = False  # a diffuse lobe is Schlick's BRDF
 
     @property
     def specular(self) -> bool:
@@ -42,7 +43,8 @@ class Effects:
             ("diffuse", self.diffuse), ("phong highlight", self.phong),
             ("mirror", self.mirror), ("dielectric", self.dielectric),
             ("textures", self.textures), ("bump maps", self.bumpmaps), ("csg", self.csg),
-            ("area lights", self.emitters), ("background", self.background)) if on]
+            ("area lights", self.emitters), ("background", self.background),
+            ("schlick brdf", self.schlick)) if on]
         if self.point_lights:
             out.append(f"point lights x{self.point_lights}")
         return out
@@ -139,4 +141,5 @@ def analyse(scene: Scene) -> Effects:
         point_lights=len(scene.lights),
         emitters=any(s.emission is not None and max(s.emission) > 0 for s in surfaces),
         background=max(bg) > 0,
+        schlick=any(s.model == "schlick" and s.diffuse_amount > 0 for s in surfaces),
     )

@@ -22,14 +22,8 @@ from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device import DeviceScene
 from rtref.geometry.ray import INF, Ray, offset_origin, spawn_ray_to
 from rtref.geometry.scene_geometry import Hit
-from rtref.materials.surface import (
-    Material,
-    eval_smooth,
-    facing,
-    fresnel_dielectric,
-    reflect,
-    refract,
-)
+from rtref.materials.bsdf import SurfaceBSDF
+from rtref.materials.surface import Material, fresnel_dielectric, reflect, refract
 
 IMPORTANCE_CUTOFF = 1e-3
 
@@ -52,18 +46,17 @@ def direct_light(scene: DeviceScene, hit: Hit, m: Material, ns: Array3f, wo: Arr
     reaches, with ``theta`` measured from the shading normal ``ns``, turned toward the
     viewer (the opaque lobes are two-sided).
     """
-    n = facing(ns, wo)
+    bsdf = SurfaceBSDF(scene.effects)
     L = Color3f(0.0)
     for i in range(scene.lights.count):
         pos, intensity = scene.lights.at(i)
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
         wi = shadow.d
-        cos_theta = dr.dot(n, wi)
-        lit = active & (cos_theta > 0) & scene.shading.visible(hit, ns, wi)
+        # f cos(theta) for the smooth lobes (zero below the shading normal)
+        f_cos = bsdf.eval(m, ns, wo, wi, active)
+        lit = active & (dr.max(f_cos) > 0) & scene.shading.visible(hit, ns, wi)
         lit &= ~scene.geometry.occluded(shadow, lit)
-        E = intensity * (cos_theta / (dist * dist))
-        f = eval_smooth(m, n, wo, wi, scene.effects.diffuse, scene.effects.phong)
-        L += dr.select(lit, f * E, 0.0)
+        L += dr.select(lit, f_cos * intensity / (dist * dist), 0.0)
     return L
 
 

@@ -20,7 +20,9 @@ Lobes (the sampling density of each, solid angle):
   direction of ``wi``, sampled as ``cos(alpha) = u^(1/(n+1))``, so
   ``pdf = (n+1)/(2 pi) cos^n(alpha)``; directions below the surface carry no value
   (Lafortune & Willems 1994);
-- mirror and dielectric: deltas.
+- mirror and dielectric: deltas;
+- Schlick's BRDF in place of the diffuse lobe where a surface asks for it
+  (:mod:`rtref.materials.schlick`).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from rtref.backend import Array2f, Array3f, Bool, Color3f, Float, dr
+from rtref.materials import schlick
 from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
 
 INV_PI = 1.0 / dr.pi
@@ -93,6 +96,7 @@ class SurfaceBSDF:
         self.phong = effects.phong
         self.mirror = effects.mirror
         self.dielectric = effects.dielectric
+        self.schlick = getattr(effects, "schlick", False)
 
     @property
     def smooth(self) -> bool:
@@ -107,8 +111,13 @@ class SurfaceBSDF:
         ok = active & (cos_o > 0) & (dr.dot(nf, wi) > 0)
         value, pdf = Color3f(0.0), Float(0.0)
         if self.diffuse:
-            value += m.color * (m.kd * INV_PI * cos_o)
-            pdf += m.kd * INV_PI * cos_o
+            v_d, p_d = m.color * (INV_PI * cos_o), INV_PI * cos_o
+            if self.schlick:
+                is_s = m.schlick > 0
+                v_d = dr.select(is_s, schlick.eval_cos(m.color, m.roughness, nf, wi, wo), v_d)
+                p_d = dr.select(is_s, schlick.pdf(m.roughness, nf, wi, wo), p_d)
+            value += v_d * m.kd
+            pdf += p_d * m.kd
         if self.phong:
             cos_a = dr.maximum(dr.dot(reflect(-wi, nf), wo), 0.0)
             lobe = _pow(cos_a, m.exponent) * INV_TWO_PI
@@ -139,6 +148,11 @@ class SurfaceBSDF:
             wo = Array3f(0.0)
             if self.diffuse:
                 wo = from_frame(nf, square_to_cosine_hemisphere(u2))
+                if self.schlick:
+                    # Re-use u1 inside the lobe to choose Schlick's sampling strategy.
+                    ggx = u1 < 0.5 * c_d
+                    wo_s = schlick.sample(m.roughness, nf, wi, ggx, u2)
+                    wo = dr.select(m.schlick > 0, wo_s, wo)
             if self.phong:
                 wo_s = from_frame(reflect(-wi, nf), square_to_phong_lobe(u2, m.exponent))
                 wo = dr.select(u1 >= c_d, wo_s, wo) if self.diffuse else wo_s

@@ -2,8 +2,8 @@
 
 One :class:`Materials` block holds every material of a scene as arrays; integrators gather
 the row of the material hit (:meth:`Materials.at`) and call the lobe functions below.
-The smooth lobes (diffuse, Phong) are evaluated; the delta lobes (mirror, dielectric) are
-followed by the integrators along :func:`reflect` and :func:`refract`.
+The lobes themselves (eval, pdf, sample) are :mod:`rtref.materials.bsdf`; this module
+holds the material rows and the geometry of reflection, refraction and Fresnel.
 """
 
 from __future__ import annotations
@@ -28,12 +28,15 @@ class Material:
     kt: Float = field(default_factory=Float)  # dielectric weight
     eta: Float = field(default_factory=Float)  # interior / exterior index of refraction
     emission: Color3f = field(default_factory=Color3f)  # emitted radiance
+    schlick: Float = field(default_factory=Float)  # 1: the diffuse lobe is Schlick's BRDF
+    roughness: Float = field(default_factory=Float)  # Schlick's r
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
 LOBE_FIELDS = {
     "diffuse": ("color", "kd"), "phong": ("ks", "exponent"), "mirror": ("kr",),
     "dielectric": ("kt", "eta"), "emitters": ("emission",),
+    "schlick": ("schlick", "roughness"),
 }
 
 
@@ -47,7 +50,7 @@ class Materials:
         """The materials of the hits ``index``: only the fields of the lobes that
         ``effects`` (an :class:`rtref.effects.Effects`) has; the others stay zero."""
         m = Material(Color3f(0.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
-                     Float(0.0), Float(1.0), Color3f(0.0))
+                     Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
         for lobe, names in LOBE_FIELDS.items():
             if getattr(effects, lobe):
                 for name in names:
@@ -107,26 +110,3 @@ def facing(n: Array3f, wo: Array3f) -> Array3f:
     """The normal turned toward ``wo``: the one place that makes the opaque lobes
     two-sided (scene format: a surface seen from its back is shaded as from its front)."""
     return dr.select(dr.dot(n, wo) < 0, -n, n)
-
-
-def eval_smooth(m: Material, n: Array3f, wo: Array3f, wi: Array3f, diffuse: bool = True,
-                phong: bool = True) -> Color3f:
-    """``k_d C/pi + k_s (n+2)/(2 pi) cos^n(alpha)`` for unit ``wo`` (toward the viewer),
-    ``wi`` (toward the light) and ``n`` facing ``wo``; zero where ``wi`` is below.
-
-    ``alpha`` is the angle between the mirror direction of ``wi`` and ``wo`` (the
-    normalised modified Phong lobe, Lafortune & Willems 1994); the lobe is white.
-    Not multiplied by the cosine: callers do that with the irradiance. ``diffuse`` and
-    ``phong`` say which lobes the scene has (the others are not traced).
-    """
-    cos_wi = dr.dot(n, wi)
-    above = (cos_wi > 0) & (dr.dot(n, wo) > 0)
-    f = m.color * (m.kd * INV_PI) if diffuse else Color3f(0.0)
-    if not phong:
-        return dr.select(above, f, 0.0)
-    cos_alpha = dr.maximum(dr.dot(reflect(-wi, n), wo), 0.0)
-    # power() goes through log2, so cos_alpha = 0 needs its own case (0^0 = 1).
-    lobe = dr.select(cos_alpha > 0, dr.power(cos_alpha, m.exponent),
-                     dr.select(m.exponent == 0, 1.0, 0.0))
-    phong = m.ks * (m.exponent + 2.0) * INV_TWO_PI * lobe
-    return dr.select(above, f + phong, 0.0)

@@ -99,6 +99,10 @@ class Surface:
     ior: float = 1.5
     specular_amount: float = 0.0  # k_s, normalised modified Phong
     specular_exp: float = 20.0  # Phong exponent n
+    # "schlick" (extension): the diffuse lobe k_d C/pi becomes k_d times Schlick's 1994
+    # BRDF with specular colour C and this roughness (rtref.materials.schlick).
+    model: str = "mixture"
+    roughness: float = 0.5
     texture: ImageMap | None = None
     bumpmap: BumpMap | None = None
     emission: Vec3 | None = None  # emitted radiance (area light), extension

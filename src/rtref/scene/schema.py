@@ -103,10 +103,11 @@ def integer(default: int | None = None, *, ge: int = 0) -> Attr:
     return Attr(f"an integer >= {ge}", convert, default)
 
 
-def choice(*options: str) -> Attr:
+def choice(*options: str, default: str | None = None) -> Attr:
     """One word out of ``options`` (case-sensitive, as XML is)."""
     expected = "one of " + ", ".join(f"'{o}'" for o in options)
-    return Attr(expected, lambda text: text.strip() if text.strip() in options else None)
+    return Attr(expected, lambda text: text.strip() if text.strip() in options else None,
+                default)
 
 
 def text(what: str, *, required: bool = False) -> Attr:
@@ -148,6 +149,9 @@ SURFACE = Element(
         "refraction": real(1.5, gt=0.0),
         "specularamount": real(0.0, **_WEIGHT),
         "specularexp": real(20.0, ge=0.0),
+        # Extension: the diffuse lobe as Schlick's 1994 BRDF (rtref.materials.schlick).
+        "model": choice("mixture", "schlick", default="mixture"),
+        "roughness": real(0.5, gt=0.0, le=1.0),
     },
     {"color": SURFACE_COLOR, "texture": TEXTURE, "bumpmap": BUMPMAP, "emission": EMISSION},
 )

@@ -234,6 +234,8 @@ class _Builder:
             ior=a["refraction"],
             specular_amount=ks,
             specular_exp=a["specularexp"],
+            model=a["model"],
+            roughness=a["roughness"],
             texture=self.image_map(texture_node) if texture_node is not None else None,
             bumpmap=self.image_map(bump_node) if bump_node is not None else None,
             emission=(self.vec(emission_node, schema.EMISSION)
