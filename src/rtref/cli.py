@@ -78,6 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--k", type=_positive_int)
     r.add_argument("--radius", type=_finite)
     r.add_argument("--paths", metavar="EXPR", help="only light paths matching EXPR")
+    r.add_argument("--subset", choices=("whitted",),
+                   help="path: only the light paths Whitted's integrator follows")
     r.add_argument("--seed", type=_nonneg_int, help="random seed (default 0)")
     r.add_argument("--exposure", type=_finite, default=0.0, help="PNG exposure, stops")
     r.add_argument("--variance", type=Path, help="also write the per-pixel variance (EXR)")
@@ -115,7 +117,7 @@ def _render(args) -> int:
                          "version of rtref")
     options = {k: getattr(args, k) for k in (
         "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
-        "aa_depth", "max_depth", "photons", "k", "radius", "seed")}
+        "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset")}
 
     from rtref.progress import Progress
     from rtref.rendering import render_result, resolve_options
