@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import argparse
 import copy
-import statistics
 import sys
 from pathlib import Path
+
+import _timing
 
 import rtref  # before drjit: picks a working libLLVM
 
@@ -53,15 +54,7 @@ def without_csg(scene):
 
 
 def time_per_sample(scene, args) -> float:
-    from rtref.rendering import render_result
-
-    def once():
-        r = render_result(scene, integrator="whitted", aa="none", width=args.width,
-                          height=args.height)
-        return r.film.timing.wall / r.film.timing.samples
-
-    once()  # warm-up: compilation
-    return statistics.median(once() for _ in range(args.repeats))
+    return _timing.time_per_sample(scene, args.width, args.height, args.repeats)
 
 
 def main(argv=None) -> int:
