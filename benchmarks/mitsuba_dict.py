@@ -1,10 +1,18 @@
-"""A minimal rtref-description -> Mitsuba 3 scene dictionary, for the benchmark and tests.
+"""A minimal rtref-description -> Mitsuba 3 scene dictionary, for benchmarks and tests.
 
 This is *not* rtref's Mitsuba converter (that is a later issue, under ``converters/``).
-It covers exactly what ``scenes/bench-diffuse.xml`` needs and nothing else: spheres and
-planes with purely diffuse, untextured surfaces, point lights, a black background and the
-pinhole camera. Anything outside that subset raises :class:`ValueError`, so that a
-benchmark or test never compares against a silently different scene.
+It translates a small subset exactly and refuses everything else with
+:class:`ValueError`, so that a benchmark or test never compares against a silently
+different scene. The subset:
+
+- objects: free spheres and planes (no cylinders, no CSG);
+- surfaces, each *pure* (one lobe of weight 1, no texture, no bump map):
+  diffuse (``k_d = 1``, colour C), mirror (``reflection = 1``) or smooth dielectric
+  (``refractionamount = 1``); no Phong, no mixtures;
+- ``<emission>`` on spheres (an area light), with any of the surfaces above;
+- point lights, and the background: its colour (a uniform environment, black allowed)
+  and its refraction (the exterior index of every dielectric);
+- the pinhole camera.
 
 Conventions (``shared/spec/scene-format.md`` against Mitsuba 3.9's plugins):
 
@@ -13,17 +21,33 @@ Conventions (``shared/spec/scene-format.md`` against Mitsuba 3.9's plugins):
   left (``Transform4f.look_at`` builds the columns ``(left, up, dir)``). So the sensor's
   ``to_world`` is ``[R e_y, R e_z, R e_x | position]``. ``fov`` is horizontal in both
   (``fov_axis = "x"``). rtref has no pixel filter (a camera ray's radiance counts for the
-  pixel it falls in), which is Mitsuba's ``box`` reconstruction filter.
-- Sphere: ``sphere`` with ``center`` and ``radius`` (a rotation does not matter).
+  pixel it falls in), which is Mitsuba's ``box`` reconstruction filter. The sampler is
+  ``independent`` (rtref's stratified jitter has the same expectation).
+- Sphere: ``sphere`` with ``center`` and ``radius`` (a rotation does not matter: every
+  translated surface and emission is uniform).
 - Plane: rtref's plane is the infinite z = 0 of its local frame; Mitsuba's
   ``rectangle`` is [-1, 1]^2 at z = 0 with normal +z, here scaled by
-  :data:`PLANE_HALF_SIZE`. Beyond that the two differ, but a point lit from a distance
-  of ~1e3 receives ~1e-6 of the irradiance a unit distance away.
-- Surface: ``twosided`` ``diffuse`` with ``reflectance`` = C. rtref's opaque lobes are
+  :data:`PLANE_HALF_SIZE`. Beyond that the two differ: a point lit from a distance
+  of ~1e3 receives ~1e-6 of the irradiance a unit distance away, and the environment
+  seen below the horizon through the gap is ~(h / 1e3)^2 of its irradiance at height h.
+  A camera that sees the horizon does see the difference there (the far floor against
+  the background), within a fraction of a pixel row of it.
+- Diffuse: ``twosided`` ``diffuse`` with ``reflectance`` = C. rtref's opaque lobes are
   two-sided (a surface seen from behind is shaded with the normal turned to the viewer),
   Mitsuba's ``diffuse`` alone is black from behind.
+- Mirror: ``twosided`` ``conductor`` with ``material = "none"`` (reflectance 1, white,
+  as the spec's mirror), two-sided for the same reason.
+- Dielectric: ``dielectric`` with ``int_ior`` = the surface's ``refraction`` and
+  ``ext_ior`` = the background's (Mitsuba's default ``ext_ior`` is air, 1.000277, not 1).
+  Both are one-sided in the same way: the side decides entering or leaving.
+- Emission: an ``area`` emitter of ``radiance`` = the emission, on the sphere; both emit
+  from the front (outward) side only.
+- Background: a ``constant`` emitter of ``radiance`` = its colour (none if black).
 - Point light: ``point`` with ``intensity`` = ``int * color`` (radiant intensity, W/sr per
   channel, in both).
+- Integrator (:func:`path_integrator`): Mitsuba's ``path`` with the same ``max_depth``
+  (the same meaning in both: 1 = emitters seen directly, 2 = direct light, ...) and
+  Mitsuba's default ``rr_depth = 5``, which is rtref's ``RR_DEPTH``.
 """
 
 from __future__ import annotations
@@ -35,26 +59,34 @@ import numpy as np
 from rtref.scene.description import Plane, Scene, Sphere, Surface
 
 PLANE_HALF_SIZE = 1e3  # scene units; the rectangle stands in for the infinite plane
+RR_DEPTH = 5  # Mitsuba's default rr_depth, the same as rtref's path tracer
 
 
-def _check_diffuse(surface: Surface | None, where: str) -> tuple[float, float, float]:
-    """The diffuse colour C of ``surface``, which must be purely diffuse."""
+def _rgb(value) -> dict:
+    return {"type": "rgb", "value": [float(v) for v in value]}
+
+
+def _bsdf(surface: Surface | None, background_ior: float, where: str) -> dict:
+    """The Mitsuba BSDF of ``surface``, which must be one pure lobe (module docstring)."""
     s = surface if surface is not None else Surface()
-    lobes = {"reflection": s.reflection, "refractionamount": s.refraction_amount,
-             "specularamount": s.specular_amount}
-    used = [name for name, weight in lobes.items() if weight != 0.0]
-    if used:
-        raise ValueError(f"{where}: surface has {', '.join(used)} > 0; mitsuba_dict "
-                         f"translates purely diffuse surfaces only")
-    if s.texture is not None or s.bumpmap is not None or s.emission is not None:
-        raise ValueError(f"{where}: textures, bump maps and emission are not translated "
-                         f"by mitsuba_dict")
-    return tuple(float(c) for c in s.color)
-
-
-def _bsdf(color: tuple[float, float, float]) -> dict:
-    return {"type": "twosided",
-            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": color}}}
+    if s.texture is not None or s.bumpmap is not None:
+        raise ValueError(f"{where}: textures and bump maps are not translated by "
+                         f"mitsuba_dict")
+    if s.specular_amount != 0.0:
+        raise ValueError(f"{where}: surface has specularamount > 0; mitsuba_dict does not "
+                         f"translate the Phong lobe")
+    kr, kt = s.reflection, s.refraction_amount
+    if kr == 0.0 and kt == 0.0:
+        return {"type": "twosided",
+                "bsdf": {"type": "diffuse", "reflectance": _rgb(s.color)}}
+    if kr == 1.0 and kt == 0.0:
+        return {"type": "twosided", "bsdf": {"type": "conductor", "material": "none"}}
+    if kr == 0.0 and kt == 1.0:
+        return {"type": "dielectric", "int_ior": float(s.ior),
+                "ext_ior": float(background_ior)}
+    raise ValueError(f"{where}: surface mixes lobes (reflection {kr:g}, refractionamount "
+                     f"{kt:g}); mitsuba_dict translates pure diffuse, mirror or "
+                     f"dielectric surfaces only")
 
 
 def camera_to_world(R: np.ndarray, position) -> np.ndarray:
@@ -68,20 +100,23 @@ def camera_to_world(R: np.ndarray, position) -> np.ndarray:
     return m
 
 
-def to_mitsuba_dict(scene: Scene, width: int, height: int, spp: int) -> dict:
+def path_integrator(max_depth: int) -> dict:
+    """Mitsuba's ``path`` integrator with rtref's meaning of ``max_depth`` (the same)."""
+    return {"type": "path", "max_depth": int(max_depth), "rr_depth": RR_DEPTH}
+
+
+def to_mitsuba_dict(scene: Scene, width: int, height: int, spp: int,
+                    integrator: dict | None = None) -> dict:
     """A ``mi.load_dict`` dictionary for ``scene`` (the subset of the module docstring).
 
-    The integrator is left out: the caller adds one under the key ``"integrator"``.
-    Raises :class:`ValueError` for any object, surface or setting outside the subset.
+    ``integrator`` (e.g. :func:`path_integrator`) goes under the key ``"integrator"``;
+    without it the caller adds one. Raises :class:`ValueError` for any object, surface or
+    setting outside the subset.
     """
     import mitsuba as mi
 
     T = mi.ScalarTransform4f
-    if any(c != 0.0 for c in scene.background.color):
-        raise ValueError("mitsuba_dict translates a black background only")
-    if scene.background.ior != 1.0:
-        raise ValueError("mitsuba_dict translates a background refraction of 1 only")
-
+    bg = scene.background
     cam = scene.camera
     out: dict = {
         "type": "scene",
@@ -96,10 +131,15 @@ def to_mitsuba_dict(scene: Scene, width: int, height: int, spp: int) -> dict:
             "sampler": {"type": "independent", "sample_count": spp},
         },
     }
+    if integrator is not None:
+        out["integrator"] = integrator
+    if any(c < 0.0 or not math.isfinite(c) for c in bg.color):
+        raise ValueError(f"{bg.location}: background colour must be finite and >= 0")
+    if any(c > 0.0 for c in bg.color):
+        out["environment"] = {"type": "constant", "radiance": _rgb(bg.color)}
 
     for i, obj in enumerate(scene.roots):
         where = f"{obj.location} ({type(obj).__name__.lower()} {obj.name or i})"
-        color = _check_diffuse(obj.surface, where)
         if isinstance(obj, Sphere):
             shape = {"type": "sphere", "center": [float(v) for v in obj.transform.position],
                      "radius": float(obj.radius)}
@@ -108,7 +148,13 @@ def to_mitsuba_dict(scene: Scene, width: int, height: int, spp: int) -> dict:
             shape = {"type": "rectangle", "to_world": T(m.tolist())}
         else:
             raise ValueError(f"{where}: mitsuba_dict translates spheres and planes only")
-        shape["bsdf"] = _bsdf(color)
+        shape["bsdf"] = _bsdf(obj.surface, bg.ior, where)
+        emission = obj.surface.emission if obj.surface is not None else None
+        if emission is not None and max(emission) > 0.0:
+            if not isinstance(obj, Sphere):
+                raise ValueError(f"{where}: mitsuba_dict translates emission on spheres "
+                                 f"only")
+            shape["emitter"] = {"type": "area", "radiance": _rgb(emission)}
         out[f"shape_{i}"] = shape
 
     for i, light in enumerate(scene.lights):
@@ -117,8 +163,9 @@ def to_mitsuba_dict(scene: Scene, width: int, height: int, spp: int) -> dict:
             raise ValueError(f"{light.location}: light intensity is not finite")
         out[f"light_{i}"] = {"type": "point",
                              "position": [float(v) for v in light.position],
-                             "intensity": {"type": "rgb", "value": I}}
+                             "intensity": _rgb(I)}
     return out
 
 
-__all__ = ["PLANE_HALF_SIZE", "camera_to_world", "to_mitsuba_dict"]
+__all__ = ["PLANE_HALF_SIZE", "RR_DEPTH", "camera_to_world", "path_integrator",
+           "to_mitsuba_dict"]

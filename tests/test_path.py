@@ -86,10 +86,14 @@ def test_area_light_irradiance_closed_form():
     light = Sphere(radius=a, transform=at(0, 0, d), surface=surface(emission=(Le,) * 3))
     floor = Plane(surface=surface(color=(rho,) * 3))
     cam = Camera(fov=2, transform=Transform(position=(0, 0, d - 2 * a), rotate=(0, 0.25, 0)))
-    # The camera looks down past the light's underside? It sits below the light.
+    # The camera sits between the floor and the light, looking down; the centre pixel's
+    # rays all go through the point below the light (aa none), so no footprint averaging.
     s = scene_of(floor, light, camera=cam)
-    img, mean, se = mean_and_se(s, width=9, height=9, spp=4096, max_depth=2, seed=4)
-    assert mean == pytest.approx(rho * Le * (a / d) ** 2, abs=float(Z * se.max()) + 1e-6)
+    r = render_result(s, integrator="path", width=9, height=9, spp=4096, max_depth=2,
+                      seed=4, aa="none")
+    L, var = np.asarray(r.film.image)[4, 4], np.asarray(r.film.variance)[4, 4]
+    assert L == pytest.approx(rho * Le * (a / d) ** 2,
+                              abs=float(Z * np.sqrt(var.max())) + 1e-6)
 
 
 @pytest.mark.parametrize("name", ["1-transmission", "2-mirror", "3-highlight", "4-diffuse"])

@@ -22,6 +22,7 @@ from drjit.auto.ad import (  # noqa: E402
     Array3u,
     Bool,
     Float,
+    Float64,
     Int32,
     Matrix3f,
     TensorXf,
@@ -34,6 +35,7 @@ _llvm.check_loaded(dr)
 Color3f = Array3f
 
 __all__ = [
-    "dr", "Array2f", "Array2u", "Array3f", "Array3u", "Bool", "Color3f", "Float", "Int32",
+    "dr", "Array2f", "Array2u", "Array3f", "Array3u", "Bool", "Color3f", "Float", "Float64",
+    "Int32",
     "Matrix3f", "PCG32", "TensorXf", "UInt32", "UInt64",
 ]

@@ -14,7 +14,7 @@ import numpy as np
 
 from rtref.backend import Array3f, Color3f, Float, Matrix3f, UInt32, dr
 from rtref.camera import Camera
-from rtref.effects import Effects, analyse, placed
+from rtref.effects import Effects, analyse, placed, primitives
 from rtref.emitters import Emitters
 from rtref.geometry.csg import CSGSolid
 from rtref.geometry.scene_geometry import SceneGeometry
@@ -74,6 +74,8 @@ class DeviceScene:
     outside_ior: float
     shading: Shading
     emitters: Emitters
+    bounds: tuple  # (centre, radius) of a sphere around the finite objects, lights, camera
+    light_intensities: list  # host copies of I * color per point light
 
 
 def _shading(surfaces: list[Surface]) -> Shading:
@@ -136,10 +138,32 @@ def _emitters(free_prims, n_materials: int, environment: bool) -> Emitters:
                      and area(p.obj) is not None]
     strategies = len(area_emitters) + (1 if environment else 0)
     pdf = np.zeros(max(n_materials, 1))
+    centre, radius = np.zeros((max(n_materials, 1), 3)), np.zeros(max(n_materials, 1))
     for p, _, _, mat in area_emitters:
         pdf[mat] = 1.0 / (strategies * area(p.obj))
+        if p.kind == "sphere":
+            centre[mat], radius[mat] = p.position, p.obj.radius
     return Emitters([(k, i, mat) for _, k, i, mat in area_emitters], environment,
-                    _floats(pdf))
+                    _floats(pdf), [area(p.obj) for p, *_ in area_emitters],
+                    [tuple(p.surface.emission) for p, *_ in area_emitters],
+                    _array3(Array3f, centre), _floats(radius),
+                    any(p.kind == "sphere" for p, *_ in area_emitters))
+
+
+def _bounds(scene: Scene) -> tuple[np.ndarray, float]:
+    """A bounding sphere of the finite primitives, the point lights and the camera (planes
+    are infinite and only contribute their position); for environment photons."""
+    pts, rad = [np.asarray(scene.camera.transform.position, float)], [0.0]
+    for p in primitives(scene):
+        pts.append(np.asarray(p.position, float))
+        size = getattr(p.obj, "radius", 0.0)
+        rad.append(float(np.hypot(size, getattr(p.obj, "height", 0.0) / 2)))
+    pts += [np.asarray(light.position, float) for light in scene.lights]
+    rad += [0.0] * len(scene.lights)
+    pts, rad = np.array(pts), np.array(rad)
+    centre = (pts.min(0) + pts.max(0)) / 2
+    radius = float(np.max(np.linalg.norm(pts - centre, axis=1) + rad))
+    return centre, max(radius, 1e-3)
 
 
 def build(scene: Scene, width: int, height: int) -> DeviceScene:
@@ -155,6 +179,8 @@ def build(scene: Scene, width: int, height: int) -> DeviceScene:
         count=len(lit))
     camera = Camera.from_description(scene.camera, width, height)
     emitters = _emitters(free_prims, len(surfaces), effects.background)
+    bounds = _bounds(scene)
     return DeviceScene(effects, geometry, materials, lights, camera,
                        Color3f(*scene.background.color), outside, _shading(surfaces),
-                       emitters)
+                       emitters, bounds, [tuple(light.intensity * c for c in light.color)
+                                          for light in scene.lights])

@@ -36,10 +36,21 @@ class Emitters:
     environment, chosen uniformly for next-event estimation."""
 
     def __init__(self, area_emitters: list[tuple[int, int, int]], environment: bool,
-                 pdf_area: Float):
+                 pdf_area: Float, areas: list[float] | None = None,
+                 radiances: list[tuple] | None = None, sphere_centre=None,
+                 sphere_radius=None, has_spheres: bool = False):
         self.area = area_emitters
         self.environment = environment
         self.pdf_area = pdf_area  # per material, see the module docstring
+        # Host-side values for the photon mapper's power budget: area [units^2] and
+        # emitted radiance of each area emitter.
+        self.areas = areas or []
+        self.radiances = radiances or []
+        # Per material: centre and radius of an emitting sphere (radius 0 elsewhere), for
+        # the density of cone sampling in pdf_hit.
+        self.sphere_centre = sphere_centre
+        self.sphere_radius = sphere_radius
+        self.has_spheres = has_spheres
 
     @property
     def strategies(self) -> int:
@@ -54,16 +65,26 @@ class Emitters:
         is_env = pick == len(self.area) if self.environment else active & False
         for e, (k, i, mat) in enumerate(self.area):
             chosen = pick == e
-            pe, ne = sample_area(scene.geometry.groups[k], i, u2)
+            g = scene.geometry.groups[k]
+            pe, ne = sample_area(g, i, u2)
+            # Area density -> solid angle: dist^2 / cos at the emitter (front side only).
+            v = pe - ref
+            dist2 = dr.squared_norm(v)
+            cos_e = -dr.dot(ne, v) * dr.rsqrt(dist2)
+            pa = dr.gather(Float, self.pdf_area, UInt32(mat))
+            pe_pdf = dr.select(cos_e > 0, pa * dist2 / cos_e, 0.0)
+            if g.kind == "sphere":
+                # Outside the sphere, sample the cone it subtends (Mitsuba's sphere does
+                # too): no sample is wasted on its far side.
+                c, r = g.value("position", i), g.value("radius", i)
+                pc, nc, cone_pdf, outside = sample_sphere_cone(ref, c, r, u2)
+                pe = dr.select(outside, pc, pe)
+                ne = dr.select(outside, nc, ne)
+                pe_pdf = dr.select(outside, cone_pdf / self.strategies, pe_pdf)
             p, n = dr.select(chosen, pe, p), dr.select(chosen, ne, n)
             Le = dr.select(chosen, dr.gather(Color3f, scene.materials.rows.emission,
                                              UInt32(mat)), Le)
-            pdf = dr.select(chosen, dr.gather(Float, self.pdf_area, UInt32(mat)), pdf)
-        # Area density -> solid angle: dist^2 / cos at the emitter (front side only).
-        v = p - ref
-        dist2 = dr.squared_norm(v)
-        cos_e = -dr.dot(n, v) * dr.rsqrt(dist2)
-        pdf = dr.select(cos_e > 0, pdf * dist2 / cos_e, 0.0)
+            pdf = dr.select(chosen, pe_pdf, pdf)
         if self.environment:
             d = _uniform_sphere_dir(u2)
             p = dr.select(is_env, d, p)  # a direction, for is_env lanes
@@ -71,9 +92,53 @@ class Emitters:
             pdf = dr.select(is_env, INV_FOUR_PI / n_s, pdf)
         return EmitterSample(p, n, Le, pdf, is_env)
 
+    def pdf_hit(self, scene, hit, ref: Array3f, active) -> Float:
+        """Solid angle density at ``ref`` with which :meth:`sample` yields the emitting
+        point ``hit`` (for MIS when a BSDF-sampled ray lands on an emitter)."""
+        wi = ref - hit.p
+        dist2 = dr.squared_norm(wi)
+        cos_e = dr.dot(hit.n, wi) * dr.rsqrt(dist2)
+        pa = dr.gather(Float, self.pdf_area, hit.material, active)
+        pdf = pa * dist2 / dr.maximum(cos_e, 1e-20)
+        is_sphere = dr.gather(Float, self.sphere_radius, hit.material, active) > 0
+        if self.has_spheres:
+            c = dr.gather(Array3f, self.sphere_centre, hit.material, active)
+            r = dr.gather(Float, self.sphere_radius, hit.material, active)
+            d2 = dr.squared_norm(ref - c)
+            outside = is_sphere & (d2 > r * r)
+            cos_max = dr.safe_sqrt(1.0 - r * r / d2)
+            cone = dr.rcp(2.0 * dr.pi * (1.0 - cos_max)) / self.strategies
+            pdf = dr.select(outside, cone, pdf)
+        return dr.select(active, pdf, 0.0)
+
     def pdf_env(self) -> float:
         """Solid angle density of a direction under next-event estimation."""
         return INV_FOUR_PI / self.strategies if self.environment else 0.0
+
+
+def sample_sphere_cone(ref: Array3f, c: Array3f, r: Float, u: Array2f):
+    """A point on the part of sphere (c, r) visible from ``ref``, sampled uniformly in the
+    cone of directions it subtends: ``cos theta = 1 - u (1 - cos theta_max)``, density
+    ``1 / (2 pi (1 - cos theta_max))`` per solid angle. Returns the point, its normal,
+    the density and whether ``ref`` lies outside (elsewhere the result is unused)."""
+    from rtref.materials.bsdf import from_frame
+
+    v = c - ref
+    d2 = dr.squared_norm(v)
+    d = dr.sqrt(d2)
+    outside = d2 > r * r * (1.0 + 1e-4)
+    sin2_max = r * r / d2
+    cos_max = dr.safe_sqrt(1.0 - sin2_max)
+    cos_t = dr.fma(u.x, cos_max - 1.0, 1.0)
+    sin2_t = dr.maximum(1.0 - cos_t * cos_t, 0.0)
+    s, co = dr.sincos(2.0 * dr.pi * u.y)
+    w = from_frame(v / d, Array3f(dr.sqrt(sin2_t) * co, dr.sqrt(sin2_t) * s, cos_t))
+    # Nearest intersection of ref + t w with the sphere.
+    t = d * cos_t - dr.safe_sqrt(r * r - d2 * sin2_t)
+    p = dr.fma(w, t, ref)
+    n = dr.normalize(p - c)
+    pdf = dr.rcp(2.0 * dr.pi * (1.0 - cos_max))
+    return p, n, pdf, outside
 
 
 def _uniform_sphere_dir(u: Array2f) -> Array3f:

@@ -75,9 +75,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
             if em.area and not whitted_only:
                 # The density with which next-event estimation would have found this
                 # point, as a solid angle density at the previous vertex.
-                pa = dr.gather(Float, em.pdf_area, hit.material, front)
-                dist2 = dr.squared_norm(hit.p - s.prev_p)
-                p_light = pa * dist2 / dr.maximum(dr.dot(hit.n, wi), 1e-20)
+                p_light = em.pdf_hit(scene, hit, s.prev_p, front)
                 w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, p_light))
             s.L += dr.select(front, s.beta * m.emission * w, 0.0)
         m, ns = sh.apply(hit, m, wi, hit.valid)
