@@ -112,3 +112,19 @@ def test_whitted_equals_the_path_tracers_whitted_subset(name):
     z = norm.isf(0.5 * (1 - (1 - 1e-3) ** (1 / n)))
     cutoff = 1e-3 * np.maximum(w, p)
     assert np.all(np.abs(w - p) <= z * np.sqrt(var) + cutoff + 1e-6)
+
+
+def test_no_nan_with_small_and_distant_sphere_lights():
+    """The cone density of a small, distant emitting sphere once overflowed to inf (1 -
+    cos theta_max cancelled to 0) and turned MIS weights into NaN."""
+    s = scene_of(Sphere(radius=0.01, transform=at(200, 0, 30),
+                        surface=surface(emission=(1e6, 1e6, 1e6), color=(0, 0, 0))),
+                 Sphere(radius=1, transform=at(4, 0, 0), surface=surface(specular_amount=0.5)),
+                 background=(0.1, 0.1, 0.1))
+    img = np.asarray(render_result(s, integrator="path", width=32, height=24, spp=32,
+                                   seed=9).film.image)
+    assert np.isfinite(img).all()
+    scene = rtref.load(SCENES / "bench-path.xml")
+    img = np.asarray(render_result(scene, integrator="path", width=128, height=96, spp=16,
+                                   seed=0).film.image)
+    assert np.isfinite(img).all()

@@ -105,9 +105,8 @@ class Emitters:
             c = dr.gather(Array3f, self.sphere_centre, hit.material, active)
             r = dr.gather(Float, self.sphere_radius, hit.material, active)
             d2 = dr.squared_norm(ref - c)
-            outside = is_sphere & (d2 > r * r)
-            cos_max = dr.safe_sqrt(1.0 - r * r / d2)
-            cone = dr.rcp(2.0 * dr.pi * (1.0 - cos_max)) / self.strategies
+            outside = is_sphere & (d2 > r * r * (1.0 + 1e-4))
+            cone = dr.rcp(2.0 * dr.pi * cone_one_minus_cos(r * r / d2)) / self.strategies
             pdf = dr.select(outside, cone, pdf)
         return dr.select(active, pdf, 0.0)
 
@@ -128,8 +127,8 @@ def sample_sphere_cone(ref: Array3f, c: Array3f, r: Float, u: Array2f):
     d = dr.sqrt(d2)
     outside = d2 > r * r * (1.0 + 1e-4)
     sin2_max = r * r / d2
-    cos_max = dr.safe_sqrt(1.0 - sin2_max)
-    cos_t = dr.fma(u.x, cos_max - 1.0, 1.0)
+    one_minus_cos = cone_one_minus_cos(sin2_max)
+    cos_t = dr.fma(-u.x, one_minus_cos, 1.0)
     sin2_t = dr.maximum(1.0 - cos_t * cos_t, 0.0)
     s, co = dr.sincos(2.0 * dr.pi * u.y)
     w = from_frame(v / d, Array3f(dr.sqrt(sin2_t) * co, dr.sqrt(sin2_t) * s, cos_t))
@@ -137,8 +136,14 @@ def sample_sphere_cone(ref: Array3f, c: Array3f, r: Float, u: Array2f):
     t = d * cos_t - dr.safe_sqrt(r * r - d2 * sin2_t)
     p = dr.fma(w, t, ref)
     n = dr.normalize(p - c)
-    pdf = dr.rcp(2.0 * dr.pi * (1.0 - cos_max))
+    pdf = dr.rcp(2.0 * dr.pi * one_minus_cos)
     return p, n, pdf, outside
+
+
+def cone_one_minus_cos(sin2: Float) -> Float:
+    """``1 - cos theta_max = sin^2 / (1 + sqrt(1 - sin^2))`` without cancellation, so
+    that a small or distant sphere keeps a finite cone density."""
+    return sin2 / (1.0 + dr.safe_sqrt(1.0 - sin2))
 
 
 def _uniform_sphere_dir(u: Array2f) -> Array3f:
