@@ -78,9 +78,11 @@ def test_bad_output_suffix_or_folder_exit_2(scene_dir, capsys):
     assert not list(scene_dir.glob("*.exr")) and not list(scene_dir.glob(".*"))
 
 
-def test_unimplemented_integrator_is_a_clear_error(scene_dir, capsys):
-    assert main(["render", str(scene_dir / "s.xml"), "--integrator", "photon"]) == 2
-    assert "not implemented" in capsys.readouterr().err
+def test_unknown_integrator_from_python_is_a_scene_error(scene_dir):
+    import rtref
+
+    with pytest.raises(rtref.SceneError, match="integrator"):
+        rtref.render(rtref.load(scene_dir / "s.xml"), integrator="magic")
 
 
 def test_existing_output_survives_a_failed_render(scene_dir):

@@ -74,7 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="longest path in segments, as Mitsuba's max_depth (default 8)")
     r.add_argument("--photons", type=_positive_int)
     r.add_argument("--k", type=_positive_int)
-    r.add_argument("--radius", type=_finite)
+    r.add_argument("--radius", type=_finite,
+                   help="photon: maximum search distance of an estimate (default 0.1)")
+    r.add_argument("--final-gather", type=_nonneg_int, metavar="RAYS",
+                   help="photon: final gathering rays at the first diffuse vertex (0: off)")
     r.add_argument("--paths", metavar="EXPR", help="only light paths matching EXPR")
     r.add_argument("--subset", choices=("whitted",),
                    help="path: only the light paths Whitted's integrator follows")
@@ -115,7 +118,8 @@ def _render(args) -> int:
                          "version of rtref")
     options = {k: getattr(args, k) for k in (
         "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
-        "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset")}
+        "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset",
+        "final_gather")}
 
     from rtref.progress import Progress
     from rtref.rendering import render_result, resolve_options

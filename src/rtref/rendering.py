@@ -18,7 +18,7 @@ from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
 
 INTEGRATORS = ("auto", "whitted", "path", "photon", "sppm")
-IMPLEMENTED = ("whitted", "path")
+IMPLEMENTED = ("whitted", "path", "sppm")
 
 
 @dataclass
@@ -40,6 +40,7 @@ class Options:
     aa_threshold: float = 0.05  # adaptive: largest corner difference left alone
     aa_depth: int = 2  # adaptive: subdivision levels
     subset: str | None = None  # path: "whitted" renders only Whitted's light paths
+    final_gather: int = 0  # photon: gather rays at the first smooth vertex
 
 
 def _check_int(name: str, value, low: int) -> int:
@@ -64,8 +65,10 @@ def resolve_options(scene: Scene, **given) -> Options:
             setattr(opts, f.name, v)
     for name, low in (("width", 1), ("height", 1), ("spp", 1), ("rays", 1),
                       ("max_depth", 1), ("photons", 1), ("k", 1), ("seed", 0),
-                      ("aa_depth", 0)):
+                      ("aa_depth", 0), ("final_gather", 0)):
         _check_int(name, getattr(opts, name), low)
+    if not (isinstance(opts.radius, (int, float)) and 0 < opts.radius < float("inf")):
+        raise SceneError(f"option radius: found {opts.radius!r}, expected a finite number > 0")
     if opts.plots is not None:
         _check_int("plots", opts.plots, 1)
     else:
@@ -136,6 +139,15 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
     if integrator == "whitted":
         def radiance(scene_dev, ray, rng, active):
             return whitted.radiance(scene_dev, ray, max_depth, active)
+    elif integrator == "photon":
+        from rtref.integrators import photon
+
+        settings = photon.PhotonSettings(opts.photons, opts.k, opts.radius,
+                                         opts.final_gather, max_depth)
+        maps = photon.PhotonMaps(dev, settings, opts.seed)
+
+        def radiance(scene_dev, ray, rng, active):
+            return photon.radiance(scene_dev, maps, settings, ray, rng, active)
     else:
         subset = opts.subset
 
@@ -150,6 +162,10 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
             spp = 1
         elif opts.aa == "super":
             spp = min(spp, opts.plots**2)
+    if integrator == "sppm":
+        from rtref.integrators.sppm import render_sppm
+
+        return RenderResult(render_sppm(dev, opts, progress), integrator, dev.effects, opts)
     if opts.aa == "adaptive":
         from rtref.adaptive import render_adaptive
 

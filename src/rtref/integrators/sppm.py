@@ -1,0 +1,160 @@
+"""Stochastic progressive photon mapping (Hachisuka & Jensen 2009; pbrt-v4's SPPM).
+
+Consistent: every pass traces one camera path per pixel to its first smooth vertex (the
+visible point; delta bounces are followed, direct light is estimated there by shadow
+rays), then shoots ``photons`` photons, and every visible point gathers the photons
+within its radius, skipping each photon path's first hit (direct light, already counted).
+Per pixel, with ``M`` photons found and ``gamma = 2/3``::
+
+    N' = N + gamma M,   r' = r sqrt(N' / (N + M)),   tau' = (tau + Phi) r'^2 / r^2
+
+and after ``n`` passes ``L = Ld / n + tau / (n pi r^2)`` (photon powers are already
+divided by the photons per pass). The radius shrinks, so bias and variance both go to
+zero: the validation suite can compare it with unbiased references.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from rtref.backend import (
+    PCG32,
+    Array2f,
+    Array3f,
+    Bool,
+    Color3f,
+    Float,
+    TensorXf,
+    UInt32,
+    UInt64,
+    dr,
+)
+from rtref.camera import pixel_coords, sample_offsets
+from rtref.film import FilmResult, Timing, collect_kernel_times, pass_seed, start_kernel_history
+from rtref.geometry.ray import INF, Ray, spawn_ray
+from rtref.integrators.nee import direct_light
+from rtref.materials.bsdf import SurfaceBSDF
+from rtref.photon.grid import HashGrid
+from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
+
+GAMMA = 2.0 / 3.0
+
+
+@dataclass
+class VisiblePoint:
+    p: Array3f = field(default_factory=Array3f)
+    n: Array3f = field(default_factory=Array3f)
+    ns: Array3f = field(default_factory=Array3f)
+    wo: Array3f = field(default_factory=Array3f)
+    beta: Color3f = field(default_factory=Color3f)
+    valid: Bool = field(default_factory=Bool)
+
+
+def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int):
+    """Follow delta bounces to the first smooth vertex; returns the light gathered on
+    the way (emission, direct light at that vertex), the visible point and its material."""
+    fx, sh = dev.effects, dev.shading
+    bsdf = SurfaceBSDF(fx)
+    o, d, beta, L = ray.o, ray.d, Color3f(1.0), Color3f(0.0)
+    vp = VisiblePoint(Array3f(0.0), Array3f(0.0), Array3f(0.0), Array3f(0.0), Color3f(0.0),
+                      Bool(False))
+    m_vp = None
+    active = Bool(True)
+    for depth in range(max_depth):  # unrolled: delta chains are short
+        hit = dev.geometry.intersect(Ray(o, d, Float(INF)), active, sh.need_uv, sh.need_dp)
+        wo = -d
+        if fx.background:
+            L += dr.select(active & ~hit.valid, beta * dev.background, 0.0)
+        m = dev.materials.at(hit.material, hit.valid, fx)
+        if fx.emitters:
+            L += dr.select(hit.valid & (dr.dot(hit.n, wo) > 0), beta * m.emission, 0.0)
+        m, ns = sh.apply(hit, m, wo, hit.valid)
+        here = hit.valid & (depth + 1 < max_depth)
+        c_s = (m.kd if fx.diffuse else Float(0.0)) + (m.ks if fx.phong else 0.0)
+        smooth = here & (c_s > 0) & ~vp.valid
+        if bsdf.smooth:
+            L += dr.select(smooth, beta * direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth),
+                           0.0)
+            vp = VisiblePoint(dr.select(smooth, hit.p, vp.p), dr.select(smooth, hit.n, vp.n),
+                              dr.select(smooth, ns, vp.ns), dr.select(smooth, wo, vp.wo),
+                              dr.select(smooth, beta, vp.beta), vp.valid | smooth)
+            m_vp = m if m_vp is None else dr.select(smooth, m, m_vp)
+        share = 1.0 - c_s
+        go = here & (share > 0)
+        u1 = dr.fma(rng.next_float32(), share, c_s)
+        bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
+        go &= bs.valid & bs.delta
+        beta = dr.select(go, beta * bs.weight * share, beta)
+        nxt = spawn_ray(hit.p, hit.n, bs.wo)
+        o, d = nxt.o, nxt.d
+        active = go
+    return L, vp, m_vp
+
+
+def render_sppm(dev, opts, progress=None) -> FilmResult:
+    """``opts.spp`` passes of ``opts.photons`` photons; initial radius ``opts.radius``."""
+    W, H = dev.camera.width, dev.camera.height
+    n_pix = W * H
+    bsdf = SurfaceBSDF(dev.effects)
+    timing = Timing()
+    start_kernel_history()
+    t0 = time.perf_counter()
+    r = dr.full(Float, opts.radius, n_pix)
+    N = dr.zeros(Float, n_pix)
+    tau = dr.zeros(Color3f, n_pix)
+    Ld = dr.zeros(Color3f, n_pix)
+    pixel = dr.arange(UInt32, n_pix)
+    for it in range(opts.spp):
+        # ---- Camera pass ----
+        rng = PCG32(n_pix, dr.opaque(UInt64, pass_seed(opts.seed, it)))
+        film = pixel_coords(pixel, W) + sample_offsets(
+            opts.aa, UInt32(it), opts.plots, opts.rays,
+            Array2f(rng.next_float32(), rng.next_float32()))
+        L, vp, m = camera_pass(dev, dev.camera.ray(film), rng, opts.max_depth)
+        Ld += L
+        dr.eval(Ld, vp, m, r)
+        # ---- Photon pass: every photon hit but the first (direct light) ----
+        # At most max_depth - 1 photon segments (see rtref.integrators.photon).
+        photons, _ = trace_photons(dev, opts.photons, pass_seed(opts.seed + 7919, it),
+                                   max(opts.max_depth - 1, 1))
+        photons = photons.select(photons.kind != UInt32(DIRECT)) if len(photons) else photons
+        Phi = dr.zeros(Color3f, n_pix)
+        M = dr.zeros(Float, n_pix)
+        if len(photons) and m is not None:
+            grid = HashGrid(photons, float(dr.max(r)[0]))
+
+            def visit(state, j, near, vp=vp, m=m, grid=grid):
+                phi, count = state
+                pn = dr.gather(Array3f, grid.photons.normal, j, near)
+                wi = dr.gather(Array3f, grid.photons.wi, j, near)
+                ok = near & (dr.abs(dr.dot(pn, vp.n)) > NORMAL_COS)
+                power = dr.gather(Color3f, grid.photons.power, j, ok)
+                cos_i = dr.maximum(dr.abs(dr.dot(vp.ns, wi)), 1e-8)
+                f = bsdf.eval(m, vp.ns, vp.wo, wi, ok) / cos_i
+                return (phi + dr.select(ok, f * power, 0.0), count + dr.select(ok, 1.0, 0.0))
+
+            Phi, M = grid.gather(vp.p, r, visit, (Phi, M), vp.valid)
+        # ---- Progressive update ----
+        Phi = Phi * vp.beta
+        N_new = N + GAMMA * M
+        shrink = dr.select(M > 0, dr.sqrt(N_new / (N + M)), 1.0)
+        r_new = r * shrink
+        tau = (tau + Phi) * (shrink * shrink)
+        N, r = N_new, r_new
+        dr.eval(N, r, tau, Ld)
+        if progress is not None:
+            progress(1)
+    n = opts.spp
+    mean = Ld / n + tau / (n * dr.pi * r * r)
+    shape = (H, W, 3)
+    image = TensorXf(dr.ravel(mean), shape)
+    variance = dr.zeros(TensorXf, shape)  # SPPM's estimate is not an average of samples
+    dr.eval(image)
+    dr.sync_thread()
+    timing.wall = time.perf_counter() - t0
+    collect_kernel_times(timing)
+    timing.samples = n_pix * n
+    return FilmResult(image, variance, n, timing)
+
+

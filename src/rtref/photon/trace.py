@@ -1,0 +1,229 @@
+"""Photon tracing (the report's 6.6 and 11.6.11-15, Jensen 2001): photons shot from the
+lights, scattered by the surface mixture, stored where a surface has a smooth lobe.
+
+Emission, per RGB channel, with the photon count of each light proportional to its power:
+
+- point light: uniform directions, power ``4 pi I`` in all;
+- emitting sphere or cylinder: a point by area and a cosine-weighted direction about the
+  outward normal, power ``pi Le A``;
+- environment (uniform radiance Le): a direction, and an origin on the disc of radius R
+  across the scene's bounding sphere facing it, power ``pi R^2 4 pi Le``. Beyond that
+  sphere (an infinite floor far away) no environment photon arrives.
+
+Each photon carries ``power / photons of its light``. At every hit on a surface with a
+smooth (diffuse or Phong) lobe the photon is stored with its incident power and the
+direction it came from, labelled by its path so far: ``DIRECT`` (no bounce before),
+``CAUSTIC`` (only specular bounces, at least one: ``L S+ D``), ``INDIRECT`` (at least one
+smooth bounce: ``L (S|D)* D D``). Then it scatters by sampling the mixture (so colour
+filters its power, the report's bug), and Russian roulette on the ratio of its power
+after and before decides whether it goes on (reweighted) or is absorbed.
+
+Power bookkeeping is exact per photon: at each event the power that does not continue
+is counted as absorbed (negative where a reweighted survivor carries more), so per
+channel ``absorbed + escaped + truncated == emitted`` up to rounding.
+
+The pass is a wavefront: one kernel per bounce over the photons still alive, compacted.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rtref.backend import (
+    PCG32,
+    Array2f,
+    Array3f,
+    Bool,
+    Color3f,
+    Float,
+    Float64,
+    UInt32,
+    UInt64,
+    dr,
+)
+from rtref.geometry.ray import INF, Ray, spawn_ray
+from rtref.geometry.shapes import sample_area
+from rtref.materials.bsdf import SurfaceBSDF, coordinate_system, from_frame
+from rtref.materials.bsdf import square_to_cosine_hemisphere as cosine_dir
+
+DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
+# A photon belongs to a query's surface if their normals are this close (cos).
+NORMAL_COS = 0.9
+
+
+@dataclass
+class Photons:
+    """Stored photons (device arrays of equal length)."""
+
+    position: Array3f = field(default_factory=Array3f)
+    power: Color3f = field(default_factory=Color3f)  # incident power [W]
+    wi: Array3f = field(default_factory=Array3f)  # unit direction toward where it came from
+    normal: Array3f = field(default_factory=Array3f)  # geometric normal of the surface
+    kind: UInt32 = field(default_factory=UInt32)  # DIRECT, CAUSTIC or INDIRECT
+
+    def __len__(self) -> int:
+        return dr.width(self.kind) if self.kind is not None else 0
+
+    def select(self, mask: Bool) -> Photons:
+        idx = dr.compress(mask)
+        return Photons(*(dr.gather(type(v), v, idx) for v in
+                         (self.position, self.power, self.wi, self.normal, self.kind)))
+
+
+@dataclass
+class PhotonStats:
+    """Power bookkeeping per RGB channel [W], and counts."""
+
+    emitted: np.ndarray
+    absorbed: np.ndarray
+    escaped: np.ndarray
+    truncated: np.ndarray
+    shot: int = 0
+    stored: int = 0
+
+
+def _sum(c: Color3f, mask=None) -> np.ndarray:
+    """Per-channel sum in double precision (the bookkeeping must hold to 1e-4 relative
+    over millions of photons)."""
+    out = []
+    for i in range(3):
+        v = Float64(c[i])
+        if mask is not None:
+            v = dr.select(mask, v, 0.0)
+        out.append(dr.sum(v))
+    dr.eval(out)
+    return np.array([float(v[0]) for v in out])
+
+
+def _uniform_sphere(u: Array2f) -> Array3f:
+    z = dr.fma(-2.0, u.x, 1.0)
+    r = dr.safe_sqrt(1.0 - z * z)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array3f(r * c, r * s, z)
+
+
+def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
+    """Every light as (kind, index, power RGB [W])."""
+    out = [("point", i, 4 * math.pi * np.asarray(I, float))
+           for i, I in enumerate(dev.light_intensities)]
+    em = dev.emitters
+    out += [("area", e, math.pi * np.asarray(Le, float) * A)
+            for e, (A, Le) in enumerate(zip(em.areas, em.radiances, strict=True))]
+    if em.environment:
+        bg = np.asarray([float(dev.background[c][0]) for c in range(3)])
+        R = dev.bounds[1]
+        out.append(("env", 0, math.pi * R * R * 4 * math.pi * bg))
+    return [(k, i, p) for k, i, p in out if p.max() > 0]
+
+
+def _emit(dev, lights, counts, rng: PCG32, n: int):
+    """Origins, directions and powers of ``n`` photons, light by light."""
+    first = np.concatenate([[0], np.cumsum(counts)])
+    lane = dr.arange(UInt32, n)
+    o, d, power = Array3f(0.0), Array3f(0, 0, 1), Color3f(0.0)
+    u1 = Array2f(rng.next_float32(), rng.next_float32())
+    u2 = Array2f(rng.next_float32(), rng.next_float32())
+    for (kind, i, phi), a, b in zip(lights, first[:-1], first[1:], strict=True):
+        if b == a:
+            continue
+        mine = (lane >= int(a)) & (lane < int(b))
+        p_each = Color3f(*(phi / (b - a)).tolist())
+        if kind == "point":
+            pos, _ = dev.lights.at(i)
+            oo, dd = Array3f(pos), _uniform_sphere(u1)
+        elif kind == "area":
+            k, prim, _ = dev.emitters.area[i]
+            oo, n_e = sample_area(dev.geometry.groups[k], prim, u1)
+            dd = from_frame(n_e, cosine_dir(u2))
+            oo = spawn_ray(oo, n_e, dd).o
+        else:
+            centre, R = dev.bounds
+            dd = _uniform_sphere(u1)
+            s, t = coordinate_system(dd)
+            r, phi_ = dr.sqrt(u2.x) * R, 2 * dr.pi * u2.y
+            oo = Array3f(*centre.tolist()) - dd * R + s * (r * dr.cos(phi_)) + t * (
+                r * dr.sin(phi_))
+        o, d = dr.select(mine, oo, o), dr.select(mine, dd, d)
+        power = dr.select(mine, p_each, power)
+    return o, d, power
+
+
+def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
+    """Shoot ``n_photons`` photons; returns the stored :class:`Photons` and the stats."""
+    lights = light_powers(dev)
+    if not lights:
+        z = np.zeros(3)
+        return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32()), \
+            PhotonStats(z, z, z, z)
+    weights = np.array([p.mean() for _, _, p in lights])
+    counts = np.maximum(1, np.floor(n_photons * weights / weights.sum())).astype(int)
+    n = int(counts.sum())
+    rng = PCG32(n, dr.opaque(UInt64, (seed * 0x9E3779B97F4A7C15 + 0x51) % 2**64))
+    o, d, power = _emit(dev, lights, counts, rng, n)
+    emitted = sum(p for _, _, p in lights)
+    stats = PhotonStats(emitted, np.zeros(3), np.zeros(3), np.zeros(3), shot=n)
+    fx, sh = dev.effects, dev.shading
+    bsdf = SurfaceBSDF(fx)
+    specular_only = Bool(True)
+    stored = []
+    for bounce in range(max_depth):
+        dr.eval(o, d, power, rng, specular_only)
+        hit = dev.geometry.intersect(Ray(o, d, Float(INF)), Bool(True), sh.need_uv,
+                                     sh.need_dp)
+        stats.escaped += _sum(power, ~hit.valid)
+        m = dev.materials.at(hit.material, hit.valid, fx)
+        wi = -d
+        m, ns = sh.apply(hit, m, wi, hit.valid)
+        # ---- Store where the surface has a smooth lobe ----
+        smooth = Float(0.0)
+        if fx.diffuse:
+            smooth += m.kd
+        if fx.phong:
+            smooth += m.ks
+        store = hit.valid & (smooth > 0)
+        kind = dr.full(UInt32, DIRECT, dr.width(store)) if bounce == 0 else dr.select(
+            specular_only, UInt32(CAUSTIC), UInt32(INDIRECT))
+        stored.append(Photons(hit.p, power, wi, hit.n, kind).select(store))
+        # ---- Scatter, then Russian roulette on the power ratio ----
+        bs = bsdf.sample(m, ns, wi, rng.next_float32(),
+                         Array2f(rng.next_float32(), rng.next_float32()), hit.valid)
+        new = power * bs.weight
+        q = dr.minimum(dr.max(new) / dr.maximum(dr.max(power), 1e-30), 1.0)
+        alive = hit.valid & bs.valid & (rng.next_float32() < q) & (q > 0)
+        new = dr.select(alive, new / q, 0.0)
+        stats.absorbed += _sum(power, hit.valid) - _sum(new)
+        specular_only &= bs.delta
+        idx = dr.compress(alive)
+        if dr.width(idx) == 0:
+            break
+        nxt = spawn_ray(hit.p, hit.n, bs.wo)
+        o, d = dr.gather(Array3f, nxt.o, idx), dr.gather(Array3f, nxt.d, idx)
+        power = dr.gather(Color3f, new, idx)
+        specular_only = dr.gather(Bool, specular_only, idx)
+        rng = PCG32(dr.width(idx), dr.opaque(UInt64, (seed * 0x2545F4914F6CDD1D + bounce + 1)
+                                                  % 2**64))
+    else:
+        stats.truncated += _sum(power)
+    photons = _concat(stored)
+    stats.stored = len(photons)
+    return photons, stats
+
+
+def _concat(parts: list[Photons]) -> Photons:
+    """One :class:`Photons` from the per-bounce parts, scattered into place on the device."""
+    parts = [p for p in parts if len(p) > 0]
+    total = sum(len(p) for p in parts)
+    out = Photons(dr.zeros(Array3f, total), dr.zeros(Color3f, total),
+                  dr.zeros(Array3f, total), dr.zeros(Array3f, total),
+                  dr.zeros(UInt32, total))
+    start = 0
+    for p in parts:
+        idx = dr.arange(UInt32, start, start + len(p))
+        for name in ("position", "power", "wi", "normal", "kind"):
+            dr.scatter(getattr(out, name), getattr(p, name), idx)
+        start += len(p)
+    dr.eval(out)
+    return out
