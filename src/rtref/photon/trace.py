@@ -93,7 +93,7 @@ def _sum(c: Color3f, mask=None) -> np.ndarray:
         v = Float64(c[i])
         if mask is not None:
             v = dr.select(mask, v, 0.0)
-        out.append(dr.sum(v))
+        out.append(dr.sum(v, mode="evaluated"))
     dr.eval(out)
     return np.array([float(v[0]) for v in out])
 
@@ -170,10 +170,8 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
     specular_only = Bool(True)
     stored = []
     for bounce in range(max_depth):
-        dr.eval(o, d, power, rng, specular_only)
         hit = dev.geometry.intersect(Ray(o, d, Float(INF)), Bool(True), sh.need_uv,
                                      sh.need_dp)
-        stats.escaped += _sum(power, ~hit.valid)
         m = dev.materials.at(hit.material, hit.valid, fx)
         wi = -d
         m, ns = sh.apply(hit, m, wi, hit.valid)
@@ -186,7 +184,6 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
         store = hit.valid & (smooth > 0)
         kind = dr.full(UInt32, DIRECT, dr.width(store)) if bounce == 0 else dr.select(
             specular_only, UInt32(CAUSTIC), UInt32(INDIRECT))
-        stored.append(Photons(hit.p, power, wi, hit.n, kind).select(store))
         # ---- Scatter, then Russian roulette on the power ratio ----
         bs = bsdf.sample(m, ns, wi, rng.next_float32(),
                          Array2f(rng.next_float32(), rng.next_float32()), hit.valid)
@@ -194,12 +191,17 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
         q = dr.minimum(dr.max(new) / dr.maximum(dr.max(power), 1e-30), 1.0)
         alive = hit.valid & bs.valid & (rng.next_float32() < q) & (q > 0)
         new = dr.select(alive, new / q, 0.0)
-        stats.absorbed += _sum(power, hit.valid) - _sum(new)
         specular_only &= bs.delta
+        nxt = spawn_ray(hit.p, hit.n, bs.wo)
+        # One kernel for the whole bounce: everything below reads these arrays.
+        here = Photons(hit.p, power, wi, hit.n, kind)
+        dr.eval(here, store, hit.valid, new, alive, specular_only, nxt.o, nxt.d, rng)
+        stats.escaped += _sum(power, ~hit.valid)
+        stats.absorbed += _sum(power, hit.valid) - _sum(new)
+        stored.append(here.select(store))
         idx = dr.compress(alive)
         if dr.width(idx) == 0:
             break
-        nxt = spawn_ray(hit.p, hit.n, bs.wo)
         o, d = dr.gather(Array3f, nxt.o, idx), dr.gather(Array3f, nxt.d, idx)
         power = dr.gather(Color3f, new, idx)
         specular_only = dr.gather(Bool, specular_only, idx)
