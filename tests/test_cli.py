@@ -119,3 +119,19 @@ def test_huge_photon_count_is_refused(scene_dir, capsys):
     rc = main(["render", str(scene_dir / "s.xml"), "--integrator", "photon", "--photons",
                str(10**12), "--quiet"])
     assert rc == 2 and "photons" in capsys.readouterr().err
+
+
+def test_convert_writes_a_mitsuba_scene(scene_dir, capsys):
+    mi = pytest.importorskip("mitsuba")
+    mi.set_variant("llvm_ad_rgb")
+    out = scene_dir / "m.xml"
+    assert main(["convert", str(scene_dir / "s.xml"), "-o", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().err
+    scene = mi.load_file(str(out))
+    assert len(scene.shapes()) == 1 and len(scene.emitters()) == 1
+
+
+def test_convert_bad_input_exits_2(scene_dir):
+    assert main(["convert", str(scene_dir / "missing.xml"), "-o", str(scene_dir / "m.xml")]) == 2
+    assert main(["convert", str(scene_dir / "s.xml"), "-o", str(scene_dir / "m.txt")]) == 2
+    assert not (scene_dir / "m.xml").exists()

@@ -52,4 +52,13 @@ def write(path, image, exposure: float = 0.0) -> None:
     write_image(path, image, exposure=exposure)
 
 
-__all__ = ["SceneError", "SceneWarning", "__version__", "load", "loads", "render", "write"]
+def to_mitsuba(scene: Scene, **options: Any) -> dict:
+    """The scene as a Mitsuba 3 scene dict for ``mitsuba.load_dict`` (the converter,
+    :mod:`rtref.convert`); approximations are issued as ``ConversionWarning``."""
+    from rtref.convert import to_mitsuba as convert
+
+    return convert(scene, **options)
+
+
+__all__ = ["SceneError", "SceneWarning", "__version__", "load", "loads", "render",
+           "to_mitsuba", "write"]

@@ -90,7 +90,34 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--progress", action="store_true",
                    help="show the progress bar even when stderr is not a terminal")
+    c = sub.add_parser("convert", help="write an equivalent Mitsuba 3 scene")
+    c.add_argument("scene", type=Path, help="scene file (XML)")
+    c.add_argument("-o", "--output", type=Path, required=True,
+                   help="Mitsuba scene file (.xml); meshes and images are written beside it")
+    c.add_argument("--integrator", choices=("auto", "whitted", "path", "photon", "sppm"))
+    c.add_argument("--spp", type=_positive_int)
+    c.add_argument("--width", type=_positive_int)
+    c.add_argument("--height", type=_positive_int)
+    c.add_argument("--max-depth", type=_positive_int)
+    c.add_argument("--seed", type=_nonneg_int)
+    c.add_argument("--aa", choices=("none", "super", "stochastic", "adaptive"))
+    c.add_argument("--plugins", action="store_true",
+                   help="use rtref's Python BSDF plugins for exact Phong and mixtures")
+    c.add_argument("--allow-outside-paths", action="store_true",
+                   help="let the scene read image files outside its folder")
     return p
+
+
+def _convert(args) -> int:
+    from rtref.convert import convert_file
+
+    _check_output(args.output, "output", (".xml",))
+    options = {k: getattr(args, k) for k in (
+        "integrator", "spp", "width", "height", "max_depth", "seed", "aa")
+        if getattr(args, k) is not None}
+    convert_file(args.scene, args.output, plugins=args.plugins,
+                 allow_outside_paths=args.allow_outside_paths, **options)
+    return 0
 
 
 def _check_output(path: Path, what: str, suffixes=OUTPUT_SUFFIXES) -> None:
@@ -154,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return _render(args)
+        return _convert(args) if args.command == "convert" else _render(args)
     except (SceneError, UsageError) as e:
         print(f"rtref: error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,274 @@
+"""rtref's surface mixture as a tree of Mitsuba 3 BSDFs.
+
+``f = k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)`` (scene format) becomes::
+
+    bumpmap(                                  only with a <bumpmap>
+      blendbsdf(weight = k_t,                 only if 0 < k_t < 1
+        twosided(blend of the opaque lobes),  k_d diffuse, k_s Phong, k_r mirror
+        dielectric))
+
+``blendbsdf(w, a, b) = (1 - w) a + w b``, so a list of lobes with weights ``w_1 .. w_m``
+(summing to ``W``) nests as ``blend(w_m / W, blend(w_1 .. w_m-1), lobe_m)``; lobes of
+weight zero are left out. Mitsuba's ``blendbsdf`` picks a child with probability equal
+to its weight, as rtref's mixture picks a lobe.
+
+Mixtures of delta and smooth lobes (a mirror or a dielectric with a diffuse or Phong
+part) are *not* exact with Mitsuba 3.8 - 3.9.1's ``blendbsdf``: its ``sample`` weights
+a delta sample with the smooth lobes' value (:mod:`rtref.convert.mitsuba_plugins`), so
+such reflections come out tinted toward the diffuse colour; each such surface is
+reported with the size of the error at normal incidence (none for a white diffuse part,
+whose ``f / p = 1`` equals the delta's weight). ``plugins=True`` uses the Python BSDF
+``rtref_blend`` with the correct weights there (and ``rtref_phong`` for Phong).
+
+Lobe by lobe (Mitsuba 3.9 plugins):
+
+================  ============================================  ======================
+rtref             Mitsuba                                       exact?
+================  ============================================  ======================
+diffuse k_d C/pi  ``diffuse``, ``reflectance`` = C              yes
+texture           ``bitmap``, ``raw``, ``to_uv`` (texture.py)   yes (same texels, same
+                                                                bilinear, repeat)
+mirror            ``conductor``, ``material = "none"``          yes (reflectance 1)
+dielectric        ``dielectric``, ``int_ior`` = refraction,     yes
+                  ``ext_ior`` = the background's refraction
+two-sided opaque  ``twosided`` around the opaque lobes          yes
+bump map          ``bumpmap``, ``scale`` = height, nested       yes (bump.py), on an
+                  1-channel ``bitmap`` of the luminance,        analytic shape; on a
+                  ``use_shadowing_function = false``            mesh dp/du is per face
+mixture           nested ``blendbsdf``                          yes, unless delta and
+                                                                smooth lobes mix (above)
+Phong_n           ``roughconductor``, ``material = "none"``,    no (below); exact as
+                  Beckmann, ``alpha = 1 / sqrt(2 (n + 2))``     ``rtref_phong``
+Schlick (model)   ``roughconductor``, GGX, ``alpha = sqrt(r)``, no (below)
+                  ``eta = (1 + sqrt C) / (1 - sqrt C)``, k = 0
+================  ============================================  ======================
+
+Phong. Mitsuba 3 has no Phong BSDF. The nearest built-in lobe is a white microfacet
+mirror, ``roughconductor`` with reflectance 1. At normal incidence the modified Phong
+lobe ``(n+2)/(2 pi) cos^n(alpha)`` about the mirror direction is close to Gaussian in the
+half-vector angle with variance ``1 / (4 (n + 2))`` (``alpha = 2 theta_h``), which is
+Beckmann's with ``alpha_b^2 = 1 / (2 (n + 2))``; a least-squares fit confirms it (the
+fitted alpha is within 3% of the formula for n = 10 .. 100). Measured difference of
+``f cos theta_o`` integrated over the hemisphere (L1, tests/test_converter.py): below 1%
+of the lobe at normal incidence for n >= 10. It grows with the angle of incidence,
+because the normalised Phong lobe's albedo falls as ``cos theta_i`` (its lobe is cut by
+the horizon and keeps its normalisation) while the microfacet lobe's stays near 1: the
+highlight of the converted scene is too bright by about ``1/cos theta_i`` (15% at 30
+degrees, 2x at 60 degrees). No Mitsuba 3 plugin reproduces that falloff, so every
+surface with ``specularamount > 0`` is reported as approximate, unless ``plugins=True``
+puts rtref's own lobe in a Python BSDF (``rtref_phong``).
+
+Schlick. Schlick's distribution is GGX with ``alpha^2 = r`` (exact); its masking
+``v / (k - k v + v)`` with ``k = sqrt(r) / 2`` is an approximation of Smith's GGX masking,
+which Mitsuba uses; its Fresnel ``C + (1 - C)(1 - u)^5`` is Schlick's approximation of a
+dielectric's, which is what a conductor with ``k = 0`` and the real index whose
+normal-incidence reflectance is C computes exactly. Measured (directional albedo, C in
+{0.1, 0.45, 0.9}, r in {0.02, 0.15, 0.6}): within 4% at normal incidence, Mitsuba's
+1-9% brighter at 45 degrees and up to 30% brighter at 75 degrees for dark colours
+(L1 of the lobes 1-5%, 4-18% and 5-32%); reported as approximate. A textured Schlick
+colour cannot become an index of refraction: it goes to ``specular_reflectance`` of a
+``material = "none"`` conductor (no Fresnel rise at grazing), also reported.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rtref.convert.plugins import ImageData, Transform3, rgb
+from rtref.convert.report import Notes
+from rtref.materials.texture import LUMINANCE
+from rtref.scene.description import BumpMap, ImageMap, Surface
+
+__all__ = ["Images", "phong_alpha", "schlick_eta", "surface_bsdf", "texture_to_uv"]
+
+# Schlick colours at or above this are treated as this (eta would be infinite at C = 1).
+SCHLICK_MAX_REFLECTANCE = 0.9999
+
+
+def phong_alpha(n: float) -> float:
+    """Beckmann roughness standing in for the normalised Phong exponent ``n`` (module
+    docstring): ``1 / sqrt(2 (n + 2))``."""
+    return 1.0 / math.sqrt(2.0 * (max(n, 0.0) + 2.0))
+
+
+def schlick_eta(color) -> list[float]:
+    """Real index of refraction whose normal-incidence Fresnel reflectance is ``color``:
+    ``F0 = ((eta - 1) / (eta + 1))^2``, so ``eta = (1 + sqrt F0) / (1 - sqrt F0)``."""
+    out = []
+    for c in color:
+        s = math.sqrt(min(max(float(c), 0.0), SCHLICK_MAX_REFLECTANCE))
+        out.append((1.0 + s) / (1.0 - s))
+    return out
+
+
+def texture_to_uv(image_map: ImageMap, uv_map: np.ndarray | None = None) -> np.ndarray:
+    """Mitsuba's ``to_uv`` for a ``<texture>`` or ``<bumpmap>`` (rtref.materials.texture):
+    ``[[sx, 0, ox], [0, -sy, 1 - oy], [0, 0, 1]] @ uv_map``, where ``uv_map`` takes the
+    Mitsuba shape's own uv to rtref's (u, v) (identity by default)."""
+    sx, sy = image_map.scale
+    ox, oy = image_map.offset
+    m = np.array([[sx, 0.0, ox], [0.0, -sy, 1.0 - oy], [0.0, 0.0, 1.0]])
+    return m @ uv_map if uv_map is not None else m
+
+
+class Images:
+    """One ImageData per distinct image (file and texels), shared by every shape and
+    surface that uses it, so that an image is written once."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[tuple[str, bool], np.ndarray, ImageData]] = []
+
+    def get(self, image_map: ImageMap, grey: bool) -> ImageData:
+        key = (str(image_map.file), grey)
+        for k, pixels, data in self.items:
+            if k == key and (pixels is image_map.pixels
+                             or np.array_equal(pixels, image_map.pixels)):
+                return data
+        from rtref.materials.texture import as_rgb
+
+        px = as_rgb(image_map.pixels)
+        if grey:
+            # The same rounding as rtref's ImageTexture: a float64 sum, rounded once.
+            px = (px.astype(np.float64) @ np.array(LUMINANCE))[..., None]
+        name = f"{'bump' if grey else 'tex'}{len(self.items)}_{image_map.file.stem}"
+        data = ImageData(name, np.ascontiguousarray(px, np.float32))
+        self.items.append((key, image_map.pixels, data))
+        return data
+
+
+def bitmap(image_map: ImageMap, images: Images, uv_map: np.ndarray | None,
+           grey: bool = False) -> dict:
+    # accel = false: exact float bilinear weights on CUDA too, as rtref (texture.py).
+    return {"type": "bitmap", "data": images.get(image_map, grey), "raw": True,
+            "filter_type": "bilinear", "wrap_mode": "repeat", "accel": False,
+            "to_uv": Transform3(texture_to_uv(image_map, uv_map))}
+
+
+def _blend(lobes: list[tuple[float, dict, bool]], plugins: bool) -> tuple[dict, bool]:
+    """Nested blends of ``(weight, bsdf, delta)`` lobes, normalised to their sum.
+
+    Returns the tree and whether a ``blendbsdf`` in it mixes delta lobes with smooth
+    ones (biased in Mitsuba 3.8 - 3.9.1, :mod:`rtref.convert.mitsuba_plugins`); with
+    ``plugins`` such a node is an ``rtref_blend`` instead.
+    """
+    lobes = [lobe for lobe in lobes if lobe[0] > 0.0]
+    if len(lobes) == 1:
+        return lobes[0][1], False
+    total = sum(w for w, _, _ in lobes)
+    *rest, (w_last, b_last, d_last) = lobes
+    inner, biased = _blend(rest, plugins)
+    mixed = any(d != d_last for _, _, d in rest)
+    kind = "rtref_blend" if (mixed and plugins) else "blendbsdf"
+    return ({"type": kind, "weight": float(w_last / total), "bsdf_0": inner,
+             "bsdf_1": b_last}, biased or (mixed and not plugins))
+
+
+def _mean_colour(s: Surface) -> np.ndarray:
+    if s.texture is not None:
+        return np.asarray(s.texture.pixels, np.float64).reshape(-1, np.shape(
+            s.texture.pixels)[-1])[:, :3].mean(axis=0)
+    return np.asarray(s.color, np.float64)
+
+
+def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: str) -> None:
+    """Report Mitsuba's blendbsdf bias (mitsuba_plugins) with its size at normal
+    incidence: a delta sample of probability P weighs ``(k P + S_f) / (k P + S_p)``
+    instead of 1, ``S_f``, ``S_p`` the smooth lobes' weighted value and density there."""
+    kd, ks, kr, kt = s.diffuse_amount, s.specular_amount, s.reflection, s.refraction_amount
+    C = _mean_colour(s) if s.model != "schlick" else np.ones(3)
+    q = 1.0 / (4.0 * math.pi * phong_alpha(s.specular_exp) ** 2)  # Beckmann peak, f = p
+    S_f, S_p = kd * C / math.pi + ks * q, kd / math.pi + ks * q
+    worst = []
+    if kr > 0.0:
+        worst.append(("mirror reflections", (kr + S_f) / (kr + S_p)))
+    if kt > 0.0:
+        eta = s.ior / background_ior
+        P = kt * ((eta - 1.0) / (eta + 1.0)) ** 2
+        worst.append(("dielectric reflections", (P + S_f) / (P + S_p)))
+    if ks == 0.0 and all(np.all(np.abs(w - 1.0) < 1e-6) for _, w in worst):
+        return  # a white diffuse lobe: f / p = 1 = the delta's weight at every angle
+    text = ", ".join(f"{what} x{tuple(round(float(v), 3) for v in w)}" for what, w in worst)
+    notes.warn(f"{where}: mixes delta lobes with diffuse/glossy ones; Mitsuba 3.8 - 3.9.1's "
+               f"blendbsdf weights delta samples with the smooth lobes' value (commit "
+               f"bcc10a142; rtref.convert.mitsuba_plugins): at normal incidence {text} "
+               f"(RGB) instead of x1; convert with plugins=True for an exact rtref_blend")
+
+
+def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
+                 images: Images, uv_map: np.ndarray | None = None,
+                 plugins: bool = False) -> dict:
+    """The BSDF tree of ``s`` (module docstring). ``uv_map``: the shape's uv to rtref's
+    (u, v) as a 3x3 affine matrix (None: the same). ``plugins``: use ``rtref_phong`` and
+    ``rtref_blend`` (rtref.convert.mitsuba_plugins), which make Phong and mixtures of
+    delta and smooth lobes exact. Approximations go to ``notes``."""
+    kd, ks, kr, kt = s.diffuse_amount, s.specular_amount, s.reflection, s.refraction_amount
+    opaque: list[tuple[float, dict, bool]] = []
+    if kd > 0.0:
+        colour = (bitmap(s.texture, images, uv_map) if s.texture is not None
+                  else rgb(s.color))
+        if s.model == "schlick":
+            opaque.append((kd, _schlick(s, colour, notes, where), False))
+        else:
+            opaque.append((kd, {"type": "diffuse", "reflectance": colour}, False))
+    if ks > 0.0:
+        if plugins:
+            opaque.append((ks, {"type": "rtref_phong", "exponent": float(s.specular_exp)},
+                           False))
+        else:
+            a = phong_alpha(s.specular_exp)
+            notes.warn(f"{where}: Phong highlight (specularamount {ks:g}, specularexp "
+                       f"{s.specular_exp:g}) approximated by a white Beckmann "
+                       f"roughconductor, alpha {a:.4f}: within 1% at normal incidence, "
+                       f"brighter by about 1/cos(incidence) at oblique incidence "
+                       f"(plugins=True: exact rtref_phong)")
+            opaque.append((ks, {"type": "roughconductor", "material": "none",
+                                "distribution": "beckmann", "alpha": a}, False))
+    if kr > 0.0:
+        opaque.append((kr, {"type": "conductor", "material": "none"}, True))
+    parts: list[tuple[float, dict, bool]] = []
+    biased = False
+    if opaque:
+        tree, biased = _blend(opaque, plugins)
+        all_delta = all(d for *_, d in opaque)
+        parts.append((sum(w for w, *_ in opaque), {"type": "twosided", "bsdf": tree},
+                      all_delta))
+    if kt > 0.0:
+        parts.append((kt, {"type": "dielectric", "int_ior": float(s.ior),
+                           "ext_ior": float(background_ior)}, True))
+    if not parts:  # every weight zero cannot happen (k_d = 1 - the others); be safe
+        parts.append((1.0, {"type": "twosided", "bsdf": {
+            "type": "diffuse", "reflectance": rgb((0, 0, 0))}}, False))
+    # A twosided blend of smooth and delta lobes counts as smooth here; mixing it with
+    # the dielectric is what matters.
+    bsdf, outer_biased = _blend(parts, plugins)
+    if biased or outer_biased:
+        _delta_weight_note(s, background_ior, notes, where)
+    if s.bumpmap is not None:
+        bsdf = _bump(s.bumpmap, bsdf, images, uv_map)
+    return bsdf
+
+
+def _bump(bump: BumpMap, nested: dict, images: Images, uv_map) -> dict:
+    """``bumpmap`` with ``scale = height`` (rtref.materials.bump), without Mitsuba's
+    shadowing term, which the scene format does not have."""
+    return {"type": "bumpmap", "scale": float(bump.height),
+            "use_shadowing_function": False,
+            "height": bitmap(bump, images, uv_map, grey=True), "bsdf": nested}
+
+
+def _schlick(s: Surface, colour, notes: Notes, where: str) -> dict:
+    alpha = math.sqrt(max(s.roughness, 1e-8))
+    if s.texture is not None:
+        notes.warn(f"{where}: Schlick BRDF with a texture: approximated by a GGX "
+                   f"roughconductor (alpha {alpha:.4f}) whose reflectance is the texture "
+                   f"at every angle (no Fresnel rise toward grazing)")
+        return {"type": "roughconductor", "material": "none", "distribution": "ggx",
+                "alpha": alpha, "specular_reflectance": colour}
+    notes.warn(f"{where}: Schlick BRDF (roughness {s.roughness:g}) approximated by a GGX "
+               f"roughconductor (alpha {alpha:.4f}, Smith masking and exact dielectric "
+               f"Fresnel in place of Schlick's approximations): albedo within 4% at normal "
+               f"incidence, up to 30% brighter at grazing angles")
+    return {"type": "roughconductor", "distribution": "ggx", "alpha": alpha,
+            "eta": rgb(schlick_eta(s.color)), "k": rgb((0.0, 0.0, 0.0))}

@@ -1,0 +1,73 @@
+"""The neutral plugin tree as a ``mitsuba.load_dict`` dictionary.
+
+Transforms become ``ScalarTransform4f`` / ``ScalarTransform3f``, points
+``ScalarPoint3f``, texel arrays ``TensorXf`` (a bitmap's ``data``), and each mesh an
+in-memory ``mitsuba.Mesh`` whose BSDF and emitter are loaded first (a ``Mesh`` built from
+Python takes them through its ``Properties``), so no file is written. The objects belong
+to Mitsuba's current variant; if none is set, ``llvm_ad_rgb`` (else ``scalar_rgb``) is.
+"""
+
+from __future__ import annotations
+
+from rtref.convert.plugins import RGB, ImageData, MeshData, Point, Transform3, Transform4
+
+__all__ = ["materialize", "mitsuba_module"]
+
+
+def mitsuba_module():
+    """``mitsuba`` with a variant set (importing rtref first chose a working libLLVM)."""
+    import mitsuba as mi
+
+    if mi.variant() is None:
+        for variant in ("llvm_ad_rgb", "scalar_rgb"):
+            if variant in mi.variants():
+                mi.set_variant(variant)
+                break
+    return mi
+
+
+def _mesh(mi, d: dict):
+    data: MeshData = d["data"]
+    props = mi.Properties()
+    for slot in ("bsdf", "emitter"):
+        if slot in d:
+            props[slot] = mi.load_dict(_plugin(mi, d[slot], {}))
+    mesh = mi.Mesh(data.name, data.vertex_count, data.face_count, props,
+                   has_vertex_normals=True, has_vertex_texcoords=True)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(data.positions.ravel())
+    params["vertex_normals"] = mi.Float(data.normals.ravel())
+    params["vertex_texcoords"] = mi.Float(data.uvs.ravel())
+    params["faces"] = mi.UInt32(data.faces.ravel())
+    params.update()
+    return mesh
+
+
+def _value(mi, v, tensors: dict):
+    if isinstance(v, dict):
+        return _plugin(mi, v, tensors)
+    if isinstance(v, RGB):
+        return {"type": "rgb", "value": list(v.value)}
+    if isinstance(v, Point):
+        return mi.ScalarPoint3f(*v.value)
+    if isinstance(v, Transform4):
+        return mi.ScalarTransform4f(v.matrix.tolist())
+    if isinstance(v, Transform3):
+        return mi.ScalarTransform3f(v.matrix.tolist())
+    if isinstance(v, ImageData):
+        if id(v) not in tensors:
+            tensors[id(v)] = mi.TensorXf(v.pixels)
+        return tensors[id(v)]
+    return v
+
+
+def _plugin(mi, d: dict, tensors: dict):
+    if d["type"] == "mesh":
+        return _mesh(mi, d)
+    return {k: _value(mi, v, tensors) for k, v in d.items()}
+
+
+def materialize(tree: dict) -> dict:
+    """The ``mitsuba.load_dict`` form of ``tree`` (module docstring)."""
+    mi = mitsuba_module()
+    return _plugin(mi, tree, {})

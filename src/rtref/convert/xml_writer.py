@@ -1,0 +1,166 @@
+"""The neutral plugin tree as a Mitsuba 3 XML file, with its meshes and images beside it.
+
+``OUT.xml`` refers to ``OUT.<name>.ply`` (binary little-endian PLY: float ``x y z nx ny nz
+u v`` per vertex, ``uchar``/``uint`` index lists) and ``OUT.<name>.exr`` (float32,
+channels R, G, B, or Y for a one-channel bump map) by paths relative to its own folder,
+where ``mitsuba.load_file`` looks for them. Numbers are written with Python's ``repr``,
+which reads back to the same float. The conversion's warnings head the file as a
+comment. Needs no Mitsuba (``rtref convert`` works without it); every file is written
+atomically (rtref.io.atomic).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from rtref.convert.plugins import (
+    CATEGORY,
+    RGB,
+    ImageData,
+    MeshData,
+    Point,
+    Transform3,
+    Transform4,
+)
+from rtref.io.atomic import atomic_write
+
+__all__ = ["write_exr_channels", "write_ply", "write_xml"]
+
+
+def write_ply(path: Path, mesh: MeshData) -> None:
+    """Binary little-endian PLY with positions, normals and UVs (module docstring)."""
+    header = "\n".join([
+        "ply", "format binary_little_endian 1.0", "comment written by rtref convert",
+        f"element vertex {mesh.vertex_count}",
+        *[f"property float {c}" for c in ("x", "y", "z", "nx", "ny", "nz", "u", "v")],
+        f"element face {mesh.face_count}", "property list uchar uint vertex_indices",
+        "end_header"]) + "\n"
+    verts = np.concatenate([mesh.positions, mesh.normals, mesh.uvs], axis=1).astype("<f4")
+    faces = np.zeros(mesh.face_count, dtype=[("n", "u1"), ("i", "<u4", (3,))])
+    faces["n"], faces["i"] = 3, mesh.faces
+
+    def write(temp: Path) -> None:
+        with open(temp, "wb") as f:
+            f.write(header.encode("ascii"))
+            f.write(verts.tobytes())
+            f.write(faces.tobytes())
+
+    atomic_write(path, write)
+
+
+def write_exr_channels(path: Path, pixels: np.ndarray) -> None:
+    """Float32 EXR of (H, W, 1) (channel Y) or (H, W, 3) (R, G, B) pixels."""
+    import OpenEXR
+
+    names = "Y" if pixels.shape[2] == 1 else "RGB"
+    channels = {c: np.ascontiguousarray(pixels[..., i], np.float32)
+                for i, c in enumerate(names)}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+
+    def write(temp: Path) -> None:
+        with OpenEXR.File(header, channels) as exr:
+            exr.write(str(temp))
+
+    atomic_write(path, write)
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+class _Writer:
+    def __init__(self, out: Path):
+        self.folder, self.stem = out.parent, out.stem
+        self.lines: list[str] = []
+        self.files: dict[int, Path] = {}  # id(MeshData / ImageData) -> file written
+
+    def _file(self, data, suffix: str, write) -> str:
+        if id(data) not in self.files:
+            path = self.folder / f"{self.stem}.{data.name}{suffix}"
+            write(path, data)
+            self.files[id(data)] = path
+        return self.files[id(data)].name
+
+    def _line(self, depth: int, text: str) -> None:
+        self.lines.append("    " * depth + text)
+
+    def plugin(self, d: dict, depth: int, name: str | None, top: bool = False) -> None:
+        kind = d["type"]
+        tag = CATEGORY[kind]
+        attrs = f" type={quoteattr('ply' if kind == 'mesh' else kind)}"
+        if name is not None:
+            attrs += f" id={quoteattr(name)}" if top else f" name={quoteattr(name)}"
+        self._line(depth, f"<{tag}{attrs}>")
+        for key, v in d.items():
+            if key == "type":
+                continue
+            self.value(key, v, depth + 1)
+        self._line(depth, f"</{tag}>")
+
+    def value(self, key: str, v, depth: int, top: bool = False) -> None:
+        q = quoteattr(key)
+        if isinstance(v, dict):
+            self.plugin(v, depth, key, top)
+        elif isinstance(v, MeshData):
+            fname = self._file(v, ".ply", write_ply)
+            self._line(depth, f"<string name=\"filename\" value={quoteattr(fname)}/>")
+            self._line(depth, "<boolean name=\"face_normals\" value=\"false\"/>")
+        elif isinstance(v, ImageData):
+            fname = self._file(v, ".exr", lambda p, img: write_exr_channels(p, img.pixels))
+            self._line(depth, f"<string name=\"filename\" value={quoteattr(fname)}/>")
+        elif isinstance(v, RGB):
+            self._line(depth, f"<rgb name={q} value=\"{', '.join(map(_num, v.value))}\"/>")
+        elif isinstance(v, Point):
+            x, y, z = map(_num, v.value)
+            self._line(depth, f"<point name={q} x=\"{x}\" y=\"{y}\" z=\"{z}\"/>")
+        elif isinstance(v, Transform4 | Transform3):
+            values = " ".join(map(_num, np.asarray(v.matrix, float).ravel()))
+            self._line(depth, f"<transform name={q}><matrix value=\"{values}\"/></transform>")
+        elif isinstance(v, bool):
+            self._line(depth, f"<boolean name={q} value=\"{'true' if v else 'false'}\"/>")
+        elif isinstance(v, int):
+            self._line(depth, f"<integer name={q} value=\"{v}\"/>")
+        elif isinstance(v, float):
+            self._line(depth, f"<float name={q} value=\"{_num(v)}\"/>")
+        elif isinstance(v, str):
+            self._line(depth, f"<string name={q} value={quoteattr(v)}/>")
+        else:  # pragma: no cover - the converter emits only the types above
+            raise TypeError(f"cannot write {key!r} = {v!r} as Mitsuba XML")
+
+
+def _comment(text: str) -> str:
+    # "--" may not appear inside an XML comment.
+    return text.replace("--", "- -")
+
+
+def write_xml(tree: dict, out_path, warnings: list[str], plugins=()) -> list[Path]:
+    """Write ``tree`` to ``out_path`` (module docstring); returns every path written."""
+    out = Path(out_path)
+    w = _Writer(out)
+    w.lines.append('<?xml version="1.0" encoding="utf-8"?>')
+    if warnings:
+        w.lines.append("<!-- Converted by rtref; not exact:")
+        w.lines += [f"     - {_comment(m)}" for m in warnings]
+        w.lines.append("-->")
+    else:
+        w.lines.append("<!-- Converted by rtref; exact (renders the same image within "
+                       "noise). -->")
+    if plugins:
+        w.lines.append(f"<!-- Uses the Python BSDFs {', '.join(plugins)}: call "
+                       "rtref.convert.mitsuba_plugins.register() before "
+                       "mitsuba.load_file. -->")
+    w.lines.append('<scene version="3.0.0">')
+    for key, v in tree.items():
+        if key != "type":
+            w.value(key, v, 1, top=True)
+    w.lines.append("</scene>")
+    text = "\n".join(w.lines) + "\n"
+
+    def write(temp: Path) -> None:
+        temp.write_text(text, encoding="utf-8")
+
+    atomic_write(out, write)
+    return [*w.files.values(), out]
