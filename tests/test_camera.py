@@ -105,3 +105,29 @@ def test_options_precedence_and_defaults():
     o = resolve_options(s, width=50)
     assert (o.width, o.height, o.spp, o.plots, o.aa, o.max_depth) == (
         50, 192, 9, 3, "stochastic", 8)
+
+
+def test_stochastic_rays_past_the_last_full_grid_are_uniform():
+    """spp = 5 on a 2 x 2 grid: rays 0-3 cover the cells, ray 4 is uniform over the
+    pixel (a fifth ray in cell 0 would weight it twice)."""
+    u = Array2f(Float(np.full(5, 0.9)), Float(np.full(5, 0.9)))
+    o = sample_offsets("stochastic", UInt32(np.arange(5)), 2, 1, u, spp=5)
+    assert (float(o.x[4]), float(o.y[4])) == pytest.approx((0.9, 0.9))
+    assert (float(o.x[0]), float(o.y[0])) == pytest.approx((0.45, 0.45))
+
+
+@pytest.mark.parametrize("spp,plots", [(5, 2), (512, 22), (7, 2), (10, 3)])
+def test_stochastic_offsets_are_uniform_over_the_pixel_for_any_spp(spp, plots):
+    """Each ray's offset, averaged over the pixel's rays, must be uniform on the pixel:
+    the fraction in the left half is 1/2 (it was 3/5 for spp = 5 on a 2 x 2 grid, as the
+    fifth ray went to cell 0 again). 4000 pixels' worth of random u, 5-sigma bound."""
+    rng = np.random.default_rng(4)
+    n = 4000
+    j = UInt32(np.tile(np.arange(spp), n))
+    u = Array2f(Float(rng.random(n * spp).astype(np.float32)),
+                Float(rng.random(n * spp).astype(np.float32)))
+    o = sample_offsets("stochastic", j, plots, 1, u, spp=spp)
+    left = (np.asarray(o.x) < 0.5).mean()
+    top = (np.asarray(o.y) < 0.5).mean()
+    se = 0.5 / np.sqrt(n * spp)
+    assert abs(left - 0.5) < 5 * se and abs(top - 0.5) < 5 * se

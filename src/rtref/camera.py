@@ -53,12 +53,15 @@ def grid_size(spp: int, rays: int) -> int:
     return max(1, math.isqrt(max(1, spp // max(1, rays))))
 
 
-def sample_offsets(mode: str, j: UInt32, plots: int, rays: int, u: Array2f) -> Array2f:
-    """Offset inside the pixel ([0, 1)^2) of camera ray ``j`` of a pixel.
+def sample_offsets(mode: str, j: UInt32, plots: int, rays: int, u: Array2f,
+                   spp: int | None = None) -> Array2f:
+    """Offset inside the pixel ([0, 1)^2) of camera ray ``j`` of a pixel's ``spp``.
 
     ``none``: the pixel centre. ``super``: the centre of cell ``j mod g^2`` of a regular
     g x g grid. ``stochastic``: a uniform point (from ``u``) in cell ``(j // r) mod g^2``,
-    so each run of ``g^2 r`` rays puts ``r`` jittered rays in every cell.
+    so each full run of ``g^2 r`` rays puts ``r`` jittered rays in every cell; rays past
+    the last full run (when ``spp`` is not a multiple of ``g^2 r``) are uniform over the
+    whole pixel, since cells visited more often than others would bias the pixel's mean.
     """
     if mode == "none":
         return Array2f(0.5, 0.5)
@@ -71,7 +74,12 @@ def sample_offsets(mode: str, j: UInt32, plots: int, rays: int, u: Array2f) -> A
     else:
         cell = (j // dr.opaque(UInt32, rays)) % g2
     inv_g = dr.opaque(Float, 1.0 / plots)
-    return Array2f((Float(cell % g) + u.x) * inv_g, (Float(cell // g) + u.y) * inv_g)
+    o = Array2f((Float(cell % g) + u.x) * inv_g, (Float(cell // g) + u.y) * inv_g)
+    if mode == "stochastic" and spp is not None:
+        run = plots * plots * rays
+        full = dr.opaque(UInt32, (spp // run) * run)
+        o = dr.select(j >= full, u, o)
+    return o
 
 
 def pixel_coords(index: UInt32, width: int) -> Array2f:

@@ -76,7 +76,7 @@ class FilmResult:
 
 
 def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, rays: int,
-                state: int, start: int, k: int) -> tuple[Color3f, Color3f]:
+                state: int, start: int, k: int, spp: int) -> tuple[Color3f, Color3f]:
     """Sums of ``L`` and ``L^2`` over samples ``start .. start + k`` of every pixel.
 
     One lane per pixel; a lane loops over its ``k`` samples, so nothing is reduced
@@ -89,7 +89,7 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
 
     def sample(j: UInt32, rng: PCG32) -> Color3f:
         u = Array2f(rng.next_float32(), rng.next_float32())
-        film = corner + sample_offsets(aa, j, plots, rays, u)
+        film = corner + sample_offsets(aa, j, plots, rays, u, spp)
         return radiance(scene, scene.camera.ray(film), rng, Bool(True))
 
     j = dr.opaque(UInt32, start)
@@ -124,7 +124,8 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
     done, index = 0, 0
     while done < spp:
         k = min(spp_pass, spp - done)
-        s1, s2 = _trace_pass(scene, radiance, aa, plots, rays, pass_seed(seed, index), done, k)
+        s1, s2 = _trace_pass(scene, radiance, aa, plots, rays, pass_seed(seed, index), done, k,
+                             spp)
         sum1, sum2 = (s1, s2) if sum1 is None else (sum1 + s1, sum2 + s2)
         done += k
         index += 1

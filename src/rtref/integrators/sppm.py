@@ -110,7 +110,7 @@ def render_sppm(dev, opts, progress=None) -> FilmResult:
         rng = PCG32(n_pix, dr.opaque(UInt64, pass_seed(opts.seed, it)))
         film = pixel_coords(pixel, W) + sample_offsets(
             opts.aa, UInt32(it), opts.plots, opts.rays,
-            Array2f(rng.next_float32(), rng.next_float32()))
+            Array2f(rng.next_float32(), rng.next_float32()), opts.spp)
         L, vp, m = camera_pass(dev, dev.camera.ray(film), rng, opts.max_depth)
         Ld += L
         dr.eval(Ld, vp, m, r)
