@@ -101,3 +101,66 @@ def test_sppm_agrees_with_the_path_tracer_on_a_diffuse_box():
     pt = np.asarray(r.film.image).mean((0, 1))
     se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))) / (24 * 18)
     assert sp == pytest.approx(pt, abs=float(0.05 * pt.max() + 4 * se.max()))
+
+
+def _photon_caustic(photons, k, seeds):
+    s, expect = caustic_scene()
+    vals = [np.asarray(render_result(s, integrator="photon", width=3, height=3, spp=1,
+                                     photons=photons, k=k, radius=0.3, max_depth=3,
+                                     aa="none", seed=seed).film.image)[1, 1, 0] / expect
+            for seed in seeds]
+    return np.mean(vals), np.std(vals, ddof=1) / np.sqrt(len(vals))
+
+
+@pytest.mark.slow
+def test_photon_map_caustic_error_falls_as_photons_grow():
+    """The caustic map's estimate in the report's lit shadow, averaged over independent
+    photon maps (one k-nearest estimate has ~1/sqrt(k) noise). Measured: 2e5 photons,
+    k = 50: 0.86 +- 0.03 of the closed form (the disc of 50 photons reaches the edge of
+    the caustic); 8e5, k = 100: 0.97 +- 0.04."""
+    small, _ = _photon_caustic(200_000, 50, range(4))
+    large, se = _photon_caustic(800_000, 100, range(4))
+    assert abs(large - 1) < abs(small - 1)
+    assert abs(large - 1) < 0.05 + 3 * se
+
+
+def test_photon_mapping_agrees_with_the_path_tracer_on_a_diffuse_box():
+    from pathlib import Path
+
+    scene = rtref.load(Path(__file__).parent.parent / "scenes" / "cornell-diffuse.xml")
+    opts = dict(width=24, height=18, max_depth=6, seed=3)
+    pm = np.asarray(render_result(scene, integrator="photon", spp=2, photons=100_000, k=30,
+                                  radius=0.3, **opts).film.image).mean((0, 1))
+    r = render_result(scene, integrator="path", spp=256, **opts)
+    pt = np.asarray(r.film.image).mean((0, 1))
+    se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))) / (24 * 18)
+    # The photon estimate's bias (blur) at these settings is a few percent.
+    assert pm == pytest.approx(pt, abs=float(0.05 * pt.max() + 4 * se.max()))
+
+
+@pytest.mark.parametrize("cloud", ["cube", "plane", "duplicates"])
+def test_knn_equals_scipy(cloud):
+    """The photon maps' k nearest neighbours against SciPy's cKDTree (brute-force-exact
+    reference), on the point sets that matter: a volume, a floor, exact duplicates."""
+    from scipy.spatial import cKDTree
+
+    from rtref.backend import Array3f, Float, dr
+    from rtref.photon.kdtree import KDTree, knn
+
+    rng = np.random.default_rng(0)
+    P = {"cube": rng.random((20000, 3)),
+         "plane": np.c_[rng.random((20000, 2)), np.zeros(20000)],
+         "duplicates": np.repeat(rng.random((2000, 3)), 10, axis=0)}[cloud].astype(np.float32)
+    tree = KDTree.build(Array3f(*(Float(P[:, i].copy()) for i in range(3))))
+    Q = rng.random((2000, 3)).astype(np.float32)
+    for k, r in ((1, np.inf), (30, 0.05), (30, np.inf)):  # each k is its own kernel
+        nb = knn(tree, Array3f(*(Float(Q[:, i].copy()) for i in range(3))), k, r)
+        dr.eval(nb.d2, nb.count)  # one kernel, not one per slot read
+        d2 = np.stack([np.asarray(x) for x in nb.d2], 1)
+        count = np.asarray(nb.count)
+        mine = np.sort(np.where(np.arange(k)[None, :] < count[:, None], d2, np.inf), 1)
+        ref, _ = cKDTree(P).query(Q, k=k, distance_upper_bound=r)
+        ref = np.asarray(ref).reshape(len(Q), k)
+        assert np.array_equal(np.isfinite(mine), np.isfinite(ref))
+        fin = np.isfinite(ref)
+        assert np.sqrt(mine[fin]) == pytest.approx(ref[fin], abs=1e-5)

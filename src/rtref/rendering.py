@@ -18,7 +18,7 @@ from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
 
 INTEGRATORS = ("auto", "whitted", "path", "photon", "sppm")
-IMPLEMENTED = ("whitted", "path", "sppm")
+IMPLEMENTED = ("whitted", "path", "photon", "sppm")
 
 
 @dataclass

@@ -1,0 +1,142 @@
+"""Photon mapping (Jensen 2001; the report's 6.6): the eye pass over two photon maps.
+
+Per pixel the camera path follows delta lobes (mirror, dielectric) and, at the first
+vertex with a smooth lobe, adds:
+
+- direct light by next-event estimation (every point light, and one emitter strategy:
+  an emitting sphere or cylinder, or the environment), never from a map;
+- caustics from the caustic map (photons that came through ``L S+``);
+- indirect diffuse light from the global map's indirect photons (at least one smooth
+  bounce before), or, with ``final_gather`` rays, by sampling the smooth lobes and reading
+  the global map (all photons) where each gather ray lands on a smooth surface.
+
+The smooth part of the vertex ends there; its delta part continues (weighted by the delta
+lobes' share). Emitted light counts where the camera or a delta bounce sees it. This
+splits ``L (S|D)* E`` without double counting: direct (``L D S* E``), caustic
+(``L S+ D S* E``) and indirect (``L ... D D S* E``).
+
+The estimates are biased (blurred) by the search radius and k; their bias falls as the
+photon count grows. ``sppm`` is the consistent variant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.geometry.ray import INF, Ray, spawn_ray
+from rtref.integrators.nee import direct_light
+from rtref.materials.bsdf import SurfaceBSDF
+from rtref.photon.estimate import PhotonMap
+from rtref.photon.trace import CAUSTIC, DIRECT, INDIRECT, trace_photons
+
+
+@dataclass
+class PhotonSettings:
+    photons: int = 100_000  # photons shot
+    k: int = 50  # photons per radiance estimate
+    radius: float = 0.1  # maximum search distance [scene units]
+    final_gather: int = 0  # gather rays at the first smooth vertex (0: read the map)
+    max_depth: int = 8
+
+
+class PhotonMaps:
+    """The caustic and global maps of one photon pass."""
+
+    def __init__(self, dev, settings: PhotonSettings, seed: int):
+        # Photon paths get at most max_depth - 1 segments: with the camera segment to the
+        # first smooth vertex, an estimate there spans at most max_depth (Mitsuba's count).
+        photons, self.stats = trace_photons(dev, settings.photons, seed,
+                                            max(settings.max_depth - 1, 1))
+        self.caustic = PhotonMap(photons, (CAUSTIC,))
+        # Read directly, the global map must leave out what other terms compute; through
+        # final gathering it is read one bounce later and holds every photon.
+        kinds = (DIRECT, CAUSTIC, INDIRECT) if settings.final_gather else (INDIRECT,)
+        self.global_ = PhotonMap(photons, kinds)
+
+
+@dataclass
+class EyeState:
+    o: Array3f = field(default_factory=Array3f)
+    d: Array3f = field(default_factory=Array3f)
+    beta: Color3f = field(default_factory=Color3f)
+    L: Color3f = field(default_factory=Color3f)
+    depth: UInt32 = field(default_factory=UInt32)
+    active: Bool = field(default_factory=Bool)
+
+
+def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: PCG32,
+             active: Bool) -> Color3f:
+    fx, sh = scene.effects, scene.shading
+    bsdf = SurfaceBSDF(fx)
+    k, radius, max_depth = settings.k, settings.radius, settings.max_depth
+
+    def body(s: EyeState, rng: PCG32):
+        hit = scene.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
+                                       sh.need_dp)
+        wo = -s.d
+        if fx.background:
+            s.L += dr.select(s.active & ~hit.valid, s.beta * scene.background, 0.0)
+        m = scene.materials.at(hit.material, hit.valid, fx)
+        if fx.emitters:
+            front = hit.valid & (dr.dot(hit.n, wo) > 0)
+            s.L += dr.select(front, s.beta * m.emission, 0.0)
+        m, ns = sh.apply(hit, m, wo, hit.valid)
+        here = hit.valid & (s.depth + 1 < max_depth)
+        # ---- The smooth part ends the path: direct light and the two maps ----
+        if bsdf.smooth:
+            Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here)
+            Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here)
+            if settings.final_gather:
+                Ls += _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, here)
+            else:
+                Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here)
+            s.L += dr.select(here, s.beta * Ls, 0.0)
+        # ---- The delta part goes on: sample the mirror or the dielectric ----
+        c_s = Float(0.0)
+        if fx.diffuse:
+            c_s += m.kd
+        if fx.phong:
+            c_s += m.ks
+        go = here & (c_s < 1.0)
+        share = 1.0 - c_s
+        u1 = dr.fma(rng.next_float32(), share, c_s)  # a point in the delta lobes' range
+        bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
+        go &= bs.valid & bs.delta
+        s.beta = dr.select(go, s.beta * bs.weight * share, s.beta)
+        nxt = spawn_ray(hit.p, hit.n, bs.wo)
+        s.o, s.d = nxt.o, nxt.d
+        s.depth += 1
+        s.active = go & (dr.max(s.beta) > 1e-4)
+        return s, rng
+
+    s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), UInt32(0), Bool(active))
+    s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body, labels=("state", "rng"),
+                           label="rtref.photon_eye")
+    return s.L
+
+
+def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active) -> Color3f:
+    """Final gathering: ``final_gather`` rays sampled from the smooth lobes, each reading
+    the global map where it lands on a smooth surface."""
+    fx, sh = scene.effects, scene.shading
+    total = Color3f(0.0)
+    c_s = Float(0.0)
+    if fx.diffuse:
+        c_s += m.kd
+    if fx.phong:
+        c_s += m.ks
+    for _ in range(settings.final_gather):
+        u1 = rng.next_float32() * c_s  # inside the smooth lobes' range
+        bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()),
+                         active)
+        ok = active & bs.valid & ~bs.delta
+        ray = spawn_ray(hit.p, hit.n, bs.wo)
+        g = scene.geometry.intersect(ray, ok, sh.need_uv, sh.need_dp)
+        mg = scene.materials.at(g.material, g.valid, fx)
+        mg, nsg = sh.apply(g, mg, -bs.wo, g.valid)
+        Lg = maps.global_.radiance(bsdf, mg, nsg, g.n, g.p, -bs.wo, settings.k,
+                                   settings.radius, g.valid)
+        # bs.weight = f cos / pdf of the mixture; the smooth lobes were chosen with c_s.
+        total += dr.select(ok & g.valid, bs.weight * c_s * Lg, 0.0)
+    return total / settings.final_gather

@@ -1,0 +1,1 @@
+"""Photon mapping: the photon kd-tree, photon tracing and the radiance estimates."""
