@@ -32,24 +32,33 @@ Query
       half-space is nearer than the search radius) or up from the far child (go up);
     * the last ``BOTTOM_LEVELS`` levels are not traversed: a node at that height is
       the root of a small subtree whose points are all tested in one loop iteration,
-      which cuts the iterations (and the lanes' divergence) by about half;
-    * candidates nearer than the search radius ``tau`` are appended to a buffer of
-      ``2k + B`` slots in local memory (``B`` = points of a bottom subtree); when it
-      could overflow, and at the end, the buffer keeps its ``k`` nearest (the ``k``-th
-      distance found by a bisection on the floats' bit patterns, which order like the
-      non-negative floats) and ``tau`` shrinks to the ``k``-th distance. A buffer
-      costs one write per candidate, where a max-heap costs ``log2 k`` dependent reads
-      and writes at lane-dependent slots.
+      which halves the iterations (and the lanes' divergence);
+    * candidates nearer than the search radius ``tau`` are appended, as one 64-bit key
+      (distance bits above point index), to a buffer of ``2k + B`` slots in local
+      memory (``B`` = points of a bottom subtree). A *squeeze* keeps the buffer's ``k``
+      nearest and shrinks ``tau`` to the ``k``-th distance: before the buffer could
+      overflow, every ``SQUEEZE_PERIOD`` iterations for lanes well past ``k`` (all
+      lanes of a SIMD packet at once), and once at the end. A buffer costs one write
+      per candidate, where a max-heap costs ``log2 k`` dependent reads and writes at
+      lane-dependent slots per candidate.
+
+    Speed: queries in a spatially coherent order (pixels, or a Morton sort) run about
+    1.5x faster than random ones; a ``max_radius`` near the expected k-th distance is
+    fastest (an unbounded search is about 3x slower, as ``tau`` starts loose); pruning
+    uses only the distance to the splitting plane (Jensen's), so a query far outside
+    the cloud with no radius visits most nodes. ``k``, not the tree's size or the
+    radius, selects the kernel.
 
 Dr.Jit 1.5 caveat (local memory)
     In a symbolic loop, a local-memory index whose *initial value has width 1* (for
     example ``UInt32(0)``) is compiled as uniform across the lanes even after the body
     makes it lane-dependent: the LLVM backend reads or writes one slot, the one of the
     highest active lane, with a vector load/store instead of a gather/scatter, so
-    lanes writing different slots lose their writes (this is what the Whitted
-    integrator ran into). Here every loop variable that indexes local memory starts at
-    the full width of the query (``dr.zeros(UInt32, width)``); then Dr.Jit checks at
-    run time whether the index is uniform and scatters otherwise.
+    lanes writing different slots lose their writes (very likely what the Whitted
+    integrator ran into: its stack pointer started as ``UInt32(0)``). Here every loop
+    variable that indexes local memory starts at the full width of the query
+    (``dr.zeros(UInt32, width)``); then Dr.Jit checks at run time whether the index is
+    uniform and scatters otherwise.
     ``tests/test_kdtree.py`` runs the query in symbolic and evaluated loops.
 """
 
@@ -59,13 +68,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# isort: off
 from rtref.backend import Array3f, Bool, Float, Int32, UInt32, UInt64, dr
-from drjit.auto.ad import Array4f  # noqa: I001  (not in rtref.backend: the packed node)
+from drjit.auto.ad import Array4f  # not in rtref.backend: the packed node record
+# isort: on
 
 INVALID = 0xFFFFFFFF  # index of an empty neighbour slot
 BOTTOM_LEVELS = 3  # levels tested by brute force: subtrees of 7 points
-SQUEEZE_PERIOD = 16  # iterations between a packet's joint squeezes (a power of two)
-MAX_POINTS = 1 << 30  # the node record keeps the point index and the axis in 32 bits
+SQUEEZE_PERIOD = 32  # iterations between a packet's joint squeezes (a power of two)
+MAX_POINTS = 1 << 29  # point index and axis share 32 bits; child indices fit an Int32
 
 
 # ---- Build (NumPy) ----
@@ -99,14 +110,15 @@ def balance(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Returns the point index and the split axis of every node (heap order). Each level
     sorts the remaining points by ``(node, rank along the node's axis)``; the point at
-    offset ``size(left child)`` of a node's range is its median. The rank along the
-    children's axes is then looked up through ``rank[b][order[a][r]]`` (one table)."""
+    offset ``size(left child)`` of a node's range is its median. The ranks along the
+    children's axes then come from one table, ``rank[b][order[a][r]]``. The work arrays
+    are allocated once (a fresh array a level costs page faults)."""
     n = len(P)
     depth = n.bit_length()
     bits = max(1, (n - 1).bit_length())
-    mask = np.int64((1 << bits) - 1)
+    mask = (1 << bits) - 1
     order, rank = _ranks(P, bits)
-    coord = np.take_along_axis(P.T, order.astype(np.int64), axis=1)  # sorted, per axis
+    coord = np.stack([P[order[a], a] for a in range(3)])  # sorted, per axis
     # remap[a, b][r]: rank along b of the point of rank r along a
     remap = np.empty((3, 3, n), np.int32)
     for a in range(3):
@@ -116,27 +128,33 @@ def balance(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     node_rank = np.empty(n, np.int64)
     node_axis = np.empty(n, np.int64)
 
-    lo, hi = P.min(0, keepdims=True), P.max(0, keepdims=True)  # cell of each node
+    lo, hi = coord[:, :1].T.copy(), coord[:, -1:].T.copy()  # cell of each node
     axis = np.argmax(hi - lo, axis=1)
-    r = rank[axis[0]].astype(np.int64)  # rank of each remaining point along its axis
-    seg = np.zeros(n, np.int64)  # node (of the current level) of each remaining point
+    key = np.empty(n, np.int64)  # (node, rank) of each point left
+    r = rank[axis[0]].copy()  # rank of each point left along its node's axis
+    seg = np.zeros(n, np.int64)  # node (of the current level) of each point left
+    keep = np.empty(n, bool)
+    kept = np.empty(n, np.int32)
     sizes = np.array([n], np.int64)
+    m = n  # points left
     for level in range(depth):
         first, count = (1 << level) - 1, len(sizes)
-        key = (seg << bits) | r
+        k_, r_ = key[:m], r[:m]
+        np.left_shift(seg[:m], bits, out=k_)
+        k_ |= r_
         if level < depth - 1:
-            key.sort()
-        r = key & mask
+            k_.sort()
+        np.bitwise_and(k_, mask, out=r_, casting="unsafe")
         # ---- Medians: rank size(left child) within each node's range ----
         last = level == depth - 1
         left = np.zeros(count, np.int64) if last else _level_sizes(level + 1, 2 * count, n,
                                                                     depth)[0::2]
         med = np.cumsum(sizes) - sizes + left
-        node_rank[first:first + count] = r[med]
+        node_rank[first:first + count] = r_[med]
         node_axis[first:first + count] = axis
         if last:
             break
-        split = coord.ravel()[axis * n + r[med]]
+        split = coord.ravel()[axis * n + r_[med]]
         # ---- Children: cells cut at the split, axes, sizes, points ----
         nc = min(2 * count, n - (2 * first + 1))
         clo, chi = np.repeat(lo, 2, axis=0)[:nc], np.repeat(hi, 2, axis=0)[:nc]
@@ -145,12 +163,16 @@ def balance(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         clo.reshape(-1)[R * 3 + axis[R >> 1]] = split[R >> 1]
         caxis = np.argmax(chi - clo, axis=1)
         csizes = _level_sizes(level + 1, nc, n, depth)
-        keep = np.ones(len(r), bool)
-        keep[med] = False
-        seg = np.repeat(np.arange(nc, dtype=np.int64), csizes)
-        parent = np.arange(nc) >> 1
-        code = (axis[parent] * 3 + caxis) * n
-        r = remap[code[seg] + r[keep]].astype(np.int64)
+        kp = keep[:m]
+        kp[:] = True
+        kp[med] = False
+        m -= count
+        np.compress(kp, r_, out=kept[:m])
+        seg[:m] = np.repeat(np.arange(nc, dtype=np.int64), csizes)
+        code = (axis[np.arange(nc) >> 1] * 3 + caxis) * n  # table of (parent, child) axes
+        idx = code[seg[:m]]
+        idx += kept[:m]
+        np.take(remap, idx, out=r[:m])
         lo, hi, axis, sizes = clo, chi, caxis, csizes
     node_point = order.ravel()[node_axis * n + node_rank]
     return node_point, node_axis
@@ -180,6 +202,7 @@ class KDTree:
 
     @staticmethod
     def from_numpy(P: np.ndarray) -> KDTree:
+        """``build`` from an ``n x 3`` array (converted to float32)."""
         P = np.ascontiguousarray(P, dtype=np.float32).reshape(-1, 3)
         n = len(P)
         if n >= MAX_POINTS:
@@ -199,6 +222,8 @@ class KDTree:
             axis=UInt32(node_axis.astype(np.uint32)),
             split=Float(pos[np.arange(n), node_axis]),
             position=Array3f(*(pos[:, a].copy() for a in range(3))),
+            # a Dr.Jit-made copy: gathers from the array made from NumPy did not use
+            # packet (16-byte) loads in Dr.Jit 1.5, this one does
             node=dr.copy(Float(rec.ravel())))
 
 
@@ -210,6 +235,8 @@ class Neighbours:
     the others hold ``INVALID`` and ``inf``, so gathers must be masked with
     ``valid(j)``. ``r2`` is Jensen's squared radius of the disc that the photons cover:
     the ``k``-th squared distance when ``k`` were found, else ``max_radius^2``.
+    Use the slots in one kernel, or ``dr.eval(nb)`` them together: evaluating them one
+    by one would run the query once per slot.
     """
 
     index: list[UInt32]  # k slots: point index into the array given to KDTree.build
@@ -267,7 +294,8 @@ def _keep_nearest(tau: Float, count: UInt32, buf, k: int, cap: int, m: Bool):
         return dr.select(go & ~enough, above, lo), dr.select(go & enough, below, hi)
 
     width = dr.width(count)
-    hi = UInt64(dr.reinterpret_array(UInt32, tau)) << 32  # above every buffered key
+    # every buffered key is <= hi: d2 <= tau (d2 == tau for keys kept by a squeeze)
+    hi = (UInt64(dr.reinterpret_array(UInt32, tau)) << 32) | 0xFFFFFFFF
     _, T = dr.while_loop((dr.zeros(UInt64, width), hi), lambda lo, hi: m & (lo < hi),
                          search, labels=("lo", "hi"), label="rtref.knn_select",
                          max_iterations=64)
@@ -354,8 +382,9 @@ def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float(
 
         # ---- Next node (stack-free: from where we came) ----
         diff = dr.select(axis == 0, q.x - p.x, dr.select(axis == 1, q.y - p.y, q.z - p.z))
-        near = 2 * node + 1 + dr.select(diff > 0, 1, 0)
-        far = 4 * node + 3 - near
+        right = dr.select(diff > 0, 1, 0)  # the query's side of the splitting plane
+        near = 2 * node + 1 + right
+        far = near + 1 - 2 * right
         far_ok = (far < n_) & (dr.square(diff) < tau)
         up = (node + 1) // 2 - 1
         down = dr.select(near < n_, near, dr.select(far_ok, far, up))

@@ -1,0 +1,138 @@
+"""How fast the photon kd-tree builds and answers k-nearest queries.
+
+Usage::
+
+    .venv/bin/python benchmarks/kdtree_speed.py [--photons 1000000] [--queries 1000000]
+        [--k 50] [--repeats 5]
+
+Two photon clouds of ``--photons`` points: uniform in the unit cube, and uniform on the
+floor ``z = 0.25`` of it (every photon on one plane, the common case). Build: median wall
+time of ``KDTree.build`` from device arrays (the first build of a process, which also
+faults its memory in, is printed apart). Queries: photon positions drawn at random and
+moved by a little noise (on the floor for the flat cloud), with the maximum radius at
+which ``k`` photons are expected (a ball for the cube, a disc for the floor), and once
+unbounded; median time of one ``knn`` call over all queries after a warm-up call (which
+compiles), results evaluated. The queries are timed in random order and sorted along a
+Morton curve (as neighbouring pixels of an eye pass are). Rates are given per wall
+second and per CPU second of the process times its thread count (the latter is what
+the machine delivers when no other process shares its cores). Goals (issue 6): build
+< 1 s for 10^6 photons; >= 5 million k = 50 queries per second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import sys
+import time
+
+import numpy as np
+
+import rtref  # noqa: F401  (before drjit: picks a working libLLVM)
+from rtref.backend import Array3f, Float, dr
+from rtref.photon.kdtree import KDTree, knn
+
+
+def morton_order(P: np.ndarray) -> np.ndarray:
+    """Indices sorting the points along a 3-D Morton curve of 2^10 cells a side."""
+    lo, hi = P.min(0), P.max(0)
+    g = ((P - lo) / np.maximum(hi - lo, 1e-30) * 1023).astype(np.uint64)
+    code = np.zeros(len(P), np.uint64)
+    for b in range(10):
+        for a in range(3):
+            code |= ((g[:, a] >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b + a)
+    return np.argsort(code, kind="stable")
+
+
+def device(P: np.ndarray) -> Array3f:
+    return Array3f(*(Float(np.ascontiguousarray(P[:, a])) for a in range(3)))
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process (all its threads): robust to other processes sharing
+    the cores, unlike wall time."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def timed(f, repeats: int) -> tuple[float, float]:
+    """Median wall and CPU seconds of ``f()`` over ``repeats`` calls."""
+    wall, cpu = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), cpu_seconds()
+        f()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(cpu_seconds() - c0)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+def build_time(pts: Array3f, repeats: int) -> KDTree:
+    t0 = time.perf_counter()
+    tree = KDTree.build(pts)
+    first = time.perf_counter() - t0
+    wall, cpu = timed(lambda: KDTree.build(pts), repeats)
+    print(f"  build: {wall:.3f} s median wall ({first:.3f} s the first time), {cpu:.3f} "
+          f"CPU-s; depth {tree.depth}  (goal < 1 s)")
+    return tree
+
+
+def query_rate(tree: KDTree, Q: np.ndarray, k: int, radius: float, order: str,
+               repeats: int) -> None:
+    Qo = Q if order == "random" else Q[morton_order(Q)]
+    q = device(Qo)
+    dr.eval(q)
+
+    def run():
+        nb = knn(tree, q, k, radius)
+        dr.eval(nb)
+        dr.sync_thread()
+        return nb
+
+    nb = run()  # compiles (or loads the cached kernel)
+    wall, cpu = timed(run, repeats)
+    found = float(dr.mean(Float(nb.count))[0])
+    per_cores = len(Q) / cpu * dr.thread_count() / 1e6
+    what = f"k={k}, {order} order" + (", unbounded" if radius == float("inf") else "")
+    print(f"  {what}: {len(Q) / wall / 1e6:5.2f} M queries/s wall, "
+          f"{per_cores:5.2f} M/s per {dr.thread_count()} CPU-s; {found:.1f} found on "
+          f"average  (goal >= 5 M/s)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--photons", type=int, default=1_000_000)
+    ap.add_argument("--queries", type=int, default=1_000_000)
+    ap.add_argument("--k", type=int, default=50)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args(argv)
+    n, nq, k = args.photons, args.queries, args.k
+    rng = np.random.default_rng(args.seed)
+    print(f"Dr.Jit {dr.__version__} ({dr.thread_count()} threads), {n} photons, {nq} "
+          f"queries; load average {os.getloadavg()[0]:.1f}")
+    for cloud in ("cube", "floor"):
+        P = rng.random((n, 3), dtype=np.float32)
+        if cloud == "floor":
+            P[:, 2] = 0.25
+            radius = np.sqrt(k / (np.pi * n))  # k expected in a disc of the unit square
+        else:
+            radius = np.cbrt(3 * k / (4 * np.pi * n))  # ... in a ball of the unit cube
+        print(f"[{cloud}] max radius {radius:.4g}")
+        pts = device(P)
+        dr.eval(pts)
+        tree = build_time(pts, args.repeats)
+        Q = P[rng.integers(0, n, nq)] + rng.normal(0, 0.5 * radius, (nq, 3))
+        if cloud == "floor":
+            Q[:, 2] = 0.25
+        Q = Q.astype(np.float32)
+        for order in ("random", "morton"):
+            query_rate(tree, Q, k, float(radius), order, args.repeats)
+        if cloud == "cube":  # an unbounded search, for comparison
+            query_rate(tree, Q, k, float("inf"), "morton", args.repeats)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
