@@ -18,3 +18,22 @@ def time_per_sample(scene, width: int, height: int, repeats: int, **options) -> 
 
     once()
     return statistics.median(once() for _ in range(repeats))
+
+
+def with_fresh_kernel_cache(run, args) -> int:
+    """``run(args, cache_dir)`` with ``HOME`` pointed at a new folder, so that Dr.Jit
+    (which keeps compiled kernels in ``$HOME/.drjit``) really compiles in the warm-up
+    render; unless ``args.disk_cache``. Must be called before Dr.Jit is imported."""
+    import os
+    import shutil
+    import tempfile
+
+    cache_dir = None
+    if not args.disk_cache:
+        cache_dir = tempfile.mkdtemp(prefix="rtref-bench-")
+        os.environ["HOME"] = cache_dir
+    try:
+        return run(args, cache_dir)
+    finally:
+        if cache_dir is not None:
+            shutil.rmtree(cache_dir, ignore_errors=True)

@@ -36,10 +36,8 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import statistics
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -139,18 +137,9 @@ def print_table(rows: list[Row], W: int, H: int, spp: int, max_depth: int) -> No
 
 
 def main(argv=None) -> int:
-    args = parse_args(argv)
-    cache_dir = None
-    if not args.disk_cache:
-        # Dr.Jit keeps compiled kernels in $HOME/.drjit; a fresh HOME, set before Dr.Jit
-        # starts, makes the warm-up render really compile.
-        cache_dir = tempfile.mkdtemp(prefix="rtref-bench-")
-        os.environ["HOME"] = cache_dir
-    try:
-        return run(args, cache_dir)
-    finally:
-        if cache_dir is not None:
-            shutil.rmtree(cache_dir, ignore_errors=True)
+    import _timing
+
+    return _timing.with_fresh_kernel_cache(run, parse_args(argv))
 
 
 def run(args: argparse.Namespace, cache_dir: str | None) -> int:
