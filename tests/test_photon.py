@@ -164,3 +164,35 @@ def test_knn_equals_scipy(cloud):
         assert np.array_equal(np.isfinite(mine), np.isfinite(ref))
         fin = np.isfinite(ref)
         assert np.sqrt(mine[fin]) == pytest.approx(ref[fin], abs=1e-5)
+
+
+@pytest.mark.parametrize("cone", [False, True])
+def test_photon_estimate_of_uniform_irradiance(cone):
+    """A floor under a distant, strong point light has nearly uniform irradiance
+    E = I / h^2 near the point below it; the map of its direct photons estimates
+    L = rho/pi E with either filter's normalisation. 64 queries near the origin of each of
+    4 independent maps (k = 100: ~10% noise per estimate, ~1% for the mean); bound 4%."""
+    from rtref.backend import Array3f, Bool, Color3f, Float
+    from rtref.materials.bsdf import SurfaceBSDF
+    from rtref.materials.surface import Material
+    from rtref.photon.estimate import PhotonMap
+
+    h, I, rho = 100.0, 2e5, 0.5
+    s = scene_of(Plane(surface=surface(color=(rho,) * 3)))
+    s.lights = [Light(intensity=I, position=(0, 0, h))]
+    dev = build(s, 4, 4)
+    fx = dev.effects
+    m = Material(Color3f(rho), Float(1.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
+                 Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-2, 2, size=(64, 2)).astype(np.float32)
+    p = Array3f(Float(q[:, 0]), Float(q[:, 1]), Float(np.zeros(64, np.float32)))
+    n = Array3f(0.0, 0.0, 1.0)
+    vals = []
+    for seed in range(4):
+        photons, _ = trace_photons(dev, 400_000, seed=seed, max_depth=1)
+        pm = PhotonMap(photons, (DIRECT,))
+        L = pm.radiance(SurfaceBSDF(fx), m, n, n, p, Array3f(0.0, 0.0, 1.0), 100, 5.0,
+                        Bool(True), cone)
+        vals.append(np.asarray(L.x).mean())
+    assert np.mean(vals) == pytest.approx(rho / math.pi * I / h**2, rel=0.04)

@@ -76,6 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--k", type=_positive_int)
     r.add_argument("--radius", type=_finite,
                    help="photon: maximum search distance of an estimate (default 0.1)")
+    r.add_argument("--photon-filter", choices=("box", "cone"),
+                   help="photon: weight of the photons in an estimate (default box)")
     r.add_argument("--final-gather", type=_nonneg_int, metavar="RAYS",
                    help="photon: final gathering rays at the first diffuse vertex (0: off)")
     r.add_argument("--paths", metavar="EXPR", help="only light paths matching EXPR")
@@ -146,7 +148,7 @@ def _render(args) -> int:
     options = {k: getattr(args, k) for k in (
         "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
         "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset",
-        "final_gather")}
+        "final_gather", "photon_filter")}
 
     from rtref.progress import Progress
     from rtref.rendering import render_result, resolve_options

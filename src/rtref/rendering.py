@@ -41,6 +41,7 @@ class Options:
     aa_depth: int = 2  # adaptive: subdivision levels
     subset: str | None = None  # path: "whitted" renders only Whitted's light paths
     final_gather: int = 0  # photon: gather rays at the first smooth vertex
+    photon_filter: str = "box"  # photon: "box" or "cone" (Jensen's cone filter)
 
 
 def _check_int(name: str, value, low: int) -> int:
@@ -76,6 +77,9 @@ def resolve_options(scene: Scene, **given) -> Options:
     if opts.integrator not in INTEGRATORS:
         raise SceneError(f"option integrator: found {opts.integrator!r}, expected one of "
                          f"{', '.join(INTEGRATORS)}")
+    if opts.photon_filter not in ("box", "cone"):
+        raise SceneError(f"option photon_filter: found {opts.photon_filter!r}, expected "
+                         "'box' or 'cone'")
     if opts.subset not in (None, "whitted"):
         raise SceneError(f"option subset: found {opts.subset!r}, expected None or 'whitted'")
     if opts.aa not in AA_MODES:
@@ -143,7 +147,8 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
         from rtref.integrators import photon
 
         settings = photon.PhotonSettings(opts.photons, opts.k, opts.radius,
-                                         opts.final_gather, max_depth)
+                                         opts.final_gather, max_depth,
+                                         opts.photon_filter == "cone")
         maps = photon.PhotonMaps(dev, settings, opts.seed)
 
         def radiance(scene_dev, ray, rng, active):

@@ -38,6 +38,7 @@ class PhotonSettings:
     radius: float = 0.1  # maximum search distance [scene units]
     final_gather: int = 0  # gather rays at the first smooth vertex (0: read the map)
     max_depth: int = 8
+    cone: bool = False  # Jensen's cone filter on the estimates (else a box)
 
 
 class PhotonMaps:
@@ -86,11 +87,13 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
         # ---- The smooth part ends the path: direct light and the two maps ----
         if bsdf.smooth:
             Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here)
-            Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here)
+            Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
+                                        settings.cone)
             if settings.final_gather:
                 Ls += _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, here)
             else:
-                Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here)
+                Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
+                                            settings.cone)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
         c_s = Float(0.0)
@@ -136,7 +139,7 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active) -> Color3f
         mg = scene.materials.at(g.material, g.valid, fx)
         mg, nsg = sh.apply(g, mg, -bs.wo, g.valid)
         Lg = maps.global_.radiance(bsdf, mg, nsg, g.n, g.p, -bs.wo, settings.k,
-                                   settings.radius, g.valid)
+                                   settings.radius, g.valid, settings.cone)
         # bs.weight = f cos / pdf of the mixture; the smooth lobes were chosen with c_s.
         total += dr.select(ok & g.valid, bs.weight * c_s * Lg, 0.0)
     return total / settings.final_gather

@@ -3,8 +3,11 @@
     L_r(x, wo) ~= sum over the k nearest photons p of f(x, wo, wi_p) Phi_p / (pi r^2)
 
 where r is the distance to the k-th photon found within the maximum search distance (the
-disc they cover). Photons are used only on the side of the surface they arrived from
-(their stored normal agrees with the query's) and where the smooth lobes reflect them.
+disc they cover). With the cone filter (Jensen 2001, 7.2.2) each photon is weighted by
+``w = 1 - d / (c r)`` and the sum divided by ``(1 - 2 / (3 c)) pi r^2`` (c = ``CONE_K``):
+nearer photons count more, which sharpens caustics at the same k. Photons are used only
+on the side of the surface they arrived from (their stored normal agrees with the
+query's) and where the smooth lobes reflect them.
 """
 
 from __future__ import annotations
@@ -12,6 +15,8 @@ from __future__ import annotations
 from rtref.backend import Array3f, Bool, Color3f, UInt32, dr
 from rtref.photon.kdtree import KDTree, knn
 from rtref.photon.trace import NORMAL_COS, Photons
+
+CONE_K = 1.1  # Jensen's filter constant, >= 1
 
 
 class PhotonMap:
@@ -27,12 +32,14 @@ class PhotonMap:
         self.tree = KDTree.build(self.photons.position) if self.size else None
 
     def radiance(self, bsdf, m, ns: Array3f, n: Array3f, p: Array3f, wo: Array3f,
-                 k: int, radius: float, active: Bool) -> Color3f:
+                 k: int, radius: float, active: Bool, cone: bool = False) -> Color3f:
         """Reflected radiance toward ``wo`` at ``p`` (shading normal ``ns``, geometric
-        ``n``) from the ``k`` nearest photons within ``radius``."""
+        ``n``) from the ``k`` nearest photons within ``radius`` (box or cone filter)."""
         if self.tree is None:
             return Color3f(0.0)
         found = knn(self.tree, p, k, radius, active)
+        r2 = dr.maximum(found.r2, 1e-12)
+        inv_cr = dr.rsqrt(r2) / CONE_K if cone else None
         total = Color3f(0.0)
         for j in range(k):
             idx, ok = found.index[j], found.valid(j) & active
@@ -42,6 +49,8 @@ class PhotonMap:
             ok &= dr.abs(dr.dot(pn, n)) > NORMAL_COS
             cos_i = dr.abs(dr.dot(ns, wi))
             f = bsdf.eval(m, ns, wo, wi, ok) / dr.maximum(cos_i, 1e-8)
+            if cone:
+                f *= dr.maximum(1.0 - dr.sqrt(found.d2[j]) * inv_cr, 0.0)
             total += dr.select(ok, f * power, 0.0)
-        r2 = dr.maximum(found.r2, 1e-12)
-        return dr.select(active, total / (dr.pi * r2), 0.0)
+        norm = dr.pi * r2 * ((1.0 - 2.0 / (3.0 * CONE_K)) if cone else 1.0)
+        return dr.select(active, total / norm, 0.0)
