@@ -196,3 +196,20 @@ def test_photon_estimate_of_uniform_irradiance(cone):
                         Bool(True), cone)
         vals.append(np.asarray(L.x).mean())
     assert np.mean(vals) == pytest.approx(rho / math.pi * I / h**2, rel=0.04)
+
+
+def test_a_separate_caustic_pass_estimates_the_same_caustic():
+    """--caustic-photons: the caustic map from its own pass (powers divided by its own
+    count) agrees with the shared pass's, and has more photons to work with."""
+    from rtref.integrators.photon import PhotonMaps, PhotonSettings
+
+    s, _ = caustic_scene()
+    dev = build(s, 3, 3)
+    shared = PhotonMaps(dev, PhotonSettings(photons=100_000, max_depth=3), seed=1)
+    apart = PhotonMaps(dev, PhotonSettings(photons=100_000, max_depth=3,
+                                           caustic_photons=400_000), seed=1)
+    assert apart.caustic.size > 3 * shared.caustic.size
+    total = [float(np.asarray(m.caustic.photons.power[0], dtype=np.float64).sum())
+             for m in (shared, apart)]
+    # Caustic power arriving on the floor is a fixed fraction of the emitted power.
+    assert total[1] == pytest.approx(total[0], rel=0.1)

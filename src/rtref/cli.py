@@ -76,6 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--k", type=_positive_int)
     r.add_argument("--radius", type=_finite,
                    help="photon: maximum search distance of an estimate (default 0.1)")
+    r.add_argument("--caustic-photons", type=_nonneg_int, metavar="N",
+                   help="photon: shoot N photons apart for the caustic map (0: share)")
     r.add_argument("--photon-filter", choices=("box", "cone"),
                    help="photon: weight of the photons in an estimate (default box)")
     r.add_argument("--final-gather", type=_nonneg_int, metavar="RAYS",
@@ -148,7 +150,7 @@ def _render(args) -> int:
     options = {k: getattr(args, k) for k in (
         "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
         "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset",
-        "final_gather", "photon_filter")}
+        "final_gather", "photon_filter", "caustic_photons")}
 
     from rtref.progress import Progress
     from rtref.rendering import render_result, resolve_options

@@ -42,6 +42,7 @@ class Options:
     subset: str | None = None  # path: "whitted" renders only Whitted's light paths
     final_gather: int = 0  # photon: gather rays at the first smooth vertex
     photon_filter: str = "box"  # photon: "box" or "cone" (Jensen's cone filter)
+    caustic_photons: int = 0  # photon: a separate caustic pass of this many photons
 
 
 def _check_int(name: str, value, low: int) -> int:
@@ -66,7 +67,7 @@ def resolve_options(scene: Scene, **given) -> Options:
             setattr(opts, f.name, v)
     for name, low in (("width", 1), ("height", 1), ("spp", 1), ("rays", 1),
                       ("max_depth", 1), ("photons", 1), ("k", 1), ("seed", 0),
-                      ("aa_depth", 0), ("final_gather", 0)):
+                      ("aa_depth", 0), ("final_gather", 0), ("caustic_photons", 0)):
         _check_int(name, getattr(opts, name), low)
     if not (isinstance(opts.radius, (int, float)) and 0 < opts.radius < float("inf")):
         raise SceneError(f"option radius: found {opts.radius!r}, expected a finite number > 0")
@@ -148,7 +149,7 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
 
         settings = photon.PhotonSettings(opts.photons, opts.k, opts.radius,
                                          opts.final_gather, max_depth,
-                                         opts.photon_filter == "cone")
+                                         opts.photon_filter == "cone", opts.caustic_photons)
         maps = photon.PhotonMaps(dev, settings, opts.seed)
 
         def radiance(scene_dev, ray, rng, active):

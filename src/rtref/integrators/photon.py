@@ -39,6 +39,7 @@ class PhotonSettings:
     final_gather: int = 0  # gather rays at the first smooth vertex (0: read the map)
     max_depth: int = 8
     cone: bool = False  # Jensen's cone filter on the estimates (else a box)
+    caustic_photons: int = 0  # photons of a separate caustic pass (0: share the pass)
 
 
 class PhotonMaps:
@@ -47,9 +48,14 @@ class PhotonMaps:
     def __init__(self, dev, settings: PhotonSettings, seed: int):
         # Photon paths get at most max_depth - 1 segments: with the camera segment to the
         # first smooth vertex, an estimate there spans at most max_depth (Mitsuba's count).
-        photons, self.stats = trace_photons(dev, settings.photons, seed,
-                                            max(settings.max_depth - 1, 1))
-        self.caustic = PhotonMap(photons, (CAUSTIC,))
+        depth = max(settings.max_depth - 1, 1)
+        photons, self.stats = trace_photons(dev, settings.photons, seed, depth)
+        caustic = photons
+        if settings.caustic_photons:
+            # Caustics want many photons and sharp estimates (Jensen shoots them apart):
+            # their own pass, whose powers are divided by its own count.
+            caustic, _ = trace_photons(dev, settings.caustic_photons, seed + 0x5EED, depth)
+        self.caustic = PhotonMap(caustic, (CAUSTIC,))
         # Read directly, the global map must leave out what other terms compute; through
         # final gathering it is read one bounce later and holds every photon.
         kinds = (DIRECT, CAUSTIC, INDIRECT) if settings.final_gather else (INDIRECT,)
