@@ -1,15 +1,33 @@
-"""Next-event estimation of direct light, shared by the photon-mapping eye passes."""
+"""Direct light at a smooth vertex for the photon-mapping eye passes (photon, sppm).
+
+Point lights by shadow rays. Emitting surfaces and the environment by two strategies
+combined with the power heuristic, as in the path tracer: next-event estimation (one
+emitter strategy) and one direction sampled from the smooth lobes. The second strategy
+is the only one that finds emitting planes and CSG parts (not sampled by area), so
+without it their direct light would be missing (direct light is never read from a map).
+"""
 
 from __future__ import annotations
 
-from rtref.backend import PCG32, Array2f, Bool, Color3f, dr
+from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
+from rtref.integrators.path import mis_power
+
+
+def smooth_share(fx, m) -> Float:
+    """The weight of the smooth lobes, ``k_d + k_s`` (those present)."""
+    c = Float(0.0)
+    if fx.diffuse:
+        c += m.kd
+    if fx.phong:
+        c += m.ks
+    return c
 
 
 def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color3f:
-    """Next-event estimation of direct light (no MIS: the smooth lobes are not sampled)."""
+    """Direct light toward ``wo`` through the smooth lobes (see the module docstring)."""
     L = Color3f(0.0)
-    sh = scene.shading
+    fx, sh, em = scene.effects, scene.shading, scene.emitters
     for i in range(scene.lights.count):
         pos, intensity = scene.lights.at(i)
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
@@ -17,7 +35,11 @@ def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color
         lit = active & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
         lit &= ~scene.geometry.occluded(shadow, lit)
         L += dr.select(lit, f * intensity / (dist * dist), 0.0)
-    em = scene.emitters
+    if not (fx.emitters or fx.background):
+        return L
+    # The BSDF strategy draws from the smooth lobes alone: density pdf / c_s.
+    c_s = dr.maximum(smooth_share(fx, m), 1e-12)
+    # ---- Strategy 1: next-event estimation of one emitter strategy ----
     if em.strategies:
         es = em.sample(scene, hit.p, rng.next_float32(),
                        Array2f(rng.next_float32(), rng.next_float32()), active)
@@ -27,8 +49,24 @@ def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color
             shadow = Ray(dr.select(es.is_env, env_ray.o, shadow.o),
                          dr.select(es.is_env, es.p, shadow.d),
                          dr.select(es.is_env, INF, shadow.tmax))
-        f = bsdf.eval(m, ns, wo, shadow.d, active)
+        f, pdf_b = bsdf.eval_pdf(m, ns, wo, shadow.d, active)
         ok = active & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
         ok &= ~scene.geometry.occluded(shadow, ok)
-        L += dr.select(ok, f * es.Le / es.pdf, 0.0)
+        L += dr.select(ok, f * es.Le * mis_power(es.pdf, pdf_b / c_s) / es.pdf, 0.0)
+    # ---- Strategy 2: a direction from the smooth lobes, seeing an emitter ----
+    bs = bsdf.sample(m, ns, wo, rng.next_float32() * c_s,
+                     Array2f(rng.next_float32(), rng.next_float32()), active)
+    go = active & bs.valid & ~bs.delta & sh.visible(hit, ns, bs.wo)
+    ray = spawn_ray(hit.p, hit.n, bs.wo)
+    g = scene.geometry.intersect(ray, go)
+    q = bs.pdf / c_s
+    weight = bs.weight * c_s  # f cos / q
+    if fx.background:
+        w = mis_power(q, Float(em.pdf_env())) if em.environment else Float(1.0)
+        L += dr.select(go & ~g.valid, weight * scene.background * w, 0.0)
+    if fx.emitters:
+        mg = scene.materials.at(g.material, g.valid, fx)
+        front = go & g.valid & (dr.dot(g.n, -bs.wo) > 0)
+        w = mis_power(q, em.pdf_hit(scene, g, hit.p, front)) if em.area else Float(1.0)
+        L += dr.select(front, weight * mg.emission * w, 0.0)
     return L
