@@ -92,6 +92,18 @@ class Emitters:
             pdf = dr.select(is_env, INV_FOUR_PI / n_s, pdf)
         return EmitterSample(p, n, Le, pdf, is_env)
 
+    def shadow_ray(self, es: EmitterSample, p: Array3f, n: Array3f):
+        """The shadow ray from surface point ``p`` (normal ``n``) to a sample: to its
+        point, stopping just short, or along its direction to infinity (environment)."""
+        from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
+
+        shadow, _ = spawn_ray_to(p, n, es.p)
+        if not self.environment:
+            return shadow
+        env = spawn_ray(p, n, es.p)  # es.p holds the direction
+        return Ray(dr.select(es.is_env, env.o, shadow.o), dr.select(es.is_env, es.p, shadow.d),
+                   dr.select(es.is_env, INF, shadow.tmax))
+
     def pdf_hit(self, scene, hit, ref: Array3f, active) -> Float:
         """Solid angle density at ``ref`` with which :meth:`sample` yields the emitting
         point ``hit`` (for MIS when a BSDF-sampled ray lands on an emitter)."""

@@ -10,18 +10,8 @@ without it their direct light would be missing (direct light is never read from 
 from __future__ import annotations
 
 from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, dr
-from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
+from rtref.geometry.ray import spawn_ray, spawn_ray_to
 from rtref.integrators.path import mis_power
-
-
-def smooth_share(fx, m) -> Float:
-    """The weight of the smooth lobes, ``k_d + k_s`` (those present)."""
-    c = Float(0.0)
-    if fx.diffuse:
-        c += m.kd
-    if fx.phong:
-        c += m.ks
-    return c
 
 
 def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color3f:
@@ -38,17 +28,12 @@ def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color
     if not (fx.emitters or fx.background):
         return L
     # The BSDF strategy draws from the smooth lobes alone: density pdf / c_s.
-    c_s = dr.maximum(smooth_share(fx, m), 1e-12)
+    c_s = dr.maximum(bsdf.smooth_weight(m), 1e-12)
     # ---- Strategy 1: next-event estimation of one emitter strategy ----
     if em.strategies:
         es = em.sample(scene, hit.p, rng.next_float32(),
                        Array2f(rng.next_float32(), rng.next_float32()), active)
-        shadow, _ = spawn_ray_to(hit.p, hit.n, es.p)
-        if em.environment:
-            env_ray = spawn_ray(hit.p, hit.n, es.p)
-            shadow = Ray(dr.select(es.is_env, env_ray.o, shadow.o),
-                         dr.select(es.is_env, es.p, shadow.d),
-                         dr.select(es.is_env, INF, shadow.tmax))
+        shadow = em.shadow_ray(es, hit.p, hit.n)
         f, pdf_b = bsdf.eval_pdf(m, ns, wo, shadow.d, active)
         ok = active & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
         ok &= ~scene.geometry.occluded(shadow, ok)

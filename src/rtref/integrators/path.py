@@ -93,12 +93,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
         if nee_area:
             es = em.sample(scene, hit.p, rng.next_float32(),
                            Array2f(rng.next_float32(), rng.next_float32()), go_on)
-            shadow, dist = spawn_ray_to(hit.p, hit.n, es.p)
-            if em.environment:
-                env_ray = spawn_ray(hit.p, hit.n, es.p)  # es.p holds the direction
-                shadow = Ray(dr.select(es.is_env, env_ray.o, shadow.o),
-                             dr.select(es.is_env, es.p, shadow.d),
-                             dr.select(es.is_env, INF, shadow.tmax))
+            shadow = em.shadow_ray(es, hit.p, hit.n)
             f, pdf_b = bsdf.eval_pdf(m, ns, wi, shadow.d, go_on)
             ok = go_on & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
             ok &= ~scene.geometry.occluded(shadow, ok)

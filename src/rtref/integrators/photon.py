@@ -102,11 +102,7 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
                                             settings.cone)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
-        c_s = Float(0.0)
-        if fx.diffuse:
-            c_s += m.kd
-        if fx.phong:
-            c_s += m.ks
+        c_s = bsdf.smooth_weight(m)
         go = here & (c_s < 1.0)
         share = 1.0 - c_s
         u1 = dr.fma(rng.next_float32(), share, c_s)  # a point in the delta lobes' range
@@ -130,11 +126,7 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active) -> Color3f
     the global map where it lands on a smooth surface."""
     fx, sh = scene.effects, scene.shading
     total = Color3f(0.0)
-    c_s = Float(0.0)
-    if fx.diffuse:
-        c_s += m.kd
-    if fx.phong:
-        c_s += m.ks
+    c_s = bsdf.smooth_weight(m)
     for _ in range(settings.final_gather):
         u1 = rng.next_float32() * c_s  # inside the smooth lobes' range
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()),

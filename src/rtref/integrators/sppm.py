@@ -71,7 +71,7 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int):
             L += dr.select(hit.valid & (dr.dot(hit.n, wo) > 0), beta * m.emission, 0.0)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = hit.valid & (depth + 1 < max_depth)
-        c_s = (m.kd if fx.diffuse else Float(0.0)) + (m.ks if fx.phong else 0.0)
+        c_s = bsdf.smooth_weight(m)
         smooth = here & (c_s > 0) & ~vp.valid
         if bsdf.smooth:
             L += dr.select(smooth, beta * direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth),

@@ -102,6 +102,15 @@ class SurfaceBSDF:
     def smooth(self) -> bool:
         return self.diffuse or self.phong
 
+    def smooth_weight(self, m: Material) -> Float:
+        """``k_d + k_s``: the share of the smooth lobes (of those the scene has)."""
+        c = Float(0.0)
+        if self.diffuse:
+            c += m.kd
+        if self.phong:
+            c += m.ks
+        return c
+
     # ---- Smooth lobes: value and density ----
     def eval_pdf(self, m: Material, n: Array3f, wi: Array3f, wo: Array3f,
                  active: Bool = True) -> tuple[Color3f, Float]:

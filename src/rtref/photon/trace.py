@@ -176,12 +176,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
         wi = -d
         m, ns = sh.apply(hit, m, wi, hit.valid)
         # ---- Store where the surface has a smooth lobe ----
-        smooth = Float(0.0)
-        if fx.diffuse:
-            smooth += m.kd
-        if fx.phong:
-            smooth += m.ks
-        store = hit.valid & (smooth > 0)
+        store = hit.valid & (bsdf.smooth_weight(m) > 0)
         kind = dr.full(UInt32, DIRECT, dr.width(store)) if bounce == 0 else dr.select(
             specular_only, UInt32(CAUSTIC), UInt32(INDIRECT))
         # ---- Scatter, then Russian roulette on the power ratio ----
