@@ -52,6 +52,15 @@ def write(path, image, exposure: float = 0.0) -> None:
     write_image(path, image, exposure=exposure)
 
 
+def traverse(scene: Scene):
+    """The differentiable parameters of ``scene`` by name (:mod:`rtref.params`):
+    ``params[key]``, ``dr.enable_grad(params[key])``, ``params.update()``; renders of
+    ``scene`` use them from then on."""
+    from rtref.params import traverse as _traverse
+
+    return _traverse(scene)
+
+
 def to_mitsuba(scene: Scene, **options: Any) -> dict:
     """The scene as a Mitsuba 3 scene dict for ``mitsuba.load_dict`` (the converter,
     :mod:`rtref.convert`); approximations are issued as ``ConversionWarning``."""
@@ -61,4 +70,4 @@ def to_mitsuba(scene: Scene, **options: Any) -> dict:
 
 
 __all__ = ["SceneError", "SceneWarning", "__version__", "load", "loads", "render",
-           "to_mitsuba", "write"]
+           "to_mitsuba", "traverse", "write"]

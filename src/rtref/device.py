@@ -8,7 +8,7 @@ the camera and the background. The values are AD-capable arrays: :func:`rtref.tr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -76,6 +76,9 @@ class DeviceScene:
     emitters: Emitters
     bounds: tuple  # (centre, radius) of a sphere around the finite objects, lights, camera
     light_intensities: list  # host copies of I * color per point light
+    # Per material row: the primitive, and the index of its CSG tree (None: free); what
+    # rtref.params needs to name a row's parameters.
+    rows: list = field(default_factory=list)
 
 
 def _shading(surfaces: list[Surface]) -> Shading:
@@ -96,11 +99,13 @@ def _shading(surfaces: list[Surface]) -> Shading:
     return Shading(textures, bumps)
 
 
-def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list]:
-    """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces, and
-    the free primitives as ``(placed, group position, index, material)``."""
+def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list, list]:
+    """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces, the
+    free primitives as ``(placed, group position, index, material)``, and per material
+    row ``(placed, CSG tree index or None)``."""
     free, trees = placed(scene)
-    groups, n_free, surfaces = [], [], []
+    tree_of = {id(leaf): t for t, tree in enumerate(trees) for leaf in tree.leaves}
+    groups, n_free, surfaces, rows = [], [], [], []
     where: dict[int, tuple[int, int]] = {}  # id(Placed) -> (group position, index)
     for kind, cls in GROUPS.items():
         leaves = [leaf for tree in trees for leaf in tree.leaves if leaf.kind == kind]
@@ -111,6 +116,7 @@ def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list]:
             where[id(p)] = (len(groups), i)
         first = len(surfaces)
         surfaces += [p.surface for p in mine]
+        rows += [(p, tree_of.get(id(p))) for p in mine]
         extra = {}
         if kind in ("sphere", "cylinder"):
             extra["radius"] = _floats([p.obj.radius for p in mine])
@@ -127,7 +133,7 @@ def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list]:
     firsts = np.cumsum([0] + [g.count for g in groups])
     free_prims = [(p, *where[id(p)], int(firsts[where[id(p)][0]]) + where[id(p)][1])
                   for p in free]
-    return SceneGeometry(groups, n_free, solids), surfaces, free_prims
+    return SceneGeometry(groups, n_free, solids), surfaces, free_prims, rows
 
 
 def _emitters(free_prims, n_materials: int, environment: bool) -> Emitters:
@@ -166,9 +172,11 @@ def _bounds(scene: Scene) -> tuple[np.ndarray, float]:
     return centre, max(radius, 1e-3)
 
 
-def build(scene: Scene, width: int, height: int) -> DeviceScene:
+def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
+    """The device scene of ``scene`` at ``width`` x ``height``; ``params`` (a
+    :class:`rtref.params.SceneParameters`) replaces the values it holds."""
     effects = analyse(scene)
-    geometry, surfaces, free_prims = _geometry(scene)
+    geometry, surfaces, free_prims, rows = _geometry(scene)
     outside = scene.background.ior
     materials = Materials(_material(surfaces or [Surface()], outside))
     lit = [light for light in scene.lights]
@@ -180,7 +188,10 @@ def build(scene: Scene, width: int, height: int) -> DeviceScene:
     camera = Camera.from_description(scene.camera, width, height)
     emitters = _emitters(free_prims, len(surfaces), effects.background)
     bounds = _bounds(scene)
-    return DeviceScene(effects, geometry, materials, lights, camera,
-                       Color3f(*scene.background.color), outside, _shading(surfaces),
-                       emitters, bounds, [tuple(light.intensity * c for c in light.color)
-                                          for light in scene.lights])
+    dev = DeviceScene(effects, geometry, materials, lights, camera,
+                      Color3f(*scene.background.color), outside, _shading(surfaces),
+                      emitters, bounds, [tuple(light.intensity * c for c in light.color)
+                                         for light in scene.lights], rows)
+    if params is not None:
+        params.apply(dev)
+    return dev

@@ -137,7 +137,8 @@ class RenderResult:
 def render_result(scene: Scene, progress=None, **options) -> RenderResult:
     """Render and return the image with its variance, timing and what was chosen."""
     opts = resolve_options(scene, **options)
-    dev = device_mod.build(scene, opts.width, opts.height)
+    params = getattr(scene, "_rtref_params", None)  # set by rtref.traverse
+    dev = device_mod.build(scene, opts.width, opts.height, params)
     integrator = choose_integrator(opts.integrator, dev.effects)
     max_depth = opts.max_depth
 
@@ -168,6 +169,13 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
             spp = 1
         elif opts.aa == "super":
             spp = min(spp, opts.plots**2)
+    if params is not None and params.grad_enabled():
+        from rtref import diff
+
+        film, image = diff.render(scene, params, opts, integrator, spp,
+                                  lambda: device_mod.build(scene, opts.width, opts.height))
+        film.image = image
+        return RenderResult(film, integrator, dev.effects, opts)
     if integrator == "sppm":
         from rtref.integrators.sppm import render_sppm
 
