@@ -204,3 +204,16 @@ def test_colour_gradient_agrees_with_mitsuba_prb():
     se = np.sqrt(ours.var(0, ddof=1) / len(ours) + theirs.var(0, ddof=1) / len(theirs))
     z = (ours.mean(0) - theirs.mean(0)) / se
     assert np.all(np.abs(z) < 4), (ours.mean(0), theirs.mean(0), z)
+
+
+def test_changing_parameters_reuses_the_kernels():
+    from test_kernel_reuse import _kernel_hashes
+
+    scene = _load("8-texture.xml")
+    params = rtref.traverse(scene)
+    first = _kernel_hashes(scene, integrator="whitted", seed=0)
+    params["light_0.intensity"] = Float(7.5)
+    params["background.color"] = Color3f(0.1, 0.2, 0.3)
+    params["sphere_0.surface.specularexp"] = Float(3.0)
+    params.update()
+    assert _kernel_hashes(scene, integrator="whitted", seed=0) == first

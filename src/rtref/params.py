@@ -141,6 +141,7 @@ class SceneParameters(Mapping):
     def _add(self, key, kind, field, rows, value):
         if kind == "float":
             value = Float(float(value))
+        dr.make_opaque(value)  # a value, not a literal: changing it reuses the kernels
         self._entries[key] = _Entry(kind, field, rows, value)
 
     # ---- Mapping ----
@@ -160,6 +161,8 @@ class SceneParameters(Mapping):
         if dr.shape(value) != self._shapes[key]:
             raise ParameterError(f"parameter {key!r}: found shape {dr.shape(value)}, "
                                  f"expected {self._shapes[key]}")
+        if not dr.grad_enabled(value):
+            dr.make_opaque(value)  # see _add
         e.value = value
 
     def __iter__(self) -> Iterator[str]:
