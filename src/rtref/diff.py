@@ -15,8 +15,9 @@ Both modes re-trace the primal's camera rays exactly (same passes, same seeds). 
 tracer replays its paths (:mod:`rtref.integrators.prb`), so reverse mode stores nothing
 per vertex and its memory does not grow with ``max_depth``. The Whitted integrator's
 branching recursion is differentiated by Dr.Jit's own loop AD, in evaluated mode: that
-records the loop state of every branch traced (about 0.2 kB per branch per pixel), one
-camera sample per pass, so its memory grows with the number of branches of one sample.
+records the loop state of every branch traced, one camera sample per pass, so its memory
+grows with the number of branches of one sample (scenes/1-transmission.xml at 256 x 192:
+120 MiB against the primal's 2 MiB, Dr.Jit's allocation watermark).
 """
 
 from __future__ import annotations
