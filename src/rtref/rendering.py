@@ -43,6 +43,8 @@ class Options:
     final_gather: int = 0  # photon: gather rays at the first smooth vertex
     photon_filter: str = "box"  # photon: "box" or "cone" (Jensen's cone filter)
     caustic_photons: int = 0  # photon: a separate caustic pass of this many photons
+    paths: str | None = None  # a light path expression (rtref.lpe), e.g. "LS+DE"
+    prune: bool = True  # internal: trace only what the expression can accept
 
 
 def _check_int(name: str, value, low: int) -> int:
@@ -83,6 +85,10 @@ def resolve_options(scene: Scene, **given) -> Options:
                          "'box' or 'cone'")
     if opts.subset not in (None, "whitted"):
         raise SceneError(f"option subset: found {opts.subset!r}, expected None or 'whitted'")
+    if opts.paths is not None:
+        from rtref.lpe import compile_lpe
+
+        compile_lpe(opts.paths)  # raises LPEError (a SceneError) with the column
     if opts.aa not in AA_MODES:
         raise SceneError(f"option aa: found {opts.aa!r}, expected one of "
                          f"{', '.join(AA_MODES)}")
@@ -114,16 +120,28 @@ def check_memory(opts: Options) -> None:
             f"this machine's {have / 2**30:.1f} GiB")
 
 
-def choose_integrator(name: str, effects: Effects) -> str:
-    """The integrator ``auto`` stands for: Whitted's where it computes the scene's whole
-    light transport (point lights on opaque surfaces, no emitting surfaces and a black
-    background), else the path tracer."""
+def choose_integrator(name: str, effects: Effects, paths: str | None = None) -> str:
+    """The integrator ``auto`` stands for (see :func:`choose_integrator_why`)."""
+    return choose_integrator_why(name, effects, paths)[0]
+
+
+def choose_integrator_why(name: str, effects: Effects,
+                          paths: str | None = None) -> tuple[str, str]:
+    """The integrator and why. ``auto`` decides from the scene's light path classes
+    (:func:`rtref.lpe_scene.choose`): photon mapping where point lights reach smooth
+    surfaces through specular ones (caustics), Whitted's ray tracer where point lights
+    on opaque surfaces are all there is, else the path tracer; with an expression, the
+    first of whitted, path, photon that computes all of its paths."""
+    from rtref.lpe import compile_lpe
+    from rtref.lpe_scene import choose
+
+    lpe = compile_lpe(paths) if paths is not None else None
     if name == "auto":
-        return "path" if (effects.emitters or effects.background) else "whitted"
+        return choose(effects, lpe)
     if name not in IMPLEMENTED:
         raise SceneError(f"integrator {name!r} is not implemented in this version of rtref; "
                          f"available: {', '.join(IMPLEMENTED)} (or auto)")
-    return name
+    return name, "asked for"
 
 
 @dataclass
@@ -132,33 +150,43 @@ class RenderResult:
     integrator: str
     effects: Effects
     options: Options
+    reason: str = ""  # why this integrator (auto's choice)
 
 
 def render_result(scene: Scene, progress=None, **options) -> RenderResult:
     """Render and return the image with its variance, timing and what was chosen."""
     opts = resolve_options(scene, **options)
     dev = device_mod.build(scene, opts.width, opts.height)
-    integrator = choose_integrator(opts.integrator, dev.effects)
+    integrator, reason = choose_integrator_why(opts.integrator, dev.effects, opts.paths)
     max_depth = opts.max_depth
+    pf = None
+    if opts.paths is not None:
+        from rtref.lpe import compile_lpe
+        from rtref.lpe_device import PathFilter
+        from rtref.lpe_scene import check_integrator
+
+        lpe = compile_lpe(opts.paths)
+        check_integrator(lpe, integrator, dev.effects)
+        pf = PathFilter(lpe, dev.effects, opts.prune)
 
     if integrator == "whitted":
         def radiance(scene_dev, ray, rng, active):
-            return whitted.radiance(scene_dev, ray, max_depth, active)
+            return whitted.radiance(scene_dev, ray, max_depth, active, pf)
     elif integrator == "photon":
         from rtref.integrators import photon
 
         settings = photon.PhotonSettings(opts.photons, opts.k, opts.radius,
                                          opts.final_gather, max_depth,
                                          opts.photon_filter == "cone", opts.caustic_photons)
-        maps = photon.PhotonMaps(dev, settings, opts.seed)
+        maps = photon.PhotonMaps(dev, settings, opts.seed, pf)
 
         def radiance(scene_dev, ray, rng, active):
-            return photon.radiance(scene_dev, maps, settings, ray, rng, active)
+            return photon.radiance(scene_dev, maps, settings, ray, rng, active, pf)
     else:
         subset = opts.subset
 
         def radiance(scene_dev, ray, rng, active):
-            return path.radiance(scene_dev, ray, rng, max_depth, active, subset)
+            return path.radiance(scene_dev, ray, rng, max_depth, active, subset, pf)
 
     spp = opts.spp
     if integrator == "whitted":
@@ -171,7 +199,8 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
     if integrator == "sppm":
         from rtref.integrators.sppm import render_sppm
 
-        return RenderResult(render_sppm(dev, opts, progress), integrator, dev.effects, opts)
+        return RenderResult(render_sppm(dev, opts, progress, pf), integrator, dev.effects,
+                            opts, reason)
     if opts.aa == "adaptive":
         from rtref.adaptive import render_adaptive
 
@@ -180,4 +209,4 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
     else:
         film = render_film(dev, radiance, spp, opts.aa, opts.plots, opts.rays, opts.seed,
                            progress)
-    return RenderResult(film, integrator, dev.effects, opts)
+    return RenderResult(film, integrator, dev.effects, opts, reason)

@@ -12,6 +12,13 @@ light, ...). One Dr.Jit loop traces all paths of a pass.
 reached from a smooth vertex, and delta chains (mirror, dielectric) ending in emitters or
 the background; a smooth vertex ends its path. Its expectation is Whitted's image (up to
 Whitted's importance cutoff), which makes the two integrators comparable.
+
+``paths`` (a :class:`rtref.lpe_device.PathFilter`): only light paths its expression
+accepts contribute; each path carries the reversed DFA's state ``q`` (``E`` first). An
+emitter hit or the environment appends ``L``, next-event estimation appends the smooth
+vertex's type and ``L`` (MIS weights unchanged: both strategies see the same class), a
+sampled lobe appends its type. A dead state ends the path; terms no state accepts are
+not traced (their random numbers are still drawn, so the other terms are unchanged).
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from dataclasses import dataclass, field
 from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device import DeviceScene
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
+from rtref.lpe_device import PathFilter, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 
 RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
@@ -43,33 +51,41 @@ class PathState:
     prev_pdf: Float = field(default_factory=Float)  # BSDF density of the last bounce
     prev_delta: Bool = field(default_factory=Bool)  # ... or it was a delta (or the camera)
     prev_p: Array3f = field(default_factory=Array3f)  # where the last bounce happened
+    q: UInt32 = field(default_factory=UInt32)  # DFA state of the reversed expression
     active: Bool = field(default_factory=Bool)
 
 
 def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Bool,
-             subset: str | None = None) -> Color3f:
+             subset: str | None = None, paths: PathFilter | None = None) -> Color3f:
     fx = scene.effects
+    pf = paths or PathFilter(None)
     bsdf = SurfaceBSDF(fx)
+    bsdf.sample_delta = pf.uses("S")
+    bsdf.sample_smooth = pf.uses("D") or pf.uses("G")
+    max_depth = pf.max_depth(max_depth)
+    emission = pf.needs("L")
     em = scene.emitters
     sh = scene.shading
     whitted_only = subset == "whitted"
     nee_area = em.strategies > 0 and bsdf.smooth and not whitted_only
     nee_points = fx.point_lights > 0 and bsdf.smooth
+    need_nee = pf.needs("DL", "GL")
 
     def body(s: PathState, rng: PCG32):
         hit = scene.geometry.intersect(Ray(s.ray_o, s.ray_d, Float(INF)), s.active,
                                        sh.need_uv, sh.need_dp)
         wi = -s.ray_d  # toward the previous vertex
         seen = s.active if not whitted_only else s.active & s.prev_delta
+        seen = seen & pf.eye_accepts(s.q, "L")  # (not &=: seen may be s.active)
         # ---- Emitted light along the ray ----
-        if fx.background:
+        if fx.background and emission:
             escaped = seen & ~hit.valid
             w = Float(1.0)
             if em.environment and not whitted_only:
                 w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, Float(em.pdf_env())))
             s.L += dr.select(escaped, s.beta * scene.background * w, 0.0)
         m = scene.materials.at(hit.material, hit.valid, fx)
-        if fx.emitters:
+        if fx.emitters and emission:
             front = seen & hit.valid & (dr.dot(hit.n, wi) > 0)
             w = Float(1.0)
             if em.area and not whitted_only:
@@ -81,20 +97,24 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
         m, ns = sh.apply(hit, m, wi, hit.valid)
         go_on = s.active & hit.valid & (s.depth + 1 < max_depth)
         # ---- Next-event estimation: point lights (deltas, no MIS) ----
-        if nee_points:
+        lobes = pf.smooth_lobes(s.q, "L")
+        if nee_points and need_nee:
             for i in range(scene.lights.count):
                 pos, intensity = scene.lights.at(i)
                 shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
-                f = bsdf.eval(m, ns, wi, shadow.d, go_on) * dr.rcp(dist * dist)
+                f = bsdf.eval(m, ns, wi, shadow.d, go_on, lobes) * dr.rcp(dist * dist)
                 lit = go_on & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
                 lit &= ~scene.geometry.occluded(shadow, lit)
                 s.L += dr.select(lit, s.beta * f * intensity, 0.0)
         # ---- Next-event estimation: one emitter strategy, MIS against the BSDF ----
-        if nee_area:
+        if nee_area and not need_nee:
+            for _ in range(3):  # pruned: keep the random stream of what follows
+                rng.next_float32()
+        elif nee_area:
             es = em.sample(scene, hit.p, rng.next_float32(),
                            Array2f(rng.next_float32(), rng.next_float32()), go_on)
             shadow = em.shadow_ray(es, hit.p, hit.n)
-            f, pdf_b = bsdf.eval_pdf(m, ns, wi, shadow.d, go_on)
+            f, pdf_b = bsdf.eval_pdf(m, ns, wi, shadow.d, go_on, lobes)
             ok = go_on & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
             ok &= ~scene.geometry.occluded(shadow, ok)
             w = mis_power(es.pdf, pdf_b)
@@ -107,7 +127,13 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
         cont = go_on & bs.valid
         if whitted_only:
             cont &= bs.delta
-        s.beta = dr.select(cont, s.beta * bs.weight, s.beta)
+        weight = bs.weight
+        if pf.on:
+            glossy, weight = pf.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
+                                              hash_uniform(rng.state, 0x1F3D5B79), cont)
+            s.q = dr.select(cont, pf.eye_step_lobe(s.q, bs.delta, glossy), s.q)
+            cont &= pf.alive(s.q)
+        s.beta = dr.select(cont, s.beta * weight, s.beta)
         s.eta = dr.select(cont, s.eta * bs.eta, s.eta)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         s.ray_o, s.ray_d = nxt.o, nxt.d
@@ -122,7 +148,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
         return s, rng
 
     s = PathState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
-                  Float(0.0), Bool(True), ray.o, Bool(active))
+                  Float(0.0), Bool(True), ray.o, pf.eye_start(), Bool(active))
     s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body,
                            labels=("state", "rng"), label="rtref.path")
     return s.L

@@ -10,6 +10,11 @@ lights alone (scene format, "background").
 
 The recursion is a wavefront: one Dr.Jit loop over all rays of a pass, with per-lane
 slots for the branches not yet taken (a dielectric splits a ray in two).
+
+``paths`` (:class:`rtref.lpe_device.PathFilter`): each branch carries the reversed DFA's
+state; emitted and background light count where ``L`` is accepted after it, point lights
+where ``D L`` or ``G L`` is (per lobe), and a branch appends ``S``; a branch in the dead
+state is not followed.
 Depth counts segments like Mitsuba's ``max_depth``: the camera ray is segment 1; light
 reached through segment ``s`` counts while ``s <= max_depth``.
 """
@@ -22,6 +27,8 @@ from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device import DeviceScene
 from rtref.geometry.ray import INF, Ray, offset_origin, spawn_ray_to
 from rtref.geometry.scene_geometry import Hit
+from rtref.lpe import S_
+from rtref.lpe_device import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material, fresnel_dielectric, reflect, refract
 
@@ -36,10 +43,11 @@ class Branch:
     d: Array3f = field(default_factory=Array3f)
     beta: Color3f = field(default_factory=Color3f)
     depth: UInt32 = field(default_factory=UInt32)
+    q: UInt32 = field(default_factory=UInt32)  # DFA state (rtref.lpe_device)
 
 
 def direct_light(scene: DeviceScene, hit: Hit, m: Material, ns: Array3f, wo: Array3f,
-                 active: Bool) -> Color3f:
+                 active: Bool, lobes=None) -> Color3f:
     """Radiance toward ``wo`` from all point lights through the smooth lobes.
 
     ``L = sum_lights f(wo, wi) I cos(theta) / r^2`` over the lights that a shadow ray
@@ -53,30 +61,33 @@ def direct_light(scene: DeviceScene, hit: Hit, m: Material, ns: Array3f, wo: Arr
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
         wi = shadow.d
         # f cos(theta) for the smooth lobes (zero below the shading normal)
-        f_cos = bsdf.eval(m, ns, wo, wi, active)
+        f_cos = bsdf.eval(m, ns, wo, wi, active, lobes)
         lit = active & (dr.max(f_cos) > 0) & scene.shading.visible(hit, ns, wi)
         lit &= ~scene.geometry.occluded(shadow, lit)
         L += dr.select(lit, f_cos * intensity / (dist * dist), 0.0)
     return L
 
 
-def shade(scene: DeviceScene, br: Branch, max_depth: int, active: Bool):
+def shade(scene: DeviceScene, br: Branch, max_depth: int, active: Bool,
+          pf: PathFilter | None = None):
     """Trace one branch: its emitted, background and direct light, and the hit."""
     fx = scene.effects
+    pf = pf or PathFilter(None)
+    sees = pf.eye_accepts(br.q, "L")
     sh = scene.shading
     hit = scene.geometry.intersect(Ray(br.o, br.d, Float(INF)), active, sh.need_uv, sh.need_dp)
     L = Color3f(0.0)
-    if fx.background:
-        L += dr.select(active & ~hit.valid, br.beta * scene.background, 0.0)
+    if fx.background and pf.needs("L"):
+        L += dr.select(active & ~hit.valid & sees, br.beta * scene.background, 0.0)
     m = scene.materials.at(hit.material, hit.valid, fx)
     wo = -br.d
     m, ns = sh.apply(hit, m, wo, hit.valid)
-    if fx.emitters:
-        front = hit.valid & (dr.dot(hit.n, wo) > 0)
+    if fx.emitters and pf.needs("L"):
+        front = hit.valid & (dr.dot(hit.n, wo) > 0) & sees
         L += dr.select(front, br.beta * m.emission, 0.0)
-    if fx.point_lights and (fx.diffuse or fx.phong):
+    if fx.point_lights and (fx.diffuse or fx.phong) and pf.needs("DL", "GL"):
         lit = hit.valid & (br.depth + 1 <= max_depth)
-        L += br.beta * direct_light(scene, hit, m, ns, wo, lit)
+        L += br.beta * direct_light(scene, hit, m, ns, wo, lit, pf.smooth_lobes(br.q, "L"))
     return L, hit, m, ns
 
 
@@ -94,7 +105,7 @@ def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, ns: Arr
     d, n = br.d, ns
     w_r = m.kr if fx.mirror else Float(0.0)
     d_r = reflect(d, n)
-    refl = Branch(offset_origin(hit.p, hit.n, d_r), d_r, br.beta * w_r, br.depth + 1)
+    refl = Branch(offset_origin(hit.p, hit.n, d_r), d_r, br.beta * w_r, br.depth + 1, br.q)
     if not fx.dielectric:
         return refl, None
     cos_i = -dr.dot(d, n)
@@ -102,7 +113,8 @@ def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, ns: Arr
     refl.beta = br.beta * (w_r + m.kt * F)
     d_t = refract(d, n, cos_i, cos_t, eta_it)
     scale = m.kt * (1.0 - F) / (eta_it * eta_it)
-    trans = Branch(offset_origin(hit.p, hit.n, d_t), d_t, br.beta * scale, br.depth + 1)
+    trans = Branch(offset_origin(hit.p, hit.n, d_t), d_t, br.beta * scale, br.depth + 1,
+                   br.q)
     return refl, trans
 
 
@@ -110,11 +122,14 @@ def _important(br: Branch) -> Bool:
     return dr.max(br.beta) > IMPORTANCE_CUTOFF
 
 
-def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool) -> Color3f:
+def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool,
+             paths: PathFilter | None = None) -> Color3f:
     """Radiance along the camera rays ``ray`` (the Whitted estimate; no randomness)."""
-    first = Branch(ray.o, ray.d, Color3f(1.0), UInt32(1))
-    if not scene.effects.specular or max_depth < 2:
-        return shade(scene, first, max_depth, active)[0]
+    pf = paths or PathFilter(None)
+    max_depth = pf.max_depth(max_depth)
+    first = Branch(ray.o, ray.d, Color3f(1.0), UInt32(1), pf.eye_start())
+    if not scene.effects.specular or max_depth < 2 or not pf.uses("S"):
+        return shade(scene, first, max_depth, active, pf)[0]
 
     # ---- Loop state ----
     # Branches not taken yet: at most one per depth level (the transmitted ray pushed at
@@ -123,17 +138,23 @@ def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool) -> Colo
     # not a local-memory stack: Dr.Jit 1.5's LLVM backend lost masked writes to local
     # memory in this loop when lanes wrote different slots (the CSG lens test).
     levels = range(2, max_depth + 1)
-    slots = [Branch(Array3f(0.0), Array3f(0.0), Color3f(0.0), UInt32(d)) for d in levels]
+    slots = [Branch(Array3f(0.0), Array3f(0.0), Color3f(0.0), UInt32(d), UInt32(0))
+             for d in levels]
     waiting = [Bool(False) for _ in levels]
     L = Color3f(0.0)  # radiance gathered so far
     # (and ``br``, the branch being traced, starts as ``first``)
 
     def body(active, br, L, slots, waiting):
-        Lb, hit, m, ns = shade(scene, br, max_depth, active)
+        Lb, hit, m, ns = shade(scene, br, max_depth, active, pf)
         L += Lb
         # ---- Specular continuations ----
         go_on = active & hit.valid & (br.depth + 1 <= max_depth)
+        q_s = pf.eye_step(br.q, S_)
+        go_on &= pf.alive(q_s)
         refl, trans = continuations(scene, br, hit, m, ns, go_on)
+        refl.q = q_s
+        if trans is not None:
+            trans.q = q_s
         go_r = go_on & _important(refl)
         nxt = refl
         if trans is not None:

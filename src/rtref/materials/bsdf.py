@@ -97,6 +97,10 @@ class SurfaceBSDF:
         self.mirror = effects.mirror
         self.dielectric = effects.dielectric
         self.schlick = getattr(effects, "schlick", False)
+        # Lobes whose sampling code is traced (rtref.lpe_device prunes those no path
+        # class needs). Their ranges on u1 stay, so the other lobes are picked as before.
+        self.sample_smooth = True
+        self.sample_delta = True
 
     @property
     def smooth(self) -> bool:
@@ -113,8 +117,13 @@ class SurfaceBSDF:
 
     # ---- Smooth lobes: value and density ----
     def eval_pdf(self, m: Material, n: Array3f, wi: Array3f, wo: Array3f,
-                 active: Bool = True) -> tuple[Color3f, Float]:
-        """``f(wi, wo) |cos theta_o|`` of the smooth lobes, and their mixture density."""
+                 active: Bool = True, lobes=None) -> tuple[Color3f, Float]:
+        """``f(wi, wo) |cos theta_o|`` of the smooth lobes, and their mixture density.
+
+        ``lobes``: optional masks ``(D, G)`` (Bool or bool) keeping the value of the
+        Lambert lobe (``D``) and of the glossy ones (Phong, Schlick's: ``G``); the
+        density is always the whole mixture's (light path expressions, rtref.lpe)."""
+        keep_d, keep_g = (True, True) if lobes is None else lobes
         nf = facing(n, wi)
         cos_o = dr.dot(nf, wo)
         ok = active & (cos_o > 0) & (dr.dot(nf, wi) > 0)
@@ -125,17 +134,22 @@ class SurfaceBSDF:
                 is_s = m.schlick > 0
                 v_d = dr.select(is_s, schlick.eval_cos(m.color, m.roughness, nf, wi, wo), v_d)
                 p_d = dr.select(is_s, schlick.pdf(m.roughness, nf, wi, wo), p_d)
+                if lobes is not None:
+                    v_d = dr.select(dr.select(is_s, keep_g, keep_d), v_d, 0.0)
+            elif lobes is not None:
+                v_d = dr.select(keep_d, v_d, 0.0)
             value += v_d * m.kd
             pdf += p_d * m.kd
         if self.phong:
             cos_a = dr.maximum(dr.dot(reflect(-wi, nf), wo), 0.0)
             lobe = _pow(cos_a, m.exponent) * INV_TWO_PI
-            value += Color3f(m.ks * (m.exponent + 2.0) * lobe * cos_o)
+            v_s = Color3f(m.ks * (m.exponent + 2.0) * lobe * cos_o)
+            value += v_s if lobes is None else dr.select(keep_g, v_s, 0.0)
             pdf += m.ks * (m.exponent + 1.0) * lobe
         return dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
 
-    def eval(self, m, n, wi, wo, active=True) -> Color3f:
-        return self.eval_pdf(m, n, wi, wo, active)[0]
+    def eval(self, m, n, wi, wo, active=True, lobes=None) -> Color3f:
+        return self.eval_pdf(m, n, wi, wo, active, lobes)[0]
 
     def pdf(self, m, n, wi, wo, active=True) -> Float:
         return self.eval_pdf(m, n, wi, wo, active)[1]
@@ -152,7 +166,7 @@ class SurfaceBSDF:
         c_d = m.kd if self.diffuse else Float(0.0)
         c_s = c_d + (m.ks if self.phong else 0.0)
         c_r = c_s + (m.kr if self.mirror else 0.0)
-        if self.smooth:
+        if self.smooth and self.sample_smooth:
             pick = active & (u1 < c_s) & (dr.dot(nf, wi) > 0)
             wo = Array3f(0.0)
             if self.diffuse:
@@ -171,13 +185,13 @@ class SurfaceBSDF:
             bs.pdf = dr.select(ok, pdf, 0.0)
             bs.weight = dr.select(ok, value / pdf, bs.weight)
             bs.valid |= ok
-        if self.mirror:
+        if self.mirror and self.sample_delta:
             pick = active & (u1 >= c_s) & (u1 < c_r)
             bs.wo = dr.select(pick, reflect(-wi, nf), bs.wo)
             bs.weight = dr.select(pick, Color3f(1.0), bs.weight)
             bs.delta |= pick
             bs.valid |= pick
-        if self.dielectric:
+        if self.dielectric and self.sample_delta:
             pick = active & (u1 >= c_r) & (m.kt > 0)
             # Re-use u1 inside the lobe: reflect with probability F.
             u = (u1 - c_r) / dr.maximum(m.kt, 1e-12)

@@ -1,0 +1,160 @@
+"""Light path classes of a scene and of each integrator: what an expression asks for,
+whether an integrator can compute it, and which integrator ``auto`` picks.
+
+A scene's paths are ``L [types]* E`` over the vertex types its surfaces have (``D``
+Lambert, ``G`` Phong or Schlick, ``S`` mirror or dielectric). What each integrator
+estimates (``max_depth`` aside):
+
+- ``path``: from emitting surfaces and the environment every path; from point lights
+  (deltas, reached only by next-event estimation) the paths whose first vertex after
+  ``L`` is smooth (``L [DG] ... E``): a path tracer cannot hit a point light with a
+  sampled ray, so ``L S+ ...`` from a point light is out of its reach;
+- ``whitted``: ``L [DG] S* E`` from point lights, ``L S* E`` from emitters and the
+  background;
+- ``photon``, ``sppm``: every path (photons carry the light side through delta chains).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+from rtref.lpe import LPE, DFA, compile_lpe, intersect_empty
+from rtref.scene import SceneError, SceneWarning
+
+
+def _types(effects) -> str:
+    t = ""
+    if effects.diffuse:
+        t += "D"
+    if effects.phong or effects.schlick:
+        t += "G"
+    if effects.specular:
+        t += "S"
+    return t
+
+
+def _any(types: str) -> str:
+    return f"[{types}]*" if types else ""
+
+
+def _soft(effects) -> bool:
+    return bool(effects.emitters or effects.background)
+
+
+def scene_paths(effects) -> DFA:
+    """Every path the scene can have (as a forward DFA)."""
+    types = _types(effects)
+    if not (_soft(effects) or effects.point_lights):
+        return NEVER
+    return compile_lpe(f"L{_any(types)}E").forward
+
+
+# The empty language: one dead state.
+NEVER = DFA(((0,) * 5,), 0, frozenset(), 0)
+
+
+def integrator_paths(name: str, effects) -> DFA:
+    """The paths ``name`` estimates in this scene (forward DFA)."""
+    types = _types(effects)
+    smooth = "".join(c for c in types if c in "DG")
+    parts = []
+    if name in ("photon", "sppm"):
+        parts.append(f"L{_any(types)}E")
+    elif name == "path":
+        if _soft(effects):
+            parts.append(f"L{_any(types)}E")
+        if effects.point_lights and smooth:
+            parts.append(f"L[{smooth}]{_any(types)}E")
+    elif name == "whitted":
+        spec = "S*" if "S" in types else ""
+        if _soft(effects):
+            parts.append(f"L{spec}E")
+        if effects.point_lights and smooth:
+            parts.append(f"L[{smooth}]{spec}E")
+    if not parts:
+        return NEVER
+    return compile_lpe("|".join(f"({p})" for p in parts)).forward
+
+
+def _complement(d: DFA) -> DFA:
+    return DFA(d.trans, d.start, frozenset(set(range(d.size)) - set(d.accept)), -1)
+
+
+def _product_accepts(a: DFA, b: DFA, c: DFA | None = None) -> bool:
+    """Whether some word is in all of a, b (and c)."""
+    if c is None:
+        return not intersect_empty(a, b)
+    seen, todo = {(a.start, b.start, c.start)}, [(a.start, b.start, c.start)]
+    while todo:
+        p, q, r = todo.pop()
+        if p in a.accept and q in b.accept and r in c.accept:
+            return True
+        for s in range(len(a.trans[0])):
+            t = (a.trans[p][s], b.trans[q][s], c.trans[r][s])
+            if t not in seen:
+                seen.add(t)
+                todo.append(t)
+    return False
+
+
+def coverage(lpe: LPE, name: str, effects) -> tuple[bool, bool]:
+    """(computes some of the expression's paths, misses some of them) for ``name``."""
+    scene, mine = scene_paths(effects), integrator_paths(name, effects)
+    some = _product_accepts(lpe.forward, scene, mine)
+    missing = _product_accepts(lpe.forward, scene, _complement(mine))
+    return some, missing
+
+
+def _why_missing(name: str, effects) -> str:
+    if name == "path":
+        return ("a path tracer cannot sample a point light (a delta) through a specular "
+                "chain: paths L S... from point lights are never found")
+    if name == "whitted":
+        return ("Whitted's ray tracer follows only L [DG] S* E from point lights and "
+                "L S* E from emitters")
+    return "the integrator does not estimate these paths"
+
+
+def check_integrator(lpe: LPE, name: str, effects) -> None:
+    """Raise SceneError where ``name`` computes none of the expression's paths that the
+    scene has, warn (SceneWarning) where it computes only some of them."""
+    if not _product_accepts(lpe.forward, scene_paths(effects)):
+        warnings.warn(f"--paths {lpe.text!r}: this scene has no such light paths (its "
+                      f"vertex types: L {_types(effects)} E); the image is black",
+                      SceneWarning, stacklevel=3)
+        return
+    some, missing = coverage(lpe, name, effects)
+    alt = next((n for n in ("path", "photon") if n != name
+                and not coverage(lpe, n, effects)[1]), "photon")
+    if not some:
+        raise SceneError(f"--paths {lpe.text!r} with integrator {name}: "
+                         f"{_why_missing(name, effects)}; every such path of this scene "
+                         f"is of that kind. Use --integrator {alt}.")
+    if missing:
+        warnings.warn(f"--paths {lpe.text!r} with integrator {name}: some of these paths "
+                      f"are missing ({_why_missing(name, effects)}); --integrator {alt} "
+                      "computes them all", SceneWarning, stacklevel=3)
+
+
+def choose(effects, lpe: LPE | None) -> tuple[str, str]:
+    """The integrator ``auto`` stands for, and why (a sentence for the command line)."""
+    caustics = (effects.point_lights and not _soft(effects) and effects.specular
+                and (effects.diffuse or effects.phong or effects.schlick))
+    if lpe is None:
+        if caustics:
+            return "photon", ("point lights reach smooth surfaces through specular ones "
+                              "(caustics, L S+ D ... E), which only photons find")
+        if _soft(effects):
+            return "path", "emitting surfaces or a background: the path tracer (unbiased)"
+        return "whitted", ("point lights only, no caustic path: Whitted's ray tracer "
+                           "(L D? S* E), deterministic")
+    if not _product_accepts(lpe.forward, scene_paths(effects)):
+        return "path", f"the scene has no {lpe.text!r} paths (black image)"
+    for name, why in (("whitted", "Whitted's ray tracer computes every such path, "
+                                  "deterministically"),
+                      ("path", "the path tracer computes every such path, unbiased"),
+                      ("photon", "only photons reach these paths (from point lights "
+                                 "through specular surfaces)")):
+        if not coverage(lpe, name, effects)[1]:
+            return name, f"--paths {lpe.text!r}: {why}"
+    return "photon", f"--paths {lpe.text!r}: photon mapping computes the most of them"
