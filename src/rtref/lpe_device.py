@@ -171,6 +171,14 @@ class PathFilter:
             return True
         return p != self.fwd.dead
 
+    def joins(self) -> bool:
+        """Whether any photon state can join any eye state (else the maps are not read)."""
+        if not self.on or not self.prune:
+            return True
+        table = join_table(self.fwd, self.rev)
+        return any(table[p][q] for p in self.fwd.reachable for q in self.rev.reachable
+                   if p != self.fwd.dead and q != self.rev.dead)
+
     def join(self, p: UInt32, q: UInt32, active: Bool) -> Bool:
         """Whether a photon in forward state ``p`` and an eye path in reversed state
         ``q`` (after the gather vertex's type) form an accepted path."""

@@ -5,6 +5,10 @@ combined with the power heuristic, as in the path tracer: next-event estimation 
 emitter strategy) and one direction sampled from the smooth lobes. The second strategy
 is the only one that finds emitting planes and CSG parts (not sampled by area), so
 without it their direct light would be missing (direct light is never read from a map).
+
+``lobes``: the (D, G) masks of a light path expression (rtref.lpe_device): the value of
+each strategy is split by lobe type, its MIS weight is not. ``pruned``: the caller knows
+no direct light is accepted; only the random numbers are drawn (same stream after).
 """
 
 from __future__ import annotations
@@ -14,14 +18,20 @@ from rtref.geometry.ray import spawn_ray, spawn_ray_to
 from rtref.integrators.path import mis_power
 
 
-def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color3f:
+def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool, lobes=None,
+                 pruned: bool = False) -> Color3f:
     """Direct light toward ``wo`` through the smooth lobes (see the module docstring)."""
     L = Color3f(0.0)
     fx, sh, em = scene.effects, scene.shading, scene.emitters
+    if pruned:
+        if fx.emitters or fx.background:
+            for _ in range(6 if em.strategies else 3):
+                rng.next_float32()
+        return L
     for i in range(scene.lights.count):
         pos, intensity = scene.lights.at(i)
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
-        f = bsdf.eval(m, ns, wo, shadow.d, active)
+        f = bsdf.eval(m, ns, wo, shadow.d, active, lobes)
         lit = active & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
         lit &= ~scene.geometry.occluded(shadow, lit)
         L += dr.select(lit, f * intensity / (dist * dist), 0.0)
@@ -34,7 +44,7 @@ def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color
         es = em.sample(scene, hit.p, rng.next_float32(),
                        Array2f(rng.next_float32(), rng.next_float32()), active)
         shadow = em.shadow_ray(es, hit.p, hit.n)
-        f, pdf_b = bsdf.eval_pdf(m, ns, wo, shadow.d, active)
+        f, pdf_b = bsdf.eval_pdf(m, ns, wo, shadow.d, active, lobes)
         ok = active & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
         ok &= ~scene.geometry.occluded(shadow, ok)
         L += dr.select(ok, f * es.Le * mis_power(es.pdf, pdf_b / c_s) / es.pdf, 0.0)
@@ -46,6 +56,8 @@ def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool) -> Color
     g = scene.geometry.intersect(ray, go)
     q = bs.pdf / c_s
     weight = bs.weight * c_s  # f cos / q
+    if lobes is not None:
+        weight = bsdf.eval(m, ns, wo, bs.wo, go, lobes) / dr.maximum(q, 1e-30)
     if fx.background:
         w = mis_power(q, Float(em.pdf_env())) if em.environment else Float(1.0)
         L += dr.select(go & ~g.valid, weight * scene.background * w, 0.0)

@@ -17,6 +17,12 @@ splits ``L (S|D)* E`` without double counting: direct (``L D S* E``), caustic
 
 The estimates are biased (blurred) by the search radius and k; their bias falls as the
 photon count grows. ``sppm`` is the consistent variant.
+
+``paths`` (:class:`rtref.lpe_device.PathFilter`): the eye path carries the reversed DFA's
+state through its delta chain; emission counts where ``L`` is accepted, direct light per
+lobe where ``D L`` / ``G L`` is, and each photon where its forward state joins the eye
+state after the gather vertex's type (:func:`rtref.lpe.join_table`). Terms that no state
+can accept are not traced.
 """
 
 from __future__ import annotations
@@ -26,6 +32,8 @@ from dataclasses import dataclass, field
 from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.nee import direct_light
+from rtref.lpe import D_, G_, S_
+from rtref.lpe_device import PathFilter, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.estimate import PhotonMap
 from rtref.photon.trace import CAUSTIC, DIRECT, INDIRECT, trace_photons
@@ -45,16 +53,17 @@ class PhotonSettings:
 class PhotonMaps:
     """The caustic and global maps of one photon pass."""
 
-    def __init__(self, dev, settings: PhotonSettings, seed: int):
+    def __init__(self, dev, settings: PhotonSettings, seed: int, paths=None):
         # Photon paths get at most max_depth - 1 segments: with the camera segment to the
         # first smooth vertex, an estimate there spans at most max_depth (Mitsuba's count).
         depth = max(settings.max_depth - 1, 1)
-        photons, self.stats = trace_photons(dev, settings.photons, seed, depth)
+        photons, self.stats = trace_photons(dev, settings.photons, seed, depth, paths)
         caustic = photons
         if settings.caustic_photons:
             # Caustics want many photons and sharp estimates (Jensen shoots them apart):
             # their own pass, whose powers are divided by its own count.
-            caustic, _ = trace_photons(dev, settings.caustic_photons, seed + 0x5EED, depth)
+            caustic, _ = trace_photons(dev, settings.caustic_photons, seed + 0x5EED, depth,
+                                       paths)
         self.caustic = PhotonMap(caustic, (CAUSTIC,))
         # Read directly, the global map must leave out what other terms compute; through
         # final gathering it is read one bounce later and holds every photon.
@@ -69,37 +78,52 @@ class EyeState:
     beta: Color3f = field(default_factory=Color3f)
     L: Color3f = field(default_factory=Color3f)
     depth: UInt32 = field(default_factory=UInt32)
+    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe_device)
     active: Bool = field(default_factory=Bool)
 
 
+def _classes(pf: PathFilter, q):
+    """The eye states after a smooth vertex, for the photon estimates (or None)."""
+    return (pf, pf.eye_step(q, D_), pf.eye_step(q, G_)) if pf.on else None
+
+
 def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: PCG32,
-             active: Bool) -> Color3f:
+             active: Bool, paths: PathFilter | None = None) -> Color3f:
     fx, sh = scene.effects, scene.shading
     bsdf = SurfaceBSDF(fx)
     k, radius, max_depth = settings.k, settings.radius, settings.max_depth
+    pf = paths or PathFilter(None)
+    emission = pf.needs("L")
+    direct = pf.needs("DL", "GL")
+    from_maps = pf.joins()
 
     def body(s: EyeState, rng: PCG32):
         hit = scene.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
                                        sh.need_dp)
         wo = -s.d
-        if fx.background:
-            s.L += dr.select(s.active & ~hit.valid, s.beta * scene.background, 0.0)
+        sees = pf.eye_accepts(s.q, "L")
+        if fx.background and emission:
+            s.L += dr.select(s.active & ~hit.valid & sees, s.beta * scene.background, 0.0)
         m = scene.materials.at(hit.material, hit.valid, fx)
-        if fx.emitters:
-            front = hit.valid & (dr.dot(hit.n, wo) > 0)
+        if fx.emitters and emission:
+            front = hit.valid & (dr.dot(hit.n, wo) > 0) & sees
             s.L += dr.select(front, s.beta * m.emission, 0.0)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = hit.valid & (s.depth + 1 < max_depth)
         # ---- The smooth part ends the path: direct light and the two maps ----
         if bsdf.smooth:
-            Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here)
-            Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                        settings.cone)
+            Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here,
+                              pf.smooth_lobes(s.q, "L"), pruned=not direct)
+            classes = _classes(pf, s.q)
+            if from_maps:
+                Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
+                                            settings.cone, classes)
             if settings.final_gather:
-                Ls += _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, here)
-            else:
+                Ls += _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, here, pf,
+                              s.q, from_maps)
+            elif from_maps:
                 Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                            settings.cone)
+                                            settings.cone, classes)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
         c_s = bsdf.smooth_weight(m)
@@ -108,6 +132,9 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
         u1 = dr.fma(rng.next_float32(), share, c_s)  # a point in the delta lobes' range
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
         go &= bs.valid & bs.delta
+        if pf.on:
+            s.q = pf.eye_step(s.q, S_)
+            go &= pf.alive(s.q)
         s.beta = dr.select(go, s.beta * bs.weight * share, s.beta)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         s.o, s.d = nxt.o, nxt.d
@@ -115,15 +142,19 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
         s.active = go & (dr.max(s.beta) > 1e-4)
         return s, rng
 
-    s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), UInt32(0), Bool(active))
+    s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), UInt32(0), pf.eye_start(),
+                 Bool(active))
     s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body, labels=("state", "rng"),
                            label="rtref.photon_eye")
     return s.L
 
 
-def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active) -> Color3f:
+def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q=None,
+            compiled: bool = True) -> Color3f:
     """Final gathering: ``final_gather`` rays sampled from the smooth lobes, each reading
-    the global map where it lands on a smooth surface."""
+    the global map where it lands on a smooth surface (with an expression: the gather
+    ray's vertex type is drawn as in the path tracer, rtref.lpe_device)."""
+    pf = pf or PathFilter(None)
     fx, sh = scene.effects, scene.shading
     total = Color3f(0.0)
     c_s = bsdf.smooth_weight(m)
@@ -132,12 +163,22 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active) -> Color3f
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()),
                          active)
         ok = active & bs.valid & ~bs.delta
+        weight = bs.weight
+        classes = None
+        if pf.on:
+            glossy, weight = pf.choose_smooth(bsdf, m, ns, wo, bs.wo, bs.weight, bs.pdf,
+                                              hash_uniform(rng.state, 0x3C6EF372), ok)
+            q1 = pf.eye_step_lobe(q, Bool(False), glossy)
+            ok &= pf.alive(q1)
+            classes = _classes(pf, q1)
+        if not compiled:
+            continue  # pruned: no photon joins (the random numbers were drawn)
         ray = spawn_ray(hit.p, hit.n, bs.wo)
         g = scene.geometry.intersect(ray, ok, sh.need_uv, sh.need_dp)
         mg = scene.materials.at(g.material, g.valid, fx)
         mg, nsg = sh.apply(g, mg, -bs.wo, g.valid)
         Lg = maps.global_.radiance(bsdf, mg, nsg, g.n, g.p, -bs.wo, settings.k,
-                                   settings.radius, g.valid, settings.cone)
-        # bs.weight = f cos / pdf of the mixture; the smooth lobes were chosen with c_s.
-        total += dr.select(ok & g.valid, bs.weight * c_s * Lg, 0.0)
+                                   settings.radius, g.valid, settings.cone, classes)
+        # weight = f cos / pdf of the mixture; the smooth lobes were chosen with c_s.
+        total += dr.select(ok & g.valid, weight * c_s * Lg, 0.0)
     return total / settings.final_gather

@@ -11,6 +11,12 @@ Per pixel, with ``M`` photons found and ``gamma = 2/3``::
 and after ``n`` passes ``L = Ld / n + tau / (n pi r^2)`` (photon powers are already
 divided by the photons per pass). The radius shrinks, so bias and variance both go to
 zero: the validation suite can compare it with unbiased references.
+
+``paths`` (:class:`rtref.lpe_device.PathFilter`): the camera path carries the reversed
+DFA's state; the visible point keeps its states after ``D`` and ``G``, and a photon
+counts (per lobe) where its forward state joins them. ``M`` counts every photon found,
+whatever its class, so the radii shrink as in the full render and the per-class images
+sum to the full one.
 """
 
 from __future__ import annotations
@@ -34,6 +40,8 @@ from rtref.camera import pixel_coords, sample_offsets
 from rtref.film import FilmResult, Timing, collect_kernel_times, pass_seed, start_kernel_history
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.nee import direct_light
+from rtref.lpe import D_, G_, S_
+from rtref.lpe_device import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.grid import HashGrid
 from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
@@ -49,42 +57,56 @@ class VisiblePoint:
     wo: Array3f = field(default_factory=Array3f)
     beta: Color3f = field(default_factory=Color3f)
     valid: Bool = field(default_factory=Bool)
+    q_d: UInt32 = field(default_factory=UInt32)  # eye DFA state after D (rtref.lpe)
+    q_g: UInt32 = field(default_factory=UInt32)  # ... after G
 
 
-def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int):
+def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None = None):
     """Follow delta bounces to the first smooth vertex; returns the light gathered on
     the way (emission, direct light at that vertex), the visible point and its material."""
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
+    pf = pf or PathFilter(None)
     o, d, beta, L = ray.o, ray.d, Color3f(1.0), Color3f(0.0)
     vp = VisiblePoint(Array3f(0.0), Array3f(0.0), Array3f(0.0), Array3f(0.0), Color3f(0.0),
-                      Bool(False))
+                      Bool(False), UInt32(0), UInt32(0))
+    q = pf.eye_start()
+    emission, direct = pf.needs("L"), pf.needs("DL", "GL")
     m_vp = None
     active = Bool(True)
     for depth in range(max_depth):  # unrolled: delta chains are short
         hit = dev.geometry.intersect(Ray(o, d, Float(INF)), active, sh.need_uv, sh.need_dp)
         wo = -d
-        if fx.background:
-            L += dr.select(active & ~hit.valid, beta * dev.background, 0.0)
+        sees = pf.eye_accepts(q, "L")
+        if fx.background and emission:
+            L += dr.select(active & ~hit.valid & sees, beta * dev.background, 0.0)
         m = dev.materials.at(hit.material, hit.valid, fx)
-        if fx.emitters:
-            L += dr.select(hit.valid & (dr.dot(hit.n, wo) > 0), beta * m.emission, 0.0)
+        if fx.emitters and emission:
+            L += dr.select(hit.valid & (dr.dot(hit.n, wo) > 0) & sees, beta * m.emission,
+                           0.0)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = hit.valid & (depth + 1 < max_depth)
         c_s = bsdf.smooth_weight(m)
         smooth = here & (c_s > 0) & ~vp.valid
         if bsdf.smooth:
-            L += dr.select(smooth, beta * direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth),
-                           0.0)
+            Ld = direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth,
+                              pf.smooth_lobes(q, "L"), pruned=not direct)
+            L += dr.select(smooth, beta * Ld, 0.0)
             vp = VisiblePoint(dr.select(smooth, hit.p, vp.p), dr.select(smooth, hit.n, vp.n),
                               dr.select(smooth, ns, vp.ns), dr.select(smooth, wo, vp.wo),
-                              dr.select(smooth, beta, vp.beta), vp.valid | smooth)
+                              dr.select(smooth, beta, vp.beta), vp.valid | smooth,
+                              dr.select(smooth, pf.eye_step(q, D_), vp.q_d),
+                              dr.select(smooth, pf.eye_step(q, G_), vp.q_g))
             m_vp = m if m_vp is None else dr.select(smooth, m, m_vp)
         share = 1.0 - c_s
         go = here & (share > 0)
         u1 = dr.fma(rng.next_float32(), share, c_s)
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
         go &= bs.valid & bs.delta
+        q = pf.eye_step(q, S_)
+        # A dead state ends the path only once it has its visible point: the radii
+        # shrink with the photons found there, whatever the class (see the docstring).
+        go &= pf.alive(q) | ~vp.valid
         beta = dr.select(go, beta * bs.weight * share, beta)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         o, d = nxt.o, nxt.d
@@ -92,11 +114,12 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int):
     return L, vp, m_vp
 
 
-def render_sppm(dev, opts, progress=None) -> FilmResult:
+def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> FilmResult:
     """``opts.spp`` passes of ``opts.photons`` photons; initial radius ``opts.radius``."""
     W, H = dev.camera.width, dev.camera.height
     n_pix = W * H
     bsdf = SurfaceBSDF(dev.effects)
+    pf = paths or PathFilter(None)
     timing = Timing()
     start_kernel_history()
     t0 = time.perf_counter()
@@ -111,13 +134,13 @@ def render_sppm(dev, opts, progress=None) -> FilmResult:
         film = pixel_coords(pixel, W) + sample_offsets(
             opts.aa, UInt32(it), opts.plots, opts.rays,
             Array2f(rng.next_float32(), rng.next_float32()), opts.spp)
-        L, vp, m = camera_pass(dev, dev.camera.ray(film), rng, opts.max_depth)
+        L, vp, m = camera_pass(dev, dev.camera.ray(film), rng, opts.max_depth, pf)
         Ld += L
         dr.eval(Ld, vp, m, r)
         # ---- Photon pass: every photon hit but the first (direct light) ----
         # At most max_depth - 1 photon segments (see rtref.integrators.photon).
         photons, _ = trace_photons(dev, opts.photons, pass_seed(opts.seed + 7919, it),
-                                   max(opts.max_depth - 1, 1))
+                                   max(opts.max_depth - 1, 1), pf)
         photons = photons.select(photons.kind != UInt32(DIRECT)) if len(photons) else photons
         Phi = dr.zeros(Color3f, n_pix)
         M = dr.zeros(Float, n_pix)
@@ -131,7 +154,12 @@ def render_sppm(dev, opts, progress=None) -> FilmResult:
                 ok = near & (dr.abs(dr.dot(pn, vp.n)) > NORMAL_COS)
                 power = dr.gather(Color3f, grid.photons.power, j, ok)
                 cos_i = dr.maximum(dr.abs(dr.dot(vp.ns, wi)), 1e-8)
-                f = bsdf.eval(m, vp.ns, vp.wo, wi, ok) / cos_i
+                lobes = None
+                if pf.on:
+                    st = dr.gather(UInt32, grid.photons.state, j, ok)
+                    j_d = pf.join(st, vp.q_d, ok)
+                    lobes = (j_d, pf.join(st, vp.q_g, ok) if pf.glossy_lobes else j_d)
+                f = bsdf.eval(m, vp.ns, vp.wo, wi, ok, lobes) / cos_i
                 return (phi + dr.select(ok, f * power, 0.0), count + dr.select(ok, 1.0, 0.0))
 
             Phi, M = grid.gather(vp.p, r, visit, (Phi, M), vp.valid)

@@ -8,6 +8,12 @@ disc they cover). With the cone filter (Jensen 2001, 7.2.2) each photon is weigh
 nearer photons count more, which sharpens caustics at the same k. Photons are used only
 on the side of the surface they arrived from (their stored normal agrees with the
 query's) and where the smooth lobes reflect them.
+
+With a light path expression, ``classes = (paths, q_D, q_G)``: each photon's value is
+split by the lobe that reflects it, the Lambert part kept where the photon's forward state
+joins the eye state ``q_D`` (after ``D``), the glossy part where it joins ``q_G``
+(:func:`rtref.lpe.join_table`). The k nearest are found among all photons, so the
+per-class estimates sum to the full one.
 """
 
 from __future__ import annotations
@@ -32,7 +38,8 @@ class PhotonMap:
         self.tree = KDTree.build(self.photons.position) if self.size else None
 
     def radiance(self, bsdf, m, ns: Array3f, n: Array3f, p: Array3f, wo: Array3f,
-                 k: int, radius: float, active: Bool, cone: bool = False) -> Color3f:
+                 k: int, radius: float, active: Bool, cone: bool = False,
+                 classes=None) -> Color3f:
         """Reflected radiance toward ``wo`` at ``p`` (shading normal ``ns``, geometric
         ``n``) from the ``k`` nearest photons within ``radius`` (box or cone filter)."""
         if self.tree is None:
@@ -48,7 +55,13 @@ class PhotonMap:
             pn = dr.gather(Array3f, self.photons.normal, idx, ok)
             ok &= dr.abs(dr.dot(pn, n)) > NORMAL_COS
             cos_i = dr.abs(dr.dot(ns, wi))
-            f = bsdf.eval(m, ns, wo, wi, ok) / dr.maximum(cos_i, 1e-8)
+            lobes = None
+            if classes is not None:
+                pf, q_d, q_g = classes
+                state = dr.gather(UInt32, self.photons.state, idx, ok)
+                j_d = pf.join(state, q_d, ok)
+                lobes = (j_d, pf.join(state, q_g, ok) if pf.glossy_lobes else j_d)
+            f = bsdf.eval(m, ns, wo, wi, ok, lobes) / dr.maximum(cos_i, 1e-8)
             if cone:
                 f *= dr.maximum(1.0 - dr.sqrt(found.d2[j]) * inv_cr, 0.0)
             total += dr.select(ok, f * power, 0.0)

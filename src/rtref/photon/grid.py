@@ -48,19 +48,26 @@ class HashGrid:
         self.end = UInt32(np.searchsorted(hs, slots, side="right").astype(np.uint32))
         idx = UInt32(order.astype(np.uint32))
         self.photons = Photons(*(dr.gather(type(v), v, idx) for v in (
-            photons.position, photons.power, photons.wi, photons.normal, photons.kind)))
+            photons.position, photons.power, photons.wi, photons.normal, photons.kind,
+            photons.state)))
         dr.eval(self.photons, self.start, self.end)
 
     def gather(self, x: Array3f, r: Float, visit, state, active: Bool):
         """Call ``state = visit(state, photon_index, mask)`` for every photon within ``r``
         of ``x`` (r <= cell); returns the final state."""
         c = dr.floor(x / self.cell)
+        seen = []  # slots visited: two neighbour cells may hash to one slot
         for dx in (-1, 0, 1):
             for dy in (-1, 0, 1):
                 for dz in (-1, 0, 1):
                     h = _hash(Int32(c.x + dx), Int32(c.y + dy), Int32(c.z + dz), self.size)
-                    j = dr.gather(UInt32, self.start, h, active)
-                    end = dr.gather(UInt32, self.end, h, active)
+                    fresh = Bool(active)
+                    for h0 in seen:  # visit a slot once, else its photons count twice
+                        fresh &= h != h0
+                    seen.append(h)
+                    j = dr.gather(UInt32, self.start, h, fresh)
+                    end = dr.gather(UInt32, self.end, h, fresh)
+                    end = dr.select(fresh, end, j)
 
                     def body(j, state):
                         p = dr.gather(Array3f, self.photons.position, j)

@@ -23,6 +23,12 @@ is counted as absorbed (negative where a reweighted survivor carries more), so p
 channel ``absorbed + escaped + truncated == emitted`` up to rounding.
 
 The pass is a wavefront: one kernel per bounce over the photons still alive, compacted.
+
+With a light path expression (``paths``, :class:`rtref.lpe_device.PathFilter`) each
+photon carries the forward DFA's state from ``L`` and is stored with the state of its
+path *before* the stored vertex (the eye side appends that vertex's type). Photons are
+never dropped for their class: the maps keep every photon, so that the k nearest (and
+the radius) are those of the full render and per-class estimates sum to the full one.
 """
 
 from __future__ import annotations
@@ -63,6 +69,7 @@ class Photons:
     wi: Array3f = field(default_factory=Array3f)  # unit direction toward where it came from
     normal: Array3f = field(default_factory=Array3f)  # geometric normal of the surface
     kind: UInt32 = field(default_factory=UInt32)  # DIRECT, CAUSTIC or INDIRECT
+    state: UInt32 = field(default_factory=UInt32)  # forward DFA state (rtref.lpe_device)
 
     def __len__(self) -> int:
         return dr.width(self.kind) if self.kind is not None else 0
@@ -70,7 +77,8 @@ class Photons:
     def select(self, mask: Bool) -> Photons:
         idx = dr.compress(mask)
         return Photons(*(dr.gather(type(v), v, idx) for v in
-                         (self.position, self.power, self.wi, self.normal, self.kind)))
+                         (self.position, self.power, self.wi, self.normal, self.kind,
+                          self.state)))
 
 
 @dataclass
@@ -151,12 +159,15 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
     return o, d, power
 
 
-def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
+def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=None):
     """Shoot ``n_photons`` photons; returns the stored :class:`Photons` and the stats."""
+    from rtref.lpe_device import PathFilter, hash_uniform
+
+    pf = paths or PathFilter(None)
     lights = light_powers(dev)
     if not lights:
         z = np.zeros(3)
-        return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32()), \
+        return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32()), \
             PhotonStats(z, z, z, z)
     weights = np.array([p.mean() for _, _, p in lights])
     counts = np.maximum(1, np.floor(n_photons * weights / weights.sum())).astype(int)
@@ -168,6 +179,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
     specular_only = Bool(True)
+    state = dr.full(UInt32, pf.light_start()[0], n)
     stored = []
     for bounce in range(max_depth):
         hit = dev.geometry.intersect(Ray(o, d, Float(INF)), Bool(True), sh.need_uv,
@@ -182,15 +194,22 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
         # ---- Scatter, then Russian roulette on the power ratio ----
         bs = bsdf.sample(m, ns, wi, rng.next_float32(),
                          Array2f(rng.next_float32(), rng.next_float32()), hit.valid)
-        new = power * bs.weight
+        weight = bs.weight
+        if pf.on:
+            glossy, weight = pf.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
+                                              hash_uniform(rng.state, 0x6A09E667 + bounce),
+                                              hit.valid & bs.valid & ~bs.delta)
+        new = power * weight
         q = dr.minimum(dr.max(new) / dr.maximum(dr.max(power), 1e-30), 1.0)
         alive = hit.valid & bs.valid & (rng.next_float32() < q) & (q > 0)
         new = dr.select(alive, new / q, 0.0)
         specular_only &= bs.delta
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         # One kernel for the whole bounce: everything below reads these arrays.
-        here = Photons(hit.p, power, wi, hit.n, kind)
-        dr.eval(here, store, hit.valid, new, alive, specular_only, nxt.o, nxt.d, rng)
+        here = Photons(hit.p, power, wi, hit.n, kind, state)
+        if pf.on:
+            state = pf.light_step_lobe(state, bs.delta, glossy)
+        dr.eval(here, store, hit.valid, new, alive, specular_only, state, nxt.o, nxt.d, rng)
         stats.escaped += _sum(power, ~hit.valid)
         stats.absorbed += _sum(power, hit.valid) - _sum(new)
         stored.append(here.select(store))
@@ -200,6 +219,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8):
         o, d = dr.gather(Array3f, nxt.o, idx), dr.gather(Array3f, nxt.d, idx)
         power = dr.gather(Color3f, new, idx)
         specular_only = dr.gather(Bool, specular_only, idx)
+        state = dr.gather(UInt32, state, idx)
         rng = PCG32(dr.width(idx), dr.opaque(UInt64, (seed * 0x2545F4914F6CDD1D + bounce + 1)
                                                   % 2**64))
     else:
@@ -215,11 +235,11 @@ def _concat(parts: list[Photons]) -> Photons:
     total = sum(len(p) for p in parts)
     out = Photons(dr.zeros(Array3f, total), dr.zeros(Color3f, total),
                   dr.zeros(Array3f, total), dr.zeros(Array3f, total),
-                  dr.zeros(UInt32, total))
+                  dr.zeros(UInt32, total), dr.zeros(UInt32, total))
     start = 0
     for p in parts:
         idx = dr.arange(UInt32, start, start + len(p))
-        for name in ("position", "power", "wi", "normal", "kind"):
+        for name in ("position", "power", "wi", "normal", "kind", "state"):
             dr.scatter(getattr(out, name), getattr(p, name), idx)
         start += len(p)
     dr.eval(out)
