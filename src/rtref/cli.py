@@ -144,22 +144,27 @@ def _render(args) -> int:
     _check_output(output, "output")
     if args.variance is not None:
         _check_output(args.variance, "--variance", (".exr",))
-    if args.paths is not None:
-        raise UsageError("--paths: light path expressions are not implemented in this "
-                         "version of rtref")
     options = {k: getattr(args, k) for k in (
         "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
         "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset",
-        "final_gather", "photon_filter", "caustic_photons")}
+        "final_gather", "photon_filter", "caustic_photons", "paths")}
 
     from rtref.progress import Progress
     from rtref.rendering import render_result, resolve_options
 
     opts = resolve_options(scene, **options)
     show_bar = not args.quiet and (args.progress or sys.stderr.isatty())
-    with Progress(total=opts.spp, enabled=show_bar) as bar:
+    with warnings.catch_warnings(record=True) as caught, \
+            Progress(total=opts.spp, enabled=show_bar) as bar:
+        warnings.simplefilter("always")
         result = render_result(scene, progress=bar.update, **options)
+    for w in caught:
+        print(f"rtref: warning: {w.message}", file=sys.stderr)
     film, t = result.film, result.film.timing
+    if opts.integrator == "auto":
+        print(f"rtref: auto chose {result.integrator}: {result.reason}", file=sys.stderr)
+    if opts.paths is not None:
+        print(f"rtref: light paths {opts.paths}", file=sys.stderr)
     print(f"rtref: integrator {result.integrator}"
           f"{' (auto)' if opts.integrator == 'auto' else ''}; effects: "
           f"{result.effects.describe()}", file=sys.stderr)

@@ -125,7 +125,7 @@ class _Parser:
             self.i += 1
             c = self.text[self.i] if self.i < len(self.text) else None
             if c is None:
-                self.fail("'\\' at the end, expected a vertex type after it")
+                self.fail("'\\' at the end, expected a vertex type after it", self.i - 1)
         if c is None or c not in SYMBOL:
             found = "the end" if c is None else repr(c)
             self.fail(f"{found}: expected a vertex type, one of L D G S E")

@@ -46,6 +46,8 @@ def scene_paths(effects) -> DFA:
     types = _types(effects)
     if not (_soft(effects) or effects.point_lights):
         return NEVER
+    if not _soft(effects):  # a point light is never seen directly: one vertex at least
+        return compile_lpe(f"L[{types}]+E").forward if types else NEVER
     return compile_lpe(f"L{_any(types)}E").forward
 
 
