@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.helpers import render_np
 
 import rtref
 from rtref.lpe import compile_lpe, intersect_empty
-from tests.helpers import render_np
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 # A partition of L[DS]*E (checked below with the DFAs).
@@ -52,8 +52,8 @@ def test_path_decomposition_cornell_area():
 
 def test_whitted_decomposition():
     scene = rtref.load(SCENES / "2-mirror.xml")
-    _decomposes(scene, ["LE", "LS+E", "L[DG]E", "L[DG]S+E"], integrator="whitted", width=40, height=30,
-                spp=1, aa="none")
+    _decomposes(scene, ["LE", "LS+E", "L[DG]E", "L[DG]S+E"], integrator="whitted",
+                width=40, height=30, spp=1, aa="none")
 
 
 def test_glossy_split_exact_at_point_lights():
@@ -75,8 +75,8 @@ def test_lde_is_the_direct_light_render():
     le = render_np(scene, paths="LE", **opts)
     lde = render_np(scene, paths="LDE", **opts)
     assert np.abs(le + lde - direct).max() <= 2e-6 * direct.max()
-    assert np.array_equal(render_np(scene, paths="LE|LDE", **opts), direct) or \
-        np.abs(render_np(scene, paths="LE|LDE", **opts) - direct).max() <= 1e-6 * direct.max()
+    # One expression for both: the same terms as max_depth=2, bit for bit.
+    assert np.array_equal(render_np(scene, paths="LE|LDE", **opts), direct)
 
 
 @pytest.mark.parametrize("integrator, scene_name, expr", [
@@ -199,4 +199,5 @@ def test_caustic_is_the_mirror_image_term():
     ratio = got.mean() / ref.mean()
     sigma = 1 / math.sqrt(k * len(chosen))
     bias = 1 / (k - 1) + 0.005
+    print(f"LS+DE / analytic = {ratio:.4f} over {len(chosen)} points, sigma {sigma:.4f}")
     assert abs(ratio - 1) <= 4 * sigma + bias, (ratio, sigma, len(chosen))

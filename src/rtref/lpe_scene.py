@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import warnings
 
-from rtref.lpe import LPE, DFA, compile_lpe, intersect_empty
+from rtref.lpe import DFA, LPE, compile_lpe, intersect_empty
 from rtref.scene import SceneError, SceneWarning
 
 

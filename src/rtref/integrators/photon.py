@@ -29,6 +29,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.nee import direct_light
@@ -36,7 +38,14 @@ from rtref.lpe import D_, G_, S_
 from rtref.lpe_device import PathFilter, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.estimate import PhotonMap
-from rtref.photon.trace import CAUSTIC, DIRECT, INDIRECT, trace_photons
+from rtref.photon.trace import (
+    CAUSTIC,
+    DIRECT,
+    INDIRECT,
+    Photons,
+    PhotonStats,
+    trace_photons,
+)
 
 
 @dataclass
@@ -57,6 +66,13 @@ class PhotonMaps:
         # Photon paths get at most max_depth - 1 segments: with the camera segment to the
         # first smooth vertex, an estimate there spans at most max_depth (Mitsuba's count).
         depth = max(settings.max_depth - 1, 1)
+        if paths is not None and not paths.joins():
+            # No photon can join an eye path of the expression: the maps are never read.
+            z = np.zeros(3)
+            self.stats = PhotonStats(z, z, z, z)
+            empty = Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32())
+            self.caustic = self.global_ = PhotonMap(empty, ())
+            return
         photons, self.stats = trace_photons(dev, settings.photons, seed, depth, paths)
         caustic = photons
         if settings.caustic_photons:
