@@ -88,7 +88,9 @@ def test_lde_is_the_direct_light_render():
 ])
 def test_pruning_never_changes_an_image(integrator, scene_name, expr):
     scene = rtref.load(SCENES / scene_name)
-    opts = dict(integrator=integrator, width=32, height=24, spp=2, seed=2, paths=expr)
+    # spp 16: two samples per lane and pass, so a path cut short must not shift the
+    # random numbers of the next sample (rtref.lpe_device.end_sample).
+    opts = dict(integrator=integrator, width=32, height=24, spp=16, seed=2, paths=expr)
     a = render_np(scene, **opts)
     b = render_np(scene, prune=False, **opts)
     assert np.array_equal(a, b)
@@ -98,7 +100,8 @@ def test_pruning_never_changes_an_image(integrator, scene_name, expr):
 @pytest.mark.parametrize("integrator", ["photon", "sppm"])
 def test_photon_decomposition_and_pruning(integrator):
     scene = rtref.load(SCENES / "10-photon-caustic.xml")
-    opts = dict(integrator=integrator, width=32, height=24, spp=2, seed=1, photons=20000)
+    opts = dict(integrator=integrator, width=32, height=24, spp=16 if integrator == "photon"
+                else 2, seed=1, photons=20000)
     _, parts = _decomposes(scene, PARTITION, **opts)
     assert parts[PARTITION.index("LS+DE")].max() > 0
     a = render_np(scene, paths="LS+DE", prune=False, **opts)

@@ -224,3 +224,36 @@ class PathFilter:
 
 def describe(lpe: LPE) -> str:
     return f"{lpe.text} ({lpe.reverse.size}-state DFA over {ALPHABET})"
+
+
+# ---- A fixed stride of random numbers per camera sample ----
+PCG_MULT = 0x5851F42D4C957F2D  # PCG32's LCG multiplier
+STRIDE = 1 << 20  # random numbers reserved per camera path (paths use far fewer)
+
+
+def _advance_constants(n: int) -> tuple[int, int]:
+    """(a, c) with state_n = a state + c inc (mod 2^64): PCG's jump-ahead (O'Neill 2014,
+    ``pcg_advance_lcg_64``), for a constant ``n``."""
+    mask = (1 << 64) - 1
+    acc_mult, acc_plus, cur_mult, cur_plus = 1, 0, PCG_MULT, 1
+    while n:
+        if n & 1:
+            acc_mult = (acc_mult * cur_mult) & mask
+            acc_plus = (acc_plus * cur_mult + cur_plus) & mask
+        cur_plus = ((cur_mult + 1) * cur_plus) & mask
+        cur_mult = (cur_mult * cur_mult) & mask
+        n >>= 1
+    return acc_mult, acc_plus
+
+
+_STRIDE_A, _STRIDE_C = _advance_constants(STRIDE)
+
+
+def end_sample(rng, start_state) -> None:
+    """Put ``rng`` ``STRIDE`` numbers past ``start_state`` (its state when the camera path
+    began), however many the path drew: the next sample of the lane then draws the same
+    numbers whether or not this path was cut short (pruned, ended by a dead DFA state),
+    so pruning never changes an image."""
+    from rtref.backend import UInt64
+
+    rng.state = start_state * UInt64(_STRIDE_A) + rng.inc * UInt64(_STRIDE_C)

@@ -18,17 +18,21 @@ accepts contribute; each path carries the reversed DFA's state ``q`` (``E`` firs
 emitter hit or the environment appends ``L``, next-event estimation appends the smooth
 vertex's type and ``L`` (MIS weights unchanged: both strategies see the same class), a
 sampled lobe appends its type. A dead state ends the path; terms no state accepts are
-not traced (their random numbers are still drawn, so the other terms are unchanged).
+not traced (their random numbers are still drawn, so the other terms are unchanged);
+where the language is finite the loop is unrolled and its last segment traces emission
+only. Every camera path leaves the lane's generator a fixed stride past where it began
+(:func:`rtref.lpe_device.end_sample`), so the next sample of a pass draws the same numbers
+however long this path was: pruned and unpruned renders are identical.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.device import DeviceScene
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
-from rtref.lpe_device import PathFilter, hash_uniform
+from rtref.lpe_device import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 
 RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
@@ -71,7 +75,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
     nee_points = fx.point_lights > 0 and bsdf.smooth
     need_nee = pf.needs("DL", "GL")
 
-    def body(s: PathState, rng: PCG32):
+    def body(s: PathState, rng: PCG32, last: bool = False):
         hit = scene.geometry.intersect(Ray(s.ray_o, s.ray_d, Float(INF)), s.active,
                                        sh.need_uv, sh.need_dp)
         wi = -s.ray_d  # toward the previous vertex
@@ -96,6 +100,9 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
             s.L += dr.select(front, s.beta * m.emission * w, 0.0)
         m, ns = sh.apply(hit, m, wi, hit.valid)
         go_on = s.active & hit.valid & (s.depth + 1 < max_depth)
+        if last:  # the deepest segment of an unrolled loop: emission only
+            s.active = Bool(False)
+            return s, rng
         # ---- Next-event estimation: point lights (deltas, no MIS) ----
         lobes = pf.smooth_lobes(s.q, "L")
         if nee_points and need_nee:
@@ -149,6 +156,15 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
 
     s = PathState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
                   Float(0.0), Bool(True), ray.o, pf.eye_start(), Bool(active))
-    s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body,
-                           labels=("state", "rng"), label="rtref.path")
+    start = UInt64(rng.state)
+    longest = pf.rev.longest() if pf.on and pf.prune else None
+    if longest is not None:
+        # A finite language: at most max_depth segments, so the loop is unrolled and
+        # its last segment compiles no next-event estimation and no sampling.
+        for d in range(max_depth):
+            s, rng = body(s, rng, last=d == max_depth - 1)
+    else:
+        s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body,
+                               labels=("state", "rng"), label="rtref.path")
+    end_sample(rng, start)
     return s.L

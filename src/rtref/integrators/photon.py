@@ -31,11 +31,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
-from rtref.lpe_device import PathFilter, hash_uniform
+from rtref.lpe_device import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.estimate import PhotonMap
 from rtref.photon.trace import (
@@ -160,8 +160,10 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
 
     s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), UInt32(0), pf.eye_start(),
                  Bool(active))
+    start = UInt64(rng.state)
     s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body, labels=("state", "rng"),
                            label="rtref.photon_eye")
+    end_sample(rng, start)  # the same numbers for the next sample, pruned or not
     return s.L
 
 
