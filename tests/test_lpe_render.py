@@ -44,10 +44,17 @@ def _decomposes(scene, expressions, rtol=2e-6, **opts):
 
 
 def test_path_decomposition_cornell_area():
+    """Against the plain render (one sample per lane and pass: spp <= 8, where the plain
+    render's random streams and the expressions' coincide), and, with several samples
+    per pass, against ``L.*E``."""
     scene = rtref.load(SCENES / "11-cornell-area.xml")
     full, parts = _decomposes(scene, PARTITION, integrator="path", width=40, height=30,
                               spp=4, seed=3)
     assert all(p.max() > 0 for p in parts[1:])  # every class (but LE) sees light here
+    opts = dict(integrator="path", width=40, height=30, spp=24, seed=3)
+    everything = render_np(scene, paths="L.*E", **opts)
+    total = reduce(np.add, [render_np(scene, paths=e, **opts) for e in PARTITION])
+    assert np.abs(total - everything).max() <= 1e-5 * everything.max()
 
 
 def test_whitted_decomposition():
@@ -100,9 +107,11 @@ def test_pruning_never_changes_an_image(integrator, scene_name, expr):
 @pytest.mark.parametrize("integrator", ["photon", "sppm"])
 def test_photon_decomposition_and_pruning(integrator):
     scene = rtref.load(SCENES / "10-photon-caustic.xml")
-    opts = dict(integrator=integrator, width=32, height=24, spp=16 if integrator == "photon"
-                else 2, seed=1, photons=20000)
+    opts = dict(integrator=integrator, width=32, height=24, spp=2, seed=1, photons=20000)
     _, parts = _decomposes(scene, PARTITION, **opts)
+    if integrator == "photon":  # several samples per pass: the pruned render is the same
+        opts["spp"] = 16
+        parts[PARTITION.index("LS+DE")] = render_np(scene, paths="LS+DE", **opts)
     assert parts[PARTITION.index("LS+DE")].max() > 0
     a = render_np(scene, paths="LS+DE", prune=False, **opts)
     assert np.array_equal(a, parts[PARTITION.index("LS+DE")])

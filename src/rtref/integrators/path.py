@@ -20,9 +20,12 @@ vertex's type and ``L`` (MIS weights unchanged: both strategies see the same cla
 sampled lobe appends its type. A dead state ends the path; terms no state accepts are
 not traced (their random numbers are still drawn, so the other terms are unchanged);
 where the language is finite the loop is unrolled and its last segment traces emission
-only. Every camera path leaves the lane's generator a fixed stride past where it began
-(:func:`rtref.lpe_device.end_sample`), so the next sample of a pass draws the same numbers
-however long this path was: pruned and unpruned renders are identical.
+only. With an expression every camera path leaves the lane's generator a fixed stride
+past where it began (:func:`rtref.lpe_device.end_sample`), so the next sample of a pass
+draws the same numbers however long this path was: pruned and unpruned renders are
+identical. (Without one the streams stay as they were: a plain render's image is the
+same as before expressions existed; so classes sum exactly to the plain render where a
+pass traces one sample per lane, spp <= 8, and to ``paths="L.*E"`` always.)
 """
 
 from __future__ import annotations
@@ -166,5 +169,6 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
     else:
         s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body,
                                labels=("state", "rng"), label="rtref.path")
-    end_sample(rng, start)
+    if pf.on:  # (not without an expression: plain renders keep their random streams)
+        end_sample(rng, start)
     return s.L

@@ -163,7 +163,8 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
     start = UInt64(rng.state)
     s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body, labels=("state", "rng"),
                            label="rtref.photon_eye")
-    end_sample(rng, start)  # the same numbers for the next sample, pruned or not
+    if pf.on:  # the same numbers for the next sample, pruned or not
+        end_sample(rng, start)
     return s.L
 
 
