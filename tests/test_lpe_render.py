@@ -213,3 +213,43 @@ def test_caustic_is_the_mirror_image_term():
     bias = 1 / (k - 1) + 0.005
     print(f"LS+DE / analytic = {ratio:.4f} over {len(chosen)} points, sigma {sigma:.4f}")
     assert abs(ratio - 1) <= 4 * sigma + bias, (ratio, sigma, len(chosen))
+
+
+def test_glossy_and_diffuse_classes_schlick_scene():
+    """Schlick spheres (G) on a Lambert floor (D) under a sky: classes by the last
+    vertex's type sum to the full image exactly (no surface mixes D and G, so the type
+    of a sampled direction is never drawn)."""
+    scene = rtref.load(SCENES / "schlick.xml")
+    _decomposes(scene, ["LE", "L[DGS]*DE", "L[DGS]*GE", "L[DGS]*SE"], integrator="path",
+                width=40, height=30, spp=4, seed=2)
+
+
+@pytest.mark.slow
+@pytest.mark.statistical
+def test_mixed_lobes_classes_are_unbiased():
+    """Surfaces with both a Lambert and a Phong lobe: the type of a sampled direction is
+    drawn (rtref.lpe_device), so classes sum to the full image in expectation only. A
+    z-test on the image mean (classes rendered with another seed, independent):
+    |z| <= 4, false-positive rate 6e-5."""
+    from tests.helpers import at, scene_of, surface
+
+    from rtref.rendering import render_result
+    from rtref.scene.description import Camera, Plane, Sphere, Transform
+
+    floor = Plane(surface=surface(color=(0.7, 0.7, 0.7), specular_amount=0.4,
+                                  specular_exp=10))
+    ball = Sphere(radius=0.5, transform=at(3, 0, -0.5),
+                  surface=surface(color=(0.6, 0.3, 0.2), specular_amount=0.5,
+                                  specular_exp=30))
+    cam = Camera(fov=50, transform=Transform(position=(0, 0, 0.5), rotate=(0, 0.05, 0)))
+    s = scene_of(floor, ball, background=(0.5, 0.6, 0.8), camera=cam)
+    o = dict(integrator="path", width=32, height=24, spp=256, max_depth=4)
+    r = render_result(s, seed=3, **o)
+    full, var = np.asarray(r.film.image), np.asarray(r.film.variance)
+    total, total_var = 0.0, 0.0
+    for e in ["LE", "L[DGS]*DE", "L[DGS]*GE"]:
+        rr = render_result(s, paths=e, seed=7, **o)
+        total = total + np.asarray(rr.film.image)
+        total_var = total_var + np.asarray(rr.film.variance)
+    z = (total.mean() - full.mean()) * full.size / math.sqrt(var.sum() + total_var.sum())
+    assert abs(z) <= 4, z

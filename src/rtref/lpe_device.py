@@ -28,7 +28,7 @@ by the longest accepted path when the language is finite.
 from __future__ import annotations
 
 from rtref.backend import Bool, Color3f, Float, UInt32, dr
-from rtref.lpe import ALPHABET, DFA, LPE, SYMBOL, join_table
+from rtref.lpe import DFA, LPE, SYMBOL, join_table
 
 D, G, S, L, E = (SYMBOL[c] for c in "DGSLE")
 
@@ -220,10 +220,6 @@ class PathFilter:
         w = dr.select(glossy, f_g * inv_pdf / dr.maximum(p_g, 1e-30),
                       f_d * inv_pdf / dr.maximum(1.0 - p_g, 1e-30))
         return glossy, dr.select(mixed, w, weight)
-
-
-def describe(lpe: LPE) -> str:
-    return f"{lpe.text} ({lpe.reverse.size}-state DFA over {ALPHABET})"
 
 
 # ---- A fixed stride of random numbers per camera sample ----
