@@ -171,13 +171,36 @@ class PathFilter:
             return True
         return p != self.fwd.dead
 
-    def joins(self) -> bool:
-        """Whether any photon state can join any eye state (else the maps are not read)."""
+    def photon_states(self, kind: str) -> set[int]:
+        """Forward states a stored photon of ``kind`` can carry: ``"direct"`` (no bounce
+        before: ``L``), ``"caustic"`` (``L S+``), ``"indirect"`` (``L`` then at least one
+        smooth vertex), ``"all"``."""
+        f = self.fwd
+        p0 = f.trans[f.start][L]
+        # Breadth first over (state, bounced, smooth seen).
+        seen, todo = {(p0, False, False)}, [(p0, False, False)]
+        while todo:
+            p, _, smooth = todo.pop()
+            for sym in (D, G, S):
+                t = (f.trans[p][sym], True, smooth or sym != S)
+                if t not in seen:
+                    seen.add(t)
+                    todo.append(t)
+        pick = {"direct": lambda b, sm: not b, "caustic": lambda b, sm: b and not sm,
+                "indirect": lambda b, sm: sm, "all": lambda b, sm: True}[kind]
+        return {p for p, b, sm in seen if pick(b, sm)}
+
+    def joins(self, kind: str = "all", extra: int = 0) -> bool:
+        """Whether some photon of ``kind`` can join some eye path at a smooth vertex
+        (``extra`` smooth vertices more on the eye side: final gathering), else that map
+        need not be read (nor the photons traced)."""
         if not self.on or not self.prune:
             return True
         table = join_table(self.fwd, self.rev)
-        return any(table[p][q] for p in self.fwd.reachable for q in self.rev.reachable
-                   if p != self.fwd.dead and q != self.rev.dead)
+        qs = {q for q in self.rev.reachable if q != self.rev.dead}
+        for _ in range(1 + extra):  # the gather vertex (and the final-gather vertex)
+            qs = {self.rev.trans[q][t] for q in qs for t in (D, G)}
+        return any(table[p][q] for p in self.photon_states(kind) for q in qs)
 
     def join(self, p: UInt32, q: UInt32, active: Bool) -> Bool:
         """Whether a photon in forward state ``p`` and an eye path in reversed state

@@ -66,7 +66,9 @@ class PhotonMaps:
         # Photon paths get at most max_depth - 1 segments: with the camera segment to the
         # first smooth vertex, an estimate there spans at most max_depth (Mitsuba's count).
         depth = max(settings.max_depth - 1, 1)
-        if paths is not None and not paths.joins():
+        need = paths is None or (paths.joins("caustic") or paths.joins(
+            "all" if settings.final_gather else "indirect", int(bool(settings.final_gather))))
+        if not need:
             # No photon can join an eye path of the expression: the maps are never read.
             z = np.zeros(3)
             self.stats = PhotonStats(z, z, z, z)
@@ -111,7 +113,8 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
     pf = paths or PathFilter(None)
     emission = pf.needs("L")
     direct = pf.needs("DL", "GL")
-    from_maps = pf.joins()
+    caustics = pf.joins("caustic")
+    indirect = pf.joins("all", 1) if settings.final_gather else pf.joins("indirect")
 
     def body(s: EyeState, rng: PCG32):
         hit = scene.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
@@ -131,13 +134,13 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
             Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here,
                               pf.smooth_lobes(s.q, "L"), pruned=not direct)
             classes = _classes(pf, s.q)
-            if from_maps:
+            if caustics:
                 Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
                                             settings.cone, classes)
             if settings.final_gather:
                 Ls += _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, here, pf,
-                              s.q, from_maps)
-            elif from_maps:
+                              s.q, indirect)
+            elif indirect:
                 Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
                                             settings.cone, classes)
             s.L += dr.select(here, s.beta * Ls, 0.0)

@@ -120,6 +120,9 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
     n_pix = W * H
     bsdf = SurfaceBSDF(dev.effects)
     pf = paths or PathFilter(None)
+    # No photon joins the expression: every tau stays 0, the image is Ld / n whatever
+    # the radii, so the photon passes are skipped (the image is the same).
+    need_photons = pf.joins("caustic") or pf.joins("indirect")
     timing = Timing()
     start_kernel_history()
     t0 = time.perf_counter()
@@ -139,12 +142,14 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
         dr.eval(Ld, vp, m, r)
         # ---- Photon pass: every photon hit but the first (direct light) ----
         # At most max_depth - 1 photon segments (see rtref.integrators.photon).
-        photons, _ = trace_photons(dev, opts.photons, pass_seed(opts.seed + 7919, it),
-                                   max(opts.max_depth - 1, 1), pf)
-        photons = photons.select(photons.kind != UInt32(DIRECT)) if len(photons) else photons
         Phi = dr.zeros(Color3f, n_pix)
         M = dr.zeros(Float, n_pix)
-        if len(photons) and m is not None:
+        if need_photons:
+            photons, _ = trace_photons(dev, opts.photons, pass_seed(opts.seed + 7919, it),
+                                       max(opts.max_depth - 1, 1), pf)
+            photons = photons.select(photons.kind != UInt32(DIRECT)) if len(photons) \
+                else photons
+        if need_photons and len(photons) and m is not None:
             grid = HashGrid(photons, float(dr.max(r)[0]))
 
             def visit(state, j, near, vp=vp, m=m, grid=grid):
