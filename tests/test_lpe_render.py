@@ -253,3 +253,21 @@ def test_mixed_lobes_classes_are_unbiased():
         total_var = total_var + np.asarray(rr.film.variance)
     z = (total.mean() - full.mean()) * full.size / math.sqrt(var.sum() + total_var.sum())
     assert abs(z) <= 4, z
+
+
+def test_cli_paths(tmp_path, capsys):
+    from rtref.cli import main
+
+    scene = str(SCENES / "10-photon-caustic.xml")
+    out = tmp_path / "o.exr"
+    small = ["--width", "16", "--height", "12", "--spp", "1", "--quiet", "-o", str(out)]
+    assert main(["render", scene, "--integrator", "path", "--paths", "LS+DE", *small]) == 2
+    err = capsys.readouterr().err
+    assert "cannot sample a point light" in err and "--integrator photon" in err
+    assert not out.exists()
+    assert main(["render", scene, "--paths", "L(SD", *small]) == 2
+    assert "at column 5: '(' at column 2 is not closed" in capsys.readouterr().err
+    assert main(["render", scene, "--integrator", "auto", "--paths", "LS+DE",
+                 "--photons", "5000", *small]) == 0
+    err = capsys.readouterr().err
+    assert "auto chose photon" in err and out.exists()
