@@ -99,3 +99,34 @@ def per_class_comparison(scene, integrators, classes, reference=("path", {"spp":
 def table(results) -> str:
     """The results as a Markdown table."""
     return "\n".join([HEADER] + [r.row() for r in results])
+
+
+def main(argv=None) -> int:
+    """``python -m rtref.lpe_compare [SCENE]``: path tracing against photon mapping per
+    class on the Cornell box (the validation report's table)."""
+    import argparse
+    import warnings
+
+    import rtref
+
+    ap = argparse.ArgumentParser(description=main.__doc__.splitlines()[0])
+    ap.add_argument("scene", nargs="?", default="scenes/cornell-diffuse.xml")
+    ap.add_argument("--classes", default="LE,LDE,LDDE,LDDD+E")
+    ap.add_argument("--spp", type=int, default=64)
+    ap.add_argument("--ref-spp", type=int, default=1024)
+    ap.add_argument("--photons", type=int, default=200_000)
+    ap.add_argument("--width", type=int, default=128)
+    ap.add_argument("--height", type=int, default=96)
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    results = per_class_comparison(
+        rtref.load(args.scene), ("path", "photon"), args.classes.split(","),
+        reference=("path", {"spp": args.ref_spp}),
+        integrator_options={"photon": {"photons": args.photons, "k": 50, "radius": 0.1}},
+        width=args.width, height=args.height, spp=args.spp, max_depth=8)
+    print(table(results))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
