@@ -38,6 +38,9 @@ def check(integrator: str, opts, params) -> None:
         raise SceneError(f"integrator {integrator!r} is not differentiable (gradients are "
                          f"enabled on scene parameters); use one of "
                          f"{', '.join(DIFFERENTIABLE)}")
+    if opts.paths is not None:
+        raise SceneError("paths (a light path expression) is not differentiable; render "
+                         "the gradient of the whole image")
     if opts.aa == "adaptive":
         raise SceneError("aa 'adaptive' is not differentiable (its sample positions depend "
                          "on the image); use 'stochastic', 'super' or 'none'")
