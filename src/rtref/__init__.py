@@ -34,7 +34,8 @@ def render(scene: Scene, **options: Any) -> TensorXf:
 
     Options (all optional, overriding the scene's ``<render>``): ``integrator``,
     ``spp``, ``width``, ``height``, ``aa``, ``plots``, ``rays``, ``max_depth``,
-    ``photons``, ``k``, ``radius``, ``seed``, ``aa_threshold``, ``aa_depth``.
+    ``photons``, ``k``, ``radius``, ``seed``, ``aa_threshold``, ``aa_depth``,
+    ``paths`` (a light path expression, :mod:`rtref.lpe`).
     Raises :class:`SceneError` for bad options or what cannot be rendered.
     """
     from rtref.rendering import render_result
