@@ -29,14 +29,21 @@ if TYPE_CHECKING:  # pragma: no cover
     from rtref.scene.description import Scene
 
 
-def render(scene: Scene, **options: Any) -> TensorXf:
+def render(scene: Scene, precision: str | None = None, **options: Any) -> TensorXf:
     """Render ``scene``; returns linear radiance as a Dr.Jit ``TensorXf`` (H, W, 3).
 
     Options (all optional, overriding the scene's ``<render>``): ``integrator``,
     ``spp``, ``width``, ``height``, ``aa``, ``plots``, ``rays``, ``max_depth``,
     ``photons``, ``k``, ``radius``, ``seed``, ``aa_threshold``, ``aa_depth``.
+    ``precision`` (``"single"`` or ``"double"``; default: ``RTREF_PRECISION``, else
+    single) picks 32- or 64-bit floats for the whole computation; a process that already
+    rendered in the other one renders in a child process (:mod:`rtref.precision`).
     Raises :class:`SceneError` for bad options or what cannot be rendered.
     """
+    from rtref import precision as precision_mod
+
+    if not precision_mod.select(precision):
+        return precision_mod.render_in_child(scene, precision, options)
     from rtref.rendering import render_result
 
     return render_result(scene, **options).film.image

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from rtref.backend import PCG32, Array2f, Bool, Float, TensorXf, UInt64, dr
+from rtref.backend import NUMPY_FLOAT, PCG32, Array2f, Bool, Float, TensorXf, UInt64, dr
 from rtref.film import (
     MAX_LANES,
     FilmResult,
@@ -32,12 +32,12 @@ from rtref.film import (
 
 def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) -> np.ndarray:
     """Radiance (n, 3) of camera rays through film positions ``film`` (n, 2), in pixels."""
-    out = np.empty((len(film), 3), np.float32)
+    out = np.empty((len(film), 3), NUMPY_FLOAT)
     for i, start in enumerate(range(0, len(film), MAX_LANES)):
         chunk = film[start:start + MAX_LANES]
         n = len(chunk)
         rng = PCG32(n, dr.opaque(UInt64, pass_seed(seed, first_pass + i)))
-        xy = Array2f(Float(chunk[:, 0].astype(np.float32)), Float(chunk[:, 1].astype(np.float32)))
+        xy = Array2f(*(Float(chunk[:, a].astype(NUMPY_FLOAT)) for a in range(2)))
         L = radiance(dev, dev.camera.ray(xy), rng, Bool(True))
         out[start:start + n] = np.stack([np.asarray(L[c]) for c in range(3)], axis=1)
     return out
@@ -114,7 +114,7 @@ def render_adaptive(dev, radiance, opts, progress=None, deterministic: bool = Tr
     stack = np.stack(images)
     mean = stack.mean(axis=0)
     var = stack.var(axis=0, ddof=1) / rounds if rounds > 1 else np.zeros_like(mean)
-    return FilmResult(TensorXf(mean), TensorXf(var.astype(np.float32)), rounds, timing)
+    return FilmResult(TensorXf(mean), TensorXf(var.astype(NUMPY_FLOAT)), rounds, timing)
 
 
 __all__ = ["adaptive_round", "render_adaptive", "trace_points"]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtref.backend import Array2f, Array3f, Float, Matrix3f, UInt32, dr
+from rtref.backend import NUMPY_FLOAT, Array2f, Array3f, Float, Matrix3f, UInt32, dr
 from rtref.geometry.ray import INF, Ray
 from rtref.scene.description import Camera as CameraDescription
 
@@ -34,7 +34,7 @@ class Camera:
 
     @classmethod
     def from_description(cls, cam: CameraDescription, width: int, height: int) -> Camera:
-        R = cam.transform.rotation_matrix().astype(np.float32)
+        R = cam.transform.rotation_matrix().astype(NUMPY_FLOAT)
         scale = 2.0 * math.tan(math.radians(cam.fov) / 2.0) / width
         # Opaque, so that moving the camera reuses the compiled kernel.
         rotation, position = Matrix3f(R), Array3f(*cam.transform.position)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import traceback
 import warnings
@@ -86,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--subset", choices=("whitted",),
                    help="path: only the light paths Whitted's integrator follows")
     r.add_argument("--seed", type=_nonneg_int, help="random seed (default 0)")
+    r.add_argument("--precision", choices=("single", "double"),
+                   help="32- or 64-bit floats for the whole render (default single)")
     r.add_argument("--exposure", type=_finite, default=0.0, help="PNG exposure, stops")
     r.add_argument("--variance", type=Path, help="also write the per-pixel variance (EXR)")
     r.add_argument("--allow-outside-paths", action="store_true",
@@ -184,6 +187,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
+    if args.command == "render" and args.precision is not None:
+        from rtref import precision
+
+        if not precision.select(args.precision):  # this process already chose the other
+            argv = sys.argv[1:] if argv is None else argv
+            return subprocess.run([sys.executable, "-m", "rtref.cli", *argv],
+                                  env=precision.child_env(args.precision)).returncode
     try:
         return _convert(args) if args.command == "convert" else _render(args)
     except (SceneError, UsageError) as e:

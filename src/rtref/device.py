@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtref.backend import Array3f, Color3f, Float, Matrix3f, UInt32, dr
+from rtref.backend import NUMPY_FLOAT, Array3f, Color3f, Float, Matrix3f, UInt32, dr
 from rtref.camera import Camera
 from rtref.effects import Effects, analyse, placed, primitives
 from rtref.emitters import Emitters
@@ -32,18 +32,18 @@ def _floats(values) -> Float:
     # buffer into the kernel's code, so arrays made from views of varying alignment
     # compiled a new kernel for the same scene. Opaque, because a size-1 array would
     # otherwise be a literal baked into the kernel (one sphere, one light).
-    x = Float(np.asarray(values, dtype=np.float32).ravel().tolist())
+    x = Float(np.asarray(values, dtype=NUMPY_FLOAT).ravel().tolist())
     dr.make_opaque(x)
     return x
 
 
 def _array3(tp, rows) -> Array3f:
-    a = np.asarray(rows, dtype=np.float32).reshape(-1, 3)
+    a = np.asarray(rows, dtype=NUMPY_FLOAT).reshape(-1, 3)
     return tp(*(_floats(a[:, c]) for c in range(3)))
 
 
 def _matrices(rows: list[np.ndarray]) -> Matrix3f:
-    a = np.asarray(rows, dtype=np.float32).reshape(-1, 3, 3)
+    a = np.asarray(rows, dtype=NUMPY_FLOAT).reshape(-1, 3, 3)
     return Matrix3f([[_floats(a[:, r, c]) for c in range(3)] for r in range(3)])
 
 

@@ -9,17 +9,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import Array3f, Bool, Float, UInt32, dr
+from rtref.backend import ULP, Array3f, Bool, Float, UInt32, dr
 
 INF = float("inf")
 
 # Relative size of the offset that moves a secondary ray's origin off its surface: the
-# float32 error of a computed hit point grows with its magnitude, so the margin is
+# rounding error of a computed hit point grows with its magnitude, so the margin is
 # ``RAY_EPSILON * (1 + max|p_i|)`` (Mitsuba uses the same form with 2^-21; the quadratic's
-# error for a sphere 10^4 units away needs a little more headroom).
-RAY_EPSILON = 2.0**-18
-# Shadow rays stop short of the light by this fraction of their length.
-SHADOW_EPSILON = 2.0**-12
+# error for a sphere 10^4 units away needs a little more headroom). In units of the
+# backend's ULP (2^-24 in float32, 2^-53 in float64), so that it follows the precision
+# switch: 2^-18 in float32, 2^-47 in float64.
+RAY_EPSILON = 2.0**6 * ULP
+# Shadow rays stop short of the light by this fraction of their length (2^-12 in float32).
+SHADOW_EPSILON = 2.0**12 * ULP
 
 
 @dataclass

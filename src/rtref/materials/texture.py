@@ -49,14 +49,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.backend import Array2f, Bool, Color3f, Float, TensorXf, dr
+from rtref.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, Texture2f, dr
 from rtref.scene.description import BumpMap, ImageMap
 
 __all__ = ["LUMINANCE", "ImageTexture", "as_rgb"]
-
-# After rtref.backend, which chose libLLVM and the backend (drjit.auto.ad); backend.py
-# exports no texture types.
-from drjit.auto.ad import Texture2f  # noqa: E402
 
 # Rec. 709 / sRGB luminance weights, as in Mitsuba 3's ``luminance()`` (spectrum.h).
 LUMINANCE = (0.212671, 0.715160, 0.072169)
@@ -124,7 +120,7 @@ class ImageTexture:
             data = (rgb.astype(np.float64) @ np.array(LUMINANCE))[..., None]
         else:
             data = rgb
-        data = np.ascontiguousarray(np.flipud(data), dtype=np.float32)
+        data = np.ascontiguousarray(np.flipud(data), dtype=NUMPY_FLOAT)
         # use_accel=False: exact float bilinear weights on CUDA too (no-op on the CPU).
         self.texture = Texture2f(TensorXf(data), use_accel=False,
                                  filter_mode=dr.FilterMode.Linear,

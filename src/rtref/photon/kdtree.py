@@ -68,10 +68,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# isort: off
-from rtref.backend import Array3f, Bool, Float, Int32, UInt32, UInt64, dr
-from drjit.auto.ad import Array4f  # not in rtref.backend: the packed node record
-# isort: on
+# The tree is a float32 structure in both precisions (keys pack a float32 distance's bits
+# above a 32-bit index; a node record packs x, y, z and a 32-bit code in 16 bytes):
+# photon positions rounded to float32 move a neighbour's distance by ~1e-7 relative.
+from rtref.backend import Bool, Int32, UInt32, UInt64, dr
+from rtref.backend import Float32 as Float
+from drjit.auto.ad import Array3f, Array4f  # noqa: I001 (float32 on purpose, see above)
 
 INVALID = 0xFFFFFFFF  # index of an empty neighbour slot
 BOTTOM_LEVELS = 3  # levels tested by brute force: subtrees of 7 points
@@ -323,6 +325,7 @@ def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float(
     width = max(dr.width(query), dr.width(max_radius), dr.width(active))
     if isinstance(max_radius, (int, float)):  # opaque: one kernel for every radius
         max_radius = dr.opaque(Float, max_radius)
+    query, max_radius = Array3f(query), Float(max_radius)  # float32 (see the imports)
     r2_max = dr.zeros(Float, width) + dr.square(max_radius)
     active = dr.full(Bool, True, width) & active
     n = tree.size
