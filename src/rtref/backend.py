@@ -14,6 +14,8 @@ own import, so the choice is made once per process; :mod:`rtref.precision` decid
 ``NUMPY_FLOAT`` is the matching NumPy dtype (host arrays that become device arrays) and
 ``ULP`` is ``dr.epsilon(Float)``, half the spacing of floats at 1 (2^-24 or 2^-53): every
 tolerance that exists because of rounding is a multiple of it, so it follows the switch.
+``Float32``, ``Array3f32`` and ``Array4f32`` are float32 in both precisions, for the
+photon kd-tree, which packs float32 bit patterns (:mod:`rtref.photon.kdtree`).
 Random numbers stay ``PCG32.next_float32`` in both precisions: the sample values are
 exactly representable in float64 and promote without rounding, so a float32 and a float64
 render of one seed see the *same* samples and differ by arithmetic alone.
@@ -60,13 +62,15 @@ Array4f = getattr(_ad, "Array4" + _SUFFIX)
 Matrix3f = getattr(_ad, "Matrix3" + _SUFFIX)
 TensorXf = getattr(_ad, "TensorX" + _SUFFIX)
 Texture2f = getattr(_ad, "Texture2" + _SUFFIX)
+Array3f32, Array4f32 = _ad.Array3f, _ad.Array4f
 NUMPY_FLOAT = np.float64 if PRECISION == "double" else np.float32
 ULP = float(dr.epsilon(Float))
 
 Color3f = Array3f
 
 __all__ = [
-    "dr", "Array2f", "Array2u", "Array3f", "Array3u", "Array4f", "Bool", "Color3f",
+    "dr", "Array2f", "Array2u", "Array3f", "Array3f32", "Array3u", "Array4f", "Array4f32",
+    "Bool", "Color3f",
     "Float", "Float32", "Float64", "Int32", "Matrix3f", "NUMPY_FLOAT", "PCG32", "PRECISION",
     "PRECISIONS", "TensorXf", "Texture2f", "UInt32", "UInt64", "ULP",
 ]

@@ -71,9 +71,10 @@ import numpy as np
 # The tree is a float32 structure in both precisions (keys pack a float32 distance's bits
 # above a 32-bit index; a node record packs x, y, z and a 32-bit code in 16 bytes):
 # photon positions rounded to float32 move a neighbour's distance by ~1e-7 relative.
+from rtref.backend import Array3f32 as Array3f
+from rtref.backend import Array4f32 as Array4f
 from rtref.backend import Bool, Int32, UInt32, UInt64, dr
 from rtref.backend import Float32 as Float
-from drjit.auto.ad import Array3f, Array4f  # noqa: I001 (float32 on purpose, see above)
 
 INVALID = 0xFFFFFFFF  # index of an empty neighbour slot
 BOTTOM_LEVELS = 3  # levels tested by brute force: subtrees of 7 points
