@@ -81,9 +81,18 @@ def spawn_ray(p: Array3f, n: Array3f, d: Array3f) -> Ray:
 
 def spawn_ray_to(p: Array3f, n: Array3f, target: Array3f) -> tuple[Ray, Float]:
     """A shadow ray from ``p`` to ``target``; returns the ray (unit ``d``, ``tmax`` just
-    short of the target) and the distance."""
-    o = offset_origin(p, n, target - p)
-    v = target - o
+    short of the target) and the distance.
+
+    ``d`` and the distance are those of ``p`` itself, not of the offset origin: the
+    offset exists only so that the visibility test does not find ``p``'s own surface,
+    and taken into the light's direction and inverse-square falloff it made them wrong by
+    ``margin / dist`` (1% on the unit sphere 10^4 units away, where the margin is 0.04:
+    f32-vs-f64 mean error 2.2e-3 before, see ``rtref.robustness.hard_cases``). The ray
+    runs from the offset origin parallel to ``p -> target``, up to the point level with
+    the target.
+    """
+    v = target - p
     dist = dr.norm(v)
     d = v / dist
-    return Ray(o, d, dist * (1.0 - SHADOW_EPSILON)), dist
+    o = offset_origin(p, n, d)
+    return Ray(o, d, dr.dot(target - o, d) * (1.0 - SHADOW_EPSILON)), dist

@@ -124,12 +124,16 @@ class SceneGeometry:
         p = ray(t)
         need_uv |= need_dp
         n, uv, mat = Array3f(0, 0, 1), Array2f(0, 0), UInt32(0)
+        p_kind = Array3f(p)  # the hit point as the primitive's kind recomputes it
+        hit_ray = Ray(ray.o, ray.d, t)
         du, dv = Array3f(0.0), Array3f(0.0)
         # ---- Surface of the primitive hit, computed once per kind ----
         for k, g in enumerate(self.groups):
             mask = valid & (best.kind == k) if len(self.groups) > 1 else valid
-            sg = g.surface(best.prim, p, best.face, mask, need_uv, need_dp)
+            sg = g.surface(best.prim, p, best.face, mask, need_uv, need_dp, hit_ray)
             n = dr.select(mask, sg.n, n)
+            if sg.p is not None:
+                p_kind = dr.select(mask, sg.p, p_kind)
             if need_uv:
                 uv = dr.select(mask, sg.uv, uv)
             if need_dp:
@@ -140,7 +144,7 @@ class SceneGeometry:
             dn = dr.dot(n, ray.d)
             flip = ((best.orient == FACE_RAY) & (dn > 0)) | ((best.orient == FACE_AWAY) & (dn < 0))
             n = dr.select(flip, -n, n)
-        return Hit(valid, t, p, n, uv, mat, du, dv)
+        return Hit(valid, t, p_kind, n, uv, mat, du, dv)
 
     # ---- Shadow rays ----
     def occluded(self, ray: Ray, active: Bool) -> Bool:

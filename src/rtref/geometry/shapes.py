@@ -56,6 +56,7 @@ class SurfaceGeometry:
     uv: Array2f | None = None
     dp_du: Array3f | None = None
     dp_dv: Array3f | None = None
+    p: Array3f | None = None  # a better hit point than the caller's, where the kind has one
 
 
 def transpose(m: Matrix3f) -> Matrix3f:
@@ -114,10 +115,12 @@ class ShapeGroup:
         return self.local_interval(i, o, d)
 
     def surface(self, i, p: Array3f, face: UInt32, active: Bool, need_uv: bool,
-                need_dp: bool = False) -> SurfaceGeometry:
+                need_dp: bool = False, ray: Ray | None = None) -> SurfaceGeometry:
         """Outward unit normal (world) at world point ``p`` on ``face``, and, where asked
         for, its UV and the world derivatives ``dp/du``, ``dp/dv`` of the scene format's
-        parameterisation. ``i`` is a per-lane index (the primitive each lane hit)."""
+        parameterisation. ``i`` is a per-lane index (the primitive each lane hit).
+        ``ray`` (the ray that found ``p``, its ``tmax`` the hit's ``t``) lets a kind
+        recompute the point more accurately than ``ray(t)``; it then returns it in ``p``."""
         R, p_local = self._local(i, p, active)
         n_local, uv = self.local_surface(i, p_local, face, active)
         return self._extras(dr.normalize(R @ n_local), i, R, p_local, face, active,
@@ -181,16 +184,48 @@ class SphereGroup(ShapeGroup):
         return Interval(dr.select(found, t0, INF), dr.select(found, t1, -INF),
                         UInt32(0), UInt32(0))
 
-    def surface(self, i, p, face, active, need_uv, need_dp=False):
+    def surface(self, i, p, face, active, need_uv, need_dp=False, ray=None):
         c = _gather(Array3f, self.position, i, active)
+        if ray is None:
+            rel = p - c
+        else:
+            rel = self.hit_offset(i, ray, c, active)
+            p = c + rel
         # No rotation needed. Normalised rather than divided by r: (p - c) / r is off by
         # the hit point's rounding, which a chain of refractions compounds (the glass
         # furnace test lost 8% of its energy that way).
-        n = dr.normalize(p - c)
+        n = dr.normalize(rel)
         if not (need_uv or need_dp):
-            return SurfaceGeometry(n)
-        R, p_local = self._local(i, p, active)
-        return self._extras(n, i, R, p_local, face, active, need_uv, need_dp)
+            return SurfaceGeometry(n, p=p)
+        R = _gather(Matrix3f, self.rotation, i, active)
+        sg = self._extras(n, i, R, transpose(R) @ rel, face, active, need_uv, need_dp)
+        sg.p = p
+        return sg
+
+    def hit_offset(self, i, ray: Ray, c: Array3f, active) -> Array3f:
+        """The hit point relative to the centre, ``p - c``, to the float's precision at
+        the sphere's *radius* rather than at the hit's distance from the origin.
+
+        ``ray(t) - c`` carries the rounding of ``t`` and of ``ray(t)``, both at the scale
+        of ``|o - c|``: for a unit sphere 10^4 units away that is 2^-10 in float32, a
+        normal off by 6e-4 rad and a visibly wrong highlight. Instead: the point of the
+        ray's line closest to ``c`` is ``l = (o - c) - b d`` with ``b = (o - c) . d``;
+        ``b``'s rounding error moves ``l`` only *along* ``d``, so projecting ``l`` onto
+        the plane normal to ``d`` leaves it exact to the rounding of values of size
+        ``r``. The hit is then ``l -+ sqrt(r^2 - |l|^2) d`` (near root before the closest
+        point, far root after), every term of size ``r``. The unit sphere 10^4 away:
+        normal error 1.5e-4 rad mean, 5.9e-4 max before, 1e-7 after
+        (``tests/test_hard_cases.py::test_far_sphere_normals``).
+        """
+        r = _gather(Float, self.radius, i, active)
+        o = ray.o - c
+        b = dr.dot(o, ray.d)
+        l = dr.fma(ray.d, -b, o)
+        l = dr.fma(ray.d, -dr.dot(l, ray.d), l)
+        h = dr.safe_sqrt(dr.fma(r, r, -dr.squared_norm(l)))
+        # Which root: the hit's distance against the closest point's, -b (both rounded at
+        # the same scale; where they are close, h is close to 0 and either sign serves).
+        return dr.fma(ray.d, dr.select(ray.tmax < -b, -h, h), l)
 
     def local_dp(self, i, p, face, active):
         return sphere_dpdu_dpdv(p, _gather(Float, self.radius, i, active))
@@ -228,7 +263,7 @@ class PlaneGroup(ShapeGroup):
         t_out = dr.select(up, t, dr.select(down | inside, INF, -INF))
         return Interval(t_in, t_out, UInt32(0), UInt32(0))
 
-    def surface(self, i, p, face, active, need_uv, need_dp=False):
+    def surface(self, i, p, face, active, need_uv, need_dp=False, ray=None):
         n = _gather(Array3f, self.normal, i, active)
         if not (need_uv or need_dp):
             return SurfaceGeometry(n)
