@@ -69,50 +69,71 @@ def child_env(precision: str) -> dict[str, str]:
     return env
 
 
-def render_in_child(scene, precision: str, options: dict[str, Any]):
-    """``rtref.render(scene, **options)`` computed by a child process in ``precision``.
+def call_in(precision: str, target: str, *args: Any) -> Any:
+    """``module:function`` called with ``args`` in a process whose backend has
+    ``precision``: this one where it can (:func:`select`), else a child process.
 
-    Returns a Dr.Jit tensor of that precision ((H, W, 3)); a :class:`SceneError` in the
-    child is raised here with its message; any other failure is a ``RuntimeError``
-    carrying the child's stderr.
+    Arguments and result travel by pickle. A :class:`SceneError` in the child is raised
+    here with its message; any other failure is a ``RuntimeError`` carrying the child's
+    stderr.
     """
-    import numpy as np
+    import importlib
 
     from rtref.scene.errors import SceneError
 
+    if select(precision):
+        module, name = target.split(":")
+        return getattr(importlib.import_module(module), name)(*args)
     with tempfile.TemporaryDirectory(prefix="rtref-precision-") as tmp:
         job, out = Path(tmp) / "job.pickle", Path(tmp) / "out.pickle"
-        job.write_bytes(pickle.dumps((scene, options)))
+        job.write_bytes(pickle.dumps((target, args)))
         proc = subprocess.run([sys.executable, "-m", "rtref.precision", str(job), str(out)],
                               env=child_env(precision), capture_output=True, text=True)
         if proc.returncode != 0 or not out.exists():
-            raise RuntimeError(f"rtref: the {precision}-precision render in a child process "
+            raise RuntimeError(f"rtref: {target} in a {precision}-precision child process "
                                f"failed (exit {proc.returncode}):\n{proc.stderr[-4000:]}")
         kind, value = pickle.loads(out.read_bytes())
     if kind == "error":
         raise SceneError(value)
-    import drjit.auto.ad as ad
-
-    tensor = ad.TensorXf64 if precision == "double" else ad.TensorXf
-    return tensor(np.ascontiguousarray(value))
+    return value
 
 
-def _child(job: str, out: str) -> int:
-    """Entry point of the child process: render the pickled job, pickle the image."""
+def render_numpy(scene, options: dict[str, Any]):
+    """``rtref.render`` as a NumPy array (what a child process hands back)."""
     import numpy as np
 
     import rtref
+
+    return np.asarray(rtref.render(scene, **options))
+
+
+def render_in_child(scene, precision: str, options: dict[str, Any]):
+    """``rtref.render(scene, **options)`` computed by a child process in ``precision``;
+    a Dr.Jit tensor of that precision ((H, W, 3))."""
+    import drjit.auto.ad as ad
+    import numpy as np
+
+    image = call_in(precision, "rtref.precision:render_numpy", scene, options)
+    tensor = ad.TensorXf64 if precision == "double" else ad.TensorXf
+    return tensor(np.ascontiguousarray(image))
+
+
+def _child(job: str, out: str) -> int:
+    """Entry point of the child process: call the pickled target, pickle its result."""
+    import importlib
+
+    import rtref  # noqa: F401  (chooses libLLVM before anything imports drjit)
     from rtref.scene.errors import SceneError
 
-    scene, options = pickle.loads(Path(job).read_bytes())
+    target, args = pickle.loads(Path(job).read_bytes())
+    module, name = target.split(":")
     try:
-        image = np.asarray(rtref.render(scene, **options))
-        result = ("image", image)
+        result = ("value", getattr(importlib.import_module(module), name)(*args))
     except SceneError as e:
         result = ("error", str(e))
     Path(out).write_bytes(pickle.dumps(result))
     return 0
 
 
-if __name__ == "__main__":  # pragma: no cover - run by render_in_child
+if __name__ == "__main__":  # pragma: no cover - run by call_in
     sys.exit(_child(*sys.argv[1:3]))

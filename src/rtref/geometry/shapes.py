@@ -265,10 +265,20 @@ class PlaneGroup(ShapeGroup):
 
     def surface(self, i, p, face, active, need_uv, need_dp=False, ray=None):
         n = _gather(Array3f, self.normal, i, active)
+        if ray is not None:
+            # ``ray(t)`` lies off the plane by the rounding of ``t d`` (2.4e-7 at 3 units
+            # in float32); a light in the plane then sees ``cos(theta) = height / r``
+            # with that height, not 0, and next to it r is small: 8e-5 of the peak
+            # radiance on the floor beside a light lying on it ("light-on-surface",
+            # 4e-14 in float64). Projected back onto the plane, the height is the
+            # rounding of one subtraction of nearly equal numbers: 0 for an axis plane.
+            p = dr.fma(n, _gather(Float, self.offset, i, active) - dr.dot(n, p), p)
         if not (need_uv or need_dp):
-            return SurfaceGeometry(n)
+            return SurfaceGeometry(n, p=p)
         R, p_local = self._local(i, p, active)
-        return self._extras(n, i, R, p_local, face, active, need_uv, need_dp)
+        sg = self._extras(n, i, R, p_local, face, active, need_uv, need_dp)
+        sg.p = p
+        return sg
 
     def local_dp(self, i, p, face, active):
         return plane_dpdu_dpdv(p)

@@ -83,9 +83,14 @@ def bump_normal(n: Array3f, dp_du: Array3f, dp_dv: Array3f, dh_duv: Array2f,
     Unit ``n_s`` with ``n . n_s >= 0``. Where ``dp_du' x dp_dv'`` vanishes (the exact pole
     of a sphere with ``dh/du = 0``, where Mitsuba's result is NaN) it is ``n``.
     """
-    dpu = dr.fma(n, dh_duv.x - dr.dot(n, dp_du), dp_du)
-    dpv = dr.fma(n, dh_duv.y - dr.dot(n, dp_dv), dp_dv)
-    c = dr.cross(dpu, dpv)
+    # dp_du' = t_u + n dh/du with t_u = dp_du - n (n . dp_du), likewise for v; their cross
+    # product expanded, without the n x n term: zero exactly, but computed as the
+    # difference of two products of size height^2 it cancelled catastrophically (bump
+    # height 1e6: float32 vs float64 error 9.6e-4 and 249 flipped pixels before, see
+    # rtref.robustness.hard_cases "bump-huge").
+    tu = dr.fma(n, -dr.dot(n, dp_du), dp_du)
+    tv = dr.fma(n, -dr.dot(n, dp_dv), dp_dv)
+    c = dr.cross(tu, tv) + dh_duv.y * dr.cross(tu, n) + dh_duv.x * dr.cross(n, tv)
     len2 = dr.squared_norm(c)
     ns = dr.select(len2 > 0, c * dr.rsqrt(len2), n)
     ns = dr.select(dr.dot(n, ns) < 0, -ns, ns)

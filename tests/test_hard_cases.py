@@ -1,0 +1,87 @@
+"""The hard-case suite (scenes/hard, rtref.robustness.hard_cases): every case passes in
+float32 against float64 and its reference, and the checks themselves can fail."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rtref.robustness import hard_cases as hc
+
+
+@pytest.fixture(scope="module")
+def results():
+    return {r["name"]: r for r in hc.run(quick=True)}
+
+
+def test_every_scene_has_a_case_or_is_a_reference():
+    stems = {p.stem for p in hc.HARD_DIR.glob("*.xml")}
+    named = {c.name for c in hc.CASES} | {c.same_as for c in hc.CASES if c.same_as}
+    assert stems == named
+    for p in hc.HARD_DIR.glob("*.xml"):  # each says what it must show
+        assert "<!--" in p.read_text()
+
+
+@pytest.mark.parametrize("case", [c.name for c in hc.CASES])
+def test_hard_case_passes(results, case):
+    r = results[case]
+    assert set(r) == {"name", "verdict", "f32_vs_f64_error", "notes"}
+    assert r["verdict"] == "pass", r["notes"]
+
+
+def test_far_sphere_normals():
+    """The sphere's hit point from the ray's closest approach (SphereGroup.hit_offset):
+    the normal of a unit sphere 10^4 away is exact to float32 rounding at the radius
+    (it was 1.5e-4 rad mean, 5.1e-4 max from ray(t) - c), against float64 NumPy for the
+    same float32 rays."""
+    from rtref.backend import Array3f, Float, UInt32, dr
+    from rtref.geometry.ray import Ray
+    from rtref.geometry.shapes import SphereGroup
+
+    rng = np.random.default_rng(1)
+    D = 1e4
+    yz = rng.uniform(-0.9, 0.9, (4000, 2)) / D
+    yz = yz[np.hypot(*yz.T) < 0.9 / D]
+    d = np.stack([np.ones(len(yz)), yz[:, 0], yz[:, 1]], 1)
+    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+    c = np.array([D, 0.0, 0.0])
+    d64 = d.astype(np.float64)  # the same rays, exactly
+    a = np.sum(d64 * d64, 1)
+    b = d64 @ -c / a
+    l_ = -c - b[:, None] * d64
+    t = -b - np.sqrt((1 - np.sum(l_ * l_, 1)) / a)
+    exact = -c + t[:, None] * d64
+    g = SphereGroup(rotation=None, position=Array3f(D, 0, 0), material=None, count=1,
+                    radius=Float(1.0))
+    ray = Ray(Array3f(0, 0, 0), Array3f(*d.T), Float(np.inf))
+    g._rows[0] = {"position": Array3f(D, 0, 0), "radius": Float(1.0)}
+    t_in = g.interval(0, ray).t_in
+    rel = g.hit_offset(UInt32(0), Ray(ray.o, ray.d, t_in), Array3f(D, 0, 0), True)
+    n = np.stack([np.asarray(v) for v in dr.normalize(rel)], 1).astype(np.float64)
+    err = np.linalg.norm(n / np.linalg.norm(n, axis=1, keepdims=True) - exact, axis=1)
+    assert err.max() < 4 * 2.0**-24 * 4, err.max()  # a few float32 roundings at r = 1
+
+
+def test_compare_detects_a_wrong_image():
+    y, x = np.mgrid[0:20, 0:30]
+    ref = np.repeat((0.5 + 0.01 * x + 0.005 * y)[..., None], 3, -1)  # smooth: no edges
+    ok = hc.compare(ref * (1 + 1e-7), ref, 3e-5)
+    assert ok["ok"] and ok["flips"] == 0
+    bad = ref.copy()
+    bad[5, 5] *= 1.01  # one wrong pixel that is not on an edge
+    assert not hc.compare(bad, ref, 3e-5)["ok"]
+
+
+def test_z_compare_detects_a_bias():
+    rng = np.random.default_rng(0)
+    sd = 0.01
+    var = np.full((24, 32, 3), sd * sd)
+    a = 0.5 + rng.normal(0, sd, var.shape)
+    b = 0.5 + rng.normal(0, sd, var.shape)
+    assert hc.z_compare(a, var, b, var)["ok"]
+    assert not hc.z_compare(a + 0.02, var, b, var)["ok"]  # 0.02 = 8 block sd
+
+
+def test_table_lists_every_case(results):
+    text = hc.table(list(results.values()))
+    assert all(name in text for name in results)
