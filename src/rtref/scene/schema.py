@@ -22,6 +22,7 @@ from typing import Any
 # "infinity" and "1_000", none of which belongs in a scene file.
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _INT_RE = re.compile(r"[+-]?\d+")
+FLOAT32_MAX = 3.4028234663852886e38
 
 
 @dataclass(frozen=True)
@@ -73,13 +74,16 @@ def real(default: float | None = None, *, ge: float | None = None, gt: float | N
         expected = f"a finite number {'<' if hi_open else '<='} {_fmt(hi)}"
     else:
         expected = "a finite number"
+    expected += f" (magnitude at most {FLOAT32_MAX:.4g}, the largest float32)"
 
     def convert(text: str) -> float | None:
         text = text.strip()
         if not _FLOAT_RE.fullmatch(text):
             return None
         value = float(text)
-        if not math.isfinite(value):  # "1e999" overflows to inf
+        # "1e999" overflows to inf; past the largest float32 the renderer's arithmetic
+        # and the EXR output would make it inf too (radius 1e300 rendered, as infinity).
+        if not math.isfinite(value) or abs(value) > FLOAT32_MAX:
             return None
         if lo is not None and (value <= lo if lo_open else value < lo):
             return None
