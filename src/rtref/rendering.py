@@ -16,6 +16,7 @@ from rtref.film import FilmResult, render_film
 from rtref.integrators import path, whitted
 from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
+from rtref.scene.limits import check_csg_size
 
 INTEGRATORS = ("auto", "whitted", "path", "photon", "sppm")
 IMPLEMENTED = ("whitted", "path", "photon", "sppm")
@@ -87,6 +88,7 @@ def resolve_options(scene: Scene, **given) -> Options:
         raise SceneError(f"option aa: found {opts.aa!r}, expected one of "
                          f"{', '.join(AA_MODES)}")
     check_memory(opts)
+    check_csg_size(scene)
     return opts
 
 

@@ -333,48 +333,7 @@ class _Builder:
                                      f"(named objects: {listed or 'none'})", node.location)
                 setattr(node, f"{side}_obj", target)
         _refuse_cycles(csgs)
-        _refuse_huge_trees(csgs)
 
-
-# Leaves (primitives, counted with multiplicity) of one CSG tree at most. Each ray tests
-# all 2N entry/exit events of a tree against all N leaves in one unrolled kernel
-# (rtref.geometry.csg), so compile time grows like N^2 to N^3: 16 leaves 0.9 s, 32 leaves
-# 9 s, 64 leaves 150 s on the project's CPU. Above this a scene would never finish; the
-# scenes in scenes/ use at most 12.
-MAX_CSG_LEAVES = 64
-
-
-def _refuse_huge_trees(csgs: list[CSG]) -> None:
-    """Refuse a CSG tree with more than ``MAX_CSG_LEAVES`` leaves.
-
-    An object used by two nodes is two leaves, so a chain of ``union(d_k, d_k)`` doubles
-    at each step: 30 nodes made 2^29 leaves (the "billion laughs" of CSG, found by
-    ``rtref.robustness.fuzz``), and a chain 3000 deep exhausted Python's recursion limit
-    where the tree is expanded. The counts are memoised over the reference graph and
-    computed without recursion (cycles were refused before), so neither can happen.
-    """
-    count: dict[int, int] = {}
-    for start in csgs:
-        stack = [start]
-        while stack:
-            node = stack[-1]
-            if id(node) in count:
-                stack.pop()
-                continue
-            kids = [c for c in (node.left_obj, node.right_obj)
-                    if isinstance(c, CSG) and id(c) not in count]
-            if kids:
-                stack.extend(kids)
-                continue
-            stack.pop()
-            n = sum(count[id(c)] if isinstance(c, CSG) else 1
-                    for c in (node.left_obj, node.right_obj))
-            count[id(node)] = n
-            if n > MAX_CSG_LEAVES:
-                raise SceneError(
-                    f"<{node.op}> '{show(node.name or '?')}': its tree has {n} primitives (an "
-                    f"object used twice counts twice), expected at most {MAX_CSG_LEAVES}: "
-                    "every ray tests each of them against all the others", node.location)
 
 
 def _refuse_cycles(csgs: list[CSG]) -> None:
