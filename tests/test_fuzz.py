@@ -15,7 +15,7 @@ DEFAULT = (fuzz.SCENES / "default.xml").read_text()
 def test_quick_fuzz_run_has_no_failure():
     res = fuzz.run(count=16, seconds=30, seed=3)
     assert res["cases"] >= 4 and res["generated"] >= 2 and res["mutated"] >= 2
-    assert res["rendered"] + res["scene_error"] == res["cases"]
+    assert res["rendered"] + res["overflow"] + res["scene_error"] == res["cases"]
     assert not res["failures"], res["failures"]
 
 

@@ -94,7 +94,8 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
 
     j = dr.opaque(UInt32, start)
     if k == 1:
-        L = sample(j, rng)
+        # Widened: an estimator with nothing to add (no light at all) returns a literal.
+        L = sample(j, rng) + dr.zeros(Color3f, n_pix)
         return L, L * L
     # ---- Loop state ----
     s1 = dr.zeros(Color3f, n_pix)  # sum of L

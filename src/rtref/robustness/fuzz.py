@@ -235,7 +235,8 @@ def _alarm(signum, frame):
 
 def check_text(text: str | bytes, must_render: bool, name: str = "<fuzz>") -> tuple[str, str]:
     """Load and render ``text`` in-process: ``(outcome, detail)`` with outcome one of
-    ``rendered``, ``scene_error`` (clean and located) or a failure: ``unlocated_error``,
+    ``rendered``, ``overflow`` (radiance past float32's range: inf, no NaN),
+    ``scene_error`` (clean and located) or a failure: ``unlocated_error``,
     ``nan``, ``crash``, ``hang``, ``refused`` (a generated, valid scene refused)."""
     import rtref
     from rtref.rendering import render_result
@@ -248,8 +249,12 @@ def check_text(text: str | bytes, must_render: bool, name: str = "<fuzz>") -> tu
             scene = rtref.loads(text, base_dir=SCENES, source_name=name)
             img = np.asarray(render_result(scene, width=8, height=6, spp=min(
                 scene.render.spp or 1, 2), photons=200).film.image)
-        if not np.isfinite(img).all():
-            return "nan", f"{int((~np.isfinite(img)).sum())} non-finite values"
+        if np.isnan(img).any():
+            return "nan", f"{int(np.isnan(img).sum())} NaN values"
+        if np.isinf(img).any():
+            # Radiance past the largest float32 (a legal 3e38 background summed over 2
+            # samples): IEEE overflow to inf is the float32 image's only way to hold it.
+            return "overflow", f"{int(np.isinf(img).sum())} infinite values"
         return "rendered", ""
     except SceneError as e:
         msg = str(e)
@@ -271,6 +276,7 @@ def check_cli(text: str | bytes, workdir: Path) -> tuple[str, str]:
     """The same through ``python -m rtref.cli render`` with a timeout (see module)."""
     scene = SCENES / f".fuzz-{workdir.name}.xml"  # in scenes/, so textures resolve
     out = workdir / "out.exr"
+    out.unlink(missing_ok=True)  # a previous case's image must not count for this one
     scene.write_bytes(text.encode("latin-1") if isinstance(text, str) else text)
     try:
         p = subprocess.run([sys.executable, "-m", "rtref.cli", "render", str(scene), "-o",
@@ -315,7 +321,8 @@ def run(count: int = 100, seconds: float = 60.0, seed: int = 0,
     rng = random.Random(seed)
     sources = sorted(p for p in SCENES.glob("*.xml"))
     counts: dict = {"cases": 0, "generated": 0, "mutated": 0, "cli": 0,
-                    "rendered": 0, "scene_error": 0, "by_mutation": {}, "failures": []}
+                    "rendered": 0, "overflow": 0, "scene_error": 0, "by_mutation": {},
+                    "failures": []}
     for f in FAILURES:
         counts[f] = 0
     t0 = time.monotonic()
@@ -356,3 +363,5 @@ if __name__ == "__main__":  # pragma: no cover
     print(json.dumps({k: v for k, v in res.items() if k != "failures"}, indent=1))
     for f in res["failures"]:
         print("FAIL", f[0], f[1], f[2][:300])
+    if "dump" in args:  # the failing scenes, to reproduce them
+        Path(args["dump"]).write_text(json.dumps(res["failures"], indent=1))

@@ -71,12 +71,19 @@ def _tir(scene, W, H):
     return np.repeat((F + 2.25 * (1 - F))[..., None], 3, -1)
 
 
+def _integrating_sphere(scene, W, H):
+    rho = scene.objects[0].surface.color[0]
+    R, light = scene.objects[0].radius, scene.lights[0]
+    Phi, A = 4 * np.pi * light.intensity, 4 * np.pi * R * R
+    return analytic.lambert(scene, W, H) + rho * rho * Phi / (np.pi * A * (1 - rho))
+
+
 def _black(scene, W, H):
     return np.zeros((H, W, 3))
 
 
 REFERENCES = {"lambert": analytic.lambert, "inside_glass": _inside_glass, "tir": _tir,
-              "black": _black}
+              "black": _black, "integrating_sphere": _integrating_sphere}
 
 CASES = [
     Case("far-sphere", "unit sphere 1e4 away, 0.01-degree fov", 1e4, analytic="lambert"),
@@ -93,6 +100,8 @@ CASES = [
          abs_tol=1e-3),
     Case("glass-ior1", "glass of index 1.0 must vanish (path)", 1.0, "glass-ior1-without",
          statistical=True),
+    Case("integrating-sphere", "path tracer, closed diffuse sphere, 179-degree fov", 1.0,
+         analytic="integrating_sphere", statistical=True),
     Case("csg-coincident", "coincident and touching CSG faces", 1.0, "csg-coincident-ref"),
     Case("csg-sliver", "CSG slivers 1e-3 thick", 1e3),
     Case("light-on-surface", "point light on the floor", 1.0, analytic="lambert"),
@@ -198,8 +207,13 @@ def _check(case: Case, r32, r64, partner32, scene) -> dict:
     if case.analytic is not None:
         H, W = a.shape[:2]
         ref = REFERENCES[case.analytic](scene, W, H)
-        s = compare(a, ref, tol, case.abs_tol)
-        notes.append(f"vs analytic {case.analytic}: {s['error']:.2e} ({s['flips']} flips)")
+        if case.statistical:
+            s = z_compare(a, va, ref, np.zeros_like(ref))
+            notes.append(f"vs analytic {case.analytic}: max z {s['error']:.2f}")
+        else:
+            s = compare(a, ref, tol, case.abs_tol)
+            notes.append(f"vs analytic {case.analytic}: {s['error']:.2e} "
+                         f"({s['flips']} flips)")
         ok = ok and s["ok"]
     return {"name": case.name, "verdict": "pass" if ok else "fail",
             "f32_vs_f64_error": error, "notes": "; ".join(notes)}
