@@ -149,11 +149,13 @@ def _edges(img: np.ndarray, peak: float) -> np.ndarray:
 
 def compare(test: np.ndarray, ref: np.ndarray, tol: float, abs_tol: float = 0.0) -> dict:
     """The deterministic rule of the module docstring: ``{"error", "flips", "ok"}``;
-    ``error`` is the largest difference over the peak outside the allowed flips."""
+    ``flips`` are the reference's edge pixels past the tolerance, ``error`` the largest
+    difference over the peak of all other pixels (edge pixels within it included)."""
     peak = max(float(np.abs(ref).max()), 1e-30)
     diff = np.abs(test - ref).max(-1)
     bad = diff > tol * peak + abs_tol
-    flips = bad & _edges(ref, peak)
+    edges = _edges(ref, peak)
+    flips = bad & edges
     allowed = int(flips.sum()) <= max(1, FLIP_SHARE * diff.size)
     rest = np.where(flips, 0.0, diff)
     return {"error": float(rest.max() / peak), "flips": int(flips.sum()),
