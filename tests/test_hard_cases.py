@@ -85,3 +85,13 @@ def test_z_compare_detects_a_bias():
 def test_table_lists_every_case(results):
     text = hc.table(list(results.values()))
     assert all(name in text for name in results)
+
+
+def test_report_section(monkeypatch):
+    from rtref.robustness import fuzz, report
+
+    monkeypatch.setattr(fuzz, "run", lambda *a, **k: {
+        **{key: 0 for key in report.COUNT_KEYS}, "by_mutation": {"truncate": 1},
+        "failures": []})
+    text = report.section(quick=True)
+    assert text.startswith("## Robustness") and "far-sphere" in text and "truncate 1" in text
