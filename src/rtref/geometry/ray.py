@@ -67,7 +67,7 @@ def offset_origin(p: Array3f, n: Array3f, toward: Array3f) -> Array3f:
     """Move ``p`` off its surface to the side of ``n`` that ``toward`` points into.
 
     ``n`` is the geometric normal at ``p``. The margin scales with the magnitude of ``p``
-    because so does the error of a float32 hit point.
+    because so does the rounding error of a computed hit point.
     """
     margin = RAY_EPSILON * (1.0 + dr.max(dr.abs(p)))
     side = dr.select(dr.dot(n, toward) >= 0, 1.0, -1.0)

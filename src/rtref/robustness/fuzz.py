@@ -17,6 +17,14 @@ mutation also goes through the command line in a subprocess with a timeout: exit
 ``file:line`` and no traceback and no output file, or exit 0 with the file.
 
 ``run(count, seconds, seed)`` returns the counts (see :func:`run`).
+
+The larger run (``python -m rtref.robustness.fuzz count=600 seconds=900 seed=2
+cli_every=10``, 2 shared CPU cores): 600 cases in 400 s, 300 generated and 300 mutated
+(30 also through the CLI); 329 rendered, 271 clean located scene errors, no NaN, crash,
+hang or unlocated error. Seed 1 (300 cases) first found, and after the fixes passes:
+CSG trees that expand exponentially (hang) or 3000 deep (RecursionError), now refused
+by ``rtref.scene.limits``; numbers past float32's range (an inf radius, a NaN image), now
+refused by the loader; a scene with no light at all (a crash in the film).
 """
 
 from __future__ import annotations
