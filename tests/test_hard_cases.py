@@ -54,12 +54,12 @@ def test_far_sphere_normals():
     g = SphereGroup(rotation=None, position=Array3f(D, 0, 0), material=None, count=1,
                     radius=Float(1.0))
     ray = Ray(Array3f(0, 0, 0), Array3f(*d.T), Float(np.inf))
-    g._rows[0] = {"position": Array3f(D, 0, 0), "radius": Float(1.0)}
+    g.prepare([0])
     t_in = g.interval(0, ray).t_in
     rel = g.hit_offset(UInt32(0), Ray(ray.o, ray.d, t_in), Array3f(D, 0, 0), True)
     n = np.stack([np.asarray(v) for v in dr.normalize(rel)], 1).astype(np.float64)
     err = np.linalg.norm(n / np.linalg.norm(n, axis=1, keepdims=True) - exact, axis=1)
-    assert err.max() < 4 * 2.0**-24 * 4, err.max()  # a few float32 roundings at r = 1
+    assert err.max() < 16 * 2.0**-24, err.max()  # a few float32 roundings at r = 1
 
 
 def test_compare_detects_a_wrong_image():
