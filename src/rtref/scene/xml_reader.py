@@ -335,7 +335,6 @@ class _Builder:
         _refuse_cycles(csgs)
 
 
-
 def _refuse_cycles(csgs: list[CSG]) -> None:
     """Depth-first search over the CSG references; a back edge is a cycle.
 
