@@ -9,17 +9,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import Array3f, Bool, Float, UInt32, dr
+from rtref.backend import ULP, Array3f, Bool, Float, UInt32, dr
 
 INF = float("inf")
 
 # Relative size of the offset that moves a secondary ray's origin off its surface: the
-# float32 error of a computed hit point grows with its magnitude, so the margin is
+# rounding error of a computed hit point grows with its magnitude, so the margin is
 # ``RAY_EPSILON * (1 + max|p_i|)`` (Mitsuba uses the same form with 2^-21; the quadratic's
-# error for a sphere 10^4 units away needs a little more headroom).
-RAY_EPSILON = 2.0**-18
-# Shadow rays stop short of the light by this fraction of their length.
-SHADOW_EPSILON = 2.0**-12
+# error for a sphere 10^4 units away needs a little more headroom). In units of the
+# backend's ULP (2^-24 in float32, 2^-53 in float64), so that it follows the precision
+# switch: 2^-18 in float32, 2^-47 in float64.
+RAY_EPSILON = 2.0**6 * ULP
+# Shadow rays stop short of the light by this fraction of their length (2^-12 in float32).
+SHADOW_EPSILON = 2.0**12 * ULP
 
 
 @dataclass
@@ -65,7 +67,7 @@ def offset_origin(p: Array3f, n: Array3f, toward: Array3f) -> Array3f:
     """Move ``p`` off its surface to the side of ``n`` that ``toward`` points into.
 
     ``n`` is the geometric normal at ``p``. The margin scales with the magnitude of ``p``
-    because so does the error of a float32 hit point.
+    because so does the rounding error of a computed hit point.
     """
     margin = RAY_EPSILON * (1.0 + dr.max(dr.abs(p)))
     side = dr.select(dr.dot(n, toward) >= 0, 1.0, -1.0)
@@ -79,9 +81,18 @@ def spawn_ray(p: Array3f, n: Array3f, d: Array3f) -> Ray:
 
 def spawn_ray_to(p: Array3f, n: Array3f, target: Array3f) -> tuple[Ray, Float]:
     """A shadow ray from ``p`` to ``target``; returns the ray (unit ``d``, ``tmax`` just
-    short of the target) and the distance."""
-    o = offset_origin(p, n, target - p)
-    v = target - o
+    short of the target) and the distance.
+
+    ``d`` and the distance are those of ``p`` itself, not of the offset origin: the
+    offset exists only so that the visibility test does not find ``p``'s own surface,
+    and taken into the light's direction and inverse-square falloff it made them wrong by
+    ``margin / dist`` (1% on the unit sphere 10^4 units away, where the margin is 0.04:
+    f32-vs-f64 mean error 2.2e-3 before, see ``rtref.robustness.hard_cases``). The ray
+    runs from the offset origin parallel to ``p -> target``, up to the point level with
+    the target.
+    """
+    v = target - p
     dist = dr.norm(v)
     d = v / dist
-    return Ray(o, d, dist * (1.0 - SHADOW_EPSILON)), dist
+    o = offset_origin(p, n, d)
+    return Ray(o, d, dr.dot(target - o, d) * (1.0 - SHADOW_EPSILON)), dist
