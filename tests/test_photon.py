@@ -1,6 +1,7 @@
 """Photon tracing and stochastic progressive photon mapping."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -232,3 +233,18 @@ def test_eye_passes_see_emitting_planes(integrator):
     # Between two infinite planes the floor sees radiance 1 over its hemisphere: 0.5.
     assert ref == pytest.approx(0.5, rel=0.02)
     assert img == pytest.approx(ref, rel=0.03)
+
+
+def test_sppm_sees_diffuse_light_in_a_mixed_mirror():
+    """2-mirror's sphere is a mirror (0.9) over a diffuse base (0.1): SPPM's camera path
+    must choose one of the two per path. It once made the visible point *and* followed
+    the mirror, so the diffuse surfaces seen in the mirror got no visible point: the image
+    was 20% darker than photon mapping's (found by the validation suite). The two agree
+    within their density-estimation biases (measured +1.8% and +3.0% against the path
+    tracer, which lacks the point-light caustics), so a 5% bound catches the bug."""
+    scene = rtref.load(Path(__file__).parent.parent / "scenes" / "2-mirror.xml")
+    kw = dict(width=32, height=24, seed=1)
+    ph = render_result(scene, integrator="photon", spp=8, photons=100_000, **kw)
+    sp = render_result(scene, integrator="sppm", spp=24, photons=50_000, **kw)
+    ratio = np.asarray(sp.film.image).mean() / np.asarray(ph.film.image).mean()
+    assert ratio == pytest.approx(1.0, abs=0.05)

@@ -1,9 +1,10 @@
 """Stochastic progressive photon mapping (Hachisuka & Jensen 2009; pbrt-v4's SPPM).
 
 Consistent: every pass traces one camera path per pixel to its first smooth vertex (the
-visible point; delta bounces are followed, direct light is estimated there by shadow
-rays), then shoots ``photons`` photons, and every visible point gathers the photons
-within its radius, skipping each photon path's first hit (direct light, already counted).
+visible point; delta bounces are followed, at a surface with smooth and delta lobes one
+of the two is chosen by weight, and direct light is estimated there by shadow rays),
+then shoots ``photons`` photons, and every visible point gathers the photons within its
+radius, skipping each photon path's first hit (direct light, already counted).
 Per pixel, with ``M`` photons found and ``gamma = 2/3``::
 
     N' = N + gamma M,   r' = r sqrt(N' / (N + M)),   tau' = (tau + Phi) r'^2 / r^2
@@ -62,8 +63,9 @@ class VisiblePoint:
 
 
 def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None = None):
-    """Follow delta bounces to the first smooth vertex; returns the light gathered on
-    the way (emission, direct light at that vertex), the visible point and its material."""
+    """Follow delta bounces to the first smooth vertex chosen (at a surface with smooth and
+    delta lobes, one of them by weight); returns the light gathered on the way (emission,
+    direct light at that vertex), the visible point and its material."""
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
     pf = pf or PathFilter(None)
@@ -87,19 +89,28 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = hit.valid & (depth + 1 < max_depth)
         c_s = bsdf.smooth_weight(m)
-        smooth = here & (c_s > 0) & ~vp.valid
+        share = 1.0 - c_s  # the delta lobes' weight
+        # ---- The visible point, or a delta bounce ----
+        # A surface with smooth and delta lobes (a mirror over a diffuse base) is one or
+        # the other for this path, chosen by weight: the visible point with probability
+        # c_s (weight 1 / c_s), else the delta bounce (weight 1 / share). Taking both
+        # would leave what the delta lobe sees without a visible point (a pixel holds
+        # one), dropping the diffuse light seen in a mixed mirror.
+        mixed = here & (c_s > 0) & (share > 0)
+        u_lobe = rng.next_float32()
+        smooth = here & (c_s > 0) & ~vp.valid & (~mixed | (u_lobe < c_s))
+        w_smooth = dr.select(mixed, dr.rcp(dr.maximum(c_s, 1e-12)), 1.0)
         if bsdf.smooth:
             Ld = direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth,
                               pf.smooth_lobes(q, "L"), pruned=not direct)
-            L += dr.select(smooth, beta * Ld, 0.0)
+            L += dr.select(smooth, beta * w_smooth * Ld, 0.0)
             vp = VisiblePoint(dr.select(smooth, hit.p, vp.p), dr.select(smooth, hit.n, vp.n),
                               dr.select(smooth, ns, vp.ns), dr.select(smooth, wo, vp.wo),
-                              dr.select(smooth, beta, vp.beta), vp.valid | smooth,
+                              dr.select(smooth, beta * w_smooth, vp.beta), vp.valid | smooth,
                               dr.select(smooth, pf.eye_step(q, D_), vp.q_d),
                               dr.select(smooth, pf.eye_step(q, G_), vp.q_g))
             m_vp = m if m_vp is None else dr.select(smooth, m, m_vp)
-        share = 1.0 - c_s
-        go = here & (share > 0)
+        go = here & (share > 0) & ~smooth
         u1 = dr.fma(rng.next_float32(), share, c_s)
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
         go &= bs.valid & bs.delta
@@ -107,7 +118,8 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
         # A dead state ends the path only once it has its visible point: the radii
         # shrink with the photons found there, whatever the class (see the docstring).
         go &= pf.alive(q) | ~vp.valid
-        beta = dr.select(go, beta * bs.weight * share, beta)
+        # weight share from the remapped u1, divided by the choice's probability share
+        beta = dr.select(go, beta * bs.weight * dr.select(mixed, 1.0, share), beta)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         o, d = nxt.o, nxt.d
         active = go
