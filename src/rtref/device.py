@@ -136,12 +136,25 @@ def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list, list]:
     return SceneGeometry(groups, n_free, solids), surfaces, free_prims, rows
 
 
-def _emitters(free_prims, n_materials: int, environment: bool) -> Emitters:
+def _emitters(free_prims, n_materials: int, environment: bool, rows=(),
+              groups=()) -> Emitters:
     """Emitting free spheres and cylinders are sampled by area; planes and CSG parts
-    are found by BSDF sampling only (rtref.emitters)."""
+    are found by BSDF sampling only (rtref.emitters). Emitting CSG spheres and cylinders
+    (from ``rows`` and the ``groups``) and the count of emitting planes are recorded for
+    the photon tracer."""
+    def emits(p):
+        return p.surface.emission is not None and max(p.surface.emission) > 0
+
     area_emitters = [(p, k, i, mat) for p, k, i, mat in free_prims
-                     if p.surface.emission is not None and max(p.surface.emission) > 0
-                     and area(p.obj) is not None]
+                     if emits(p) and area(p.obj) is not None]
+    firsts = np.cumsum([0] + [g.count for g in groups])
+    csg_area = []
+    for mat, (p, tree) in enumerate(rows):
+        if tree is not None and emits(p) and area(p.obj) is not None:
+            k = int(np.searchsorted(firsts, mat, side="right")) - 1
+            csg_area.append((k, mat - int(firsts[k]), mat, area(p.obj),
+                             tuple(p.surface.emission)))
+    planes = sum(1 for p, _ in rows if emits(p) and area(p.obj) is None)
     strategies = len(area_emitters) + (1 if environment else 0)
     pdf = np.zeros(max(n_materials, 1))
     centre, radius = np.zeros((max(n_materials, 1), 3)), np.zeros(max(n_materials, 1))
@@ -153,7 +166,7 @@ def _emitters(free_prims, n_materials: int, environment: bool) -> Emitters:
                     _floats(pdf), [area(p.obj) for p, *_ in area_emitters],
                     [tuple(p.surface.emission) for p, *_ in area_emitters],
                     _array3(Array3f, centre), _floats(radius),
-                    any(p.kind == "sphere" for p, *_ in area_emitters))
+                    any(p.kind == "sphere" for p, *_ in area_emitters), csg_area, planes)
 
 
 def _bounds(scene: Scene) -> tuple[np.ndarray, float]:
@@ -186,7 +199,8 @@ def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
                                     for light in lit] or [(0, 0, 0)]),
         count=len(lit))
     camera = Camera.from_description(scene.camera, width, height)
-    emitters = _emitters(free_prims, len(surfaces), effects.background)
+    emitters = _emitters(free_prims, len(surfaces), effects.background, rows,
+                         geometry.groups)
     bounds = _bounds(scene)
     dev = DeviceScene(effects, geometry, materials, lights, camera,
                       Color3f(*scene.background.color), outside, _shading(surfaces),

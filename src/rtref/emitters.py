@@ -3,8 +3,10 @@
 A surface with ``<emission>`` emits that radiance from its front side (the side its
 outward normal points to, as Mitsuba's ``area`` emitter). Free spheres and cylinders are
 sampled by area for next-event estimation; planes (infinite) and CSG parts are reached
-by BSDF sampling only. The background is a uniform environment, sampled uniformly over
-the sphere of directions (as Mitsuba's ``constant`` emitter).
+by BSDF sampling only (the photon tracer emits from emitting CSG spheres and cylinders
+too, :mod:`rtref.photon.trace`, and refuses emitting planes). The background is a
+uniform environment, sampled uniformly over the sphere of directions (as Mitsuba's
+``constant`` emitter).
 
 For multiple importance sampling the integrator needs, at any emitting hit, the density
 with which next-event estimation would have produced it: ``pdf_area[material]`` holds
@@ -38,7 +40,8 @@ class Emitters:
     def __init__(self, area_emitters: list[tuple[int, int, int]], environment: bool,
                  pdf_area: Float, areas: list[float] | None = None,
                  radiances: list[tuple] | None = None, sphere_centre=None,
-                 sphere_radius=None, has_spheres: bool = False):
+                 sphere_radius=None, has_spheres: bool = False, csg_area=None,
+                 planes: int = 0):
         self.area = area_emitters
         self.environment = environment
         self.pdf_area = pdf_area  # per material, see the module docstring
@@ -51,6 +54,12 @@ class Emitters:
         self.sphere_centre = sphere_centre
         self.sphere_radius = sphere_radius
         self.has_spheres = has_spheres
+        # Photon emission only (never next-event estimation, pdf_area is zero there):
+        # emitting CSG spheres and cylinders as (group position, primitive index, material
+        # index, leaf area, radiance), and the number of emitting planes (free or CSG),
+        # whose area is infinite.
+        self.csg_area = csg_area or []
+        self.planes = planes
 
     @property
     def strategies(self) -> int:

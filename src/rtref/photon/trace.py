@@ -6,6 +6,16 @@ Emission, per RGB channel, with the photon count of each light proportional to i
 - point light: uniform directions, power ``4 pi I`` in all;
 - emitting sphere or cylinder: a point by area and a cosine-weighted direction about the
   outward normal, power ``pi Le A``;
+- emitting CSG sphere or cylinder (a leaf of a CSG solid): a candidate point by area on
+  the whole leaf, kept only where it lies on the solid's boundary, probed by a short ray
+  toward it from just off the leaf (the scene's first hit must be that leaf, at the
+  expected distance); the direction is cosine-weighted about the *solid's* outward
+  normal there (the hit's, so that the photon leaves the side the eye pass sees as
+  emitting). Every candidate gets ``pi Le A_leaf / N`` and rejected ones are dropped
+  (they carry nothing): the expected power is ``pi Le A_boundary`` without knowing the
+  boundary's area (the fraction kept is its estimate);
+- emitting planes (free or CSG) have infinite area and power: photon tracing refuses
+  them (:func:`check_emitters`);
 - environment (uniform radiance Le): a direction, and an origin on the disc of radius R
   across the scene's bounding sphere facing it, power ``pi R^2 4 pi Le``. Beyond that
   sphere (an infinite floor far away) no environment photon arrives.
@@ -20,7 +30,9 @@ after and before decides whether it goes on (reweighted) or is absorbed.
 
 Power bookkeeping is exact per photon: at each event the power that does not continue
 is counted as absorbed (negative where a reweighted survivor carries more), so per
-channel ``absorbed + escaped + truncated == emitted`` up to rounding.
+channel ``absorbed + escaped + truncated == emitted`` up to rounding. ``emitted`` is the
+power the shot photons carry (summed in double precision): the lights' power, except that
+a CSG emitter's rejected candidates emit nothing.
 
 The pass is a wavefront: one kernel per bounce over the photons still alive, compacted.
 
@@ -40,6 +52,7 @@ import numpy as np
 
 from rtref.backend import (
     PCG32,
+    ULP,
     Array2f,
     Array3f,
     Bool,
@@ -56,6 +69,11 @@ from rtref.materials.bsdf import SurfaceBSDF, coordinate_system, from_frame
 from rtref.materials.bsdf import square_to_cosine_hemisphere as cosine_dir
 
 DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
+# How far off a CSG leaf its candidate emission points are probed from, relative to
+# 1 + max|p| (16 x the spawn offset of rtref.geometry.ray: far enough that the probe's
+# intersection distance is accurate to a few percent, near enough to resolve the
+# boundary up to a negligible sliver).
+PROBE_EPSILON = 2.0**10 * ULP
 # A photon belongs to a query's surface if their normals are this close (cos).
 NORMAL_COS = 0.9
 
@@ -113,13 +131,29 @@ def _uniform_sphere(u: Array2f) -> Array3f:
     return Array3f(r * c, r * s, z)
 
 
+def check_emitters(dev) -> None:
+    """Refuse a scene whose emitters photons cannot start from: an emitting plane has
+    infinite area, so neither its power nor a share of the photons is defined."""
+    if dev.emitters.planes:
+        from rtref.scene.errors import SceneError
+
+        raise SceneError(
+            f"photon mapping (photon, sppm): the scene has {dev.emitters.planes} "
+            "emitting plane(s); a plane is infinite, so its emitted power is infinite and "
+            "photons cannot be shot from it (its indirect light would be missing); "
+            "use --integrator path")
+
+
 def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
-    """Every light as (kind, index, power RGB [W])."""
+    """Every light as (kind, index, power RGB [W]); a CSG emitter's is that of its whole
+    leaf (an upper bound: only its candidates on the solid's boundary emit)."""
     out = [("point", i, 4 * math.pi * np.asarray(I, float))
            for i, I in enumerate(dev.light_intensities)]
     em = dev.emitters
     out += [("area", e, math.pi * np.asarray(Le, float) * A)
             for e, (A, Le) in enumerate(zip(em.areas, em.radiances, strict=True))]
+    out += [("csg", e, math.pi * np.asarray(Le, float) * A)
+            for e, (_, _, _, A, Le) in enumerate(em.csg_area)]
     if em.environment:
         bg = np.asarray([float(dev.background[c][0]) for c in range(3)])
         R = dev.bounds[1]
@@ -128,12 +162,15 @@ def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
 
 
 def _emit(dev, lights, counts, rng: PCG32, n: int):
-    """Origins, directions and powers of ``n`` photons, light by light."""
+    """Origins, directions and powers of ``n`` photons, light by light, and which were
+    emitted (False: a rejected CSG candidate, power zero)."""
     first = np.concatenate([[0], np.cumsum(counts)])
     lane = dr.arange(UInt32, n)
     o, d, power = Array3f(0.0), Array3f(0, 0, 1), Color3f(0.0)
     u1 = Array2f(rng.next_float32(), rng.next_float32())
     u2 = Array2f(rng.next_float32(), rng.next_float32())
+    on_csg = Bool(False)
+    leaf_n, mat = Array3f(0, 0, 1), UInt32(0)
     for (kind, i, phi), a, b in zip(lights, first[:-1], first[1:], strict=True):
         if b == a:
             continue
@@ -147,6 +184,12 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
             oo, n_e = sample_area(dev.geometry.groups[k], prim, u1)
             dd = from_frame(n_e, cosine_dir(u2))
             oo = spawn_ray(oo, n_e, dd).o
+        elif kind == "csg":
+            k, prim, m, _, _ = dev.emitters.csg_area[i]
+            oo, n_e = sample_area(dev.geometry.groups[k], prim, u1)
+            dd = Array3f(0, 0, 1)  # chosen below, about the solid's normal
+            on_csg |= mine
+            leaf_n, mat = dr.select(mine, n_e, leaf_n), dr.select(mine, UInt32(m), mat)
         else:
             centre, R = dev.bounds
             dd = _uniform_sphere(u1)
@@ -156,7 +199,25 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
                 r * dr.sin(phi_))
         o, d = dr.select(mine, oo, o), dr.select(mine, dd, d)
         power = dr.select(mine, p_each, power)
-    return o, d, power
+    emitted = Bool(True)
+    if dev.emitters.csg_area:
+        o, d, emitted = _csg_emission(dev, o, d, leaf_n, mat, on_csg, u2)
+        power = dr.select(emitted, power, 0.0)
+    return o, d, power, emitted
+
+
+def _csg_emission(dev, p: Array3f, d: Array3f, leaf_n: Array3f, mat: UInt32, on_csg: Bool,
+                  u: Array2f):
+    """Keep the CSG candidates ``p`` (lanes ``on_csg``) that lie on their solid's
+    boundary: a probe ray from ``p + eps n`` toward ``p`` must first hit the candidate's
+    own material (each primitive has its own row) at distance ``eps``. The photon leaves
+    about the hit's normal, the solid's outward one; other lanes keep ``p`` and ``d``."""
+    eps = PROBE_EPSILON * (1.0 + dr.max(dr.abs(p)))
+    hit = dev.geometry.intersect(Ray(dr.fma(leaf_n, eps, p), -leaf_n, 2.0 * eps), on_csg)
+    ok = on_csg & hit.valid & (hit.material == mat) & (dr.abs(hit.t - eps) < 0.5 * eps)
+    dd = from_frame(hit.n, cosine_dir(u))
+    oo = spawn_ray(hit.p, hit.n, dd).o
+    return dr.select(on_csg, oo, p), dr.select(on_csg, dd, d), ok | ~on_csg
 
 
 def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=None):
@@ -164,18 +225,26 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
     from rtref.lpe_device import PathFilter, hash_uniform
 
     pf = paths or PathFilter(None)
+    check_emitters(dev)
     lights = light_powers(dev)
     if not lights:
-        z = np.zeros(3)
-        return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32()), \
-            PhotonStats(z, z, z, z)
+        return _none()
     weights = np.array([p.mean() for _, _, p in lights])
     counts = np.maximum(1, np.floor(n_photons * weights / weights.sum())).astype(int)
     n = int(counts.sum())
     rng = PCG32(n, dr.opaque(UInt64, (seed * 0x9E3779B97F4A7C15 + 0x51) % 2**64))
-    o, d, power = _emit(dev, lights, counts, rng, n)
-    emitted = sum(p for _, _, p in lights)
-    stats = PhotonStats(emitted, np.zeros(3), np.zeros(3), np.zeros(3), shot=n)
+    o, d, power, shot = _emit(dev, lights, counts, rng, n)
+    if dev.emitters.csg_area:
+        # Rejected CSG candidates are not traced (a zero-power photon in a map would
+        # still count among the k nearest); the rest go on with a fresh stream.
+        dr.eval(o, d, power, shot)
+        idx = dr.compress(shot)
+        o, d = dr.gather(Array3f, o, idx), dr.gather(Array3f, d, idx)
+        power, n = dr.gather(Color3f, power, idx), dr.width(idx)
+        if n == 0:
+            return _none()
+        rng = PCG32(n, dr.opaque(UInt64, (seed * 0x9E3779B97F4A7C15 + 0xC56) % 2**64))
+    stats = PhotonStats(_sum(power), np.zeros(3), np.zeros(3), np.zeros(3), shot=n)
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
     specular_only = Bool(True)
@@ -227,6 +296,13 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
     photons = _concat(stored)
     stats.stored = len(photons)
     return photons, stats
+
+
+def _none():
+    """No photons, nothing emitted."""
+    z = np.zeros(3)
+    return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32()), \
+        PhotonStats(z, z, z, z)
 
 
 def _concat(parts: list[Photons]) -> Photons:
