@@ -141,7 +141,7 @@ def _emitters(free_prims, n_materials: int, environment: bool, rows=(),
     """Emitting free spheres and cylinders are sampled by area; planes and CSG parts
     are found by BSDF sampling only (rtref.emitters). Emitting CSG spheres and cylinders
     (from ``rows`` and the ``groups``) and the count of emitting planes are recorded for
-    the photon tracer."""
+    the photon tracer (the planes as their description objects, for its refusal)."""
     def emits(p):
         return p.surface.emission is not None and max(p.surface.emission) > 0
 
@@ -154,7 +154,7 @@ def _emitters(free_prims, n_materials: int, environment: bool, rows=(),
             k = int(np.searchsorted(firsts, mat, side="right")) - 1
             csg_area.append((k, mat - int(firsts[k]), mat, area(p.obj),
                              tuple(p.surface.emission)))
-    planes = sum(1 for p, _ in rows if emits(p) and area(p.obj) is None)
+    planes = [p.obj for p, _ in rows if emits(p) and area(p.obj) is None]
     strategies = len(area_emitters) + (1 if environment else 0)
     pdf = np.zeros(max(n_materials, 1))
     centre, radius = np.zeros((max(n_materials, 1), 3)), np.zeros(max(n_materials, 1))

@@ -41,7 +41,7 @@ class Emitters:
                  pdf_area: Float, areas: list[float] | None = None,
                  radiances: list[tuple] | None = None, sphere_centre=None,
                  sphere_radius=None, has_spheres: bool = False, csg_area=None,
-                 planes: int = 0):
+                 planes=None):
         self.area = area_emitters
         self.environment = environment
         self.pdf_area = pdf_area  # per material, see the module docstring
@@ -56,10 +56,10 @@ class Emitters:
         self.has_spheres = has_spheres
         # Photon emission only (never next-event estimation, pdf_area is zero there):
         # emitting CSG spheres and cylinders as (group position, primitive index, material
-        # index, leaf area, radiance), and the number of emitting planes (free or CSG),
-        # whose area is infinite.
+        # index, leaf area, radiance), and the emitting planes (free or CSG; description
+        # objects, for the photon tracer's refusal), whose area is infinite.
         self.csg_area = csg_area or []
-        self.planes = planes
+        self.planes = planes or []
 
     @property
     def strategies(self) -> int:

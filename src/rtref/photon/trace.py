@@ -67,6 +67,7 @@ from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.geometry.shapes import sample_area
 from rtref.materials.bsdf import SurfaceBSDF, coordinate_system, from_frame
 from rtref.materials.bsdf import square_to_cosine_hemisphere as cosine_dir
+from rtref.scene.errors import SceneError
 
 DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
 # How far off a CSG leaf its candidate emission points are probed from, relative to
@@ -131,17 +132,22 @@ def _uniform_sphere(u: Array2f) -> Array3f:
     return Array3f(r * c, r * s, z)
 
 
+class EmittingPlaneError(SceneError):
+    """A valid scene that photon tracing refuses by design (:func:`check_emitters`)."""
+
+
 def check_emitters(dev) -> None:
     """Refuse a scene whose emitters photons cannot start from: an emitting plane has
-    infinite area, so neither its power nor a share of the photons is defined."""
+    infinite area, so neither its power nor its share of the photons is defined (and
+    without its photons its indirect light would be missing). Raised at the first
+    emitting plane's element."""
     if dev.emitters.planes:
-        from rtref.scene.errors import SceneError
-
-        raise SceneError(
-            f"photon mapping (photon, sppm): the scene has {dev.emitters.planes} "
-            "emitting plane(s); a plane is infinite, so its emitted power is infinite and "
-            "photons cannot be shot from it (its indirect light would be missing); "
-            "use --integrator path")
+        plane = dev.emitters.planes[0]
+        name = f" {plane.name!r}" if getattr(plane, "name", "") else ""
+        raise EmittingPlaneError(
+            f"plane{name} emits light: photon mapping (photon, sppm) cannot shoot photons "
+            "from an infinite plane (its emitted power is infinite), so its indirect light "
+            "would be missing; use --integrator path", getattr(plane, "location", None))
 
 
 def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:

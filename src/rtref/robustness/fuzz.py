@@ -266,7 +266,10 @@ def check_text(text: str | bytes, must_render: bool, name: str = "<fuzz>") -> tu
         return "rendered", ""
     except SceneError as e:
         msg = str(e)
-        if must_render:
+        from rtref.photon.trace import EmittingPlaneError
+
+        # Photon mapping refuses emitting planes by design (located, like a scene error).
+        if must_render and not isinstance(e, EmittingPlaneError):
             return "refused", msg
         return ("scene_error", msg) if LOCATED.match(msg) else ("unlocated_error", msg)
     except Hang as e:
