@@ -31,8 +31,6 @@ class Effects:
     emitters: bool
     background: bool  # a non-black environment
     schlick: bool = False  # a diffuse lobe is Schlick's BRDF
-    # An emitting plane (free or CSG leaf): infinite area, so photon tracing refuses it.
-    emitting_planes: bool = False
 
     @property
     def specular(self) -> bool:
@@ -144,6 +142,4 @@ def analyse(scene: Scene) -> Effects:
         emitters=any(s.emission is not None and max(s.emission) > 0 for s in surfaces),
         background=max(bg) > 0,
         schlick=any(s.model == "schlick" and s.diffuse_amount > 0 for s in surfaces),
-        emitting_planes=any(p.kind == "plane" and p.surface.emission is not None
-                            and max(p.surface.emission) > 0 for p in prims),
     )

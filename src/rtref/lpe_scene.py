@@ -152,17 +152,11 @@ def choose(effects, lpe: LPE | None) -> tuple[str, str]:
                            "(L D? S* E), deterministic")
     if not _product_accepts(lpe.forward, scene_paths(effects)):
         return "path", f"the scene has no {lpe.text!r} paths (black image)"
-    candidates = [("whitted", "Whitted's ray tracer computes every such path, "
-                               "deterministically"),
-                  ("path", "the path tracer computes every such path, unbiased"),
-                  ("photon", "only photons reach these paths (from point lights "
-                             "through specular surfaces)")]
-    if effects.emitting_planes:  # photons cannot start from an infinite plane
-        candidates.pop()
-    for name, why in candidates:
+    for name, why in (("whitted", "Whitted's ray tracer computes every such path, "
+                                  "deterministically"),
+                      ("path", "the path tracer computes every such path, unbiased"),
+                      ("photon", "only photons reach these paths (from point lights "
+                                 "through specular surfaces)")):
         if not coverage(lpe, name, effects)[1]:
             return name, f"--paths {lpe.text!r}: {why}"
-    if effects.emitting_planes:
-        return "path", (f"--paths {lpe.text!r}: the path tracer computes the most of them "
-                        "that can be computed (photon mapping refuses emitting planes)")
     return "photon", f"--paths {lpe.text!r}: photon mapping computes the most of them"
