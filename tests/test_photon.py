@@ -216,23 +216,9 @@ def test_a_separate_caustic_pass_estimates_the_same_caustic():
     assert total[1] == pytest.approx(total[0], rel=0.1)
 
 
-@pytest.mark.parametrize("integrator", ["photon", "sppm"])
-def test_eye_passes_see_emitting_planes(integrator):
-    """Direct light from an emitting plane (not sampled by area) comes from the BSDF
-    strategy; without it the photon passes lost the whole direct term. A floor under
-    an emitting ceiling plane, against the path tracer."""
-    ceiling = Plane(transform=at(0, 0, 2, rotate=(0.5, 0, 0)),
-                    surface=surface(color=(0, 0, 0), emission=(1, 1, 1)))
-    cam = Camera(fov=40, transform=Transform(position=(0, 0, 1), rotate=(0, 0.25, 0)))
-    s = scene_of(Plane(surface=surface(color=(0.5, 0.5, 0.5))), ceiling, camera=cam)
-    opts = dict(width=8, height=8, max_depth=2, seed=4)
-    ref = np.asarray(render_result(s, integrator="path", spp=256, **opts).film.image).mean()
-    extra = dict(photons=20_000, radius=0.3) | ({"k": 20} if integrator == "photon" else {})
-    img = np.asarray(render_result(s, integrator=integrator, spp=64, **extra,
-                                   **opts).film.image).mean()
-    # Between two infinite planes the floor sees radiance 1 over its hemisphere: 0.5.
-    assert ref == pytest.approx(0.5, rel=0.02)
-    assert img == pytest.approx(ref, rel=0.03)
+# Direct light from emitters not sampled by area (found by BSDF sampling only) is checked
+# on a CSG emitter in test_photon_emitters.py (test_csg_integrating_shell, max_depth 2):
+# emitting planes, where it was checked before, are now refused by the photon passes.
 
 
 def test_sppm_sees_diffuse_light_in_a_mixed_mirror():

@@ -144,10 +144,11 @@ def check_emitters(dev) -> None:
     if dev.emitters.planes:
         plane = dev.emitters.planes[0]
         name = f" {plane.name!r}" if getattr(plane, "name", "") else ""
+        loc = getattr(plane, "location", None)  # none for a scene built in Python
         raise EmittingPlaneError(
             f"plane{name} emits light: photon mapping (photon, sppm) cannot shoot photons "
             "from an infinite plane (its emitted power is infinite), so its indirect light "
-            "would be missing; use --integrator path", getattr(plane, "location", None))
+            "would be missing; use --integrator path", loc if loc and loc.line else None)
 
 
 def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
