@@ -71,10 +71,11 @@ from rtref.scene.errors import SceneError
 
 DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
 # How far off a CSG leaf its candidate emission points are probed from, relative to
-# 1 + max|p| (16 x the spawn offset of rtref.geometry.ray: far enough that the probe's
-# intersection distance is accurate to a few percent, near enough to resolve the
-# boundary up to a negligible sliver).
-PROBE_EPSILON = 2.0**10 * ULP
+# 1 + max|p|: 4 x the spawn offset of rtref.geometry.ray, so that a solid thinner than
+# that is the only one misjudged. Measured (unit spheres and rotated cylinders at the
+# origin, at 100 and at 1e4): every candidate on the boundary is kept already at
+# 2^4 ULP with the 50% distance tolerance below, but for 0.03% at 1e4 (float32 points).
+PROBE_EPSILON = 2.0**8 * ULP
 # A photon belongs to a query's surface if their normals are this close (cos).
 NORMAL_COS = 0.9
 
@@ -108,7 +109,7 @@ class PhotonStats:
     absorbed: np.ndarray
     escaped: np.ndarray
     truncated: np.ndarray
-    shot: int = 0
+    shot: int = 0  # photons traced (rejected CSG candidates are not)
     stored: int = 0
 
 
