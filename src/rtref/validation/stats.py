@@ -1,0 +1,329 @@
+"""Do two renders differ? Welch tests per pixel and over tiles, one verdict at rate alpha.
+
+Each render is an :class:`Estimate`: per pixel and channel the mean of ``n`` independent
+samples and the variance of that mean. :func:`compare` tests the null hypothesis "both
+renders estimate the same image" with
+
+1. a **per-pixel Welch test** for every pixel and channel (Welch 1947): ``t = (a - b) /
+   sqrt(va + vb)`` with Welch-Satterthwaite degrees of freedom from each side's ``n``;
+2. **tile tests** on the means of ``k x k`` tiles, then ``2k``, ``4k``, ... and the whole
+   image: a tile mean averages the pixel differences, so a small smooth bias that no
+   single pixel shows adds up (a 1 % brighter light moves every pixel by 1 %, far below
+   one pixel's noise, but not below the whole image's);
+3. a **multiple-testing correction**: Sidak's correction within each family (the pixel
+   tests, one family per tile size; valid for two-sided tests of jointly normal statistics
+   under any correlation, Sidak 1967, which covers the three correlated channels of a
+   pixel), then Bonferroni across the families (valid under any dependence: the tile
+   families reuse the same pixels). The verdict is ``different`` when the corrected
+   p-value is at most ``alpha``; under the null that happens with probability <= alpha.
+
+The variance trap, and the floors that close it
+------------------------------------------------
+A render that happened to miss a rare path in a pixel (a small bright light seen through
+a glossy bounce, a caustic) has there both a low mean *and* a near-zero variance
+estimate: mean and variance estimates of a heavy-tailed estimator are correlated. A
+test that trusts each render's own variance then reports confident differences that are
+only noise: with a 16-spp test against a 4096-spp reference of the same renderer the
+naive Welch test rejects most seeds (``tests/test_validation_stats.py`` measures it).
+Two floors bound each side's variance from evidence independent of its own mean:
+
+* ``cross``: the per-sample variance ``s^2 = n * var`` of each side is raised to the
+  other side's, ``s2_a <- max(s2_a, s2_b)``, i.e. ``va >= vb * nb / na``. Under the null
+  with the same estimator both sides estimate the same ``s^2``, and the side with more
+  samples usually knows it better; the floor only ever raises a variance, so the test is
+  never less conservative than Welch's. It costs power where the two estimators differ
+  in per-sample variance (the quieter side inherits the noisier one's); pass
+  ``cross=False`` to compare such renders with their own variances.
+* ``local``: each variance is raised to the mean variance of its ``(2r+1)^2``
+  neighbourhood in the same render (``r = local``, 0 turns it off): rare paths cover
+  several pixels, so a pixel that missed one sees its neighbours' spikes.
+
+Where both floored variances are zero (a deterministic render, e.g. Whitted with one
+ray through each pixel centre) the pixel is exact: equal means (within a few float32
+ulps, as EXR files store them) give p = 1, different means p = 0 (a real difference).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+from scipy import stats as sps
+
+__all__ = ["Comparison", "Estimate", "compare", "tile_sizes", "welch"]
+
+# Means that differ by at most this many float32 ulps count as equal where both
+# variances are zero: EXR stores float32, and two exact renders may round differently.
+_EXACT_ULPS = 4.0
+_F32_EPS = float(np.finfo(np.float32).eps)
+
+
+@dataclass
+class Estimate:
+    """One render's pixel means and the variance of each mean.
+
+    Parameters
+    ----------
+    mean : numpy.ndarray
+        ``(H, W, 3)`` pixel means (linear radiance).
+    var : numpy.ndarray
+        ``(H, W, 3)`` variance of each *mean* (the sample variance over ``n``), as
+        ``rtref render --variance`` writes it.
+    n : int or float
+        Independent samples behind each mean (spp, or the number of renders averaged);
+        sets the Welch degrees of freedom and the per-sample variance ``n * var``.
+        ``math.inf`` means "many": the t tests become z tests.
+    """
+
+    mean: np.ndarray
+    var: np.ndarray
+    n: float
+
+    def __post_init__(self) -> None:
+        self.mean = np.asarray(self.mean, dtype=np.float64)
+        self.var = np.asarray(self.var, dtype=np.float64)
+        if self.mean.ndim == 2:
+            self.mean = np.repeat(self.mean[..., None], 3, axis=-1)
+        if self.var.ndim == 2:
+            self.var = np.repeat(self.var[..., None], 3, axis=-1)
+        if self.mean.ndim != 3 or self.mean.shape[-1] != 3:
+            raise ValueError(f"Estimate: mean must have shape (H, W, 3), got {self.mean.shape}")
+        if self.var.shape != self.mean.shape:
+            raise ValueError(f"Estimate: variance shape {self.var.shape} differs from the "
+                             f"mean's {self.mean.shape}")
+        if not (np.all(np.isfinite(self.mean)) and np.all(np.isfinite(self.var))):
+            raise ValueError("Estimate: mean and variance must be finite (found NaN or inf)")
+        if np.any(self.var < 0):
+            raise ValueError(f"Estimate: negative variance (min {self.var.min():g})")
+        if not self.n >= 2:
+            raise ValueError(f"Estimate: n must be >= 2 samples for a variance, got {self.n}")
+
+    @classmethod
+    def from_renders(cls, images: Sequence[np.ndarray]) -> Estimate:
+        """The mean of independent renders and the variance of that mean.
+
+        ``var = s^2 / N`` with ``s^2`` the unbiased sample variance over the ``N``
+        renders; ``n = N``.
+        """
+        stack = np.stack([np.asarray(im, dtype=np.float64) for im in images])
+        if len(stack) < 2:
+            raise ValueError("Estimate.from_renders: need at least 2 independent renders, "
+                             f"got {len(stack)}")
+        return cls(stack.mean(axis=0), stack.var(axis=0, ddof=1) / len(stack), len(stack))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.mean.shape[:2]
+
+
+@dataclass
+class Comparison:
+    """The outcome of :func:`compare` (see the module docstring for the tests)."""
+
+    verdict: str  # "same" or "different"
+    p_value: float  # p-value of the combined test (the verdict's)
+    alpha: float  # the stated false-positive rate of the verdict
+    test: str  # one line naming the test(s) and correction
+    pixel_p: np.ndarray  # (H, W): Sidak over the 3 channels of each pixel
+    z: np.ndarray  # (H, W): signed z of the pixel's most significant channel
+    block_p: np.ndarray  # (ceil(H/k), ceil(W/k)): Sidak over the 3 channels of a tile
+    metrics: dict[str, float] = field(default_factory=dict)
+    family_p: dict[str, float] = field(default_factory=dict)  # Sidak p of each family
+    channel_p: np.ndarray | None = None  # (H, W, 3) per-pixel, per-channel p-values
+    channel_z: np.ndarray | None = None  # (H, W, 3) per-pixel, per-channel signed z
+
+    def to_dict(self) -> dict:
+        """A JSON-able summary (no arrays)."""
+        return {
+            "verdict": self.verdict,
+            "p_value": float(self.p_value),
+            "alpha": float(self.alpha),
+            "test": self.test,
+            "family_p": {k: float(v) for k, v in self.family_p.items()},
+            "pixels": int(self.pixel_p.size),
+            "pixels_rejected_at_alpha": int(np.sum(self.pixel_p <= self.alpha)),
+            "max_abs_z": float(np.max(np.abs(self.z))) if self.z.size else 0.0,
+            "metrics": {k: float(v) for k, v in self.metrics.items()},
+        }
+
+
+# ---- The Welch test ----
+
+
+def welch(d: np.ndarray, va: np.ndarray, vb: np.ndarray, dof_a: float, dof_b: float,
+          exact_tol: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Two-sided Welch t test of a difference of means; returns ``(p, z)``.
+
+    Parameters
+    ----------
+    d : numpy.ndarray
+        Differences of the means, ``a - b``.
+    va, vb : numpy.ndarray
+        Variances of the two means (not of one sample).
+    dof_a, dof_b : float or numpy.ndarray
+        Degrees of freedom of each variance estimate (``n - 1`` for a sample variance).
+    exact_tol : float or numpy.ndarray
+        Where ``va + vb == 0``: ``|d| <= exact_tol`` gives p = 1, else p = 0.
+
+    Returns
+    -------
+    p : numpy.ndarray
+        ``2 * P(T_nu > |t|)`` with ``t = d / sqrt(va + vb)`` and the Welch-Satterthwaite
+        ``nu = (va + vb)^2 / (va^2 / dof_a + vb^2 / dof_b)``: exactly SciPy's
+        ``ttest_ind(equal_var=False)`` for raw samples.
+    z : numpy.ndarray
+        The signed standard-normal quantile with the same two-sided p (``t`` itself for
+        infinite ``nu``), for maps; +-inf where an exact pixel differs.
+    """
+    V = va + vb
+    exact = V <= 0
+    Vs = np.where(exact, 1.0, V)
+    t = d / np.sqrt(Vs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va * va / dof_a + vb * vb / dof_b
+        nu = np.where(denom > 0, Vs * Vs / np.where(denom > 0, denom, 1.0), np.inf)
+    nu = np.where(np.isfinite(nu), nu, np.inf)
+    p = np.where(np.isinf(nu), 2 * sps.norm.sf(np.abs(t)), 2 * sps.t.sf(np.abs(t), nu))
+    # The z of the same p; where p underflows, |t| is a lower bound that keeps maps finite.
+    z = np.where(p > 0, sps.norm.isf(np.clip(p, 1e-300, 1) / 2), np.abs(t))
+    z = np.sign(t) * np.maximum(z, 0.0)
+    differs = exact & (np.abs(d) > exact_tol)
+    p = np.where(exact, np.where(differs, 0.0, 1.0), p)
+    z = np.where(exact, np.where(differs, np.sign(d) * np.inf, 0.0), z)
+    return p, z
+
+
+def sidak(p_min: np.ndarray | float, m: int) -> np.ndarray | float:
+    """Sidak's family p-value of the smallest of ``m`` p-values: ``1 - (1 - p)^m``."""
+    with np.errstate(divide="ignore"):
+        return -np.expm1(m * np.log1p(-np.minimum(p_min, 1.0)))
+
+
+def _floored_variances(test: Estimate, ref: Estimate, cross: bool,
+                       local: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each side's variance of the mean, raised by the floors (module docstring)."""
+    va, vb = test.var, ref.var
+    if local > 0:
+        size = (2 * local + 1, 2 * local + 1, 1)
+        va = np.maximum(va, ndimage.uniform_filter(va, size=size, mode="nearest"))
+        vb = np.maximum(vb, ndimage.uniform_filter(vb, size=size, mode="nearest"))
+    if cross:
+        # The larger per-sample variance s^2 = n * var of the two, for both sides.
+        na, nb = test.n, ref.n
+        if math.isinf(na) or math.isinf(nb):
+            s2 = np.maximum(va, vb)  # n unknown on one side: equal budgets assumed
+            va, vb = s2, s2
+        else:
+            s2 = np.maximum(va * na, vb * nb)
+            va, vb = s2 / na, s2 / nb
+    return va, vb
+
+
+def tile_sizes(shape: tuple[int, int], block: int) -> list[int]:
+    """Tile sides ``block, 2 block, 4 block, ...`` below the image, then the whole image."""
+    big = max(shape)
+    sizes, k = [], block
+    while k < big:
+        sizes.append(k)
+        k *= 2
+    sizes.append(big)
+    return sizes
+
+
+def _tile_sum(x: np.ndarray, k: int) -> np.ndarray:
+    """Sums over ``k x k`` tiles of an ``(H, W, C)`` array; edge tiles may be partial."""
+    H, W, C = x.shape
+    Hp, Wp = -(-H // k) * k, -(-W // k) * k
+    pad = np.zeros((Hp, Wp, C))
+    pad[:H, :W] = x
+    return pad.reshape(Hp // k, k, Wp // k, k, C).sum(axis=(1, 3))
+
+
+def _tile_test(d, va, vb, dof_a, dof_b, k):
+    """Welch test of each tile's mean difference; ``(p, z)`` of shape (H/k, W/k, 3)."""
+    ones = np.ones(d.shape[:2] + (1,))
+    count = _tile_sum(ones, k)
+    D = _tile_sum(d, k) / count
+    Va, Vb = _tile_sum(va, k) / count**2, _tile_sum(vb, k) / count**2
+    # Welch-Satterthwaite for a sum of independent variance estimates, per side.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fa = _tile_sum(va * va / dof_a, k) / count**4
+        fb = _tile_sum(vb * vb / dof_b, k) / count**4
+        dof_ta = np.where(fa > 0, Va * Va / np.where(fa > 0, fa, 1), np.inf)
+        dof_tb = np.where(fb > 0, Vb * Vb / np.where(fb > 0, fb, 1), np.inf)
+    return welch(D, Va, Vb, dof_ta, dof_tb)
+
+
+# ---- The combined test ----
+
+
+def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, *,
+            cross: bool = True, local: int = 1, metrics: bool = True) -> Comparison:
+    """Decide whether two renders differ, at false-positive rate ``alpha``.
+
+    Parameters
+    ----------
+    test, ref : Estimate
+        The two renders (the roles only matter for the descriptive metrics, which take
+        ``ref`` as the reference).
+    alpha : float
+        The verdict's false-positive rate: P(``different`` | same image) <= alpha.
+    block : int
+        Side of the smallest tiles; tiles double up to the whole image.
+    cross : bool
+        Raise each side's per-sample variance to the other's (module docstring).
+    local : int
+        Radius of the neighbourhood-mean variance floor (0: off).
+    metrics : bool
+        Also compute relMSE, SMAPE, FLIP and CIEDE2000 (:mod:`rtref.validation.metrics`).
+
+    Returns
+    -------
+    Comparison
+    """
+    if test.mean.shape != ref.mean.shape:
+        raise ValueError(f"compare: image shapes differ: test {test.mean.shape}, "
+                         f"ref {ref.mean.shape}")
+    if not 0 < alpha < 1:
+        raise ValueError(f"compare: alpha must be in (0, 1), got {alpha}")
+    if block < 1:
+        raise ValueError(f"compare: block must be >= 1, got {block}")
+    va, vb = _floored_variances(test, ref, cross, local)
+    d = test.mean - ref.mean
+    dof_a, dof_b = test.n - 1, ref.n - 1
+    tol = _EXACT_ULPS * _F32_EPS * np.maximum(np.abs(test.mean), np.abs(ref.mean))
+
+    # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
+    p3, z3 = welch(d, va, vb, dof_a, dof_b, tol)
+    pixel_p = sidak(p3.min(axis=-1), 3)
+    pick = np.argmax(np.abs(z3), axis=-1)[..., None]
+    z = np.take_along_axis(z3, pick, axis=-1)[..., 0]
+    family_p = {"pixels": float(sidak(p3.min(), p3.size))}
+
+    # Tiles of every size; the smallest ones give the block map.
+    block_p = None
+    for k in tile_sizes(test.shape, block):
+        pt, _ = _tile_test(d, va, vb, dof_a, dof_b, k)
+        if block_p is None:
+            block_p = sidak(pt.min(axis=-1), 3)
+        family_p[f"tiles {k}"] = float(sidak(pt.min(), pt.size))
+
+    # Bonferroni across the families.
+    p_value = min(1.0, len(family_p) * min(family_p.values()))
+    floors = [f for f, on in (("cross", cross), (f"local r={local}", local > 0)) if on]
+    sizes = ", ".join(str(k) for k in tile_sizes(test.shape, block))
+    name = (f"Welch t per pixel and channel and on tile means ({sizes} px); variance "
+            f"floors: {', '.join(floors) or 'none'}; Sidak within each of "
+            f"{len(family_p)} families, Bonferroni across them")
+    result = Comparison(
+        verdict="different" if p_value <= alpha else "same", p_value=p_value,
+        alpha=alpha, test=name, pixel_p=pixel_p, z=z, block_p=block_p,
+        family_p=family_p, channel_p=p3, channel_z=z3)
+    if metrics:
+        from rtref.validation import metrics as m
+
+        result.metrics = m.all_metrics(test.mean, ref.mean)
+    return result
