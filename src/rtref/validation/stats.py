@@ -38,9 +38,13 @@ Two floors bound each side's variance from evidence independent of its own mean:
   neighbourhood in the same render (``r = local``, 0 turns it off): rare paths cover
   several pixels, so a pixel that missed one sees its neighbours' spikes.
 
-Where both floored variances are zero (a deterministic render, e.g. Whitted with one
-ray through each pixel centre) the pixel is exact: equal means (within a few float32
-ulps, as EXR files store them) give p = 1, different means p = 0 (a real difference).
+Where both renders' own variances are zero (every sample of both gave the same value: a
+directly seen emitter, the background, a deterministic Whitted render with one ray
+through each pixel centre) the pixel is exact, whatever the floors say: equal means
+(within a few float32 ulps, as EXR files store them) give p = 1, different means p = 0
+(a real difference: both renders claim their value is certain). A render that missed a
+rare path in such a pixel would need the other render to have missed it in every one of
+its samples too, and then neither can tell.
 """
 
 from __future__ import annotations
@@ -154,7 +158,8 @@ class Comparison:
 
 
 def welch(d: np.ndarray, va: np.ndarray, vb: np.ndarray, dof_a: float, dof_b: float,
-          exact_tol: np.ndarray | float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+          exact_tol: np.ndarray | float = 0.0,
+          exact: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Two-sided Welch t test of a difference of means; returns ``(p, z)``.
 
     Parameters
@@ -166,7 +171,10 @@ def welch(d: np.ndarray, va: np.ndarray, vb: np.ndarray, dof_a: float, dof_b: fl
     dof_a, dof_b : float or numpy.ndarray
         Degrees of freedom of each variance estimate (``n - 1`` for a sample variance).
     exact_tol : float or numpy.ndarray
-        Where ``va + vb == 0``: ``|d| <= exact_tol`` gives p = 1, else p = 0.
+        Where the difference is exact: ``|d| <= exact_tol`` gives p = 1, else p = 0.
+    exact : numpy.ndarray, optional
+        Where the difference is exact (both renders' samples all identical); default
+        ``va + vb == 0``.
 
     Returns
     -------
@@ -179,7 +187,7 @@ def welch(d: np.ndarray, va: np.ndarray, vb: np.ndarray, dof_a: float, dof_b: fl
         infinite ``nu``), for maps; +-inf where an exact pixel differs.
     """
     V = va + vb
-    exact = V <= 0
+    exact = (V <= 0) if exact is None else (exact | (V <= 0))
     Vs = np.where(exact, 1.0, V)
     t = d / np.sqrt(Vs)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -192,7 +200,7 @@ def welch(d: np.ndarray, va: np.ndarray, vb: np.ndarray, dof_a: float, dof_b: fl
     z = np.sign(t) * np.maximum(z, 0.0)
     differs = exact & (np.abs(d) > exact_tol)
     p = np.where(exact, np.where(differs, 0.0, 1.0), p)
-    z = np.where(exact, np.where(differs, np.sign(d) * np.inf, 0.0), z)
+    z = np.where(exact, np.where(differs, np.copysign(np.inf, d), 0.0), z)
     return p, z
 
 
@@ -202,24 +210,22 @@ def sidak(p_min: np.ndarray | float, m: int) -> np.ndarray | float:
         return -np.expm1(m * np.log1p(-np.minimum(p_min, 1.0)))
 
 
-def _floored_variances(test: Estimate, ref: Estimate, cross: bool,
-                       local: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each side's variance of the mean, raised by the floors (module docstring)."""
-    va, vb = test.var, ref.var
-    if local > 0:
-        size = (2 * local + 1, 2 * local + 1, 1)
-        va = np.maximum(va, ndimage.uniform_filter(va, size=size, mode="nearest"))
-        vb = np.maximum(vb, ndimage.uniform_filter(vb, size=size, mode="nearest"))
-    if cross:
-        # The larger per-sample variance s^2 = n * var of the two, for both sides.
-        na, nb = test.n, ref.n
-        if math.isinf(na) or math.isinf(nb):
-            s2 = np.maximum(va, vb)  # n unknown on one side: equal budgets assumed
-            va, vb = s2, s2
-        else:
-            s2 = np.maximum(va * na, vb * nb)
-            va, vb = s2 / na, s2 / nb
-    return va, vb
+def _cross_floor(va: np.ndarray, vb: np.ndarray, na: float,
+                 nb: float) -> tuple[np.ndarray, np.ndarray]:
+    """Both sides' per-sample variance ``n * var`` raised to the larger of the two."""
+    if math.isinf(na) or math.isinf(nb):
+        s2 = np.maximum(va, vb)  # n unknown on a side: equal budgets assumed
+        return s2, s2
+    s2 = np.maximum(va * na, vb * nb)
+    return s2 / na, s2 / nb
+
+
+def _local_floor(v: np.ndarray, radius: int) -> np.ndarray:
+    """``v`` raised to its mean over the ``(2 r + 1)^2`` neighbourhood of each pixel."""
+    if radius <= 0:
+        return v
+    size = (2 * radius + 1, 2 * radius + 1, 1)
+    return np.maximum(v, ndimage.uniform_filter(v, size=size, mode="nearest"))
 
 
 def tile_sizes(shape: tuple[int, int], block: int) -> list[int]:
@@ -242,8 +248,15 @@ def _tile_sum(x: np.ndarray, k: int) -> np.ndarray:
     return pad.reshape(Hp // k, k, Wp // k, k, C).sum(axis=(1, 3))
 
 
-def _tile_test(d, va, vb, dof_a, dof_b, k):
-    """Welch test of each tile's mean difference; ``(p, z)`` of shape (H/k, W/k, 3)."""
+def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int, cross: bool):
+    """Welch test of each tile's mean difference; ``(p, z)`` of shape (H/k, W/k, 3).
+
+    The variances are the tiles' sums of the pixels' own ones; the cross floor applies
+    to those sums (a tile's total is known far better than one pixel's, so the floor
+    costs little power there, yet it still catches a tile whose rare paths one render
+    missed altogether).
+    """
+    dof_a, dof_b = test.n - 1, ref.n - 1
     ones = np.ones(d.shape[:2] + (1,))
     count = _tile_sum(ones, k)
     D = _tile_sum(d, k) / count
@@ -254,14 +267,16 @@ def _tile_test(d, va, vb, dof_a, dof_b, k):
         fb = _tile_sum(vb * vb / dof_b, k) / count**4
         dof_ta = np.where(fa > 0, Va * Va / np.where(fa > 0, fa, 1), np.inf)
         dof_tb = np.where(fb > 0, Vb * Vb / np.where(fb > 0, fb, 1), np.inf)
-    return welch(D, Va, Vb, dof_ta, dof_tb)
+    if cross:
+        Va, Vb = _cross_floor(Va, Vb, test.n, ref.n)
+    return welch(D, Va, Vb, dof_ta, dof_tb, _tile_sum(tol, k) / count)
 
 
 # ---- The combined test ----
 
 
 def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, *,
-            cross: bool = True, local: int = 1, metrics: bool = True) -> Comparison:
+            cross: bool = True, local: int = 2, metrics: bool = True) -> Comparison:
     """Decide whether two renders differ, at false-positive rate ``alpha``.
 
     Parameters
@@ -291,13 +306,15 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
         raise ValueError(f"compare: alpha must be in (0, 1), got {alpha}")
     if block < 1:
         raise ValueError(f"compare: block must be >= 1, got {block}")
-    va, vb = _floored_variances(test, ref, cross, local)
     d = test.mean - ref.mean
-    dof_a, dof_b = test.n - 1, ref.n - 1
     tol = _EXACT_ULPS * _F32_EPS * np.maximum(np.abs(test.mean), np.abs(ref.mean))
 
     # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
-    p3, z3 = welch(d, va, vb, dof_a, dof_b, tol)
+    va, vb = _local_floor(test.var, local), _local_floor(ref.var, local)
+    if cross:
+        va, vb = _cross_floor(va, vb, test.n, ref.n)
+    exact = (test.var + ref.var) <= 0  # decided before the floors (module docstring)
+    p3, z3 = welch(d, va, vb, test.n - 1, ref.n - 1, tol, exact)
     pixel_p = sidak(p3.min(axis=-1), 3)
     pick = np.argmax(np.abs(z3), axis=-1)[..., None]
     z = np.take_along_axis(z3, pick, axis=-1)[..., 0]
@@ -306,7 +323,7 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Tiles of every size; the smallest ones give the block map.
     block_p = None
     for k in tile_sizes(test.shape, block):
-        pt, _ = _tile_test(d, va, vb, dof_a, dof_b, k)
+        pt, _ = _tile_test(d, test.var, ref.var, tol, test, ref, k, cross)
         if block_p is None:
             block_p = sidak(pt.min(axis=-1), 3)
         family_p[f"tiles {k}"] = float(sidak(pt.min(), pt.size))
