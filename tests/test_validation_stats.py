@@ -1,0 +1,232 @@
+"""The comparison statistics: Welch against SciPy, calibration of the verdict, the trap.
+
+Every statistical check below names its own false-failure probability (the chance that a
+correct implementation fails it); all seeds are fixed, so a run is reproducible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from rtref.validation import metrics
+from rtref.validation.calibration import (
+    binomial_upper,
+    expected_spike_mean,
+    rejection_rate,
+    spike_estimate,
+)
+from rtref.validation.stats import Estimate, compare, tile_sizes, welch
+
+NAIVE = {"cross": False, "local": 0}  # Welch with each render's own variances
+
+
+def gaussian_estimate(seed: int, shape=(32, 32), n: int = 16, mean=1.0,
+                      sd: float = 0.5) -> Estimate:
+    """The mean and variance of the mean of ``n`` normal samples per pixel and channel."""
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(*shape, 3, n)) * sd + np.asarray(mean)[..., None]
+    return Estimate(x.mean(-1), x.var(-1, ddof=1) / n, n)
+
+
+# ---- The Welch test ----
+
+
+def test_welch_equals_scipy_ttest_ind_unequal_var():
+    rng = np.random.default_rng(3)
+    xa = rng.normal(0.0, 1.0, size=(6, 5, 3, 5))
+    xb = rng.normal(0.3, 2.5, size=(6, 5, 3, 9))
+    a = Estimate(xa.mean(-1), xa.var(-1, ddof=1) / 5, 5)
+    b = Estimate(xb.mean(-1), xb.var(-1, ddof=1) / 9, 9)
+    c = compare(a, b, block=2, metrics=False, **NAIVE)
+    want = sps.ttest_ind(xa, xb, axis=-1, equal_var=False).pvalue
+    np.testing.assert_allclose(c.channel_p, want, rtol=1e-10, atol=1e-14)
+    # z carries the same two-sided p and the sign of test - ref.
+    np.testing.assert_allclose(2 * sps.norm.sf(np.abs(c.channel_z)), want, rtol=1e-8)
+    assert np.all(np.sign(c.channel_z) == np.sign(a.mean - b.mean))
+    # The pixel map is Sidak over the three channels.
+    np.testing.assert_allclose(c.pixel_p, 1 - (1 - want.min(-1)) ** 3, rtol=1e-10)
+
+
+def test_from_renders_is_mean_and_variance_of_the_mean():
+    rng = np.random.default_rng(0)
+    renders = [rng.random((4, 3, 3)) for _ in range(5)]
+    e = Estimate.from_renders(renders)
+    stack = np.stack(renders)
+    assert e.n == 5
+    np.testing.assert_allclose(e.mean, stack.mean(0))
+    np.testing.assert_allclose(e.var, stack.var(0, ddof=1) / 5)
+
+
+def test_exact_pixels():
+    m = np.full((8, 8, 3), 0.25)
+    zero = np.zeros_like(m)
+    same = compare(Estimate(m, zero, 16), Estimate(m.astype(np.float32), zero, 16),
+                   metrics=False)
+    assert same.verdict == "same" and same.p_value == 1.0
+    # float32 rounding of an EXR is not a difference; a real one is (p = 0).
+    nudged = m * (1 + 2 * np.finfo(np.float32).eps)
+    assert compare(Estimate(m, zero, 16), Estimate(nudged, zero, 16),
+                   metrics=False).verdict == "same"
+    m2 = m.copy()
+    m2[3, 4, 1] = 0.26
+    c = compare(Estimate(m2, zero, 16), Estimate(m, zero, 16), metrics=False)
+    assert c.verdict == "different" and c.p_value == 0.0
+    assert c.pixel_p[3, 4] == 0.0 and np.isinf(c.z[3, 4]) and c.z[3, 4] > 0
+    # The local floor does not blur noise into an exact pixel and hide the difference.
+    v = np.full_like(m, 1e-4)
+    v[3, 4] = 0.0
+    c = compare(Estimate(m2, v, 16), Estimate(m, v, 16), metrics=False)
+    assert c.pixel_p[3, 4] == 0.0 and c.verdict == "different"
+
+
+def test_a_single_channel_difference_is_found():
+    a, b = gaussian_estimate(1, sd=0.1), gaussian_estimate(2, sd=0.1)
+    a.mean[10, 10, 2] += 1.0  # t = 28 (15 to 30 dof) in the blue channel only
+    c = compare(a, b, metrics=False)
+    assert c.verdict == "different"
+    assert np.unravel_index(np.argmin(c.pixel_p), c.pixel_p.shape) == (10, 10)
+    assert c.z[10, 10] > 9  # the z with the same p as t = 28 at ~30 dof
+
+
+@pytest.mark.parametrize("bad", ["shape", "nan", "negative", "n"])
+def test_bad_estimates_raise(bad):
+    m, v = np.ones((4, 4, 3)), np.full((4, 4, 3), 0.01)
+    with pytest.raises(ValueError):
+        if bad == "shape":
+            compare(Estimate(m, v, 8), Estimate(np.ones((4, 5, 3)), np.ones((4, 5, 3)), 8))
+        elif bad == "nan":
+            Estimate(np.where(m > 0, np.nan, 0), v, 8)
+        elif bad == "negative":
+            Estimate(m, -v, 8)
+        else:
+            Estimate(m, v, 1)
+
+
+def test_tile_sizes_double_up_to_the_whole_image():
+    assert tile_sizes((192, 256), 8) == [8, 16, 32, 64, 128, 256]
+    assert tile_sizes((24, 32), 8) == [8, 16, 32]
+    assert tile_sizes((4, 4), 8) == [4]
+
+
+def test_welch_z_test_for_infinite_n():
+    p, z = welch(np.array([1.96]), np.array([0.5]), np.array([0.5]), np.inf, np.inf)
+    assert p[0] == pytest.approx(0.05, rel=1e-3) and z[0] == pytest.approx(1.96)
+
+
+# ---- Calibration under the null ----
+
+
+@pytest.mark.statistical
+def test_pixel_p_values_are_uniform_under_the_null():
+    # 3072 per-channel Welch p-values of normal samples (n = 8 and 20, unequal
+    # variances). KS at 0.001: false-failure probability 0.001.
+    rng = np.random.default_rng(11)
+    xa = rng.normal(1.0, 1.0, size=(32, 32, 3, 8))
+    xb = rng.normal(1.0, 3.0, size=(32, 32, 3, 20))
+    a = Estimate(xa.mean(-1), xa.var(-1, ddof=1) / 8, 8)
+    b = Estimate(xb.mean(-1), xb.var(-1, ddof=1) / 20, 20)
+    c = compare(a, b, metrics=False, **NAIVE)
+    assert sps.kstest(c.channel_p.ravel(), "uniform").pvalue > 1e-3
+    # With the floors the p-values can only grow (a conservative test): the fraction
+    # below 0.05 stays within its binomial bound (false failure 0.001).
+    cf = compare(a, b, metrics=False)
+    assert np.all(cf.channel_p >= c.channel_p - 1e-12)
+    low = int(np.sum(cf.channel_p <= 0.05))
+    assert low <= binomial_upper(cf.channel_p.size, 0.05, 1e-3)
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("alpha", [0.05, 0.2])
+def test_verdict_false_positive_rate_at_most_alpha(alpha):
+    # 200 independent pairs of normal renders; the count of "different" verdicts is
+    # at most Binomial(200, alpha)'s 0.999 quantile (false-failure probability 0.001).
+    r = rejection_rate(gaussian_estimate, gaussian_estimate, 200, alpha=alpha)
+    assert r.rejections <= binomial_upper(200, alpha, 1e-3), r.to_dict()
+
+
+# ---- The trap: a render that missed a rare path ----
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("n_test, n_ref, p", [(16, 4096, 0.05), (16, 1024, 0.01)])
+def test_rare_paths_fool_the_naive_test_but_not_the_floored_one(n_test, n_ref, p):
+    # Synthetic renders: samples 0.5 + N(0, 0.1^2), plus 20 with probability p. A 16-spp
+    # render mostly misses the spikes (mean low, variance near zero). The naive Welch
+    # test (each render's own variance) says "different" for most seed pairs; the
+    # floored one keeps the false-positive rate at most alpha = 0.01 (the count is
+    # within Binomial(200, 0.01)'s 0.999 quantile: false-failure probability 0.001).
+    def test_render(s):
+        return spike_estimate(s, (32, 32), n_test, p)
+
+    def ref_render(s):
+        return spike_estimate(s, (32, 32), n_ref, p)
+
+    naive = rejection_rate(test_render, ref_render, 200, alpha=0.01, **NAIVE)
+    floored = rejection_rate(test_render, ref_render, 200, alpha=0.01)
+    assert naive.rate >= 0.5, naive.to_dict()
+    assert floored.rejections <= binomial_upper(200, 0.01, 1e-3), floored.to_dict()
+
+
+def test_spike_estimate_moments():
+    # The generator's mean and variance of the mean against their closed forms.
+    n, p, spike, sigma = 64, 0.05, 20.0, 0.1
+    e = spike_estimate(5, (64, 64), n, p, spike, 0.5, sigma)
+    scale = spike * np.array([1.0, 0.9, 0.75])
+    per_sample = sigma**2 + scale**2 * p * (1 - p)
+    want_mean, want_var = expected_spike_mean(p, spike, 0.5), per_sample / n
+    se = np.sqrt(want_var / 4096)  # standard error of the image average
+    assert np.all(np.abs(e.mean.mean((0, 1)) - want_mean) < 5 * se)
+    assert np.all(np.abs(e.var.mean((0, 1)) / want_var - 1) < 0.05)
+    # ... and the sample variance agrees with one computed from explicit samples.
+    rng = np.random.default_rng(9)
+    x = 0.5 + rng.normal(0, sigma, (4096, n)) + spike * (rng.random((4096, n)) < p)
+    assert np.mean(x.var(-1, ddof=1) / n) / want_var[0] == pytest.approx(1, abs=0.05)
+
+
+# ---- Power: the tiles find what single pixels cannot ----
+
+
+@pytest.mark.statistical
+def test_tiles_find_a_half_percent_smooth_bias_the_pixel_test_misses():
+    # Per-pixel noise 2 % of the mean on each side, a smooth bias of 0.5 % (a ramp
+    # from 0.25 % to 0.75 % across the image): per pixel that is z ~ 0.18, in the
+    # whole 64 x 64 image z ~ 11. Over 20 seed pairs every verdict is "different";
+    # the pixel family alone rejects at most 3 times (its rate is <= 0.01:
+    # false-failure probability < 0.001).
+    ramp = 1.0 + 0.005 * np.linspace(0.5, 1.5, 64)[None, :, None] * np.ones((64, 64, 3))
+    found, pixels_alone = 0, 0
+    for s in range(20):
+        biased = gaussian_estimate(2 * s, (64, 64), 16, ramp, sd=0.08)
+        ref = gaussian_estimate(2 * s + 1, (64, 64), 16, 1.0, sd=0.08)
+        c = compare(biased, ref, alpha=0.01, metrics=False)
+        found += c.verdict == "different"
+        pixels_alone += c.family_p["pixels"] <= 0.01
+    assert found == 20
+    assert pixels_alone <= binomial_upper(20, 0.01, 1e-3)
+
+
+# ---- Metrics ----
+
+
+def test_metrics_closed_forms():
+    ref = np.full((16, 16, 3), 0.5)
+    test = ref * 1.1
+    assert metrics.relmse(test, ref) == pytest.approx(0.05**2 / (0.25 + 1e-2))
+    assert metrics.smape(test, ref) == pytest.approx(0.05 / (1.05 + 1e-2))
+    assert metrics.relmse(ref, ref) == 0 and metrics.smape(ref, ref) == 0
+    assert metrics.flip(ref, ref) == pytest.approx(0, abs=1e-6)
+    assert metrics.flip(test, ref) > 0.01
+    assert metrics.ciede2000(ref, ref) == pytest.approx(0, abs=1e-9)
+    # A 10 % brighter mid-grey is about 3 CIEDE2000 units lighter (L* 76.1 -> 79.1).
+    assert 1.5 < metrics.ciede2000(test, ref) < 5
+    np.testing.assert_allclose(metrics.error_map(test, ref), 0.05**2 / 0.26)
+
+
+def test_z_map_image():
+    img = metrics.z_map_image(np.array([[-10.0, -2.5, 0.0, 2.5, np.inf]]))
+    assert img.shape == (1, 5, 3) and img.dtype == np.float32
+    np.testing.assert_allclose(img[0, :, 0], [0, 0, 0, 0.5, 1])
+    np.testing.assert_allclose(img[0, :, 2], [1, 0.5, 0, 0, 0])
+    np.testing.assert_allclose(img[0, :, 1], [0.5, 0, 0, 0, 0.5])
