@@ -129,12 +129,12 @@ def test_pixel_p_values_are_uniform_under_the_null():
     b = Estimate(xb.mean(-1), xb.var(-1, ddof=1) / 20, 20)
     c = compare(a, b, metrics=False, **NAIVE)
     assert sps.kstest(c.channel_p.ravel(), "uniform").pvalue > 1e-3
-    # With the floors the p-values can only grow (a conservative test): the fraction
-    # below 0.05 stays within its binomial bound (false failure 0.001).
+    # With the floors the test is conservative: the fraction of p-values below x stays
+    # within x's binomial bound for every x (false failure <= 4 * 0.001).
     cf = compare(a, b, metrics=False)
-    assert np.all(cf.channel_p >= c.channel_p - 1e-12)
-    low = int(np.sum(cf.channel_p <= 0.05))
-    assert low <= binomial_upper(cf.channel_p.size, 0.05, 1e-3)
+    for x in (0.001, 0.01, 0.05, 0.2):
+        low = int(np.sum(cf.channel_p <= x))
+        assert low <= binomial_upper(cf.channel_p.size, x, 1e-3), (x, low)
 
 
 @pytest.mark.statistical

@@ -210,22 +210,63 @@ def sidak(p_min: np.ndarray | float, m: int) -> np.ndarray | float:
         return -np.expm1(m * np.log1p(-np.minimum(p_min, 1.0)))
 
 
-def _cross_floor(va: np.ndarray, vb: np.ndarray, na: float,
-                 nb: float) -> tuple[np.ndarray, np.ndarray]:
-    """Both sides' per-sample variance ``n * var`` raised to the larger of the two."""
-    if math.isinf(na) or math.isinf(nb):
-        s2 = np.maximum(va, vb)  # n unknown on a side: equal budgets assumed
-        return s2, s2
-    s2 = np.maximum(va * na, vb * nb)
-    return s2 / na, s2 / nb
+def _cross_ratio(test: Estimate, ref: Estimate, mode: str) -> np.ndarray | None:
+    """The factor ``rho`` (per channel) with ``va ~ rho * vb`` under the null, or None.
+
+    ``"n"``: ``rho = nb / na`` (both renders' samples have the same variance).
+    ``"scaled"``: ``rho = sum(va) / sum(vb)`` over the image (the variance maps have the
+    same shape up to one factor: the budgets' ratio times the estimators' efficiency
+    ratio; image-wide sums are unbiased and barely noisy, unlike one pixel's variance).
+    """
+    if mode == "none":
+        return None
+    if mode == "n":
+        if math.isinf(test.n) or math.isinf(ref.n):
+            raise ValueError("compare: cross='n' needs both renders' sample counts n")
+        return np.full(3, ref.n / test.n)
+    sa, sb = test.var.sum(axis=(0, 1)), ref.var.sum(axis=(0, 1))
+    return np.where((sa > 0) & (sb > 0), sa / np.where(sb > 0, sb, 1.0), 1.0)
 
 
-def _local_floor(v: np.ndarray, radius: int) -> np.ndarray:
-    """``v`` raised to its mean over the ``(2 r + 1)^2`` neighbourhood of each pixel."""
+def _raise(v: np.ndarray, dof: np.ndarray, floor: np.ndarray,
+           floor_dof: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``max(v, floor)``, with the degrees of freedom of whichever estimate is kept."""
+    up = floor > v
+    return np.where(up, floor, v), np.where(up, floor_dof, dof)
+
+
+def _cross_floor(va, dof_a, vb, dof_b, rho: np.ndarray | None):
+    """``va >= rho * vb`` and ``vb >= va / rho``: each side floored by the other."""
+    if rho is None:
+        return va, dof_a, vb, dof_b
+    va2, dof_a2 = _raise(va, dof_a, vb * rho, dof_b)
+    vb2, dof_b2 = _raise(vb, dof_b, va / rho, dof_a)
+    return va2, dof_a2, vb2, dof_b2
+
+
+def _local_floor(v: np.ndarray, dof: float, radius: int) -> tuple[np.ndarray, np.ndarray]:
+    """``v`` raised to its mean over the ``(2 r + 1)^2`` neighbourhood of each pixel.
+
+    The neighbourhood mean pools many variance estimates, so where it is kept its
+    degrees of freedom are Satterthwaite's ``(sum v)^2 / sum(v^2 / dof)`` (about
+    ``(2 r + 1)^2 dof`` where the variance is even), not the pixel's own ``dof``.
+    Windows are cut at the image border (no pixel counted twice).
+    """
+    own_dof = np.full(v.shape, float(dof))
     if radius <= 0:
-        return v
+        return v, own_dof
     size = (2 * radius + 1, 2 * radius + 1, 1)
-    return np.maximum(v, ndimage.uniform_filter(v, size=size, mode="nearest"))
+
+    def window_sum(x: np.ndarray) -> np.ndarray:
+        return ndimage.uniform_filter(x, size=size, mode="constant") * np.prod(size)
+
+    count = window_sum(np.ones(v.shape[:2] + (1,)))
+    total = window_sum(v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        spread = window_sum(v * v) / dof
+        pooled_dof = np.where(spread > 0, total * total / np.where(spread > 0, spread, 1),
+                              np.inf)
+    return _raise(v, own_dof, np.maximum(total, 0.0) / count, pooled_dof)
 
 
 def tile_sizes(shape: tuple[int, int], block: int) -> list[int]:
@@ -248,7 +289,8 @@ def _tile_sum(x: np.ndarray, k: int) -> np.ndarray:
     return pad.reshape(Hp // k, k, Wp // k, k, C).sum(axis=(1, 3))
 
 
-def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int, cross: bool):
+def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int,
+               rho: np.ndarray | None):
     """Welch test of each tile's mean difference; ``(p, z)`` of shape (H/k, W/k, 3).
 
     The variances are the tiles' sums of the pixels' own ones; the cross floor applies
@@ -267,8 +309,7 @@ def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int, cross: boo
         fb = _tile_sum(vb * vb / dof_b, k) / count**4
         dof_ta = np.where(fa > 0, Va * Va / np.where(fa > 0, fa, 1), np.inf)
         dof_tb = np.where(fb > 0, Vb * Vb / np.where(fb > 0, fb, 1), np.inf)
-    if cross:
-        Va, Vb = _cross_floor(Va, Vb, test.n, ref.n)
+    Va, dof_ta, Vb, dof_tb = _cross_floor(Va, dof_ta, Vb, dof_tb, rho)
     return welch(D, Va, Vb, dof_ta, dof_tb, _tile_sum(tol, k) / count)
 
 
@@ -276,7 +317,7 @@ def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int, cross: boo
 
 
 def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, *,
-            cross: bool = True, local: int = 2, metrics: bool = True) -> Comparison:
+            cross: str = "scaled", local: int = 2, metrics: bool = True) -> Comparison:
     """Decide whether two renders differ, at false-positive rate ``alpha``.
 
     Parameters
@@ -306,15 +347,19 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
         raise ValueError(f"compare: alpha must be in (0, 1), got {alpha}")
     if block < 1:
         raise ValueError(f"compare: block must be >= 1, got {block}")
+    cross = {True: "scaled", False: "none"}.get(cross, cross)
+    if cross not in ("scaled", "n", "none"):
+        raise ValueError(f"compare: cross must be 'scaled', 'n' or 'none', got {cross!r}")
     d = test.mean - ref.mean
     tol = _EXACT_ULPS * _F32_EPS * np.maximum(np.abs(test.mean), np.abs(ref.mean))
 
     # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
-    va, vb = _local_floor(test.var, local), _local_floor(ref.var, local)
-    if cross:
-        va, vb = _cross_floor(va, vb, test.n, ref.n)
+    va, dof_a = _local_floor(test.var, test.n - 1, local)
+    vb, dof_b = _local_floor(ref.var, ref.n - 1, local)
+    rho = _cross_ratio(test, ref, cross)
+    va, dof_a, vb, dof_b = _cross_floor(va, dof_a, vb, dof_b, rho)
     exact = (test.var + ref.var) <= 0  # decided before the floors (module docstring)
-    p3, z3 = welch(d, va, vb, test.n - 1, ref.n - 1, tol, exact)
+    p3, z3 = welch(d, va, vb, dof_a, dof_b, tol, exact)
     pixel_p = sidak(p3.min(axis=-1), 3)
     pick = np.argmax(np.abs(z3), axis=-1)[..., None]
     z = np.take_along_axis(z3, pick, axis=-1)[..., 0]
@@ -323,14 +368,15 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Tiles of every size; the smallest ones give the block map.
     block_p = None
     for k in tile_sizes(test.shape, block):
-        pt, _ = _tile_test(d, test.var, ref.var, tol, test, ref, k, cross)
+        pt, _ = _tile_test(d, test.var, ref.var, tol, test, ref, k, rho)
         if block_p is None:
             block_p = sidak(pt.min(axis=-1), 3)
         family_p[f"tiles {k}"] = float(sidak(pt.min(), pt.size))
 
     # Bonferroni across the families.
     p_value = min(1.0, len(family_p) * min(family_p.values()))
-    floors = [f for f, on in (("cross", cross), (f"local r={local}", local > 0)) if on]
+    floors = [f for f, on in ((f"cross ({cross})", cross != "none"),
+                                     (f"local r={local}", local > 0)) if on]
     sizes = ", ".join(str(k) for k in tile_sizes(test.shape, block))
     name = (f"Welch t per pixel and channel and on tile means ({sizes} px); variance "
             f"floors: {', '.join(floors) or 'none'}; Sidak within each of "
