@@ -109,7 +109,60 @@ def build_parser() -> argparse.ArgumentParser:
                    help="use rtref's Python BSDF plugins for exact Phong and mixtures")
     c.add_argument("--allow-outside-paths", action="store_true",
                    help="let the scene read image files outside its folder")
+    _add_compare(sub)
+    v = sub.add_parser("validate", help="run the validation suite and write the report")
+    v.add_argument("--quick", action="store_true", help="the quick suite (minutes)")
+    v.add_argument("--full", action="store_true", help="the full suite (hours)")
+    v.add_argument("-o", "--output", type=Path, default=Path("validation-report"),
+                   help="report folder (default: validation-report); DIR/index.html")
     return p
+
+
+def _add_compare(sub) -> None:
+    c = sub.add_parser("compare", help="decide statistically whether two renders differ",
+                       description="Exit status: 0 same, 3 different, 2 bad input.")
+    c.add_argument("test", type=Path,
+                   help="EXR of pixel means (with --test-var) or a folder of renders")
+    c.add_argument("ref", type=Path,
+                   help="EXR of pixel means (with --ref-var) or a folder of renders")
+    c.add_argument("--test-var", type=Path, metavar="V",
+                   help="variance of TEST's pixel means (EXR; rtref render --variance)")
+    c.add_argument("--ref-var", type=Path, metavar="V", help="variance of REF's pixel means")
+    c.add_argument("--test-n", type=_finite, metavar="N",
+                   help="samples behind each TEST mean, e.g. its spp (default 16)")
+    c.add_argument("--ref-n", type=_finite, metavar="N",
+                   help="samples behind each REF mean (default 16)")
+    c.add_argument("--alpha", type=_finite, default=0.01,
+                   help="false-positive rate of the verdict (default 0.01)")
+    c.add_argument("--block", type=_positive_int, default=8,
+                   help="side of the smallest tiles of the tile tests (default 8)")
+    c.add_argument("--cross", choices=("scaled", "n", "none"), default="scaled",
+                   help="floor each variance by the other render's (default scaled)")
+    c.add_argument("--local", type=_nonneg_int, default=2,
+                   help="radius of the neighbourhood variance floor (default 2; 0 off)")
+    c.add_argument("-o", "--output", "--error-map", type=Path, metavar="ERRORMAP",
+                   help="z-score map (.exr or .png); default <TEST>-error.exr beside TEST")
+    c.add_argument("--json", type=Path, metavar="PATH", help="also write a JSON summary")
+    c.add_argument("--no-metrics", action="store_true",
+                   help="skip relMSE, SMAPE, FLIP and CIEDE2000")
+
+
+def _compare(args) -> int:
+    from rtref.validation.compare import CompareInputError, run
+
+    try:
+        return run(args)
+    except CompareInputError as e:
+        raise UsageError(str(e)) from None
+
+
+def _validate(args) -> int:
+    try:
+        from rtref.validation import report
+    except ImportError as e:
+        raise RuntimeError(f"the validation suite is not available ({e})") from None
+    status = report.main(args)
+    return 0 if status is None else int(status)
 
 
 def _convert(args) -> int:
@@ -185,7 +238,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return _convert(args) if args.command == "convert" else _render(args)
+        commands = {"render": _render, "convert": _convert, "compare": _compare,
+                    "validate": _validate}
+        return commands[args.command](args)
     except (SceneError, UsageError) as e:
         print(f"rtref: error: {e}", file=sys.stderr)
         return 2

@@ -149,7 +149,10 @@ class Comparison:
             "family_p": {k: float(v) for k, v in self.family_p.items()},
             "pixels": int(self.pixel_p.size),
             "pixels_rejected_at_alpha": int(np.sum(self.pixel_p <= self.alpha)),
-            "max_abs_z": float(np.max(np.abs(self.z))) if self.z.size else 0.0,
+            # Exact pixels that differ have |z| = inf: counted apart, so JSON stays finite.
+            "exact_pixels_differing": int(np.sum(np.isinf(self.z))),
+            "max_abs_finite_z": float(np.max(np.abs(self.z), initial=0.0,
+                                             where=np.isfinite(self.z))),
             "metrics": {k: float(v) for k, v in self.metrics.items()},
         }
 
