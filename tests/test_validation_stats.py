@@ -6,6 +6,8 @@ correct implementation fails it); all seeds are fixed, so a run is reproducible.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy import stats as sps
@@ -102,6 +104,16 @@ def test_bad_estimates_raise(bad):
             Estimate(m, -v, 8)
         else:
             Estimate(m, v, 1)
+
+
+def test_closed_form_reference_gets_no_cross_floor():
+    # A closed form (n = inf, variance = its uncertainty, here 0) is not a Monte Carlo
+    # estimate: the test's own variance alone decides, a plain one-sample t test.
+    a = gaussian_estimate(4, n=12)
+    exact = Estimate(np.ones((32, 32, 3)), np.zeros((32, 32, 3)), np.inf)
+    c = compare(a, exact, metrics=False, local=0)
+    want = 2 * sps.t.sf(np.abs(a.mean - 1) / np.sqrt(a.var), 11)
+    np.testing.assert_allclose(c.channel_p, want, rtol=1e-10)
 
 
 def test_tile_sizes_double_up_to_the_whole_image():
@@ -230,3 +242,28 @@ def test_z_map_image():
     np.testing.assert_allclose(img[0, :, 0], [0, 0, 0, 0.5, 1])
     np.testing.assert_allclose(img[0, :, 2], [1, 0.5, 0, 0, 0])
     np.testing.assert_allclose(img[0, :, 1], [0.5, 0, 0, 0, 0.5])
+
+
+# ---- The trap in a real render ----
+
+
+@pytest.mark.slow
+@pytest.mark.statistical
+def test_the_trap_in_a_real_caustic_render():
+    # A glass sphere's caustic under an area light, path traced: a 16-spp render mostly
+    # misses the caustic paths in a pixel, the 1024-spp reference finds them. The naive
+    # Welch test calls every pair "different"; the floored one none of 5 pairs at
+    # alpha = 0.001 (false-failure probability <= 1 - 0.999^5 = 0.5 %).
+    import rtref
+    from rtref.validation.calibration import render_estimate
+
+    scene = rtref.load(Path(__file__).parent.parent / "scenes" / "glass-under-area-light.xml")
+    opts = {"width": 64, "height": 48, "integrator": "path"}
+    naive = floored = 0
+    for s in range(5):
+        test = render_estimate(scene, 2 * s, spp=16, **opts)
+        ref = render_estimate(scene, 2 * s + 1, spp=1024, **opts)
+        naive += compare(test, ref, 0.001, metrics=False, **NAIVE).verdict == "different"
+        floored += compare(test, ref, 0.001, metrics=False).verdict == "different"
+    assert naive >= 4
+    assert floored == 0

@@ -20,7 +20,7 @@ from scipy import stats as sps
 from rtref.validation.stats import Estimate, compare
 
 __all__ = ["RejectionRate", "binomial_upper", "expected_spike_mean", "rejection_rate",
-           "spike_estimate"]
+           "render_estimate", "spike_estimate"]
 
 
 @dataclass
@@ -90,6 +90,15 @@ def rejection_rate(make_test: Callable[[int], Estimate], make_ref: Callable[[int
         count += result.verdict == "different"
         ps.append(result.p_value)
     return RejectionRate(count, trials, alpha, ps)
+
+
+def render_estimate(scene, seed: int, **options) -> Estimate:
+    """One rtref render as an :class:`Estimate`: the film's mean, variance of the mean
+    and spp (``rtref.rendering.render_result(scene, seed=seed, **options)``)."""
+    from rtref.rendering import render_result
+
+    film = render_result(scene, seed=seed, **options).film
+    return Estimate(np.asarray(film.image), np.asarray(film.variance), film.spp)
 
 
 def spike_estimate(seed: int, shape: tuple[int, int], n: int, p: float = 0.05,

@@ -23,20 +23,38 @@ A render that happened to miss a rare path in a pixel (a small bright light seen
 a glossy bounce, a caustic) has there both a low mean *and* a near-zero variance
 estimate: mean and variance estimates of a heavy-tailed estimator are correlated. A
 test that trusts each render's own variance then reports confident differences that are
-only noise: with a 16-spp test against a 4096-spp reference of the same renderer the
-naive Welch test rejects most seeds (``tests/test_validation_stats.py`` measures it).
-Two floors bound each side's variance from evidence independent of its own mean:
+only noise. Two floors bound each side's variance from evidence independent of its own mean:
 
-* ``cross``: the per-sample variance ``s^2 = n * var`` of each side is raised to the
-  other side's, ``s2_a <- max(s2_a, s2_b)``, i.e. ``va >= vb * nb / na``. Under the null
-  with the same estimator both sides estimate the same ``s^2``, and the side with more
-  samples usually knows it better; the floor only ever raises a variance, so the test is
-  never less conservative than Welch's. It costs power where the two estimators differ
-  in per-sample variance (the quieter side inherits the noisier one's); pass
-  ``cross=False`` to compare such renders with their own variances.
-* ``local``: each variance is raised to the mean variance of its ``(2r+1)^2``
-  neighbourhood in the same render (``r = local``, 0 turns it off): rare paths cover
-  several pixels, so a pixel that missed one sees its neighbours' spikes.
+* ``cross`` (the other render's variance): ``va >= rho * vb`` and ``vb >= va / rho``.
+  With ``cross="scaled"`` (the default) ``rho = sum(va) / sum(vb)`` over the image, per
+  channel: the other render's variance map, rescaled to this render's total. Under the
+  null the two maps have the same shape up to one factor (the budgets' ratio times the
+  estimators' per-sample efficiency), and an image-wide total is unbiased and barely
+  noisy, unlike one pixel's variance; no sample count is needed. ``cross="n"`` uses
+  ``rho = nb / na`` (the same per-sample variance on both sides), ``"none"`` turns the
+  floor off. A side with ``n = inf`` (a closed form, whose variance is its uncertainty)
+  or without any variance gets no cross floor. In a pixel the other render knows
+  better, the floor restores the variance this render missed; elsewhere it costs a
+  little power (the max of two estimates). Tiles floor their variance sums the same way.
+* ``local`` (the neighbourhood): each pixel's variance is raised to the mean variance
+  of its ``(2r+1)^2`` neighbourhood in the same render (``r = local``, default 2, 0
+  off): rare paths cover several pixels, so a pixel that missed one sees its
+  neighbours' spikes. It matters where the estimators differ (a brute-force path
+  tracer against one with next-event estimation), which the cross floor cannot see.
+
+Wherever a floor replaces a variance its degrees of freedom go with it (the other
+render's ``n - 1``; Satterthwaite's pooled value for a neighbourhood), so a floor does
+not also inherit the heavy t tails of a single pixel's estimate.
+
+Assumptions: pixels are independent (each sample lands in one pixel: rtref's box pixel
+filter; a Mitsuba reference must use ``rfilter`` ``box``, since a wider filter
+correlates neighbours and the tile variances, sums of pixel variances, would then be
+too small), and the samples behind one mean are independent.
+
+Measured (``tests/test_validation_stats.py``): for a 16-spp against a 4096-spp render of
+heavy-tailed synthetic pixels the naive Welch test says ``different`` for 200 of 200
+seed pairs at alpha = 0.01, the floored test for none; on path-traced renders of
+``scenes/glass-under-area-light.xml`` (16 against 1024 spp) 20 of 20 against 0 of 20.
 
 Where both renders' own variances are zero (every sample of both gave the same value: a
 directly seen emitter, the background, a deterministic Whitted render with one ray
@@ -220,15 +238,16 @@ def _cross_ratio(test: Estimate, ref: Estimate, mode: str) -> np.ndarray | None:
     ``"scaled"``: ``rho = sum(va) / sum(vb)`` over the image (the variance maps have the
     same shape up to one factor: the budgets' ratio times the estimators' efficiency
     ratio; image-wide sums are unbiased and barely noisy, unlike one pixel's variance).
+    None (no floor) for ``"none"``, and where a side has ``n = inf`` (a closed form or
+    an exact value: its variance is an uncertainty, not a Monte Carlo estimate of the
+    same shape) or no variance at all.
     """
-    if mode == "none":
+    if mode == "none" or math.isinf(test.n) or math.isinf(ref.n):
         return None
-    if mode == "n":
-        if math.isinf(test.n) or math.isinf(ref.n):
-            raise ValueError("compare: cross='n' needs both renders' sample counts n")
-        return np.full(3, ref.n / test.n)
     sa, sb = test.var.sum(axis=(0, 1)), ref.var.sum(axis=(0, 1))
-    return np.where((sa > 0) & (sb > 0), sa / np.where(sb > 0, sb, 1.0), 1.0)
+    if np.any(sa <= 0) or np.any(sb <= 0):
+        return None
+    return np.full(3, ref.n / test.n) if mode == "n" else sa / sb
 
 
 def _raise(v: np.ndarray, dof: np.ndarray, floor: np.ndarray,
@@ -332,8 +351,9 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
         The verdict's false-positive rate: P(``different`` | same image) <= alpha.
     block : int
         Side of the smallest tiles; tiles double up to the whole image.
-    cross : bool
-        Raise each side's per-sample variance to the other's (module docstring).
+    cross : {"scaled", "n", "none"}
+        The cross floor from the other render's variance (module docstring); ``True``
+        and ``False`` mean ``"scaled"`` and ``"none"``.
     local : int
         Radius of the neighbourhood-mean variance floor (0: off).
     metrics : bool
