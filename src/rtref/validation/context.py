@@ -1,0 +1,276 @@
+"""What every section of the validation report shares: budgets, verdicts, renders, images.
+
+A section is a function ``section(ctx) -> SectionResult``: it renders what it needs
+(through :meth:`Context.rtref` and :meth:`Context.mitsuba`, which cache), decides its
+verdicts, and returns an HTML fragment and a JSON-able summary. The report
+(:mod:`rtref.validation.report`) lists the sections, so adding one is one line.
+
+Verdict statuses: ``pass`` (the check holds at its stated false-positive rate),
+``fail`` (it does not: a bug or a wrong claim), ``biased`` (a consistent but biased
+estimator, photon mapping or SPPM, differs from the reference by more than noise but by
+at most :data:`BIAS_LIMIT` (5 %) over the image; the measured bias is given and it is
+not counted as a failure: the claim for such an integrator is convergence, checked in
+the time-vs-accuracy section; beyond 5 % it is ``fail``), ``skip`` (not run, with the
+reason).
+"""
+
+from __future__ import annotations
+
+import html
+import io
+import sys
+import time
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rtref.validation.stats import Comparison, Estimate, compare
+
+__all__ = ["BIASED", "Budget", "Context", "SectionResult", "Verdict"]
+
+BIASED = ("photon", "sppm")  # consistent, biased estimators
+# A biased estimator further off than this (relative, over the image) is not showing
+# density-estimation bias but missing or wrong light transport: a failure.
+BIAS_LIMIT = 0.05
+
+
+@dataclass
+class Budget:
+    """Resolutions and sample counts of one suite (quick or full)."""
+
+    name: str
+    width: int
+    height: int
+    spp: int  # rtref path tracer / Whitted / photon eye rays
+    photons: int
+    sppm_passes: int
+    ref_spp: int  # Mitsuba reference: samples per replica
+    ref_replicas: int  # Mitsuba reference: independent renders
+    biased_replicas: int  # photon / SPPM: independent renders (seeds) per estimate
+    alpha: float = 0.01
+
+
+QUICK = Budget("quick", 32, 24, 64, 50_000, 8, 256, 16, 4)
+FULL = Budget("full", 64, 48, 256, 200_000, 32, 1024, 32, 8)
+
+
+@dataclass
+class Verdict:
+    """One checked claim."""
+
+    section: str
+    case: str
+    integrator: str
+    status: str  # pass | fail | biased | skip (module docstring)
+    claim: str
+    p_value: float | None = None
+    alpha: float | None = None
+    measured: dict = field(default_factory=dict)
+    note: str = ""
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["measured"] = {k: _jsonable(v) for k, v in self.measured.items()}
+        return d
+
+
+def _jsonable(v):
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    return v
+
+
+@dataclass
+class SectionResult:
+    """A section's HTML fragment, JSON summary and verdicts."""
+
+    key: str
+    title: str
+    html: str
+    summary: dict
+    verdicts: list[Verdict] = field(default_factory=list)
+
+
+def status_for(integrator: str, cmp: Comparison, bias: float) -> str:
+    """``pass`` when the renders agree; ``biased`` for a biased estimator that differs
+    by at most :data:`BIAS_LIMIT` (``bias``: relative, over the image); else ``fail``."""
+    if cmp.verdict == "same":
+        return "pass"
+    return "biased" if integrator in BIASED and abs(bias) <= BIAS_LIMIT else "fail"
+
+
+def relative_bias(test: np.ndarray, ref: np.ndarray) -> float:
+    """``sum(test - ref) / sum(ref)`` over all pixels and channels."""
+    s = float(np.sum(ref))
+    return float(np.sum(test - ref) / s) if s != 0 else float("nan")
+
+
+class Context:
+    """The state a suite run shares: budget, output folder, caches and the log."""
+
+    def __init__(self, budget: Budget, out: Path, log=None,
+                 selection: dict | None = None) -> None:
+        self.budget = budget
+        self.selection = selection or {}  # section key -> the cases it runs (tests)
+        self.out = Path(out)
+        (self.out / "img").mkdir(parents=True, exist_ok=True)
+        self.cache: dict = {}
+        self._log = log if log is not None else sys.stderr
+        self.start = time.perf_counter()
+        self.timings: dict[str, float] = {}
+
+    # ---- Logging ----
+    def log(self, msg: str) -> None:
+        print(f"[{time.perf_counter() - self.start:7.1f} s] {msg}", file=self._log,
+              flush=True)
+
+    # ---- Renders ----
+    def rtref(self, scene, **options) -> tuple[Estimate, dict]:
+        """An rtref render as an :class:`Estimate` (film mean, variance of the mean,
+        n = spp) and its timing: ``wall``, ``compile`` and ``execute`` seconds."""
+        from rtref.rendering import render_result
+
+        t0 = time.perf_counter()
+        r = render_result(scene, **options)
+        mean = np.asarray(r.film.image, dtype=np.float64)
+        var = np.asarray(r.film.variance, dtype=np.float64)
+        wall = time.perf_counter() - t0
+        tm = r.film.timing
+        timing = {"wall": wall, "compile": float(tm.compile),
+                  "execute": float(max(wall - tm.compile, 1e-9))}
+        return Estimate(mean, var, max(int(r.film.spp), 2)), timing
+
+    def rtref_estimate(self, scene, **options) -> tuple[Estimate, dict]:
+        """Like :meth:`rtref`, but for photon mapping and SPPM the mean of
+        ``budget.biased_replicas`` renders with seeds ``seed, seed + 1000, ...`` and their
+        sample variance: SPPM reports no variance (it is not an average of samples) and
+        photon mapping's film variance is that of the eye rays for one photon map,
+        blind to the photon map's own noise."""
+
+        integ = options.get("integrator")
+        if integ not in BIASED:
+            return self.rtref(scene, **options)
+        seed = options.pop("seed", 0)
+        renders, wall = [], 0.0
+        for s in range(self.budget.biased_replicas):
+            est, t = self.rtref(scene, seed=seed + 1000 * s, **options)
+            renders.append(est.mean)
+            wall += t["wall"]
+        return Estimate.from_renders(renders), {"wall": wall, "execute": wall,
+                                                "compile": 0.0}
+
+    def mitsuba(self, scene, key: str, width: int, height: int, spp: int,
+                replicas: int, max_depth: int) -> Estimate | None:
+        """Mitsuba 3's ``path`` on the converted scene: ``replicas`` independent renders
+        (seeds 0 .. replicas-1) of ``spp`` samples each, as an Estimate with n = replicas;
+        None (with the reason in ``self.cache[key + ':why']``) where the conversion is
+        not exact. Cached by ``key``."""
+        ck = (key, width, height, spp, replicas, max_depth)
+        if ck in self.cache:
+            return self.cache[ck]
+        import mitsuba as mi
+
+        from rtref.convert import convert
+
+        if mi.variant() is None:
+            mi.set_variant("llvm_ad_rgb")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            c = convert(scene, integrator="path", aa="stochastic", width=width,
+                        height=height, spp=spp, max_depth=max_depth, plugins=True)
+        if not c.exact:
+            self.cache[ck] = None
+            self.cache[key + ":why"] = c.warnings
+            return None
+        ms = mi.load_dict(c.to_dict())
+        t0 = time.perf_counter()
+        reps = [np.asarray(mi.render(ms, spp=spp, seed=s), dtype=np.float64)
+                for s in range(replicas)]
+        self.timings[f"mitsuba {key}"] = time.perf_counter() - t0
+        est = Estimate.from_renders(reps)
+        self.cache[ck] = est
+        return est
+
+    def compare(self, test: Estimate, ref: Estimate, **kw) -> Comparison:
+        return compare(test, ref, alpha=self.budget.alpha, **kw)
+
+    # ---- Images for the HTML ----
+    def png(self, name: str, image: np.ndarray, exposure: float = 0.0) -> str:
+        """Write a linear (H, W, 3) image as an sRGB PNG under img/; returns its
+        relative path."""
+        from rtref.io.images import to_srgb8
+
+        return self._save(name, to_srgb8(image, exposure))
+
+    def png_raw(self, name: str, image: np.ndarray) -> str:
+        """Write a display image with values in [0, 1] (no transfer function)."""
+        return self._save(name, np.clip(np.asarray(image) * 255 + 0.5, 0, 255).astype(
+            np.uint8))
+
+    def _save(self, name: str, rgb8: np.ndarray) -> str:
+        from PIL import Image
+
+        rel = f"img/{_slug(name)}.png"
+        Image.fromarray(np.ascontiguousarray(rgb8)).save(self.out / rel, optimize=True)
+        return rel
+
+    def figure(self, name: str, fig) -> str:
+        """Save a matplotlib figure as a PNG under img/; returns its relative path."""
+        import matplotlib.pyplot as plt
+
+        rel = f"img/{_slug(name)}.png"
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=80, bbox_inches="tight")
+        plt.close(fig)
+        (self.out / rel).write_bytes(buf.getvalue())
+        return rel
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+# ---- HTML pieces ----
+def esc(x) -> str:
+    return html.escape(str(x))
+
+
+def img_tag(src: str, title: str = "", width: int = 128) -> str:
+    return (f'<figure><img src="{esc(src)}" width="{width}" class="px" alt="{esc(title)}">'
+            f'<figcaption>{esc(title)}</figcaption></figure>')
+
+
+def histogram_svg(p: np.ndarray, bins: int = 20, w: int = 120, h: int = 40) -> str:
+    """An inline SVG bar chart of p-values on [0, 1] (flat under agreement); the line is
+    the uniform density."""
+    p = np.asarray(p, dtype=np.float64).ravel()
+    p = p[np.isfinite(p)]
+    if p.size == 0:
+        return ""
+    counts, _ = np.histogram(p, bins=bins, range=(0, 1))
+    expect = p.size / bins
+    top = max(counts.max(), 2 * expect)
+    bw = w / bins
+    bars = "".join(
+        f'<rect x="{i * bw:.1f}" y="{h - c / top * h:.1f}" width="{bw - 1:.1f}" '
+        f'height="{c / top * h:.1f}" fill="#4a7"/>' for i, c in enumerate(counts))
+    y = h - expect / top * h
+    return (f'<svg width="{w}" height="{h}" class="hist"><title>per-pixel p-values, '
+            f'{bins} bins</title>{bars}<line x1="0" x2="{w}" y1="{y:.1f}" y2="{y:.1f}" '
+            f'stroke="#c33" stroke-dasharray="2"/></svg>')
+
+
+def status_cell(v: Verdict) -> str:
+    return f'<td class="{esc(v.status)}">{esc(v.status)}</td>'
+
+
+def fmt(x, digits: int = 3) -> str:
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        if not np.isfinite(x):
+            return str(x)
+        return f"{x:.{digits}g}"
+    return esc(x)
