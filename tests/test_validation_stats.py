@@ -61,26 +61,35 @@ def test_from_renders_is_mean_and_variance_of_the_mean():
     np.testing.assert_allclose(e.var, stack.var(0, ddof=1) / 5)
 
 
-def test_exact_pixels():
+def test_zero_variance_pixels():
     m = np.full((8, 8, 3), 0.25)
     zero = np.zeros_like(m)
     same = compare(Estimate(m, zero, 16), Estimate(m.astype(np.float32), zero, 16),
                    metrics=False)
     assert same.verdict == "same" and same.p_value == 1.0
-    # float32 rounding of an EXR is not a difference; a real one is (p = 0).
+    # float32 rounding of an EXR is not a difference; a real one is.
     nudged = m * (1 + 2 * np.finfo(np.float32).eps)
     assert compare(Estimate(m, zero, 16), Estimate(nudged, zero, 16),
                    metrics=False).verdict == "same"
     m2 = m.copy()
     m2[3, 4, 1] = 0.26
     c = compare(Estimate(m2, zero, 16), Estimate(m, zero, 16), metrics=False)
-    assert c.verdict == "different" and c.p_value == 0.0
-    assert c.pixel_p[3, 4] == 0.0 and np.isinf(c.z[3, 4]) and c.z[3, 4] > 0
-    # The local floor does not blur noise into an exact pixel and hide the difference.
+    assert c.verdict == "different" and c.p_value < 1e-20
+    assert c.pixel_p[3, 4] < 1e-20 and c.z[3, 4] > 10
+    # The floors do not blur neighbours' noise into pixels both renders are sure of.
     v = np.full_like(m, 1e-4)
     v[3, 4] = 0.0
     c = compare(Estimate(m2, v, 16), Estimate(m, v, 16), metrics=False)
-    assert c.pixel_p[3, 4] == 0.0 and c.verdict == "different"
+    assert c.pixel_p[3, 4] < 1e-20 and c.verdict == "different"
+    # Values whose squares underflow float32 carry no variance information: a zero
+    # variance there is not certainty (seen in rtref renders: 6e-34 against 3e-32).
+    tiny = np.full_like(m, 1e-34)
+    assert compare(Estimate(tiny, zero, 16), Estimate(tiny * 50, zero, 16),
+                   metrics=False).verdict == "same"
+    # Two closed forms (n = inf) with no uncertainty are exact: p = 0 for a difference.
+    c = compare(Estimate(m2, zero, np.inf), Estimate(m, zero, np.inf), metrics=False)
+    assert c.p_value == 0.0 and np.isinf(c.z[3, 4]) and c.z[3, 4] > 0
+    assert c.to_dict()["exact_pixels_differing"] == 1
 
 
 def test_a_single_channel_difference_is_found():

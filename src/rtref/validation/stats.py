@@ -58,11 +58,13 @@ seed pairs at alpha = 0.01, the floored test for none; on path-traced renders of
 
 Where both renders' own variances are zero (every sample of both gave the same value: a
 directly seen emitter, the background, a deterministic Whitted render with one ray
-through each pixel centre) the pixel is exact, whatever the floors say: equal means
-(within a few float32 ulps, as EXR files store them) give p = 1, different means p = 0
-(a real difference: both renders claim their value is certain). A render that missed a
-rare path in such a pixel would need the other render to have missed it in every one of
-its samples too, and then neither can tell.
+through each pixel centre) both claim certainty, and the floors do not apply there; but
+a float32 film cannot resolve a variance below the rounding of its ``sum x^2`` (and
+loses all of it for values below 1e-19), so every variance is first raised to that
+resolution (:func:`_resolution`): equal means give p = 1, means that differ by more
+than a few float32 rounding steps a tiny p (a real difference). Only ``n = inf`` sides
+(closed forms) can be exact: a zero difference variance there gives p = 1 for means
+equal within 4 float32 ulps, else p = 0.
 """
 
 from __future__ import annotations
@@ -81,6 +83,7 @@ __all__ = ["Comparison", "Estimate", "compare", "tile_sizes", "welch"]
 # variances are zero: EXR stores float32, and two exact renders may round differently.
 _EXACT_ULPS = 4.0
 _F32_EPS = float(np.finfo(np.float32).eps)
+_F32_TINY = float(np.finfo(np.float32).tiny)  # squares below it flush to zero
 
 
 @dataclass
@@ -231,6 +234,23 @@ def sidak(p_min: np.ndarray | float, m: int) -> np.ndarray | float:
         return -np.expm1(m * np.log1p(-np.minimum(p_min, 1.0)))
 
 
+def _resolution(e: Estimate) -> np.ndarray:
+    """The smallest variance of the mean a float32 film resolves, per pixel and channel.
+
+    A film that accumulates ``sum x`` and ``sum x^2`` in float32 (rtref's, Mitsuba's)
+    and returns ``(sum x^2 / n - mean^2) / (n - 1)`` loses every variance below the
+    rounding of ``sum x^2``: about ``eps32 sqrt(n) E[x^2]`` for a float32 sum of ``n``
+    terms, and everything where ``x^2`` underflows (``|x| < 1e-19``). A variance of 0 is
+    then "below resolution", not "exact": it is raised to
+    ``(eps32 sqrt(n) (mean^2 + n var) + tiny32) / (n - 1)`` (relative standard deviation
+    about ``3.5e-4 n^(1/4) / sqrt(n - 1)``). Zero for ``n = inf`` (closed forms).
+    """
+    if math.isinf(e.n):
+        return np.zeros_like(e.var)
+    second = e.mean * e.mean + e.n * e.var  # E[x^2] of one sample
+    return (_F32_EPS * math.sqrt(e.n) * second + _F32_TINY) / (e.n - 1)
+
+
 def _cross_ratio(test: Estimate, ref: Estimate, mode: str) -> np.ndarray | None:
     """The factor ``rho`` (per channel) with ``va ~ rho * vb`` under the null, or None.
 
@@ -377,12 +397,19 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     tol = _EXACT_ULPS * _F32_EPS * np.maximum(np.abs(test.mean), np.abs(ref.mean))
 
     # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
-    va, dof_a = _local_floor(test.var, test.n - 1, local)
-    vb, dof_b = _local_floor(ref.var, ref.n - 1, local)
+    res_a, res_b = _resolution(test), _resolution(ref)
+    va0, vb0 = np.maximum(test.var, res_a), np.maximum(ref.var, res_b)
+    va, dof_a = _local_floor(va0, test.n - 1, local)
+    vb, dof_b = _local_floor(vb0, ref.n - 1, local)
     rho = _cross_ratio(test, ref, cross)
     va, dof_a, vb, dof_b = _cross_floor(va, dof_a, vb, dof_b, rho)
-    exact = (test.var + ref.var) <= 0  # decided before the floors (module docstring)
-    p3, z3 = welch(d, va, vb, dof_a, dof_b, tol, exact)
+    # Where every sample of both renders was the same, both claim certainty: only the
+    # float32 resolution applies, no floor from noisier neighbours (module docstring).
+    certain = (test.var <= 0) & (ref.var <= 0)
+    va, vb = np.where(certain, res_a, va), np.where(certain, res_b, vb)
+    dof_a = np.where(certain, test.n - 1, dof_a)
+    dof_b = np.where(certain, ref.n - 1, dof_b)
+    p3, z3 = welch(d, va, vb, dof_a, dof_b, tol)
     pixel_p = sidak(p3.min(axis=-1), 3)
     pick = np.argmax(np.abs(z3), axis=-1)[..., None]
     z = np.take_along_axis(z3, pick, axis=-1)[..., 0]
@@ -391,7 +418,7 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Tiles of every size; the smallest ones give the block map.
     block_p = None
     for k in tile_sizes(test.shape, block):
-        pt, _ = _tile_test(d, test.var, ref.var, tol, test, ref, k, rho)
+        pt, _ = _tile_test(d, va0, vb0, tol, test, ref, k, rho)
         if block_p is None:
             block_p = sidak(pt.min(axis=-1), 3)
         family_p[f"tiles {k}"] = float(sidak(pt.min(), pt.size))
