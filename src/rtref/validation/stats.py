@@ -17,65 +17,21 @@ renders estimate the same image" with
    families reuse the same pixels). The verdict is ``different`` when the corrected
    p-value is at most ``alpha``; under the null that happens with probability <= alpha.
 
-The variance trap, and the floors that close it
-------------------------------------------------
-A render that happened to miss a rare path in a pixel (a small bright light seen through
-a glossy bounce, a caustic) has there both a low mean *and* a near-zero variance
-estimate: mean and variance estimates of a heavy-tailed estimator are correlated. A
-test that trusts each render's own variance then reports confident differences that are
-only noise. Two floors bound each side's variance from evidence independent of its own mean:
-
-* ``cross`` (the other render's variance): ``va >= rho * vb`` and ``vb >= va / rho``.
-  With ``cross="scaled"`` (the default) ``rho = sum(va) / sum(vb)`` over the image, per
-  channel: the other render's variance map, rescaled to this render's total. Under the
-  null the two maps have the same shape up to one factor (the budgets' ratio times the
-  estimators' per-sample efficiency), and an image-wide total is unbiased and barely
-  noisy, unlike one pixel's variance; no sample count is needed. ``cross="n"`` uses
-  ``rho = nb / na`` (the same per-sample variance on both sides), ``"none"`` turns the
-  floor off. A side with ``n = inf`` (a closed form, whose variance is its uncertainty)
-  or without any variance gets no cross floor. In a pixel the other render knows
-  better, the floor restores the variance this render missed; elsewhere it costs a
-  little power (the max of two estimates). Tiles floor their variance sums the same way.
-* ``local`` (the neighbourhood): each pixel's variance is raised to the mean variance
-  of its ``(2r+1)^2`` neighbourhood in the same render (``r = local``, default 2, 0
-  off): rare paths cover several pixels, so a pixel that missed one sees its
-  neighbours' spikes. It matters where the estimators differ (a brute-force path
-  tracer against one with next-event estimation), which the cross floor cannot see.
-
-Wherever a floor replaces a variance its degrees of freedom go with it (the other
-render's ``n - 1``; Satterthwaite's pooled value for a neighbourhood), so a floor does
-not also inherit the heavy t tails of a single pixel's estimate.
-
-Assumptions: pixels are independent (each sample lands in one pixel: rtref's box pixel
-filter; a Mitsuba reference must use ``rfilter`` ``box``, since a wider filter
-correlates neighbours and the tile variances, sums of pixel variances, would then be
-too small), and the samples behind one mean are independent.
-
-Measured (``tests/test_validation_stats.py``): for a 16-spp against a 4096-spp render of
-heavy-tailed synthetic pixels the naive Welch test says ``different`` for 200 of 200
-seed pairs at alpha = 0.01, the floored test for none; on path-traced renders of
-``scenes/glass-under-area-light.xml`` (16 against 1024 spp) 20 of 20 against 0 of 20.
-
-Where both renders' own variances are zero (every sample of both gave the same value: a
-directly seen emitter, the background, a deterministic Whitted render with one ray
-through each pixel centre) both claim certainty, and the floors do not apply there; but
-a float32 film cannot resolve a variance below the rounding of its ``sum x^2`` (and
-loses all of it for values below 1e-19), so every variance is first raised to that
-resolution (:func:`_resolution`): equal means give p = 1, means that differ by more
-than a few float32 rounding steps a tiny p (a real difference). Only ``n = inf`` sides
-(closed forms) can be exact: a zero difference variance there gives p = 1 for means
-equal within 4 float32 ulps, else p = 0.
+Each render's variances are first bounded from below (:mod:`rtref.validation.variance`):
+a render that missed a rare path has a near-zero variance exactly where its mean is
+too low, and a test trusting it reports false differences (the trap, and its measured
+fix, are described there).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 from scipy import stats as sps
+
+from rtref.validation.variance import cross_floor, cross_ratio, local_floor, resolution
 
 __all__ = ["Comparison", "Estimate", "compare", "tile_sizes", "welch"]
 
@@ -83,7 +39,6 @@ __all__ = ["Comparison", "Estimate", "compare", "tile_sizes", "welch"]
 # variances are zero: EXR stores float32, and two exact renders may round differently.
 _EXACT_ULPS = 4.0
 _F32_EPS = float(np.finfo(np.float32).eps)
-_F32_TINY = float(np.finfo(np.float32).tiny)  # squares below it flush to zero
 
 
 @dataclass
@@ -234,83 +189,6 @@ def sidak(p_min: np.ndarray | float, m: int) -> np.ndarray | float:
         return -np.expm1(m * np.log1p(-np.minimum(p_min, 1.0)))
 
 
-def _resolution(e: Estimate) -> np.ndarray:
-    """The smallest variance of the mean a float32 film resolves, per pixel and channel.
-
-    A film that accumulates ``sum x`` and ``sum x^2`` in float32 (rtref's, Mitsuba's)
-    and returns ``(sum x^2 / n - mean^2) / (n - 1)`` loses every variance below the
-    rounding of ``sum x^2``: about ``eps32 sqrt(n) E[x^2]`` for a float32 sum of ``n``
-    terms, and everything where ``x^2`` underflows (``|x| < 1e-19``). A variance of 0 is
-    then "below resolution", not "exact": it is raised to
-    ``(eps32 sqrt(n) (mean^2 + n var) + tiny32) / (n - 1)`` (relative standard deviation
-    about ``3.5e-4 n^(1/4) / sqrt(n - 1)``). Zero for ``n = inf`` (closed forms).
-    """
-    if math.isinf(e.n):
-        return np.zeros_like(e.var)
-    second = e.mean * e.mean + e.n * e.var  # E[x^2] of one sample
-    return (_F32_EPS * math.sqrt(e.n) * second + _F32_TINY) / (e.n - 1)
-
-
-def _cross_ratio(test: Estimate, ref: Estimate, mode: str) -> np.ndarray | None:
-    """The factor ``rho`` (per channel) with ``va ~ rho * vb`` under the null, or None.
-
-    ``"n"``: ``rho = nb / na`` (both renders' samples have the same variance).
-    ``"scaled"``: ``rho = sum(va) / sum(vb)`` over the image (the variance maps have the
-    same shape up to one factor: the budgets' ratio times the estimators' efficiency
-    ratio; image-wide sums are unbiased and barely noisy, unlike one pixel's variance).
-    None (no floor) for ``"none"``, and where a side has ``n = inf`` (a closed form or
-    an exact value: its variance is an uncertainty, not a Monte Carlo estimate of the
-    same shape) or no variance at all.
-    """
-    if mode == "none" or math.isinf(test.n) or math.isinf(ref.n):
-        return None
-    sa, sb = test.var.sum(axis=(0, 1)), ref.var.sum(axis=(0, 1))
-    if np.any(sa <= 0) or np.any(sb <= 0):
-        return None
-    return np.full(3, ref.n / test.n) if mode == "n" else sa / sb
-
-
-def _raise(v: np.ndarray, dof: np.ndarray, floor: np.ndarray,
-           floor_dof: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``max(v, floor)``, with the degrees of freedom of whichever estimate is kept."""
-    up = floor > v
-    return np.where(up, floor, v), np.where(up, floor_dof, dof)
-
-
-def _cross_floor(va, dof_a, vb, dof_b, rho: np.ndarray | None):
-    """``va >= rho * vb`` and ``vb >= va / rho``: each side floored by the other."""
-    if rho is None:
-        return va, dof_a, vb, dof_b
-    va2, dof_a2 = _raise(va, dof_a, vb * rho, dof_b)
-    vb2, dof_b2 = _raise(vb, dof_b, va / rho, dof_a)
-    return va2, dof_a2, vb2, dof_b2
-
-
-def _local_floor(v: np.ndarray, dof: float, radius: int) -> tuple[np.ndarray, np.ndarray]:
-    """``v`` raised to its mean over the ``(2 r + 1)^2`` neighbourhood of each pixel.
-
-    The neighbourhood mean pools many variance estimates, so where it is kept its
-    degrees of freedom are Satterthwaite's ``(sum v)^2 / sum(v^2 / dof)`` (about
-    ``(2 r + 1)^2 dof`` where the variance is even), not the pixel's own ``dof``.
-    Windows are cut at the image border (no pixel counted twice).
-    """
-    own_dof = np.full(v.shape, float(dof))
-    if radius <= 0:
-        return v, own_dof
-    size = (2 * radius + 1, 2 * radius + 1, 1)
-
-    def window_sum(x: np.ndarray) -> np.ndarray:
-        return ndimage.uniform_filter(x, size=size, mode="constant") * np.prod(size)
-
-    count = window_sum(np.ones(v.shape[:2] + (1,)))
-    total = window_sum(v)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        spread = window_sum(v * v) / dof
-        pooled_dof = np.where(spread > 0, total * total / np.where(spread > 0, spread, 1),
-                              np.inf)
-    return _raise(v, own_dof, np.maximum(total, 0.0) / count, pooled_dof)
-
-
 def tile_sizes(shape: tuple[int, int], block: int) -> list[int]:
     """Tile sides ``block, 2 block, 4 block, ...`` below the image, then the whole image."""
     big = max(shape)
@@ -351,7 +229,7 @@ def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int,
         fb = _tile_sum(vb * vb / dof_b, k) / count**4
         dof_ta = np.where(fa > 0, Va * Va / np.where(fa > 0, fa, 1), np.inf)
         dof_tb = np.where(fb > 0, Vb * Vb / np.where(fb > 0, fb, 1), np.inf)
-    Va, dof_ta, Vb, dof_tb = _cross_floor(Va, dof_ta, Vb, dof_tb, rho)
+    Va, dof_ta, Vb, dof_tb = cross_floor(Va, dof_ta, Vb, dof_tb, rho)
     return welch(D, Va, Vb, dof_ta, dof_tb, _tile_sum(tol, k) / count)
 
 
@@ -397,12 +275,12 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     tol = _EXACT_ULPS * _F32_EPS * np.maximum(np.abs(test.mean), np.abs(ref.mean))
 
     # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
-    res_a, res_b = _resolution(test), _resolution(ref)
+    res_a, res_b = resolution(test), resolution(ref)
     va0, vb0 = np.maximum(test.var, res_a), np.maximum(ref.var, res_b)
-    va, dof_a = _local_floor(va0, test.n - 1, local)
-    vb, dof_b = _local_floor(vb0, ref.n - 1, local)
-    rho = _cross_ratio(test, ref, cross)
-    va, dof_a, vb, dof_b = _cross_floor(va, dof_a, vb, dof_b, rho)
+    va, dof_a = local_floor(va0, test.n - 1, local)
+    vb, dof_b = local_floor(vb0, ref.n - 1, local)
+    rho = cross_ratio(test, ref, cross)
+    va, dof_a, vb, dof_b = cross_floor(va, dof_a, vb, dof_b, rho)
     # Where every sample of both renders was the same, both claim certainty: only the
     # float32 resolution applies, no floor from noisier neighbours (module docstring).
     certain = (test.var <= 0) & (ref.var <= 0)
