@@ -163,3 +163,55 @@ def expected_spike_mean(p: float = 0.05, spike: float = 20.0,
     """The true per-channel mean of :func:`spike_estimate`'s pixels."""
     return base + p * spike * np.array([1.0, 0.9, 0.75])
 
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m rtref.validation.calibration SCENE ...``: measured rejection rates.
+
+    Renders ``--pairs`` independent seed pairs of SCENE with rtref (test at ``--spp``,
+    reference at ``--ref-spp``) and prints how often the floored test and the naive one
+    (each render's own variance) say ``different`` at ``--alpha``; with ``--replace OLD
+    NEW`` the test side renders the scene text with OLD replaced by NEW (a perturbation:
+    then the rate is the detection rate).
+    """
+    import argparse
+    import time
+    from pathlib import Path
+
+    import rtref
+
+    ap = argparse.ArgumentParser(prog="python -m rtref.validation.calibration")
+    ap.add_argument("scene", type=Path)
+    ap.add_argument("--spp", type=int, default=16)
+    ap.add_argument("--ref-spp", type=int, default=512)
+    ap.add_argument("--pairs", type=int, default=20)
+    ap.add_argument("--width", type=int, default=64)
+    ap.add_argument("--height", type=int, default=48)
+    ap.add_argument("--integrator", default="path")
+    ap.add_argument("--alpha", type=float, default=0.01)
+    ap.add_argument("--replace", nargs=2, metavar=("OLD", "NEW"))
+    args = ap.parse_args(argv)
+    text = args.scene.read_text()
+    ref_scene = rtref.loads(text, base_dir=args.scene.parent)
+    test_scene = ref_scene
+    if args.replace:
+        if args.replace[0] not in text:
+            ap.error(f"--replace: {args.replace[0]!r} is not in {args.scene}")
+        test_scene = rtref.loads(text.replace(*args.replace), base_dir=args.scene.parent)
+    opts = {"width": args.width, "height": args.height, "integrator": args.integrator}
+
+    def make(scene, spp):
+        return lambda s: render_estimate(scene, s, spp=spp, **opts)
+
+    t0 = time.perf_counter()
+    for label, kw in (("floored", {}), ("naive", {"cross": "none", "local": 0})):
+        r = rejection_rate(make(test_scene, args.spp), make(ref_scene, args.ref_spp),
+                           args.pairs, alpha=args.alpha, **kw)
+        lo, hi = r.ci
+        print(f"{label}: {r.rejections}/{r.trials} 'different' at alpha {args.alpha:g} "
+              f"(95 % CI {lo:.3f}-{hi:.3f}); {time.perf_counter() - t0:.0f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

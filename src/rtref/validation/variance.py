@@ -37,12 +37,12 @@ filter; a Mitsuba reference must use ``rfilter`` ``box``, since a wider filter
 correlates neighbours and the tile variances, sums of pixel variances, would then be
 too small), and the samples behind one mean are independent.
 
-Measured (``tests/test_validation_stats.py``; path-traced rtref renders at 64 x 48 by
-the commands in the validation report): for a 16-spp against a 4096-spp render of
-heavy-tailed synthetic pixels the naive Welch test says ``different`` for 200 of 200
-seed pairs at alpha = 0.01, the floored test for none; on ``glass-under-area-light``
-(16 against 1024 spp, 128 x 96) 20 of 20 against 0 of 20; on ``cornell-diffuse`` and
-``10-photon-caustic`` (16 against 512 spp) 20 of 20 against 0 of 20.
+Measured (``tests/test_validation_stats.py``; rtref's path tracer at 64 x 48 with
+``python -m rtref.validation.calibration SCENE --spp 16 --ref-spp 512``): for a 16-spp
+against a 4096-spp render of heavy-tailed synthetic pixels the naive Welch test says
+``different`` for 200 of 200 seed pairs at alpha = 0.01, the floored test for none; on
+``glass-under-area-light`` (16 against 1024 spp, 128 x 96) 20 of 20 against 0 of 20; on
+``cornell-diffuse`` and ``10-photon-caustic`` (16 against 512 spp) 20 of 20 against 0.
 
 Where both renders' own variances are zero (every sample of both gave the same value: a
 directly seen emitter, the background, a deterministic Whitted render with one ray
