@@ -17,6 +17,11 @@ freedom of the per-pixel t tests (the variance floors pool many pixels, so their
 degrees of freedom hardly depend on it): the default is conservative for renders of 16
 or more samples; give the true count for fewer.
 
+The test (:func:`rtref.validation.stats.compare`): ``--alpha`` (default 0.01) is the
+verdict's false-positive rate; ``--block`` (8) the smallest tile side; ``--cross``
+(``scaled``, ``n`` or ``none``) and ``--local`` (radius, default 2; 0 off) the
+variance floors of :mod:`rtref.validation.variance`.
+
 Output: the verdict (``same`` / ``different``), the p-value and the test on stdout; an
 error map, the signed z-score map (``Comparison.z``; ``.exr``: each channel's signed z,
 clipped to +-1000; ``.png``: red where TEST is brighter, blue where darker, full
