@@ -52,7 +52,7 @@ class Budget:
     alpha: float = 0.01
 
 
-QUICK = Budget("quick", 32, 24, 64, 50_000, 8, 256, 16, 4)
+QUICK = Budget("quick", 32, 24, 64, 50_000, 8, 256, 16, 3)
 FULL = Budget("full", 64, 48, 256, 200_000, 32, 1024, 32, 8)
 
 

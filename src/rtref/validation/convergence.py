@@ -64,7 +64,7 @@ def time_to(t: np.ndarray, e: np.ndarray, target: float = TARGET) -> tuple[float
 
 def sweeps(quick: bool) -> dict[str, list[int]]:
     if quick:
-        return {"path": [4, 16, 64], "photon": [12_500, 50_000, 200_000],
+        return {"path": [16, 64, 256], "photon": [12_500, 50_000, 200_000],
                 "sppm": [2, 8, 32]}
     return {"path": [4, 16, 64, 256, 1024], "photon": [12_500, 50_000, 200_000, 800_000],
             "sppm": [2, 8, 32, 128]}
@@ -165,7 +165,7 @@ def photon_bias(ctx: Context) -> tuple[str, dict]:
     exact, _ = case.exact("photon", W, H)
     direct, _ = case.exact("path", W, H)
     caustic = (exact - direct).sum(axis=-1) > 0  # pixels the mirror image lights
-    seeds = 2 if quick else 4
+    seeds = 3 if quick else 6
     counts = [25_000, 100_000, 400_000] if quick else [25_000, 100_000, 400_000, 1_600_000]
     radii = [0.05, 0.1, 0.2, 0.4]
 
@@ -178,32 +178,40 @@ def photon_bias(ctx: Context) -> tuple[str, dict]:
                                aa="stochastic", max_depth=8)
             m = caustic[..., None]
             vals.append(float(np.sum((est.mean - exact) * m) / np.sum(exact * m)))
-        return float(np.mean(vals))
+        return float(np.mean(vals)), float(np.std(vals, ddof=1) / math.sqrt(len(vals)))
 
-    by_count = [bias(n, 0.1) for n in counts]
-    by_radius = [bias(100_000, r) for r in radii]
+    count_pairs = [bias(n, 0.1) for n in counts]
+    radius_pairs = [bias(100_000, r) for r in radii]
+    by_count = [b for b, _ in count_pairs]
+    by_radius = [b for b, _ in radius_pairs]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(6.4, 2.6))
-    a1.semilogx(counts, np.asarray(by_count) * 100, "o-")
+    a1.errorbar(counts, np.asarray(by_count) * 100,
+                yerr=[100 * e for _, e in count_pairs], fmt="o-")
+    a1.set_xscale("log")
     a1.set_xlabel("photons (radius 0.1)")
     a1.set_ylabel("bias in the caustic region [%]")
-    a2.semilogx(radii, np.asarray(by_radius) * 100, "o-")
+    a2.errorbar(radii, np.asarray(by_radius) * 100,
+                yerr=[100 * e for _, e in radius_pairs], fmt="o-")
+    a2.set_xscale("log")
     a2.set_xlabel("max radius (100k photons)")
     for a in (a1, a2):
         a.axhline(0, color="grey", lw=0.8)
     fig.tight_layout()
     src = ctx.figure("photon-bias", fig)
     data = {"region": "pixels lit by the light's mirror image", "seeds": seeds, "k": 50,
-            "by_photons": dict(zip(map(str, counts), by_count, strict=True)),
-            "by_radius": dict(zip(map(str, radii), by_radius, strict=True))}
+            "by_photons": dict(zip(map(str, counts), count_pairs, strict=True)),
+            "by_radius": dict(zip(map(str, radii), radius_pairs, strict=True)),
+            "format": "(bias, standard error over seeds)"}
     html = (
         "<h3>Photon mapping's bias on the mirror-image caustic</h3><p>Relative bias "
         "sum(test - exact) / sum(exact) over the pixels the light's mirror image lights, "
         f"mean of {seeds} photon maps, k = 50 photons per estimate (the scene's "
         f"default), {ctx.budget.spp} eye rays per pixel.</p><div class='row'>"
         f"<img src='{esc(src)}' width='480'><table><tr><th>photons</th><th>bias</th></tr>"
-        + "".join(f"<tr><td>{n}</td><td>{v:+.2%}</td></tr>" for n, v in
-                  zip(counts, by_count, strict=True))
+        + "".join(f"<tr><td>{n}</td><td>{v:+.2%} &plusmn; {e:.2%}</td></tr>"
+                  for n, (v, e) in zip(counts, count_pairs, strict=True))
         + "</table><table><tr><th>radius</th><th>bias</th></tr>"
-        + "".join(f"<tr><td>{r}</td><td>{v:+.2%}</td></tr>" for r, v in
-                  zip(radii, by_radius, strict=True)) + "</table></div>")
+        + "".join(f"<tr><td>{r}</td><td>{v:+.2%} &plusmn; {e:.2%}</td></tr>"
+                  for r, (v, e) in zip(radii, radius_pairs, strict=True))
+        + "</table></div>")
     return html, data

@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from rtref.validation.context import (
+    BIAS_LIMIT,
+    BIASED,
     Context,
     SectionResult,
     Verdict,
@@ -45,8 +47,7 @@ from rtref.validation.suites import TABLE_HEAD, render_options, verdict_row
 __all__ = ["calibration", "cross_renderer", "matrix_scenes"]
 
 SCENES = Path(__file__).resolve().parents[3] / "scenes"
-QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "glass-under-area-light", "2-mirror",
-                "10-photon-caustic")
+QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror")
 
 
 def matrix_scenes(quick: bool) -> tuple[list[tuple[str, object]], list[tuple[str, str]]]:
@@ -119,9 +120,14 @@ def cross_renderer(ctx: Context) -> SectionResult:
                             "seconds": timing["wall"]})
             if integ in BIASED and v.status != "pass":
                 v.note = f"biased estimator: {bias:+.2%} overall"
-            if caustics and integ in ("photon", "sppm"):
-                v.note += ("; the scene has point-light caustics (L S+ D), which the "
-                           "photon mappers find and no path tracer does")
+            if caustics and integ in BIASED:
+                # Mitsuba's path misses these paths: its image is a lower bound, and
+                # only a photon mapper darker than it by more than the limit is wrong.
+                v.status = "fail" if bias < -BIAS_LIMIT else "skip"
+                v.note = (f"{bias:+.2%} overall; the scene has point-light caustics "
+                          "(L S+ D): the photon mappers find them, no path tracer does, so "
+                          "the reference is a lower bound (one-sided check: fail if darker "
+                          f"by more than {BIAS_LIMIT:.0%}); see the mirror-image closed form")
             tag = f"mx-{name}-{integ}"
             images = [(ctx.png(tag, est.mean), "rtref"), (ref_src, against_name),
                       (ctx.png_raw(tag + "-z", z_map_image(cmp.z)), "z")]
@@ -161,8 +167,8 @@ def calibration(ctx: Context) -> SectionResult:
     quick = ctx.budget.name == "quick"
     alpha = ctx.budget.alpha
     pairs = 20 if quick else 40
-    # The default budget is rtref's (Options): 256 x 192, 16 spp. Quick: a quarter side.
-    W, H, spp = (64, 48, 16) if quick else (256, 192, 16)
+    # rtref's default budget (Options): 256 x 192, 16 spp, in both suites.
+    W, H, spp = 256, 192, 16
     fp_rows, verdicts, summary = [], [], {"false_positive": {}, "detection": {}}
     for name in ("cornell-diffuse", "glass-under-area-light"):
         scene = _scene(name)
@@ -219,9 +225,8 @@ def calibration(ctx: Context) -> SectionResult:
         det_rows.append(f"<tr><td>{esc(label)}</td>{status_cell(v)}<td>{hits} / {trials}"
                         f"</td><td>{esc(', '.join(f'{p:.1e}' for p in ps))}</td></tr>")
     body = (
-        f"<p>Budget: {W} x {H}, {spp} spp, path tracer"
-        + (" (quick suite: a quarter of rtref's default resolution)" if quick else
-           " (rtref's default)") + f". alpha = {alpha}.</p><h3>False positives</h3>"
+        f"<p>Budget: {W} x {H}, {spp} spp, path tracer (rtref's default). alpha = "
+        f"{alpha}.</p><h3>False positives</h3>"
         f"<p>{pairs} pairs of renders differing only in the seed. The check fails when so "
         "many rejections would occur with probability below alpha at the nominal rate "
         "(binomial tail).</p><table><tr><th>scene</th><th>verdict</th><th>rejected at "

@@ -72,7 +72,8 @@ def closed_forms(ctx: Context) -> SectionResult:
     """Every closed-form case (:mod:`rtref.validation.references`) with every
     integrator that computes it, tested against the exact image."""
     b = ctx.budget
-    names = ctx.selection.get("closed_forms") or (QUICK_CASES if b.name == "quick" else tuple(refs.CASES))
+    names = ctx.selection.get("closed_forms") or (
+        QUICK_CASES if b.name == "quick" else tuple(refs.CASES))
     rows, verdicts = [], []
     for name in names:
         case = refs.CASES[name]
@@ -101,7 +102,8 @@ def closed_forms(ctx: Context) -> SectionResult:
                           f"{bias:+.2%}" + ("" if v.status == "biased" else
                                             f", beyond the {BIAS_LIMIT:.0%} limit"))
             if allowance:
-                v.note += (f"{'; ' if v.note else ''}reference allowance {allowance:g} of the value: "
+                sep = "; " if v.note else ""
+                v.note += (f"{sep}reference allowance {allowance:g} of the value: "
                            f"{case.allowance_why}")
             from rtref.validation.metrics import z_map_image
 
@@ -181,6 +183,7 @@ def energy(ctx: Context) -> SectionResult:
     weight = (1 - rho) / rho * math.pi * omega
     # SPPM needs its passes x faces x seeds: the full suite only.
     integrators = ["path", "photon"] + ([] if ctx.budget.name == "quick" else ["sppm"])
+    integrators = [i for i in integrators if i in ctx.selection.get("integrators", (i,))]
     verdicts, rows = [], []
     # The estimator's discretisation error, from the closed form's own pixel means.
     disc = np.zeros(3)

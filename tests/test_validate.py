@@ -1,0 +1,105 @@
+"""``rtref validate``: a reduced report end to end, and the suite's own arithmetic.
+
+The report runs the closed-form section on a few cases with the path tracer and
+Whitted's integrator, and the energy section with the path tracer (``selection``), at
+the quick budget; the full suite is ``validation/`` (README there).
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from rtref.validation import report
+from rtref.validation.context import QUICK
+from rtref.validation.convergence import fit_slope, time_to
+from rtref.validation.references import CASES, camera_rays
+from rtref.validation.suites import face_solid_angles
+
+PASSING = ("point-over-plane", "sphere-point-offcentre", "emitting-shell", "furnace-diffuse",
+           "mirror-image")
+
+
+@pytest.fixture(scope="module")
+def reduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "r"
+    summary = report.run(out, QUICK, sections=["closed_forms", "energy"],
+                         selection={"closed_forms": PASSING,
+                                    "integrators": ("path", "whitted")})
+    return out, summary
+
+
+def test_report_files(reduced):
+    out, summary = reduced
+    assert (out / "index.html").is_file() and (out / "summary.json").is_file()
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk["counts"] == summary["counts"]
+    assert "git_commit" in on_disk["machine"] or "cpu" in on_disk["machine"]
+    html = (out / "index.html").read_text()
+    for v in summary["verdicts"]:
+        assert v["case"] in html
+    # Every image the page names exists.
+    import re
+
+    for src in re.findall(r"src=['\"](img/[^'\"]+)['\"]", html):
+        assert (out / src).is_file(), src
+
+
+def test_closed_form_verdicts_pass(reduced):
+    _, summary = reduced
+    cf = [v for v in summary["verdicts"] if v["section"] in ("closed-form", "energy")]
+    assert len(cf) >= 12
+    bad = [(v["case"], v["integrator"], v["p_value"]) for v in cf if v["status"] != "pass"]
+    assert not bad
+
+
+@pytest.mark.xfail(strict=True, reason="rtref bug: the inverse-square falloff of a point "
+                   "light is taken from the shadow ray's offset origin (geometry/ray.py "
+                   "spawn_ray_to), 2^-18 (1 + |p|) off the surface: +1.4e-5 in this sphere")
+def test_point_light_at_the_sphere_centre_whitted(tmp_path):
+    s = report.run(tmp_path / "r", QUICK, sections=["closed_forms"],
+                   selection={"closed_forms": ("sphere-point-centre",),
+                              "integrators": ("whitted",)})
+    assert s["passed"]
+
+
+def test_failed_run_leaves_no_report(tmp_path, monkeypatch):
+    def broken(ctx):
+        raise RuntimeError("section failed")
+
+    monkeypatch.setattr(report, "SECTIONS", [("broken", broken)])
+    with pytest.raises(RuntimeError):
+        report.run(tmp_path / "r", QUICK)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cube_faces_cover_the_sphere():
+    omega = face_solid_angles(16)
+    assert 6 * omega.sum() == pytest.approx(4 * math.pi, rel=1e-12)
+
+
+def test_camera_rays_follow_the_scene_format():
+    # Looking along +x; pixel (0, 0) is top-left: +y (left) and +z (up).
+    _, d = camera_rays(90, (0, 0, 0), (0, 0, 0), 4, 4, 1)
+    assert d[0, 0, 0, 1] > 0 and d[0, 0, 0, 2] > 0 and np.all(d[..., 0] > 0)
+    _, d = camera_rays(90, (0, 0, 0), (0, 0, 0.25), 4, 4, 1)  # Rz(1/4): +x -> +y
+    assert np.all(d[..., 1] > 0)
+
+
+def test_slope_and_time_to_target():
+    t = np.array([1.0, 4.0, 16.0])
+    e = 0.04 / t
+    assert fit_slope(t, e) == pytest.approx(-1.0)
+    assert time_to(t, e) == (pytest.approx(4.0), "interpolated")
+    tt, how = time_to(t, 1.0 / t)
+    assert how == "extrapolated" and tt == pytest.approx(100.0)
+    assert time_to(t, np.full(3, 0.5))[1].startswith("never")
+
+
+def test_closed_forms_are_consistent():
+    # pbrt's furnace: Kd = 0.5, I = pi at the centre of a unit sphere: L = 1.
+    m, _ = CASES["sphere-point-centre"].exact("path", 8, 6)
+    assert m == pytest.approx(np.ones_like(m), rel=1e-12)
+    m, _ = CASES["emitting-shell"].exact("path", 8, 6)
+    assert m[0, 0] == pytest.approx(np.array([0.5, 0.4, 0.7]) / (1 - np.array([0.6, 0.5, 0.3])))
