@@ -59,6 +59,7 @@ def test_from_renders_is_mean_and_variance_of_the_mean():
     assert e.n == 5
     np.testing.assert_allclose(e.mean, stack.mean(0))
     np.testing.assert_allclose(e.var, stack.var(0, ddof=1) / 5)
+    np.testing.assert_allclose(e.resolution, (np.finfo(np.float32).eps * e.mean) ** 2 / 5)
 
 
 def test_zero_variance_pixels():
@@ -86,6 +87,12 @@ def test_zero_variance_pixels():
     tiny = np.full_like(m, 1e-34)
     assert compare(Estimate(tiny, zero, 16), Estimate(tiny * 50, zero, 16),
                    metrics=False).verdict == "same"
+    # Variances declared exact (resolution 0): a zero variance is certainty.
+    c = compare(Estimate(m2, zero, 16, resolution=0), Estimate(m, zero, 16, resolution=0),
+                metrics=False)
+    assert c.p_value == 0.0 and np.isinf(c.z[3, 4])
+    assert compare(Estimate(tiny, zero, 16, 0.0), Estimate(tiny * 50, zero, 16, 0.0),
+                   metrics=False).verdict == "different"
     # Two closed forms (n = inf) with no uncertainty are exact: p = 0 for a difference.
     c = compare(Estimate(m2, zero, np.inf), Estimate(m, zero, np.inf), metrics=False)
     assert c.p_value == 0.0 and np.isinf(c.z[3, 4]) and c.z[3, 4] > 0

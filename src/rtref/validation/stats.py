@@ -56,11 +56,18 @@ class Estimate:
         Independent samples behind each mean (spp, or the number of renders averaged);
         sets the Welch degrees of freedom and the per-sample variance ``n * var``.
         ``math.inf`` means "many": the t tests become z tests.
+    resolution : numpy.ndarray or float, optional
+        The smallest variance of the mean the data resolve (a variance below it may
+        be anything up to it). Default: that of a float32 film's one-pass variance
+        (:func:`rtref.validation.variance.resolution`), which is what ``rtref render``
+        writes; :meth:`from_renders` sets the float32 rounding of the renders instead.
+        Give 0 only for variances known exactly (then a zero variance is certainty).
     """
 
     mean: np.ndarray
     var: np.ndarray
     n: float
+    resolution: np.ndarray | float | None = None
 
     def __post_init__(self) -> None:
         self.mean = np.asarray(self.mean, dtype=np.float64)
@@ -80,19 +87,27 @@ class Estimate:
             raise ValueError(f"Estimate: negative variance (min {self.var.min():g})")
         if not self.n >= 2:
             raise ValueError(f"Estimate: n must be >= 2 samples for a variance, got {self.n}")
+        if self.resolution is not None:
+            self.resolution = np.broadcast_to(
+                np.asarray(self.resolution, dtype=np.float64), self.mean.shape)
+            if np.any(~np.isfinite(self.resolution)) or np.any(self.resolution < 0):
+                raise ValueError("Estimate: resolution must be finite and >= 0")
 
     @classmethod
     def from_renders(cls, images: Sequence[np.ndarray]) -> Estimate:
         """The mean of independent renders and the variance of that mean.
 
         ``var = s^2 / N`` with ``s^2`` the unbiased sample variance over the ``N``
-        renders; ``n = N``.
+        renders (computed in float64); ``n = N``; ``resolution`` the variance of the
+        mean that the renders' float32 rounding hides, ``(eps32 mean)^2 / N``.
         """
         stack = np.stack([np.asarray(im, dtype=np.float64) for im in images])
         if len(stack) < 2:
             raise ValueError("Estimate.from_renders: need at least 2 independent renders, "
                              f"got {len(stack)}")
-        return cls(stack.mean(axis=0), stack.var(axis=0, ddof=1) / len(stack), len(stack))
+        mean, N = stack.mean(axis=0), len(stack)
+        rounding = (float(np.finfo(np.float32).eps) * mean) ** 2 / N
+        return cls(mean, stack.var(axis=0, ddof=1) / N, N, rounding)
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -71,14 +71,17 @@ _F32_TINY = float(np.finfo(np.float32).tiny)  # squares below it flush to zero
 def resolution(e) -> np.ndarray:
     """The smallest variance of the mean a float32 film resolves, per pixel and channel.
 
-    A film that accumulates ``sum x`` and ``sum x^2`` in float32 (rtref's, Mitsuba's)
-    and returns ``(sum x^2 / n - mean^2) / (n - 1)`` loses every variance below the
-    rounding of ``sum x^2``: about ``eps32 sqrt(n) E[x^2]`` for a float32 sum of ``n``
-    terms, and everything where ``x^2`` underflows (``|x| < 1e-19``). A variance of 0 is
-    then "below resolution", not "exact": it is raised to
+    ``e.resolution`` where the estimate gives one; else this, for a film that
+    accumulates ``sum x`` and ``sum x^2`` in float32 (rtref's ``film.py``) and returns
+    ``(sum x^2 / n - mean^2) / (n - 1)``: it loses every variance below the rounding of
+    ``sum x^2``, about ``eps32 sqrt(n) E[x^2]`` for a float32 sum of ``n`` terms, and
+    everything where ``x^2`` underflows (``|x| < 1e-19``). A variance of 0 is then
+    "below resolution", not "exact": it is raised to
     ``(eps32 sqrt(n) (mean^2 + n var) + tiny32) / (n - 1)`` (relative standard deviation
     about ``3.5e-4 n^(1/4) / sqrt(n - 1)``). Zero for ``n = inf`` (closed forms).
     """
+    if getattr(e, "resolution", None) is not None:
+        return np.asarray(e.resolution, dtype=np.float64)
     if math.isinf(e.n):
         return np.zeros_like(e.var)
     second = e.mean * e.mean + e.n * e.var  # E[x^2] of one sample
