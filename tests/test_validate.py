@@ -57,11 +57,12 @@ def test_closed_form_verdicts_pass(reduced):
 @pytest.mark.xfail(strict=True, reason="rtref bug: the inverse-square falloff of a point "
                    "light is taken from the shadow ray's offset origin (geometry/ray.py "
                    "spawn_ray_to), 2^-18 (1 + |p|) off the surface: +1.4e-5 in this sphere")
-def test_point_light_at_the_sphere_centre_whitted(tmp_path):
+def test_point_light_at_the_sphere_centre_to_float_precision(tmp_path):
     s = report.run(tmp_path / "r", QUICK, sections=["closed_forms"],
                    selection={"closed_forms": ("sphere-point-centre",),
                               "integrators": ("whitted",)})
-    assert s["passed"]
+    exact = [v for v in s["verdicts"] if "pixel centres" in v["case"]]
+    assert exact and exact[0]["status"] == "pass", exact
 
 
 def test_failed_run_leaves_no_report(tmp_path, monkeypatch):

@@ -206,24 +206,55 @@ def calibration(ctx: Context) -> SectionResult:
     for label, change in (("2 % colour of the left wall", _colour_change),
                           ("1 % intensity of the light", _light_change)):
         mod = change(copy.deepcopy(base))
-        hits, ps = 0, []
+        hits, ps, shifts, same = 0, [], [], []
         for i in range(trials):
             ctx.log(f"calibration detection: {label} {i + 1}/{trials}")
-            a, _ = ctx.rtref(base, integrator="path", spp=spp, width=W, height=H,
-                             seed=300 + 2 * i, aa="stochastic")
+            key = ("calibration-ref", i)
+            if key not in ctx.cache:
+                ctx.cache[key] = ctx.rtref(base, integrator="path", spp=REF_FACTOR * spp,
+                                           width=W, height=H, seed=300 + 2 * i,
+                                           aa="stochastic")[0]
+            a = ctx.cache[key]
             b, _ = ctx.rtref(mod, integrator="path", spp=spp, width=W, height=H,
                              seed=301 + 2 * i, aa="stochastic")
             c = compare(b, a, alpha=alpha, metrics=False)
             hits += c.verdict == "different"
             ps.append(c.p_value)
+            shifts.append(float(b.mean.sum() / a.mean.sum() - 1))
+            key = ("calibration-same", i)
+            if key not in ctx.cache:
+                ctx.cache[key] = ctx.rtref(base, integrator="path", spp=spp, width=W,
+                                           height=H, seed=302 + 2 * i, aa="stochastic")[0]
+            same.append(compare(b, ctx.cache[key], alpha=alpha, metrics=False).p_value)
         v = Verdict("calibration", "11-cornell-point", "path",
                     "pass" if hits == trials else "fail", f"detects a {label}",
                     float(np.max(ps)), alpha, {"trials": trials, "detected": hits,
-                                               "p_values": [float(p) for p in ps]})
+                                               "p_values": [float(p) for p in ps],
+                                               "image_mean_shift": shifts,
+                                               "p_values_same_budget": same})
         verdicts.append(v)
         summary["detection"][label] = v.measured
         det_rows.append(f"<tr><td>{esc(label)}</td>{status_cell(v)}<td>{hits} / {trials}"
-                        f"</td><td>{esc(', '.join(f'{p:.1e}' for p in ps))}</td></tr>")
+                        f"</td><td>{esc(', '.join(f'{p:.1e}' for p in ps))}</td>"
+                        f"<td>{esc(', '.join(f'{x:+.2%}' for x in shifts))}</td>"
+                        f"<td>{esc(', '.join(f'{p:.1e}' for p in same))}</td></tr>")
+    # The smallest light change the verdict detects in every trial.
+    sweep_rows, sweep = [], {}
+    for scale in (0.01, 0.02, 0.05, 0.1):
+        mod = _light_change(copy.deepcopy(base), scale)
+        found = 0
+        for i in range(trials):
+            ctx.log(f"calibration detection sweep: light +{scale:.0%} {i + 1}/{trials}")
+            b, _ = ctx.rtref(mod, integrator="path", spp=spp, width=W, height=H,
+                             seed=501 + 2 * i, aa="stochastic")
+            found += compare(b, ctx.cache[("calibration-ref", i)], alpha=alpha,
+                             metrics=False).verdict == "different"
+        sweep[str(scale)] = found / trials
+        sweep_rows.append(f"<tr><td>+{scale:.0%}</td><td>{found} / {trials}</td></tr>")
+    detected = [float(k) for k, r in sweep.items() if r == 1.0]
+    summary["detection_sweep"] = {"light_scale_detection_rate": sweep,
+                                  "smallest_always_detected": min(detected) if detected
+                                  else None}
     body = (
         f"<p>Budget: {W} x {H}, {spp} spp, path tracer (rtref's default). alpha = "
         f"{alpha}.</p><h3>False positives</h3>"
@@ -231,12 +262,21 @@ def calibration(ctx: Context) -> SectionResult:
         "many rejections would occur with probability below alpha at the nominal rate "
         "(binomial tail).</p><table><tr><th>scene</th><th>verdict</th><th>rejected at "
         "alpha</th><th>rate at 0.05</th><th>rate at 0.1</th><th>p histogram</th></tr>"
-        + "".join(fp_rows) + "</table><h3>Detection</h3><p>11-cornell-point, original "
-        f"vs changed, different seeds, {trials} trials each.</p><table><tr><th>change"
-        "</th><th>verdict</th><th>detected</th><th>p-values</th></tr>"
-        + "".join(det_rows) + "</table>")
+        + "".join(fp_rows) + "</table><h3>Detection</h3><p>11-cornell-point: the changed "
+        f"scene at the default budget against the original at {REF_FACTOR} x the spp "
+        f"(a reference), different seeds, {trials} trials each; the last column compares "
+        "with the original at the default budget too (both renders noisy).</p><table>"
+        "<tr><th>change</th><th>verdict</th><th>detected</th><th>p-values</th><th>image "
+        "mean shift (incl. noise)</th><th>p, both at the default budget</th></tr>"
+        + "".join(det_rows) + "</table><h3>Smallest detected change</h3><p>The light's "
+        f"intensity scaled up, the same {trials} trials against the same references."
+        "</p><table><tr><th>change</th><th>detected</th></tr>" + "".join(sweep_rows)
+        + "</table>")
     return SectionResult("calibration", "Calibration of the verdict", body, summary,
                          verdicts)
+
+
+REF_FACTOR = 16  # the detection reference's spp over the default budget's
 
 
 def _colour_change(scene):
@@ -245,6 +285,6 @@ def _colour_change(scene):
     return scene
 
 
-def _light_change(scene):
-    scene.lights[0].intensity *= 1.01
+def _light_change(scene, scale: float = 0.01):
+    scene.lights[0].intensity *= 1 + scale
     return scene

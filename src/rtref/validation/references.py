@@ -93,6 +93,8 @@ def pixel_average(radiance, fov, pos, rot, width=W, height=H, S=16):
     """Mean of ``radiance(o, d) -> (..., 3)`` over each pixel, and its uncertainty
     (module docstring)."""
     fine = radiance(*camera_rays(fov, pos, rot, width, height, S)).mean(axis=2)
+    if S == 1:  # the pixel centres themselves (a deterministic render's rays)
+        return fine, FLOAT_REL * np.abs(fine)
     coarse = radiance(*camera_rays(fov, pos, rot, width, height, S // 2)).mean(axis=2)
     return fine, np.abs(fine - coarse) + FLOAT_REL * np.abs(fine)
 
@@ -176,7 +178,7 @@ def point_over_plane() -> ClosedForm:
                f'z="{lp[2]}"/></light>\n<plane>{_surface(rho)}</plane>')
     return ClosedForm("point-over-plane", "point light over a diffuse plane",
                       "L = rho/pi * I cos(theta) / d^2", xml,
-                      lambda name, w, h: pixel_average(L, *cam, w, h),
+                      lambda name, w, h, S=16: pixel_average(L, *cam, w, h, S),
                       {k: {} for k in ("whitted", "path", "path-whitted", "photon", "sppm")})
 
 
@@ -199,9 +201,9 @@ def sphere_point(name: str, rho, I: float, lp, R: float = 1.0) -> ClosedForm:
             R * R * (1 - rho)))
         return rho / math.pi * E
 
-    def exact(integ, w, h):
+    def exact(integ, w, h, S=16):
         direct = integ in ("whitted", "path-whitted")
-        return pixel_average(lambda o, d: L(o, d, direct), *cam, w, h)
+        return pixel_average(lambda o, d: L(o, d, direct), *cam, w, h, S)
 
     xml = _xml(_cam(*cam), f'<light int="{I}"><position x="{lp[0]}" y="{lp[1]}" '
                f'z="{lp[2]}"/></light>\n<sphere radius="{R}">{_surface(rho)}</sphere>')

@@ -101,6 +101,8 @@ def closed_forms(ctx: Context) -> SectionResult:
                 v.note = (f"{integ} is biased (density estimation): measured "
                           f"{bias:+.2%}" + ("" if v.status == "biased" else
                                             f", beyond the {BIAS_LIMIT:.0%} limit"))
+            if allowance and v.status == "fail" and abs(bias) <= allowance:
+                v.status = "biased"  # a documented approximation, within its bound
             if allowance:
                 sep = "; " if v.note else ""
                 v.note += (f"{sep}reference allowance {allowance:g} of the value: "
@@ -113,6 +115,11 @@ def closed_forms(ctx: Context) -> SectionResult:
                       (ctx.png_raw(tag + "-z", z_map_image(cmp.z)), "z")]
             rows.append(verdict_row(v, images, histogram_svg(cmp.pixel_p)))
             verdicts.append(v)
+    if "sphere-point-centre" in names and "whitted" in ctx.selection.get(
+            "integrators", ("whitted",)):
+        v, row = float_exactness(ctx)
+        verdicts.append(v)
+        rows.append(row)
     body = (f"<p>Each render ({b.width} x {b.height}, {b.spp} spp; SPPM "
             f"{b.sppm_passes} passes of {b.photons} photons; photon mapping "
             f"{b.photons} photons) is tested against the exact image. The test: "
@@ -122,6 +129,39 @@ def closed_forms(ctx: Context) -> SectionResult:
     return SectionResult("closed_forms", "Closed-form references", body,
                          {"cases": list(names), "verdicts": [v.to_dict() for v in verdicts]},
                          verdicts)
+
+
+EXACT_ULPS = 32  # float32 steps a deterministic pixel may be off the closed form
+
+
+def float_exactness(ctx: Context) -> tuple[Verdict, str]:
+    """Whitted's integrator through the pixel centres (``aa="none"``: deterministic) of
+    the point light at the centre of a sphere, against the closed form at the same
+    points. Every distance in this scene is about 1, so float32 arithmetic is good to a
+    few ulps; the tolerance is :data:`EXACT_ULPS` float32 steps of the value."""
+    case = refs.CASES["sphere-point-centre"]
+    b = ctx.budget
+    ctx.log("closed form sphere-point-centre / whitted, pixel centres")
+    est, timing = ctx.rtref(_loads(case.xml), integrator="whitted", aa="none",
+                            width=b.width, height=b.height, **case.options)
+    exact, _ = case.exact("whitted", b.width, b.height, 1)
+    rel = (est.mean - exact) / exact
+    tol = EXACT_ULPS * float(np.finfo(np.float32).eps)
+    worst = float(np.max(np.abs(rel)))
+    v = Verdict("closed-form", "sphere-point-centre (pixel centres)", "whitted",
+                "pass" if worst <= tol else "fail",
+                f"{case.formula} to {EXACT_ULPS} float32 ulps (deterministic)", None, None,
+                {"relative_bias": float(np.median(rel)), "max_abs_relative_error": worst,
+                 "min_relative_error": float(rel.min()), "tolerance": tol,
+                 "seconds": timing["wall"], "spp": 1})
+    if v.status == "fail":
+        v.note = (f"every pixel off by {rel.min():+.1e} .. {rel.max():+.1e} (tolerance "
+                  f"{tol:.1e}); a systematic error: e.g. the inverse-square falloff taken "
+                  "from the shadow ray's offset origin instead of the surface point")
+    tag = "cf-exact-sphere-point-centre"
+    images = [(ctx.png(tag + "-test", est.mean), "rtref"),
+              (ctx.png(tag + "-ref", exact), "exact")]
+    return v, verdict_row(v, images, "")
 
 
 def _case_list(names) -> str:
