@@ -22,6 +22,12 @@ only noise. Two floors bound each side's variance from evidence independent of i
   or without any variance gets no cross floor. In a pixel the other render knows
   better, the floor restores the variance this render missed; elsewhere it costs a
   little power (the max of two estimates). Tiles floor their variance sums the same way.
+  The totals are plain sums on purpose: a render's rare-path variance can sit in a few
+  pixels (a caustic), and clipping the largest ones (tried: winsorizing at the 99.5th
+  percentile) let 16-spp caustic renders fail again. The price: one firefly holding
+  most of a render's variance inflates the other's floor everywhere (power, not false
+  alarms, is lost); ``cross="n"`` is immune to that when both renders use the same
+  estimator.
 * ``local`` (the neighbourhood): each pixel's variance is raised to the mean variance
   of its ``(2r+1)^2`` neighbourhood in the same render (``r = local``, default 2, 0
   off): rare paths cover several pixels, so a pixel that missed one sees its
