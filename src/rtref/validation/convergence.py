@@ -64,7 +64,8 @@ def time_to(t: np.ndarray, e: np.ndarray, target: float = TARGET) -> tuple[float
 
 def sweeps(quick: bool) -> dict[str, list[int]]:
     if quick:
-        return {"path": [16, 64, 256], "photon": [12_500, 50_000, 200_000],
+        # Budgets large enough that the time is tracing, not per-call overhead.
+        return {"path": [64, 256, 1024], "photon": [50_000, 200_000, 800_000],
                 "sppm": [2, 8, 32]}
     return {"path": [4, 16, 64, 256, 1024], "photon": [12_500, 50_000, 200_000, 800_000],
             "sppm": [2, 8, 32, 128]}
@@ -92,6 +93,7 @@ def _reference(ctx: Context, name: str):
 
 def convergence(ctx: Context) -> SectionResult:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -131,6 +133,7 @@ def convergence(ctx: Context) -> SectionResult:
                         f"<td>{esc(', '.join(f'{x:.2e}' for x in e))}</td>"
                         f"<td>{fmt(slope)}</td><td>{fmt(tt)} s ({esc(how)})</td></tr>")
         ax.axhline(TARGET, color="grey", ls=":", lw=1)
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("execution time [s] (wall minus JIT compile)")
         ax.set_ylabel("relMSE vs Mitsuba")
         ax.set_title(name, fontsize=9)

@@ -202,19 +202,14 @@ def calibration(ctx: Context) -> SectionResult:
                        f"<td>{histogram_svg(ps, bins=10)}</td></tr>")
     det_rows = []
     trials = 3 if quick else 10
-    base = _scene("11-cornell-point")
-    for label, change in (("2 % colour of the left wall", _colour_change),
-                          ("1 % intensity of the light", _light_change)):
+    base = _scene(DETECT_SCENE)
+    for label, change in (("2 % colour of the red sphere", _colour_change),
+                          ("1 % intensity of the key light", _light_change)):
         mod = change(copy.deepcopy(base))
         hits, ps, shifts, same = 0, [], [], []
         for i in range(trials):
             ctx.log(f"calibration detection: {label} {i + 1}/{trials}")
-            key = ("calibration-ref", i)
-            if key not in ctx.cache:
-                ctx.cache[key] = ctx.rtref(base, integrator="path", spp=REF_FACTOR * spp,
-                                           width=W, height=H, seed=300 + 2 * i,
-                                           aa="stochastic")[0]
-            a = ctx.cache[key]
+            a = _reference(ctx, DETECT_SCENE, base, i, REF_FACTOR * spp, W, H)
             b, _ = ctx.rtref(mod, integrator="path", spp=spp, width=W, height=H,
                              seed=301 + 2 * i, aa="stochastic")
             c = compare(b, a, alpha=alpha, metrics=False)
@@ -226,7 +221,7 @@ def calibration(ctx: Context) -> SectionResult:
                 ctx.cache[key] = ctx.rtref(base, integrator="path", spp=spp, width=W,
                                            height=H, seed=302 + 2 * i, aa="stochastic")[0]
             same.append(compare(b, ctx.cache[key], alpha=alpha, metrics=False).p_value)
-        v = Verdict("calibration", "11-cornell-point", "path",
+        v = Verdict("calibration", DETECT_SCENE, "path",
                     "pass" if hits == trials else "fail", f"detects a {label}",
                     float(np.max(ps)), alpha, {"trials": trials, "detected": hits,
                                                "p_values": [float(p) for p in ps],
@@ -238,21 +233,23 @@ def calibration(ctx: Context) -> SectionResult:
                         f"</td><td>{esc(', '.join(f'{p:.1e}' for p in ps))}</td>"
                         f"<td>{esc(', '.join(f'{x:+.2%}' for x in shifts))}</td>"
                         f"<td>{esc(', '.join(f'{p:.1e}' for p in same))}</td></tr>")
-    # The smallest light change the verdict detects in every trial.
+    # The smallest light change the verdict detects in every trial, in a noisy scene
+    # (mirror spheres, a recessed ceiling: heavy-tailed path contributions).
     sweep_rows, sweep = [], {}
+    noisy = _scene(NOISY_SCENE)
     for scale in (0.01, 0.02, 0.05, 0.1):
-        mod = _light_change(copy.deepcopy(base), scale)
+        mod = _light_change(copy.deepcopy(noisy), scale)
         found = 0
         for i in range(trials):
             ctx.log(f"calibration detection sweep: light +{scale:.0%} {i + 1}/{trials}")
             b, _ = ctx.rtref(mod, integrator="path", spp=spp, width=W, height=H,
                              seed=501 + 2 * i, aa="stochastic")
-            found += compare(b, ctx.cache[("calibration-ref", i)], alpha=alpha,
-                             metrics=False).verdict == "different"
+            ref = _reference(ctx, NOISY_SCENE, noisy, i, REF_FACTOR * spp, W, H)
+            found += compare(b, ref, alpha=alpha, metrics=False).verdict == "different"
         sweep[str(scale)] = found / trials
         sweep_rows.append(f"<tr><td>+{scale:.0%}</td><td>{found} / {trials}</td></tr>")
     detected = [float(k) for k, r in sweep.items() if r == 1.0]
-    summary["detection_sweep"] = {"light_scale_detection_rate": sweep,
+    summary["detection_sweep"] = {"scene": NOISY_SCENE,"light_scale_detection_rate": sweep,
                                   "smallest_always_detected": min(detected) if detected
                                   else None}
     body = (
@@ -262,14 +259,15 @@ def calibration(ctx: Context) -> SectionResult:
         "many rejections would occur with probability below alpha at the nominal rate "
         "(binomial tail).</p><table><tr><th>scene</th><th>verdict</th><th>rejected at "
         "alpha</th><th>rate at 0.05</th><th>rate at 0.1</th><th>p histogram</th></tr>"
-        + "".join(fp_rows) + "</table><h3>Detection</h3><p>11-cornell-point: the changed "
+        + "".join(fp_rows) + f"</table><h3>Detection</h3><p>{DETECT_SCENE}: the changed "
         f"scene at the default budget against the original at {REF_FACTOR} x the spp "
         f"(a reference), different seeds, {trials} trials each; the last column compares "
         "with the original at the default budget too (both renders noisy).</p><table>"
         "<tr><th>change</th><th>verdict</th><th>detected</th><th>p-values</th><th>image "
         "mean shift (incl. noise)</th><th>p, both at the default budget</th></tr>"
-        + "".join(det_rows) + "</table><h3>Smallest detected change</h3><p>The light's "
-        f"intensity scaled up, the same {trials} trials against the same references."
+        + "".join(det_rows) + "</table><h3>Smallest detected change in a noisy scene"
+        f"</h3><p>{NOISY_SCENE} (mirror spheres, a point light, a recessed ceiling): the "
+        f"light's intensity scaled up, {trials} trials against {REF_FACTOR} x references."
         "</p><table><tr><th>change</th><th>detected</th></tr>" + "".join(sweep_rows)
         + "</table>")
     return SectionResult("calibration", "Calibration of the verdict", body, summary,
@@ -277,10 +275,20 @@ def calibration(ctx: Context) -> SectionResult:
 
 
 REF_FACTOR = 16  # the detection reference's spp over the default budget's
+DETECT_SCENE = "bench-diffuse"  # diffuse spheres, two point lights
+NOISY_SCENE = "11-cornell-point"
+
+
+def _reference(ctx: Context, name: str, scene, i: int, spp: int, W: int, H: int):
+    key = ("calibration-ref", name, i)
+    if key not in ctx.cache:
+        ctx.cache[key] = ctx.rtref(scene, integrator="path", spp=spp, width=W, height=H,
+                                   seed=300 + 2 * i, aa="stochastic")[0]
+    return ctx.cache[key]
 
 
 def _colour_change(scene):
-    obj = next(o for o in scene.objects if getattr(o, "name", None) == "left")
+    obj = next(o for o in scene.objects if getattr(o, "name", None) == "red")
     obj.surface.color = tuple(1.02 * c for c in obj.surface.color)
     return scene
 
