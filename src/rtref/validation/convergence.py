@@ -65,9 +65,9 @@ def time_to(t: np.ndarray, e: np.ndarray, target: float = TARGET) -> tuple[float
 def sweeps(quick: bool) -> dict[str, list[int]]:
     if quick:
         # Budgets large enough that the time is tracing, not per-call overhead.
-        return {"path": [64, 256, 1024], "photon": [50_000, 200_000, 800_000],
+        return {"path": [256, 1024, 4096], "photon": [50_000, 200_000, 800_000],
                 "sppm": [2, 8, 32]}
-    return {"path": [4, 16, 64, 256, 1024], "photon": [12_500, 50_000, 200_000, 800_000],
+    return {"path": [64, 256, 1024, 4096], "photon": [50_000, 200_000, 800_000, 3_200_000],
             "sppm": [2, 8, 32, 128]}
 
 
