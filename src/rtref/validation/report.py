@@ -126,6 +126,7 @@ def run(output, budget: Budget = QUICK, sections: list[str] | None = None,
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
+    tmp.chmod(0o755)  # mkdtemp's 0700 would hide the report from other users
     try:
         summary = _run_into(tmp, budget, sections, selection, log)
         _replace(tmp, output)
