@@ -53,7 +53,7 @@ class Budget:
 
 
 QUICK = Budget("quick", 32, 24, 64, 50_000, 8, 256, 16, 3)
-FULL = Budget("full", 64, 48, 256, 200_000, 32, 1024, 32, 8)
+FULL = Budget("full", 64, 48, 256, 100_000, 16, 1024, 32, 4)
 
 
 @dataclass
