@@ -54,10 +54,10 @@ def test_closed_form_verdicts_pass(reduced):
     assert not bad
 
 
-@pytest.mark.xfail(strict=True, reason="rtref bug: the inverse-square falloff of a point "
-                   "light is taken from the shadow ray's offset origin (geometry/ray.py "
-                   "spawn_ray_to), 2^-18 (1 + |p|) off the surface: +1.4e-5 in this sphere")
 def test_point_light_at_the_sphere_centre_to_float_precision(tmp_path):
+    """Whitted at pixel centres against the closed form to float precision. It found the
+    inverse-square falloff taken from the shadow ray's offset origin (2^-18 (1 + |p|) off
+    the surface: +1.4e-5 in this sphere), now taken from the surface point."""
     s = report.run(tmp_path / "r", QUICK, sections=["closed_forms"],
                    selection={"closed_forms": ("sphere-point-centre",),
                               "integrators": ("whitted",)})
