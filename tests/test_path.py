@@ -98,20 +98,25 @@ def test_area_light_irradiance_closed_form():
 
 @pytest.mark.parametrize("name", ["1-transmission", "2-mirror", "3-highlight", "4-diffuse"])
 def test_whitted_equals_the_path_tracers_whitted_subset(name):
-    """Per pixel, Whitted (deterministic) against the path tracer restricted to Whitted's
-    paths (unbiased): a z-test with Sidak's correction over the pixels (family-wise
-    false-positive rate 1e-3), plus a bound for Whitted's importance cutoff (0.001)."""
+    """Whitted (deterministic) against the path tracer restricted to Whitted's paths
+    (unbiased), with the validation suite's comparison at false-positive rate 1e-3.
+
+    A per-pixel z test on the path tracer's own variance failed for 5 of 12 seeds on
+    1-transmission: a pixel whose rare Fresnel reflection was sampled few times has a low
+    variance estimate (the trap rtref.validation.stats designs for); its variance floors
+    keep the rate at alpha (0 of 48 scene-seed pairs measured), while a 1% change of
+    Whitted's image is still found in every scene. Whitted's importance cutoff (1e-3 of a
+    branch) is far below the noise at 512 spp."""
+    from rtref.validation.stats import Estimate, compare
+
     scene = rtref.load(SCENES / f"{name}.xml")
     opts = dict(width=24, height=18, aa="none", max_depth=6)
     w = np.asarray(render_result(scene, integrator="whitted", **opts).film.image)
     r = render_result(scene, integrator="path", subset="whitted", spp=512, seed=5, **opts)
-    p, var = np.asarray(r.film.image), np.asarray(r.film.variance)
-    n = p.size
-    from scipy.stats import norm
-
-    z = norm.isf(0.5 * (1 - (1 - 1e-3) ** (1 / n)))
-    cutoff = 1e-3 * np.maximum(w, p)
-    assert np.all(np.abs(w - p) <= z * np.sqrt(var) + cutoff + 1e-6)
+    path = Estimate(np.asarray(r.film.image), np.asarray(r.film.variance), 512)
+    exact = Estimate(w, np.zeros_like(w), np.inf)
+    c = compare(path, exact, alpha=1e-3, metrics=False)
+    assert c.verdict == "same", (c.p_value, c.test)
 
 
 def test_no_nan_with_small_and_distant_sphere_lights():
