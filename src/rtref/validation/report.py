@@ -58,6 +58,18 @@ def _convergence(ctx):
     return convergence(ctx)
 
 
+def _light_paths(ctx):
+    from rtref.validation.sections import light_paths
+
+    return light_paths(ctx)
+
+
+def _robustness(ctx):
+    from rtref.validation.sections import robustness
+
+    return robustness(ctx)
+
+
 def _calibration(ctx):
     from rtref.validation.matrix import calibration
 
@@ -71,6 +83,8 @@ SECTIONS = [
     ("matrix", _matrix),
     ("convergence", _convergence),
     ("calibration", _calibration),
+    ("light_paths", _light_paths),
+    ("robustness", _robustness),
 ]
 
 
