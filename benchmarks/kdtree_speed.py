@@ -17,6 +17,18 @@ Morton curve (as neighbouring pixels of an eye pass are). Rates are given per wa
 second and per CPU second of the process times its thread count (the latter is what
 the machine delivers when no other process shares its cores). Goals (issue 6): build
 < 1 s for 10^6 photons; >= 5 million k = 50 queries per second.
+
+Where the query time goes (10^6 photons, k = 50, radius as here, Morton order; measured
+on the 2-core AVX-512 machine with counters in the loop, December 2026): a cube query
+takes about 226 loop iterations (35 bottom subtrees, 325 points tested), a floor query
+108; in the loop Dr.Jit 1.5 reads a node by four 4-byte gathers (a packet gather needs
+no mask, and a symbolic loop always has one), about 75 cycles a SIMD packet; the final
+squeeze took 15% (cube) to 35% (floor) of the time before it skipped empty blocks. Tried
+and not kept, as no faster beyond the noise (+-15%): 4 or 5 bottom levels, a two-level
+loop (inner nodes until a bottom subtree, then the subtree for the whole packet),
+three gathers instead of four for bottom points, an early first squeeze, and a grid of
+cell rows (half the k-th distance a side: 123 points tested instead of 325, but no
+faster, and an unbounded search much slower).
 """
 
 from __future__ import annotations

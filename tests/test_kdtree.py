@@ -168,6 +168,23 @@ def test_per_lane_radius_and_active_mask():
         check_knn(P, Q[j:j + 1], 5, float(radius[j]), one)
 
 
+def test_equidistant_points_fill_the_buffer():
+    """Every point at the same distance from the query (a sphere around it): all are
+    candidates at once, squeezes split ties by index, and every buffer block past k is
+    filled (the blocks that squeezes skip when empty, see rtref.photon.kdtree)."""
+    rng = np.random.default_rng(7)
+    d = rng.normal(size=(500, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    P = np.round(d * 64) / 64 + 0.5  # duplicates too: many points on a lattice
+    P = P.astype(np.float32)
+    tree = KDTree.from_numpy(P)
+    Q = np.full((64, 3), 0.5, np.float32)
+    Q[32:] += rng.normal(0, 0.05, (32, 3)).astype(np.float32)
+    for k in (1, 5, 50):
+        check_knn(P, Q, k, math.inf, knn(tree, device(Q), k))
+        check_knn(P, Q, k, 1.0, knn(tree, device(Q), k, 1.0))
+
+
 # ---- Symbolic and evaluated loops agree (local memory, see the module's docstring) ----
 def test_symbolic_and_evaluated_loops_agree():
     rng = np.random.default_rng(5)

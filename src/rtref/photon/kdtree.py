@@ -227,8 +227,9 @@ class KDTree:
             axis=UInt32(node_axis.astype(np.uint32)),
             split=Float(pos[np.arange(n), node_axis]),
             position=Array3f(*(pos[:, a].copy() for a in range(3))),
-            # a Dr.Jit-made copy: gathers from the array made from NumPy did not use
-            # packet (16-byte) loads in Dr.Jit 1.5, this one does
+            # a Dr.Jit-made copy, which packet (16-byte) gathers need; Dr.Jit 1.5 uses
+            # them only unmasked outside symbolic loops, so the query's record
+            # reads are four 4-byte gathers (checked in the LLVM IR)
             node=dr.copy(Float(rec.ravel())))
 
 
@@ -362,7 +363,7 @@ def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float(
     first_bottom_ = dr.opaque(Int32, first_bottom)
 
     def record(idx: UInt32, m: Bool):
-        """The node's position, axis and point index (one 16-byte gather)."""
+        """The node's position, axis and point index (one 16-byte record)."""
         rec = dr.gather(Array4f, tree.node, idx, m)
         code = dr.reinterpret_array(UInt32, rec.w)
         return Array3f(rec.x, rec.y, rec.z), code & 3, code >> 2
