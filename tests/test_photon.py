@@ -234,3 +234,21 @@ def test_sppm_sees_diffuse_light_in_a_mixed_mirror():
     sp = render_result(scene, integrator="sppm", spp=24, photons=50_000, **kw)
     ratio = np.asarray(sp.film.image).mean() / np.asarray(ph.film.image).mean()
     assert ratio == pytest.approx(1.0, abs=0.05)
+
+
+@pytest.mark.parametrize("integrator,extra", [("photon", dict(spp=8, photons=100_000)),
+                                              ("sppm", dict(spp=8, photons=30_000))])
+def test_flux_is_not_compressed_by_refraction(integrator, extra):
+    """A white furnace with a diffuse + glass sphere (lossless, so L = 1 on it). Photons
+    once took the camera paths' radiance compression (eta_i/eta_t)^2 at refraction, so
+    the light inside the glass was 1/eta^2 too weak: 0.87 (photon), 0.85 (SPPM); found by
+    the validation suite. Measured now 0.990 and 0.996 at larger budgets (the k-nearest
+    estimate's bias); 4% separates the two with room for this budget's noise."""
+    scene = rtref.loads(
+        '<scene><camera fov="30"><position x="-5" y="0" z="0"/></camera>'
+        '<background><color r="1" g="1" b="1"/></background><sphere radius="1">'
+        '<surface refractionamount="0.5" refraction="1.5"><color r="1" g="1" b="1"/>'
+        '</surface></sphere></scene>')
+    img = render_result(scene, integrator=integrator, width=32, height=24, max_depth=64,
+                        seed=2, **extra).film.image
+    assert float(np.asarray(img)[8:16, 12:20].mean()) == pytest.approx(1.0, abs=0.04)

@@ -271,7 +271,11 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         # ---- Scatter, then Russian roulette on the power ratio ----
         bs = bsdf.sample(m, ns, wi, rng.next_float32(),
                          Array2f(rng.next_float32(), rng.next_float32()), hit.valid)
-        weight = bs.weight
+        # Photons carry flux, not radiance: refraction compresses radiance by
+        # (eta_i / eta_t)^2 (what bs.weight holds, for camera paths) but not flux, so the
+        # adjoint BSDF undoes that factor (Veach 1997, 5.2; Mitsuba's dielectric in
+        # TransportMode::Importance). bs.eta is eta_t / eta_i where refracted, else 1.
+        weight = bs.weight * (bs.eta * bs.eta) if fx.dielectric else bs.weight
         if pf.on:
             glossy, weight = pf.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
                                               hash_uniform(rng.state, 0x6A09E667 + bounce),
