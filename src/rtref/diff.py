@@ -109,11 +109,7 @@ class Job:
             return prb.replay(scene_dev, ray, rng, o.max_depth, active, dL)
 
         if mode == "forward":
-            with dr.resume_grad():
-                film = render_film(dev, radiance, self.spp, o.aa, o.plots, o.rays, o.seed)
-                dr.forward_to(film.image)
-                film.image = dr.grad(film.image)
-            return film
+            return _tangent_film(dev, radiance, self.spp, o)
         film = render_film(dev, radiance, self.spp, o.aa, o.plots, o.rays, o.seed)
         if mode == "backward":
             dr.eval([dr.grad(v) for v in values])
@@ -128,11 +124,7 @@ class Job:
         if mode is None:
             return render_film(dev, radiance, self.spp, o.aa, o.plots, o.rays, o.seed)
         if mode == "forward":
-            with dr.resume_grad():
-                film = render_film(dev, radiance, self.spp, o.aa, o.plots, o.rays, o.seed)
-                dr.forward_to(film.image)
-                film.image = dr.grad(film.image)
-            return film
+            return _tangent_film(dev, radiance, self.spp, o)
         # Reverse: one camera sample at a time, the Whitted loop in evaluated mode (its
         # loop AD records each branch), with the primal's sample positions.
         dL = Color3f(*(dr.ravel(adjoint)[c::3] for c in range(3))) / self.spp
@@ -145,6 +137,16 @@ class Job:
                 dr.backward_from(dL * L, flags=dr.ADFlag.ClearInterior)
             dr.eval([dr.grad(v) for v in values])
         return None
+
+
+def _tangent_film(dev, radiance, spp: int, o):
+    """The film of an attached render with its image replaced by the image's tangent
+    (forward mode: the parameters' copies carry the incoming tangents)."""
+    with dr.resume_grad():
+        film = render_film(dev, radiance, spp, o.aa, o.plots, o.rays, o.seed)
+        dr.forward_to(film.image)
+        film.image = dr.grad(film.image)
+    return film
 
 
 def _camera_samples(dev, spp: int, o):

@@ -41,6 +41,17 @@ from rtref.materials.bsdf import SurfaceBSDF
 RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
 
 
+def roulette(beta: Color3f, eta: Float, depth: UInt32, u: Float) -> tuple[Color3f, Bool]:
+    """Russian roulette from ``RR_DEPTH`` bounces on (Mitsuba's ``path``): a path goes on
+    with probability ``q = min(max(beta) eta^2, 0.95)`` (``eta^2`` undoes the radiance
+    scaling of refraction) and survivors are divided by ``q``, so it is unbiased. Returns
+    the new throughput and whether the path survives."""
+    q = dr.minimum(dr.max(beta) * eta * eta, 0.95)
+    rr = depth >= RR_DEPTH
+    survive = ~rr | (u < q)
+    return dr.select(rr & survive, beta / q, beta), survive
+
+
 def mis_power(a: Float, b: Float) -> Float:
     """Power heuristic weight of strategy ``a`` against ``b`` (Veach 1997)."""
     a2, b2 = a * a, b * b
@@ -149,11 +160,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
         s.ray_o, s.ray_d = nxt.o, nxt.d
         s.prev_pdf, s.prev_delta, s.prev_p = bs.pdf, bs.delta, hit.p
         s.depth += 1
-        # ---- Russian roulette (unbiased: survivors are reweighted) ----
-        q = dr.minimum(dr.max(s.beta) * s.eta * s.eta, 0.95)
-        rr = s.depth >= RR_DEPTH
-        survive = ~rr | (rng.next_float32() < q)
-        s.beta = dr.select(rr & survive, s.beta / q, s.beta)
+        s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
         s.active = cont & survive & (dr.max(s.beta) > 0)
         return s, rng
 

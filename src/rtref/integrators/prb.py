@@ -32,7 +32,7 @@ from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32,
 from rtref.device import DeviceScene
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
 from rtref.integrators import path
-from rtref.integrators.path import RR_DEPTH, mis_power
+from rtref.integrators.path import mis_power, roulette
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import fresnel_dielectric
 
@@ -167,10 +167,7 @@ def replay(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Boo
         s.ray_o, s.ray_d = nxt.o, nxt.d
         s.prev_pdf, s.prev_delta, s.prev_p = bs.pdf, bs.delta, hit.p
         s.depth += 1
-        q = dr.minimum(dr.max(s.beta) * s.eta * s.eta, 0.95)
-        rr = s.depth >= RR_DEPTH
-        survive = ~rr | (rng.next_float32() < q)
-        s.beta = dr.select(rr & survive, s.beta / q, s.beta)
+        s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
         s.active = cont & survive & (dr.max(s.beta) > 0)
         return s, rng
 
