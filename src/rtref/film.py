@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import PCG32, Array2f, Bool, Color3f, TensorXf, UInt32, UInt64, dr
+from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, TensorXf, UInt32, UInt64, dr
 from rtref.camera import pixel_coords, sample_offsets
 from rtref.device import DeviceScene
 from rtref.geometry.ray import Ray
@@ -77,7 +77,9 @@ class FilmResult:
 
 def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, rays: int,
                 state: int, start: int, k: int, spp: int) -> tuple[Color3f, Color3f]:
-    """Sums of ``L`` and ``L^2`` over samples ``start .. start + k`` of every pixel.
+    """The sum of ``L`` over samples ``start .. start + k`` of every pixel, and the sum of
+    squared deviations from their mean (Welford's update: ``E[L^2] - E[L]^2`` in float32
+    cancels to noise where the variance is below ~1e-7 of the squared mean).
 
     One lane per pixel; a lane loops over its ``k`` samples, so nothing is reduced
     across lanes (no atomics, no reduction kernels) and the pass is one kernel.
@@ -96,20 +98,24 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
     if k == 1:
         # Widened: an estimator with nothing to add (no light at all) returns a literal.
         L = sample(j, rng) + dr.zeros(Color3f, n_pix)
-        return L, L * L
+        return L, dr.zeros(Color3f, n_pix)
     # ---- Loop state ----
     s1 = dr.zeros(Color3f, n_pix)  # sum of L
-    s2 = dr.zeros(Color3f, n_pix)  # sum of L^2
+    mean = dr.zeros(Color3f, n_pix)  # running mean of L (Welford)
+    m2 = dr.zeros(Color3f, n_pix)  # sum of squared deviations from it
+    first = dr.opaque(UInt32, start)
     end = dr.opaque(UInt32, start + k)  # opaque: the last, shorter pass reuses the kernel
 
-    def body(j, rng, s1, s2):
+    def body(j, rng, s1, mean, m2):
         L = sample(j, rng)
-        return j + 1, rng, s1 + L, dr.fma(L, L, s2)
+        delta = L - mean
+        mean = dr.fma(delta, dr.rcp(Float(j - first + 1)), mean)
+        return j + 1, rng, s1 + L, mean, dr.fma(delta, L - mean, m2)
 
-    _, _, s1, s2 = dr.while_loop((j, rng, s1, s2), lambda j, *_: j < end, body,
-                                 labels=("j", "rng", "s1", "s2"), label="rtref.samples",
-                                 max_iterations=k)
-    return s1, s2
+    _, _, s1, _, m2 = dr.while_loop((j, rng, s1, mean, m2), lambda j, *_: j < end, body,
+                                    labels=("j", "rng", "s1", "mean", "m2"),
+                                    label="rtref.samples", max_iterations=k)
+    return s1, m2
 
 
 def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plots: int,
@@ -121,17 +127,24 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
     timing = Timing()
     start_kernel_history()
     t0 = time.perf_counter()
-    sum1 = sum2 = None
+    sum1 = m2 = None
     done, index = 0, 0
     while done < spp:
         k = min(spp_pass, spp - done)
-        s1, s2 = _trace_pass(scene, radiance, aa, plots, rays, pass_seed(seed, index), done, k,
-                             spp)
-        sum1, sum2 = (s1, s2) if sum1 is None else (sum1 + s1, sum2 + s2)
+        s1, m2_k = _trace_pass(scene, radiance, aa, plots, rays, pass_seed(seed, index), done,
+                               k, spp)
+        if sum1 is None:
+            sum1, m2 = s1, m2_k
+        else:
+            # Chan et al.'s pairwise update: the passes' deviations about their own means,
+            # plus what the difference of the means contributes.
+            delta = s1 / k - sum1 / done
+            m2 = m2 + m2_k + delta * delta * (done * k / (done + k))
+            sum1 = sum1 + s1
         done += k
         index += 1
         if done < spp:  # the last pass is evaluated with the image below: one kernel less
-            dr.eval(sum1, sum2)
+            dr.eval(sum1, m2)
             if progress is not None:
                 dr.sync_thread()  # the bar reports finished work, not queued kernels
                 progress(k)
@@ -139,8 +152,8 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
     mean = sum1 / spp
     image = TensorXf(dr.ravel(mean), shape)
     if spp > 1:
-        # Variance of the mean: the sample variance over spp.
-        var = dr.maximum(sum2 / spp - mean * mean, 0.0) / (spp - 1)
+        # Variance of the mean: the sample variance over spp, divided by spp.
+        var = dr.maximum(m2, 0.0) / ((spp - 1) * spp)
         variance = TensorXf(dr.ravel(var), shape)
     else:
         variance = dr.zeros(TensorXf, shape)
