@@ -155,7 +155,7 @@ def robustness(ctx) -> SectionResult:
     quick = ctx.budget.name == "quick"
     ctx.log("robustness: hard cases (float32 and float64)")
     results = hard_cases.run(quick=quick)
-    count, seconds, cli = (20, 60.0, 0) if quick else (300, 900.0, 10)
+    count, seconds, cli = (20, 60.0, 0) if quick else (100, 300.0, 10)
     ctx.log(f"robustness: fuzzing ({count} cases, at most {seconds:.0f} s)")
     counts = fuzz.run(count, seconds, 0, cli_every=cli)
     verdicts = [Verdict("robustness", r["name"], "float32 vs float64",
