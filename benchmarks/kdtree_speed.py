@@ -44,7 +44,8 @@ import numpy as np
 
 import rtref  # noqa: F401  (before drjit: picks a working libLLVM)
 from rtref.backend import Array3f, Float, dr
-from rtref.photon.kdtree import KDTree, knn
+from rtref.photon.kdtree import KDTree
+from rtref.photon.knn import knn
 
 
 def morton_order(P: np.ndarray) -> np.ndarray:

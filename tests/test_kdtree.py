@@ -11,7 +11,8 @@ import pytest
 from scipy.spatial import cKDTree
 
 from rtref.backend import Array3f, Bool, Float, UInt32, dr
-from rtref.photon.kdtree import INVALID, KDTree, knn
+from rtref.photon.kdtree import KDTree
+from rtref.photon.knn import INVALID, knn
 
 
 # ---- Point sets ----
@@ -171,7 +172,7 @@ def test_per_lane_radius_and_active_mask():
 def test_equidistant_points_fill_the_buffer():
     """Every point at the same distance from the query (a sphere around it): all are
     candidates at once, squeezes split ties by index, and every buffer block past k is
-    filled (the blocks that squeezes skip when empty, see rtref.photon.kdtree)."""
+    filled (the blocks that squeezes skip when empty, see rtref.photon.knn)."""
     rng = np.random.default_rng(7)
     d = rng.normal(size=(500, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
@@ -210,7 +211,7 @@ def test_symbolic_and_evaluated_loops_agree():
 def test_local_memory_needs_a_full_width_index():
     """The workaround the query relies on: a local-memory write index that starts at
     full width keeps the lanes' slots apart in a symbolic loop (in Dr.Jit 1.5 one that
-    starts as ``UInt32(0)`` does not: see rtref.photon.kdtree)."""
+    starts as ``UInt32(0)`` does not: see rtref.photon.knn)."""
     rng = np.random.default_rng(6)
     N, C = 256, 16
     vals = rng.random((N, C)).astype(np.float32)

@@ -146,7 +146,8 @@ def test_knn_equals_scipy(cloud):
     from scipy.spatial import cKDTree
 
     from rtref.backend import Array3f, Float, dr
-    from rtref.photon.kdtree import KDTree, knn
+    from rtref.photon.kdtree import KDTree
+    from rtref.photon.knn import knn
 
     rng = np.random.default_rng(0)
     P = {"cube": rng.random((20000, 3)),

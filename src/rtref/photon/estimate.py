@@ -19,7 +19,8 @@ per-class estimates sum to the full one.
 from __future__ import annotations
 
 from rtref.backend import Array3f, Bool, Color3f, UInt32, dr
-from rtref.photon.kdtree import KDTree, knn
+from rtref.photon.kdtree import KDTree
+from rtref.photon.knn import knn
 from rtref.photon.trace import NORMAL_COS, Photons
 
 CONE_K = 1.1  # Jensen's filter constant, >= 1

@@ -1,0 +1,283 @@
+"""The k-nearest-neighbour query of the photon kd-tree (:mod:`rtref.photon.kdtree`).
+
+Query
+    ``knn`` finds, for each query, the ``k`` points nearest to it among those with
+    ``d^2 < max_radius^2`` (exact; ties are broken arbitrarily), inside one Dr.Jit
+    kernel (a symbolic loop, one query per lane):
+
+    * the traversal is stack-free (Wald 2022, "A Stack-Free Traversal Algorithm for
+      Left-Balanced k-d Trees", JCGT 11(4)): from the node visited and the one visited
+      before it, index arithmetic tells whether the traversal came down from the parent
+      (visit the near child), up from the near child (visit the far child if its
+      half-space is nearer than the search radius) or up from the far child (go up);
+    * the last ``BOTTOM_LEVELS`` levels are not traversed: a node at that height is
+      the root of a small subtree whose points are all tested in one loop iteration,
+      which halves the iterations (and the lanes' divergence);
+    * candidates nearer than the search radius ``tau`` are appended, as one 64-bit key
+      (distance bits above point index), to a buffer of ``2k + B`` slots in local
+      memory (``B`` = points of a bottom subtree). A *squeeze* keeps the buffer's ``k``
+      nearest and shrinks ``tau`` to the ``k``-th distance: before the buffer could
+      overflow, every ``SQUEEZE_PERIOD`` iterations for lanes well past ``k`` (all
+      lanes of a SIMD packet at once), and once at the end. A squeeze (bisection for
+      the k-th key, then compaction) reads the slots past ``k`` in blocks of ``BLOCK``
+      and skips a block that no lane of the packet fills: lanes hold a few more than
+      ``k``, not ``2k + B``, and the final squeeze was a third of a flat cloud's query
+      time (skipping: 5-19% more queries per second). A buffer costs one write
+      per candidate, where a max-heap costs ``log2 k`` dependent reads and writes at
+      lane-dependent slots per candidate.
+
+    Speed: queries in a spatially coherent order (pixels, or a Morton sort) run about
+    1.5x faster than random ones; a ``max_radius`` near the expected k-th distance is
+    fastest (an unbounded search is about 3x slower, as ``tau`` starts loose); pruning
+    uses only the distance to the splitting plane (Jensen's), so a query far outside
+    the cloud with no radius visits most nodes. ``k``, not the tree's size or the
+    radius, selects the kernel.
+
+Dr.Jit 1.5 caveat (local memory)
+    In a symbolic loop, a local-memory index whose *initial value has width 1* (for
+    example ``UInt32(0)``) is compiled as uniform across the lanes even after the body
+    makes it lane-dependent: the LLVM backend reads or writes one slot, the one of the
+    highest active lane, with a vector load/store instead of a gather/scatter, so
+    lanes writing different slots lose their writes (very likely what the Whitted
+    integrator ran into: its stack pointer started as ``UInt32(0)``). Here every loop
+    variable that indexes local memory starts at the full width of the query
+    (``dr.zeros(UInt32, width)``); then Dr.Jit checks at run time whether the index is
+    uniform and scatters otherwise.
+    ``tests/test_kdtree.py`` runs the query in symbolic and evaluated loops.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# The tree is a float32 structure in both precisions (keys pack a float32 distance's bits
+# above a 32-bit index; a node record packs x, y, z and a 32-bit code in 16 bytes):
+# photon positions rounded to float32 move a neighbour's distance by ~1e-7 relative.
+from rtref.backend import Array3f32 as Array3f
+from rtref.backend import Array4f32 as Array4f
+from rtref.backend import Bool, Int32, UInt32, UInt64, dr
+from rtref.backend import Float32 as Float
+from rtref.photon.kdtree import KDTree
+
+INVALID = 0xFFFFFFFF  # index of an empty neighbour slot
+BOTTOM_LEVELS = 3  # levels tested by brute force: subtrees of 7 points
+SQUEEZE_PERIOD = 32  # iterations between a packet's joint squeezes (a power of two)
+BLOCK = 8  # buffer slots past k that a squeeze scans or skips together
+
+
+@dataclass
+class Neighbours:
+    """The ``k`` nearest points of each query (``knn``'s result).
+
+    Slot ``j < count`` of ``index``/``d2`` holds a neighbour, in no particular order;
+    the others hold ``INVALID`` and ``inf``, so gathers must be masked with
+    ``valid(j)``. ``r2`` is Jensen's squared radius of the disc that the photons cover:
+    the ``k``-th squared distance when ``k`` were found, else ``max_radius^2``.
+    Use the slots in one kernel, or ``dr.eval(nb)`` them together: evaluating them one
+    by one would run the query once per slot.
+    """
+
+    index: list[UInt32]  # k slots: point index into the array given to KDTree.build
+    d2: list[Float]  # k slots: squared distance to the query
+    count: UInt32  # neighbours found, <= k
+    r2: Float  # squared radius for the density estimate (see above)
+
+    def valid(self, j: int) -> Bool:
+        return self.count > j
+
+    @property
+    def d2_max(self) -> Float:
+        """Largest squared distance among those found (0 where none was found)."""
+        m = Float(0.0)
+        for j, d2 in enumerate(self.d2):
+            m = dr.select(self.valid(j), dr.maximum(m, d2), m)
+        return m
+
+
+# ---- Query: the candidate buffer ----
+# A candidate is one 64-bit key: the bit pattern of its squared distance (non-negative
+# floats order like their bits) above its point index, so keys order by distance and
+# are unique, and one write stores a candidate.
+def _key(d2: Float, point: UInt32) -> UInt64:
+    return (UInt64(dr.reinterpret_array(UInt32, d2)) << 32) | UInt64(point)
+
+
+def _key_d2(key: UInt64) -> Float:
+    return dr.reinterpret_array(Float, UInt32(key >> 32))
+
+
+def _split_at(buf, count: UInt32, T: UInt64, k: int, cap: int):
+    """Over the buffered keys (slots ``< count``): how many are ``<= T``, the largest
+    of those and the smallest of the others."""
+    def scan(j0, j1, c, below, above):
+        for j in range(j0, j1):
+            v = buf[j]
+            ok = count > j
+            le = ok & (v <= T)
+            c += dr.select(le, 1, 0)
+            below = dr.select(le, dr.maximum(below, v), below)
+            above = dr.select(ok & ~le, dr.minimum(above, v), above)
+        return c, below, above
+
+    state = scan(0, k, UInt32(0), UInt64(0), UInt64(0xFFFFFFFFFFFFFFFF))
+    return _past_k(scan, state, count, k, cap)
+
+
+def _past_k(scan, state, count, k, cap):
+    """``scan`` the slots from ``k`` on in blocks of ``BLOCK``, each only where a lane
+    of the packet has keys there (most lanes hold a few more than ``k``)."""
+    for j0 in range(k, cap, BLOCK):
+        j1 = min(j0 + BLOCK, cap)
+        state = dr.if_stmt(state, count > j0, lambda *s, j0=j0, j1=j1: scan(j0, j1, *s),
+                           lambda *s: s, label="rtref.knn_block")
+    return state
+
+
+def _keep_nearest(tau: Float, count: UInt32, buf, k: int, cap: int, m: Bool):
+    """On lanes ``m`` (``count > k``): keep the ``k`` nearest buffered candidates in
+    slots ``0..k-1`` and set ``tau`` to the ``k``-th squared distance."""
+    # The k-th smallest key T by bisection of [lo, hi], which always holds T; both ends
+    # snap to buffered keys, so it takes about log2(count) passes, not 64.
+    def search(lo, hi):
+        c, below, above = _split_at(buf, count, lo + ((hi - lo) >> 1), k, cap)
+        go = m & (lo < hi)
+        enough = c >= k
+        return dr.select(go & ~enough, above, lo), dr.select(go & enough, below, hi)
+
+    width = dr.width(count)
+    # every buffered key is <= hi: d2 <= tau (d2 == tau for keys kept by a squeeze)
+    hi = (UInt64(dr.reinterpret_array(UInt32, tau)) << 32) | 0xFFFFFFFF
+    _, T = dr.while_loop((dr.zeros(UInt64, width), hi), lambda lo, hi: m & (lo < hi),
+                         search, labels=("lo", "hi"), label="rtref.knn_select",
+                         max_iterations=64)
+    # Compact in place (slot w <= j): the k keys <= T.
+    def compact(j0, j1, w, buf):
+        for j in range(j0, j1):
+            v = buf[j]
+            keep = m & (count > j) & (v <= T)
+            buf.write(v, w, keep)
+            w = dr.select(keep, w + 1, w)
+        return w, buf
+
+    # slots below k hold keys of every squeezing lane (count > k) ...
+    w, buf = compact(0, k, dr.zeros(UInt32, width), buf)  # full width: see docstring
+    w, buf = _past_k(compact, (w, buf), count, k, cap)
+    return dr.select(m, _key_d2(T), tau), dr.select(m, UInt32(k), count), buf
+
+
+# ---- Query ----
+def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float("inf"),
+        active: Bool | bool = True) -> Neighbours:
+    """The ``k`` points of ``tree`` nearest to each query with ``d^2 < max_radius^2``.
+
+    Exact (ties broken arbitrarily), vectorised over the queries, one Dr.Jit kernel;
+    ``k`` is structural (one kernel per value). See the module's docstring for the
+    algorithm and ``Neighbours`` for the result's layout.
+    """
+    if not isinstance(k, int) or k < 1:
+        raise ValueError(f"knn: k must be a positive int, not {k!r}")
+    width = max(dr.width(query), dr.width(max_radius), dr.width(active))
+    if isinstance(max_radius, (int, float)):  # opaque: one kernel for every radius
+        max_radius = dr.opaque(Float, max_radius)
+    query, max_radius = Array3f(query), Float(max_radius)  # float32 (see the imports)
+    r2_max = dr.zeros(Float, width) + dr.square(max_radius)
+    active = dr.full(Bool, True, width) & active
+    n = tree.size
+    if n == 0:
+        return Neighbours([dr.full(UInt32, INVALID, width)] * k, [dr.full(Float, dr.inf,
+                          width)] * k, dr.zeros(UInt32, width), r2_max)
+    q = query
+    bottom = min(BOTTOM_LEVELS, tree.depth)
+    first_bottom = (1 << (tree.depth - bottom)) - 1  # first node of the bottom level
+    B = (1 << bottom) - 1  # points of a bottom subtree
+    cap = 2 * k + B  # buffer slots: room for one more iteration after a squeeze
+    # Opaque sizes: one kernel for every tree (SPPM rebuilds one each pass).
+    n_ = dr.opaque(Int32, n)
+    first_bottom_ = dr.opaque(Int32, first_bottom)
+
+    def record(idx: UInt32, m: Bool):
+        """The node's position, axis and point index (one 16-byte record)."""
+        rec = dr.gather(Array4f, tree.node, idx, m)
+        code = dr.reinterpret_array(UInt32, rec.w)
+        return Array3f(rec.x, rec.y, rec.z), code & 3, code >> 2
+
+    def offer(p: Array3f, point: UInt32, m: Bool, tau: Float, count: UInt32, buf):
+        d2 = dr.squared_norm(p - q)
+        take = m & (d2 < tau)
+        buf.write(_key(d2, point), count, take)
+        return dr.select(take, count + 1, count)
+
+    # ---- Loop state ----
+    node = dr.zeros(Int32, width)  # node visited now (-1: traversal done)
+    prev = dr.full(Int32, -1, width)  # node visited before it
+    tau = Float(r2_max)  # squared search radius: max_radius^2, then the k-th distance
+    count = dr.zeros(UInt32, width)  # buffered candidates (full width: see docstring)
+    buf = dr.alloc_local(UInt64, cap)  # candidates' keys
+    step = dr.zeros(UInt32, width)  # iterations so far: equal on a packet's live lanes
+
+    def body(node, prev, tau, count, buf, step, active):
+        at_bottom = active & (node >= first_bottom_)
+        inner = active & ~at_bottom
+        # ---- Inner node: test its point when coming down ----
+        p, axis, point = record(UInt32(node), inner)
+        from_parent = prev < node
+        count = offer(p, point, inner & from_parent, tau, count, buf)
+
+        # ---- Bottom subtree: test all its points ----
+        def test_subtree(count, buf):
+            for r in range(bottom):
+                base = (UInt32(node) + 1) * (1 << r) - 1
+                for o in range(1 << r):
+                    idx = base + o
+                    m = at_bottom & (Int32(idx) < n_)
+                    pb, _, point_b = record(idx, m)
+                    count = offer(pb, point_b, m, tau, count, buf)
+            return count, buf
+
+        count, buf = dr.if_stmt((count, buf), at_bottom, test_subtree, lambda *s: s,
+                                arg_labels=("count", "buf"), label="rtref.knn_bottom")
+
+        # ---- Next node (stack-free: from where we came) ----
+        diff = dr.select(axis == 0, q.x - p.x, dr.select(axis == 1, q.y - p.y, q.z - p.z))
+        right = dr.select(diff > 0, 1, 0)  # the query's side of the splitting plane
+        near = 2 * node + 1 + right
+        far = near + 1 - 2 * right
+        far_ok = (far < n_) & (dr.square(diff) < tau)
+        up = (node + 1) // 2 - 1
+        down = dr.select(near < n_, near, dr.select(far_ok, far, up))
+        back = dr.select((prev == near) & far_ok, far, up)
+        nxt = dr.select(at_bottom, up, dr.select(from_parent, down, back))
+
+        # ---- Keep the k nearest before the buffer could overflow ----
+        # A squeeze costs the same for one lane as for all lanes of a SIMD packet, so
+        # lanes well past k also squeeze together every SQUEEZE_PERIOD iterations (the
+        # step count is the same on all live lanes of a packet); large search radii
+        # would otherwise squeeze each lane at its own time.
+        lockstep = (step & (SQUEEZE_PERIOD - 1)) == 0
+        squeeze = active & ((count > cap - B) | (lockstep & (count > k + k // 2)))
+        tau, count, buf = dr.if_stmt(
+            (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, cap, squeeze),
+            lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
+        return nxt, Int32(node), tau, count, buf, step + 1, active & (nxt >= 0)
+
+    state = dr.while_loop(
+        (node, prev, tau, count, buf, step, active), lambda *s: s[-1], body,
+        labels=("node", "prev", "tau", "count", "buf", "step", "active"),
+        label="rtref.knn", max_iterations=3 * n + 1)
+    _, _, tau, count, buf, _, _ = state
+    # ---- ... and at the end, once for all the lanes of a packet ----
+    squeeze = count > k
+    tau, count, buf = dr.if_stmt(
+        (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, cap, squeeze),
+        lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
+
+    # ---- Result: slots 0..count-1 ----
+    index, d2 = [], []
+    for j in range(k):
+        ok = count > j
+        key = buf[j]
+        index.append(dr.select(ok, UInt32(key & 0xFFFFFFFF), INVALID))
+        d2.append(dr.select(ok, _key_d2(key), dr.inf))
+    nb = Neighbours(index, d2, count, r2_max)
+    nb.r2 = dr.select(count >= k, nb.d2_max, r2_max)
+    return nb
