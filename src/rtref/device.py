@@ -17,8 +17,9 @@ from rtref.camera import Camera
 from rtref.effects import Effects, analyse, placed, primitives
 from rtref.emitters import Emitters
 from rtref.geometry.csg import CSGSolid
+from rtref.geometry.sampling import area
 from rtref.geometry.scene_geometry import SceneGeometry
-from rtref.geometry.shapes import GROUPS, area
+from rtref.geometry.shapes import GROUPS
 from rtref.lights import PointLights
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials

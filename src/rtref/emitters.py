@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rtref.backend import Array2f, Array3f, Color3f, Float, UInt32, dr
-from rtref.geometry.shapes import sample_area
+from rtref.geometry.sampling import sample_area, uniform_sphere
 
 INV_FOUR_PI = 0.25 / dr.pi
 
@@ -95,7 +95,7 @@ class Emitters:
                                              UInt32(mat)), Le)
             pdf = dr.select(chosen, pe_pdf, pdf)
         if self.environment:
-            d = _uniform_sphere_dir(u2)
+            d = uniform_sphere(u2)
             p = dr.select(is_env, d, p)  # a direction, for is_env lanes
             Le = dr.select(is_env, scene.background, Le)
             pdf = dr.select(is_env, INV_FOUR_PI / n_s, pdf)
@@ -167,8 +167,3 @@ def cone_one_minus_cos(sin2: Float) -> Float:
     return sin2 / (1.0 + dr.safe_sqrt(1.0 - sin2))
 
 
-def _uniform_sphere_dir(u: Array2f) -> Array3f:
-    z = dr.fma(-2.0, u.x, 1.0)
-    r = dr.safe_sqrt(1.0 - z * z)
-    s, c = dr.sincos(2.0 * dr.pi * u.y)
-    return Array3f(r * c, r * s, z)

@@ -64,7 +64,7 @@ from rtref.backend import (
     dr,
 )
 from rtref.geometry.ray import INF, Ray, spawn_ray
-from rtref.geometry.shapes import sample_area
+from rtref.geometry.sampling import sample_area, uniform_sphere
 from rtref.materials.bsdf import SurfaceBSDF, coordinate_system, from_frame
 from rtref.materials.bsdf import square_to_cosine_hemisphere as cosine_dir
 from rtref.scene.errors import SceneError
@@ -126,13 +126,6 @@ def _sum(c: Color3f, mask=None) -> np.ndarray:
     return np.array([float(v[0]) for v in out])
 
 
-def _uniform_sphere(u: Array2f) -> Array3f:
-    z = dr.fma(-2.0, u.x, 1.0)
-    r = dr.safe_sqrt(1.0 - z * z)
-    s, c = dr.sincos(2.0 * dr.pi * u.y)
-    return Array3f(r * c, r * s, z)
-
-
 class EmittingPlaneError(SceneError):
     """A valid scene that photon tracing refuses by design (:func:`check_emitters`)."""
 
@@ -186,7 +179,7 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
         p_each = Color3f(*(phi / (b - a)).tolist())
         if kind == "point":
             pos, _ = dev.lights.at(i)
-            oo, dd = Array3f(pos), _uniform_sphere(u1)
+            oo, dd = Array3f(pos), uniform_sphere(u1)
         elif kind == "area":
             k, prim, _ = dev.emitters.area[i]
             oo, n_e = sample_area(dev.geometry.groups[k], prim, u1)
@@ -200,7 +193,7 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
             leaf_n, mat = dr.select(mine, n_e, leaf_n), dr.select(mine, UInt32(m), mat)
         else:
             centre, R = dev.bounds
-            dd = _uniform_sphere(u1)
+            dd = uniform_sphere(u1)
             s, t = coordinate_system(dd)
             r, phi_ = dr.sqrt(u2.x) * R, 2 * dr.pi * u2.y
             oo = Array3f(*centre.tolist()) - dd * R + s * (r * dr.cos(phi_)) + t * (

@@ -1,0 +1,61 @@
+"""Uniform sampling: directions on the sphere, points on the disk, and points by area on
+a shape group's spheres and cylinders (for emitters: next-event estimation, photons)."""
+
+from __future__ import annotations
+
+import math
+
+from rtref.backend import Array2f, Array3f, Float, Matrix3f, UInt32, dr
+from rtref.geometry.shapes import ShapeGroup, _gather
+
+
+def uniform_sphere(u: Array2f) -> Array3f:
+    """A unit vector uniformly distributed on the sphere (density 1 / (4 pi))."""
+    z = dr.fma(-2.0, u.x, 1.0)
+    r = dr.safe_sqrt(1.0 - z * z)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array3f(r * c, r * s, z)
+
+
+def uniform_disk(u: Array2f) -> Array2f:
+    """A point uniformly distributed on the unit disk (density 1 / pi)."""
+    r = dr.sqrt(u.x)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array2f(r * c, r * s)
+
+
+def area(obj) -> float | None:
+    """Surface area of a description primitive, or None where it cannot be sampled by
+    area (a plane is infinite)."""
+    kind = type(obj).__name__.lower()
+    if kind == "sphere":
+        return 4.0 * math.pi * obj.radius**2
+    if kind == "cylinder":
+        return 2.0 * math.pi * obj.radius * (obj.radius + obj.height)
+    return None
+
+
+def sample_area(g: ShapeGroup, i: int, u: Array2f) -> tuple[Array3f, Array3f]:
+    """A point uniformly distributed by area on primitive ``i`` of ``g`` (unrolled
+    index), and its outward normal, both in world space."""
+    R = _gather(Matrix3f, g.rotation, UInt32(i))
+    pos = _gather(Array3f, g.position, UInt32(i))
+    r = _gather(Float, g.radius, UInt32(i))
+    if g.kind == "sphere":
+        n = uniform_sphere(u)
+        return dr.fma(n, r, pos), n
+    # Cylinder: the side with probability of its share of the area, else a cap.
+    h = _gather(Float, g.height, UInt32(i))
+    side_share = h / (h + r)
+    on_side = u.x < side_share
+    us = Array2f(u.x / side_share, u.y)
+    s, c = dr.sincos(2.0 * dr.pi * us.y)
+    p_side, n_side = Array3f(r * c, r * s, (us.x - 0.5) * h), Array3f(c, s, 0.0)
+    uc = (u.x - side_share) / (1.0 - side_share)
+    top = uc < 0.5
+    d = uniform_disk(Array2f(dr.select(top, 2 * uc, 2 * uc - 1), u.y)) * r
+    z = dr.select(top, 0.5, -0.5) * h
+    p_cap, n_cap = Array3f(d.x, d.y, z), Array3f(0, 0, dr.select(top, 1.0, -1.0))
+    p = dr.select(on_side, p_side, p_cap)
+    n = dr.select(on_side, n_side, n_cap)
+    return R @ p + pos, R @ n
