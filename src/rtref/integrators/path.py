@@ -52,6 +52,20 @@ def roulette(beta: Color3f, eta: Float, depth: UInt32, u: Float) -> tuple[Color3
     return dr.select(rr & survive, beta / q, beta), survive
 
 
+def advance(s, hit, bs, weight: Color3f, cont: Bool, rng: PCG32) -> None:
+    """Move path state ``s`` (a :class:`PathState` or the replay's) past vertex ``hit``
+    along the sample ``bs`` of throughput ``weight`` where ``cont``, then Russian
+    roulette: the loop-state update the path tracer and its replay share."""
+    s.beta = dr.select(cont, s.beta * weight, s.beta)
+    s.eta = dr.select(cont, s.eta * bs.eta, s.eta)
+    nxt = spawn_ray(hit.p, hit.n, bs.wo)
+    s.ray_o, s.ray_d = nxt.o, nxt.d
+    s.prev_pdf, s.prev_delta, s.prev_p = bs.pdf, bs.delta, hit.p
+    s.depth += 1
+    s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
+    s.active = cont & survive & (dr.max(s.beta) > 0)
+
+
 def mis_power(a: Float, b: Float) -> Float:
     """Power heuristic weight of strategy ``a`` against ``b`` (Veach 1997)."""
     a2, b2 = a * a, b * b
@@ -154,14 +168,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
                                               hash_uniform(rng.state, 0x1F3D5B79), cont)
             s.q = dr.select(cont, pf.eye_step_lobe(s.q, bs.delta, glossy), s.q)
             cont &= pf.alive(s.q)
-        s.beta = dr.select(cont, s.beta * weight, s.beta)
-        s.eta = dr.select(cont, s.eta * bs.eta, s.eta)
-        nxt = spawn_ray(hit.p, hit.n, bs.wo)
-        s.ray_o, s.ray_d = nxt.o, nxt.d
-        s.prev_pdf, s.prev_delta, s.prev_p = bs.pdf, bs.delta, hit.p
-        s.depth += 1
-        s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
-        s.active = cont & survive & (dr.max(s.beta) > 0)
+        advance(s, hit, bs, weight, cont, rng)
         return s, rng
 
     s = PathState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),

@@ -30,9 +30,9 @@ from dataclasses import dataclass, field
 
 from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device import DeviceScene
-from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
+from rtref.geometry.ray import INF, Ray, spawn_ray_to
 from rtref.integrators import path
-from rtref.integrators.path import mis_power, roulette
+from rtref.integrators.path import advance, mis_power
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import fresnel_dielectric
 
@@ -161,14 +161,7 @@ def replay(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Boo
                 s.Lo += Lo
         # ---- Update the loop state, exactly as the primal does ----
         s.L = L_rest
-        s.beta = dr.select(cont, s.beta * bs.weight, s.beta)
-        s.eta = dr.select(cont, s.eta * bs.eta, s.eta)
-        nxt = spawn_ray(hit.p, hit.n, bs.wo)
-        s.ray_o, s.ray_d = nxt.o, nxt.d
-        s.prev_pdf, s.prev_delta, s.prev_p = bs.pdf, bs.delta, hit.p
-        s.depth += 1
-        s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
-        s.active = cont & survive & (dr.max(s.beta) > 0)
+        advance(s, hit, bs, bs.weight, cont, rng)
         return s, rng
 
     s = ReplayState(ray.o, ray.d, Color3f(1.0), L_primal, Color3f(0.0), Float(1.0),
