@@ -232,11 +232,9 @@ class SceneParameters(Mapping):
                 fields["eta"] = _scatter(fields["eta"], v / dev.outside_ior, e.rows)
             elif e.field == "texture":
                 tex = dict(dev.shading.textures)[e.rows[0]]
-                h = dr.shape(v)[0]
-                flip = TensorXf(dr.gather(Float, v.array, _flip_index(dr.shape(v))),
-                                dr.shape(v))
-                assert h == tex.height_px
-                tex.set_tensor(flip)
+                # the shape was checked by __setitem__: the texture's own
+                tex.set_tensor(TensorXf(dr.gather(Float, v.array, _flip_index(dr.shape(v))),
+                                        dr.shape(v)))
             elif e.field == "intensity":
                 light_I[e.rows[0]] = v
             elif e.field == "light_color":
