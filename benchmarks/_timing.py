@@ -20,6 +20,27 @@ def time_per_sample(scene, width: int, height: int, repeats: int, **options) -> 
     return statistics.median(once() for _ in range(repeats))
 
 
+def marginal_cost(scene, sizes: list[tuple[int, int]], repeats: int,
+                  **options) -> tuple[float, float]:
+    """The cost of one more camera ray [s] and the fixed cost of a render [s]: the
+    least-squares line through the median wall time of renders at ``sizes`` (after a
+    warm-up render at each), against their sample counts.
+
+    A render's wall time includes work that does not grow with the samples: tracing the
+    kernel in Python and looking it up in the cache (0.5-1 ms here, more for a bigger
+    kernel), and launching it. At 512 x 384 that is a third of a plain sphere's render,
+    so wall time per sample at one size mixes the two; the slope is the per-sample cost.
+    """
+    import numpy as np
+
+    n, t = [], []
+    for w, h in sizes:
+        n.append(w * h)
+        t.append(time_per_sample(scene, w, h, repeats, **options) * w * h)
+    slope, intercept = np.polyfit(np.array(n, float), np.array(t), 1)
+    return float(slope), float(intercept)
+
+
 def with_fresh_kernel_cache(run, args) -> int:
     """``run(args, cache_dir)`` with ``HOME`` pointed at a new folder, so that Dr.Jit
     (which keeps compiled kernels in ``$HOME/.drjit``) really compiles in the warm-up

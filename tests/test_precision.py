@@ -29,12 +29,14 @@ def _python(code: str, env_precision: str | None) -> str:
 
 
 def test_env_var_switches_every_type():
-    code = ("import rtref.backend as b; import rtref.materials.texture as t; "
+    code = ("import numpy; import rtref.backend as b; import rtref.materials.texture as t; "
+            "tex = t.ImageTexture(numpy.ones((2, 2, 3))).tensor; "
             "print(b.PRECISION, b.Float.__name__, b.Array3f.__name__, b.Matrix3f.__name__, "
-            "b.TensorXf.__name__, t.Texture2f.__name__, b.NUMPY_FLOAT.__name__, b.ULP)")
+            "b.TensorXf.__name__, b.Texture2f.__name__, type(tex).__name__, "
+            "b.NUMPY_FLOAT.__name__, b.ULP)")
     assert _python(code, "double").split() == [
         "double", "Float64", "Array3f64", "Matrix3f64", "TensorXf64", "Texture2f64",
-        "float64", str(2.0**-53)]
+        "TensorXf64", "float64", str(2.0**-53)]
     assert _python(code, None).split()[:3] == ["single", "Float", "Array3f"]
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from rtref.backend import Array2f, Array3f, Float, UInt32, dr
+from rtref.backend import Array2f, Array3f, Float, TensorXf, UInt32, dr
 from rtref.geometry.shapes import BOTTOM, SIDE, TOP, _sphere_uv
 from rtref.io.images import read_image, srgb_decode
 from rtref.materials.bump import (
@@ -106,6 +106,39 @@ def test_bilinear_midpoints_and_random_points(image):
     np.testing.assert_allclose(b, 0.5 * (image[0, 4] + image[1, 4]), atol=1e-6)
     st = np.random.default_rng(RNG_SEED).uniform(-3, 3, (2, 2000)).astype(np.float32)
     np.testing.assert_allclose(lookup(tex, *st), reference_bilinear(image, *st), atol=1e-5)
+
+
+def test_lookup_and_gradient_equal_drjit_texture2f(image):
+    """rtref's own bilinear lookup against Dr.Jit's Texture2f (linear filter, repeat),
+    an independent implementation of the same convention, far outside [0, 1) too."""
+    from rtref.backend import Texture2f
+
+    tex = ImageTexture(image, scale=(1.5, 2.0), offset=(0.1, -0.3))
+    ref = Texture2f(TensorXf(np.ascontiguousarray(image[::-1])), use_accel=False,
+                    filter_mode=dr.FilterMode.Linear, wrap_mode=dr.WrapMode.Repeat)
+    rng = np.random.default_rng(RNG_SEED)
+    uv = np.concatenate([rng.uniform(-40, 40, (4000, 2)), rng.uniform(0, 1, (4000, 2))])
+    uv = v2(uv.astype(np.float32))
+    want = np.asarray(ref.eval(tex.st(uv)))[:3].T
+    np.testing.assert_allclose(np2(tex.lookup(uv)), want, rtol=1e-5, atol=2e-6)
+
+
+def test_equal_channels_are_stored_once(image):
+    """A colour image with R = G = B is stored as one channel: the same values as
+    three, a third of the gathers; :attr:`tensor` still shows three channels, and
+    setting three different ones stores three."""
+    grey = np.repeat(image[..., :1], 3, axis=2)
+    tex = ImageTexture(grey)
+    assert tex.channels == 1 and tex.tensor.shape == (4, 5, 3)
+    uv = v2(np.random.default_rng(RNG_SEED).uniform(-2, 2, (500, 2)).astype(np.float32))
+    three = ImageTexture(grey)
+    three.set_tensor(TensorXf(np.ascontiguousarray(grey[::-1])))
+    assert three.channels == 3
+    np.testing.assert_array_equal(np2(tex.lookup(uv)), np2(three.lookup(uv)))
+    np.testing.assert_array_equal(np2(tex.grey(uv)), np2(three.grey(uv)))
+    np.testing.assert_array_equal(np2(tex.grey_grad(uv)), np2(three.grey_grad(uv)))
+    with pytest.raises(ValueError, match=r"shape \(4, 5, 1\), expected \(4, 5, 3\)"):
+        tex.set_tensor(TensorXf(np.zeros((4, 5, 1), np.float32)))
 
 
 def test_grey_is_luminance_and_bump_maps_store_grey(image):

@@ -2,8 +2,8 @@
 
 Both integrators call :meth:`Shading.apply` right after gathering a hit's material.
 Textures and bump maps belong to materials (one per surface); a scene has few of them,
-so each is looked up under the mask of the lanes whose hit uses it (only those lanes
-fetch texels). The shading normal keeps the orientation of the geometric one (out of
+so each is looked up in a branch under the mask of the lanes whose hit uses it (only
+those lanes fetch texels, and only SIMD packets with such a lane run the branch). The shading normal keeps the orientation of the geometric one (out of
 the solid); the integrators turn it toward the viewer where a lobe is two-sided.
 """
 
@@ -39,14 +39,23 @@ class Shading:
         would face the other way is mirrored about the geometric one, as Mitsuba's
         ``bumpmap`` does (``rtref.materials.bump``).
         """
+        # Each lookup is a branch taken by the SIMD packets that have a lane on its
+        # material: a packet of background or untextured hits skips it (a masked lookup
+        # costs every lane of a packet as much as a taken one).
         for mat, tex in self.textures:
             here = active & (hit.material == UInt32(mat))
-            m.color = dr.select(here, tex.lookup(hit.uv, here), m.color)
+            m.color = dr.if_stmt((m.color,), here,
+                                 lambda c, tex=tex, here=here: (tex.lookup(hit.uv, here),),
+                                 lambda c: (c,), label="rtref.texture")[0]
         ns = hit.n
         for mat, tex, height in self.bumps:
             here = active & (hit.material == UInt32(mat))
-            bumped = shading_normal(tex, height, hit.uv, hit.n, hit.dp_du, hit.dp_dv, wo, here)
-            ns = dr.select(here, bumped, ns)
+
+            def bumped(ns, tex=tex, height=height, here=here):
+                return (shading_normal(tex, height, hit.uv, hit.n, hit.dp_du, hit.dp_dv, wo,
+                                       here),)
+
+            ns = dr.if_stmt((ns,), here, bumped, lambda ns: (ns,), label="rtref.bump")[0]
         return m, ns
 
     def visible(self, hit, ns: Array3f, wi: Array3f) -> Bool:

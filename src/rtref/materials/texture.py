@@ -1,4 +1,4 @@
-"""Image textures on a surface's UV: bilinear, repeated, in Dr.Jit's ``Texture2f``.
+"""Image textures on a surface's UV: bilinear, repeated, evaluated in Dr.Jit kernels.
 
 An :class:`ImageTexture` is the device-side form of an :class:`~rtref.scene.ImageMap`
 (``<texture>``) or :class:`~rtref.scene.BumpMap` (``<bumpmap>``) of
@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, Texture2f, dr
+from rtref.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
 from rtref.scene.description import BumpMap, ImageMap
 
 __all__ = ["LUMINANCE", "ImageTexture", "as_rgb"]
@@ -99,15 +99,24 @@ class ImageTexture:
         ``(scalex, scaley)`` and ``(offsetx, offsety)`` of ``(s, t) = uv * scale +
         offset``. Kept as opaque Dr.Jit values so that a change reuses the kernel.
     grey : bool
-        Store the luminance ``g`` only (bump maps). :meth:`lookup` then returns
+        A bump map: store the luminance ``g`` only. :meth:`lookup` then returns
         ``(g, g, g)``.
 
     Notes
     -----
-    The texture holds the rows bottom-up, so that Dr.Jit's texture coordinate ``y`` *is*
-    ``t`` (its texel ``k`` is centred at ``(k + 0.5) / H``). Values live in a Dr.Jit
-    tensor (:attr:`tensor`), so they can be made differentiable later
-    (``dr.enable_grad`` on the tensor, then :meth:`set_tensor`).
+    The texture holds the rows bottom-up, so that texel row ``k`` is centred at
+    ``t = (k + 0.5) / H``. A lookup gathers the four texels around the point from a
+    flat Dr.Jit array, ``4 C`` gathers for ``C`` stored channels; a colour image whose
+    three channels are equal everywhere (a grey PNG, the chequerboard) is stored as one
+    channel and looked up as ``(g, g, g)``, the same values at a third of the gathers
+    and memory. Values can be made differentiable (:meth:`set_tensor` with a
+    grad-enabled tensor, stored as given).
+
+    Why not Dr.Jit's ``Texture2f``: it gives the same values (``tests/test_textures.py``
+    compares the two) but pads three channels to four and wraps each of the four corners
+    by integer division, 142 IR operations a lookup against about 60 here; a textured,
+    bump-mapped sphere cost 1.8-2.1 times a plain one with it (issue 4 asks <= 1.5,
+    ``benchmarks/texture_cost.py``).
     """
 
     def __init__(self, pixels: np.ndarray, scale: tuple[float, float] = (1.0, 1.0),
@@ -118,16 +127,19 @@ class ImageTexture:
         if grey:
             # float64 sum, then rounded once: the same g wherever it is computed.
             data = (rgb.astype(np.float64) @ np.array(LUMINANCE))[..., None]
+        elif np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 0],
+                                                                           rgb[..., 2]):
+            data = rgb[..., :1]  # equal channels: one is enough
         else:
             data = rgb
-        data = np.ascontiguousarray(np.flipud(data), dtype=NUMPY_FLOAT)
-        # use_accel=False: exact float bilinear weights on CUDA too (no-op on the CPU).
-        self.texture = Texture2f(TensorXf(data), use_accel=False,
-                                 filter_mode=dr.FilterMode.Linear,
-                                 wrap_mode=dr.WrapMode.Repeat)
+        self._store(TensorXf(np.ascontiguousarray(np.flipud(data), dtype=NUMPY_FLOAT)))
         self.scale = Array2f(dr.opaque(Float, scale[0]), dr.opaque(Float, scale[1]))
         self.offset = Array2f(dr.opaque(Float, offset[0]), dr.opaque(Float, offset[1]))
         self.resolution = Array2f(float(self.width_px), float(self.height_px))
+
+    def _store(self, tensor: TensorXf) -> None:
+        self._tensor = tensor
+        self.channels = tensor.shape[2]
 
     @classmethod
     def from_map(cls, image_map: ImageMap) -> ImageTexture:
@@ -139,12 +151,20 @@ class ImageTexture:
 
     @property
     def tensor(self) -> TensorXf:
-        """The stored texels, shape (H, W, C), rows bottom-up (C = 1 if grey, else 3)."""
-        return self.texture.tensor()
+        """The texels, shape (H, W, C), rows bottom-up: C = 1 for a bump map, else 3
+        (channels stored once are repeated)."""
+        if self.channels == 1 and not self.is_grey:
+            return TensorXf(np.repeat(np.asarray(self._tensor), 3, axis=2))
+        return self._tensor
 
     def set_tensor(self, tensor: TensorXf) -> None:
-        """Replace the texels (same layout as :attr:`tensor`), e.g. by a grad-enabled copy."""
-        self.texture.set_tensor(tensor)
+        """Replace the texels (the layout of :attr:`tensor`), e.g. by a grad-enabled
+        copy; stored as given (three channels of a colour image stay three)."""
+        expected = (self.height_px, self.width_px, 1 if self.is_grey else 3)
+        if tuple(tensor.shape) != expected:
+            raise ValueError(f"texture data of shape {tuple(tensor.shape)}, expected "
+                             f"{expected}")
+        self._store(tensor)
 
     def st(self, uv: Array2f) -> Array2f:
         """Texture coordinates ``(s, t) = (u scalex + offsetx, v scaley + offsety)``."""
@@ -152,21 +172,44 @@ class ImageTexture:
 
     # ---- Lookups ----
 
+    def _fetch(self, uv: Array2f, active: Bool | bool):
+        """The four texels around ``uv`` (``f00, f10, f01, f11``, first index along s,
+        each a list of C channel values) and the bilinear weights ``w0, w1`` (along s
+        in ``x``, along t in ``y``), with repeat wrapping; see :meth:`grey_grad`."""
+        W, H = self.width_px, self.height_px
+        p = dr.fma(self.st(uv), self.resolution, -0.5)  # pixel coordinate
+        f = dr.floor(p)
+        w1 = p - f
+        w0 = 1.0 - w1
+        x0, y0 = _wrap(f.x, W), _wrap(f.y, H)
+        x1 = dr.select(x0 == W - 1, 0, x0 + 1)
+        y1 = dr.select(y0 == H - 1, 0, y0 + 1)
+        C = self.channels
+        data = self._tensor.array
+
+        def texel(x: UInt32, y: UInt32) -> list[Float]:
+            i = (y * W + x) * C
+            return [dr.gather(Float, data, i + c, active) for c in range(C)]
+
+        return (texel(x0, y0), texel(x1, y0), texel(x0, y1), texel(x1, y1)), w0, w1
+
     def lookup(self, uv: Array2f, active: Bool | bool = True) -> Color3f:
         """Linear RGB at surface coordinates ``uv``: bilinear between texel centres,
         repeated; zero where ``active`` is false."""
-        c = self.texture.eval(self.st(uv), active)
-        if self.is_grey:
+        (f00, f10, f01, f11), w0, w1 = self._fetch(uv, active)
+        c = [dr.fma(w0.y, dr.fma(w0.x, a, w1.x * b), w1.y * dr.fma(w0.x, c, w1.x * d))
+             for a, b, c, d in zip(f00, f10, f01, f11)]
+        if self.channels == 1:
             return Color3f(c[0], c[0], c[0])
         return Color3f(c[0], c[1], c[2])
 
     def grey(self, uv: Array2f, active: Bool | bool = True) -> Float:
         """The grey value ``g`` at ``uv``: luminance of the bilinear RGB (which equals
         the bilinear interpolation of the texels' luminances, both being linear)."""
-        c = self.texture.eval(self.st(uv), active)
+        c = self.lookup(uv, active)
         if self.is_grey:
             return Float(c[0])
-        return dr.fma(c[0], LUMINANCE[0], dr.fma(c[1], LUMINANCE[1], c[2] * LUMINANCE[2]))
+        return _luminance(c)
 
     def grey_grad(self, uv: Array2f, active: Bool | bool = True) -> Array2f:
         """``(dg/du, dg/dv)``, the gradient of the bilinear grey value in surface UV.
@@ -183,19 +226,27 @@ class ImageTexture:
         ``t``; exactly on a texel edge it is the one-sided derivative of the cell above.
         Units: grey value per unit of u (resp. v).
         """
-        st = self.st(uv)
-        texels = self.texture.eval_fetch(st, active)
+        texels, w0, w1 = self._fetch(uv, active)
         if self.is_grey:
-            f00, f10, f01, f11 = (Float(c[0]) for c in texels)
-        else:
-            f00, f10, f01, f11 = (
-                dr.fma(c[0], LUMINANCE[0], dr.fma(c[1], LUMINANCE[1], c[2] * LUMINANCE[2]))
-                for c in texels)
-        # The same pixel coordinate and weights as Dr.Jit's own bilinear lookup.
-        p = dr.fma(st, self.resolution, -0.5)
-        w1 = p - dr.floor(p)
-        w0 = 1.0 - w1
+            f00, f10, f01, f11 = (c[0] for c in texels)
+        else:  # the luminance of RGB, also where equal channels are stored once
+            f00, f10, f01, f11 = (_luminance(c * 3 if len(c) == 1 else c) for c in texels)
         dg_ds = dr.fma(w0.y, f10 - f00, w1.y * (f11 - f01))
         dg_dt = dr.fma(w0.x, f01 - f00, w1.x * (f11 - f10))
         grad = Array2f(dg_ds, dg_dt) * self.resolution * self.scale
         return dr.select(active, grad, 0.0)
+
+
+def _luminance(c) -> Float:
+    return dr.fma(c[0], LUMINANCE[0], dr.fma(c[1], LUMINANCE[1], c[2] * LUMINANCE[2]))
+
+
+def _wrap(x: Float, n: int) -> UInt32:
+    """The integer-valued ``x`` modulo ``n`` (repeat wrapping of a texel index), as an
+    index in ``[0, n)``: ``x - n floor(x / n)`` in floating point, exact while ``|x| <
+    2^24`` once corrected by one period where the quotient rounded across an integer.
+    Further out (a pixel coordinate that has lost its fraction) and for NaN it is still
+    a valid index."""
+    r = dr.fma(dr.floor(x * (1.0 / n)), -n, x)
+    r = dr.select(r < 0, r + n, dr.select(r >= n, r - n, r))
+    return UInt32(dr.select(r > 0, dr.minimum(r, n - 1), 0))
