@@ -23,9 +23,8 @@ import copy
 import sys
 from pathlib import Path
 
-import numpy as np
-
 import _timing
+import numpy as np
 
 import rtref  # before drjit: picks a working libLLVM
 

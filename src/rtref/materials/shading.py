@@ -3,8 +3,9 @@
 Both integrators call :meth:`Shading.apply` right after gathering a hit's material.
 Textures and bump maps belong to materials (one per surface); a scene has few of them,
 so each is looked up in a branch under the mask of the lanes whose hit uses it (only
-those lanes fetch texels, and only SIMD packets with such a lane run the branch). The shading normal keeps the orientation of the geometric one (out of
-the solid); the integrators turn it toward the viewer where a lobe is two-sided.
+those lanes fetch texels, and only SIMD packets with such a lane run the branch). The
+shading normal keeps the orientation of the geometric one (out of the solid); the
+integrators turn it toward the viewer where a lobe is two-sided.
 """
 
 from __future__ import annotations

@@ -198,7 +198,7 @@ class ImageTexture:
         repeated; zero where ``active`` is false."""
         (f00, f10, f01, f11), w0, w1 = self._fetch(uv, active)
         c = [dr.fma(w0.y, dr.fma(w0.x, a, w1.x * b), w1.y * dr.fma(w0.x, c, w1.x * d))
-             for a, b, c, d in zip(f00, f10, f01, f11)]
+             for a, b, c, d in zip(f00, f10, f01, f11, strict=True)]
         if self.channels == 1:
             return Color3f(c[0], c[0], c[0])
         return Color3f(c[0], c[1], c[2])
