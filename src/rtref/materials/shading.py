@@ -40,23 +40,26 @@ class Shading:
         would face the other way is mirrored about the geometric one, as Mitsuba's
         ``bumpmap`` does (``rtref.materials.bump``).
         """
-        # Each lookup is a branch taken by the SIMD packets that have a lane on its
-        # material: a packet of background or untextured hits skips it (a masked lookup
-        # costs every lane of a packet as much as a taken one).
-        for mat, tex in self.textures:
-            here = active & (hit.material == UInt32(mat))
-            m.color = dr.if_stmt((m.color,), here,
-                                 lambda c, tex=tex, here=here: (tex.lookup(hit.uv, here),),
-                                 lambda c: (c,), label="rtref.texture")[0]
+        # One branch per textured material, taken by the SIMD packets that have a lane
+        # on it: a packet of background or other materials skips the lookups (masked
+        # lookups cost every lane of a packet as much as taken ones). One branch for a
+        # material's texture and bump map together: two cost 10-20% more.
         ns = hit.n
-        for mat, tex, height in self.bumps:
+        textures, bumps = dict(self.textures), {mat: (t, h) for mat, t, h in self.bumps}
+        for mat in sorted(textures.keys() | bumps.keys()):
             here = active & (hit.material == UInt32(mat))
 
-            def bumped(ns, tex=tex, height=height, here=here):
-                return (shading_normal(tex, height, hit.uv, hit.n, hit.dp_du, hit.dp_dv, wo,
-                                       here),)
+            def look_up(color, ns, mat=mat, here=here):
+                if mat in textures:
+                    color = textures[mat].lookup(hit.uv, here)
+                if mat in bumps:
+                    tex, height = bumps[mat]
+                    ns = shading_normal(tex, height, hit.uv, hit.n, hit.dp_du, hit.dp_dv,
+                                        wo, here)
+                return color, ns
 
-            ns = dr.if_stmt((ns,), here, bumped, lambda ns: (ns,), label="rtref.bump")[0]
+            m.color, ns = dr.if_stmt((m.color, ns), here, look_up, lambda *s: s,
+                                     label="rtref.textures")
         return m, ns
 
     def visible(self, hit, ns: Array3f, wi: Array3f) -> Bool:
