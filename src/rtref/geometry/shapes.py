@@ -31,6 +31,11 @@ INV_TWO_PI = 0.5 / dr.pi
 
 
 def _gather(tp, source, index, active=True):
+    """``source[index]``; a group of one primitive gives its value to every lane as a
+    broadcast scalar, where a gather (the same address on every lane) would cost a
+    lane as much as any other."""
+    if dr.width(source) == 1:
+        return tp(source)
     return dr.gather(tp, source, index, active)
 
 
@@ -103,7 +108,7 @@ class ShapeGroup:
         if isinstance(i, int):
             return self._rows[i][name]
         arr = getattr(self, name)
-        return dr.gather(type(arr), arr, i, active)
+        return _gather(type(arr), arr, i, active)
 
     def to_local(self, i, ray: Ray) -> tuple[Array3f, Array3f]:
         """The ray in primitive ``i``'s frame: ``o_l = R^T (o - pos)``, ``d_l = R^T d``."""
