@@ -1,9 +1,11 @@
-"""Small builders for tests: scene descriptions in Python, renders as numpy arrays."""
+"""Small builders for tests: scene descriptions in Python, renders as numpy arrays,
+Dr.Jit arrays to and from numpy."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from rtref.backend import Array2f, Array3f, Float
 from rtref.scene.description import (
     Background,
     Camera,
@@ -35,3 +37,17 @@ def render_np(scene: Scene, **options) -> np.ndarray:
     from rtref.rendering import render_result
 
     return np.asarray(render_result(scene, **options).film.image)
+
+
+def np2(a) -> np.ndarray:
+    """A Dr.Jit array (N-vector of lanes) as numpy (lanes, N)."""
+    return np.asarray(a).T if np.asarray(a).ndim == 2 else np.asarray(a)
+
+
+def v3(a: np.ndarray) -> Array3f:
+    """numpy (lanes, 3) as an Array3f; :func:`v2` likewise for (lanes, 2)."""
+    return Array3f(*(Float(np.ascontiguousarray(c, dtype=np.float32)) for c in a.T))
+
+
+def v2(a: np.ndarray) -> Array2f:
+    return Array2f(*(Float(np.ascontiguousarray(c, dtype=np.float32)) for c in a.T))
