@@ -16,7 +16,17 @@ compiles), results evaluated. The queries are timed in random order and sorted a
 Morton curve (as neighbouring pixels of an eye pass are). Rates are given per wall
 second and per CPU second of the process times its thread count (the latter is what
 the machine delivers when no other process shares its cores). Goals (issue 6): build
-< 1 s for 10^6 photons; >= 5 million k = 50 queries per second.
+< 1 s for 10^6 photons; >= 5 million k = 50 queries per second. For scale, SciPy's
+``cKDTree`` answers the same Morton-ordered queries (``k``, ``distance_upper_bound`` =
+the radius, as many workers as Dr.Jit has threads; ``--scipy-queries`` of them), and its
+rate is printed with rtref's over it.
+
+December 2026, this machine, quiet: rtref 1.03 (cube) and 2.17 (floor) M queries/s in
+Morton order, 3.7-4.3 times SciPy's 0.28 and 0.50. Switches in a copy of ``knn.py`` (floor,
+Morton): without the appends to the candidate buffer 4.2 M/s instead of 2.4 (the appends
+are scatters to lane-dependent local-memory slots), without the final squeeze 2.95, the
+traversal alone (no bottom subtrees tested) 6.6; appending 32-bit node indices instead
+of 64-bit keys made no difference.
 
 Where the query time goes (10^6 photons, k = 50, radius as here, Morton order; measured
 on the 2-core AVX-512 machine with counters in the loop, December 2026): a cube query
@@ -92,7 +102,8 @@ def build_time(pts: Array3f, repeats: int) -> KDTree:
 
 
 def query_rate(tree: KDTree, Q: np.ndarray, k: int, radius: float, order: str,
-               repeats: int) -> None:
+               repeats: int) -> float:
+    """Print and return the queries per wall second."""
     Qo = Q if order == "random" else Q[morton_order(Q)]
     q = device(Qo)
     dr.eval(q)
@@ -111,6 +122,18 @@ def query_rate(tree: KDTree, Q: np.ndarray, k: int, radius: float, order: str,
     print(f"  {what}: {len(Q) / wall / 1e6:5.2f} M queries/s wall, "
           f"{per_cores:5.2f} M/s per {dr.thread_count()} CPU-s; {found:.1f} found on "
           f"average  (goal >= 5 M/s)")
+    return len(Q) / wall
+
+
+def scipy_rate(P: np.ndarray, Q: np.ndarray, k: int, radius: float) -> float:
+    """SciPy cKDTree's k-nearest queries per wall second, Morton order, same bound."""
+    from scipy.spatial import cKDTree
+
+    T = cKDTree(P)
+    Qo = Q[morton_order(Q)]
+    t0 = time.perf_counter()
+    T.query(Qo, k=k, distance_upper_bound=radius, workers=dr.thread_count())
+    return len(Q) / (time.perf_counter() - t0)
 
 
 def main(argv=None) -> int:
@@ -120,6 +143,8 @@ def main(argv=None) -> int:
     ap.add_argument("--k", type=int, default=50)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--scipy-queries", type=int, default=200_000,
+                    help="queries for SciPy's cKDTree (0: skip it)")
     args = ap.parse_args(argv)
     n, nq, k = args.photons, args.queries, args.k
     rng = np.random.default_rng(args.seed)
@@ -140,8 +165,12 @@ def main(argv=None) -> int:
         if cloud == "floor":
             Q[:, 2] = 0.25
         Q = Q.astype(np.float32)
-        for order in ("random", "morton"):
-            query_rate(tree, Q, k, float(radius), order, args.repeats)
+        rates = {order: query_rate(tree, Q, k, float(radius), order, args.repeats)
+                 for order in ("random", "morton")}
+        if args.scipy_queries:
+            ref = scipy_rate(P, Q[:args.scipy_queries], k, float(radius))
+            print(f"  SciPy cKDTree, morton order: {ref / 1e6:5.2f} M queries/s wall; "
+                  f"rtref {rates['morton'] / ref:4.1f} times that")
         if cloud == "cube":  # an unbounded search, for comparison
             query_rate(tree, Q, k, float("inf"), "morton", args.repeats)
     return 0
