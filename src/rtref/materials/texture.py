@@ -197,8 +197,9 @@ class ImageTexture:
         """Linear RGB at surface coordinates ``uv``: bilinear between texel centres,
         repeated; zero where ``active`` is false."""
         (f00, f10, f01, f11), w0, w1 = self._fetch(uv, active)
-        c = [dr.fma(w0.y, dr.fma(w0.x, a, w1.x * b), w1.y * dr.fma(w0.x, c, w1.x * d))
-             for a, b, c, d in zip(f00, f10, f01, f11, strict=True)]
+        # per channel: rows t0 and t1 interpolated along s, then the two along t
+        c = [dr.fma(w0.y, dr.fma(w0.x, v00, w1.x * v10), w1.y * dr.fma(w0.x, v01, w1.x * v11))
+             for v00, v10, v01, v11 in zip(f00, f10, f01, f11, strict=True)]
         if self.channels == 1:
             return Color3f(c[0], c[0], c[0])
         return Color3f(c[0], c[1], c[2])
