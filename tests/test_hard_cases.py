@@ -82,6 +82,21 @@ def test_z_compare_detects_a_bias():
     assert not hc.z_compare(a + 0.02, var, b, var)["ok"]  # 0.02 = 8 block sd
 
 
+def test_z_compare_allows_the_rounding_of_a_noiseless_mean():
+    """A noiseless pixel's float32 mean of n samples is off by about sqrt(n) ULPs (the
+    film sums them); that is not a bias, a difference 100 times larger is."""
+    n = 512
+    a = np.full((8, 8, 3), np.float32(0.2))
+    mean32 = np.float32(0)
+    for _ in range(n):  # sequential float32 sum, as a film accumulates
+        mean32 = np.float32(mean32 + np.float32(0.2))
+    a[:] = mean32 / np.float32(n)
+    ref, zero = np.full_like(a, 0.2, dtype=np.float64), np.zeros_like(a, dtype=np.float64)
+    assert abs(float(mean32) / n - 0.2) > 2 * hc.ULP32 * 0.2  # several ULPs off
+    assert hc.z_compare(a.astype(np.float64), zero, ref, zero, n)["ok"]
+    assert not hc.z_compare(a + 100 * np.sqrt(n) * hc.ULP32 * 0.2, zero, ref, zero, n)["ok"]
+
+
 def test_table_lists_every_case(results):
     text = hc.table(list(results.values()))
     assert all(name in text for name in results)

@@ -120,7 +120,7 @@ def _options(scene, quick: bool) -> dict:
 
 def render_cases(stems: list[str], quick: bool = True) -> dict[str, tuple]:
     """Render ``scenes/hard/<stem>.xml`` for each stem in this process's precision:
-    ``{stem: (image, variance)}`` as float64 NumPy arrays. Called through
+    ``{stem: (image, variance, spp)}``, the arrays as float64 NumPy arrays. Called through
     :func:`rtref.precision.call_in`."""
     from rtref import load
     from rtref.rendering import render_result
@@ -129,7 +129,8 @@ def render_cases(stems: list[str], quick: bool = True) -> dict[str, tuple]:
     for stem in stems:
         scene = load(HARD_DIR / f"{stem}.xml")
         film = render_result(scene, **_options(scene, quick)).film
-        out[stem] = (np.asarray(film.image, np.float64), np.asarray(film.variance, np.float64))
+        out[stem] = (np.asarray(film.image, np.float64), np.asarray(film.variance, np.float64),
+                     film.spp)
     return out
 
 
@@ -167,7 +168,7 @@ def _blocks(x: np.ndarray, k: int) -> np.ndarray:
     return x[:H, :W].reshape(H // k, k, W // k, k, -1).mean(axis=(1, 3))
 
 
-def z_compare(a, va, b, vb) -> dict:
+def z_compare(a, va, b, vb, n: int = 1) -> dict:
     """The Monte Carlo rule on ``BLOCK x BLOCK`` pixel means: ``{"error": max z, "ok"}``.
 
     Per pixel, the path tracer's estimates are heavy-tailed where light arrives only by
@@ -175,34 +176,39 @@ def z_compare(a, va, b, vb) -> dict:
     at 128 spp a pixel that drew none of them has a mean and a sample variance both too
     small, and a per-pixel z-test fails on a correct render (z = -10.5 on one floor
     pixel of glass-ior1). A block's mean averages 16 pixels' samples, so its variance
-    estimate holds. A variance floor of one float32 ULP of the peak keeps noiseless
-    blocks (the background) from dividing by 0.
+    estimate holds.
+
+    A noiseless block (the background) has no variance, only float32 rounding: the
+    film sums a pixel's ``n`` samples, whose rounding errors add up like a random walk
+    to about ``sqrt(n)`` ULPs of the value (glass-ior1 at 512 spp: 8 ULPs of its
+    background, against a floor of one ULP before, z = 6.8). The rounding floor of a
+    block mean's standard deviation is ``sqrt(n)`` float32 ULPs of the peak.
     """
     peak = max(float(np.abs(b).max()), 1e-30)
     k2 = BLOCK * BLOCK
     diff = _blocks(a, BLOCK) - _blocks(b, BLOCK)
     var = (_blocks(va, BLOCK) + _blocks(vb, BLOCK)) / k2  # variance of a block's mean
-    z = np.abs(diff) / np.sqrt(var + (ULP32 * peak) ** 2)
+    z = np.abs(diff) / np.sqrt(var + n * (ULP32 * peak) ** 2)
     return {"error": float(z.max()), "ok": bool(z.max() <= Z_MAX)}
 
 
 def _check(case: Case, r32, r64, partner32, scene) -> dict:
-    (a, va), (b, vb) = r32, r64
+    (a, va, n), (b, vb, _) = r32, r64
     notes = []
     finite = bool(np.isfinite(a).all() and np.isfinite(b).all())
     notes.append("finite" if finite else "NaN/Inf found")
     ok = finite
     tol = (TOL_ULPS + KAPPA_ULPS * case.kappa) * ULP32
     if case.statistical:
-        c = z_compare(a, va, b, vb)
+        c = z_compare(a, va, b, vb, n)
         notes.append(f"f32/f64 max z {c['error']:.2f} (<= {Z_MAX})")
     else:
         c = compare(a, b, tol)
         notes.append(f"f32/f64 {c['error']:.2e} (tol {tol:.1e}, {c['flips']} flips)")
     error, ok = c["error"], ok and c["ok"]
     if case.same_as is not None:
-        p, vp = partner32
-        s = z_compare(a, va, p, vp) if case.statistical else compare(a, p, tol)
+        p, vp, _ = partner32
+        s = z_compare(a, va, p, vp, n) if case.statistical else compare(a, p, tol)
         notes.append(f"vs {case.same_as}: {s['error']:.2e}" + ("" if case.statistical else
                                                                 f" ({s['flips']} flips)"))
         ok = ok and s["ok"]
@@ -210,7 +216,7 @@ def _check(case: Case, r32, r64, partner32, scene) -> dict:
         H, W = a.shape[:2]
         ref = REFERENCES[case.analytic](scene, W, H)
         if case.statistical:
-            s = z_compare(a, va, ref, np.zeros_like(ref))
+            s = z_compare(a, va, ref, np.zeros_like(ref), n)
             notes.append(f"vs analytic {case.analytic}: max z {s['error']:.2f}")
         else:
             s = compare(a, ref, tol, case.abs_tol)
