@@ -23,8 +23,10 @@ def time_per_sample(scene, width: int, height: int, repeats: int, **options) -> 
 def marginal_cost(scene, sizes: list[tuple[int, int]], repeats: int,
                   **options) -> tuple[float, float]:
     """The cost of one more camera ray [s] and the fixed cost of a render [s]: the
-    least-squares line through the median wall time of renders at ``sizes`` (after a
-    warm-up render at each), against their sample counts.
+    least-squares line through the shortest wall time of ``repeats`` renders at each of
+    ``sizes`` (after a warm-up render at each), against their sample counts. The
+    shortest, not the median: other work on the machine only ever adds time, and the
+    slope of medians moved by 10% between runs here.
 
     A render's wall time includes work that does not grow with the samples: tracing the
     kernel in Python and looking it up in the cache (0.5-1 ms here, more for a bigger
@@ -33,10 +35,15 @@ def marginal_cost(scene, sizes: list[tuple[int, int]], repeats: int,
     """
     import numpy as np
 
+    from rtref.rendering import render_result
+
+    options = {"integrator": "whitted", "aa": "none", **options}
     n, t = [], []
     for w, h in sizes:
+        render_result(scene, width=w, height=h, **options)  # warm-up: compiles
         n.append(w * h)
-        t.append(time_per_sample(scene, w, h, repeats, **options) * w * h)
+        t.append(min(render_result(scene, width=w, height=h, **options).film.timing.wall
+                     for _ in range(repeats)))
     slope, intercept = np.polyfit(np.array(n, float), np.array(t), 1)
     return float(slope), float(intercept)
 
