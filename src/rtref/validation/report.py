@@ -19,6 +19,7 @@ one (light-path classes, robustness) is one line there.
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import platform
@@ -34,57 +35,26 @@ from rtref.validation.context import FULL, QUICK, Budget, Context, SectionResult
 __all__ = ["SECTIONS", "machine_info", "main", "run"]
 
 
-def _closed_forms(ctx):
-    from rtref.validation.suites import closed_forms
+def _lazy(target: str):
+    """The section ``module:function``, imported when it runs (so that importing the
+    report does not import Mitsuba and every suite)."""
+    def section(ctx):
+        module, name = target.split(":")
+        return getattr(importlib.import_module(module), name)(ctx)
 
-    return closed_forms(ctx)
-
-
-def _energy(ctx):
-    from rtref.validation.suites import energy
-
-    return energy(ctx)
-
-
-def _matrix(ctx):
-    from rtref.validation.matrix import cross_renderer
-
-    return cross_renderer(ctx)
-
-
-def _convergence(ctx):
-    from rtref.validation.convergence import convergence
-
-    return convergence(ctx)
-
-
-def _light_paths(ctx):
-    from rtref.validation.sections import light_paths
-
-    return light_paths(ctx)
-
-
-def _robustness(ctx):
-    from rtref.validation.sections import robustness
-
-    return robustness(ctx)
-
-
-def _calibration(ctx):
-    from rtref.validation.matrix import calibration
-
-    return calibration(ctx)
+    section.__name__ = target
+    return section
 
 
 # (key, function): the report's sections, in order.
 SECTIONS = [
-    ("closed_forms", _closed_forms),
-    ("energy", _energy),
-    ("matrix", _matrix),
-    ("convergence", _convergence),
-    ("calibration", _calibration),
-    ("light_paths", _light_paths),
-    ("robustness", _robustness),
+    ("closed_forms", _lazy("rtref.validation.suites:closed_forms")),
+    ("energy", _lazy("rtref.validation.suites:energy")),
+    ("matrix", _lazy("rtref.validation.matrix:cross_renderer")),
+    ("convergence", _lazy("rtref.validation.convergence:convergence")),
+    ("calibration", _lazy("rtref.validation.matrix:calibration")),
+    ("light_paths", _lazy("rtref.validation.sections:light_paths")),
+    ("robustness", _lazy("rtref.validation.sections:robustness")),
 ]
 
 
