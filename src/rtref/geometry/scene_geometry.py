@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from rtref.backend import Array2f, Array3f, Bool, Float, UInt32, dr
 from rtref.geometry.csg import AS_IS, FACE_AWAY, FACE_RAY, CSGSolid
 from rtref.geometry.ray import INF, Interval, Ray
-from rtref.geometry.shapes import ShapeGroup
+from rtref.geometry.shapes import ShapeGroup, _gather
 
 # Kinds with at most this many primitives are unrolled.
 UNROLL_LIMIT = 16
@@ -138,7 +138,7 @@ class SceneGeometry:
                 uv = dr.select(mask, sg.uv, uv)
             if need_dp:
                 du, dv = dr.select(mask, sg.dp_du, du), dr.select(mask, sg.dp_dv, dv)
-            mat = dr.select(mask, dr.gather(UInt32, g.material, best.prim, mask), mat)
+            mat = dr.select(mask, _gather(UInt32, g.material, best.prim, mask), mat)
         if self.solids:
             # A CSG boundary's normal faces out of its solid (see rtref.geometry.csg).
             dn = dr.dot(n, ray.d)
