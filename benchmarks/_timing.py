@@ -20,13 +20,14 @@ def time_per_sample(scene, width: int, height: int, repeats: int, **options) -> 
     return statistics.median(once() for _ in range(repeats))
 
 
-def marginal_cost(scene, sizes: list[tuple[int, int]], repeats: int,
-                  **options) -> tuple[float, float]:
-    """The cost of one more camera ray [s] and the fixed cost of a render [s]: the
-    least-squares line through the shortest wall time of ``repeats`` renders at each of
-    ``sizes`` (after a warm-up render at each), against their sample counts. The
-    shortest, not the median: other work on the machine only ever adds time, and the
-    slope of medians moved by 10% between runs here.
+def marginal_costs(scenes: dict, sizes: list[tuple[int, int]], repeats: int,
+                   **options) -> dict:
+    """``{name: (cost of one more camera ray [s], fixed cost of a render [s])}`` for
+    each scene: the least-squares line through the shortest wall time of ``repeats``
+    renders at each of ``sizes`` (after a warm-up render of each), against their sample
+    counts. The shortest, not the median: other work on the machine only ever adds time.
+    The scenes take turns, one render each, so that a slow spell of the machine falls on
+    all of them; the slope of medians of one scene at a time moved by 10% between runs.
 
     A render's wall time includes work that does not grow with the samples: tracing the
     kernel in Python and looking it up in the cache (0.5-1 ms here, more for a bigger
@@ -38,14 +39,24 @@ def marginal_cost(scene, sizes: list[tuple[int, int]], repeats: int,
     from rtref.rendering import render_result
 
     options = {"integrator": "whitted", "aa": "none", **options}
-    n, t = [], []
-    for w, h in sizes:
-        render_result(scene, width=w, height=h, **options)  # warm-up: compiles
-        n.append(w * h)
-        t.append(min(render_result(scene, width=w, height=h, **options).film.timing.wall
-                     for _ in range(repeats)))
-    slope, intercept = np.polyfit(np.array(n, float), np.array(t), 1)
-    return float(slope), float(intercept)
+
+    def wall(scene, w, h):
+        return render_result(scene, width=w, height=h, **options).film.timing.wall
+
+    for scene in scenes.values():
+        for w, h in sizes:
+            wall(scene, w, h)  # warm-up: compiles
+    best = {(name, size): float("inf") for name in scenes for size in sizes}
+    for _ in range(repeats):
+        for name, scene in scenes.items():
+            for size in sizes:
+                best[name, size] = min(best[name, size], wall(scene, *size))
+    n = np.array([w * h for w, h in sizes], float)
+    out = {}
+    for name in scenes:
+        slope, intercept = np.polyfit(n, np.array([best[name, size] for size in sizes]), 1)
+        out[name] = (float(slope), float(intercept))
+    return out
 
 
 def with_fresh_kernel_cache(run, args) -> int:

@@ -11,7 +11,7 @@ coloured chequerboard (three different channels) instead. Whitted at ``aa=none``
 Two figures per scene: the median wall time per camera ray of a ``--width`` x
 ``--height`` render after a warm-up render, and the cost per sample, the slope of the
 wall time against the sample count over renders of 1, 4 and 16 times that size
-(``_timing.marginal_cost``); the fixed cost of a render (tracing the kernel, 0.5-1 ms)
+(``_timing.marginal_costs``); the fixed cost of a render (tracing the kernel, 0.5-1 ms)
 is the line's intercept. Goal (issue 4): a textured, bump-mapped sphere costs at most
 1.5 times a plain one per sample, i.e. the ratio of the slopes.
 """
@@ -57,11 +57,11 @@ def main(argv=None) -> int:
     sizes = [(w, h), (2 * w, 2 * h), (4 * w, 4 * h)]
     print(f"sphere, whitted aa=none; wall per sample at {w}x{h}; cost per sample and "
           f"fixed cost of a render from {w}x{h} to {4 * w}x{4 * h}:")
-    rows = {}
-    for name, scene in (("plain", plain), ("textured + bump-mapped", textured),
-                        ("colour texture + bump", colour)):
+    scenes = {"plain": plain, "textured + bump-mapped": textured,
+              "colour texture + bump": colour}
+    rows = _timing.marginal_costs(scenes, sizes, args.repeats)
+    for name, scene in scenes.items():
         wall = _timing.time_per_sample(scene, w, h, args.repeats)
-        rows[name] = _timing.marginal_cost(scene, sizes, args.repeats)
         print(f"  {name:24s} {wall * 1e9:6.1f} ns wall, {rows[name][0] * 1e9:6.2f} ns per "
               f"sample, {rows[name][1] * 1e3:5.2f} ms fixed")
     base = rows["plain"][0]
