@@ -1,13 +1,43 @@
 """Radiance estimates from a photon map (Jensen 2001, 7.1; the report's 11.6.14):
 
-    L_r(x, wo) ~= sum over the k nearest photons p of f(x, wo, wi_p) Phi_p / (pi r^2)
+    L_r(x, wo) ~= sum over the photons p inside the disc of f(x, wo, wi_p) Phi_p / (pi r^2)
 
-where r is the distance to the k-th photon found within the maximum search distance (the
-disc they cover). With the cone filter (Jensen 2001, 7.2.2) each photon is weighted by
-``w = 1 - d / (c r)`` and the sum divided by ``(1 - 2 / (3 c)) pi r^2`` (c = ``CONE_K``):
-nearer photons count more, which sharpens caustics at the same k. Photons are used only
-on the side of the surface they arrived from (their stored normal agrees with the
-query's) and where the smooth lobes reflect them.
+Which photons, which disc
+    The ``k`` nearest photons within the maximum search distance ``R`` are found. Where
+    all ``k`` were found, the ``k``-th one only sets the radius ``r = r_k`` and the
+    ``k - 1`` inside it are summed; where fewer than ``k`` lie within ``R``, the disc is
+    the fixed one of radius ``R`` and every photon found counts.
+
+    Why not Jensen's ``k`` photons over ``pi r_k^2``: for photons of uniform density
+    ``lambda`` (a Poisson process; N photons in a map are one up to O(1/N)), the disc's
+    area ``A = pi r_k^2`` is Gamma(k, lambda) distributed, so ``E[1 / A] = lambda /
+    (k - 1)`` and Jensen's estimate has expectation ``k / (k - 1)`` times the truth *at
+    any photon count* (1.25 at k = 5, 1.02 at k = 50): it does not fall as photons grow.
+    Given ``r_k``, the ``k - 1`` nearer photons are uniform in the disc and their
+    powers independent of it, so summing them gives ``E[(k - 1) / A] = lambda`` times
+    the mean power. With the cap ``R`` (``mu = lambda pi R^2``, ``N ~ Poisson(mu)``
+    photons within it) the two cases together are still exact::
+
+        E[(k-1)/A ; A <= pi R^2] = lambda P(Gamma(k-1, lambda) <= pi R^2)
+                                 = lambda P(N >= k - 1)
+        E[N / (pi R^2) ; N < k]  = lambda P(N <= k - 2)
+
+    which sum to ``lambda``. What remains is the bias of any density estimate where the
+    density is not uniform across the disc (blur: edges of caustics and shadows, corners),
+    and photons of another surface inside the disc (culled by their normal, below). Both
+    fall as photons grow (the disc shrinks); ``k`` sets the noise, ~1/sqrt(k - 1).
+
+Cone filter (Jensen 2001, 7.2.2)
+    Each photon is weighted by ``w = 1 - d / (c r)`` and the sum divided by ``(1 - 2 /
+    (3 c)) pi r^2`` (c = ``CONE_K``): the weight's mean over a uniform disc is ``1 - 2 /
+    (3 c)``, so with the same photons as above (the k - 1 inside the k-th one's disc, or
+    all within ``R``) it is exact for uniform density too. Nearer photons count more,
+    which sharpens caustics at the same k; where the density varies across the disc its
+    bias is that of a narrower kernel (smaller blur) and its noise larger than the box's.
+
+Photons are used only on the side of the surface they arrived from (their stored normal
+agrees with the query's) and where the smooth lobes reflect them; a photon culled so
+still counts for the radius (it is one of the k found).
 
 With a light path expression, ``classes = (paths, q_D, q_G)``: each photon's value is
 split by the lobe that reflects it, the Lambert part kept where the photon's forward state
@@ -42,15 +72,25 @@ class PhotonMap:
                  k: int, radius: float, active: Bool, cone: bool = False,
                  classes=None) -> Color3f:
         """Reflected radiance toward ``wo`` at ``p`` (shading normal ``ns``, geometric
-        ``n``) from the ``k`` nearest photons within ``radius`` (box or cone filter)."""
+        ``n``) [W m^-2 sr^-1] from the ``k`` nearest photons within ``radius`` [scene
+        units] (box or cone filter): the ``k - 1`` inside the ``k``-th one's disc, or all
+        of them in the disc of ``radius`` where fewer were found (module docstring)."""
         if self.tree is None:
             return Color3f(0.0)
         found = knn(self.tree, p, k, radius, active)
         r2 = dr.maximum(found.r2, 1e-12)
         inv_cr = dr.rsqrt(r2) / CONE_K if cone else None
+        # The k-th photon (the farthest slot) sets the disc and is not summed (see the
+        # module docstring); with fewer than k found, all of them count.
+        full = found.count >= k
+        last = UInt32(k)
+        far = dr.zeros(type(r2), dr.width(r2))
+        for j in range(k):
+            farther = found.valid(j) & (found.d2[j] >= far)
+            far, last = dr.select(farther, found.d2[j], far), dr.select(farther, j, last)
         total = Color3f(0.0)
         for j in range(k):
-            idx, ok = found.index[j], found.valid(j) & active
+            idx, ok = found.index[j], found.valid(j) & active & ~(full & (last == j))
             power = dr.gather(Color3f, self.photons.power, idx, ok)
             wi = dr.gather(Array3f, self.photons.wi, idx, ok)
             pn = dr.gather(Array3f, self.photons.normal, idx, ok)
