@@ -14,17 +14,8 @@ from rtref.rendering import render_result
 from rtref.scene.description import Camera, Light, Plane, Sphere, Transform
 
 
-@pytest.mark.parametrize("name", ["11-cornell-area", "11-cornell-point",
-                                  "glass-under-area-light", "default"])
-def test_power_bookkeeping(name):
-    """Per channel: absorbed + escaped + truncated = emitted (relative 1e-4)."""
-    from pathlib import Path
-
-    scene = rtref.load(Path(__file__).parent.parent / "scenes" / f"{name}.xml")
-    photons, st = trace_photons(build(scene, 8, 8), 20_000, seed=3)
-    total = st.absorbed + st.escaped + st.truncated
-    assert total == pytest.approx(st.emitted, rel=1e-4)
-    assert st.stored == len(photons) > 0
+# The power bookkeeping (emitted = absorbed + escaped + truncated within noise, and the
+# closed sphere's absorbed share) is tested in test_photon_bookkeeping.py.
 
 
 def test_photon_kinds_follow_their_paths():

@@ -60,10 +60,11 @@ def test_csg_integrating_shell(integrator, kw, bound):
 
 
 def test_shell_bookkeeping_and_power():
-    """With a CSG emitter the bookkeeping holds per channel (rel 1e-4). The cavity's wall
+    """With a CSG emitter the bookkeeping holds per channel (|z| < 4 against the
+    roulette's noise, rtref.photon.trace.PhotonStats.z). The cavity's wall
     is all boundary, so every candidate is kept: the power is ``pi Le 4 pi r^2``."""
     photons, st = trace_photons(build(shell(), 8, 8), 20_000, seed=3)
-    assert st.absorbed + st.escaped + st.truncated == pytest.approx(st.emitted, rel=1e-4)
+    assert np.all(np.abs(st.z()) < 4.0)
     assert st.escaped == pytest.approx(0.0, abs=1e-9)  # a closed cavity
     assert st.emitted == pytest.approx(math.pi * LE * 4 * math.pi, rel=1e-5)
     assert st.shot == 20_000 and st.stored == len(photons) > 0
@@ -87,7 +88,7 @@ def test_partly_hidden_leaf_emits_from_its_boundary_only():
     sd = math.sqrt(0.75 * 0.25 / n)
     assert st.emitted / full == pytest.approx(np.full(3, 0.75), abs=4 * sd)
     assert st.shot == pytest.approx(0.75 * n, abs=4 * sd * n)
-    assert st.absorbed + st.escaped + st.truncated == pytest.approx(st.emitted, rel=1e-4)
+    assert np.all(np.abs(st.z()) < 4.0)
     # Photons leave outward: every one stored on the union arrived from outside it (the
     # side of its outward normal), none from a hidden cap inside.
     p = np.stack([np.asarray(photons.position[c]) for c in range(3)], 1)

@@ -42,8 +42,8 @@ from rtref.photon.trace import (
     CAUSTIC,
     DIRECT,
     INDIRECT,
-    Photons,
     PhotonStats,
+    empty_photons,
     trace_photons,
 )
 
@@ -72,7 +72,7 @@ class PhotonMaps:
             # No photon can join an eye path of the expression: the maps are never read.
             z = np.zeros(3)
             self.stats = PhotonStats(z, z, z, z)
-            empty = Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32())
+            empty = empty_photons()
             self.caustic = self.global_ = PhotonMap(empty, ())
             return
         photons, self.stats = trace_photons(dev, settings.photons, seed, depth, paths)

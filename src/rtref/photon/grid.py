@@ -49,7 +49,7 @@ class HashGrid:
         idx = UInt32(order.astype(np.uint32))
         self.photons = Photons(*(dr.gather(type(v), v, idx) for v in (
             photons.position, photons.power, photons.wi, photons.normal, photons.kind,
-            photons.state)))
+            photons.state, photons.segments)))
         dr.eval(self.photons, self.start, self.end)
 
     def gather(self, x: Array3f, r: Float, visit, state, active: Bool):

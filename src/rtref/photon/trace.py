@@ -28,11 +28,27 @@ smooth bounce: ``L (S|D)* D D``). Then it scatters by sampling the mixture (so c
 filters its power, the report's bug), and Russian roulette on the ratio of its power
 after and before decides whether it goes on (reweighted) or is absorbed.
 
-Power bookkeeping is exact per photon: at each event the power that does not continue
-is counted as absorbed (negative where a reweighted survivor carries more), so per
-channel ``absorbed + escaped + truncated == emitted`` up to rounding. ``emitted`` is the
-power the shot photons carry (summed in double precision): the lights' power, except that
-a CSG emitter's rejected candidates emit nothing.
+Power bookkeeping, per RGB channel, from independent quantities: ``escaped`` is the
+power of photons leaving the scene, ``truncated`` that of photons alive after
+``max_depth`` segments, and ``absorbed`` is summed at every surface hit as the incident
+power times ``1 - albedo``, the surface's directional albedo (:func:`albedo`: exact for
+the Lambert, mirror and dielectric lobes, an independent one-sample estimate where a
+Phong or Schlick lobe is present), never from what the photon carries on. Russian
+roulette's kills are thus counted in expectation: a survivor's reweighted power is an
+unbiased estimate of ``power * albedo``. So ``emitted = absorbed + escaped + truncated``
+holds in expectation only, and ``residual_var`` estimates the variance of the difference:
+per photon and hit, ``r = power * albedo - power carried on`` has mean zero given the
+path so far (the terms are martingale differences, so uncorrelated), and ``residual_var =
+sum r^2``. A wrong power update, roulette weight or albedo shows up as a ``z = (emitted
+- absorbed - escaped - truncated) / sqrt(residual_var)`` far from 0 (checked by
+``tests/test_photon_bookkeeping.py`` and the validation suite's ``photon_bookkeeping``).
+``emitted`` is the power the shot photons carry (summed in double precision): the
+lights' power, except that a CSG emitter's rejected candidates emit nothing.
+
+Each stored photon also records ``segments``, the light path's segments up to it (1 for
+a photon stored where it first lands): an estimate at an eye vertex reached by ``e``
+segments accepts it only where ``e + segments <= max_depth`` (Mitsuba's count of a whole
+path's segments), so the eye side's delta bounces shorten the photon side.
 
 The pass is a wavefront: one kernel per bounce over the photons still alive, compacted.
 
@@ -90,6 +106,7 @@ class Photons:
     normal: Array3f = field(default_factory=Array3f)  # geometric normal of the surface
     kind: UInt32 = field(default_factory=UInt32)  # DIRECT, CAUSTIC or INDIRECT
     state: UInt32 = field(default_factory=UInt32)  # forward DFA state (rtref.lpe_device)
+    segments: UInt32 = field(default_factory=UInt32)  # light path segments up to here
 
     def __len__(self) -> int:
         return dr.width(self.kind) if self.kind is not None else 0
@@ -98,19 +115,27 @@ class Photons:
         idx = dr.compress(mask)
         return Photons(*(dr.gather(type(v), v, idx) for v in
                          (self.position, self.power, self.wi, self.normal, self.kind,
-                          self.state)))
+                          self.state, self.segments)))
 
 
 @dataclass
 class PhotonStats:
-    """Power bookkeeping per RGB channel [W], and counts."""
+    """Power bookkeeping per RGB channel [W], and counts (see the module docstring)."""
 
     emitted: np.ndarray
-    absorbed: np.ndarray
+    absorbed: np.ndarray  # sum of incident power * (1 - albedo) over all hits
     escaped: np.ndarray
-    truncated: np.ndarray
+    truncated: np.ndarray  # power alive after max_depth segments
     shot: int = 0  # photons traced (rejected CSG candidates are not)
     stored: int = 0
+    residual_var: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [W^2]
+
+    def z(self) -> np.ndarray:
+        """Per channel ``(emitted - absorbed - escaped - truncated) / se``, ``se`` from
+        ``residual_var`` plus float32 rounding (1e-6 of the emitted power)."""
+        diff = self.emitted - self.absorbed - self.escaped - self.truncated
+        se = np.sqrt(self.residual_var + (1e-6 * self.emitted) ** 2)
+        return diff / np.maximum(se, 1e-300)
 
 
 def _sum(c: Color3f, mask=None) -> np.ndarray:
@@ -221,6 +246,31 @@ def _csg_emission(dev, p: Array3f, d: Array3f, leaf_n: Array3f, mat: UInt32, on_
     return dr.select(on_csg, oo, p), dr.select(on_csg, dd, d), ok | ~on_csg
 
 
+def albedo(bsdf: SurfaceBSDF, m, ns: Array3f, wi: Array3f, state, active: Bool) -> Color3f:
+    """Directional albedo of the surface mixture for light arriving from ``wi``: the
+    fraction of incident flux it scatters, ``k_d C + k_r + k_t`` (the Lambert lobe's
+    albedo is ``C``, the mirror's 1, the dielectric's ``R + T = 1`` in flux). A Phong
+    lobe (cut by the horizon) or Schlick's BRDF has no closed form: then the whole
+    mixture's albedo is estimated by one BSDF sample drawn from numbers hashed off the
+    generator's ``state`` (independent of the photon's own scattering, stream unchanged),
+    in flux (``eta^2`` undoes the radiance scaling of refraction)."""
+    if bsdf.phong or bsdf.schlick:
+        from rtref.lpe_device import hash_uniform
+
+        u = [hash_uniform(state, 0x85EBCA6B + i) for i in range(3)]
+        bs = bsdf.sample(m, ns, wi, u[0], Array2f(u[1], u[2]), active)
+        w = bs.weight * (bs.eta * bs.eta) if bsdf.dielectric else bs.weight
+        return dr.select(active & bs.valid, w, 0.0)
+    a = Color3f(0.0)
+    if bsdf.diffuse:
+        a += m.color * m.kd
+    if bsdf.mirror:
+        a += m.kr
+    if bsdf.dielectric:
+        a += m.kt
+    return dr.select(active, a, 0.0)
+
+
 def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=None):
     """Shoot ``n_photons`` photons; returns the stored :class:`Photons` and the stats."""
     from rtref.lpe_device import PathFilter, hash_uniform
@@ -273,6 +323,9 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
             glossy, weight = pf.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
                                               hash_uniform(rng.state, 0x6A09E667 + bounce),
                                               hit.valid & bs.valid & ~bs.delta)
+        # Absorbed: incident power times 1 - albedo, apart from what carries on.
+        lost = power * (1.0 - albedo(bsdf, m, ns, wi, rng.state, hit.valid))
+        kept = power - lost  # the expectation of what carries on
         new = power * weight
         q = dr.minimum(dr.max(new) / dr.maximum(dr.max(power), 1e-30), 1.0)
         alive = hit.valid & bs.valid & (rng.next_float32() < q) & (q > 0)
@@ -280,12 +333,17 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         specular_only &= bs.delta
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         # One kernel for the whole bounce: everything below reads these arrays.
-        here = Photons(hit.p, power, wi, hit.n, kind, state)
+        # segments up to this hit, as data (one kernel for every bounce's value)
+        segments = dr.zeros(UInt32, dr.width(store)) + dr.opaque(UInt32, bounce + 1)
+        here = Photons(hit.p, power, wi, hit.n, kind, state, segments)
         if pf.on:
             state = pf.light_step_lobe(state, bs.delta, glossy)
-        dr.eval(here, store, hit.valid, new, alive, specular_only, state, nxt.o, nxt.d, rng)
+        residual = dr.select(hit.valid, kept - new, 0.0)
+        dr.eval(here, store, hit.valid, new, alive, specular_only, state, nxt.o, nxt.d, rng,
+                lost, residual)
         stats.escaped += _sum(power, ~hit.valid)
-        stats.absorbed += _sum(power, hit.valid) - _sum(new)
+        stats.absorbed += _sum(lost, hit.valid)
+        stats.residual_var += _sum(residual * residual)
         stored.append(here.select(store))
         idx = dr.compress(alive)
         if dr.width(idx) == 0:
@@ -306,8 +364,12 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
 def _none():
     """No photons, nothing emitted."""
     z = np.zeros(3)
-    return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32()), \
-        PhotonStats(z, z, z, z)
+    return empty_photons(), PhotonStats(z, z, z, z)
+
+
+def empty_photons() -> Photons:
+    """A map's worth of nothing."""
+    return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32(), UInt32())
 
 
 def _concat(parts: list[Photons]) -> Photons:
@@ -316,11 +378,11 @@ def _concat(parts: list[Photons]) -> Photons:
     total = sum(len(p) for p in parts)
     out = Photons(dr.zeros(Array3f, total), dr.zeros(Color3f, total),
                   dr.zeros(Array3f, total), dr.zeros(Array3f, total),
-                  dr.zeros(UInt32, total), dr.zeros(UInt32, total))
+                  dr.zeros(UInt32, total), dr.zeros(UInt32, total), dr.zeros(UInt32, total))
     start = 0
     for p in parts:
         idx = dr.arange(UInt32, start, start + len(p))
-        for name in ("position", "power", "wi", "normal", "kind", "state"):
+        for name in ("position", "power", "wi", "normal", "kind", "state", "segments"):
             dr.scatter(getattr(out, name), getattr(p, name), idx)
         start += len(p)
     dr.eval(out)

@@ -293,9 +293,38 @@ def _offcentre_L(o, d, rho, I):
     return rho / math.pi * ((I * cos / dist**2)[..., None] + rho * I / (1 - rho))
 
 
+def roulette_sphere_moments(rho, D: int, N: int, phi) -> tuple[np.ndarray, ...]:
+    """Mean and standard deviation of the absorbed and the truncated power of ``N``
+    photons of total power ``phi`` from a point light inside a closed Lambertian sphere
+    of albedo ``rho`` (per channel), traced for ``D`` hits with rtref's roulette.
+
+    Every hit absorbs ``1 - rho`` of the incident power; roulette keeps a photon with
+    ``q = max(rho)`` (its power ratio, the same at every hit) and divides by ``q``, so a
+    photon that reached hit ``b`` (probability ``q^b``) carries ``(phi / N) (rho / q)^b``.
+    A photon reaching ``m`` hits (``P(m) = q^(m-1) (1 - q)`` for ``m < D``, ``q^(D-1)``
+    for ``D``) absorbs ``S_m = sum_{b<m} (phi / N) (1 - rho) (rho / q)^b``; it is cut off
+    with ``(phi / N) (rho / q)^D`` with probability ``q^D``. Means: ``phi (1 - rho^D)``
+    and ``phi rho^D``; variances ``N Var`` of one photon's. Returns (absorbed mean, sd,
+    truncated mean, sd)."""
+    rho, phi = np.asarray(rho, float), np.asarray(phi, float)
+    q = float(np.max(rho))
+    each = phi / N
+    m = np.arange(1, D + 1)
+    p_m = np.where(m < D, q ** (m - 1) * (1 - q), q ** (D - 1))
+    S = np.cumsum([each * (1 - rho) * (rho / q) ** b for b in range(D)], axis=0)
+    mean_a = (p_m[:, None] * S).sum(0)
+    sd_a = np.sqrt(N * ((p_m[:, None] * S * S).sum(0) - mean_a**2))
+    pD = q**D
+    cut = each * (rho / q) ** D
+    return N * mean_a, sd_a, N * pD * cut, cut * math.sqrt(N * pD * (1 - pD))
+
+
 def photon_bookkeeping(ctx: Context, rho, I) -> tuple[list[Verdict], str]:
-    """The photon tracer in the closed sphere: nothing escapes, absorbed + truncated =
-    emitted, and the truncated power matches its expectation ``Phi rho^D``."""
+    """The photon tracer in the closed sphere, from independent quantities (the absorbed
+    power is summed at the hits as incident power times 1 - albedo, not as emitted minus
+    what continues: rtref.photon.trace): nothing escapes; emitted = absorbed + escaped +
+    truncated within the roulette's noise; the absorbed share after D hits is ``1 -
+    rho^D`` and the truncated ``rho^D``, each by a z test against its exact spread."""
     from rtref.device import build
     from rtref.photon.trace import trace_photons
 
@@ -304,27 +333,29 @@ def photon_bookkeeping(ctx: Context, rho, I) -> tuple[list[Verdict], str]:
     ctx.log("energy: photon bookkeeping")
     _, st = trace_photons(build(scene, 8, 8), N, seed=5, max_depth=D)
     phi = 4 * math.pi * I * np.ones(3)
-    closure = float(np.max(np.abs(st.absorbed + st.truncated + st.escaped - st.emitted)
-                           / st.emitted))
-    # Russian roulette keeps a photon with q = max(rho) and divides by q: after D
-    # scatterings a survivor (probability q^D) carries (Phi / N) (rho / q)^D.
-    q = float(np.max(rho))
-    pD = q**D
-    each = phi / N * (rho / q) ** D
-    sd = each * math.sqrt(N * pD * (1 - pD))
-    z = (st.truncated - phi * rho**D) / sd
-    p_trunc = float(min(1.0, 3 * 2 * (1 - _norm_cdf(float(np.max(np.abs(z)))))))
+
+    def p_of(z) -> float:  # two-sided, Bonferroni over the three channels
+        return float(min(1.0, 3 * 2 * (1 - _norm_cdf(float(np.max(np.abs(z)))))))
+
+    z_closure = st.z()
+    mean_a, sd_a, mean_t, sd_t = roulette_sphere_moments(rho, D, N, phi)
+    z_abs, z_trunc = (st.absorbed - mean_a) / sd_a, (st.truncated - mean_t) / sd_t
     checks = [
         ("nothing escapes a closed sphere", bool(np.all(st.escaped == 0)), None,
          {"escaped": st.escaped.tolist()}),
         ("emitted = 4 pi I", bool(np.allclose(st.emitted, phi, rtol=1e-6)), None,
          {"emitted": st.emitted.tolist()}),
-        ("absorbed + truncated + escaped = emitted (1e-6)", closure <= 1e-6, None,
-         {"relative_closure": closure}),
-        (f"truncated power after {D} bounces = Phi rho^D (z test, Bonferroni x3)",
-         p_trunc > ctx.budget.alpha, p_trunc,
-         {"truncated_over_expected": (st.truncated / (phi * rho**D)).tolist(),
-          "max_abs_z": float(np.max(np.abs(z)))}),
+        ("emitted = absorbed + escaped + truncated (z test on the roulette's residual, "
+         "Bonferroni x3)", p_of(z_closure) > ctx.budget.alpha, p_of(z_closure),
+         {"z": z_closure.tolist()}),
+        (f"absorbed power after {D} hits = Phi (1 - rho^D) (z test, Bonferroni x3)",
+         p_of(z_abs) > ctx.budget.alpha, p_of(z_abs),
+         {"absorbed_over_expected": (st.absorbed / mean_a).tolist(),
+          "max_abs_z": float(np.max(np.abs(z_abs)))}),
+        (f"truncated power after {D} hits = Phi rho^D (z test, Bonferroni x3)",
+         p_of(z_trunc) > ctx.budget.alpha, p_of(z_trunc),
+         {"truncated_over_expected": (st.truncated / mean_t).tolist(),
+          "max_abs_z": float(np.max(np.abs(z_trunc)))}),
     ]
     verdicts, rows = [], []
     for claim, ok, p, measured in checks:
