@@ -13,10 +13,24 @@ vertex with a smooth lobe, adds:
 The smooth part of the vertex ends there; its delta part continues (weighted by the delta
 lobes' share). Emitted light counts where the camera or a delta bounce sees it. This
 splits ``L (S|D)* E`` without double counting: direct (``L D S* E``), caustic
-(``L S+ D S* E``) and indirect (``L ... D D S* E``).
+(``L S+ D S* E``) and indirect (``L ... D D S* E``). A gather ray follows delta lobes
+too (mirror, dielectric, the delta part of a mixed surface, as the eye path does) and
+reads the global map at every smooth vertex it meets, so light that reaches the gather
+point through a mirror or glass (``L ... D S+ D S* E``) is not lost.
 
-The estimates are biased (blurred) by the search radius and k; their bias falls as the
-photon count grows. ``sppm`` is the consistent variant.
+Path length: ``max_depth`` counts every segment of the whole path, as Mitsuba's does (1:
+emitters seen directly, 2: direct light, ...). Each photon records its segments from the
+light, and an estimate at an eye vertex reached by ``e`` segments (camera, delta bounces,
+a gather ray) accepts it only where ``e + segments <= max_depth``.
+
+Russian roulette (the path tracer's, :func:`rtref.integrators.path.roulette`: from
+``RR_DEPTH`` bounces on, survivors reweighted) ends weak eye paths and gather chains
+without bias; there is no throughput cutoff.
+
+The estimates are biased (blurred) by the search radius and k where the photon density
+is not uniform across the disc (edges, corners; rtref.photon.estimate: for uniform
+density they are exact); that bias falls as the photon count grows (at fixed k the disc
+shrinks), the noise does not. ``sppm`` is the consistent variant.
 
 ``paths`` (:class:`rtref.lpe_device.PathFilter`): the eye path carries the reversed DFA's
 state through its delta chain; emission counts where ``L`` is accepted, direct light per
@@ -34,6 +48,7 @@ import numpy as np
 from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.nee import direct_light
+from rtref.integrators.path import roulette
 from rtref.lpe import D_, G_, S_
 from rtref.lpe_device import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
@@ -63,8 +78,8 @@ class PhotonMaps:
     """The caustic and global maps of one photon pass."""
 
     def __init__(self, dev, settings: PhotonSettings, seed: int, paths=None):
-        # Photon paths get at most max_depth - 1 segments: with the camera segment to the
-        # first smooth vertex, an estimate there spans at most max_depth (Mitsuba's count).
+        # Photon paths get at most max_depth - 1 segments (an eye path has at least one);
+        # each estimate keeps those that fit its eye side's count (module docstring).
         depth = max(settings.max_depth - 1, 1)
         need = paths is None or (paths.joins("caustic") or paths.joins(
             "all" if settings.final_gather else "indirect", int(bool(settings.final_gather))))
@@ -95,7 +110,8 @@ class EyeState:
     d: Array3f = field(default_factory=Array3f)
     beta: Color3f = field(default_factory=Color3f)
     L: Color3f = field(default_factory=Color3f)
-    depth: UInt32 = field(default_factory=UInt32)
+    eta: Float = field(default_factory=Float)  # product of relative IORs crossed
+    depth: UInt32 = field(default_factory=UInt32)  # delta bounces so far
     q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe_device)
     active: Bool = field(default_factory=Bool)
 
@@ -134,15 +150,17 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
             Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here,
                               pf.smooth_lobes(s.q, "L"), pruned=not direct)
             classes = _classes(pf, s.q)
+            # photon segments that fit: the eye side has s.depth + 1 of them
+            room = max_depth - (s.depth + 1)
             if caustics:
                 Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                            settings.cone, classes)
+                                            settings.cone, classes, room)
             if settings.final_gather:
                 Ls += _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, here, pf,
-                              s.q, indirect)
+                              s.q, indirect, s.depth + 1)
             elif indirect:
                 Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                            settings.cone, classes)
+                                            settings.cone, classes, room)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
         c_s = bsdf.smooth_weight(m)
@@ -155,14 +173,16 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
             s.q = pf.eye_step(s.q, S_)
             go &= pf.alive(s.q)
         s.beta = dr.select(go, s.beta * bs.weight * share, s.beta)
+        s.eta = dr.select(go, s.eta * bs.eta, s.eta)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         s.o, s.d = nxt.o, nxt.d
         s.depth += 1
-        s.active = go & (dr.max(s.beta) > 1e-4)
+        s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
+        s.active = go & survive & (dr.max(s.beta) > 0)
         return s, rng
 
-    s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), UInt32(0), pf.eye_start(),
-                 Bool(active))
+    s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
+                 pf.eye_start(), Bool(active))
     start = UInt64(rng.state)
     s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body, labels=("state", "rng"),
                            label="rtref.photon_eye")
@@ -171,36 +191,96 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
     return s.L
 
 
+@dataclass
+class GatherState:
+    """One gather ray's chain of delta bounces, up to and through smooth vertices."""
+
+    o: Array3f = field(default_factory=Array3f)
+    d: Array3f = field(default_factory=Array3f)
+    beta: Color3f = field(default_factory=Color3f)  # f cos / pdf along the chain
+    eta: Float = field(default_factory=Float)  # product of relative IORs crossed
+    depth: UInt32 = field(default_factory=UInt32)  # segments of the eye side so far
+    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe_device)
+    L: Color3f = field(default_factory=Color3f)  # the global map's light gathered
+    active: Bool = field(default_factory=Bool)
+
+
 def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q=None,
-            compiled: bool = True) -> Color3f:
-    """Final gathering: ``final_gather`` rays sampled from the smooth lobes, each reading
-    the global map where it lands on a smooth surface (with an expression: the gather
-    ray's vertex type is drawn as in the path tracer, rtref.lpe_device)."""
+            compiled: bool = True, eye_depth: UInt32 | None = None) -> Color3f:
+    """Final gathering: ``final_gather`` rays sampled from the smooth lobes at the vertex
+    ``hit`` (reached by ``eye_depth`` segments), each following delta lobes as the eye
+    path does and reading the global map (all photons) at every smooth vertex it meets,
+    its smooth part there (``L ... D S* [D] E``); ``max_depth`` bounds the whole path
+    (module docstring). With an expression the gather ray's vertex type is drawn as in
+    the path tracer (rtref.lpe_device); ``compiled=False``: no photon joins, only the
+    random numbers are drawn. The rays are a symbolic loop whose count is opaque, so the
+    kernel is the same for every count."""
     pf = pf or PathFilter(None)
     fx, sh = scene.effects, scene.shading
-    total = Color3f(0.0)
+    max_depth = settings.max_depth
     c_s = bsdf.smooth_weight(m)
-    for _ in range(settings.final_gather):
+    eye_depth = UInt32(1) if eye_depth is None else UInt32(eye_depth)
+    q0 = q if q is not None else UInt32(0)
+
+    def chain(g: GatherState, rng: PCG32):
+        """One segment of the gather chain: the map at a smooth vertex, then a delta lobe."""
+        y = scene.geometry.intersect(Ray(g.o, g.d, Float(INF)), g.active, sh.need_uv,
+                                     sh.need_dp)
+        wy = -g.d
+        my = scene.materials.at(y.material, y.valid, fx)
+        my, nsy = sh.apply(y, my, wy, y.valid)
+        here = g.active & y.valid
+        if compiled:
+            Ly = maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, settings.k,
+                                       settings.radius, here, settings.cone,
+                                       _classes(pf, g.q), max_depth - g.depth)
+            g.L += dr.select(here, g.beta * Ly, 0.0)
+        # ---- The delta part goes on, as in the eye pass ----
+        c_y = bsdf.smooth_weight(my)
+        share = 1.0 - c_y
+        go = here & (c_y < 1.0) & (g.depth + 1 < max_depth)
+        bs = bsdf.sample(my, nsy, wy, dr.fma(rng.next_float32(), share, c_y),
+                         Array2f(rng.next_float32(), rng.next_float32()), go)
+        go &= bs.valid & bs.delta
+        if pf.on:
+            g.q = pf.eye_step(g.q, S_)
+            go &= pf.alive(g.q)
+        g.beta = dr.select(go, g.beta * bs.weight * share, g.beta)
+        g.eta = dr.select(go, g.eta * bs.eta, g.eta)
+        nxt = spawn_ray(y.p, y.n, bs.wo)
+        g.o, g.d = nxt.o, nxt.d
+        g.depth += 1
+        g.beta, survive = roulette(g.beta, g.eta, g.depth, rng.next_float32())
+        g.active = go & survive & (dr.max(g.beta) > 0)
+        return g, rng
+
+    def one_ray(i: UInt32, total: Color3f, rng: PCG32):
         u1 = rng.next_float32() * c_s  # inside the smooth lobes' range
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()),
                          active)
-        ok = active & bs.valid & ~bs.delta
+        ok = active & bs.valid & ~bs.delta & (eye_depth + 1 <= max_depth)
         weight = bs.weight
-        classes = None
+        q1 = q0
         if pf.on:
             glossy, weight = pf.choose_smooth(bsdf, m, ns, wo, bs.wo, bs.weight, bs.pdf,
                                               hash_uniform(rng.state, 0x3C6EF372), ok)
-            q1 = pf.eye_step_lobe(q, Bool(False), glossy)
+            q1 = pf.eye_step_lobe(q0, Bool(False), glossy)
             ok &= pf.alive(q1)
-            classes = _classes(pf, q1)
-        if not compiled:
-            continue  # pruned: no photon joins (the random numbers were drawn)
-        ray = spawn_ray(hit.p, hit.n, bs.wo)
-        g = scene.geometry.intersect(ray, ok, sh.need_uv, sh.need_dp)
-        mg = scene.materials.at(g.material, g.valid, fx)
-        mg, nsg = sh.apply(g, mg, -bs.wo, g.valid)
-        Lg = maps.global_.radiance(bsdf, mg, nsg, g.n, g.p, -bs.wo, settings.k,
-                                   settings.radius, g.valid, settings.cone, classes)
-        # weight = f cos / pdf of the mixture; the smooth lobes were chosen with c_s.
-        total += dr.select(ok & g.valid, weight * c_s * Lg, 0.0)
-    return total / settings.final_gather
+        if compiled:
+            ray = spawn_ray(hit.p, hit.n, bs.wo)
+            # weight = f cos / pdf of the mixture; the smooth lobes were chosen with c_s.
+            g = GatherState(ray.o, ray.d, weight * c_s, Float(1.0), eye_depth + 1, q1,
+                            Color3f(0.0), Bool(ok))
+            g, rng = dr.while_loop((g, rng), lambda g, rng: g.active, chain,
+                                   labels=("gather", "rng"), label="rtref.photon_gather_chain")
+            total += g.L
+        return i + 1, total, rng
+
+    count = dr.opaque(UInt32, settings.final_gather)
+    width = dr.width(active)
+    _, total, rng_out = dr.while_loop(
+        (dr.zeros(UInt32, width), Color3f(dr.zeros(Float, width)), rng),
+        lambda i, total, rng: i < count, one_ray, labels=("i", "total", "rng"),
+        label="rtref.photon_gather")
+    rng.state = rng_out.state
+    return total / Float(count)

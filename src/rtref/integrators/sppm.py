@@ -11,7 +11,14 @@ Per pixel, with ``M`` photons found and ``gamma = 2/3``::
 
 and after ``n`` passes ``L = Ld / n + tau / (n pi r^2)`` (photon powers are already
 divided by the photons per pass). The radius shrinks, so bias and variance both go to
-zero: the validation suite can compare it with unbiased references.
+zero: the validation suite can compare it with unbiased references. ``max_depth`` counts
+the whole path's segments (Mitsuba's count): a visible point reached by ``e`` camera
+segments gathers the photons of at most ``max_depth - e`` segments (each photon records
+its own), so delta bounces on the camera side shorten the photon side.
+
+The gather is a fixed-radius range query, not a k-nearest one: the photons within ``r``
+over ``pi r^2`` is unbiased for uniform density at any count (the k-nearest estimate's
+``k / (k - 1)`` does not arise; rtref.photon.estimate).
 
 ``paths`` (:class:`rtref.lpe_device.PathFilter`): the camera path carries the reversed
 DFA's state; the visible point keeps its states after ``D`` and ``G``, and a photon
@@ -60,6 +67,7 @@ class VisiblePoint:
     valid: Bool = field(default_factory=Bool)
     q_d: UInt32 = field(default_factory=UInt32)  # eye DFA state after D (rtref.lpe)
     q_g: UInt32 = field(default_factory=UInt32)  # ... after G
+    depth: UInt32 = field(default_factory=UInt32)  # camera path segments up to it
 
 
 def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None = None):
@@ -71,7 +79,7 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
     pf = pf or PathFilter(None)
     o, d, beta, L = ray.o, ray.d, Color3f(1.0), Color3f(0.0)
     vp = VisiblePoint(Array3f(0.0), Array3f(0.0), Array3f(0.0), Array3f(0.0), Color3f(0.0),
-                      Bool(False), UInt32(0), UInt32(0))
+                      Bool(False), UInt32(0), UInt32(0), UInt32(0))
     q = pf.eye_start()
     emission, direct = pf.needs("L"), pf.needs("DL", "GL")
     m_vp = None
@@ -108,7 +116,8 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
                               dr.select(smooth, ns, vp.ns), dr.select(smooth, wo, vp.wo),
                               dr.select(smooth, beta * w_smooth, vp.beta), vp.valid | smooth,
                               dr.select(smooth, pf.eye_step(q, D_), vp.q_d),
-                              dr.select(smooth, pf.eye_step(q, G_), vp.q_g))
+                              dr.select(smooth, pf.eye_step(q, G_), vp.q_g),
+                              dr.select(smooth, dr.opaque(UInt32, depth + 1), vp.depth))
             m_vp = m if m_vp is None else dr.select(smooth, m, m_vp)
         go = here & (share > 0) & ~smooth
         u1 = dr.fma(rng.next_float32(), share, c_s)
@@ -153,7 +162,8 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
         Ld += L
         dr.eval(Ld, vp, m, r)
         # ---- Photon pass: every photon hit but the first (direct light) ----
-        # At most max_depth - 1 photon segments (see rtref.integrators.photon).
+        # At most max_depth - 1 photon segments; a visible point reached by e segments
+        # takes those with at most max_depth - e (see rtref.integrators.photon).
         Phi = dr.zeros(Color3f, n_pix)
         M = dr.zeros(Float, n_pix)
         if need_photons:
@@ -163,12 +173,15 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
                 else photons
         if need_photons and len(photons) and m is not None:
             grid = HashGrid(photons, float(dr.max(r)[0]))
+            max_depth = dr.opaque(UInt32, opts.max_depth)
 
-            def visit(state, j, near, vp=vp, m=m, grid=grid):
+            def visit(state, j, near, vp=vp, m=m, grid=grid, max_depth=max_depth):
                 phi, count = state
                 pn = dr.gather(Array3f, grid.photons.normal, j, near)
                 wi = dr.gather(Array3f, grid.photons.wi, j, near)
                 ok = near & (dr.abs(dr.dot(pn, vp.n)) > NORMAL_COS)
+                found = ok  # counts for the radius whatever its length or class
+                ok &= dr.gather(UInt32, grid.photons.segments, j, ok) + vp.depth <= max_depth
                 power = dr.gather(Color3f, grid.photons.power, j, ok)
                 cos_i = dr.maximum(dr.abs(dr.dot(vp.ns, wi)), 1e-8)
                 lobes = None
@@ -177,7 +190,8 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
                     j_d = pf.join(st, vp.q_d, ok)
                     lobes = (j_d, pf.join(st, vp.q_g, ok) if pf.glossy_lobes else j_d)
                 f = bsdf.eval(m, vp.ns, vp.wo, wi, ok, lobes) / cos_i
-                return (phi + dr.select(ok, f * power, 0.0), count + dr.select(ok, 1.0, 0.0))
+                return (phi + dr.select(ok, f * power, 0.0),
+                        count + dr.select(found, 1.0, 0.0))
 
             Phi, M = grid.gather(vp.p, r, visit, (Phi, M), vp.valid)
         # ---- Progressive update ----

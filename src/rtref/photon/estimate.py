@@ -36,8 +36,10 @@ Cone filter (Jensen 2001, 7.2.2)
     bias is that of a narrower kernel (smaller blur) and its noise larger than the box's.
 
 Photons are used only on the side of the surface they arrived from (their stored normal
-agrees with the query's) and where the smooth lobes reflect them; a photon culled so
-still counts for the radius (it is one of the k found).
+agrees with the query's), where the smooth lobes reflect them and, given ``room``, where
+its light path is short enough (its ``segments``); a photon culled so still counts for the
+radius (it is one of the k found). The estimate stays exact for uniform density: the
+photons kept are a thinning of the process, independent of the positions.
 
 With a light path expression, ``classes = (paths, q_D, q_G)``: each photon's value is
 split by the lobe that reflects it, the Lambert part kept where the photon's forward state
@@ -70,11 +72,13 @@ class PhotonMap:
 
     def radiance(self, bsdf, m, ns: Array3f, n: Array3f, p: Array3f, wo: Array3f,
                  k: int, radius: float, active: Bool, cone: bool = False,
-                 classes=None) -> Color3f:
+                 classes=None, room: UInt32 | None = None) -> Color3f:
         """Reflected radiance toward ``wo`` at ``p`` (shading normal ``ns``, geometric
         ``n``) [W m^-2 sr^-1] from the ``k`` nearest photons within ``radius`` [scene
         units] (box or cone filter): the ``k - 1`` inside the ``k``-th one's disc, or all
-        of them in the disc of ``radius`` where fewer were found (module docstring)."""
+        of them in the disc of ``radius`` where fewer were found (module docstring).
+        ``room``: the most light path segments a photon may have here (``max_depth``
+        minus the eye side's segments); longer photons still count for the radius."""
         if self.tree is None:
             return Color3f(0.0)
         found = knn(self.tree, p, k, radius, active)
@@ -95,6 +99,8 @@ class PhotonMap:
             wi = dr.gather(Array3f, self.photons.wi, idx, ok)
             pn = dr.gather(Array3f, self.photons.normal, idx, ok)
             ok &= dr.abs(dr.dot(pn, n)) > NORMAL_COS
+            if room is not None:
+                ok &= dr.gather(UInt32, self.photons.segments, idx, ok) <= room
             cos_i = dr.abs(dr.dot(ns, wi))
             lobes = None
             if classes is not None:
