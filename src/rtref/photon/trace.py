@@ -139,8 +139,8 @@ class PhotonStats:
 
 
 def _sum(c: Color3f, mask=None) -> np.ndarray:
-    """Per-channel sum in double precision (the bookkeeping must hold to 1e-4 relative
-    over millions of photons)."""
+    """Per-channel sum in double precision (over millions of photons float32 sums would
+    add rounding comparable to the bookkeeping's noise)."""
     out = []
     for i in range(3):
         v = Float64(c[i])
