@@ -13,7 +13,6 @@ from rtref.photon.trace import CAUSTIC, DIRECT, INDIRECT, trace_photons
 from rtref.rendering import render_result
 from rtref.scene.description import Camera, Light, Plane, Sphere, Transform
 
-
 # The power bookkeeping (emitted = absorbed + escaped + truncated within noise, and the
 # closed sphere's absorbed share) is tested in test_photon_bookkeeping.py.
 

@@ -9,8 +9,6 @@ path tracer where the scene has no point light (it is unbiased there).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
