@@ -309,10 +309,18 @@ def sphere_limit(renders: dict, alpha: float) -> tuple[Estimate, dict]:
 
 def caustic_region(full: Estimate, path: Estimate) -> np.ndarray:
     """``(H, W)`` bool: pixels where ``full`` exceeds ``path`` by more than 3 standard
-    errors and by more than 2 % (channel sums)."""
-    d = np.sum(full.mean - path.mean, axis=-1)
-    se = np.sqrt(np.sum(full.var + path.var, axis=-1))
-    return (d > 3 * se) & (d > 0.02 * np.sum(full.mean, axis=-1))
+    errors and by more than 1 %, both over the pixel's 3 x 3 neighbourhood and its
+    channels (a single pixel of a caustic render is too noisy to select by, and picking
+    pixels by their own noise would bias the region's statistics)."""
+    d = _box3(np.sum(full.mean - path.mean, axis=-1))
+    se = np.sqrt(_box3(np.sum(full.var + path.var, axis=-1)))
+    return (d > 3 * se) & (d > 0.01 * _box3(np.sum(full.mean, axis=-1)))
+
+
+def _box3(x: np.ndarray) -> np.ndarray:
+    """Sums over each pixel's 3 x 3 neighbourhood (edges: the pixels inside)."""
+    p = np.pad(x, 1)
+    return sum(p[i:i + x.shape[0], j:j + x.shape[1]] for i in range(3) for j in range(3))
 
 
 def region_noise(est: Estimate, mask: np.ndarray) -> float:

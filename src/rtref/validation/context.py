@@ -49,11 +49,14 @@ class Budget:
     ref_spp: int  # Mitsuba reference: samples per replica
     ref_replicas: int  # Mitsuba reference: independent renders
     biased_replicas: int  # photon / SPPM: independent renders (seeds) per estimate
+    # Mitsuba references with point-light caustics (rtref.validation.caustic_refs):
+    # independent renders per sphere radius, of ref_spp samples.
+    caustic_replicas: int = 16
     alpha: float = 0.01
 
 
-QUICK = Budget("quick", 32, 24, 64, 50_000, 8, 256, 16, 3)
-FULL = Budget("full", 64, 48, 256, 100_000, 16, 1024, 32, 4)
+QUICK = Budget("quick", 32, 24, 64, 50_000, 8, 256, 16, 3, 16)
+FULL = Budget("full", 64, 48, 256, 100_000, 16, 1024, 32, 4, 16)
 
 
 @dataclass

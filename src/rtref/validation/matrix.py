@@ -29,7 +29,6 @@ from pathlib import Path
 import numpy as np
 
 from rtref.validation.context import (
-    BIAS_LIMIT,
     BIASED,
     Context,
     SectionResult,
@@ -50,16 +49,19 @@ SCENES = Path(__file__).resolve().parents[3] / "scenes"
 QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror")
 
 
-def matrix_scenes(quick: bool) -> tuple[list[tuple[str, object]], list[tuple[str, str]]]:
+def matrix_scenes(quick: bool, only=None) -> tuple[list[tuple[str, object]],
+                                                   list[tuple[str, str]]]:
     """``(exact, skipped)``: scenes that convert exactly as (name, scene), and the
-    others as (name, reason)."""
+    others as (name, reason); ``only``: the scene names to consider (default: the
+    suite's)."""
     import rtref
     from rtref.convert import convert
 
     exact, skipped = [], []
     for path in sorted(SCENES.glob("*.xml")):
         name = path.stem
-        if quick and name not in QUICK_SCENES:
+        if (only is not None and name not in only) or (
+                only is None and quick and name not in QUICK_SCENES):
             continue
         scene = rtref.load(path)
         with warnings.catch_warnings():
@@ -72,15 +74,75 @@ def matrix_scenes(quick: bool) -> tuple[list[tuple[str, object]], list[tuple[str
     return exact, skipped
 
 
-def _has_point_caustics(scene) -> bool:
-    """A point light and a specular surface: light paths ``L S+ D`` that no path tracer
-    (rtref's or Mitsuba's) finds, and the photon mappers do."""
-    from rtref.effects import placed
+def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
+    """The reference with every light path class of the scene
+    (:mod:`rtref.validation.caustic_refs`), Mitsuba's ``path`` image, the caustic region
+    (None where the reference is ``path``) and what the reference is (a dict: ``kind``,
+    ``why``, ``description``, noise and cost). Cached: ``ctx.cache[("matrix-ref",
+    name)] = (scene, reference, max_depth)`` (the convergence section reads it) and
+    ``ctx.cache[("matrix-ref-kind", name)] = description``."""
+    from rtref.validation.caustic_refs import (camera_sees_specular, caustic_region,
+                                               choose_reference, full_reference,
+                                               region_noise)
 
-    free, trees = placed(scene)
-    surfaces = [p.surface for p in free] + [leaf.surface for t in trees for leaf in t.leaves]
-    return bool(scene.lights) and any(s.reflection > 0 or s.refraction_amount > 0
-                                      for s in surfaces)
+    b = ctx.budget
+    key = ("matrix-ref-info", name)
+    if key not in ctx.cache:
+        kind, _ = choose_reference(scene, _sees_specular(scene, b, max_depth,
+                                                         camera_sees_specular))
+        # Where another render is the reference, Mitsuba's path is the reference of
+        # rtref's path tracer alone (and marks the caustic region): half the replicas.
+        reps = b.ref_replicas if kind == "path" else max(b.ref_replicas // 2, 2)
+        path = ctx.mitsuba(scene, name, b.width, b.height, b.ref_spp, reps, max_depth)
+        ref, info = full_reference(scene, b.width, b.height, b.ref_spp,
+                                   b.caustic_replicas if kind != "path" else reps,
+                                   max_depth, b.alpha, path_ref=path)
+        region = None if info["kind"] == "path" else caustic_region(ref, path)
+        if region is not None:
+            info.update(region_pixels=int(region.sum()),
+                        region_noise=region_noise(ref, region),
+                        path_region_noise=region_noise(path, region),
+                        path_region_deficit=-_bias_in(path.mean, ref.mean, region))
+        info["image_noise"] = float(np.sqrt(np.sum(ref.var)) / np.sum(ref.mean))
+        info = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                for k, v in info.items()}
+        ctx.timings[f"reference {name}"] = info["seconds"]
+        ctx.cache[key] = (ref, path, region, info)
+        ctx.cache[("matrix-ref", name)] = (scene, ref, max_depth)
+        ctx.cache[("matrix-ref-kind", name)] = info["description"]
+    return ctx.cache[key]
+
+
+def _sees_specular(scene, b, max_depth, sees) -> bool:
+    import mitsuba as mi
+
+    from rtref.validation.caustic_refs import _converted
+
+    if mi.variant() is None:
+        mi.set_variant("llvm_ad_rgb")
+    ms = mi.load_dict(_converted(scene, b.width, b.height, 1, max_depth))
+    return bool(sees(ms, b.width, b.height).any())
+
+
+def _bias_in(test, ref, region) -> float:
+    from rtref.validation.caustic_refs import region_bias
+
+    return region_bias(test, ref, region)
+
+
+def biased_verdict(integ: str, cmp, bias: float, region_bias: float | None,
+                   ref_info: dict) -> tuple[str, str]:
+    """``(status, note)`` for photon mapping or SPPM against a reference with every
+    light path class: :func:`~rtref.validation.context.status_for` on the image, the
+    caustic region's bias stated. The one place the biased estimators' matrix verdict
+    is made (a rule that renders at two budgets can replace it)."""
+    status = status_for(integ, cmp, bias)
+    note = ""
+    if status != "pass":
+        note = f"biased estimator: {bias:+.2%} overall"
+        if region_bias is not None and np.isfinite(region_bias):
+            note += f", {region_bias:+.2%} in the caustic region"
+    return status, note
 
 
 def cross_renderer(ctx: Context) -> SectionResult:
@@ -88,64 +150,82 @@ def cross_renderer(ctx: Context) -> SectionResult:
     from rtref.validation.metrics import z_map_image
 
     b = ctx.budget
-    exact, skipped = matrix_scenes(b.name == "quick")
-    rows, verdicts = [], []
+    exact, skipped = matrix_scenes(b.name == "quick", ctx.selection.get("matrix"))
+    integrators = ctx.selection.get("matrix_integrators", ("path", "photon", "sppm",
+                                                           "whitted"))
+    rows, verdicts, refs = [], [], {}
     for name, scene in exact:
         max_depth = resolve_options(scene).max_depth
         ctx.log(f"matrix {name}: Mitsuba reference")
-        ref = ctx.mitsuba(scene, name, b.width, b.height, b.ref_spp, b.ref_replicas,
-                          max_depth)
-        ctx.cache[("matrix-ref", name)] = (scene, ref, max_depth)
+        ref, path_ref, region, info = matrix_reference(ctx, name, scene, max_depth)
+        refs[name] = {k: v for k, v in info.items() if k != "renders"}
         ref_png = ctx.png(f"mx-{name}-mitsuba", ref.mean)
-        caustics = _has_point_caustics(scene)
-        for integ in ("path", "photon", "sppm", "whitted"):
+        ref_name = "Mitsuba path" if info["kind"] == "path" else f"Mitsuba {info['kind']}"
+        for integ in integrators:
             ctx.log(f"matrix {name} / {integ}")
             opts = render_options(ctx, integ, {"max_depth": max_depth}, b.width, b.height)
             est, timing = ctx.rtref_estimate(scene, **opts)
-            against, against_name, ref_src = ref, "Mitsuba path", ref_png
+            against, against_name, ref_src, kind = ref, ref_name, ref_png, info["kind"]
             if integ == "whitted":
                 against, _ = ctx.rtref(scene, **render_options(
                     ctx, "path-whitted", {"max_depth": max_depth}, b.width, b.height, 2))
-                against_name = "rtref path, subset whitted"
+                against_name, kind = "rtref path, subset whitted", "rtref path-whitted"
                 ref_src = ctx.png(f"mx-{name}-path-whitted", against.mean)
+            elif integ == "path" and info["kind"] != "path":
+                # rtref's path tracer misses point-light caustics as Mitsuba's does.
+                against, against_name, kind = path_ref, "Mitsuba path", "path"
+                ref_src = ctx.png(f"mx-{name}-mitsuba-path", path_ref.mean)
             cmp = ctx.compare(est, against)
             bias = relative_bias(est.mean, against.mean)
+            rb = None if region is None else _bias_in(est.mean, against.mean, region)
             v = Verdict("matrix", name, integ, status_for(integ, cmp, bias),
                         f"rtref {integ} = {against_name}", cmp.p_value, cmp.alpha, {
                             "relative_bias": bias,
+                            "caustic_region_bias": rb,
+                            "reference": kind,
                             "relmse": cmp.metrics.get("relmse"),
                             "smape": cmp.metrics.get("smape"),
                             "flip": cmp.metrics.get("flip"),
                             "max_abs_z": float(np.max(np.abs(cmp.z))),
                             "seconds": timing["wall"]})
-            if integ in BIASED and v.status != "pass":
-                v.note = f"biased estimator: {bias:+.2%} overall"
-            if caustics and integ in BIASED:
-                # Mitsuba's path misses these paths: its image is a lower bound, and
-                # only a photon mapper darker than it by more than the limit is wrong.
-                v.status = "fail" if bias < -BIAS_LIMIT else "skip"
-                v.note = (f"{bias:+.2%} overall; the scene has point-light caustics "
-                          "(L S+ D): the photon mappers find them, no path tracer does, so "
-                          "the reference is a lower bound (one-sided check: fail if darker "
-                          f"by more than {BIAS_LIMIT:.0%}); see the mirror-image closed form")
+            if integ in BIASED:
+                v.status, v.note = biased_verdict(integ, cmp, bias, rb, info)
+            if against is ref and info["kind"] != "path":
+                v.note = (v.note + "; " if v.note else "") + (
+                    f"reference: {info['description']} ({info['why']})")
             tag = f"mx-{name}-{integ}"
             images = [(ctx.png(tag, est.mean), "rtref"), (ref_src, against_name),
                       (ctx.png_raw(tag + "-z", z_map_image(cmp.z)), "z")]
             rows.append(verdict_row(v, images, histogram_svg(cmp.pixel_p)))
             verdicts.append(v)
     skip_rows = "".join(f"<tr><td>{esc(n)}</td><td>{esc(why)}</td></tr>" for n, why in skipped)
+    ref_rows = "".join(
+        f"<tr><td>{esc(n)}</td><td>{esc(i['kind'])}</td><td>{esc(i['description'])}</td>"
+        f"<td>{esc(i['why'])}</td><td>{fmt(i.get('region_pixels'))}</td>"
+        f"<td>{fmt(i.get('region_noise'))}</td><td>{fmt(i.get('path_region_deficit'))}"
+        f"</td><td>{fmt(i['seconds'])}</td></tr>" for n, i in refs.items()
+        if i["kind"] != "path")
     body = (
-        f"<p>Reference: Mitsuba {_mitsuba_version()} <code>path</code>, "
-        f"{b.ref_replicas} independent renders of {b.ref_spp} spp ({b.width} x "
-        f"{b.height}, box filter, the scene's max_depth); rtref: {b.spp} spp (photon: "
-        f"{b.photons} photons, {b.biased_replicas} seeds; SPPM: {b.sppm_passes} passes, "
-        f"{b.biased_replicas} seeds). Whitted's integrator is checked against rtref's "
-        f"path tracer on Whitted's light paths.</p>" + TABLE_HEAD + "".join(rows)
-        + "</table><h3>Scenes not in the matrix (the conversion is approximate)</h3>"
+        f"<p>Reference: Mitsuba {_mitsuba_version()} on the converted scene ({b.width} x "
+        f"{b.height}, box filter, the scene's max_depth): <code>path</code>, "
+        f"{b.ref_replicas} independent renders of {b.ref_spp} spp, where it has every "
+        "light path class of the scene; elsewhere (point-light caustics, L S+ D ...) the "
+        "light tracer or the point lights as small emitting spheres (limit a -> 0), "
+        f"{b.caustic_replicas} renders per radius, listed below; rtref's path tracer is "
+        f"compared with Mitsuba's path there (both miss these paths). rtref: {b.spp} spp "
+        f"(photon: {b.photons} photons, {b.biased_replicas} seeds; SPPM: {b.sppm_passes} "
+        f"passes, {b.biased_replicas} seeds). Whitted's integrator is checked against "
+        "rtref's path tracer on Whitted's light paths.</p>" + TABLE_HEAD + "".join(rows)
+        + "</table><h3>References with every light path</h3><table><tr><th>scene</th>"
+        "<th>kind</th><th>reference</th><th>why</th><th>caustic pixels</th><th>its "
+        "relative noise there</th><th>Mitsuba path's deficit there</th><th>seconds</th>"
+        "</tr>" + ref_rows + "</table>"
+        + "<h3>Scenes not in the matrix (the conversion is approximate)</h3>"
         + "<table><tr><th>scene</th><th>why</th></tr>" + skip_rows + "</table>")
     return SectionResult("matrix", "Cross-renderer matrix (rtref vs Mitsuba 3)", body,
                          {"scenes": [n for n, _ in exact],
                           "skipped": {n: why for n, why in skipped},
+                          "references": refs,
                           "verdicts": [v.to_dict() for v in verdicts]}, verdicts)
 
 

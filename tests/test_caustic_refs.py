@@ -1,0 +1,174 @@
+"""References with every light path (rtref.validation.caustic_refs, sphere_path): the
+sphere-light substitution, the chooser, and agreement with a caustic's closed form.
+
+Statistical checks compare with ``rtref.validation.stats.compare`` at alpha = 1e-3 (the
+stated false-positive rate of each such test), fixed seeds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import rtref  # noqa: F401  (first: it picks a working libLLVM)
+from rtref.validation import caustic_refs as cr
+from rtref.validation.references import CASES, camera_rays, pixel_average
+from rtref.validation.stats import Estimate, compare
+
+ALPHA = 1e-3
+
+
+@pytest.fixture(scope="module")
+def mi():
+    import mitsuba
+
+    if mitsuba.variant() is None:
+        mitsuba.set_variant("llvm_ad_rgb")
+    return mitsuba
+
+
+def _scene_dict(xml: str, w: int, h: int, spp: int, max_depth: int = 8) -> dict:
+    return cr._converted(rtref.loads(xml), w, h, spp, max_depth)
+
+
+def _sphere_path(mi, tree: dict, radius, max_depth: int = 8):
+    from rtref.validation.sphere_path import (SpherePath, sphere_emitters,
+                                              substitute_point_lights)
+
+    sub, keys = substitute_point_lights(tree, radius)
+    ms = mi.load_dict(sub)
+    props = mi.Properties()
+    props["max_depth"] = max_depth
+    integ = SpherePath(props)
+    integ.hidden = sphere_emitters(ms, keys)
+    return ms, integ
+
+
+# ---- The substitution conserves the light's intensity ----
+# Camera at height 2 looking straight down at a Lambertian plane z = 0; the light above
+# and behind the camera, out of the frame. A uniformly radiant sphere wholly above a
+# surface point's horizon irradiates it exactly as a point of intensity pi a^2 Le at
+# its centre: E = I cos(theta) / d^2 for any radius.
+RHO, INTENSITY, LIGHT = np.array([0.6, 0.5, 0.4]), np.array([7.0, 5.0, 3.0]), (0.4, 0.3, 3.2)
+PLANE_XML = f"""<?xml version="1.0"?><scene>
+<camera fov="60"><position x="0" y="0" z="2"/><rotate x="0" y="0.25" z="0"/></camera>
+<light int="7"><color r="1" g="{5 / 7}" b="{3 / 7}"/>
+<position x="{LIGHT[0]}" y="{LIGHT[1]}" z="{LIGHT[2]}"/></light>
+<plane><surface><color r="{RHO[0]}" g="{RHO[1]}" b="{RHO[2]}"/></surface></plane></scene>"""
+
+
+def _plane_exact(w, h):
+    lp = np.asarray(LIGHT)
+
+    def L(o, d):
+        p = o + (-o[2] / d[..., 2])[..., None] * d
+        r = lp - p
+        dist = np.linalg.norm(r, axis=-1)
+        return RHO / math.pi * (INTENSITY * (r[..., 2] / dist**3)[..., None])
+
+    return pixel_average(L, 60, (0.0, 0.0, 2.0), (0.0, 0.25, 0.0), w, h)
+
+
+def test_sphere_light_irradiance_equals_point_light(mi):
+    w, h = 24, 18
+    exact, unc = _plane_exact(w, h)
+    ms, integ = _sphere_path(mi, _scene_dict(PLANE_XML, w, h, 64), 0.4)
+    reps = [np.asarray(mi.render(ms, integrator=integ, spp=64, seed=s)) for s in range(4)]
+    est = Estimate.from_renders(reps)
+    c = compare(est, Estimate(exact, unc**2, math.inf), alpha=ALPHA, metrics=False)
+    assert c.verdict == "same", (c.p_value, est.mean.sum() / exact.sum() - 1)
+    # Resolution: the image sum is known to far better than 1 %.
+    assert np.sqrt(est.var.sum()) / est.mean.sum() < 2e-3
+
+
+# ---- Spheres seen through delta vertices only are hidden, as a point light is ----
+MIRROR_BALL_XML = """<?xml version="1.0"?><scene>
+<camera fov="40"><position x="0" y="0" z="0"/></camera>
+<light int="50"><position x="0" y="1" z="1.5"/></light>
+<sphere radius="1"><surface reflection="1"/><position x="4" y="0" z="0"/></sphere>
+</scene>"""
+
+
+def test_sphere_seen_in_mirror_is_hidden(mi):
+    w, h = 24, 18
+    tree = _scene_dict(MIRROR_BALL_XML, w, h, 16)
+    ms, integ = _sphere_path(mi, tree, 0.1)
+    img = np.asarray(mi.render(ms, integrator=integ, spp=64, seed=0))
+    shown = np.asarray(mi.render(ms, spp=64, seed=0))  # Mitsuba path: the highlight
+    assert shown.max() > 1.0  # the light's image is in the frame
+    assert img.max() == 0.0  # L S E only: a point light has no such image
+
+
+# ---- The chooser ----
+@pytest.mark.parametrize("name,sees,kind", [
+    ("4-diffuse", False, "path"),                # point light, no specular surface
+    ("glass-under-area-light", True, "path"),    # specular, but no point light
+    ("2-mirror", True, "spheres"),               # point light, a mirror in view
+    ("10-photon-caustic", True, "spheres"),
+    ("closed:mirror-image", False, "ptracer"),   # point light, mirror out of view
+])
+def test_choose_reference(mi, name, sees, kind):
+    from rtref.validation.matrix import SCENES
+
+    if name.startswith("closed:"):
+        scene = rtref.loads(CASES[name[7:]].xml)
+    else:
+        scene = rtref.load(SCENES / f"{name}.xml")
+    ms = mi.load_dict(cr._converted(scene, 32, 24, 1, 8))
+    assert bool(cr.camera_sees_specular(ms, 32, 24).any()) == sees
+    assert cr.choose_reference(scene, sees)[0] == kind
+
+
+def test_light_classes_need_a_smooth_vertex():
+    # A point light in front of a mirror and nothing diffuse: no class to miss.
+    from rtref.effects import analyse
+
+    kind, why = cr.choose_reference(rtref.loads(MIRROR_BALL_XML), True)
+    assert kind == "path", why
+    assert cr._lacks(cr.light_classes(analyse(rtref.loads(CASES["mirror-image"].xml)),
+                                      False), 1) == "L S D E from a point light"
+
+
+# ---- A caustic with a closed form: the light's mirror image (references.py) ----
+def _mirror_image(w, h):
+    case = CASES["mirror-image"]
+    exact, unc = case.exact("photon", w, h)  # with the mirror image
+    missing, _ = case.exact("path", w, h)  # without it (a path tracer's)
+    return case, Estimate(exact, unc**2, math.inf), Estimate(missing, unc**2, math.inf)
+
+
+def test_ptracer_has_the_mirror_image(mi):
+    w, h = 32, 24
+    case, exact, without = _mirror_image(w, h)
+    ref = cr.ptracer_reference(rtref.loads(case.xml), w, h, 256, 4, 8)
+    assert compare(ref, exact, alpha=ALPHA, metrics=False).verdict == "same"
+    # Mitsuba path lacks the caustic, and this budget resolves it.
+    path = Estimate.from_renders(cr._render(mi.load_dict(
+        cr._converted(rtref.loads(case.xml), w, h, 256, 8)), 256, 4))
+    assert compare(path, exact, alpha=ALPHA, metrics=False).verdict == "different"
+    assert compare(path, without, alpha=ALPHA, metrics=False).verdict == "same"
+
+
+@pytest.mark.slow
+def test_sphere_limit_has_the_mirror_image(mi):
+    w, h = 32, 24
+    case, exact, without = _mirror_image(w, h)
+    rs = cr.sphere_renders(rtref.loads(case.xml), w, h, 1024, 8, 8)
+    ref, info = cr.sphere_limit(rs, ALPHA)
+    assert compare(ref, exact, alpha=ALPHA, metrics=False).verdict == "same", info
+    assert compare(ref, without, alpha=ALPHA, metrics=False).verdict == "different"
+
+
+def test_camera_sees_specular_matches_an_independent_caster(mi):
+    # The mirror-ball scene: pixels whose rays (4 x 4 grid) hit the ball, by the
+    # closed-form module's own ray caster.
+    from rtref.validation.references import hit_sphere
+
+    w, h = 24, 18
+    ms = mi.load_dict(_scene_dict(MIRROR_BALL_XML, w, h, 1))
+    o, d = camera_rays(40, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), w, h, 4)
+    hits = np.isfinite(hit_sphere(o, d, (4.0, 0.0, 0.0), 1.0, inside=False)).any(axis=2)
+    got = cr.camera_sees_specular(ms, w, h)
+    assert hits.any() and (got == hits).mean() > 0.98  # edge pixels may differ
