@@ -34,8 +34,7 @@ def _scene_dict(xml: str, w: int, h: int, spp: int, max_depth: int = 8) -> dict:
 
 
 def _sphere_path(mi, tree: dict, radius, max_depth: int = 8):
-    from rtref.validation.sphere_path import (SpherePath, sphere_emitters,
-                                              substitute_point_lights)
+    from rtref.validation.sphere_path import SpherePath, sphere_emitters, substitute_point_lights
 
     sub, keys = substitute_point_lights(tree, radius)
     ms = mi.load_dict(sub)
@@ -161,14 +160,77 @@ def test_sphere_limit_has_the_mirror_image(mi):
     assert compare(ref, without, alpha=ALPHA, metrics=False).verdict == "different"
 
 
+TWO_BALLS_XML = """<?xml version="1.0"?><scene>
+<camera fov="40"><position x="0" y="0" z="0"/></camera>
+<light int="50"><position x="0" y="1" z="1.5"/></light>
+<sphere radius="0.7"><surface reflection="0.5"/><position x="4" y="0.75" z="0"/></sphere>
+<sphere radius="0.7"><position x="4.5" y="-0.75" z="0.2"/></sphere>
+</scene>"""
+
+
 def test_camera_sees_specular_matches_an_independent_caster(mi):
-    # The mirror-ball scene: pixels whose rays (4 x 4 grid) hit the ball, by the
-    # closed-form module's own ray caster.
+    # A half-mirror ball and a diffuse one: the pixels some of whose rays (4 x 4 grid)
+    # hit the mirror ball first, by the closed-form module's own ray caster.
     from rtref.validation.references import hit_sphere
 
     w, h = 24, 18
-    ms = mi.load_dict(_scene_dict(MIRROR_BALL_XML, w, h, 1))
+    ms = mi.load_dict(_scene_dict(TWO_BALLS_XML, w, h, 1))
     o, d = camera_rays(40, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), w, h, 4)
-    hits = np.isfinite(hit_sphere(o, d, (4.0, 0.0, 0.0), 1.0, inside=False)).any(axis=2)
+    t_m = hit_sphere(o, d, (4.0, 0.75, 0.0), 0.7, inside=False)
+    t_d = hit_sphere(o, d, (4.5, -0.75, 0.2), 0.7, inside=False)
+    hits = (np.isfinite(t_m) & (t_m < t_d)).any(axis=2)
     got = cr.camera_sees_specular(ms, w, h)
-    assert hits.any() and (got == hits).mean() > 0.98  # edge pixels may differ
+    assert hits.any() and np.isfinite(t_d).any()
+    assert (got == hits).mean() > 0.98  # a ray grazing an edge may differ
+
+
+# ---- The matrix verdict for the biased estimators on caustic scenes ----
+def _synthetic(caustic_scale: float, seed: int = 0):
+    """A reference with a caustic (+30 % over a third of the image), and a photon
+    estimate whose caustic is ``caustic_scale`` times the reference's."""
+    rng = np.random.default_rng(seed)
+    h, w = 24, 32
+    base = np.full((h, w, 3), 0.5)
+    caustic = np.zeros_like(base)
+    caustic[:, : w // 3] = 0.15
+    var = np.full_like(base, 1e-6)
+    ref = Estimate(base + caustic + rng.normal(0, 1e-3, base.shape), var, 32)
+    test = Estimate(base + caustic_scale * caustic + rng.normal(0, 1e-3, base.shape), var, 4)
+    return test, ref, caustic[..., 0] > 0
+
+
+@pytest.mark.parametrize("scale,status", [(1.0, "pass"), (2.0, "fail"), (0.0, "fail")])
+def test_biased_verdict_sees_a_wrong_caustic(scale, status):
+    from rtref.validation.context import relative_bias
+    from rtref.validation.matrix import biased_verdict
+
+    test, ref, region = _synthetic(scale)
+    c = compare(test, ref, alpha=ALPHA, metrics=False)
+    bias = relative_bias(test.mean, ref.mean)
+    got, note = biased_verdict("photon", c, bias, cr.region_bias(test.mean, ref.mean, region),
+                               {"kind": "spheres"})
+    assert got == status, (bias, note)
+
+
+@pytest.mark.slow
+def test_matrix_photon_on_a_caustic_scene_is_judged(tmp_path):
+    import io
+    from dataclasses import replace
+
+    from rtref.validation.context import QUICK, Context
+    from rtref.validation.matrix import cross_renderer
+
+    tiny = replace(QUICK, name="tiny", width=16, height=12, spp=16, ref_spp=64,
+                   ref_replicas=4, caustic_replicas=4, biased_replicas=2, photons=5000)
+    name = "10-photon-caustic"
+    ctx = Context(tiny, tmp_path, io.StringIO(), {"matrix": [name],
+                                                  "matrix_integrators": ["photon"]})
+    res = cross_renderer(ctx)
+    (v,) = res.verdicts
+    assert v.status in ("pass", "biased", "fail"), v.status
+    assert v.measured["reference"] == "spheres"
+    assert "spheres" in ctx.cache[("matrix-ref-kind", name)]
+    _, ref, _ = ctx.cache[("matrix-ref", name)]
+    _, path, _, _ = ctx.cache[("matrix-ref-info", name)]
+    # The chosen reference has the caustic that Mitsuba path lacks (+50 %: test 10).
+    assert ref.mean.sum() > 1.3 * path.mean.sum()

@@ -266,8 +266,7 @@ def sphere_renders(scene, width, height, spp, replicas, max_depth,
     fraction], "seconds": [...], "clearance": [d per light]}``."""
     import mitsuba as mi
 
-    from rtref.validation.sphere_path import (SpherePath, sphere_emitters,
-                                              substitute_point_lights)
+    from rtref.validation.sphere_path import SpherePath, sphere_emitters, substitute_point_lights
 
     tree = _converted(scene, width, height, spp, max_depth)
     base = mi.load_dict(tree)
@@ -304,7 +303,7 @@ def sphere_limit(renders: dict, alpha: float) -> tuple[Estimate, dict]:
         return e1, info
     n = min(len(r1), len(r2))
     info["limit"] = f"a^2 extrapolation (radii differ, p = {c.p_value:.1e})"
-    return Estimate.from_renders([(x - k * y) / (1 - k) for x, y in zip(r1[:n], r2[:n])]), info
+    return Estimate.from_renders([(x - k * y) / (1 - k) for x, y in zip(r1[:n], r2[:n], strict=True)]), info
 
 
 def caustic_region(full: Estimate, path: Estimate) -> np.ndarray:

@@ -3,15 +3,22 @@
 Cross-renderer matrix
     Every scene in ``scenes/`` that :func:`rtref.convert.convert` translates exactly
     (``plugins=True``: rtref's Python BSDFs give Mitsuba exact Phong lobes and
-    mixtures); the others are listed with the converter's reasons. The reference is
-    Mitsuba's ``path`` at a high budget: ``ref_replicas`` independent renders (seeds 0,
-    1, ...) of ``ref_spp`` samples, whose mean and sample variance over the replicas
-    form the reference :class:`Estimate` (n = replicas). Against it: rtref's ``path``
-    (film variance, n = spp), ``photon`` and ``sppm`` (independent renders, biased:
-    their bias is measured and stated). Whitted's integrator is compared with rtref's
+    mixtures); the others are listed with the converter's reasons. The reference is a
+    Mitsuba render with every light path class of the scene
+    (:mod:`rtref.validation.caustic_refs` chooses it): ``path`` where it has them all,
+    else the light tracer or the point lights as small emitting spheres (limit
+    ``a -> 0``), which have the point-light caustics (``L S+ D ...``) that no path
+    tracer finds. Each is ``ref_replicas`` (spheres: ``caustic_replicas`` per radius)
+    independent renders of ``ref_spp`` samples, whose mean and sample variance over
+    the replicas form the reference :class:`Estimate` (n = replicas). Against it:
+    rtref's ``photon`` and ``sppm`` (independent renders, biased: their bias is measured
+    and stated, over the image and over the caustic region; :func:`biased_verdict`).
+    rtref's ``path`` (film variance, n = spp) is compared with Mitsuba's ``path``: both
+    miss the same point-light paths. Whitted's integrator is compared with rtref's
     path tracer restricted to Whitted's light paths (``subset="whitted"``): Mitsuba
     has no such restriction, and Whitted's integrator leaves out the diffuse
-    interreflection Mitsuba's ``path`` computes.
+    interreflection Mitsuba's ``path`` computes. Every rendered comparison gets a
+    verdict (pass, biased or fail).
 
 Calibration
     The verdict's false-positive rate, measured: pairs of rtref renders that differ
@@ -81,9 +88,13 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
     ``why``, ``description``, noise and cost). Cached: ``ctx.cache[("matrix-ref",
     name)] = (scene, reference, max_depth)`` (the convergence section reads it) and
     ``ctx.cache[("matrix-ref-kind", name)] = description``."""
-    from rtref.validation.caustic_refs import (camera_sees_specular, caustic_region,
-                                               choose_reference, full_reference,
-                                               region_noise)
+    from rtref.validation.caustic_refs import (
+        camera_sees_specular,
+        caustic_region,
+        choose_reference,
+        full_reference,
+        region_noise,
+    )
 
     b = ctx.budget
     key = ("matrix-ref-info", name)
