@@ -303,7 +303,8 @@ def sphere_limit(renders: dict, alpha: float) -> tuple[Estimate, dict]:
         return e1, info
     n = min(len(r1), len(r2))
     info["limit"] = f"a^2 extrapolation (radii differ, p = {c.p_value:.1e})"
-    return Estimate.from_renders([(x - k * y) / (1 - k) for x, y in zip(r1[:n], r2[:n], strict=True)]), info
+    limit = [(x - k * y) / (1 - k) for x, y in zip(r1[:n], r2[:n], strict=True)]
+    return Estimate.from_renders(limit), info
 
 
 def caustic_region(full: Estimate, path: Estimate) -> np.ndarray:
