@@ -1,0 +1,154 @@
+"""The biased-estimator tests of rtref.validation.biased on synthetic data (numpy, fast).
+
+The synthetic renders follow the estimators' bias model, ``E[I(n)] = L + c n^-beta``
+with a spatial pattern of the bias, and their noise is what the renders show: per
+pixel proportional to sqrt(L) (photon counts), spatially correlated (white noise
+blurred over a few pixels, as neighbouring pixels share photons), falling as n^-1/2,
+and shared between a seed's budgets (a seed's first photons are the same at every
+photon count). The reference has its own noise (32 replicas).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter
+from scipy.stats import beta as beta_dist
+
+from rtref.validation.biased import RATES, bias_test, model_weights, power_check
+from rtref.validation.stats import Estimate
+
+ALPHA = 0.01
+
+
+def image(H=24, W=32):
+    y, x = np.mgrid[0:H, 0:W]
+    L = 0.2 + 0.8 * np.exp(-((x - 0.6 * W) ** 2 + (y - 0.4 * H) ** 2) / (0.05 * W * W))
+    return np.stack([L, 0.8 * L, 0.6 * L], -1)
+
+
+def draw(rng, L, beta, R=4, budgets=(1, 4), c=0.05, offset=0.0, rel_noise=0.02,
+         blur=1.5, ref_rel=0.003, region=None):
+    """Paired renders ``[(R, H, W, 3)] * len(budgets)`` and a reference Estimate.
+
+    ``offset``: a relative error that does not fall with the budget (on ``region``, a
+    boolean (H, W) mask, or everywhere)."""
+    H, W, _ = L.shape
+    pattern = np.cos(np.arange(W) / 5.0)[None, :, None]
+    where = np.ones((H, W, 1)) if region is None else region[..., None]
+
+    def noise():
+        w = gaussian_filter(rng.standard_normal((H, W)), blur) * blur * 2.5
+        return 0.3 * rng.standard_normal(L.shape) + w[..., None]
+
+    stacks = [[] for _ in budgets]
+    for _ in range(R):
+        e = noise()
+        for j, n in enumerate(budgets):
+            f = n / budgets[0]
+            if j:  # the first photons are shared, the rest new: sd falls as f^-1/2
+                e = (e * budgets[j - 1] + noise() * np.sqrt(n * n - budgets[j - 1] ** 2)) / n
+            mean = L * (1 + c * f**-beta * pattern + offset * where)
+            stacks[j].append(mean + rel_noise * np.sqrt(L) * e)
+    sd = ref_rel * L
+    ref = Estimate(L + sd * rng.standard_normal(L.shape), sd**2, 32)
+    return [np.stack(s) for s in stacks], ref
+
+
+def rate_ci(k: int, n: int, conf: float = 0.95) -> tuple[float, float]:
+    """Clopper-Pearson interval of a binomial rate."""
+    a = (1 - conf) / 2
+    lo = beta_dist.ppf(a, k, n - k + 1) if k else 0.0
+    hi = beta_dist.ppf(1 - a, k + 1, n - k) if k < n else 1.0
+    return float(lo), float(hi)
+
+
+def test_model_weights_are_richardson():
+    w_L, w_b = model_weights([1, 4], 1.0)
+    assert w_L == pytest.approx([-1 / 3, 4 / 3])
+    assert w_b == pytest.approx([4 / 3, -4 / 3])
+    # Exact on data that follow the model, for any beta and more budgets.
+    n = np.array([1.0, 4.0, 16.0])
+    for beta in (1.0, 1 / 3):
+        w_L, w_b = model_weights(n, beta)
+        I = 2.0 + 0.7 * n**-beta
+        assert w_L @ I == pytest.approx(2.0) and w_b @ I == pytest.approx(0.7)
+
+
+@pytest.mark.parametrize("integ", ["photon", "sppm"])
+def test_false_positive_rate(integ):
+    """Under the model (a 5 % bias that falls as n^-beta) both tests reject at most at
+    alpha: 300 draws, the rejection count's binomial tail must not fall below 0.001
+    (a rate above alpha detected at 0.1 %)."""
+    from scipy.stats import binom
+
+    rng = np.random.default_rng(11)
+    L, N = image(), 300
+    k_a = k_b = 0
+    for _ in range(N):
+        st, ref = draw(rng, L, RATES[integ])
+        bt = bias_test(st, [1, 4], RATES[integ], ref, ALPHA)
+        k_a += not bt.consistent
+        k_b += not bt.within_bound
+    lo, hi = rate_ci(k_a, N)
+    print(f"{integ}: consistency rejects {k_a}/{N} ({lo:.4f}, {hi:.4f}); bound {k_b}/{N}")
+    assert binom.sf(k_a - 1, N, ALPHA) > 1e-3
+    assert binom.sf(k_b - 1, N, ALPHA) > 1e-3
+
+
+@pytest.mark.parametrize("integ", ["photon", "sppm"])
+def test_constant_offset_fails(integ):
+    """An error that does not fall with the budget, 5 % on the whole image or on one
+    quarter of it, fails the consistency test (the model bias is 5 % at the first
+    budget too, so the report's render alone could not tell them apart). The bound
+    (b) compares magnitudes, so where the error cancels the model's bias it cannot
+    see it: it must fail for the whole image, where they add up somewhere."""
+    rng = np.random.default_rng(3)
+    L = image()
+    quarter = np.zeros(L.shape[:2], bool)
+    quarter[:12, :16] = True
+    for region in (None, quarter):
+        # Noise at which the stated power (80 %) is below half the error.
+        st, ref = draw(rng, L, RATES[integ], offset=0.05, region=region, rel_noise=0.01)
+        bt = bias_test(st, [1, 4], RATES[integ], ref, ALPHA)
+        assert bt.power["image"] < 0.025
+        assert not bt.consistent, bt.p_consistency
+        assert region is not None or not bt.within_bound, bt.p_bound
+
+
+def test_reused_render_fails():
+    """An estimator whose bias does not fall: the same render at every budget."""
+    rng = np.random.default_rng(4)
+    st, ref = draw(rng, image(), 1.0, c=0.05)
+    bt = bias_test([st[0], st[0].copy()], [1, 4], 1.0, ref, ALPHA)
+    assert not bt.consistent
+
+
+@pytest.mark.parametrize("where", ["image", "tile"])
+def test_power_by_injection(where):
+    """The stated 80 % power holds: a constant error of the stated size, injected
+    into fresh draws of the renders (not only the test's own normal model), is found
+    in about 80 % of them (at least 70 %: the formula ignores the other tile sizes,
+    which can only add detections)."""
+    rng = np.random.default_rng(5)
+    L, N = image(), 150
+    st, ref = draw(rng, L, 1.0)
+    bt = bias_test(st, [1, 4], 1.0, ref, ALPHA)
+    delta = bt.power[where]
+    assert 0 < delta < 0.5
+    region = None
+    if where == "tile":
+        # The tile of median power among the smallest, as power_check injects it.
+        t, k = bt.power["tile_index"], bt.families[0].size
+        nx = -(-L.shape[1] // k)
+        region = np.zeros(L.shape[:2], bool)
+        region[(t // nx) * k:(t // nx + 1) * k, (t % nx) * k:(t % nx + 1) * k] = True
+    hits = 0
+    for _ in range(N):
+        st_i, ref_i = draw(rng, L, 1.0, offset=delta, region=region)
+        hits += not bias_test(st_i, [1, 4], 1.0, ref_i, ALPHA).consistent
+    lo, hi = rate_ci(hits, N)
+    model = power_check(bt, delta, where)
+    print(f"{where}: delta {delta:.4f}: detected {hits}/{N} ({lo:.2f}, {hi:.2f}); "
+          f"normal model {model:.2f}")
+    assert hi >= 0.7 and model >= 0.7
