@@ -152,3 +152,10 @@ def test_power_by_injection(where):
     print(f"{where}: delta {delta:.4f}: detected {hits}/{N} ({lo:.2f}, {hi:.2f}); "
           f"normal model {model:.2f}")
     assert hi >= 0.7 and model >= 0.7
+
+
+def test_sppm_rate_follows_the_integrator():
+    """The SPPM bias exponent is 1 - gamma of the integrator's radius reduction."""
+    from rtref.integrators.sppm import GAMMA
+
+    assert RATES["sppm"] == pytest.approx(1 - GAMMA)

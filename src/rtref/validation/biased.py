@@ -29,14 +29,32 @@ size and Bonferroni across sizes, false-positive rate ``alpha``:
     use the same residual (``I_0 - ref - c n_0^-beta = L - ref``); (b) asks only
     whether the render is *further* from the reference than its own budgets explain.
 
-Noise. Photon maps correlate neighbouring pixels, so a tile's variance is not the sum
-of its pixels'. Per tile it is ``kappa * v_ind``: ``v_ind`` from the pixels' own
-variances over seeds (many degrees of freedom), ``kappa >= 1`` the variance inflation
-from the correlation, pooled over the tiles of one size (the ratio of the tiles'
-seed variances to their ``v_ind``, summed over tiles). The reference's variance is
-added (channels bounded as fully correlated). Power: the smallest relative error a
-test detects with probability 0.8 is ``(t_crit + t_0.8) sigma / ref`` per tile, from
-that tile size's critical value; it is checked by injection into draws of the noise.
+The model is a claim about the estimator, and the test is of the claim: where the
+bias does not fall as the model says (a k-nearest estimate capped at its maximum
+radius, whose blur does not shrink until the photons are dense enough; a constant
+factor such as k / (k - 1)), the extrapolated limit misses the reference and (a)
+fails given enough power. That is a finding about the estimator, not noise.
+
+Noise. Only seeds are independent (a seed's renders at the budgets share photons and
+passes), so every statistic is formed per seed first and its variance taken over
+seeds. Photon maps correlate neighbouring pixels, so a tile's variance is not the
+sum of its pixels'. Per tile it is ``kappa * v_ind``: ``v_ind`` from the pixels' own
+variances over seeds, ``kappa >= 1`` the variance inflation from the correlation,
+pooled over the tiles of one size (the ratio of the tiles' seed variances to their
+``v_ind``, summed over tiles); the dof of ``v_ind`` is Satterthwaite's over the
+pixels divided by ``kappa`` (correlated pixels' variances are correlated too). The
+whole image takes the inflation of the largest tiles: its own ratio would rest on
+seeds - 1 dof (with 3 seeds its critical value is ~4x the normal one), and the
+inflation saturates once tiles are larger than the photon footprint (measured on
+the mirror image, 32 x 24 px: 6.4, 5.0, 6.1 at 8, 16, 32 px); its own ratio is
+stated beside it (``kappa_own``). The reference's variance is added (its channels
+bounded as fully correlated).
+
+Power: the smallest relative error, constant over a tile (or the image), that a test
+detects with probability 0.8: ``ncp sigma / ref``, with ``ncp`` the noncentrality
+of the noncentral t (the tile's dof) that exceeds that tile size's critical value
+with probability 0.8. It is checked by injection into draws of the t statistics
+(:func:`power_check`) and, in the tests, into synthetic renders.
 """
 
 from __future__ import annotations
@@ -50,7 +68,7 @@ from scipy import stats as sps
 from rtref.validation.context import Context, Verdict, esc, fmt
 from rtref.validation.stats import Estimate, sidak, tile_sizes
 
-__all__ = ["RATES", "BiasTest", "bias_test", "biased_renders", "biased_verdict",
+__all__ = ["RATES", "BiasTest", "bias_test", "biased_renders", "biased_verdict", "judge",
            "model_weights", "power_check"]
 
 SPPM_GAMMA = 2.0 / 3.0  # rtref.integrators.sppm.GAMMA: the radius-reduction parameter
@@ -98,10 +116,13 @@ class Family:
     sd: np.ndarray  # sd of L - ref (= sd of I_0 - ref - bias0)
     sd_b: np.ndarray  # sd of bias0
     dof: np.ndarray
-    kappa: float  # variance inflation from pixel correlation
+    kappa: float  # variance inflation from pixel correlation (the one used)
+    dof_kappa: float
+    kappa_own: float  # this size's own ratio (for one tile: dof = seeds - 1)
 
 
-def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0) -> Family:
+def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0,
+            pooled: tuple[float, float] | None = None) -> Family:
     ref_sum = ref.mean.sum(axis=-1)
     ref_t, cnt = _tiles(ref_sum, k)
     # Channels of a reference pixel come from the same paths: bound as fully correlated.
@@ -129,24 +150,22 @@ def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0) -> 
     bias0, vs_b, vi_b, _, _ = combine(w_b)
     base, *_ = combine(np.eye(len(stacks))[0])
     with np.errstate(divide="ignore", invalid="ignore"):
-        if len(ref_t) > 1:
-            kappa = max(kappa_min, float(vs.sum() / vi.sum()) if vi.sum() > 0 else 1.0)
-            dof_k = vs.sum() ** 2 / fs.sum() if fs.sum() > 0 else np.inf
-            # Satterthwaite's dof counts the pixels' variances as independent; they are
-            # correlated as the pixels are, so at most 1/kappa of them count.
-            dof_i = np.where(fi > 0, vi * vi / fi, np.inf) / kappa
-            v = kappa * vi
-            dof_v = 1.0 / (1.0 / dof_i + 1.0 / dof_k)
-            v_b = kappa * vi_b
-        else:  # the whole image: its own seed variance
-            kappa = float(vs[0] / vi[0]) if vi[0] > 0 else 1.0
-            v, v_b = vs, vs_b
-            dof_v = np.where(fs > 0, vs * vs / fs, np.inf)
+        own = float(vs.sum() / vi.sum()) if vi.sum() > 0 else 1.0
+        if pooled is None:
+            kappa = max(kappa_min, own)
+            dof_k = float(vs.sum() ** 2 / fs.sum()) if fs.sum() > 0 else np.inf
+        else:  # one tile (the image): the inflation of the largest tiles (docstring)
+            kappa, dof_k = pooled
+        # Satterthwaite's dof counts the pixels' variances as independent; they are
+        # correlated as the pixels are, so at most 1/kappa of them count.
+        dof_i = np.where(fi > 0, vi * vi / fi, np.inf) / kappa
+        v, v_b = kappa * vi, kappa * vi_b
+        dof_v = 1.0 / (1.0 / dof_i + 1.0 / dof_k)
         V = v + ref_v
         den = v * v / dof_v + ref_v * ref_v / ref_dof
         dof = np.where(den > 0, V * V / np.where(den > 0, den, 1.0), np.inf)
     return Family(k, ref_t, limit, bias0, base, np.sqrt(V), np.sqrt(v_b),
-                  np.where(np.isfinite(dof), dof, 1e9), kappa)
+                  np.where(np.isfinite(dof), dof, 1e9), kappa, dof_k, own)
 
 
 @dataclass
@@ -179,6 +198,7 @@ def _ncp(crit: np.ndarray, dof: np.ndarray) -> np.ndarray:
 
     out = np.empty(np.shape(crit))
     for i, (c, d) in enumerate(zip(np.ravel(crit), np.ravel(dof), strict=True)):
+        d = min(d, 1e4)  # beyond, the noncentral t is the normal
         out.flat[i] = brentq(lambda m, c=c, d=d: sps.nct.sf(c, d, m) - POWER, 0.0,
                              50.0 * c + 50.0)
     return out
@@ -206,19 +226,29 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
     """
     w_L, w_b = model_weights(budgets, beta)
     sizes = tile_sizes(ref.shape, block)
-    fams = [_family(stacks, w_L, w_b, ref, k) for k in sizes]
+    fams: list[Family] = []
+    for k in sizes:
+        prev = fams[-1] if fams else None
+        one = -(-ref.shape[0] // k) * -(-ref.shape[1] // k) == 1
+        fams.append(_family(stacks, w_L, w_b, ref, k, pooled=(
+            (prev.kappa, prev.dof_kappa) if one and prev is not None else None)))
     F = len(fams)
     p_a, p_b, power_t, bound_t = [], [], {}, {}
     for f in fams:
         T = len(f.ref)
         a_t = -math.expm1(math.log1p(-alpha / F) / T)  # Sidak per-tile level
         r = f.limit - f.ref
-        pa = 2 * sps.t.sf(np.abs(r) / f.sd, f.dof)
         excess = np.abs(f.base - f.ref) - np.abs(f.bias0)
-        pb = sps.t.sf(excess / f.sd, f.dof)
+        # A tile without noise (black in every render and the reference) is exact:
+        # it passes where its residual is float rounding, else it fails.
+        tol = 1e-6 * np.maximum(np.abs(f.ref), np.abs(f.base)) + 1e-30
+        sd = np.where(f.sd > 0, f.sd, 1.0)
+        pa = np.where(f.sd > 0, 2 * sps.t.sf(np.abs(r) / sd, f.dof),
+                      (np.abs(r) <= tol).astype(float))
+        pb = np.where(f.sd > 0, sps.t.sf(excess / sd, f.dof), (excess <= tol).astype(float))
         p_a.append(float(sidak(pa.min(), T)))
         p_b.append(float(sidak(pb.min(), T)))
-        scale = np.abs(f.ref)
+        scale = np.where(np.abs(f.ref) > 0, np.abs(f.ref), np.nan)
         with np.errstate(divide="ignore", invalid="ignore"):
             power_t[f.size] = _ncp(_crit(a_t, f.dof), f.dof) * f.sd / scale
             bound_t[f.size] = (np.abs(f.bias0) + _crit(a_t, f.dof, False) * f.sd_b) / scale
@@ -264,8 +294,10 @@ def power_check(test: BiasTest, delta: float, where: str = "image", draws: int =
             # The t statistic with an estimated variance: (shift + sd Z) / (sd s),
             # s^2 ~ chi2_dof / dof.
             dof = np.minimum(f.dof, 1e6)
-            z = shift / f.sd + rng.standard_normal(len(f.ref))
-            t = z / np.sqrt(rng.chisquare(dof) / dof)
+            noisy = f.sd > 0  # exact tiles pass (bias_test)
+            z = np.where(noisy, shift / np.where(noisy, f.sd, 1.0), 0.0) + rng.standard_normal(
+                len(f.ref))
+            t = np.where(noisy, z / np.sqrt(rng.chisquare(dof) / dof), 0.0)
             ps.append(sidak((2 * sps.t.sf(np.abs(t), f.dof)).min(), len(f.ref)))
         hits += min(1.0, F * min(ps)) <= test.alpha
     return hits / draws
@@ -310,9 +342,19 @@ def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimat
         ctx.log(f"biased {name} / {integrator} {key}={n} ({R} seeds)")
         # The same seeds at every budget, as rtref_estimate's (the renders pair up).
         stacks.append(biased_renders(ctx, scene, name, {**base_options, key: n}, R, seed))
-    bt = bias_test(stacks, budgets, RATES[integrator], ref, ctx.budget.alpha)
-    base = Estimate.from_renders(stacks[0])
-    cmp = ctx.compare(base, ref, metrics=False)
+    return judge(name, integrator, budgets, stacks, ref, ctx.budget.alpha)
+
+
+def judge(name: str, integrator: str, budgets, stacks: list[np.ndarray], ref: Estimate,
+          alpha: float) -> tuple[Verdict, str]:
+    """The verdict from paired renders ``stacks`` at ``budgets`` (see
+    :func:`biased_verdict`)."""
+    from rtref.validation.stats import compare
+
+    key = budget_key(integrator)
+    R = len(stacks[0])
+    bt = bias_test(stacks, budgets, RATES[integrator], ref, alpha)
+    cmp = compare(Estimate.from_renders(stacks[0]), ref, alpha=alpha, metrics=False)
     if not bt.consistent:
         status, why = "fail", "the extrapolated limit differs from the reference"
     elif not bt.within_bound:
@@ -332,10 +374,11 @@ def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimat
             f"(1 - {FACTOR}^-beta) per tile, plus its one-sided critical value")},
         "power_80": bt.power, "power_80_check_by_injection": inj,
         "kappa": {f.size: f.kappa for f in bt.families},
+        "kappa_own": {f.size: f.kappa_own for f in bt.families},
     }
     v = Verdict("biased", name, integrator, status,
                 f"{integrator}'s error falls as n^-{RATES[integrator]:.3g} to the reference",
-                min(bt.p_consistency, bt.p_bound), ctx.budget.alpha, measured, why)
+                min(bt.p_consistency, bt.p_bound), alpha, measured, why)
     return v, _html(v, bt)
 
 
@@ -382,7 +425,9 @@ def main(argv=None) -> int:
     """``python -m rtref.validation.biased [--full] [CASE ...]``: print the verdicts."""
     import argparse
     import json
+    import pickle
     import tempfile
+    from pathlib import Path
 
     from rtref.validation.context import FULL, QUICK
 
@@ -390,14 +435,21 @@ def main(argv=None) -> int:
     ap.add_argument("--full", action="store_true", help="the full suite's budget")
     ap.add_argument("cases", nargs="*", default=["mirror-image", "cornell-diffuse"])
     ap.add_argument("--integrators", default="photon,sppm")
+    ap.add_argument("--cache", help="a pickle file keeping the renders between runs")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as out:
         ctx = Context(FULL if a.full else QUICK, out)
+        if a.cache and Path(a.cache).exists():
+            ctx.cache.update(pickle.loads(Path(a.cache).read_bytes()))
         for name in a.cases:
             for integ in a.integrators.split(","):
                 scene, ref, opts = case_inputs(ctx, name, integ)
                 v, _ = biased_verdict(ctx, scene, name, integ, ref, opts)
                 print(json.dumps(v.to_dict(), default=str), flush=True)
+                if a.cache:  # renders and Mitsuba references, not scenes
+                    keep = {k: x for k, x in ctx.cache.items() if isinstance(x, Estimate)
+                            or (isinstance(k, tuple) and k[0] == "biased-renders")}
+                    Path(a.cache).write_bytes(pickle.dumps(keep))
     return 0
 
 
