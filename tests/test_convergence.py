@@ -108,3 +108,25 @@ def _ci(k, n):
 
     return (beta.ppf(0.025, k, n - k + 1) if k else 0.0,
             beta.ppf(0.975, k + 1, n - k) if k < n else 1.0)
+
+
+@pytest.mark.slow
+def test_section_issues_verdicts(tmp_path, monkeypatch):
+    """The section end to end at a tiny budget (16 x 12 px, short sweeps): a verdict
+    per integrator, the path tracer's from the slope test and the biased estimators'
+    from the consistency test."""
+    from rtref.validation import convergence as conv
+    from rtref.validation.context import Budget, Context
+
+    monkeypatch.setattr(conv, "sweeps", lambda quick: {
+        "path": [16, 64, 256], "photon": [5_000, 20_000], "sppm": [2, 8]})
+    monkeypatch.setattr(conv, "photon_bias", lambda ctx: ("", {}))
+    ctx = Context(Budget("quick", 16, 12, 16, 5_000, 2, 64, 8, 3), tmp_path,
+                  selection={"convergence": ["cornell-diffuse"]})
+    r = conv.convergence(ctx)
+    got = {v.integrator: v for v in r.verdicts}
+    assert set(got) == {"path", "photon", "sppm"}
+    assert got["path"].measured["dof"] == math.inf  # weighted: relMSE's own errors
+    assert "p_consistency" in got["photon"].measured
+    assert all(v.status in ("pass", "fail", "biased") for v in r.verdicts)
+    assert "Consistency of photon mapping and SPPM" in r.html

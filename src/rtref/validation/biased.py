@@ -198,9 +198,17 @@ def _ncp(crit: np.ndarray, dof: np.ndarray) -> np.ndarray:
 
     out = np.empty(np.shape(crit))
     for i, (c, d) in enumerate(zip(np.ravel(crit), np.ravel(dof), strict=True)):
-        d = min(d, 1e4)  # beyond, the noncentral t is the normal
-        out.flat[i] = brentq(lambda m, c=c, d=d: sps.nct.sf(c, d, m) - POWER, 0.0,
-                             50.0 * c + 50.0)
+        if not (np.isfinite(c) and d >= 1):  # no variance estimate to speak of
+            out.flat[i] = np.inf
+            continue
+        if d >= 1e4:  # the noncentral t is the normal
+            out.flat[i] = c + sps.norm.ppf(POWER)
+            continue
+        try:
+            out.flat[i] = brentq(lambda m, c=c, d=d: sps.nct.sf(c, d, m) - POWER, 0.0,
+                                 min(50.0 * c + 50.0, 1e6))
+        except ValueError:  # the series fails far out: beyond any useful power
+            out.flat[i] = np.inf
     return out
 
 
@@ -443,13 +451,15 @@ def main(argv=None) -> int:
             ctx.cache.update(pickle.loads(Path(a.cache).read_bytes()))
         for name in a.cases:
             for integ in a.integrators.split(","):
-                scene, ref, opts = case_inputs(ctx, name, integ)
-                v, _ = biased_verdict(ctx, scene, name, integ, ref, opts)
-                print(json.dumps(v.to_dict(), default=str), flush=True)
-                if a.cache:  # renders and Mitsuba references, not scenes
-                    keep = {k: x for k, x in ctx.cache.items() if isinstance(x, Estimate)
-                            or (isinstance(k, tuple) and k[0] == "biased-renders")}
-                    Path(a.cache).write_bytes(pickle.dumps(keep))
+                try:
+                    scene, ref, opts = case_inputs(ctx, name, integ)
+                    v, _ = biased_verdict(ctx, scene, name, integ, ref, opts)
+                    print(json.dumps(v.to_dict(), default=str), flush=True)
+                finally:
+                    if a.cache:  # renders and Mitsuba references, not scenes
+                        keep = {k: x for k, x in ctx.cache.items()
+                                if isinstance(x, (Estimate, np.ndarray))}
+                        Path(a.cache).write_bytes(pickle.dumps(keep))
     return 0
 
 
