@@ -3,11 +3,18 @@
 Two closed-form scenes of rtref.validation.references: the light's mirror image (a
 caustic, ``L S D E``, that only the photon mappers find) and a point light inside a
 diffuse sphere (no caustic; most of the light is interreflection, the photon maps'
-part). Renders are small (32 x 24, 16 eye rays, 20k photons, 3 seeds); the errors are
-injected into the same renders, so each test compares like with like.
+part). Renders are small (32 x 24, 16 eye rays, 8 seeds) with 200k photons (per pass
+for SPPM, 4 passes): at 3 seeds and 20k photons the consistency test detects only
+errors of 7 % over the image and 70 % on the best tile, too weak to find the 5 %
+caustic gain these tests inject. The errors are injected into the same renders, so
+each test compares like with like.
 """
 
 from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +25,7 @@ from rtref.validation.context import Budget, Context
 
 pytestmark = pytest.mark.slow
 
-BUDGET = Budget("test", 32, 24, 16, 20_000, 4, 64, 4, 3)
+BUDGET = Budget("test", 32, 24, 16, 200_000, 4, 64, 4, 8)
 CASES = ("mirror-image", "sphere-point-offcentre")
 
 
@@ -26,6 +33,11 @@ CASES = ("mirror-image", "sphere-point-offcentre")
 def verdicts(tmp_path_factory):
     """``(case, integrator) -> (verdict, budgets, stacks, reference)``."""
     ctx = Context(BUDGET, tmp_path_factory.mktemp("biased"))
+    # Opt-in, to re-judge the same renders after a change to the tests (never to
+    # test a changed renderer): RTREF_BIASED_RENDERS=FILE keeps them in FILE.
+    keep = os.environ.get("RTREF_BIASED_RENDERS")
+    if keep and Path(keep).exists():
+        ctx.cache.update(pickle.loads(Path(keep).read_bytes()))
     out = {}
     for name in CASES:
         for integ in ("photon", "sppm"):
@@ -39,6 +51,9 @@ def verdicts(tmp_path_factory):
             print(name, integ, v.status, v.measured["p_consistency"],
                   v.measured["p_bound"], v.measured["bias_at_budget"],
                   v.measured["power_80"], v.measured["bias_bound"])
+    if keep:
+        Path(keep).write_bytes(pickle.dumps(
+            {k: x for k, x in ctx.cache.items() if k[0] == "biased-renders"}))
     return out
 
 

@@ -261,7 +261,9 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
             power_t[f.size] = _ncp(_crit(a_t, f.dof), f.dof) * f.sd / scale
             bound_t[f.size] = (np.abs(f.bias0) + _crit(a_t, f.dof, False) * f.sd_b) / scale
     small, whole = fams[0], fams[-1]
-    lit = small.ref > 1e-3 * np.max(np.abs(small.ref))
+    # Tiles with at least a tenth of the mean tile's light: a dim tile's relative
+    # figures say little (its bias bound can be several times its value).
+    lit = small.ref > 0.1 * np.mean(np.abs(small.ref))
     rel0 = (small.base - small.ref) / np.where(lit, small.ref, 1.0)
     # The tile of median power among the lit ones (the "tile" power and its check).
     pt = np.where(lit, power_t[small.size], np.inf)
