@@ -43,6 +43,7 @@ from rtref.rendering import render_result
 from rtref.scene.description import (
     Background,
     Camera,
+    Light,
     Plane,
     Scene,
     Sphere,
@@ -444,22 +445,73 @@ def _textured() -> Scene:
     return scene
 
 
+def _texture_offset() -> Scene:
+    """A chequered sphere whose texture is scaled by (2, 1) and offset by (0.125, 0.0625)
+    of the image: not whole squares of the 8 x 8 checker, so a lost offset shows (a
+    shift by whole squares, as in ``texture-floor``, looks the same)."""
+    from dataclasses import replace
+
+    checker = rtref.load(ROOT / "scenes" / "texture-floor.xml").objects[0].surface.texture
+    texture = replace(checker, scale=(2.0, 1.0), offset=(0.125, 0.0625))
+    return Scene(
+        objects=[Sphere(radius=1.0, transform=Transform((4.0, 0.0, 0.0), (0.3, 0.2, 0.1)),
+                        surface=Surface(texture=texture))],
+        lights=[Light(intensity=20.0, position=(0.0, 1.0, 2.0))],
+        background=Background(color=(0.1, 0.1, 0.1)),
+        camera=Camera(fov=40))
+
+
 # Custom scenes (plugins off: every built-in mapping they use is exact) and every shipped
 # scene, converted with plugins (Phong and delta/smooth mixtures exact,
-# rtref.convert.mitsuba_plugins); a shipped scene whose conversion is still approximate
-# is skipped, saying why. Textured caps' 7.5e-5 r overhang counts as exact here.
-CUSTOM = {"diffuse-area-env": _diffuse_area_env, "textured": _textured}
-CASES = [*CUSTOM, *(p.stem for p in SCENES)]
+# rtref.convert.mitsuba_plugins). Textured caps' 7.5e-5 r overhang counts as exact here.
+CUSTOM = {"diffuse-area-env": _diffuse_area_env, "textured": _textured,
+          "texture-offset": _texture_offset}
+# The shipped scenes whose conversion stays approximate even with the plugins, and the
+# word their warning contains: their geometry is checked by the CSG projected-area test
+# and Schlick's stand-in by its own warning, not by rendering (the renders differ by
+# design). ``test_approximate_scenes_are_the_listed_ones`` keeps this list true.
+APPROXIMATE = {
+    "11-cornell-area": "unbounded", "11-cornell-point": "unbounded",
+    "5-csg-union": "triangle meshes", "6-csg-intersection": "triangle meshes",
+    "7-csg-difference": "triangle meshes", "csg-die": "triangle meshes",
+    "csg-glass-lens": "triangle meshes", "csg-hemisphere": "triangle meshes",
+    "texture-die": "triangle meshes", "schlick": "Schlick",
+}
+ALL_CASES = [*CUSTOM, *(p.stem for p in SCENES)]
+CASES = [name for name in ALL_CASES if name not in APPROXIMATE]
+
+
+def _scene(name: str) -> Scene:
+    return CUSTOM[name]() if name in CUSTOM else rtref.load(ROOT / "scenes" / f"{name}.xml")
+
+
+def _convert_case(name: str, spp: int, width: int = W, height: int = H):
+    """The conversion every render test uses: path tracing, stochastic antialiasing,
+    plugins for the shipped scenes."""
+    return convert(_scene(name), integrator="path", width=width, height=height,
+                   aa="stochastic", spp=spp, max_depth=MAX_DEPTH, plugins=name not in CUSTOM)
+
+
+def _inexact(conversion) -> list[str]:
+    return [w for w in conversion.warnings if "caps" not in w]
+
+
+def test_approximate_scenes_are_the_listed_ones():
+    """Exactly the scenes in APPROXIMATE convert approximately (with the plugins), each
+    for the listed reason; a scene that becomes exact must move into the render test."""
+    for name in ALL_CASES:
+        inexact = _inexact(_convert_case(name, spp=1, width=8, height=8))
+        if name in APPROXIMATE:
+            assert any(APPROXIMATE[name] in w for w in inexact), (name, inexact)
+        else:
+            assert inexact == [], (name, inexact)
 
 
 @functools.cache
 def _renders(name: str):
-    custom = name in CUSTOM
-    scene = CUSTOM[name]() if custom else rtref.load(ROOT / "scenes" / f"{name}.xml")
-    conversion = convert(scene, integrator="path", width=W, height=H, aa="stochastic",
-                         spp=SPP // REPLICAS, max_depth=MAX_DEPTH, plugins=not custom)
-    if any("caps" not in w for w in conversion.warnings):
-        return conversion, None
+    scene = _scene(name)
+    conversion = _convert_case(name, SPP // REPLICAS)
+    assert _inexact(conversion) == [], (name, conversion.warnings)
     film = render_result(scene, integrator="path", spp=SPP, width=W, height=H, seed=11,
                          max_depth=MAX_DEPTH, aa="stochastic").film
     a, var_a = (np.asarray(x, dtype=np.float64) for x in (film.image, film.variance))
@@ -480,9 +532,6 @@ def test_renders_agree(name):
     """Block and image means of rtref's and Mitsuba's renders agree (module docstring:
     normal z-test, Bonferroni over (W/8)(H/8)3 + 3 comparisons, FPR 1e-3)."""
     conversion, renders = _renders(name)
-    if renders is None:
-        assert name not in CUSTOM, conversion.warnings
-        pytest.skip(f"conversion not exact: {conversion.warnings[0]}")
     a, var_a, b, var_b = renders
     diffs, ses, floors = [], [], []
     for f, n in ((_block_sum, BLOCK * BLOCK), (lambda x: x.sum(axis=(0, 1)), W * H)):
@@ -497,3 +546,38 @@ def test_renders_agree(name):
         f"{np.count_nonzero(np.abs(diff) > tol)} of {diff.size} means differ; worst "
         f"{worst}: rtref - Mitsuba = {diff[worst]:.3e}, tolerance {tol[worst]:.3e} "
         f"({z:.2f} standard errors)")
+
+
+# ---- The written XML renders as the dictionary ----
+
+FILE_W, FILE_H = 32, 24
+DIVERGED_SHARE = 0.05
+
+
+@pytest.mark.parametrize("name", ALL_CASES)
+def test_written_file_renders_as_the_dict(name, tmp_path):
+    """``mitsuba.load_file`` of the written XML (PLY meshes, EXR images, 4x4 transforms,
+    the rtref_* plugins) renders the image ``load_dict`` of the dictionary renders, at
+    the same seed and 1 sample per pixel: the dictionary is what ``test_renders_agree``
+    checks against rtref, so the file is checked through it, feature by feature.
+
+    The XML reader and ``ScalarTransform4f`` round transforms differently in the last
+    float32 bit, so a rare path takes another branch and its pixel differs by more than
+    rounding: at most 1.0% of the pixels of any case (measured; ``textured``), so
+    more than ``DIVERGED_SHARE`` (5%) is a difference in the scene. A texture offset
+    lost by a 9-value ``to_uv`` matrix changes 27% of ``texture-offset``'s pixels."""
+    from rtref.convert.mitsuba_plugins import register
+
+    conversion = _convert_case(name, spp=1, width=FILE_W, height=FILE_H)
+    if conversion.plugins:
+        register()
+    out = tmp_path / f"{name}.xml"
+    conversion.write_xml(out)
+    from_file = np.asarray(mi.render(mi.load_file(str(out)), seed=3), np.float64)
+    from_dict = np.asarray(mi.render(mi.load_dict(conversion.to_dict()), seed=3), np.float64)
+    scale = np.maximum(np.abs(from_file), np.abs(from_dict)).max(axis=-1)
+    differs = np.abs(from_file - from_dict).max(axis=-1) > 1e-4 * scale + 1e-6
+    assert from_dict.max() > 0
+    assert differs.mean() <= DIVERGED_SHARE, (
+        f"{np.count_nonzero(differs)} of {differs.size} pixels differ; first at "
+        f"{np.argwhere(differs)[0].tolist()}")

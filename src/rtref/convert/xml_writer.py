@@ -71,6 +71,25 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
+def _matrix4(v: Transform4 | Transform3) -> np.ndarray:
+    """The 4x4 matrix Mitsuba's XML reader should see for ``v``.
+
+    Mitsuba 3.9.1 reads a 9-value ``<matrix>`` into the upper-left 3x3 block of a 4x4,
+    but a bitmap takes its 2D ``to_uv`` from rows and columns (0, 1, 3) of that 4x4, so
+    a 3x3 affine map [[a, b, tx], [c, d, ty], [0, 0, 1]] written as 9 values loses its
+    translation (tx, ty). Written as the 4x4 [[a, b, 0, tx], [c, d, 0, ty], [0, 0, 1, 0],
+    [0, 0, 0, 1]] it reads back whole, as ``<scale>``/``<translate>`` would give it.
+    """
+    m = np.asarray(v.matrix, float)
+    if isinstance(v, Transform4):
+        return m
+    if not np.array_equal(m[2], [0.0, 0.0, 1.0]):
+        raise ValueError(f"a 2D texture transform must be affine, got {m.tolist()}")
+    out = np.eye(4)
+    out[:2, :2], out[:2, 3] = m[:2, :2], m[:2, 2]
+    return out
+
+
 class _Writer:
     def __init__(self, out: Path):
         self.folder, self.stem = out.parent, out.stem
@@ -117,7 +136,7 @@ class _Writer:
             x, y, z = map(_num, v.value)
             self._line(depth, f"<point name={q} x=\"{x}\" y=\"{y}\" z=\"{z}\"/>")
         elif isinstance(v, Transform4 | Transform3):
-            values = " ".join(map(_num, np.asarray(v.matrix, float).ravel()))
+            values = " ".join(map(_num, _matrix4(v).ravel()))
             self._line(depth, f"<transform name={q}><matrix value=\"{values}\"/></transform>")
         elif isinstance(v, bool):
             self._line(depth, f"<boolean name={q} value=\"{'true' if v else 'false'}\"/>")
