@@ -135,3 +135,114 @@ def test_convert_bad_input_exits_2(scene_dir):
     assert main(["convert", str(scene_dir / "missing.xml"), "-o", str(scene_dir / "m.xml")]) == 2
     assert main(["convert", str(scene_dir / "s.xml"), "-o", str(scene_dir / "m.txt")]) == 2
     assert not (scene_dir / "m.xml").exists()
+
+
+# ---- A command's files appear together or not at all; conflicting flags exit 2 ----
+
+
+def _leftovers(folder: Path) -> list[str]:
+    """Files a command left in ``folder`` besides the scene: outputs and temporaries."""
+    return sorted(p.name for p in folder.iterdir() if p.name != "s.xml")
+
+
+def test_render_writes_no_image_when_the_variance_target_is_a_folder(scene_dir, capsys):
+    (scene_dir / "v.exr").mkdir()
+    rc = main(["render", str(scene_dir / "s.xml"), "-o", str(scene_dir / "e.exr"),
+               "--variance", str(scene_dir / "v.exr"), "--width", "8", "--height", "6",
+               "--spp", "1", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "v.exr" in err and "folder" in err
+    assert "wall time" not in err  # refused before rendering
+    assert _leftovers(scene_dir) == ["v.exr"]
+
+
+def test_render_refuses_one_file_for_image_and_variance(scene_dir, capsys):
+    same = str(scene_dir / "e.exr")
+    rc = main(["render", str(scene_dir / "s.xml"), "-o", same, "--variance", same,
+               "--width", "8", "--height", "6", "--spp", "1", "--quiet"])
+    assert rc == 2 and "its own file" in capsys.readouterr().err
+    assert _leftovers(scene_dir) == []
+
+
+def test_a_failed_variance_write_leaves_neither_file(scene_dir, monkeypatch):
+    """The variance's writer fails after the image's temporary is complete: no target
+    appears, no temporary stays, an existing image keeps its old contents."""
+    import rtref
+
+    write = rtref.write
+
+    def failing(path, image, exposure=0.0):
+        if Path(path).name.startswith(("v.", ".v.")):  # the variance or its temporary
+            raise OSError(28, "No space left on device")
+        write(path, image, exposure)
+
+    monkeypatch.setattr(rtref, "write", failing)
+    (scene_dir / "e.exr").write_bytes(b"old")
+    rc = main(["render", str(scene_dir / "s.xml"), "-o", str(scene_dir / "e.exr"),
+               "--variance", str(scene_dir / "v.exr"), "--width", "8", "--height", "6",
+               "--spp", "1", "--quiet"])
+    assert rc == 2
+    assert _leftovers(scene_dir) == ["e.exr"]
+    assert (scene_dir / "e.exr").read_bytes() == b"old"
+
+
+@pytest.fixture
+def two_renders(tmp_path):
+    """Two small 'renders' (means and variances) that compare runs on."""
+    from rtref.io.images import write_image
+
+    rng = np.random.default_rng(3)
+    paths = {}
+    for name in ("a", "b"):
+        mean = (0.5 + 0.01 * rng.standard_normal((16, 16, 3))).astype(np.float32)
+        write_image(tmp_path / f"{name}.exr", mean)
+        write_image(tmp_path / f"{name}-var.exr", np.full((16, 16, 3), 1e-4, np.float32))
+        paths[name] = [str(tmp_path / f"{name}.exr"), str(tmp_path / f"{name}-var.exr")]
+    return tmp_path, ["compare", paths["a"][0], paths["b"][0], "--test-var", paths["a"][1],
+                      "--ref-var", paths["b"][1], "--no-metrics"]
+
+
+def test_compare_writes_no_error_map_when_the_json_target_is_a_folder(two_renders, capsys):
+    folder, args = two_renders
+    (folder / "s.json").mkdir()
+    rc = main([*args, "-o", str(folder / "z.exr"), "--json", str(folder / "s.json")])
+    assert rc == 2 and "s.json" in capsys.readouterr().err
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "a-var.exr", "a.exr", "b-var.exr", "b.exr", "s.json"]
+
+
+def test_compare_refuses_to_overwrite_an_input(two_renders, capsys):
+    folder, args = two_renders
+    before = (folder / "b.exr").read_bytes()
+    assert main([*args, "-o", str(folder / "b.exr")]) == 2
+    assert "also the input" in capsys.readouterr().err
+    assert (folder / "b.exr").read_bytes() == before
+
+
+@pytest.mark.parametrize(("command", "flags"), [
+    ("validate", ["--quick", "--full"]),
+    ("render", ["--quiet", "--progress"]),
+])
+def test_conflicting_flags_exit_2_naming_both(scene_dir, capsys, monkeypatch, command,
+                                             flags):
+    """Both flags at once are refused by the parser, before anything runs (the suite is
+    replaced by a stub, so that were they accepted the test fails fast, not in minutes)."""
+    import rtref.cli
+
+    monkeypatch.setattr(rtref.cli, "_validate", lambda args: 0)
+    render = [str(scene_dir / "s.xml"), "--width", "8", "--height", "6", "--spp", "1"]
+    args = [command, *(render if command == "render" else []), *flags]
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and flags[0] in err and flags[1] in err
+    assert _leftovers(scene_dir) == []
+
+
+def test_convert_writes_no_mesh_when_the_xml_target_is_a_folder(tmp_path, capsys):
+    """texture-floor converts to a floor mesh, a cylinder's caps and a texture: none of
+    their files may appear when the XML itself cannot be written."""
+    (tmp_path / "m.xml").mkdir()
+    rc = main(["convert", str(SCENES / "texture-floor.xml"), "-o", str(tmp_path / "m.xml")])
+    assert rc == 2 and "m.xml" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["m.xml"]

@@ -1,7 +1,9 @@
 """The ``rtref`` command line (``shared/spec/interfaces.md``).
 
-Exit status: 0 on success, 2 on bad input (usage, scene or file errors), 1 on an
-internal failure. Messages go to stderr; nothing is written unless the render finished.
+Exit status: 0 on success, 2 on bad input (usage, scene or file errors, conflicting
+options), 1 on an internal failure. Messages go to stderr; nothing is written unless the
+render finished, and the files one command writes appear together or not at all
+(rtref.io.atomic.atomic_paths).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import warnings
 from pathlib import Path
 
 from rtref import __version__
+from rtref.io.atomic import atomic_paths, check_targets
 from rtref.scene import SceneError
 
 OUTPUT_SUFFIXES = (".exr", ".png", ".jpg", ".jpeg")
@@ -94,9 +97,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--allow-outside-paths", action="store_true",
                    help="let the scene read image files outside its folder")
     r.add_argument("--show", action="store_true", help="display the image when done")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.add_argument("--progress", action="store_true",
-                   help="show the progress bar even when stderr is not a terminal")
+    bar = r.add_mutually_exclusive_group()
+    bar.add_argument("--quiet", action="store_true", help="no progress bar")
+    bar.add_argument("--progress", action="store_true",
+                     help="show the progress bar even when stderr is not a terminal")
     c = sub.add_parser("convert", help="write an equivalent Mitsuba 3 scene")
     c.add_argument("scene", type=Path, help="scene file (XML)")
     c.add_argument("-o", "--output", type=Path, required=True,
@@ -114,8 +118,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="let the scene read image files outside its folder")
     _add_compare(sub)
     v = sub.add_parser("validate", help="run the validation suite and write the report")
-    v.add_argument("--quick", action="store_true", help="the quick suite (minutes)")
-    v.add_argument("--full", action="store_true", help="the full suite (hours)")
+    # argparse rejects both at once (exit 2: "argument --full: not allowed with argument
+    # --quick") rather than one silently winning.
+    suite = v.add_mutually_exclusive_group()
+    suite.add_argument("--quick", action="store_true", help="the quick suite (minutes)")
+    suite.add_argument("--full", action="store_true", help="the full suite (hours)")
     v.add_argument("-o", "--output", type=Path, default=Path("validation-report"),
                    help="report folder (default: validation-report); DIR/index.html")
     return p
@@ -198,8 +205,11 @@ def _render(args) -> int:
         print(f"rtref: warning: {w.message}", file=sys.stderr)
     output = args.output or args.scene.with_suffix(".exr")
     _check_output(output, "output")
+    targets = [output]
     if args.variance is not None:
         _check_output(args.variance, "--variance", (".exr",))
+        targets.append(args.variance)
+    check_targets(*targets)  # before the render, which may take hours
     options = {k: getattr(args, k) for k in (
         "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
         "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset",
@@ -224,9 +234,10 @@ def _render(args) -> int:
     print(f"rtref: integrator {result.integrator}"
           f"{' (auto)' if opts.integrator == 'auto' else ''}; effects: "
           f"{result.effects.describe()}", file=sys.stderr)
-    rtref.write(output, film.image, exposure=args.exposure)
-    if args.variance is not None:
-        rtref.write(args.variance, film.variance)
+    with atomic_paths(*targets) as temps:  # the image and its variance, or neither
+        rtref.write(temps[0], film.image, exposure=args.exposure)
+        if args.variance is not None:
+            rtref.write(temps[1], film.variance)
     print(f"rtref: {opts.width}x{opts.height}, {film.spp} spp ({opts.aa}): wall time "
           f"{t.wall:.3f} s (kernel compilation {t.compile:.3f} s, execution "
           f"{t.execute:.3f} s), {t.samples_per_second / 1e6:.2f} M samples/s",

@@ -5,8 +5,9 @@ u v`` per vertex, ``uchar``/``uint`` index lists) and ``OUT.<name>.exr`` (float3
 channels R, G, B, or Y for a one-channel bump map) by paths relative to its own folder,
 where ``mitsuba.load_file`` looks for them. Numbers are written with Python's ``repr``,
 which reads back to the same float. The conversion's warnings head the file as a
-comment. Needs no Mitsuba (``rtref convert`` works without it); every file is written
-atomically (rtref.io.atomic).
+comment. Needs no Mitsuba (``rtref convert`` works without it). The XML and every file
+beside it are written together or not at all (rtref.io.atomic.atomic_paths): an XML
+whose folder or name is refused leaves no PLY or EXR behind.
 """
 
 from __future__ import annotations
@@ -25,13 +26,18 @@ from rtref.convert.plugins import (
     Transform3,
     Transform4,
 )
-from rtref.io.atomic import atomic_write
+from rtref.io.atomic import atomic_paths, atomic_write
 
 __all__ = ["write_exr_channels", "write_ply", "write_xml"]
 
 
 def write_ply(path: Path, mesh: MeshData) -> None:
     """Binary little-endian PLY with positions, normals and UVs (module docstring)."""
+    atomic_write(path, _ply(mesh))
+
+
+def _ply(mesh: MeshData):
+    """A function writing ``mesh`` as PLY to the path it is given."""
     header = "\n".join([
         "ply", "format binary_little_endian 1.0", "comment written by rtref convert",
         f"element vertex {mesh.vertex_count}",
@@ -48,11 +54,16 @@ def write_ply(path: Path, mesh: MeshData) -> None:
             f.write(verts.tobytes())
             f.write(faces.tobytes())
 
-    atomic_write(path, write)
+    return write
 
 
 def write_exr_channels(path: Path, pixels: np.ndarray) -> None:
     """Float32 EXR of (H, W, 1) (channel Y) or (H, W, 3) (R, G, B) pixels."""
+    atomic_write(path, _exr(pixels))
+
+
+def _exr(pixels: np.ndarray):
+    """A function writing ``pixels`` (see write_exr_channels) to the path it is given."""
     import OpenEXR
 
     names = "Y" if pixels.shape[2] == 1 else "RGB"
@@ -64,7 +75,7 @@ def write_exr_channels(path: Path, pixels: np.ndarray) -> None:
         with OpenEXR.File(header, channels) as exr:
             exr.write(str(temp))
 
-    atomic_write(path, write)
+    return write
 
 
 def _num(x: float) -> str:
@@ -94,14 +105,14 @@ class _Writer:
     def __init__(self, out: Path):
         self.folder, self.stem = out.parent, out.stem
         self.lines: list[str] = []
-        self.files: dict[int, Path] = {}  # id(MeshData / ImageData) -> file written
+        # id(MeshData / ImageData) -> (its file, the function that writes it), written
+        # with the XML at the end.
+        self.files: dict[int, tuple[Path, object]] = {}
 
     def _file(self, data, suffix: str, write) -> str:
         if id(data) not in self.files:
-            path = self.folder / f"{self.stem}.{data.name}{suffix}"
-            write(path, data)
-            self.files[id(data)] = path
-        return self.files[id(data)].name
+            self.files[id(data)] = (self.folder / f"{self.stem}.{data.name}{suffix}", write)
+        return self.files[id(data)][0].name
 
     def _line(self, depth: int, text: str) -> None:
         self.lines.append("    " * depth + text)
@@ -124,11 +135,11 @@ class _Writer:
         if isinstance(v, dict):
             self.plugin(v, depth, key, top)
         elif isinstance(v, MeshData):
-            fname = self._file(v, ".ply", write_ply)
+            fname = self._file(v, ".ply", _ply(v))
             self._line(depth, f"<string name=\"filename\" value={quoteattr(fname)}/>")
             self._line(depth, "<boolean name=\"face_normals\" value=\"false\"/>")
         elif isinstance(v, ImageData):
-            fname = self._file(v, ".exr", lambda p, img: write_exr_channels(p, img.pixels))
+            fname = self._file(v, ".exr", _exr(v.pixels))
             self._line(depth, f"<string name=\"filename\" value={quoteattr(fname)}/>")
         elif isinstance(v, RGB):
             self._line(depth, f"<rgb name={q} value=\"{', '.join(map(_num, v.value))}\"/>")
@@ -178,8 +189,8 @@ def write_xml(tree: dict, out_path, warnings: list[str], plugins=()) -> list[Pat
     w.lines.append("</scene>")
     text = "\n".join(w.lines) + "\n"
 
-    def write(temp: Path) -> None:
-        temp.write_text(text, encoding="utf-8")
-
-    atomic_write(out, write)
-    return [*w.files.values(), out]
+    files = [*w.files.values(), (out, lambda temp: temp.write_text(text, encoding="utf-8"))]
+    with atomic_paths(*(path for path, _ in files)) as temps:
+        for (_, write), temp in zip(files, temps, strict=True):
+            write(temp)
+    return [path for path, _ in files]

@@ -4,7 +4,13 @@ Numpy only (no Dr.Jit): every function accepts what ``numpy.asarray`` converts,
 Dr.Jit tensors included. Files are written atomically (:mod:`rtref.io.atomic`).
 """
 
-from rtref.io.atomic import ImageWriteError, atomic_path, atomic_write
+from rtref.io.atomic import (
+    ImageWriteError,
+    atomic_path,
+    atomic_paths,
+    atomic_write,
+    check_targets,
+)
 from rtref.io.images import (
     WRITE_SUFFIXES,
     ImageReadError,
@@ -22,7 +28,9 @@ __all__ = [
     "ImageReadError",
     "ImageWriteError",
     "atomic_path",
+    "atomic_paths",
     "atomic_write",
+    "check_targets",
     "read_image",
     "srgb_decode",
     "srgb_encode",

@@ -6,6 +6,11 @@ open the target itself: they write a temporary sibling such as ``.out.tmp-1a2b3c
 (same folder, so the rename cannot cross file systems; same suffix, so libraries that look
 at the extension still work), which is flushed to disk and then moved onto the target
 with :func:`os.replace`. Readers see either the old file or the complete new one.
+
+A command that writes several files (an image and its variance, an error map and its
+JSON summary) writes them together or not at all (:func:`atomic_paths`): every target is
+checked before any is written, all are written to temporaries, and only then renamed;
+a failure anywhere before the renames removes every temporary and touches no target.
 """
 
 from __future__ import annotations
@@ -16,7 +21,8 @@ import secrets
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-__all__ = ["ImageWriteError", "atomic_path", "atomic_write"]
+__all__ = ["ImageWriteError", "atomic_path", "atomic_paths", "atomic_write",
+           "check_targets"]
 
 
 class ImageWriteError(OSError):
@@ -97,6 +103,85 @@ def _fsync_folder(folder: Path) -> None:
         os.close(fd)
 
 
+def check_targets(*paths: str | os.PathLike[str]) -> list[Path]:
+    """Check that each of ``paths`` can be written, before anything is.
+
+    Raises
+    ------
+    ImageWriteError
+        If a folder is missing, a target is a folder, or two targets name the same file
+        (the second write would replace the first).
+    """
+    targets = [Path(p) for p in paths]
+    seen: dict[Path, Path] = {}
+    for target in targets:
+        _check_target(target)
+        key = target.resolve()
+        if key in seen:
+            raise ImageWriteError(target, f"it is also the target '{seen[key]}'; give "
+                                          "each output its own file")
+        seen[key] = target
+    return targets
+
+
+@contextlib.contextmanager
+def atomic_paths(*paths: str | os.PathLike[str]) -> Iterator[list[Path]]:
+    """Context manager yielding one temporary path per target, renamed onto the targets
+    together when the block succeeds.
+
+    Every target is checked (:func:`check_targets`) and every temporary created before
+    the block runs. When the block ends normally each file is flushed to disk and then
+    all are renamed; when it raises (any exception, ``KeyboardInterrupt`` included) every
+    temporary is removed, the exception propagates and no target is touched.
+
+    Parameters
+    ----------
+    *paths : str or os.PathLike
+        The final files, all distinct. Their folders must exist.
+
+    Yields
+    ------
+    list of pathlib.Path
+        New, empty files next to each target with its suffix, e.g.
+        ``.render.tmp-1a2b3c4d.exr`` for ``render.exr``, in the order of ``paths``.
+
+    Raises
+    ------
+    ImageWriteError
+        If a folder is missing, a target is a folder, two targets are the same file, or
+        a temporary file cannot be created or renamed.
+    """
+    targets = check_targets(*paths)
+    temps: list[Path] = []
+    try:
+        for target in targets:
+            temps.append(_create_temp(target))
+        yield temps
+        for target, temp in zip(targets, temps, strict=True):
+            try:
+                _fsync_file(temp)
+                # An existing file keeps its permissions, as with open(path, "w").
+                with contextlib.suppress(FileNotFoundError):
+                    os.chmod(temp, os.stat(target).st_mode & 0o7777)
+            except OSError as error:
+                raise ImageWriteError(target, error.strerror or str(error)) from error
+        # Renames last, after every file is complete and on disk: a rename within a
+        # folder allocates nothing, so only a change of the folder's permissions between
+        # two renames could leave the earlier targets replaced and the later ones not.
+        for target, temp in zip(targets, temps, strict=True):
+            try:
+                os.replace(temp, target)
+            except OSError as error:
+                raise ImageWriteError(target, error.strerror or str(error)) from error
+    except BaseException:
+        for temp in temps:
+            with contextlib.suppress(OSError):
+                os.unlink(temp)
+        raise
+    for folder in {t.parent for t in targets}:
+        _fsync_folder(folder)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Context manager yielding a temporary path that replaces ``path`` on success.
@@ -104,7 +189,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     Write the complete file to the yielded path inside the ``with`` block. When the block
     ends normally the file is flushed to disk and renamed onto ``path``; when it raises
     (any exception, ``KeyboardInterrupt`` included) the temporary file is removed, the
-    exception propagates and ``path`` is left exactly as it was.
+    exception propagates and ``path`` is left exactly as it was (:func:`atomic_paths`
+    with one target).
 
     Parameters
     ----------
@@ -123,24 +209,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         If the folder is missing, ``path`` is a folder, or the temporary file cannot be
         created or renamed.
     """
-    target = Path(path)
-    _check_target(target)
-    temp = _create_temp(target)
-    try:
+    with atomic_paths(path) as (temp,):
         yield temp
-        try:
-            _fsync_file(temp)
-            # An existing file keeps its permissions, as it would with open(path, "w").
-            with contextlib.suppress(FileNotFoundError):
-                os.chmod(temp, os.stat(target).st_mode & 0o7777)
-            os.replace(temp, target)
-        except OSError as error:
-            raise ImageWriteError(target, error.strerror or str(error)) from error
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temp)
-        raise
-    _fsync_folder(target.parent)
 
 
 def atomic_write(path: str | os.PathLike[str], write_fn: Callable[[Path], object]) -> Path:

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtref.io import atomic_write, read_image, write_image
+from rtref.io import atomic_paths, check_targets, read_image, write_image
 from rtref.validation.metrics import z_map_image
 from rtref.validation.stats import Comparison, Estimate, compare
 
@@ -167,6 +167,16 @@ def _check_output(path: Path, what: str, suffixes: tuple[str, ...]) -> None:
                                 "not exist")
 
 
+def _check_not_an_input(targets: list[Path], args) -> None:
+    """An output that names an input would overwrite it with the comparison's result."""
+    inputs = [p for p in (args.test, args.ref, args.test_var, args.ref_var) if p is not None]
+    for target in targets:
+        for source in inputs:
+            if target.resolve() == source.resolve():
+                raise CompareInputError(f"output {str(target)!r} is also the input "
+                                        f"{str(source)!r}; write the result elsewhere")
+
+
 def write_error_map(path: Path, result: Comparison) -> None:
     """The z map: per-channel signed z in an EXR, the colour-coded map in a PNG."""
     if path.suffix.lower() == ".exr":
@@ -207,8 +217,12 @@ def run(args) -> int:
             raise CompareInputError(f"{flag} {n:g}: expected at least 2 samples")
     error_map = args.output or default_error_map(args.test)
     _check_output(error_map, "error map", (".exr", ".png"))
+    targets = [error_map]
     if args.json is not None:
         _check_output(args.json, "--json", (".json",))
+        targets.append(args.json)
+    _check_not_an_input(targets, args)
+    check_targets(*targets)
     test, test_in = load_estimate(args.test, args.test_var, args.test_n, "TEST")
     ref, ref_in = load_estimate(args.ref, args.ref_var, args.ref_n, "REF")
     if test.mean.shape != ref.mean.shape:
@@ -219,14 +233,18 @@ def run(args) -> int:
                      local=args.local, metrics=not args.no_metrics)
     for line in _describe(result, (test_in, ref_in)):
         print(line)
-    write_error_map(error_map, result)
-    print(f"error map: {error_map}")
+    text = None
     if args.json is not None:
         summary = result.to_dict() | {"test_input": test_in.to_dict(),
                                       "ref_input": ref_in.to_dict(),
                                       "error_map": str(error_map)}
         text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
-        atomic_write(args.json, lambda tmp: Path(tmp).write_text(text))
+    with atomic_paths(*targets) as temps:  # the error map and the summary, or neither
+        write_error_map(temps[0], result)
+        if text is not None:
+            temps[1].write_text(text)
+    print(f"error map: {error_map}")
+    if args.json is not None:
         print(f"summary: {args.json}")
     sys.stdout.flush()
     return EXIT_DIFFERENT if result.verdict == "different" else EXIT_SAME
