@@ -10,7 +10,9 @@ from rtref.backend import Array2f, Array3f, Bool, Color3f, Float, dr
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material
 
-mi = pytest.importorskip("mitsuba")
+# isort: split
+import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)
+
 mi.set_variant("llvm_ad_rgb")
 from mitsuba import chi2  # noqa: E402
 

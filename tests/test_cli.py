@@ -122,7 +122,8 @@ def test_huge_photon_count_is_refused(scene_dir, capsys):
 
 
 def test_convert_writes_a_mitsuba_scene(scene_dir, capsys):
-    mi = pytest.importorskip("mitsuba")
+    import mitsuba as mi
+
     mi.set_variant("llvm_ad_rgb")
     out = scene_dir / "m.xml"
     assert main(["convert", str(scene_dir / "s.xml"), "-o", str(out)]) == 0

@@ -51,9 +51,11 @@ from rtref.scene.description import (
     Transform,
 )
 
-mi = pytest.importorskip("mitsuba")  # after rtref, which chose a working libLLVM
+# isort: split
+import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)
+
 mi.set_variant("llvm_ad_rgb")
-pytest.importorskip("manifold3d")
+import manifold3d  # noqa: E402, F401  (CSG meshes; tests/conftest.py says how to install)
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = sorted((ROOT / "scenes").glob("*.xml"))

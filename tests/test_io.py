@@ -79,7 +79,8 @@ def test_srgb_monotonic_and_continuous_at_knee():
 
 
 def test_srgb_matches_colour_science():
-    colour = pytest.importorskip("colour")
+    import colour
+
     x = np.linspace(0.0, 1.0, 1001)
     np.testing.assert_allclose(srgb_encode(x), colour.models.eotf_inverse_sRGB(x), atol=1e-12)
     np.testing.assert_allclose(srgb_decode(x), colour.models.eotf_sRGB(x), atol=1e-12)
@@ -383,10 +384,7 @@ def test_successful_write_replaces_and_cleans_up(tmp_path):
 
 
 def test_accepts_drjit_tensor(tmp_path):
-    try:
-        from rtref.backend import TensorXf
-    except (ImportError, RuntimeError) as error:  # no Dr.Jit or no usable libLLVM
-        pytest.skip(f"Dr.Jit unavailable: {error}")
+    from rtref.backend import TensorXf
     img = _random_image(3, 4)
     tensor = TensorXf(img)
     write_image(tmp_path / "t.exr", tensor)

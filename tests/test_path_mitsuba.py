@@ -68,7 +68,9 @@ from rtref.scene.description import (
     Transform,
 )
 
-mi = pytest.importorskip("mitsuba")  # after rtref, which chose a working libLLVM
+# isort: split
+import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)
+
 mi.set_variant("llvm_ad_rgb")
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -36,7 +36,8 @@ def image() -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def mi():
-    mi = pytest.importorskip("mitsuba")  # after rtref, which chose a working libLLVM
+    import mitsuba as mi  # after rtref, which chose a working libLLVM
+
     mi.set_variant("llvm_ad_rgb")
     return mi
 

@@ -152,7 +152,8 @@ def test_total_internal_reflection_past_the_critical_angle():
 
 
 def test_fresnel_matches_mitsuba():
-    mi = pytest.importorskip("mitsuba")
+    import mitsuba as mi
+
     mi.set_variant("scalar_rgb")
     for eta in (1.5, 1 / 1.5, 2.0):
         for c in (-0.9, -0.3, 0.2, 0.7, 1.0):
