@@ -247,3 +247,29 @@ def test_convert_writes_no_mesh_when_the_xml_target_is_a_folder(tmp_path, capsys
     rc = main(["convert", str(SCENES / "texture-floor.xml"), "-o", str(tmp_path / "m.xml")])
     assert rc == 2 and "m.xml" in capsys.readouterr().err
     assert [p.name for p in tmp_path.iterdir()] == ["m.xml"]
+
+
+@pytest.mark.parametrize("flags", [
+    ["--integrator", "path", "--photons", "1000"],
+    ["--integrator", "whitted", "--radius", "0.2"],
+    ["--integrator", "sppm", "--final-gather", "4"],
+    ["--integrator", "photon", "--subset", "whitted"],
+    ["--aa", "stochastic", "--aa-threshold", "0.1"],
+    ["--aa", "super", "--aa-depth", "3"],
+])
+def test_an_option_the_chosen_mode_ignores_exits_2(scene_dir, capsys, flags):
+    """An option only other integrators or antialiasing modes read, with an explicit
+    choice that ignores it: refused before rendering, naming both flags."""
+    rc = main(["render", str(scene_dir / "s.xml"), "--width", "8", "--height", "6",
+               "--spp", "1", "--quiet", *flags])
+    err = capsys.readouterr().err
+    assert rc == 2 and flags[0] in err and flags[2] in err and "wall time" not in err
+    assert _leftovers(scene_dir) == []
+
+
+def test_exposure_with_an_exr_output_exits_2(scene_dir, capsys):
+    rc = main(["render", str(scene_dir / "s.xml"), "-o", str(scene_dir / "e.exr"),
+               "--exposure", "1", "--width", "8", "--height", "6", "--spp", "1", "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--exposure" in err and "e.exr" in err
+    assert _leftovers(scene_dir) == []

@@ -92,7 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=_nonneg_int, help="random seed (default 0)")
     r.add_argument("--precision", choices=("single", "double"),
                    help="32- or 64-bit floats for the whole render (default single)")
-    r.add_argument("--exposure", type=_finite, default=0.0, help="PNG exposure, stops")
+    r.add_argument("--exposure", type=_finite,
+                   help="PNG/JPEG (and --show) exposure, stops (default 0)")
     r.add_argument("--variance", type=Path, help="also write the per-pixel variance (EXR)")
     r.add_argument("--allow-outside-paths", action="store_true",
                    help="let the scene read image files outside its folder")
@@ -195,6 +196,37 @@ def _check_output(path: Path, what: str, suffixes=OUTPUT_SUFFIXES) -> None:
         raise UsageError(f"{what} {str(path)!r}: folder {str(path.parent)!r} does not exist")
 
 
+# Options that only some integrators or antialiasing modes read, with the flag that
+# chooses and the choices that read them. Given with an explicit choice that ignores
+# them they are a mistake, not something to drop silently; with no choice (or "auto")
+# the scene or the automatic choice may still use them.
+_ONLY_WITH = (
+    (("photons", "radius"), "integrator", ("photon", "sppm")),
+    (("k", "caustic_photons", "photon_filter", "final_gather"), "integrator", ("photon",)),
+    (("subset",), "integrator", ("path",)),
+    (("aa_threshold", "aa_depth"), "aa", ("adaptive",)),
+)
+
+
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _check_conflicts(args, output: Path) -> None:
+    """Refuse flag pairs of which one would silently have no effect (exit status 2)."""
+    for options, chooser, readers in _ONLY_WITH:
+        choice = getattr(args, chooser)
+        if choice is None or choice == "auto" or choice in readers:
+            continue
+        for option in options:
+            if getattr(args, option) is not None:
+                raise UsageError(f"{_flag(option)} conflicts with {_flag(chooser)} {choice}: "
+                                 f"only {_flag(chooser)} {' or '.join(readers)} uses it")
+    if args.exposure is not None and output.suffix.lower() == ".exr" and not args.show:
+        raise UsageError(f"--exposure conflicts with the EXR output {str(output)!r}: an EXR "
+                         "holds linear radiance; exposure applies to PNG/JPEG and --show")
+
+
 def _render(args) -> int:
     import rtref
 
@@ -205,6 +237,7 @@ def _render(args) -> int:
         print(f"rtref: warning: {w.message}", file=sys.stderr)
     output = args.output or args.scene.with_suffix(".exr")
     _check_output(output, "output")
+    _check_conflicts(args, output)
     targets = [output]
     if args.variance is not None:
         _check_output(args.variance, "--variance", (".exr",))
@@ -234,8 +267,9 @@ def _render(args) -> int:
     print(f"rtref: integrator {result.integrator}"
           f"{' (auto)' if opts.integrator == 'auto' else ''}; effects: "
           f"{result.effects.describe()}", file=sys.stderr)
+    exposure = 0.0 if args.exposure is None else args.exposure
     with atomic_paths(*targets) as temps:  # the image and its variance, or neither
-        rtref.write(temps[0], film.image, exposure=args.exposure)
+        rtref.write(temps[0], film.image, exposure=exposure)
         if args.variance is not None:
             rtref.write(temps[1], film.variance)
     print(f"rtref: {opts.width}x{opts.height}, {film.spp} spp ({opts.aa}): wall time "
@@ -246,7 +280,7 @@ def _render(args) -> int:
     if args.show:
         from rtref.show import show
 
-        show(film.image, exposure=args.exposure, title=str(output))
+        show(film.image, exposure=exposure, title=str(output))
     return 0
 
 
