@@ -180,6 +180,7 @@ def _convert(args) -> int:
     from rtref.convert import convert_file
 
     _check_output(args.output, "output", (".xml",))
+    check_targets(args.output)  # before converting; its meshes and images are checked with it
     options = {k: getattr(args, k) for k in (
         "integrator", "spp", "width", "height", "max_depth", "seed", "aa")
         if getattr(args, k) is not None}
