@@ -257,19 +257,21 @@ def test_convert_writes_no_mesh_when_the_xml_target_is_a_folder(tmp_path, capsys
     ["--aa", "stochastic", "--aa-threshold", "0.1"],
     ["--aa", "super", "--aa-depth", "3"],
 ])
-def test_an_option_the_chosen_mode_ignores_exits_2(scene_dir, capsys, flags):
+def test_an_option_the_chosen_mode_ignores_is_a_warning(scene_dir, capsys, flags):
     """An option only other integrators or antialiasing modes read, with an explicit
-    choice that ignores it: refused before rendering, naming both flags."""
+    choice that ignores it: the render runs, and a warning names both flags."""
     rc = main(["render", str(scene_dir / "s.xml"), "--width", "8", "--height", "6",
                "--spp", "1", "--quiet", *flags])
-    err = capsys.readouterr().err
-    assert rc == 2 and flags[0] in err and flags[2] in err and "wall time" not in err
-    assert _leftovers(scene_dir) == []
+    warning = [line for line in capsys.readouterr().err.splitlines()
+               if "has no effect" in line]
+    assert rc == 0 and len(warning) == 1
+    assert flags[0] in warning[0] and flags[2] in warning[0]
 
 
-def test_exposure_with_an_exr_output_exits_2(scene_dir, capsys):
+def test_exposure_with_an_exr_output_is_a_warning(scene_dir, capsys):
     rc = main(["render", str(scene_dir / "s.xml"), "-o", str(scene_dir / "e.exr"),
                "--exposure", "1", "--width", "8", "--height", "6", "--spp", "1", "--quiet"])
-    err = capsys.readouterr().err
-    assert rc == 2 and "--exposure" in err and "e.exr" in err
-    assert _leftovers(scene_dir) == []
+    warning = [line for line in capsys.readouterr().err.splitlines()
+               if "has no effect" in line]
+    assert rc == 0 and len(warning) == 1 and "--exposure" in warning[0]
+    assert (scene_dir / "e.exr").exists()

@@ -199,8 +199,9 @@ def _check_output(path: Path, what: str, suffixes=OUTPUT_SUFFIXES) -> None:
 
 # Options that only some integrators or antialiasing modes read, with the flag that
 # chooses and the choices that read them. Given with an explicit choice that ignores
-# them they are a mistake, not something to drop silently; with no choice (or "auto")
-# the scene or the automatic choice may still use them.
+# them they are said to have no effect (a warning, not an error: scripts that sweep
+# integrators pass one set of options to all, as with Mitsuba's and pbrt's); with no
+# choice (or "auto") the scene or the automatic choice may still use them.
 _ONLY_WITH = (
     (("photons", "radius"), "integrator", ("photon", "sppm")),
     (("k", "caustic_photons", "photon_filter", "final_gather"), "integrator", ("photon",)),
@@ -213,19 +214,21 @@ def _flag(dest: str) -> str:
     return "--" + dest.replace("_", "-")
 
 
-def _check_conflicts(args, output: Path) -> None:
-    """Refuse flag pairs of which one would silently have no effect (exit status 2)."""
+def _warn_ignored(args, output: Path) -> None:
+    """Say which given options have no effect on this render (stderr), naming both flags."""
     for options, chooser, readers in _ONLY_WITH:
         choice = getattr(args, chooser)
         if choice is None or choice == "auto" or choice in readers:
             continue
         for option in options:
             if getattr(args, option) is not None:
-                raise UsageError(f"{_flag(option)} conflicts with {_flag(chooser)} {choice}: "
-                                 f"only {_flag(chooser)} {' or '.join(readers)} uses it")
+                print(f"rtref: warning: {_flag(option)} has no effect with {_flag(chooser)} "
+                      f"{choice}: only {_flag(chooser)} {' or '.join(readers)} uses it",
+                      file=sys.stderr)
     if args.exposure is not None and output.suffix.lower() == ".exr" and not args.show:
-        raise UsageError(f"--exposure conflicts with the EXR output {str(output)!r}: an EXR "
-                         "holds linear radiance; exposure applies to PNG/JPEG and --show")
+        print(f"rtref: warning: --exposure has no effect on the EXR output {str(output)!r}: "
+              "an EXR holds linear radiance; exposure applies to PNG/JPEG and --show",
+              file=sys.stderr)
 
 
 def _render(args) -> int:
@@ -238,7 +241,7 @@ def _render(args) -> int:
         print(f"rtref: warning: {w.message}", file=sys.stderr)
     output = args.output or args.scene.with_suffix(".exr")
     _check_output(output, "output")
-    _check_conflicts(args, output)
+    _warn_ignored(args, output)
     targets = [output]
     if args.variance is not None:
         _check_output(args.variance, "--variance", (".exr",))
