@@ -45,8 +45,9 @@ EXPECT = LE * sum(RHO**j for j in range(DEPTH))  # 1.96875; the bug gave 1.5
 
 
 @pytest.mark.parametrize("integrator, kw, bound", [
-    # Measured over seeds 0-3 (width 8, 90 degrees, 50k photons, k 50): +0.44% +- 0.23%,
-    # the k-nearest estimate's k / (k - 1) on the indirect quarter of the light.
+    # Measured over seeds 0-3 (width 8, 90 degrees, 50k photons, k 50) when the k-nearest
+    # estimate still had its k / (k - 1) bias: +0.44% +- 0.23%; that estimate is now
+    # exact for uniform density (rtref.photon.estimate), not re-measured.
     ("photon", dict(spp=2, photons=50_000, k=50, radius=0.3), 0.02),
     # 8 passes of 30k photons: -0.14% +- 0.03% (the shrinking radius's remaining bias).
     ("sppm", dict(spp=8, photons=30_000, radius=0.3), 0.02),
