@@ -81,7 +81,13 @@ def _caustic(w: int, h: int) -> np.ndarray:
     return case.exact("photon", w, h)[0] - case.exact("path", w, h)[0]
 
 
-@pytest.mark.parametrize("integ", ["photon", "sppm"])
+@pytest.mark.parametrize("integ", [
+    "photon",
+    # SPPM's bias falls as P^-1/3: the extrapolation weighs the renders 2.7 and -1.7,
+    # and at 4/16 passes and 8 seeds the test detects 2.8 % over the image and 6.9 %
+    # on the median tile (measured), more than this gain (1.7 % of the image).
+    pytest.param("sppm", marks=pytest.mark.xfail(strict=True, reason=(
+        "too little power at this budget: 4/16 passes, 8 seeds")))])
 def test_caustic_gain_fails(verdicts, integ):
     """5 % more caustic at every budget: an error that does not fall."""
     v, budgets, stacks, ref = verdicts["mirror-image", integ]
