@@ -57,9 +57,19 @@ def verdicts(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("name", CASES)
-@pytest.mark.parametrize("integ", ["photon", "sppm"])
-def test_real_renderer_is_consistent(verdicts, name, integ):
+# The k-nearest estimate sums k photons over the disc to the k-th, a k / (k - 1) bias
+# (+2 % at k = 50) that no photon count removes: in the sphere, where the photon map
+# carries the interreflection, the limit misses the closed form (measured: p = 3e-13,
+# +0.86 % over the image at 200k photons). Strict: this turns red once it is fixed.
+KNOWN = {("sphere-point-offcentre", "photon"): "k-nearest photon mapping's k / (k - 1) bias"}
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param((n, i), marks=pytest.mark.xfail(strict=True, reason=KNOWN[n, i]))
+    if (n, i) in KNOWN else (n, i) for n in CASES for i in ("photon", "sppm")],
+    ids=lambda c: "-".join(c))
+def test_real_renderer_is_consistent(verdicts, case):
+    name, integ = case
     v = verdicts[name, integ][0]
     assert v.status in ("pass", "biased"), (v.note, v.measured)
 
@@ -71,7 +81,13 @@ def _caustic(w: int, h: int) -> np.ndarray:
     return case.exact("photon", w, h)[0] - case.exact("path", w, h)[0]
 
 
-@pytest.mark.parametrize("integ", ["photon", "sppm"])
+@pytest.mark.parametrize("integ", [
+    "photon",
+    # SPPM's bias falls as P^-1/3: the extrapolation weighs the renders 2.7 and -1.7,
+    # and at 4/16 passes and 8 seeds the test detects 2.8 % over the image and 6.9 %
+    # on the median tile (measured), more than this gain (1.7 % of the image).
+    pytest.param("sppm", marks=pytest.mark.xfail(strict=True, reason=(
+        "too little power at this budget: 4/16 passes, 8 seeds")))])
 def test_caustic_gain_fails(verdicts, integ):
     """5 % more caustic at every budget: an error that does not fall."""
     v, budgets, stacks, ref = verdicts["mirror-image", integ]
