@@ -47,6 +47,7 @@ from rtref.validation.context import (
     status_cell,
     status_for,
 )
+from rtref.validation.biased import TABLE_HEAD as BIASED_HEAD
 from rtref.validation.stats import compare
 from rtref.validation.suites import TABLE_HEAD, render_options, verdict_row
 
@@ -141,21 +142,6 @@ def _bias_in(test, ref, region) -> float:
     return region_bias(test, ref, region)
 
 
-def biased_verdict(integ: str, cmp, bias: float, region_bias: float | None,
-                   ref_info: dict) -> tuple[str, str]:
-    """``(status, note)`` for photon mapping or SPPM against a reference with every
-    light path class: :func:`~rtref.validation.context.status_for` on the image, the
-    caustic region's bias stated. The one place the biased estimators' matrix verdict
-    is made (a rule that renders at two budgets can replace it)."""
-    status = status_for(integ, cmp, bias)
-    note = ""
-    if status != "pass":
-        note = f"biased estimator: {bias:+.2%} overall"
-        if region_bias is not None and np.isfinite(region_bias):
-            note += f", {region_bias:+.2%} in the caustic region"
-    return status, note
-
-
 def cross_renderer(ctx: Context) -> SectionResult:
     from rtref.rendering import resolve_options
     from rtref.validation.metrics import z_map_image
@@ -164,7 +150,7 @@ def cross_renderer(ctx: Context) -> SectionResult:
     exact, skipped = matrix_scenes(b.name == "quick", ctx.selection.get("matrix"))
     integrators = ctx.selection.get("matrix_integrators", ("path", "photon", "sppm",
                                                            "whitted"))
-    rows, verdicts, refs = [], [], {}
+    rows, verdicts, refs, biased_rows = [], [], {}, []
     for name, scene in exact:
         max_depth = resolve_options(scene).max_depth
         ctx.log(f"matrix {name}: Mitsuba reference")
@@ -175,7 +161,10 @@ def cross_renderer(ctx: Context) -> SectionResult:
         for integ in integrators:
             ctx.log(f"matrix {name} / {integ}")
             opts = render_options(ctx, integ, {"max_depth": max_depth}, b.width, b.height)
-            est, timing = ctx.rtref_estimate(scene, **opts)
+            if integ in BIASED:
+                est, timing, judged = _biased(ctx, scene, name, integ, ref, opts)
+            else:
+                est, timing = ctx.rtref_estimate(scene, **opts)
             against, against_name, ref_src, kind = ref, ref_name, ref_png, info["kind"]
             if integ == "whitted":
                 against, _ = ctx.rtref(scene, **render_options(
@@ -200,7 +189,18 @@ def cross_renderer(ctx: Context) -> SectionResult:
                             "max_abs_z": float(np.max(np.abs(cmp.z))),
                             "seconds": timing["wall"]})
             if integ in BIASED:
-                v.status, v.note = biased_verdict(integ, cmp, bias, rb, info)
+                bv, frag = judged
+                v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
+                v.claim = (f"rtref {integ} converges to {against_name} (its error falls as "
+                           "the estimator's bias model says)")
+                v.measured.update(p_same_as_reference=cmp.p_value, **{
+                    k: bv.measured[k] for k in ("budgets", "seeds", "p_consistency",
+                                                "p_bound", "bias_at_budget", "bias_bound",
+                                                "power_80")})
+                if rb is not None and np.isfinite(rb):
+                    v.note = (v.note + "; " if v.note else "") + (
+                        f"{rb:+.2%} in the caustic region")
+                biased_rows.append(frag)
             if against is ref and info["kind"] != "path":
                 v.note = (v.note + "; " if v.note else "") + (
                     f"reference: {info['description']} ({info['why']})")
@@ -227,6 +227,8 @@ def cross_renderer(ctx: Context) -> SectionResult:
         f"(photon: {b.photons} photons, {b.biased_replicas} seeds; SPPM: {b.sppm_passes} "
         f"passes, {b.biased_replicas} seeds). Whitted's integrator is checked against "
         "rtref's path tracer on Whitted's light paths.</p>" + TABLE_HEAD + "".join(rows)
+        + "</table><h3>Photon mapping and SPPM: convergence to the reference</h3><p>"
+        + esc(BIASED_TEST) + "</p>" + BIASED_HEAD + "".join(biased_rows)
         + "</table><h3>References with every light path</h3><table><tr><th>scene</th>"
         "<th>kind</th><th>reference</th><th>why</th><th>caustic pixels</th><th>its "
         "relative noise there</th><th>Mitsuba path's deficit there</th><th>seconds</th>"
@@ -238,6 +240,35 @@ def cross_renderer(ctx: Context) -> SectionResult:
                           "skipped": {n: why for n, why in skipped},
                           "references": refs,
                           "verdicts": [v.to_dict() for v in verdicts]}, verdicts)
+
+
+BIASED_TEST = (
+    "Each biased estimator is rendered at the report's budget and at 4 times it (photons, "
+    "or SPPM passes), the same seeds at both. Its bias model (photon mapping: ~ 1/N; "
+    "SPPM: ~ P^-1/3) extrapolates the two to the infinite budget per tile (8, 16, ... px "
+    "and the whole image); fail if that limit differs from the reference (a, Welch t, "
+    "Sidak within a tile size, Bonferroni across sizes, alpha per verdict) or if the "
+    "bias at the report's budget exceeds what the budgets' difference predicts (b). "
+    "'detects' is the smallest relative error, constant over the image or a median "
+    "tile, found with probability 0.8 (noncentral t).")
+
+
+def _biased(ctx: Context, scene, name: str, integ: str, ref, opts: dict):
+    """Photon mapping or SPPM: the renders of the two-budget verdict
+    (:func:`rtref.validation.biased.biased_verdict`); the report's budget's renders are
+    the matrix's estimate (cached, not rendered twice)."""
+    import time
+
+    from rtref.validation.biased import biased_renders, biased_verdict
+    from rtref.validation.stats import Estimate
+
+    t0 = time.perf_counter()
+    judged = biased_verdict(ctx, scene, name, integ, ref, opts)
+    stack = biased_renders(ctx, scene, name, opts, ctx.budget.biased_replicas,
+                           int(opts.get("seed", 1)))
+    wall = time.perf_counter() - t0
+    return Estimate.from_renders(list(stack)), {"wall": wall, "execute": wall,
+                                                "compile": 0.0}, judged
 
 
 def _mitsuba_version() -> str:

@@ -83,10 +83,18 @@ def closed_forms(ctx: Context) -> SectionResult:
                 continue
             opts = render_options(ctx, integ, {**case.options, **extra}, b.width, b.height)
             ctx.log(f"closed form {name} / {integ}")
-            est, timing = ctx.rtref_estimate(scene, **opts)
             exact, unc = case.exact(integ, b.width, b.height)
             allowance = case.allowance.get(integ, 0.0)
             ref = Estimate(exact, unc**2 + (allowance * exact) ** 2, math.inf)
+            judged = None
+            if integ in BIASED:
+                # The two-budget verdict (rtref.validation.biased); its renders at the
+                # report's budget are this row's estimate.
+                from rtref.validation.matrix import _biased
+
+                est, timing, judged = _biased(ctx, scene, name, integ, ref, opts)
+            else:
+                est, timing = ctx.rtref_estimate(scene, **opts)
             cmp = ctx.compare(est, ref)
             claim = case.formula if integ not in ("whitted", "path-whitted") else (
                 f"{case.formula} (the part Whitted's light paths carry)")
@@ -97,10 +105,14 @@ def closed_forms(ctx: Context) -> SectionResult:
                             "relmse": cmp.metrics.get("relmse"),
                             "max_abs_z": float(np.max(np.abs(cmp.z))),
                             "seconds": timing["wall"], "spp": opts["spp"]})
-            if integ in BIASED and v.status != "pass":
-                v.note = (f"{integ} is biased (density estimation): measured "
-                          f"{bias:+.2%}" + ("" if v.status == "biased" else
-                                            f", beyond the {BIAS_LIMIT:.0%} limit"))
+            if judged is not None:
+                bv, _ = judged
+                v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
+                v.claim = f"{claim} (the limit of {integ}'s bias model over two budgets)"
+                v.measured.update(p_same_as_reference=cmp.p_value, **{
+                    k: bv.measured[k] for k in ("budgets", "seeds", "p_consistency",
+                                                "p_bound", "bias_at_budget", "bias_bound",
+                                                "power_80")})
             if allowance and v.status == "fail" and abs(bias) <= allowance:
                 v.status = "biased"  # a documented approximation, within its bound
             if allowance:
