@@ -57,16 +57,8 @@ def verdicts(tmp_path_factory):
     return out
 
 
-# The k-nearest estimate sums k photons over the disc to the k-th, a k / (k - 1) bias
-# (+2 % at k = 50) that no photon count removes: in the sphere, where the photon map
-# carries the interreflection, the limit misses the closed form (measured: p = 3e-13,
-# +0.86 % over the image at 200k photons). Strict: this turns red once it is fixed.
-KNOWN = {("sphere-point-offcentre", "photon"): "k-nearest photon mapping's k / (k - 1) bias"}
-
-
 @pytest.mark.parametrize("case", [
-    pytest.param((n, i), marks=pytest.mark.xfail(strict=True, reason=KNOWN[n, i]))
-    if (n, i) in KNOWN else (n, i) for n in CASES for i in ("photon", "sppm")],
+    (n, i) for n in CASES for i in ("photon", "sppm")],
     ids=lambda c: "-".join(c))
 def test_real_renderer_is_consistent(verdicts, case):
     name, integ = case

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rtref.validation.biased import TABLE_HEAD as BIASED_HEAD
 from rtref.validation.context import (
     BIASED,
     Context,
@@ -47,7 +48,6 @@ from rtref.validation.context import (
     status_cell,
     status_for,
 )
-from rtref.validation.biased import TABLE_HEAD as BIASED_HEAD
 from rtref.validation.stats import compare
 from rtref.validation.suites import TABLE_HEAD, render_options, verdict_row
 
