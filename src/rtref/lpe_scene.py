@@ -11,7 +11,9 @@ estimates (``max_depth`` aside):
   sampled ray, so ``L S+ ...`` from a point light is out of its reach;
 - ``whitted``: ``L [DG] S* E`` from point lights, ``L S* E`` from emitters and the
   background;
-- ``photon``, ``sppm``: every path (photons carry the light side through delta chains).
+- ``photon``, ``sppm``: every path (photons carry the light side through delta chains)
+  but a point light seen directly or through mirrors and glass only (``L S* E``), which
+  is a delta in the image that no renderer here shows.
 """
 
 from __future__ import annotations

@@ -7,11 +7,10 @@ verdicts, and returns an HTML fragment and a JSON-able summary. The report
 
 Verdict statuses: ``pass`` (the check holds at its stated false-positive rate),
 ``fail`` (it does not: a bug or a wrong claim), ``biased`` (a consistent but biased
-estimator, photon mapping or SPPM, differs from the reference by more than noise but by
-at most :data:`BIAS_LIMIT` (5 %) over the image; the measured bias is given and it is
-not counted as a failure: the claim for such an integrator is convergence, checked in
-the time-vs-accuracy section; beyond 5 % it is ``fail``), ``skip`` (not run, with the
-reason).
+estimator, photon mapping or SPPM, differs from the reference by more than noise, but
+its error falls with the budget as its bias model says and stays within the bound that
+model gives at the report's budget: :mod:`rtref.validation.biased`), ``skip`` (not run,
+with the reason; a rendered comparison is never ``skip``).
 """
 
 from __future__ import annotations
@@ -31,8 +30,8 @@ from rtref.validation.stats import Comparison, Estimate, compare
 __all__ = ["BIASED", "Budget", "Context", "SectionResult", "Verdict"]
 
 BIASED = ("photon", "sppm")  # consistent, biased estimators
-# A biased estimator further off than this (relative, over the image) is not showing
-# density-estimation bias but missing or wrong light transport: a failure.
+# The energy section's bound on a biased estimator's share of the emitted power (the
+# matrix and the closed forms use the two-budget test of rtref.validation.biased).
 BIAS_LIMIT = 0.05
 
 
