@@ -184,34 +184,7 @@ def test_camera_sees_specular_matches_an_independent_caster(mi):
     assert (got == hits).mean() > 0.98  # a ray grazing an edge may differ
 
 
-# ---- The matrix verdict for the biased estimators on caustic scenes ----
-def _synthetic(caustic_scale: float, seed: int = 0):
-    """A reference with a caustic (+30 % over a third of the image), and a photon
-    estimate whose caustic is ``caustic_scale`` times the reference's."""
-    rng = np.random.default_rng(seed)
-    h, w = 24, 32
-    base = np.full((h, w, 3), 0.5)
-    caustic = np.zeros_like(base)
-    caustic[:, : w // 3] = 0.15
-    var = np.full_like(base, 1e-6)
-    ref = Estimate(base + caustic + rng.normal(0, 1e-3, base.shape), var, 32)
-    test = Estimate(base + caustic_scale * caustic + rng.normal(0, 1e-3, base.shape), var, 4)
-    return test, ref, caustic[..., 0] > 0
-
-
-@pytest.mark.parametrize("scale,status", [(1.0, "pass"), (2.0, "fail"), (0.0, "fail")])
-def test_biased_verdict_sees_a_wrong_caustic(scale, status):
-    from rtref.validation.context import relative_bias
-    from rtref.validation.matrix import biased_verdict
-
-    test, ref, region = _synthetic(scale)
-    c = compare(test, ref, alpha=ALPHA, metrics=False)
-    bias = relative_bias(test.mean, ref.mean)
-    got, note = biased_verdict("photon", c, bias, cr.region_bias(test.mean, ref.mean, region),
-                               {"kind": "spheres"})
-    assert got == status, (bias, note)
-
-
+# ---- The matrix on a caustic scene ----
 @pytest.mark.slow
 def test_matrix_photon_on_a_caustic_scene_is_judged(tmp_path):
     import io

@@ -1,4 +1,5 @@
-"""The biased-estimator verdict on real renders against closed forms (slow).
+"""The biased-estimator verdict on real renders against closed forms (slow: part of the
+statistical suite, `pytest validation -m statistical`, not of the unit tests).
 
 Two closed-form scenes of rtref.validation.references: the light's mirror image (a
 caustic, ``L S D E``, that only the photon mappers find) and a point light inside a
@@ -23,7 +24,7 @@ from rtref.validation import references as refs
 from rtref.validation.biased import biased_verdict, case_inputs, judge
 from rtref.validation.context import Budget, Context
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.statistical]
 
 BUDGET = Budget("test", 32, 24, 16, 200_000, 4, 64, 4, 8)
 CASES = ("mirror-image", "sphere-point-offcentre")
