@@ -13,9 +13,7 @@ streams fail it with probability 1e-3; the seed is fixed, so the outcome is
 deterministic. Measured (seed 0): consecutive PCG32 streams with one state (Dr.Jit's
 ``PCG32(n, state)``, rtref's seeding before rtref.rng) give T = 1943 (the spread of m is
 0.38 - 3.30 times the independent one, by k); :func:`rtref.rng.lane_streams` gives
-T = 73.8 (spread 0.82 - 1.28) and Mitsuba's independent sampler, seeded with the low 32
-bits of the same pass states, 87.5 (0.76 - 1.22); the threshold is 104.7. Printed by
-``python tests/test_rng.py``.
+T = 73.8 and Mitsuba's independent sampler about 73; the threshold is 104.7.
 """
 
 from __future__ import annotations
@@ -43,15 +41,11 @@ def _lane_means(rng, draws: int) -> np.ndarray:
     return np.array([np.asarray(m).item() for m in means], np.float64)
 
 
-def _z(make_rng) -> np.ndarray:
-    """z[p, k] of the module docstring for the streams ``make_rng(pass_state)`` gives."""
-    m = np.stack([_lane_means(make_rng(pass_seed(0, p)), DRAWS) for p in range(PASSES)])
-    return (m - 0.5) / np.sqrt(1.0 / (12.0 * N_LANES))
-
-
 def _independence_statistic(make_rng) -> float:
     """T of the module docstring for the streams ``make_rng(pass_state)`` gives."""
-    C = (_z(make_rng) ** 2).sum(axis=0)
+    m = np.stack([_lane_means(make_rng(pass_seed(0, p)), DRAWS) for p in range(PASSES)])
+    z = (m - 0.5) / np.sqrt(1.0 / (12.0 * N_LANES))
+    C = (z**2).sum(axis=0)
     # Two tails of chi2(P), each as a normal score (sf for the upper tail keeps precision).
     q = np.where(C > PASSES, -stats.norm.ppf(stats.chi2.sf(C, PASSES)),
                  stats.norm.ppf(stats.chi2.cdf(C, PASSES)))
@@ -110,27 +104,3 @@ def test_new_states_reuse_the_kernel():
 
     first = hashes(pass_seed(0, 0))
     assert first and hashes(pass_seed(3, 9)) == first
-
-
-if __name__ == "__main__":
-    # The figures of the module docstring: T and the spread of the lanes' mean of each
-    # draw over the passes, relative to independent draws (smallest - largest over k).
-    from rtref.backend import PCG32, UInt64
-
-    def mitsuba_streams(state):
-        sampler = mi.load_dict({"type": "independent"})
-        sampler.seed(state % 2**32, N_LANES)
-
-        class Draws:
-            def next_float32(self):
-                return sampler.next_1d()
-
-        return Draws()
-
-    for name, make in (("PCG32(n, state)", lambda s: PCG32(N_LANES, dr.opaque(UInt64, s))),
-                       ("lane_streams", lambda s: lane_streams(N_LANES, s)),
-                       ("Mitsuba independent", mitsuba_streams)):
-        spread = np.sqrt((_z(make) ** 2).mean(axis=0))
-        print(f"{name:20s} T = {_independence_statistic(make):7.1f} (limit "
-              f"{stats.chi2.isf(FALSE_POSITIVE_RATE, DRAWS):.1f}); spread "
-              f"{spread.min():.2f} - {spread.max():.2f} of independent draws")
