@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from rtref.backend import NUMPY_FLOAT, Array2f, Bool, Float, TensorXf, dr
+from rtref.backend import NUMPY_FLOAT, PCG32, Array2f, Bool, Float, TensorXf, UInt64, dr
 from rtref.film import (
     MAX_LANES,
     FilmResult,
@@ -28,7 +28,6 @@ from rtref.film import (
     pass_seed,
     start_kernel_history,
 )
-from rtref.rng import lane_streams
 
 
 def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) -> np.ndarray:
@@ -37,7 +36,7 @@ def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) ->
     for i, start in enumerate(range(0, len(film), MAX_LANES)):
         chunk = film[start:start + MAX_LANES]
         n = len(chunk)
-        rng = lane_streams(n, pass_seed(seed, first_pass + i))
+        rng = PCG32(n, dr.opaque(UInt64, pass_seed(seed, first_pass + i)))
         xy = Array2f(*(Float(chunk[:, a].astype(NUMPY_FLOAT)) for a in range(2)))
         L = radiance(dev, dev.camera.ray(xy), rng, Bool(True))
         out[start:start + n] = np.stack([np.asarray(L[c]) for c in range(3)], axis=1)
