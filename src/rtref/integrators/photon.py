@@ -163,22 +163,7 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
                                             settings.cone, classes, room)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
-        c_s = bsdf.smooth_weight(m)
-        go = here & (c_s < 1.0)
-        share = 1.0 - c_s
-        u1 = dr.fma(rng.next_float32(), share, c_s)  # a point in the delta lobes' range
-        bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
-        go &= bs.valid & bs.delta
-        if pf.on:
-            s.q = pf.eye_step(s.q, S_)
-            go &= pf.alive(s.q)
-        s.beta = dr.select(go, s.beta * bs.weight * share, s.beta)
-        s.eta = dr.select(go, s.eta * bs.eta, s.eta)
-        nxt = spawn_ray(hit.p, hit.n, bs.wo)
-        s.o, s.d = nxt.o, nxt.d
-        s.depth += 1
-        s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
-        s.active = go & survive & (dr.max(s.beta) > 0)
+        _delta_step(s, bsdf, pf, hit, m, ns, wo, here, rng)
         return s, rng
 
     s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
@@ -189,6 +174,30 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
     if pf.on:  # the same numbers for the next sample, pruned or not
         end_sample(rng, start)
     return s.L
+
+
+def _delta_step(s, bsdf, pf: PathFilter, hit, m, ns: Array3f, wo: Array3f, go: Bool,
+                rng: PCG32) -> None:
+    """Move ``s`` (an :class:`EyeState` or :class:`GatherState`) past ``hit`` along a
+    sample of the delta lobes (mirror, dielectric: their share ``1 - c_s`` of the
+    material) where ``go``, then Russian roulette: the eye pass and the gather chain end
+    their smooth part at a vertex and go on through its delta part alike."""
+    c_s = bsdf.smooth_weight(m)
+    go = go & (c_s < 1.0)
+    share = 1.0 - c_s
+    u1 = dr.fma(rng.next_float32(), share, c_s)  # a point in the delta lobes' range
+    bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
+    go &= bs.valid & bs.delta
+    if pf.on:
+        s.q = pf.eye_step(s.q, S_)
+        go &= pf.alive(s.q)
+    s.beta = dr.select(go, s.beta * bs.weight * share, s.beta)
+    s.eta = dr.select(go, s.eta * bs.eta, s.eta)
+    nxt = spawn_ray(hit.p, hit.n, bs.wo)
+    s.o, s.d = nxt.o, nxt.d
+    s.depth += 1
+    s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
+    s.active = go & survive & (dr.max(s.beta) > 0)
 
 
 @dataclass
@@ -236,22 +245,7 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
                                        _classes(pf, g.q), max_depth - g.depth)
             g.L += dr.select(here, g.beta * Ly, 0.0)
         # ---- The delta part goes on, as in the eye pass ----
-        c_y = bsdf.smooth_weight(my)
-        share = 1.0 - c_y
-        go = here & (c_y < 1.0) & (g.depth + 1 < max_depth)
-        bs = bsdf.sample(my, nsy, wy, dr.fma(rng.next_float32(), share, c_y),
-                         Array2f(rng.next_float32(), rng.next_float32()), go)
-        go &= bs.valid & bs.delta
-        if pf.on:
-            g.q = pf.eye_step(g.q, S_)
-            go &= pf.alive(g.q)
-        g.beta = dr.select(go, g.beta * bs.weight * share, g.beta)
-        g.eta = dr.select(go, g.eta * bs.eta, g.eta)
-        nxt = spawn_ray(y.p, y.n, bs.wo)
-        g.o, g.d = nxt.o, nxt.d
-        g.depth += 1
-        g.beta, survive = roulette(g.beta, g.eta, g.depth, rng.next_float32())
-        g.active = go & survive & (dr.max(g.beta) > 0)
+        _delta_step(g, bsdf, pf, y, my, nsy, wy, here & (g.depth + 1 < max_depth), rng)
         return g, rng
 
     def one_ray(i: UInt32, total: Color3f, rng: PCG32):
