@@ -60,6 +60,7 @@ with probability 0.8. It is checked by injection into draws of the t statistics
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,7 +70,7 @@ from rtref.validation.context import Context, Verdict, esc, fmt
 from rtref.validation.stats import Estimate, sidak, tile_sizes
 
 __all__ = ["RATES", "BiasTest", "bias_test", "biased_renders", "biased_verdict", "judge",
-           "model_weights", "power_check"]
+           "model_weights", "power_check", "verdict_and_estimate"]
 
 SPPM_GAMMA = 2.0 / 3.0  # rtref.integrators.sppm.GAMMA: the radius-reduction parameter
 RATES = {"photon": 1.0, "sppm": 1.0 - SPPM_GAMMA}  # beta in bias ~ n^-beta
@@ -353,6 +354,20 @@ def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimat
         # The same seeds at every budget, as rtref_estimate's (the renders pair up).
         stacks.append(biased_renders(ctx, scene, name, {**base_options, key: n}, R, seed))
     return judge(name, integrator, budgets, stacks, ref, ctx.budget.alpha)
+
+
+def verdict_and_estimate(ctx: Context, scene, name: str, integ: str, ref: Estimate,
+                         opts: dict):
+    """``(estimate, timing, (verdict, html))`` for photon mapping or SPPM: the
+    two-budget verdict (:func:`biased_verdict`) and, from its renders at the report's
+    budget (cached, not rendered twice), the estimate a section compares and shows."""
+    t0 = time.perf_counter()
+    judged = biased_verdict(ctx, scene, name, integ, ref, opts)
+    stack = biased_renders(ctx, scene, name, opts, ctx.budget.biased_replicas,
+                           int(opts.get("seed", 1)))
+    wall = time.perf_counter() - t0
+    return Estimate.from_renders(list(stack)), {"wall": wall, "execute": wall,
+                                                "compile": 0.0}, judged
 
 
 def judge(name: str, integrator: str, budgets, stacks: list[np.ndarray], ref: Estimate,

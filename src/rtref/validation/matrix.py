@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from rtref.validation.biased import TABLE_HEAD as BIASED_HEAD
+from rtref.validation.biased import verdict_and_estimate
 from rtref.validation.context import (
     BIASED,
     Context,
@@ -162,7 +163,7 @@ def cross_renderer(ctx: Context) -> SectionResult:
             ctx.log(f"matrix {name} / {integ}")
             opts = render_options(ctx, integ, {"max_depth": max_depth}, b.width, b.height)
             if integ in BIASED:
-                est, timing, judged = _biased(ctx, scene, name, integ, ref, opts)
+                est, timing, judged = verdict_and_estimate(ctx, scene, name, integ, ref, opts)
             else:
                 est, timing = ctx.rtref_estimate(scene, **opts)
             against, against_name, ref_src, kind = ref, ref_name, ref_png, info["kind"]
@@ -251,24 +252,6 @@ BIASED_TEST = (
     "bias at the report's budget exceeds what the budgets' difference predicts (b). "
     "'detects' is the smallest relative error, constant over the image or a median "
     "tile, found with probability 0.8 (noncentral t).")
-
-
-def _biased(ctx: Context, scene, name: str, integ: str, ref, opts: dict):
-    """Photon mapping or SPPM: the renders of the two-budget verdict
-    (:func:`rtref.validation.biased.biased_verdict`); the report's budget's renders are
-    the matrix's estimate (cached, not rendered twice)."""
-    import time
-
-    from rtref.validation.biased import biased_renders, biased_verdict
-    from rtref.validation.stats import Estimate
-
-    t0 = time.perf_counter()
-    judged = biased_verdict(ctx, scene, name, integ, ref, opts)
-    stack = biased_renders(ctx, scene, name, opts, ctx.budget.biased_replicas,
-                           int(opts.get("seed", 1)))
-    wall = time.perf_counter() - t0
-    return Estimate.from_renders(list(stack)), {"wall": wall, "execute": wall,
-                                                "compile": 0.0}, judged
 
 
 def _mitsuba_version() -> str:

@@ -90,9 +90,10 @@ def closed_forms(ctx: Context) -> SectionResult:
             if integ in BIASED:
                 # The two-budget verdict (rtref.validation.biased); its renders at the
                 # report's budget are this row's estimate.
-                from rtref.validation.matrix import _biased
+                from rtref.validation.biased import verdict_and_estimate
 
-                est, timing, judged = _biased(ctx, scene, name, integ, ref, opts)
+                est, timing, judged = verdict_and_estimate(ctx, scene, name, integ, ref,
+                                                           opts)
             else:
                 est, timing = ctx.rtref_estimate(scene, **opts)
             cmp = ctx.compare(est, ref)
