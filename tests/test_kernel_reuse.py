@@ -1,5 +1,18 @@
 """Specialise on structure, never on values: scenes that differ only in values, and
-renders that differ only in seed, run one compiled kernel (architecture.md)."""
+renders that differ only in seed, sample count or photon count, run the kernels that
+were compiled already (architecture.md).
+
+What would make these fail: any per-run number (a seed, a pass's sample count, the
+number of photons stored, a kd-tree's depth, a light's power) reaching a kernel as a
+Python scalar, which Dr.Jit bakes in as a literal, or a NumPy buffer of chance alignment
+read by a kernel (``rtref.backend.from_numpy``): the second render then runs a kernel of
+a hash the first did not.
+"""
+
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
 
 from helpers import at, scene_of, surface
 from rtref.backend import dr
@@ -7,22 +20,39 @@ from rtref.rendering import render_result
 from rtref.scene.description import Plane, Sphere
 
 
-def _kernel_hashes(scene, **options):
-    # render_result clears and reads Dr.Jit's kernel history itself; record around it.
-    hashes = []
-    original = dr.kernel_history
+@contextmanager
+def recorded_kernels():
+    """The hashes of every JIT kernel launched inside the block (a set, filled on exit).
 
-    def spy():
-        h = original()
-        hashes.extend(e["hash"] for e in h if str(e["type"]).endswith("JIT"))
+    The film clears Dr.Jit's kernel history and switches it off when it reads its
+    timings, and photon maps are traced before the film starts; so the history stays
+    on throughout and every read or clear is recorded first.
+    """
+    hashes = set()
+    history, clear, set_flag = dr.kernel_history, dr.kernel_history_clear, dr.set_flag
+
+    def drain():
+        h = history()
+        hashes.update(e["hash"] for e in h if str(e["type"]).endswith("JIT"))
         return h
 
-    dr.kernel_history = spy
+    def keep_on(flag, value):
+        set_flag(flag, True if flag == dr.JitFlag.KernelHistory else value)
+
+    set_flag(dr.JitFlag.KernelHistory, True)
+    dr.kernel_history, dr.kernel_history_clear, dr.set_flag = drain, drain, keep_on
     try:
-        render_result(scene, width=16, height=12, spp=2, **options)
+        yield hashes
     finally:
-        dr.kernel_history = original
-    return set(hashes)
+        drain()
+        dr.kernel_history, dr.kernel_history_clear, dr.set_flag = history, clear, set_flag
+        set_flag(dr.JitFlag.KernelHistory, False)
+
+
+def _kernel_hashes(scene, **options):
+    with recorded_kernels() as hashes:
+        render_result(scene, width=16, height=12, **{"spp": 2, **options})
+    return hashes
 
 
 def _scene(radius, color, intensity, position):
@@ -44,3 +74,53 @@ def test_structure_changes_the_kernel():
     mirror = scene_of(Sphere(radius=1, transform=at(5, 0, 0), surface=surface(reflection=1)),
                       Plane(transform=at(0, 0, -1)), lights=[(10.0, (0, 1, 2))])
     assert _kernel_hashes(mirror) != a
+
+
+def _caustic_scene():
+    # A mirror sphere and a diffuse floor under a point light: every photon map
+    # (direct, caustic, indirect) has photons.
+    return scene_of(
+        Sphere(radius=0.7, transform=at(4, 0, 0), surface=surface(reflection=1)),
+        Sphere(radius=0.5, transform=at(4, 1.2, -0.5), surface=surface(color=(0.7, 0.6, 0.5))),
+        Plane(transform=at(0, 0, -1), surface=surface(color=(0.8, 0.8, 0.8))),
+        lights=[(20.0, (2, 0.5, 2))])
+
+
+# Each integrator's options, and what changes between the two renders: the seed, the
+# samples per pixel (both runs several samples per pass) and the photon count.
+RUNS = {
+    "whitted": ({}, {}),
+    "path": ({}, {}),
+    "photon": ({"photons": 3000}, {"photons": 4100}),
+    "photon-final-gather": ({"photons": 3000, "final_gather": 4},
+                            {"photons": 4100, "final_gather": 4}),
+    "photon-cone-caustic": ({"photons": 3000, "photon_filter": "cone",
+                             "caustic_photons": 2000},
+                            {"photons": 4100, "photon_filter": "cone",
+                             "caustic_photons": 2500}),
+    "sppm": ({"photons": 3000}, {"photons": 4100}),
+}
+
+
+@pytest.mark.parametrize("case", sorted(RUNS))
+def test_a_second_render_compiles_nothing(case):
+    integrator = case.split("-")[0]
+    first, second = RUNS[case]
+    scene = _caustic_scene()
+    a = _kernel_hashes(scene, integrator=integrator, seed=0, spp=16, **first)
+    b = _kernel_hashes(scene, integrator=integrator, seed=5, spp=24, **second)
+    assert b <= a, f"{len(b - a)} of {len(b)} kernels are new"
+
+
+def test_numpy_buffers_reach_kernels_aligned():
+    # Dr.Jit maps a NumPy buffer as it is and compiles its alignment into the kernel;
+    # views at each 4-byte offset of a 64-byte line run one kernel once from_numpy copies them.
+    from rtref.backend import NUMPY_FLOAT, Float, from_numpy
+
+    big = np.arange(96, dtype=NUMPY_FLOAT)
+    kernels = set()
+    for offset in range(64 // big.itemsize):
+        with recorded_kernels() as hashes:
+            dr.eval(from_numpy(Float, big[offset:offset + 32]) * 2.0)
+        kernels |= hashes
+    assert len(kernels) == 1

@@ -19,7 +19,17 @@ import time
 
 import numpy as np
 
-from rtref.backend import NUMPY_FLOAT, PCG32, Array2f, Bool, Float, TensorXf, UInt64, dr
+from rtref.backend import (
+    NUMPY_FLOAT,
+    PCG32,
+    Array2f,
+    Bool,
+    Float,
+    TensorXf,
+    UInt64,
+    dr,
+    from_numpy,
+)
 from rtref.film import (
     MAX_LANES,
     FilmResult,
@@ -37,7 +47,7 @@ def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) ->
         chunk = film[start:start + MAX_LANES]
         n = len(chunk)
         rng = PCG32(n, dr.opaque(UInt64, pass_seed(seed, first_pass + i)))
-        xy = Array2f(*(Float(chunk[:, a].astype(NUMPY_FLOAT)) for a in range(2)))
+        xy = Array2f(*(from_numpy(Float, chunk[:, a]) for a in range(2)))
         L = radiance(dev, dev.camera.ray(xy), rng, Bool(True))
         out[start:start + n] = np.stack([np.asarray(L[c]) for c in range(3)], axis=1)
     return out

@@ -68,9 +68,33 @@ ULP = float(dr.epsilon(Float))
 
 Color3f = Array3f
 
+_NUMPY_TYPES = {dr.VarType.Float32: np.float32, dr.VarType.Float64: np.float64,
+                dr.VarType.UInt32: np.uint32, dr.VarType.Int32: np.int32,
+                dr.VarType.UInt64: np.uint64, dr.VarType.Bool: np.bool_}
+
+
+def from_numpy(tp, values):
+    """A flat Dr.Jit array of type ``tp`` holding a copy of ``values``, in 64-byte
+    aligned memory.
+
+    Dr.Jit maps a NumPy buffer without copying and writes its alignment into the code
+    of every kernel that reads it: a buffer that is not 64-byte aligned gets byte-aligned
+    loads and no packet gathers. NumPy aligns its buffers by chance (16 bytes sure), so
+    arrays made straight from NumPy compiled a new kernel for the same scene whenever
+    the luck changed. Copying into an aligned buffer makes the code depend on the
+    scene's structure alone.
+    """
+    a = np.ascontiguousarray(values, dtype=_NUMPY_TYPES[dr.type_v(tp)]).ravel()
+    raw = np.empty(a.nbytes + 64, np.uint8)
+    start = -raw.ctypes.data % 64
+    aligned = raw[start:start + a.nbytes].view(a.dtype)
+    aligned[:] = a
+    return tp(aligned)
+
 __all__ = [
     "dr", "Array2f", "Array2u", "Array3f", "Array3f32", "Array3u", "Array4f", "Array4f32",
     "Bool", "Color3f",
     "Float", "Float32", "Float64", "Int32", "Matrix3f", "NUMPY_FLOAT", "PCG32", "PRECISION",
+    "from_numpy",
     "PRECISIONS", "TensorXf", "Texture2f", "UInt32", "UInt64", "ULP",
 ]

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import NUMPY_FLOAT, Array3f, Color3f, Float, Matrix3f, UInt32, dr
+from rtref.backend import NUMPY_FLOAT, Array3f, Color3f, Float, Matrix3f, UInt32, dr, from_numpy
 from rtref.camera import Camera
 from rtref.effects import Effects, analyse, placed, primitives
 from rtref.emitters import Emitters
@@ -29,11 +29,9 @@ from rtref.scene.errors import SceneError
 
 
 def _floats(values) -> Float:
-    # From a Python list, not a NumPy view: Dr.Jit takes the alignment of a NumPy
-    # buffer into the kernel's code, so arrays made from views of varying alignment
-    # compiled a new kernel for the same scene. Opaque, because a size-1 array would
-    # otherwise be a literal baked into the kernel (one sphere, one light).
-    x = Float(np.asarray(values, dtype=NUMPY_FLOAT).ravel().tolist())
+    # Opaque, because a size-1 array would otherwise be a literal baked into the
+    # kernel (one sphere, one light).
+    x = from_numpy(Float, np.asarray(values, dtype=NUMPY_FLOAT))
     dr.make_opaque(x)
     return x
 

@@ -138,8 +138,11 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
         else:
             # Chan et al.'s pairwise update: the passes' deviations about their own means,
             # plus what the difference of the means contributes.
-            delta = s1 / k - sum1 / done
-            m2 = m2 + m2_k + delta * delta * (done * k / (done + k))
+            # The counts are opaque: as literals they would compile a kernel per pass.
+            inv_k, inv_done, w = (dr.opaque(Float, v)
+                                  for v in (1 / k, 1 / done, done * k / (done + k)))
+            delta = s1 * inv_k - sum1 * inv_done
+            m2 = m2 + m2_k + delta * delta * w
             sum1 = sum1 + s1
         done += k
         index += 1
@@ -149,11 +152,11 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
                 dr.sync_thread()  # the bar reports finished work, not queued kernels
                 progress(k)
     shape = (H, W, 3)
-    mean = sum1 / spp
+    mean = sum1 * dr.opaque(Float, 1 / spp)
     image = TensorXf(dr.ravel(mean), shape)
     if spp > 1:
         # Variance of the mean: the sample variance over spp, divided by spp.
-        var = dr.maximum(m2, 0.0) / ((spp - 1) * spp)
+        var = dr.maximum(m2, 0.0) * dr.opaque(Float, 1 / ((spp - 1) * spp))
         variance = TensorXf(dr.ravel(var), shape)
     else:
         variance = dr.zeros(TensorXf, shape)

@@ -156,7 +156,7 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
         # ---- Camera pass ----
         rng = PCG32(n_pix, dr.opaque(UInt64, pass_seed(opts.seed, it)))
         film = pixel_coords(pixel, W) + sample_offsets(
-            opts.aa, UInt32(it), opts.plots, opts.rays,
+            opts.aa, dr.opaque(UInt32, it), opts.plots, opts.rays,
             Array2f(rng.next_float32(), rng.next_float32()), opts.spp)
         L, vp, m = camera_pass(dev, dev.camera.ray(film), rng, opts.max_depth, pf)
         Ld += L
@@ -204,8 +204,8 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
         dr.eval(N, r, tau, Ld)
         if progress is not None:
             progress(1)
-    n = opts.spp
-    mean = Ld / n + tau / (n * dr.pi * r * r)
+    inv_n = dr.opaque(Float, 1 / opts.spp)  # opaque: one kernel for every pass count
+    mean = Ld * inv_n + tau * inv_n / (dr.pi * r * r)
     shape = (H, W, 3)
     image = TensorXf(dr.ravel(mean), shape)
     variance = dr.zeros(TensorXf, shape)  # SPPM's estimate is not an average of samples
@@ -213,7 +213,7 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
     dr.sync_thread()
     timing.wall = time.perf_counter() - t0
     collect_kernel_times(timing)
-    timing.samples = n_pix * n
-    return FilmResult(image, variance, n, timing)
+    timing.samples = n_pix * opts.spp
+    return FilmResult(image, variance, opts.spp, timing)
 
 

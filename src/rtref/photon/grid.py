@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.backend import Array3f, Bool, Float, Int32, UInt32, dr
+from rtref.backend import Array3f, Bool, Float, Int32, UInt32, dr, from_numpy
 from rtref.photon.trace import Photons
 
 _P1, _P2, _P3 = 73856093, 19349663, 83492791
@@ -21,7 +21,7 @@ def _hash(cx, cy, cz, size: int) -> UInt32:
     # The same hash in 32-bit arithmetic on the device: products wrap modulo 2^32, which
     # the host reproduces by masking (see _hash_np_u32).
     h = (UInt32(cx) * _P1) ^ (UInt32(cy) * _P2) ^ (UInt32(cz) * _P3)
-    return h % size
+    return h % dr.opaque(UInt32, size)  # opaque: the size follows the photon count
 
 
 def _hash_np_u32(c: np.ndarray, size: int) -> np.ndarray:
@@ -44,9 +44,9 @@ class HashGrid:
         order = np.argsort(h, kind="stable")
         hs = h[order]
         slots = np.arange(self.size, dtype=np.uint32)
-        self.start = UInt32(np.searchsorted(hs, slots, side="left").astype(np.uint32))
-        self.end = UInt32(np.searchsorted(hs, slots, side="right").astype(np.uint32))
-        idx = UInt32(order.astype(np.uint32))
+        self.start = from_numpy(UInt32, np.searchsorted(hs, slots, side="left"))
+        self.end = from_numpy(UInt32, np.searchsorted(hs, slots, side="right"))
+        idx = from_numpy(UInt32, order)
         self.photons = Photons(*(dr.gather(type(v), v, idx) for v in (
             photons.position, photons.power, photons.wi, photons.normal, photons.kind,
             photons.state, photons.segments)))
@@ -55,7 +55,7 @@ class HashGrid:
     def gather(self, x: Array3f, r: Float, visit, state, active: Bool):
         """Call ``state = visit(state, photon_index, mask)`` for every photon within ``r``
         of ``x`` (r <= cell); returns the final state."""
-        c = dr.floor(x / self.cell)
+        c = dr.floor(x / dr.opaque(Float, self.cell))  # opaque: it shrinks each pass
         seen = []  # slots visited: two neighbour cells may hash to one slot
         for dx in (-1, 0, 1):
             for dy in (-1, 0, 1):

@@ -36,7 +36,7 @@ import numpy as np
 # photon positions rounded to float32 move a neighbour's distance by ~1e-7 relative.
 from rtref.backend import Array3f32 as Array3f
 from rtref.backend import Float32 as Float
-from rtref.backend import UInt32, dr
+from rtref.backend import UInt32, dr, from_numpy
 
 MAX_POINTS = 1 << 29  # point index and axis share 32 bits; child indices fit an Int32
 
@@ -180,11 +180,9 @@ class KDTree:
         rec = np.concatenate([pos, code.view(np.float32)[:, None]], 1)
         return KDTree(
             size=n, depth=n.bit_length(),
-            point=UInt32(node_point.astype(np.uint32)),
-            axis=UInt32(node_axis.astype(np.uint32)),
-            split=Float(pos[np.arange(n), node_axis]),
-            position=Array3f(*(pos[:, a].copy() for a in range(3))),
-            # a Dr.Jit-made copy, which packet (16-byte) gathers need; Dr.Jit 1.5 uses
-            # them only unmasked outside symbolic loops, so the query's record
-            # reads are four 4-byte gathers (checked in the LLVM IR)
-            node=dr.copy(Float(rec.ravel())))
+            point=from_numpy(UInt32, node_point),
+            axis=from_numpy(UInt32, node_axis),
+            split=from_numpy(Float, pos[np.arange(n), node_axis]),
+            position=Array3f(*(from_numpy(Float, pos[:, a]) for a in range(3))),
+            # aligned, so that the query reads each record with one packet gather
+            node=from_numpy(Float, rec))

@@ -190,6 +190,8 @@ def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
 def _emit(dev, lights, counts, rng: PCG32, n: int):
     """Origins, directions and powers of ``n`` photons, light by light, and which were
     emitted (False: a rejected CSG candidate, power zero)."""
+    # Counts, powers and bounds are opaque: they change with the photon count and the
+    # scene's values, and as literals each change would compile new kernels.
     first = np.concatenate([[0], np.cumsum(counts)])
     lane = dr.arange(UInt32, n)
     o, d, power = Array3f(0.0), Array3f(0, 0, 1), Color3f(0.0)
@@ -200,8 +202,8 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
     for (kind, i, phi), a, b in zip(lights, first[:-1], first[1:], strict=True):
         if b == a:
             continue
-        mine = (lane >= int(a)) & (lane < int(b))
-        p_each = Color3f(*(phi / (b - a)).tolist())
+        mine = (lane >= dr.opaque(UInt32, int(a))) & (lane < dr.opaque(UInt32, int(b)))
+        p_each = dr.opaque(Color3f, (phi / (b - a)).tolist())
         if kind == "point":
             pos, _ = dev.lights.at(i)
             oo, dd = Array3f(pos), uniform_sphere(u1)
@@ -220,8 +222,9 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
             centre, R = dev.bounds
             dd = uniform_sphere(u1)
             s, t = coordinate_system(dd)
+            R = dr.opaque(Float, R)
             r, phi_ = dr.sqrt(u2.x) * R, 2 * dr.pi * u2.y
-            oo = Array3f(*centre.tolist()) - dd * R + s * (r * dr.cos(phi_)) + t * (
+            oo = dr.opaque(Array3f, centre.tolist()) - dd * R + s * (r * dr.cos(phi_)) + t * (
                 r * dr.sin(phi_))
         o, d = dr.select(mine, oo, o), dr.select(mine, dd, d)
         power = dr.select(mine, p_each, power)
@@ -308,7 +311,8 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         wi = -d
         m, ns = sh.apply(hit, m, wi, hit.valid)
         # ---- Store where the surface has a smooth lobe ----
-        store = hit.valid & (bsdf.smooth_weight(m) > 0)
+        # (a zero-power photon would still count among the k nearest)
+        store = hit.valid & (bsdf.smooth_weight(m) > 0) & (dr.max(power) > 0)
         kind = dr.full(UInt32, DIRECT, dr.width(store)) if bounce == 0 else dr.select(
             specular_only, UInt32(CAUSTIC), UInt32(INDIRECT))
         # ---- Scatter, then Russian roulette on the power ratio ----
@@ -321,7 +325,8 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         weight = bs.weight * (bs.eta * bs.eta) if fx.dielectric else bs.weight
         if pf.on:
             glossy, weight = pf.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
-                                              hash_uniform(rng.state, 0x6A09E667 + bounce),
+                                              hash_uniform(rng.state, dr.opaque(
+                                                  UInt32, 0x6A09E667 + bounce)),
                                               hit.valid & bs.valid & ~bs.delta)
         # Absorbed: incident power times 1 - albedo, apart from what carries on.
         lost = power * (1.0 - albedo(bsdf, m, ns, wi, rng.state, hit.valid))
@@ -348,6 +353,10 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         idx = dr.compress(alive)
         if dr.width(idx) == 0:
             break
+        if dr.width(idx) == 1 and dr.width(alive) > 1:
+            # Dr.Jit compiles a width-1 array as a scalar, a new kernel for the same
+            # scene: one dead lane (power 0, never stored) keeps the wavefront wider.
+            idx = UInt32(idx[0], dr.compress(~alive)[0])
         o, d = dr.gather(Array3f, nxt.o, idx), dr.gather(Array3f, nxt.d, idx)
         power = dr.gather(Color3f, new, idx)
         specular_only = dr.gather(Bool, specular_only, idx)
@@ -381,7 +390,7 @@ def _concat(parts: list[Photons]) -> Photons:
                   dr.zeros(UInt32, total), dr.zeros(UInt32, total), dr.zeros(UInt32, total))
     start = 0
     for p in parts:
-        idx = dr.arange(UInt32, start, start + len(p))
+        idx = dr.arange(UInt32, len(p)) + dr.opaque(UInt32, start)  # opaque: no kernel per offset
         for name in ("position", "power", "wi", "normal", "kind", "state", "segments"):
             dr.scatter(getattr(out, name), getattr(p, name), idx)
         start += len(p)
