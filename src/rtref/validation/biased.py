@@ -370,6 +370,21 @@ def verdict_and_estimate(ctx: Context, scene, name: str, integ: str, ref: Estima
                                                 "compile": 0.0}, judged
 
 
+def injected_gain(ctx: Context, name: str, integ: str, ref: Estimate, opts: dict,
+                  gain: np.ndarray) -> dict:
+    """The verdict again with ``gain`` (an ``(H, W, 3)`` image, e.g. 5 % of the caustic)
+    added to every render at every budget: an error that does not fall with the budget,
+    which the verdict must turn into ``fail``. Reads the renders
+    :func:`biased_verdict` cached (nothing is rendered)."""
+    key = budget_key(integ)
+    n0, R, seed = int(opts[key]), ctx.budget.biased_replicas, int(opts.get("seed", 1))
+    budgets = [n0 * FACTOR**j for j in range(2)]
+    stacks = [ctx.cache[("biased-renders", name, tuple(sorted({**opts, key: n}.items())),
+                         R, seed)] + gain for n in budgets]
+    v, _ = judge(name, integ, budgets, stacks, ref, ctx.budget.alpha)
+    return {"status": v.status, "p": v.p_value, "why": v.note}
+
+
 def judge(name: str, integrator: str, budgets, stacks: list[np.ndarray], ref: Estimate,
           alpha: float) -> tuple[Verdict, str]:
     """The verdict from paired renders ``stacks`` at ``budgets`` (see

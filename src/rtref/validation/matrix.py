@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from rtref.validation.biased import TABLE_HEAD as BIASED_HEAD
-from rtref.validation.biased import verdict_and_estimate
+from rtref.validation.biased import injected_gain, verdict_and_estimate
 from rtref.validation.context import (
     BIASED,
     Context,
@@ -56,6 +56,7 @@ __all__ = ["calibration", "cross_renderer", "matrix_scenes"]
 
 SCENES = Path(__file__).resolve().parents[3] / "scenes"
 QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror")
+CAUSTIC_GAIN = 0.05  # the caustic error each photon/SPPM verdict is shown to catch
 
 
 def matrix_scenes(quick: bool, only=None) -> tuple[list[tuple[str, object]],
@@ -201,6 +202,12 @@ def cross_renderer(ctx: Context) -> SectionResult:
                 if rb is not None and np.isfinite(rb):
                     v.note = (v.note + "; " if v.note else "") + (
                         f"{rb:+.2%} in the caustic region")
+                    # What the verdict guards against: 5 % more caustic light than the
+                    # reference's (its excess over Mitsuba path, in the region).
+                    gain = CAUSTIC_GAIN * (ref.mean - path_ref.mean) * region[..., None]
+                    inj = injected_gain(ctx, name, integ, ref, opts, gain)
+                    v.measured["injected_caustic_gain"] = {"gain": CAUSTIC_GAIN, **inj}
+                    v.note += f"; with {CAUSTIC_GAIN:.0%} more caustic: {inj['status']}"
                 biased_rows.append(frag)
             if against is ref and info["kind"] != "path":
                 v.note = (v.note + "; " if v.note else "") + (

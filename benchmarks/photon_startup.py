@@ -1,0 +1,132 @@
+"""How fast a render starts: wall time, kernel compilation and new cached kernels.
+
+Usage::
+
+    .venv/bin/python benchmarks/photon_startup.py [--rows NAME,...] [--cold]
+
+Each row is one render in a fresh process, as a user's command would be, after a
+warm-up render of the same scene at another seed in another process (so a warm cache
+holds whatever the scene's structure needs; a kernel compiled again means some per-run
+value, or a buffer's alignment, reached it).
+Printed per row: the render's wall time (device build, photon passes and film), the
+seconds Dr.Jit spent compiling (codegen + backend, from its kernel history), and the
+kernels added to Dr.Jit's on-disk cache by the timed render. ``--cold``: every process
+gets an empty cache folder instead (compilation from scratch; no warm-up).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CORNELL = "scenes/11-cornell-area.xml"
+CAUSTIC = "scenes/10-photon-caustic.xml"
+
+# name: (scene, options); the timed render uses seed 1, the warm-up seed 0.
+ROWS = {
+    "default-path": ("scenes/default.xml", {}),
+    "caustic-1spp": (CAUSTIC, {"spp": 1}),
+    "caustic-4spp": (CAUSTIC, {"spp": 4}),
+    "caustic-defaults": (CAUSTIC, {}),
+    "cornell-photon": (CORNELL, {"integrator": "photon", "spp": 8, "photons": 100_000}),
+    "cornell-sppm": (CORNELL, {"integrator": "sppm", "spp": 8, "photons": 100_000}),
+    "cornell-fg4": (CORNELL, {"integrator": "photon", "spp": 1, "width": 16, "height": 12,
+                              "photons": 10_000, "final_gather": 4}),
+    "cornell-fg8": (CORNELL, {"integrator": "photon", "spp": 1, "width": 16, "height": 12,
+                              "photons": 10_000, "final_gather": 8}),
+    "cornell-fg32": (CORNELL, {"integrator": "photon", "spp": 1, "width": 16, "height": 12,
+                               "photons": 10_000, "final_gather": 32}),
+    "cornell-k50": (CORNELL, {"integrator": "photon", "spp": 1, "photons": 200_000,
+                              "k": 50}),
+    "cornell-k100": (CORNELL, {"integrator": "photon", "spp": 1, "photons": 200_000,
+                               "k": 100}),
+    "cornell-k200": (CORNELL, {"integrator": "photon", "spp": 1, "photons": 200_000,
+                               "k": 200}),
+    "cornell-256-4spp": (CORNELL, {"integrator": "photon", "width": 256, "height": 192,
+                                   "spp": 4, "photons": 200_000}),
+    "cornell-fg64": (CORNELL, {"integrator": "photon", "width": 256, "height": 192,
+                               "spp": 4, "final_gather": 64}),
+}
+
+CHILD = r"""
+import json, sys, time
+import rtref
+from rtref.backend import dr
+from rtref.rendering import render_result
+
+scene_path, options, seed = sys.argv[1], json.loads(sys.argv[2]), int(sys.argv[3])
+scene = rtref.load(scene_path)
+compile_s, kernels = 0.0, 0
+history, clear, set_flag = dr.kernel_history, dr.kernel_history_clear, dr.set_flag
+
+def drain():
+    global compile_s, kernels
+    h = history()
+    for e in h:
+        if str(e["type"]).endswith("JIT"):
+            compile_s += (e.get("codegen_time", 0) + e.get("backend_time", 0)) / 1e3
+            kernels += 1
+    return h
+
+def keep_on(flag, value):
+    set_flag(flag, True if flag == dr.JitFlag.KernelHistory else value)
+
+set_flag(dr.JitFlag.KernelHistory, True)
+dr.kernel_history, dr.kernel_history_clear, dr.set_flag = drain, drain, keep_on
+t0 = time.perf_counter()
+r = render_result(scene, seed=seed, **options)
+wall = time.perf_counter() - t0
+drain()
+print(json.dumps({"wall": wall, "compile": compile_s, "kernels": kernels,
+                  "execute": r.film.timing.execute}))
+"""
+
+
+def _cache_files(home: Path) -> int:
+    d = home / ".drjit"
+    return len(list(d.iterdir())) if d.is_dir() else 0
+
+
+def run_row(scene: str, options: dict, cold: bool) -> dict:
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as tmp:
+        home = Path(tmp) if cold else Path(env.get("HOME", str(Path.home())))
+        env["HOME"] = str(home)  # Dr.Jit keeps its kernel cache in $HOME/.drjit
+
+        def child(seed):
+            out = subprocess.run(
+                [sys.executable, "-c", CHILD, str(ROOT / scene), json.dumps(options),
+                 str(seed)], env=env, capture_output=True, text=True, check=True, cwd=ROOT)
+            return json.loads(out.stdout.strip().splitlines()[-1])
+
+        if not cold:
+            child(0)  # the warm-up
+        before = _cache_files(home)
+        row = child(1)
+        row["new_cached"] = _cache_files(home) - before
+    return row
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rows", default=",".join(ROWS), help="comma-separated row names")
+    ap.add_argument("--cold", action="store_true", help="an empty kernel cache per row")
+    args = ap.parse_args(argv)
+    print(f"{'row':18s} {'wall s':>8s} {'compile s':>10s} {'execute s':>10s} "
+          f"{'kernels':>8s} {'new cached':>11s}")
+    for name in args.rows.split(","):
+        scene, options = ROWS[name]
+        r = run_row(scene, options, args.cold)
+        print(f"{name:18s} {r['wall']:8.2f} {r['compile']:10.2f} {r['execute']:10.2f} "
+              f"{r['kernels']:8d} {r['new_cached']:11d}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
