@@ -9,9 +9,10 @@ warm-up render of the same scene at another seed in another process (so a warm c
 holds whatever the scene's structure needs; a kernel compiled again means some per-run
 value, or a buffer's alignment, reached it).
 Printed per row: the render's wall time (device build, photon passes and film), the
-seconds Dr.Jit spent compiling (codegen + backend, from its kernel history), and the
-kernels added to Dr.Jit's on-disk cache by the timed render. ``--cold``: every process
-gets an empty cache folder instead (compilation from scratch; no warm-up).
+seconds Dr.Jit spent compiling (codegen + backend, from its kernel history), the kernels
+it launched, and how many of those the warm-up had not (from the kernels' hashes; files
+added to the cache folder would also count other jobs' kernels). ``--cold``: every
+process gets an empty cache folder instead (compilation from scratch; no warm-up).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ from rtref.rendering import render_result
 
 scene_path, options, seed = sys.argv[1], json.loads(sys.argv[2]), int(sys.argv[3])
 scene = rtref.load(scene_path)
-compile_s, kernels = 0.0, 0
+compile_s, kernels, hashes = 0.0, 0, set()
 history, clear, set_flag = dr.kernel_history, dr.kernel_history_clear, dr.set_flag
 
 def drain():
@@ -72,6 +73,7 @@ def drain():
         if str(e["type"]).endswith("JIT"):
             compile_s += (e.get("codegen_time", 0) + e.get("backend_time", 0)) / 1e3
             kernels += 1
+            hashes.add(e["hash"])
     return h
 
 def keep_on(flag, value):
@@ -84,13 +86,8 @@ r = render_result(scene, seed=seed, **options)
 wall = time.perf_counter() - t0
 drain()
 print(json.dumps({"wall": wall, "compile": compile_s, "kernels": kernels,
-                  "execute": r.film.timing.execute}))
+                  "execute": r.film.timing.execute, "hashes": sorted(hashes)}))
 """
-
-
-def _cache_files(home: Path) -> int:
-    d = home / ".drjit"
-    return len(list(d.iterdir())) if d.is_dir() else 0
 
 
 def run_row(scene: str, options: dict, cold: bool) -> dict:
@@ -105,11 +102,9 @@ def run_row(scene: str, options: dict, cold: bool) -> dict:
                  str(seed)], env=env, capture_output=True, text=True, check=True, cwd=ROOT)
             return json.loads(out.stdout.strip().splitlines()[-1])
 
-        if not cold:
-            child(0)  # the warm-up
-        before = _cache_files(home)
+        warm = set() if cold else set(child(0)["hashes"])  # the warm-up
         row = child(1)
-        row["new_cached"] = _cache_files(home) - before
+        row["new"] = len(set(row["hashes"]) - warm)
     return row
 
 
@@ -119,12 +114,12 @@ def main(argv=None) -> int:
     ap.add_argument("--cold", action="store_true", help="an empty kernel cache per row")
     args = ap.parse_args(argv)
     print(f"{'row':18s} {'wall s':>8s} {'compile s':>10s} {'execute s':>10s} "
-          f"{'kernels':>8s} {'new cached':>11s}")
+          f"{'kernels':>8s} {'new':>5s}")
     for name in args.rows.split(","):
         scene, options = ROWS[name]
         r = run_row(scene, options, args.cold)
         print(f"{name:18s} {r['wall']:8.2f} {r['compile']:10.2f} {r['execute']:10.2f} "
-              f"{r['kernels']:8d} {r['new_cached']:11d}", flush=True)
+              f"{r['kernels']:8d} {r['new']:5d}", flush=True)
     return 0
 
 
