@@ -39,8 +39,10 @@ def test_welch_equals_scipy_ttest_ind_unequal_var():
     rng = np.random.default_rng(3)
     xa = rng.normal(0.0, 1.0, size=(6, 5, 3, 5))
     xb = rng.normal(0.3, 2.5, size=(6, 5, 3, 9))
-    a = Estimate(xa.mean(-1), xa.var(-1, ddof=1) / 5, 5)
-    b = Estimate(xb.mean(-1), xb.var(-1, ddof=1) / 9, 9)
+    # float64 samples, no float32 film: no rounding bound (bound=0), so the test is
+    # exactly Welch's.
+    a = Estimate(xa.mean(-1), xa.var(-1, ddof=1) / 5, 5, bound=0)
+    b = Estimate(xb.mean(-1), xb.var(-1, ddof=1) / 9, 9, bound=0)
     c = compare(a, b, block=2, metrics=False, **NAIVE)
     want = sps.ttest_ind(xa, xb, axis=-1, equal_var=False).pvalue
     np.testing.assert_allclose(c.channel_p, want, rtol=1e-10, atol=1e-14)
@@ -126,7 +128,8 @@ def test_closed_form_reference_gets_no_cross_floor():
     # A closed form (n = inf, variance = its uncertainty, here 0) is not a Monte Carlo
     # estimate: the test's own variance alone decides, a plain one-sample t test.
     a = gaussian_estimate(4, n=12)
-    exact = Estimate(np.ones((32, 32, 3)), np.zeros((32, 32, 3)), np.inf)
+    a.bound = 0.0  # float64 samples: no float32 rounding (the test is exactly Welch's)
+    exact = Estimate(np.ones((32, 32, 3)), np.zeros((32, 32, 3)), np.inf, bound=0)
     c = compare(a, exact, metrics=False, local=0)
     want = 2 * sps.t.sf(np.abs(a.mean - 1) / np.sqrt(a.var), 11)
     np.testing.assert_allclose(c.channel_p, want, rtol=1e-10)
@@ -141,6 +144,58 @@ def test_tile_sizes_double_up_to_the_whole_image():
 def test_welch_z_test_for_infinite_n():
     p, z = welch(np.array([1.96]), np.array([0.5]), np.array([0.5]), np.inf, np.inf)
     assert p[0] == pytest.approx(0.05, rel=1e-3) and z[0] == pytest.approx(1.96)
+
+
+# ---- Noiseless pixels: float32 rounding is a bound, not noise ----
+
+
+def constant_renders(value, N: int = 16, shape=(32, 32), jitter: float = 0.0,
+                     seed: int = 0) -> list[np.ndarray]:
+    """``N`` renders of a constant (a sky colour); with ``jitter``, float64 noise of
+    that standard deviation (a tiny variance)."""
+    rng = np.random.default_rng(seed)
+    return [np.float64(value) + jitter * rng.standard_normal((*shape, 3))
+            for _ in range(N)]
+
+
+def test_a_constant_two_ulps_apart_is_the_same_and_1e_4_apart_is_different():
+    # Two renderers' sky colour: every replica the same value (or jittered by 1e-6 of a
+    # float32 ulp: a tiny variance), the two means 2 float32 ulps apart. The old model
+    # gave this rounding a variance (eps m)^2 / N that averages away: z = 3.5 per pixel,
+    # p = 0 over a tile. Deterministic (fixed seeds); what would fail it: a rounding
+    # bound below 2 ulps, or rounding treated as noise again.
+    a = np.float32(0.2)
+    b = np.nextafter(np.nextafter(a, np.float32(1)), np.float32(1))  # 2 ulps above
+    ulp = float(b - a) / 2
+    for jitter in (0.0, 1e-6 * ulp):
+        ea = Estimate.from_renders(constant_renders(a, jitter=jitter), samples=64)
+        eb = Estimate.from_renders(constant_renders(b, jitter=jitter, seed=1), samples=64)
+        c = compare(ea, eb, metrics=False)
+        assert c.verdict == "same" and c.p_value == 1.0, (jitter, c.family_p)
+        # ... and 1e-4 of the value is a real difference (the bound is 2 x 68 u = 8e-6
+        # relative), found with p = 0: what would fail it is a bound grown past 1e-4.
+        far = Estimate.from_renders(constant_renders(float(a) * (1 + 1e-4), jitter=jitter,
+                                                     seed=1), samples=64)
+        c = compare(ea, far, metrics=False)
+        assert c.verdict == "different" and c.family_p["pixels"] < 1e-20, c.family_p
+    # A film's estimate (variance 0 from the film, n = spp) behaves the same.
+    zero = np.zeros((32, 32, 3))
+    fa, fb = Estimate(np.full_like(zero, a), zero, 64), Estimate(np.full_like(zero, b), zero, 64)
+    assert compare(fa, fb, metrics=False).verdict == "same"
+    f_far = Estimate(np.full_like(zero, float(a) * (1 + 1e-4)), zero, 64)
+    assert compare(fa, f_far, metrics=False).verdict == "different"
+
+
+def test_rounding_bound_scales_with_the_float32_sum():
+    # Higham's bound for n float32 terms plus 4 roundings, relative to the value; a
+    # closed form (n = inf) gets the 4 roundings alone (EXR storage, conversions).
+    m = np.full((2, 2, 3), 0.5)
+    u = 2.0**-24
+    np.testing.assert_allclose(Estimate(m, 0 * m, 256).bound, 260 * u * 0.5)
+    np.testing.assert_allclose(Estimate(m, 0 * m, np.inf).bound, 4 * u * 0.5)
+    e = Estimate.from_renders([m, -m, m], samples=16)  # the mean |x|, not |mean x|
+    np.testing.assert_allclose(e.bound, 20 * u * 0.5)
+    assert Estimate(m, 0 * m, 16, bound=0).bound.max() == 0.0
 
 
 # ---- Calibration under the null ----

@@ -21,10 +21,31 @@ Each render's variances are first bounded from below (:mod:`rtref.validation.var
 a render that missed a rare path has a near-zero variance exactly where its mean is
 too low, and a test trusting it reports false differences (the trap, and its measured
 fix, are described there).
+
+Bounded errors are not noise
+----------------------------
+Each :class:`Estimate` also carries a ``bound``: an error its mean may have
+*systematically*, the same in every replica and neighbouring pixel, which averaging
+over renders or tiles does not shrink. Float32 rounding is one (the default,
+:func:`rounding_bound`): a film's float32 sum of ``n`` samples is off by at most
+``(n - 1) u sum |x|`` (Higham 2002, 4.2; ``u = 2^-24``), and over a constant
+background every replica rounds the same way. Measured there, Mitsuba 3
+(``llvm_ad_rgb``, box filter) is off the float32 colour by up to 2.8, 49 and 232 ``u``
+at 16, 256 and 1024 spp, rtref's film by 1.2, 7.3 and 28 ``u``: within ``(n + 4) u``.
+A closed form's quadrature error and a documented approximation (an allowance) are
+declared bounds (:func:`rtref.validation.references.reference_estimate`).
+
+A difference within the bounds is no evidence: every test first shrinks it toward 0,
+``d' = sign(d) max(|d| - B, 0)`` with ``B = bound_test + bound_ref``, a tile's ``B``
+being the mean of its pixels' (``|mean e| <= mean |e|``: not divided by
+``sqrt(pixels)``). Under the null with ``|bias| <= B``, ``P(|d'| > c) <= P(|noise| >
+c)``: the level stays alpha. A rounding bound is 1e-6 .. 1e-4 of the value, so it
+cannot hide a missed rare path (a difference of the order of the value itself).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -33,12 +54,34 @@ from scipy import stats as sps
 
 from rtref.validation.variance import cross_floor, cross_ratio, local_floor, resolution
 
-__all__ = ["Comparison", "Estimate", "compare", "tile_sizes", "welch"]
+__all__ = ["Comparison", "Estimate", "compare", "rounding_bound", "tile_sizes", "welch"]
 
-# Means that differ by at most this many float32 ulps count as equal where both
-# variances are zero: EXR stores float32, and two exact renders may round differently.
-_EXACT_ULPS = 4.0
-_F32_EPS = float(np.finfo(np.float32).eps)
+_F32_U = 2.0**-24  # float32 unit roundoff: one rounding moves x by at most u |x|
+# Roundings of a render's value besides its sum: the division by n, a weight or colour
+# conversion, the EXR's float32 (two renders of one closed form may differ by 4 of them).
+ROUNDING_STEPS = 4
+# Float32 terms behind each render of Estimate.from_renders when the caller does not
+# say: the suites' largest per-render budget (Mitsuba's full references, 1024 spp).
+ASSUMED_SAMPLES = 1024
+
+
+def rounding_bound(mean: np.ndarray, samples: float) -> np.ndarray:
+    """The float32 rounding error a render's mean may have: ``(samples + 4) u |mean|``.
+
+    Parameters
+    ----------
+    mean : numpy.ndarray
+        Pixel means (for several renders: the mean of their absolute values).
+    samples : float
+        Terms each render summed in float32 (its spp; 0 for a value computed directly).
+
+    Returns
+    -------
+    numpy.ndarray
+        Higham's ``(n - 1) u sum |x|`` for a float32 sum of ``n`` non-negative terms,
+        relative to their mean, plus :data:`ROUNDING_STEPS` roundings (module docstring).
+    """
+    return (samples + ROUNDING_STEPS) * _F32_U * np.abs(mean)
 
 
 @dataclass
@@ -62,12 +105,19 @@ class Estimate:
         (:func:`rtref.validation.variance.resolution`), which is what ``rtref render``
         writes; :meth:`from_renders` sets the float32 rounding of the renders instead.
         Give 0 only for variances known exactly (then a zero variance is certainty).
+    bound : numpy.ndarray or float, optional
+        A bound on the mean's systematic error, absolute, per pixel and channel:
+        ``|mean - the value it estimates| <= bound`` beyond the noise ``var`` describes
+        (module docstring). Default: the float32 rounding of a film of ``n`` samples,
+        ``rounding_bound(mean, n)`` (``n = inf``: of a value computed directly,
+        ``rounding_bound(mean, 0)``). Give 0 for float64 data.
     """
 
     mean: np.ndarray
     var: np.ndarray
     n: float
     resolution: np.ndarray | float | None = None
+    bound: np.ndarray | float | None = None
 
     def __post_init__(self) -> None:
         self.mean = np.asarray(self.mean, dtype=np.float64)
@@ -92,14 +142,24 @@ class Estimate:
                 np.asarray(self.resolution, dtype=np.float64), self.mean.shape)
             if np.any(~np.isfinite(self.resolution)) or np.any(self.resolution < 0):
                 raise ValueError("Estimate: resolution must be finite and >= 0")
+        if self.bound is None:
+            self.bound = rounding_bound(self.mean, 0.0 if math.isinf(self.n) else self.n)
+        self.bound = np.broadcast_to(np.asarray(self.bound, dtype=np.float64),
+                                     self.mean.shape)
+        if np.any(~np.isfinite(self.bound)) or np.any(self.bound < 0):
+            raise ValueError("Estimate: bound must be finite and >= 0")
 
     @classmethod
-    def from_renders(cls, images: Sequence[np.ndarray]) -> Estimate:
+    def from_renders(cls, images: Sequence[np.ndarray],
+                     samples: float | None = None) -> Estimate:
         """The mean of independent renders and the variance of that mean.
 
         ``var = s^2 / N`` with ``s^2`` the unbiased sample variance over the ``N``
         renders (computed in float64); ``n = N``; ``resolution`` the variance of the
-        mean that the renders' float32 rounding hides, ``(eps32 mean)^2 / N``.
+        mean that the renders' float32 rounding hides, ``(eps32 mean)^2 / N``;
+        ``bound`` the rounding every render shares (it does not average out over
+        ``N``), :func:`rounding_bound` of the mean ``|x|`` for ``samples`` float32 terms
+        per render (default :data:`ASSUMED_SAMPLES`).
         """
         stack = np.stack([np.asarray(im, dtype=np.float64) for im in images])
         if len(stack) < 2:
@@ -107,7 +167,9 @@ class Estimate:
                              f"got {len(stack)}")
         mean, N = stack.mean(axis=0), len(stack)
         rounding = (float(np.finfo(np.float32).eps) * mean) ** 2 / N
-        return cls(mean, stack.var(axis=0, ddof=1) / N, N, rounding)
+        samples = ASSUMED_SAMPLES if samples is None else samples
+        bound = rounding_bound(np.abs(stack).mean(axis=0), samples)
+        return cls(mean, stack.var(axis=0, ddof=1) / N, N, rounding, bound)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -224,19 +286,25 @@ def _tile_sum(x: np.ndarray, k: int) -> np.ndarray:
     return pad.reshape(Hp // k, k, Wp // k, k, C).sum(axis=(1, 3))
 
 
-def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int,
+def shrink(d: np.ndarray, bound: np.ndarray | float) -> np.ndarray:
+    """``sign(d) max(|d| - bound, 0)``: the part of a difference its bound cannot explain."""
+    return np.sign(d) * np.maximum(np.abs(d) - bound, 0.0)
+
+
+def _tile_test(d, B, va, vb, test: Estimate, ref: Estimate, k: int,
                rho: np.ndarray | None):
     """Welch test of each tile's mean difference; ``(p, z)`` of shape (H/k, W/k, 3).
 
     The variances are the tiles' sums of the pixels' own ones; the cross floor applies
     to those sums (a tile's total is known far better than one pixel's, so the floor
     costs little power there, yet it still catches a tile whose rare paths one render
-    missed altogether).
+    missed altogether). The bound ``B`` is a bias's, not noise: the tile mean's bound is
+    the mean of its pixels' bounds, which shrinks the tile's mean difference first.
     """
     dof_a, dof_b = test.n - 1, ref.n - 1
     ones = np.ones(d.shape[:2] + (1,))
     count = _tile_sum(ones, k)
-    D = _tile_sum(d, k) / count
+    D = shrink(_tile_sum(d, k) / count, _tile_sum(B, k) / count)
     Va, Vb = _tile_sum(va, k) / count**2, _tile_sum(vb, k) / count**2
     # Welch-Satterthwaite for a sum of independent variance estimates, per side.
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -245,7 +313,7 @@ def _tile_test(d, va, vb, tol, test: Estimate, ref: Estimate, k: int,
         dof_ta = np.where(fa > 0, Va * Va / np.where(fa > 0, fa, 1), np.inf)
         dof_tb = np.where(fb > 0, Vb * Vb / np.where(fb > 0, fb, 1), np.inf)
     Va, dof_ta, Vb, dof_tb = cross_floor(Va, dof_ta, Vb, dof_tb, rho)
-    return welch(D, Va, Vb, dof_ta, dof_tb, _tile_sum(tol, k) / count)
+    return welch(D, Va, Vb, dof_ta, dof_tb)
 
 
 # ---- The combined test ----
@@ -287,7 +355,9 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     if cross not in ("scaled", "n", "none"):
         raise ValueError(f"compare: cross must be 'scaled', 'n' or 'none', got {cross!r}")
     d = test.mean - ref.mean
-    tol = _EXACT_ULPS * _F32_EPS * np.maximum(np.abs(test.mean), np.abs(ref.mean))
+    # Both renders' systematic error bounds (float32 rounding, declared allowances):
+    # a difference within them is no evidence (module docstring).
+    B = np.broadcast_to(np.asarray(test.bound + ref.bound, dtype=np.float64), d.shape)
 
     # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
     res_a, res_b = resolution(test), resolution(ref)
@@ -302,7 +372,7 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     va, vb = np.where(certain, res_a, va), np.where(certain, res_b, vb)
     dof_a = np.where(certain, test.n - 1, dof_a)
     dof_b = np.where(certain, ref.n - 1, dof_b)
-    p3, z3 = welch(d, va, vb, dof_a, dof_b, tol)
+    p3, z3 = welch(shrink(d, B), va, vb, dof_a, dof_b)
     pixel_p = sidak(p3.min(axis=-1), 3)
     pick = np.argmax(np.abs(z3), axis=-1)[..., None]
     z = np.take_along_axis(z3, pick, axis=-1)[..., 0]
@@ -311,7 +381,7 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Tiles of every size; the smallest ones give the block map.
     block_p = None
     for k in tile_sizes(test.shape, block):
-        pt, _ = _tile_test(d, va0, vb0, tol, test, ref, k, rho)
+        pt, _ = _tile_test(d, B, va0, vb0, test, ref, k, rho)
         if block_p is None:
             block_p = sidak(pt.min(axis=-1), 3)
         family_p[f"tiles {k}"] = float(sidak(pt.min(), pt.size))
@@ -321,8 +391,10 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     floors = [f for f, on in ((f"cross ({cross})", cross != "none"),
                                      (f"local r={local}", local > 0)) if on]
     sizes = ", ".join(str(k) for k in tile_sizes(test.shape, block))
-    name = (f"Welch t per pixel and channel and on tile means ({sizes} px); variance "
-            f"floors: {', '.join(floors) or 'none'}; Sidak within each of "
+    name = (f"Welch t per pixel and channel and on tile means ({sizes} px), each "
+            "difference first shrunk by both renders' error bounds (float32 rounding, "
+            f"declared allowances); variance floors: {', '.join(floors) or 'none'}; "
+            f"Sidak within each of "
             f"{len(family_p)} families, Bonferroni across them")
     result = Comparison(
         verdict="different" if p_value <= alpha else "same", p_value=p_value,
