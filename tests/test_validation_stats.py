@@ -198,6 +198,57 @@ def test_rounding_bound_scales_with_the_float32_sum():
     assert Estimate(m, 0 * m, 16, bound=0).bound.max() == 0.0
 
 
+# ---- Allowances: a documented approximation bounds a bias, it is not noise ----
+
+
+@pytest.mark.parametrize("sd, family", [(0.05, "pixels"), (4.0, "tiles 64")])
+def test_an_allowance_explains_a_bias_within_it_and_no_more(sd, family):
+    # A closed form with an allowance b = 1 % (relative); renders biased by 0.8 b and
+    # 1.5 b everywhere, with per-pixel noise (sd of the mean) 0.05 b (the pixel tests
+    # decide; with the film's float32 resolution, 1.8e-4 at n = 16, 0.053 b) or 4 b (only
+    # the whole image resolves b: sd 4 b / 64). The old model put b into the
+    # reference's variance, where it averages away over a tile: 0.8 b gave z ~ 50 over
+    # the image (12 with the 4 b noise). False-positive consideration: under 0.8 b the
+    # shrunk difference needs noise beyond 0.2 b (3.8 and 3.2 standard errors) on top
+    # of the critical value, so "same" fails with probability far below alpha; 1.5 b
+    # leaves 0.5 b (9.4 and 8 standard errors), missed with negligible probability.
+    # Seeds are fixed.
+    from rtref.validation.references import reference_estimate
+
+    b = 1e-2
+    exact = np.ones((64, 64, 3))
+    ref = reference_estimate(exact, np.zeros_like(exact), allowance=b)
+    within = gaussian_estimate(3, (64, 64), 16, 1 + 0.8 * b, sd=4 * sd * b)
+    beyond = gaussian_estimate(3, (64, 64), 16, 1 + 1.5 * b, sd=4 * sd * b)
+    c = compare(within, ref, metrics=False)
+    assert c.verdict == "same", c.family_p
+    c = compare(beyond, ref, metrics=False)
+    assert c.verdict == "different" and c.family_p[family] < 1e-6, c.family_p
+    below = gaussian_estimate(4, (64, 64), 16, 1 - 1.5 * b, sd=4 * sd * b)
+    assert compare(below, ref, metrics=False).verdict == "different"  # either sign
+
+
+def test_an_allowance_holds_per_tile_not_divided_by_its_pixels():
+    # One 8 x 8 tile biased by 1.5 b (or 0.8 b), pixel noise 0.5 b: one pixel shows at
+    # most (1.5 - 1) / 0.5 = 1 standard error, the tile's mean 0.5 b / (0.5 b / 8) = 8.
+    # False-positive consideration as above (0.8 b: 2.4 standard errors of margin
+    # beyond the critical value; fixed seeds).
+    from rtref.validation.references import reference_estimate
+
+    b = 1e-3
+    exact = np.full((64, 64, 3), 0.5)
+    ref = reference_estimate(exact, np.zeros_like(exact), allowance=b)
+    for bias, verdict in ((0.8, "same"), (1.5, "different")):
+        mean = exact.copy()
+        mean[16:24, 40:48] *= 1 + bias * b
+        test = gaussian_estimate(5, (64, 64), 16, mean, sd=4 * 0.5 * b * 0.5)
+        c = compare(test, ref, metrics=False)
+        assert c.verdict == verdict, (bias, c.family_p)
+        if verdict == "different":
+            assert c.family_p["tiles 8"] < 1e-6 and c.family_p["pixels"] > 0.01
+            assert np.unravel_index(np.argmin(c.block_p), c.block_p.shape) == (2, 5)
+
+
 # ---- Calibration under the null ----
 
 

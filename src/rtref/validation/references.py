@@ -42,7 +42,8 @@ Pixel means are averages over the pixel (rtref's stochastic antialiasing and a b
 filter), computed with an ``S x S`` midpoint grid per pixel; the reference's own
 uncertainty is the difference between the ``S`` and ``S/2`` grids (the quadrature error
 of the coarser one, an overestimate of the finer one's) plus float32 rounding, 1e-5 of
-the value.
+the value. That uncertainty, and a case's documented allowance, bound the reference's
+error; they are not noise (:func:`reference_estimate`).
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CASES", "ClosedForm", "camera_rays", "pixel_average"]
+__all__ = ["CASES", "ClosedForm", "camera_rays", "pixel_average", "reference_estimate"]
 
 W, H = 32, 24
 FLOAT_REL = 1e-5  # float32 rounding of rtref's sums, relative
@@ -97,6 +98,23 @@ def pixel_average(radiance, fov, pos, rot, width=W, height=H, S=16):
         return fine, FLOAT_REL * np.abs(fine)
     coarse = radiance(*camera_rays(fov, pos, rot, width, height, S // 2)).mean(axis=2)
     return fine, np.abs(fine - coarse) + FLOAT_REL * np.abs(fine)
+
+
+def reference_estimate(exact: np.ndarray, unc: np.ndarray, allowance: float = 0.0):
+    """A closed form as an :class:`~rtref.validation.stats.Estimate` for ``compare``.
+
+    ``n = inf`` and no noise: the quadrature and rounding uncertainty ``unc`` and a
+    documented approximation of ``allowance`` (relative) are bounds on the same error
+    in every pixel, not independent per pixel, so they enter as the estimate's
+    ``bound``, ``unc + allowance |exact|`` (plus float32 rounding), which a difference
+    may use up before the noise test starts; as a variance they would average away in
+    the tile tests (by ``sqrt(pixels)``).
+    """
+    from rtref.validation.stats import Estimate, rounding_bound
+
+    exact = np.asarray(exact, dtype=np.float64)
+    bound = np.asarray(unc) + allowance * np.abs(exact) + rounding_bound(exact, 0)
+    return Estimate(exact, np.zeros_like(exact), math.inf, bound=bound)
 
 
 def hit_sphere(o, d, c, R, inside: bool) -> np.ndarray:

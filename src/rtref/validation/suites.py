@@ -5,10 +5,13 @@ Each section renders with rtref, tests against a reference with
 floors, Sidak within and Bonferroni across families, false-positive rate ``alpha``),
 and returns a :class:`~rtref.validation.context.SectionResult`.
 
-A closed form enters the test as an :class:`Estimate` with ``n = inf`` whose variance
-is the square of its own numerical uncertainty (quadrature over the pixel and float32
-rounding, :mod:`rtref.validation.references`): the test then asks whether the render
-differs from the exact value by more than its noise and that uncertainty.
+A closed form enters the test as an :class:`Estimate` with ``n = inf``, no noise, and a
+bound: its own numerical uncertainty (quadrature over the pixel and float32 rounding)
+plus the case's allowance for a documented approximation
+(:func:`rtref.validation.references.reference_estimate`). The test asks whether the
+render differs from the exact value by more than that bound and its noise: in every
+pixel and every tile the difference first uses up the bound (which a tile's mean keeps
+whole: a bias does not average away), then the render's noise must explain the rest.
 """
 
 from __future__ import annotations
@@ -85,15 +88,17 @@ def closed_forms(ctx: Context) -> SectionResult:
             ctx.log(f"closed form {name} / {integ}")
             exact, unc = case.exact(integ, b.width, b.height)
             allowance = case.allowance.get(integ, 0.0)
-            ref = Estimate(exact, unc**2 + (allowance * exact) ** 2, math.inf)
+            ref = refs.reference_estimate(exact, unc, allowance)
             judged = None
             if integ in BIASED:
                 # The two-budget verdict (rtref.validation.biased); its renders at the
-                # report's budget are this row's estimate.
+                # report's budget are this row's estimate. Its tile model reads the
+                # reference's uncertainty from the variance, as it always has.
                 from rtref.validation.biased import verdict_and_estimate
 
-                est, timing, judged = verdict_and_estimate(ctx, scene, name, integ, ref,
-                                                           opts)
+                as_noise = Estimate(exact, unc**2 + (allowance * exact) ** 2, math.inf)
+                est, timing, judged = verdict_and_estimate(ctx, scene, name, integ,
+                                                           as_noise, opts)
             else:
                 est, timing = ctx.rtref_estimate(scene, **opts)
             cmp = ctx.compare(est, ref)
