@@ -303,6 +303,23 @@ def test_rare_paths_fool_the_naive_test_but_not_the_floored_one(n_test, n_ref, p
     assert floored.rejections <= binomial_upper(200, 0.01, 1e-3), floored.to_dict()
 
 
+def test_a_zero_variance_pixel_is_not_trusted_against_a_closed_form():
+    # Seen in the suite (mirror-image, 64 spp): every sample of a pixel missed the
+    # sliver of lit floor in it, so the render says 0 with variance 0 where the exact
+    # pixel mean is 0.0041. A closed form has no samples, so that zero variance is not
+    # "both renders are certain": the pixel keeps its neighbours' variance floor. What
+    # would fail it: certainty granted against n = inf (z was 3e17). False-positive
+    # consideration: the pixel is 0.5 standard errors of its neighbours' noise off, the
+    # rest is noise at alpha = 0.01 with a fixed seed (false failure <= 1 %).
+    from rtref.validation.references import FLOAT_REL, reference_estimate
+
+    exact = np.full((32, 32, 3), 0.5)
+    test = gaussian_estimate(6, (32, 32), 16, exact, sd=0.08)  # sd of the mean 0.02
+    test.mean[10, 7], test.var[10, 7] = 0.49, 0.0
+    c = compare(test, reference_estimate(exact, FLOAT_REL * exact), metrics=False)
+    assert c.verdict == "same" and c.pixel_p[10, 7] > 0.1, c.family_p
+
+
 def test_spike_estimate_moments():
     # The generator's mean and variance of the mean against their closed forms.
     n, p, spike, sigma = 64, 0.05, 20.0, 0.1

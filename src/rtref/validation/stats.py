@@ -368,7 +368,11 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     va, dof_a, vb, dof_b = cross_floor(va, dof_a, vb, dof_b, rho)
     # Where every sample of both renders was the same, both claim certainty: only the
     # float32 resolution applies, no floor from noisier neighbours (module docstring).
-    certain = (test.var <= 0) & (ref.var <= 0)
+    # A closed form (n = inf) has no samples: against it, a render's zero variance is
+    # the trap's own case (every sample missed what lies in the pixel) and keeps the
+    # neighbourhood floor.
+    certain = (test.var <= 0) & (ref.var <= 0) & (not math.isinf(test.n)) & (
+        not math.isinf(ref.n))
     va, vb = np.where(certain, res_a, va), np.where(certain, res_b, vb)
     dof_a = np.where(certain, test.n - 1, dof_a)
     dof_b = np.where(certain, ref.n - 1, dof_b)
