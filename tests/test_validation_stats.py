@@ -249,6 +249,38 @@ def test_an_allowance_holds_per_tile_not_divided_by_its_pixels():
             assert np.unravel_index(np.argmin(c.block_p), c.block_p.shape) == (2, 5)
 
 
+@pytest.mark.slow
+def test_whitted_glass_furnace_passes_without_an_allowance(tmp_path):
+    # Whitted's importance cutoff on the glass furnace loses up to 2e-3 of a pixel
+    # (0.85e-3 over the image); the closed form now keeps exactly the branches above the
+    # cutoff, so the suite's row passes on the test itself (before: p = 0, made
+    # "biased" by an override on the image-mean bias). False-positive consideration: a
+    # test at alpha = 0.01 with a fixed seed (false failure <= 1 %, here p = 1: the
+    # render is nearly deterministic); it fails if the closed form misses a branch
+    # rtref keeps or the other way round, or if the override comes back as the verdict.
+    import io
+
+    from rtref.validation import references as refs
+    from rtref.validation.context import QUICK, Context
+    from rtref.validation.suites import closed_forms
+
+    ctx = Context(QUICK, tmp_path, log=io.StringIO(),
+                  selection={"closed_forms": ["furnace-glass"], "integrators": ["whitted"]})
+    (v,) = closed_forms(ctx).verdicts
+    assert v.status == "pass" and v.p_value > QUICK.alpha, v.to_dict()
+    assert not refs.CASES["furnace-glass"].allowance
+    # The closed form itself: the furnace's 1 without the cutoff, less with it.
+    o, d = refs.camera_rays(45, (0, 0, 0), (0, 0, 0), 8, 6, 2)
+    full = refs.whitted_glass_furnace(o, d, (3, 0, 0), 1.0, 1.5, 64)
+    old, refs.IMPORTANCE_CUTOFF = refs.IMPORTANCE_CUTOFF, -1.0
+    try:
+        lossless = refs.whitted_glass_furnace(o, d, (3, 0, 0), 1.0, 1.5, 64)
+    finally:
+        refs.IMPORTANCE_CUTOFF = old
+    np.testing.assert_allclose(lossless, 1.0, atol=1e-12)
+    assert 0.997 < full.min() < 1 - 1e-4 and full.max() == 1.0
+
+
 # ---- Calibration under the null ----
 
 

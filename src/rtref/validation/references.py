@@ -26,7 +26,12 @@ analytic test cases and the classics:
     surface every pixel is 1. Lossless here: diffuse with C = 1, the mirror, the smooth
     dielectric, and their mixtures with weights summing to 1. Not lossless, and so left
     out: the normalised Phong lobe (lossless at normal incidence only: its lobe is cut
-    by the horizon) and Schlick's BRDF (a single-scattering microfacet model).
+    by the horizon) and Schlick's BRDF (a single-scattering microfacet model). Whitted's
+    integrator drops every branch whose weight is at most ``IMPORTANCE_CUTOFF`` (README:
+    0.001): on the glass sphere every hit of a ray meets the same angle, so its branches
+    weigh ``F`` (outer reflection), ``(1 - F) / eta^2 F^k`` (inside, after ``k`` inner
+    reflections; radiance is compressed into the glass) and ``(1 - F)^2 F^k`` (out), and
+    its value is the sum of the branches above the cutoff (up to 2e-3 below 1).
 ``mirror-image``
     Test 10's mirror caustic with a black ball: the floor's radiance is ``rho / pi``
     times the irradiance from the light and from its image in the mirror, each where
@@ -265,11 +270,47 @@ FURNACE_MATERIALS = {
 }
 
 
+IMPORTANCE_CUTOFF = 1e-3  # Whitted's recursion drops a branch at this weight (README)
+
+
+def fresnel(cos_i: np.ndarray, eta: float) -> np.ndarray:
+    """Unpolarised Fresnel reflectance of a smooth dielectric of relative index ``eta``
+    seen from outside at ``cos_i`` (the mean of the s and p reflectances)."""
+    cos_t = np.sqrt(np.maximum(1.0 - (1.0 - cos_i * cos_i) / (eta * eta), 0.0))
+    rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
+    rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
+    return 0.5 * (rs * rs + rp * rp)
+
+
+def whitted_glass_furnace(o, d, c, R: float, eta: float, max_depth: int) -> np.ndarray:
+    """Whitted's value in a white furnace around a glass sphere: the branches above
+    :data:`IMPORTANCE_CUTOFF` (module docstring); depth counts segments, the camera ray
+    being segment 1, the exit after ``k`` inner reflections segment ``3 + k``."""
+    t = hit_sphere(o, d, c, R, inside=False)
+    hit = np.isfinite(t)
+    n = (o + np.where(hit, t, 0.0)[..., None] * d - np.asarray(c, float)) / R
+    F = fresnel(np.clip(-np.sum(d * n, axis=-1), 0.0, 1.0), eta)
+    L = np.where(F > IMPORTANCE_CUTOFF, F, 0.0)
+    inside = (1.0 - F) / (eta * eta)  # the ray inside after k inner reflections
+    alive = inside > IMPORTANCE_CUTOFF
+    for _ in range(max_depth - 2):  # k = 0 .. max_depth - 3
+        out = inside * (1.0 - F) * eta * eta
+        L += np.where(alive & (out > IMPORTANCE_CUTOFF), out, 0.0)
+        inside = inside * F
+        alive &= inside > IMPORTANCE_CUTOFF
+    return np.where(hit, L, 1.0)[..., None] * np.ones(3)
+
+
 def furnace(material: str) -> ClosedForm:
     attrs, rho = FURNACE_MATERIALS[material]
     cam = (45, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    depth = 64
 
     def exact(integ, w, h):
+        if integ == "whitted" and material == "glass":
+            # The sphere of `body` below, of FURNACE_MATERIALS["glass"]'s index 1.5.
+            return pixel_average(lambda o, d: whitted_glass_furnace(o, d, (3, 0, 0), 1.0,
+                                                                    1.5, depth), *cam, w, h)
         m = np.ones((h, w, 3))
         return m, FLOAT_REL * m
 
@@ -278,14 +319,11 @@ def furnace(material: str) -> ClosedForm:
     if material in ("mirror", "glass"):
         # Whitted's integrator sees the environment at the end of specular chains only.
         integrators += ["whitted", "path-whitted"]
-    # Whitted's recursion drops a branch whose importance falls below 0.001 (README):
-    # through a dielectric the dropped inner reflections lose up to ~1e-3 of the value.
-    cut = {"whitted": 1e-3} if "glass" in material else {}
+    formula = "L = 1" if material != "glass" else (
+        "L = 1 (Whitted: the branches above its importance cutoff, F + sum (1 - F)^2 F^k)")
     return ClosedForm(f"furnace-{material}", f"white furnace, {material} sphere",
-                      "L = 1", _xml(_cam(*cam), body, _bg((1, 1, 1))), exact,
-                      {k: {} for k in integrators}, {"max_depth": 64}, cut,
-                      "Whitted's documented importance cutoff (0.001) drops the "
-                      "faintest inner reflections" if cut else "")
+                      formula, _xml(_cam(*cam), body, _bg((1, 1, 1))), exact,
+                      {k: {} for k in integrators}, {"max_depth": depth})
 
 
 def _bg(c) -> str:

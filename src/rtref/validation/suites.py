@@ -119,8 +119,6 @@ def closed_forms(ctx: Context) -> SectionResult:
                     k: bv.measured[k] for k in ("budgets", "seeds", "p_consistency",
                                                 "p_bound", "bias_at_budget", "bias_bound",
                                                 "power_80")})
-            if allowance and v.status == "fail" and abs(bias) <= allowance:
-                v.status = "biased"  # a documented approximation, within its bound
             if allowance:
                 sep = "; " if v.note else ""
                 v.note += (f"{sep}reference allowance {allowance:g} of the value: "
@@ -141,8 +139,9 @@ def closed_forms(ctx: Context) -> SectionResult:
     body = (f"<p>Each render ({b.width} x {b.height}, {b.spp} spp; SPPM "
             f"{b.sppm_passes} passes of {b.photons} photons; photon mapping "
             f"{b.photons} photons) is tested against the exact image. The test: "
-            f"{esc(_test_name(ctx))}; alpha = {b.alpha}. Reference uncertainty: pixel "
-            f"quadrature (16 x 16 vs 8 x 8 midpoint grids) and float32 rounding.</p>"
+            f"{esc(_test_name(ctx))}; alpha = {b.alpha}. Reference uncertainty, a bound on "
+            f"its error (not noise): pixel quadrature (16 x 16 vs 8 x 8 midpoint grids) "
+            f"and float32 rounding.</p>"
             + _case_list(names) + TABLE_HEAD + "".join(rows) + "</table>")
     return SectionResult("closed_forms", "Closed-form references", body,
                          {"cases": list(names), "verdicts": [v.to_dict() for v in verdicts]},
