@@ -214,23 +214,21 @@ class Comparison:
 
 
 def welch(d: np.ndarray, va: np.ndarray, vb: np.ndarray, dof_a: float, dof_b: float,
-          exact_tol: np.ndarray | float = 0.0,
           exact: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Two-sided Welch t test of a difference of means; returns ``(p, z)``.
 
     Parameters
     ----------
     d : numpy.ndarray
-        Differences of the means, ``a - b``.
+        Differences of the means, ``a - b`` (:func:`compare` passes them shrunk by their
+        bounds: an exact difference within its bound is 0 and gives p = 1).
     va, vb : numpy.ndarray
         Variances of the two means (not of one sample).
     dof_a, dof_b : float or numpy.ndarray
         Degrees of freedom of each variance estimate (``n - 1`` for a sample variance).
-    exact_tol : float or numpy.ndarray
-        Where the difference is exact: ``|d| <= exact_tol`` gives p = 1, else p = 0.
     exact : numpy.ndarray, optional
         Where the difference is exact (both renders' samples all identical); default
-        ``va + vb == 0``.
+        ``va + vb == 0``. There ``d = 0`` gives p = 1, any other ``d`` p = 0.
 
     Returns
     -------
@@ -254,7 +252,7 @@ def welch(d: np.ndarray, va: np.ndarray, vb: np.ndarray, dof_a: float, dof_b: fl
     # The z of the same p; where p underflows, |t| is a lower bound that keeps maps finite.
     z = np.where(p > 0, sps.norm.isf(np.clip(p, 1e-300, 1) / 2), np.abs(t))
     z = np.sign(t) * np.maximum(z, 0.0)
-    differs = exact & (np.abs(d) > exact_tol)
+    differs = exact & (d != 0)
     p = np.where(exact, np.where(differs, 0.0, 1.0), p)
     z = np.where(exact, np.where(differs, np.copysign(np.inf, d), 0.0), z)
     return p, z
