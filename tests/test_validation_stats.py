@@ -39,8 +39,10 @@ def test_welch_equals_scipy_ttest_ind_unequal_var():
     rng = np.random.default_rng(3)
     xa = rng.normal(0.0, 1.0, size=(6, 5, 3, 5))
     xb = rng.normal(0.3, 2.5, size=(6, 5, 3, 9))
-    a = Estimate(xa.mean(-1), xa.var(-1, ddof=1) / 5, 5)
-    b = Estimate(xb.mean(-1), xb.var(-1, ddof=1) / 9, 9)
+    # float64 samples, no float32 film: no rounding bound (bound=0), so the test is
+    # exactly Welch's.
+    a = Estimate(xa.mean(-1), xa.var(-1, ddof=1) / 5, 5, bound=0)
+    b = Estimate(xb.mean(-1), xb.var(-1, ddof=1) / 9, 9, bound=0)
     c = compare(a, b, block=2, metrics=False, **NAIVE)
     want = sps.ttest_ind(xa, xb, axis=-1, equal_var=False).pvalue
     np.testing.assert_allclose(c.channel_p, want, rtol=1e-10, atol=1e-14)
@@ -126,7 +128,8 @@ def test_closed_form_reference_gets_no_cross_floor():
     # A closed form (n = inf, variance = its uncertainty, here 0) is not a Monte Carlo
     # estimate: the test's own variance alone decides, a plain one-sample t test.
     a = gaussian_estimate(4, n=12)
-    exact = Estimate(np.ones((32, 32, 3)), np.zeros((32, 32, 3)), np.inf)
+    a.bound = 0.0  # float64 samples: no float32 rounding (the test is exactly Welch's)
+    exact = Estimate(np.ones((32, 32, 3)), np.zeros((32, 32, 3)), np.inf, bound=0)
     c = compare(a, exact, metrics=False, local=0)
     want = 2 * sps.t.sf(np.abs(a.mean - 1) / np.sqrt(a.var), 11)
     np.testing.assert_allclose(c.channel_p, want, rtol=1e-10)
@@ -141,6 +144,141 @@ def test_tile_sizes_double_up_to_the_whole_image():
 def test_welch_z_test_for_infinite_n():
     p, z = welch(np.array([1.96]), np.array([0.5]), np.array([0.5]), np.inf, np.inf)
     assert p[0] == pytest.approx(0.05, rel=1e-3) and z[0] == pytest.approx(1.96)
+
+
+# ---- Noiseless pixels: float32 rounding is a bound, not noise ----
+
+
+def constant_renders(value, N: int = 16, shape=(32, 32), jitter: float = 0.0,
+                     seed: int = 0) -> list[np.ndarray]:
+    """``N`` renders of a constant (a sky colour); with ``jitter``, float64 noise of
+    that standard deviation (a tiny variance)."""
+    rng = np.random.default_rng(seed)
+    return [np.float64(value) + jitter * rng.standard_normal((*shape, 3))
+            for _ in range(N)]
+
+
+def test_a_constant_two_ulps_apart_is_the_same_and_1e_4_apart_is_different():
+    # Two renderers' sky colour: every replica the same value (or jittered by 1e-6 of a
+    # float32 ulp: a tiny variance), the two means 2 float32 ulps apart. The old model
+    # gave this rounding a variance (eps m)^2 / N that averages away: z = 3.5 per pixel,
+    # p = 0 over a tile. Deterministic (fixed seeds); what would fail it: a rounding
+    # bound below 2 ulps, or rounding treated as noise again.
+    a = np.float32(0.2)
+    b = np.nextafter(np.nextafter(a, np.float32(1)), np.float32(1))  # 2 ulps above
+    ulp = float(b - a) / 2
+    for jitter in (0.0, 1e-6 * ulp):
+        ea = Estimate.from_renders(constant_renders(a, jitter=jitter), samples=64)
+        eb = Estimate.from_renders(constant_renders(b, jitter=jitter, seed=1), samples=64)
+        c = compare(ea, eb, metrics=False)
+        assert c.verdict == "same" and c.p_value == 1.0, (jitter, c.family_p)
+        # ... and 1e-4 of the value is a real difference (the bound is 2 x 68 u = 8e-6
+        # relative), found with p = 0: what would fail it is a bound grown past 1e-4.
+        far = Estimate.from_renders(constant_renders(float(a) * (1 + 1e-4), jitter=jitter,
+                                                     seed=1), samples=64)
+        c = compare(ea, far, metrics=False)
+        assert c.verdict == "different" and c.family_p["pixels"] < 1e-20, c.family_p
+    # A film's estimate (variance 0 from the film, n = spp) behaves the same.
+    zero = np.zeros((32, 32, 3))
+    fa, fb = Estimate(np.full_like(zero, a), zero, 64), Estimate(np.full_like(zero, b), zero, 64)
+    assert compare(fa, fb, metrics=False).verdict == "same"
+    f_far = Estimate(np.full_like(zero, float(a) * (1 + 1e-4)), zero, 64)
+    assert compare(fa, f_far, metrics=False).verdict == "different"
+
+
+def test_rounding_bound_scales_with_the_float32_sum():
+    # Higham's bound for n float32 terms plus 4 roundings, relative to the value; a
+    # closed form (n = inf) gets the 4 roundings alone (EXR storage, conversions).
+    m = np.full((2, 2, 3), 0.5)
+    u = 2.0**-24
+    np.testing.assert_allclose(Estimate(m, 0 * m, 256).bound, 260 * u * 0.5)
+    np.testing.assert_allclose(Estimate(m, 0 * m, np.inf).bound, 4 * u * 0.5)
+    e = Estimate.from_renders([m, -m, m], samples=16)  # the mean |x|, not |mean x|
+    np.testing.assert_allclose(e.bound, 20 * u * 0.5)
+    assert Estimate(m, 0 * m, 16, bound=0).bound.max() == 0.0
+
+
+# ---- Allowances: a documented approximation bounds a bias, it is not noise ----
+
+
+@pytest.mark.parametrize("sd, family", [(0.05, "pixels"), (4.0, "tiles 64")])
+def test_an_allowance_explains_a_bias_within_it_and_no_more(sd, family):
+    # A closed form with an allowance b = 1 % (relative); renders biased by 0.8 b and
+    # 1.5 b everywhere, with per-pixel noise (sd of the mean) 0.05 b (the pixel tests
+    # decide; with the film's float32 resolution, 1.8e-4 at n = 16, 0.053 b) or 4 b (only
+    # the whole image resolves b: sd 4 b / 64). The old model put b into the
+    # reference's variance, where it averages away over a tile: 0.8 b gave z ~ 50 over
+    # the image (12 with the 4 b noise). False-positive consideration: under 0.8 b the
+    # shrunk difference needs noise beyond 0.2 b (3.8 and 3.2 standard errors) on top
+    # of the critical value, so "same" fails with probability far below alpha; 1.5 b
+    # leaves 0.5 b (9.4 and 8 standard errors), missed with negligible probability.
+    # Seeds are fixed.
+    from rtref.validation.references import reference_estimate
+
+    b = 1e-2
+    exact = np.ones((64, 64, 3))
+    ref = reference_estimate(exact, np.zeros_like(exact), allowance=b)
+    within = gaussian_estimate(3, (64, 64), 16, 1 + 0.8 * b, sd=4 * sd * b)
+    beyond = gaussian_estimate(3, (64, 64), 16, 1 + 1.5 * b, sd=4 * sd * b)
+    c = compare(within, ref, metrics=False)
+    assert c.verdict == "same", c.family_p
+    c = compare(beyond, ref, metrics=False)
+    assert c.verdict == "different" and c.family_p[family] < 1e-6, c.family_p
+    below = gaussian_estimate(4, (64, 64), 16, 1 - 1.5 * b, sd=4 * sd * b)
+    assert compare(below, ref, metrics=False).verdict == "different"  # either sign
+
+
+def test_an_allowance_holds_per_tile_not_divided_by_its_pixels():
+    # One 8 x 8 tile biased by 1.5 b (or 0.8 b), pixel noise 0.5 b: one pixel shows at
+    # most (1.5 - 1) / 0.5 = 1 standard error, the tile's mean 0.5 b / (0.5 b / 8) = 8.
+    # False-positive consideration as above (0.8 b: 2.4 standard errors of margin
+    # beyond the critical value; fixed seeds).
+    from rtref.validation.references import reference_estimate
+
+    b = 1e-3
+    exact = np.full((64, 64, 3), 0.5)
+    ref = reference_estimate(exact, np.zeros_like(exact), allowance=b)
+    for bias, verdict in ((0.8, "same"), (1.5, "different")):
+        mean = exact.copy()
+        mean[16:24, 40:48] *= 1 + bias * b
+        test = gaussian_estimate(5, (64, 64), 16, mean, sd=4 * 0.5 * b * 0.5)
+        c = compare(test, ref, metrics=False)
+        assert c.verdict == verdict, (bias, c.family_p)
+        if verdict == "different":
+            assert c.family_p["tiles 8"] < 1e-6 and c.family_p["pixels"] > 0.01
+            assert np.unravel_index(np.argmin(c.block_p), c.block_p.shape) == (2, 5)
+
+
+@pytest.mark.slow
+def test_whitted_glass_furnace_passes_without_an_allowance(tmp_path):
+    # Whitted's importance cutoff on the glass furnace loses up to 2e-3 of a pixel
+    # (0.85e-3 over the image); the closed form now keeps exactly the branches above the
+    # cutoff, so the suite's row passes on the test itself (before: p = 0, made
+    # "biased" by an override on the image-mean bias). False-positive consideration: a
+    # test at alpha = 0.01 with a fixed seed (false failure <= 1 %, here p = 1: the
+    # render is nearly deterministic); it fails if the closed form misses a branch
+    # rtref keeps or the other way round, or if the override comes back as the verdict.
+    import io
+
+    from rtref.validation import references as refs
+    from rtref.validation.context import QUICK, Context
+    from rtref.validation.suites import closed_forms
+
+    ctx = Context(QUICK, tmp_path, log=io.StringIO(),
+                  selection={"closed_forms": ["furnace-glass"], "integrators": ["whitted"]})
+    (v,) = closed_forms(ctx).verdicts
+    assert v.status == "pass" and v.p_value > QUICK.alpha, v.to_dict()
+    assert not refs.CASES["furnace-glass"].allowance
+    # The closed form itself: the furnace's 1 without the cutoff, less with it.
+    o, d = refs.camera_rays(45, (0, 0, 0), (0, 0, 0), 8, 6, 2)
+    full = refs.whitted_glass_furnace(o, d, (3, 0, 0), 1.0, 1.5, 64)
+    old, refs.IMPORTANCE_CUTOFF = refs.IMPORTANCE_CUTOFF, -1.0
+    try:
+        lossless = refs.whitted_glass_furnace(o, d, (3, 0, 0), 1.0, 1.5, 64)
+    finally:
+        refs.IMPORTANCE_CUTOFF = old
+    np.testing.assert_allclose(lossless, 1.0, atol=1e-12)
+    assert 0.997 < full.min() < 1 - 1e-4 and full.max() == 1.0
 
 
 # ---- Calibration under the null ----
@@ -195,6 +333,23 @@ def test_rare_paths_fool_the_naive_test_but_not_the_floored_one(n_test, n_ref, p
     floored = rejection_rate(test_render, ref_render, 200, alpha=0.01)
     assert naive.rate >= 0.5, naive.to_dict()
     assert floored.rejections <= binomial_upper(200, 0.01, 1e-3), floored.to_dict()
+
+
+def test_a_zero_variance_pixel_is_not_trusted_against_a_closed_form():
+    # Seen in the suite (mirror-image, 64 spp): every sample of a pixel missed the
+    # sliver of lit floor in it, so the render says 0 with variance 0 where the exact
+    # pixel mean is 0.0041. A closed form has no samples, so that zero variance is not
+    # "both renders are certain": the pixel keeps its neighbours' variance floor. What
+    # would fail it: certainty granted against n = inf (z was 3e17). False-positive
+    # consideration: the pixel is 0.5 standard errors of its neighbours' noise off, the
+    # rest is noise at alpha = 0.01 with a fixed seed (false failure <= 1 %).
+    from rtref.validation.references import FLOAT_REL, reference_estimate
+
+    exact = np.full((32, 32, 3), 0.5)
+    test = gaussian_estimate(6, (32, 32), 16, exact, sd=0.08)  # sd of the mean 0.02
+    test.mean[10, 7], test.var[10, 7] = 0.49, 0.0
+    c = compare(test, reference_estimate(exact, FLOAT_REL * exact), metrics=False)
+    assert c.verdict == "same" and c.pixel_p[10, 7] > 0.1, c.family_p
 
 
 def test_spike_estimate_moments():
