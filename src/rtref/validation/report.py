@@ -122,6 +122,7 @@ def run(output, budget: Budget = QUICK, sections: list[str] | None = None,
 
 def _run_into(out: Path, budget: Budget, keys, selection, log) -> dict:
     ctx = Context(budget, out, log, selection)
+    machine = machine_info()  # the commit at the start: the checkout may move during a run
     t0 = time.perf_counter()
     results: list[SectionResult] = []
     seconds: dict[str, float] = {}
@@ -136,7 +137,7 @@ def _run_into(out: Path, budget: Budget, keys, selection, log) -> dict:
     counts = {s: sum(v.status == s for v in verdicts) for s in ("pass", "fail", "biased",
                                                                  "skip")}
     summary = {
-        "suite": budget.name, "budget": budget.__dict__, "machine": machine_info(),
+        "suite": budget.name, "budget": budget.__dict__, "machine": machine,
         "seconds": {"total": time.perf_counter() - t0, **seconds},
         "counts": counts, "passed": counts["fail"] == 0,
         "verdicts": [v.to_dict() for v in verdicts],
