@@ -55,10 +55,12 @@ directly seen emitter, the background, a deterministic Whitted render with one r
 through each pixel centre) both claim certainty, and the floors do not apply there; but
 a float32 film cannot resolve a variance below the rounding of its ``sum x^2`` (and
 loses all of it for values below 1e-19), so every variance is first raised to that
-resolution (:func:`resolution`): equal means give p = 1, means that differ by more
-than a few float32 rounding steps a tiny p (a real difference). Only ``n = inf`` sides
-(closed forms) can be exact: a zero difference variance there gives p = 1 for means
-equal within 4 float32 ulps, else p = 0.
+resolution (:func:`resolution`). Two renders of the same constant still differ by their
+float32 rounding, which every replica shares and which averaging does not shrink: that
+is each estimate's ``bound`` (:mod:`rtref.validation.stats`), used up by the difference
+before these variances are asked to explain the rest. A zero variance is trusted only
+where both sides have finitely many renders; against a closed form (``n = inf``) the
+render keeps its neighbourhood floor (its samples may all have missed the same thing).
 """
 
 from __future__ import annotations
