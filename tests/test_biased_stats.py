@@ -159,3 +159,28 @@ def test_sppm_rate_follows_the_integrator():
     from rtref.integrators.sppm import GAMMA
 
     assert RATES["sppm"] == pytest.approx(1 - GAMMA)
+
+
+def test_a_noiseless_sky_is_judged_by_its_rounding():
+    """A tile of constant sky, noiseless in every render and in the reference, whose
+    values differ by float32 rounding (20 steps: what two renderers' films differ by at
+    these budgets) is no evidence of a bias; 3e-4 of the value is (the bound here is
+    1.1e-4 of it: 1028 float32 roundings of a render, assumed, times the extrapolation's
+    weights 4/3 + 1/3). What would make it fail: an exact-tile rule tighter than the
+    renders' rounding (the old 1e-6 relative tolerance failed this sky at p = 0), or a
+    bound so loose that it hides 3e-4."""
+    rng = np.random.default_rng(11)
+    L = image()
+    L[:8, :8] = 0.4  # the sky: one 8 x 8 tile
+    stacks, ref = draw(rng, L, RATES["photon"])
+    for s in stacks:
+        s[:, :8, :8] = 0.4  # noiseless in every render
+    sky = np.float32(0.4)
+    for steps, ok in ((20, True), (None, False)):
+        m = ref.mean.copy()
+        m[:8, :8] = float(sky + steps * np.spacing(sky)) if steps else 0.4 * (1 + 3e-4)
+        v = ref.var.copy()
+        v[:8, :8] = 0.0
+        r = Estimate(m, v, ref.n)
+        t = bias_test(stacks, (1, 4), RATES["photon"], r, ALPHA)
+        assert t.consistent == ok, (steps, t.p_consistency)

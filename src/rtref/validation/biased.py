@@ -67,7 +67,14 @@ import numpy as np
 from scipy import stats as sps
 
 from rtref.validation.context import Context, Verdict, esc, fmt
-from rtref.validation.stats import Estimate, sidak, tile_sizes
+from rtref.validation.stats import (
+    ASSUMED_SAMPLES,
+    Estimate,
+    rounding_bound,
+    shrink,
+    sidak,
+    tile_sizes,
+)
 
 __all__ = ["RATES", "BiasTest", "bias_test", "biased_renders", "biased_verdict", "judge",
            "model_weights", "power_check", "verdict_and_estimate"]
@@ -120,6 +127,8 @@ class Family:
     kappa: float  # variance inflation from pixel correlation (the one used)
     dof_kappa: float
     kappa_own: float  # this size's own ratio (for one tile: dof = seeds - 1)
+    bound_ref: np.ndarray  # the reference's bound (rounding, quadrature), tile means
+    bound_test: np.ndarray  # one render's float32 rounding bound, tile means
 
 
 def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0,
@@ -165,8 +174,14 @@ def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0,
         V = v + ref_v
         den = v * v / dof_v + ref_v * ref_v / ref_dof
         dof = np.where(den > 0, V * V / np.where(den > 0, den, 1.0), np.inf)
+    # Bounds, as in rtref.validation.stats.compare: an error the same in every render
+    # (float32 rounding) does not average away over seeds or a tile's pixels.
+    bound_ref, _ = _tiles(ref.bound.sum(axis=-1), k)
+    rounding = rounding_bound(np.abs(np.concatenate(stacks)).mean(axis=0), ASSUMED_SAMPLES)
+    bound_test, _ = _tiles(rounding.sum(axis=-1), k)
     return Family(k, ref_t, limit, bias0, base, np.sqrt(V), np.sqrt(v_b),
-                  np.where(np.isfinite(dof), dof, 1e9), kappa, dof_k, own)
+                  np.where(np.isfinite(dof), dof, 1e9), kappa, dof_k, own, bound_ref,
+                  bound_test)
 
 
 @dataclass
@@ -246,15 +261,16 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
     for f in fams:
         T = len(f.ref)
         a_t = -math.expm1(math.log1p(-alpha / F) / T)  # Sidak per-tile level
-        r = f.limit - f.ref
-        excess = np.abs(f.base - f.ref) - np.abs(f.bias0)
-        # A tile without noise (black in every render and the reference) is exact:
-        # it passes where its residual is float rounding, else it fails.
-        tol = 1e-6 * np.maximum(np.abs(f.ref), np.abs(f.base)) + 1e-30
+        # Each residual first uses up its float32 rounding bound: the limit's is the
+        # renders' weighted by |w_L|, the excess's that of base - ref and of bias0.
+        r = shrink(f.limit - f.ref, np.abs(w_L).sum() * f.bound_test + f.bound_ref)
+        excess = np.abs(f.base - f.ref) - np.abs(f.bias0) - (
+            (1 + np.abs(w_b).sum()) * f.bound_test + f.bound_ref)
+        # A tile without noise (the sky in every render and the reference) is exact:
+        # it passes where its residual is within the bounds, else it fails.
         sd = np.where(f.sd > 0, f.sd, 1.0)
-        pa = np.where(f.sd > 0, 2 * sps.t.sf(np.abs(r) / sd, f.dof),
-                      (np.abs(r) <= tol).astype(float))
-        pb = np.where(f.sd > 0, sps.t.sf(excess / sd, f.dof), (excess <= tol).astype(float))
+        pa = np.where(f.sd > 0, 2 * sps.t.sf(np.abs(r) / sd, f.dof), (r == 0).astype(float))
+        pb = np.where(f.sd > 0, sps.t.sf(excess / sd, f.dof), (excess <= 0).astype(float))
         p_a.append(float(sidak(pa.min(), T)))
         p_b.append(float(sidak(pb.min(), T)))
         scale = np.where(np.abs(f.ref) > 0, np.abs(f.ref), np.nan)
