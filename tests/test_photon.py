@@ -79,18 +79,26 @@ def test_caustic_shadow_is_lit_by_the_mirror_sppm():
     assert p == pytest.approx(0.0)
 
 
+# One SPPM render's image mean at the settings below spreads by this share of it from
+# seed to seed (measured over seeds 0-7: 3.2 %; its film has no variance to read). The
+# camera passes set it: 6 passes of 60k photons spread by 9-10 %, more than the bound
+# of 5 % plus the path tracer's noise alone, which seed 2 met by chance.
+SPPM_SPREAD = 0.035
+
+
 def test_sppm_agrees_with_the_path_tracer_on_a_diffuse_box():
     """Image means within SPPM's measured bias (a few percent after a few passes) plus
-    the path tracer's noise (4 standard errors)."""
+    4 standard errors of the difference: the path tracer's and SPPM's own noise."""
     from pathlib import Path
 
     scene = rtref.load(Path(__file__).parent.parent / "scenes" / "11-cornell-area.xml")
     opts = dict(width=24, height=18, max_depth=5, seed=2)
-    sp = np.asarray(render_result(scene, integrator="sppm", spp=6, photons=60_000,
+    sp = np.asarray(render_result(scene, integrator="sppm", spp=24, photons=5_000,
                                   radius=0.25, **opts).film.image).mean((0, 1))
     r = render_result(scene, integrator="path", spp=512, **opts)
     pt = np.asarray(r.film.image).mean((0, 1))
     se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))) / (24 * 18)
+    se = np.sqrt(se**2 + (SPPM_SPREAD * pt) ** 2)
     assert sp == pytest.approx(pt, abs=float(0.05 * pt.max() + 4 * se.max()))
 
 
@@ -120,11 +128,15 @@ def test_photon_mapping_agrees_with_the_path_tracer_on_a_diffuse_box():
 
     scene = rtref.load(Path(__file__).parent.parent / "scenes" / "cornell-diffuse.xml")
     opts = dict(width=24, height=18, max_depth=6, seed=3)
-    pm = np.asarray(render_result(scene, integrator="photon", spp=2, photons=100_000, k=30,
-                                  radius=0.3, **opts).film.image).mean((0, 1))
+    rp = render_result(scene, integrator="photon", spp=16, photons=100_000, k=30,
+                       radius=0.3, **opts)
+    pm = np.asarray(rp.film.image).mean((0, 1))
     r = render_result(scene, integrator="path", spp=256, **opts)
     pt = np.asarray(r.film.image).mean((0, 1))
-    se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))) / (24 * 18)
+    # Both renders' noise: at 2 spp one camera sample more or less on the lamp's outline
+    # moved the photon image's mean by 4.5 % (one render's spread was ~9 %).
+    se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))
+                 + np.asarray(rp.film.variance).sum((0, 1))) / (24 * 18)
     # The photon estimate's bias (blur) at these settings is a few percent.
     assert pm == pytest.approx(pt, abs=float(0.05 * pt.max() + 4 * se.max()))
 

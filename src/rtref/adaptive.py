@@ -21,12 +21,10 @@ import numpy as np
 
 from rtref.backend import (
     NUMPY_FLOAT,
-    PCG32,
     Array2f,
     Bool,
     Float,
     TensorXf,
-    UInt64,
     dr,
     from_numpy,
 )
@@ -38,6 +36,7 @@ from rtref.film import (
     pass_seed,
     start_kernel_history,
 )
+from rtref.rng import lane_streams
 
 
 def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) -> np.ndarray:
@@ -46,7 +45,7 @@ def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) ->
     for i, start in enumerate(range(0, len(film), MAX_LANES)):
         chunk = film[start:start + MAX_LANES]
         n = len(chunk)
-        rng = PCG32(n, dr.opaque(UInt64, pass_seed(seed, first_pass + i)))
+        rng = lane_streams(n, pass_seed(seed, first_pass + i))
         xy = Array2f(*(from_numpy(Float, chunk[:, a]) for a in range(2)))
         L = radiance(dev, dev.camera.ray(xy), rng, Bool(True))
         out[start:start + n] = np.stack([np.asarray(L[c]) for c in range(3)], axis=1)

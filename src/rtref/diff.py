@@ -22,7 +22,7 @@ grows with the number of branches of one sample (scenes/1-transmission.xml at 25
 
 from __future__ import annotations
 
-from rtref.backend import PCG32, Array2f, Bool, Color3f, TensorXf, UInt32, UInt64, dr
+from rtref.backend import Array2f, Bool, Color3f, TensorXf, UInt32, dr
 from rtref.camera import pixel_coords, sample_offsets
 from rtref.film import render_film
 from rtref.integrators import prb, whitted
@@ -153,6 +153,7 @@ def _camera_samples(dev, spp: int, o):
     """The camera rays of :func:`rtref.film.render_film`, one sample index at a time:
     the same passes, seeds and random numbers (a sample draws two for its position)."""
     from rtref.film import MIN_PASSES, pass_seed
+    from rtref.rng import lane_streams
 
     W, n_pix = dev.camera.width, dev.camera.width * dev.camera.height
     corner = pixel_coords(dr.arange(UInt32, n_pix), W)
@@ -161,7 +162,7 @@ def _camera_samples(dev, spp: int, o):
     while done < spp:
         k = min(spp_pass, spp - done)
         for j in range(done, done + k):
-            rng = PCG32(n_pix, dr.opaque(UInt64, pass_seed(o.seed, index)))
+            rng = lane_streams(n_pix, pass_seed(o.seed, index))
             if j > done:
                 rng.advance(dr.opaque(dr.auto.ad.Int64, 2 * (j - done)))
             u = Array2f(rng.next_float32(), rng.next_float32())

@@ -2,8 +2,9 @@
 
 A pass traces ``k`` rays for every pixel, one lane per pixel looping over its samples,
 so memory is bounded by the resolution for any sample count. Each pass
-draws from its own PCG32 streams seeded from ``(seed, pass)``, so passes and seeds are
-independent and a render is reproducible. The seed enters the kernel as an opaque
+draws from its own PCG32 streams, one per pixel, seeded from ``(seed, pass, pixel)``
+(:func:`rtref.rng.lane_streams`), so pixels, passes and seeds are independent and a
+render is reproducible. The seed enters the kernel as an opaque
 value: every full pass runs the same compiled kernel.
 """
 
@@ -16,10 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, TensorXf, UInt32, UInt64, dr
+from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
 from rtref.camera import pixel_coords, sample_offsets
 from rtref.device import DeviceScene
 from rtref.geometry.ray import Ray
+from rtref.rng import lane_streams
 
 MAX_LANES = 1 << 22  # rays traced at once where rays are listed (adaptive AA)
 MIN_PASSES = 8
@@ -29,8 +31,9 @@ Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
 
 
 def pass_seed(seed: int, index: int) -> int:
-    """A 64-bit PCG32 initial state for pass ``index`` of seed ``seed`` (well mixed, so
-    that neighbouring seeds give unrelated streams)."""
+    """A 64-bit state for pass ``index`` of seed ``seed`` (well mixed, so that
+    neighbouring seeds give unrelated streams); :func:`rtref.rng.lane_streams` makes the
+    pass's per-lane streams from it."""
     h = hashlib.blake2b(f"rtref:{seed}:{index}".encode(), digest_size=8).digest()
     return int.from_bytes(h, "little")
 
@@ -87,7 +90,7 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
     W, n_pix = scene.camera.width, scene.camera.width * scene.camera.height
     pixel = dr.arange(UInt32, n_pix)
     corner = pixel_coords(pixel, W)
-    rng = PCG32(n_pix, dr.opaque(UInt64, state))
+    rng = lane_streams(n_pix, state)
 
     def sample(j: UInt32, rng: PCG32) -> Color3f:
         u = Array2f(rng.next_float32(), rng.next_float32())

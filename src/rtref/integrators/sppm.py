@@ -41,7 +41,6 @@ from rtref.backend import (
     Float,
     TensorXf,
     UInt32,
-    UInt64,
     dr,
 )
 from rtref.camera import pixel_coords, sample_offsets
@@ -53,6 +52,7 @@ from rtref.lpe_device import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.grid import HashGrid
 from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
+from rtref.rng import lane_streams
 
 GAMMA = 2.0 / 3.0
 
@@ -154,7 +154,7 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
     pixel = dr.arange(UInt32, n_pix)
     for it in range(opts.spp):
         # ---- Camera pass ----
-        rng = PCG32(n_pix, dr.opaque(UInt64, pass_seed(opts.seed, it)))
+        rng = lane_streams(n_pix, pass_seed(opts.seed, it))
         film = pixel_coords(pixel, W) + sample_offsets(
             opts.aa, dr.opaque(UInt32, it), opts.plots, opts.rays,
             Array2f(rng.next_float32(), rng.next_float32()), opts.spp)
