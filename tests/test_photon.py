@@ -172,10 +172,14 @@ def test_knn_equals_scipy(cloud):
 
 @pytest.mark.parametrize("cone", [False, True])
 def test_photon_estimate_of_uniform_irradiance(cone):
-    """A floor under a distant, strong point light has nearly uniform irradiance
-    E = I / h^2 near the point below it; the map of its direct photons estimates
-    L = rho/pi E with either filter's normalisation. 64 queries near the origin of each of
-    4 independent maps (k = 100: ~10% noise per estimate, ~1% for the mean); bound 4%."""
+    """A floor under a distant, strong point light has irradiance
+    E = I h / (h^2 + x^2)^(3/2), nearly uniform over a photon disc; the map of its direct
+    photons estimates L = rho/pi E with either filter's normalisation. 64 queries on a grid
+    8 apart, farther than a disc's diameter (k = 100: radius 3.2 - 3.6), so their errors are
+    independent: ~10 % each, 0.6 % for the mean over 4 independent maps; bound 2 %.
+    (Queries within 2 of the origin shared most of their photons: the mean of 4 maps
+    spread by ~3 %, and the old bound of 4 % hid it only while neighbouring photons drew
+    correlated numbers.)"""
     from rtref.backend import Array3f, Bool, Color3f, Float
     from rtref.materials.bsdf import SurfaceBSDF
     from rtref.materials.surface import Material
@@ -188,8 +192,9 @@ def test_photon_estimate_of_uniform_irradiance(cone):
     fx = dev.effects
     m = Material(Color3f(rho), Float(1.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
                  Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
-    rng = np.random.default_rng(5)
-    q = rng.uniform(-2, 2, size=(64, 2)).astype(np.float32)
+    g = np.arange(-28.0, 29.0, 8.0)
+    q = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2).astype(np.float32)
+    E = I * h / (h * h + (q.astype(np.float64) ** 2).sum(1)) ** 1.5
     p = Array3f(Float(q[:, 0]), Float(q[:, 1]), Float(np.zeros(64, np.float32)))
     n = Array3f(0.0, 0.0, 1.0)
     vals = []
@@ -198,8 +203,8 @@ def test_photon_estimate_of_uniform_irradiance(cone):
         pm = PhotonMap(photons, (DIRECT,))
         L = pm.radiance(SurfaceBSDF(fx), m, n, n, p, Array3f(0.0, 0.0, 1.0), 100, 5.0,
                         Bool(True), cone)
-        vals.append(np.asarray(L.x).mean())
-    assert np.mean(vals) == pytest.approx(rho / math.pi * I / h**2, rel=0.04)
+        vals.append(np.mean(np.asarray(L.x) / (rho / math.pi * E)))
+    assert np.mean(vals) == pytest.approx(1.0, rel=0.02)
 
 
 def test_a_separate_caustic_pass_estimates_the_same_caustic():

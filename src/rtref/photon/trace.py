@@ -76,13 +76,13 @@ from rtref.backend import (
     Float,
     Float64,
     UInt32,
-    UInt64,
     dr,
 )
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.geometry.sampling import sample_area, uniform_sphere
 from rtref.materials.bsdf import SurfaceBSDF, coordinate_system, from_frame
 from rtref.materials.bsdf import square_to_cosine_hemisphere as cosine_dir
+from rtref.rng import lane_streams
 from rtref.scene.errors import SceneError
 
 DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
@@ -286,7 +286,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
     weights = np.array([p.mean() for _, _, p in lights])
     counts = np.maximum(1, np.floor(n_photons * weights / weights.sum())).astype(int)
     n = int(counts.sum())
-    rng = PCG32(n, dr.opaque(UInt64, (seed * 0x9E3779B97F4A7C15 + 0x51) % 2**64))
+    rng = lane_streams(n, seed * 0x9E3779B97F4A7C15 + 0x51)
     o, d, power, shot = _emit(dev, lights, counts, rng, n)
     if dev.emitters.csg_area:
         # Rejected CSG candidates are not traced (a zero-power photon in a map would
@@ -297,7 +297,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         power, n = dr.gather(Color3f, power, idx), dr.width(idx)
         if n == 0:
             return _none()
-        rng = PCG32(n, dr.opaque(UInt64, (seed * 0x9E3779B97F4A7C15 + 0xC56) % 2**64))
+        rng = lane_streams(n, seed * 0x9E3779B97F4A7C15 + 0xC56)
     stats = PhotonStats(_sum(power), np.zeros(3), np.zeros(3), np.zeros(3), shot=n)
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
@@ -361,10 +361,12 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         power = dr.gather(Color3f, new, idx)
         specular_only = dr.gather(Bool, specular_only, idx)
         state = dr.gather(UInt32, state, idx)
-        rng = PCG32(dr.width(idx), dr.opaque(UInt64, (seed * 0x2545F4914F6CDD1D + bounce + 1)
-                                                  % 2**64))
+        rng = lane_streams(dr.width(idx), seed * 0x2545F4914F6CDD1D + bounce + 1)
     else:
-        stats.truncated += _sum(power)
+        # What the last bounce carried on, summed where it was computed: the same kernel
+        # as the absorbed sum's, whether or not a render's photons outlive max_depth
+        # (a sum of the gathered power would compile a kernel only when they do).
+        stats.truncated += _sum(new, alive)
     photons = _concat(stored)
     stats.stored = len(photons)
     return photons, stats
