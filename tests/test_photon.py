@@ -79,18 +79,26 @@ def test_caustic_shadow_is_lit_by_the_mirror_sppm():
     assert p == pytest.approx(0.0)
 
 
+# One SPPM render's image mean at the settings below spreads by this share of it from
+# seed to seed (measured over seeds 0-7: 3.2 %; its film has no variance to read). The
+# camera passes set it: 6 passes of 60k photons spread by 9-10 %, more than the bound
+# of 5 % plus the path tracer's noise alone, which seed 2 met by chance.
+SPPM_SPREAD = 0.035
+
+
 def test_sppm_agrees_with_the_path_tracer_on_a_diffuse_box():
     """Image means within SPPM's measured bias (a few percent after a few passes) plus
-    the path tracer's noise (4 standard errors)."""
+    4 standard errors of the difference: the path tracer's and SPPM's own noise."""
     from pathlib import Path
 
     scene = rtref.load(Path(__file__).parent.parent / "scenes" / "11-cornell-area.xml")
     opts = dict(width=24, height=18, max_depth=5, seed=2)
-    sp = np.asarray(render_result(scene, integrator="sppm", spp=6, photons=60_000,
+    sp = np.asarray(render_result(scene, integrator="sppm", spp=24, photons=5_000,
                                   radius=0.25, **opts).film.image).mean((0, 1))
     r = render_result(scene, integrator="path", spp=512, **opts)
     pt = np.asarray(r.film.image).mean((0, 1))
     se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))) / (24 * 18)
+    se = np.sqrt(se**2 + (SPPM_SPREAD * pt) ** 2)
     assert sp == pytest.approx(pt, abs=float(0.05 * pt.max() + 4 * se.max()))
 
 
@@ -120,11 +128,15 @@ def test_photon_mapping_agrees_with_the_path_tracer_on_a_diffuse_box():
 
     scene = rtref.load(Path(__file__).parent.parent / "scenes" / "cornell-diffuse.xml")
     opts = dict(width=24, height=18, max_depth=6, seed=3)
-    pm = np.asarray(render_result(scene, integrator="photon", spp=2, photons=100_000, k=30,
-                                  radius=0.3, **opts).film.image).mean((0, 1))
+    rp = render_result(scene, integrator="photon", spp=16, photons=100_000, k=30,
+                       radius=0.3, **opts)
+    pm = np.asarray(rp.film.image).mean((0, 1))
     r = render_result(scene, integrator="path", spp=256, **opts)
     pt = np.asarray(r.film.image).mean((0, 1))
-    se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))) / (24 * 18)
+    # Both renders' noise: at 2 spp one camera sample more or less on the lamp's outline
+    # moved the photon image's mean by 4.5 % (one render's spread was ~9 %).
+    se = np.sqrt(np.asarray(r.film.variance).sum((0, 1))
+                 + np.asarray(rp.film.variance).sum((0, 1))) / (24 * 18)
     # The photon estimate's bias (blur) at these settings is a few percent.
     assert pm == pytest.approx(pt, abs=float(0.05 * pt.max() + 4 * se.max()))
 
@@ -160,10 +172,14 @@ def test_knn_equals_scipy(cloud):
 
 @pytest.mark.parametrize("cone", [False, True])
 def test_photon_estimate_of_uniform_irradiance(cone):
-    """A floor under a distant, strong point light has nearly uniform irradiance
-    E = I / h^2 near the point below it; the map of its direct photons estimates
-    L = rho/pi E with either filter's normalisation. 64 queries near the origin of each of
-    4 independent maps (k = 100: ~10% noise per estimate, ~1% for the mean); bound 4%."""
+    """A floor under a distant, strong point light has irradiance
+    E = I h / (h^2 + x^2)^(3/2), nearly uniform over a photon disc; the map of its direct
+    photons estimates L = rho/pi E with either filter's normalisation. 64 queries on a grid
+    8 apart, farther than a disc's diameter (k = 100: radius 3.2 - 3.6), so their errors are
+    independent: ~10 % each, 0.6 % for the mean over 4 independent maps; bound 2 %.
+    (Queries within 2 of the origin shared most of their photons: the mean of 4 maps
+    spread by ~3 %, and the old bound of 4 % hid it only while neighbouring photons drew
+    correlated numbers.)"""
     from rtref.backend import Array3f, Bool, Color3f, Float
     from rtref.materials.bsdf import SurfaceBSDF
     from rtref.materials.surface import Material
@@ -176,8 +192,9 @@ def test_photon_estimate_of_uniform_irradiance(cone):
     fx = dev.effects
     m = Material(Color3f(rho), Float(1.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
                  Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
-    rng = np.random.default_rng(5)
-    q = rng.uniform(-2, 2, size=(64, 2)).astype(np.float32)
+    g = np.arange(-28.0, 29.0, 8.0)
+    q = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2).astype(np.float32)
+    E = I * h / (h * h + (q.astype(np.float64) ** 2).sum(1)) ** 1.5
     p = Array3f(Float(q[:, 0]), Float(q[:, 1]), Float(np.zeros(64, np.float32)))
     n = Array3f(0.0, 0.0, 1.0)
     vals = []
@@ -186,8 +203,8 @@ def test_photon_estimate_of_uniform_irradiance(cone):
         pm = PhotonMap(photons, (DIRECT,))
         L = pm.radiance(SurfaceBSDF(fx), m, n, n, p, Array3f(0.0, 0.0, 1.0), 100, 5.0,
                         Bool(True), cone)
-        vals.append(np.asarray(L.x).mean())
-    assert np.mean(vals) == pytest.approx(rho / math.pi * I / h**2, rel=0.04)
+        vals.append(np.mean(np.asarray(L.x) / (rho / math.pi * E)))
+    assert np.mean(vals) == pytest.approx(1.0, rel=0.02)
 
 
 def test_a_separate_caustic_pass_estimates_the_same_caustic():
