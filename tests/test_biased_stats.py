@@ -15,7 +15,7 @@ import pytest
 from scipy.ndimage import gaussian_filter
 from scipy.stats import beta as beta_dist
 
-from rtref.validation.biased import RATES, bias_test, model_weights, power_check
+from rtref.validation.bias_model import RATES, bias_test, model_weights, power_check
 from rtref.validation.stats import Estimate
 
 ALPHA = 0.01

@@ -9,7 +9,7 @@ Verdict statuses: ``pass`` (the check holds at its stated false-positive rate),
 ``fail`` (it does not: a bug or a wrong claim), ``biased`` (a consistent but biased
 estimator, photon mapping or SPPM, differs from the reference by more than noise, but
 its error falls with the budget as its bias model says and stays within the bound that
-model gives at the report's budget: :mod:`rtref.validation.biased`), ``skip`` (not run,
+model gives at the report's budget: :mod:`rtref.validation.bias_model`), ``skip`` (not run,
 with the reason; a rendered comparison is never ``skip``).
 """
 
@@ -31,7 +31,7 @@ __all__ = ["BIASED", "Budget", "Context", "SectionResult", "Verdict"]
 
 BIASED = ("photon", "sppm")  # consistent, biased estimators
 # The energy section's bound on a biased estimator's share of the emitted power (the
-# matrix and the closed forms use the two-budget test of rtref.validation.biased).
+# matrix and the closed forms use the two-budget test of rtref.validation.bias_model).
 BIAS_LIMIT = 0.05
 
 
