@@ -55,6 +55,13 @@ def draw(rng, L, beta, R=4, budgets=(1, 4), c=0.05, offset=0.0, rel_noise=0.02,
     return [np.stack(s) for s in stacks], ref
 
 
+def caustic(H=24, W=32):
+    """Weights of a small bright patch (a caustic's light), zero outside it."""
+    y, x = np.mgrid[0:H, 0:W]
+    w = np.exp(-((x - 0.25 * W) ** 2 + (y - 0.7 * H) ** 2) / (0.01 * W * W))
+    return np.where(w > 0.05, w, 0.0)
+
+
 def rate_ci(k: int, n: int, conf: float = 0.95) -> tuple[float, float]:
     """Clopper-Pearson interval of a binomial rate."""
     a = (1 - conf) / 2
@@ -87,7 +94,7 @@ def test_false_positive_rate(integ):
     k_a = k_b = 0
     for _ in range(N):
         st, ref = draw(rng, L, RATES[integ])
-        bt = bias_test(st, [1, 4], RATES[integ], ref, ALPHA)
+        bt = bias_test(st, [1, 4], RATES[integ], ref, ALPHA, groups={"caustic": caustic()})
         k_a += not bt.consistent
         k_b += not bt.within_bound
     lo, hi = rate_ci(k_a, N)
@@ -124,19 +131,24 @@ def test_reused_render_fails():
     assert not bt.consistent
 
 
-@pytest.mark.parametrize("where", ["image", "tile"])
+@pytest.mark.parametrize("where", ["image", "tile", "caustic"])
 def test_power_by_injection(where):
     """The stated 80 % power holds: a constant error of the stated size, injected
     into fresh draws of the renders (not only the test's own normal model), is found
     in about 80 % of them (at least 70 %: the formula ignores the other tile sizes,
-    which can only add detections)."""
+    which can only add detections). ``caustic``: a weighted group, the error on the
+    pixels it weighs."""
     rng = np.random.default_rng(5)
-    L, N = image(), 150
-    st, ref = draw(rng, L, 1.0)
-    bt = bias_test(st, [1, 4], 1.0, ref, ALPHA)
+    # A group of one statistic has few dof on a small, strongly correlated image (its
+    # stated power then varies from draw to draw): the group's case is a larger image.
+    shape, blur = ((48, 64), 1.0) if where == "caustic" else ((24, 32), 1.5)
+    L, N = image(*shape), 150
+    groups = {"caustic": caustic(*shape)}
+    st, ref = draw(rng, L, 1.0, blur=blur)
+    bt = bias_test(st, [1, 4], 1.0, ref, ALPHA, groups=groups)
     delta = bt.power[where]
     assert 0 < delta < 0.5
-    region = None
+    region = groups["caustic"] > 0 if where == "caustic" else None
     if where == "tile":
         # The tile of median power among the smallest, as power_check injects it.
         t, k = bt.power["tile_index"], bt.families[0].size
@@ -145,13 +157,46 @@ def test_power_by_injection(where):
         region[(t // nx) * k:(t // nx + 1) * k, (t % nx) * k:(t % nx + 1) * k] = True
     hits = 0
     for _ in range(N):
-        st_i, ref_i = draw(rng, L, 1.0, offset=delta, region=region)
-        hits += not bias_test(st_i, [1, 4], 1.0, ref_i, ALPHA).consistent
+        st_i, ref_i = draw(rng, L, 1.0, offset=delta, region=region, blur=blur)
+        hits += not bias_test(st_i, [1, 4], 1.0, ref_i, ALPHA, groups=groups).consistent
     lo, hi = rate_ci(hits, N)
     model = power_check(bt, delta, where)
     print(f"{where}: delta {delta:.4f}: detected {hits}/{N} ({lo:.2f}, {hi:.2f}); "
           f"normal model {model:.2f}")
     assert hi >= 0.7 and model >= 0.7
+
+
+@pytest.mark.parametrize("integ", ["photon", "sppm"])
+def test_a_caustic_group_finds_a_caustic_error(integ):
+    """5 % more light on a caustic patch (an eighth of the image) is found by the
+    group weighted by the caustic's light wherever the group's stated power is below
+    half the error it makes there; the same renders without the error pass. What would
+    make it fail: a power that overstates what the group finds, or a group that
+    rejects error-free renders (a variance that left out the reference's or the
+    pixels' correlation). Weights that are lost (a uniform group: the image again)
+    fail test_power_by_injection[caustic] (0 of 150 found)."""
+    rng = np.random.default_rng(21)
+    L = image(48, 64)
+    w = caustic(48, 64)
+    C = 1.5 * w[..., None] * L  # the caustic's light, on top of the rest
+    shift = 0.05 * np.sum(w[..., None] * C) / np.sum(w[..., None] * (L + C))
+    beta = RATES[integ]
+    for _ in range(5):
+        st, ref = draw(rng, L + C, beta, rel_noise=0.002, blur=1.0, ref_rel=0.001)
+        gained = [s + 0.05 * C for s in st]
+        bt = bias_test(gained, [1, 4], beta, ref, ALPHA, groups={"caustic": w})
+        assert bt.power["caustic"] < shift / 2, (bt.power, shift)
+        assert not bt.consistent, bt.p_consistency
+        assert bias_test(st, [1, 4], beta, ref, ALPHA, groups={"caustic": w}).consistent
+
+
+def test_a_group_needs_weights():
+    """Weights of the wrong shape, negative or all zero are an error, not a verdict."""
+    rng = np.random.default_rng(2)
+    st, ref = draw(rng, image(), 1.0)
+    for w in (np.ones((3, 3)), -caustic(), np.zeros((24, 32))):
+        with pytest.raises(ValueError, match="group"):
+            bias_test(st, [1, 4], 1.0, ref, ALPHA, groups={"caustic": w})
 
 
 def test_sppm_rate_follows_the_integrator():

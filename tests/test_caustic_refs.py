@@ -204,6 +204,6 @@ def test_matrix_photon_on_a_caustic_scene_is_judged(tmp_path):
     assert v.measured["reference"] == "spheres"
     assert "spheres" in ctx.cache[("matrix-ref-kind", name)]
     _, ref, _ = ctx.cache[("matrix-ref", name)]
-    _, path, _, _ = ctx.cache[("matrix-ref-info", name)]
+    _, path, _, _, _ = ctx.cache[("matrix-ref-info", name)]
     # The chosen reference has the caustic that Mitsuba path lacks (+50 %: test 10).
     assert ref.mean.sum() > 1.3 * path.mean.sum()

@@ -51,6 +51,14 @@ the mirror image, 32 x 24 px: 6.4, 5.0, 6.1 at 8, 16, 32 px); its own ratio is
 stated beside it (``kappa_own``). The reference's variance is added (its channels
 bounded as fully correlated).
 
+Weighted groups. Beside the tiles, a test may judge groups of pixels weighted by an
+image of their own (a caustic's light): each is a family of one statistic, the weighted
+mean ``sum w I / sum w``, whose variance is ``sum w^2 v / (sum w)^2`` from the pixels'
+and takes the inflation of the largest tiles, as the image does. A local error that a
+tile dilutes (a caustic covering a few percent of each tile it touches) is found there:
+weighting by the error's own shape is the matched filter for it. The weights must come
+from renders the test does not judge.
+
 Power: the smallest relative error, constant over a tile (or the image), that a test
 detects with probability 0.8: ``ncp sigma / ref``, with ``ncp`` the noncentrality
 of the noncentral t (the tile's dof) that exceeds that tile size's critical value
@@ -98,9 +106,17 @@ def model_weights(budgets, beta: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ---- Tile statistics ----
-def _tiles(x: np.ndarray, k: int) -> np.ndarray:
-    """Means over ``k x k`` tiles of ``(..., H, W)``; edge tiles may be partial."""
+def _group(x: np.ndarray, group, p: int) -> np.ndarray:
+    """``sum w^p x / (sum w)^p`` over each group of pixels of ``(..., H, W)``: ``group``
+    an int ``k`` (``k x k`` tiles, ``w = 1`` inside; edge tiles may be partial), or an
+    ``(H, W)`` array of weights (one group). ``p = 1`` is the weighted mean, ``p = 2``
+    turns pixel variances into the variance of that mean, ``p = 4`` its square's
+    (Satterthwaite's dof)."""
     H, W = x.shape[-2:]
+    if not isinstance(group, (int, np.integer)):
+        w = np.asarray(group, dtype=np.float64)
+        return (np.sum(w**p * x, axis=(-2, -1)) / np.sum(w) ** p)[..., None]
+    k = int(group)
     Hp, Wp = -(-H // k) * k, -(-W // k) * k
     pad = np.zeros(x.shape[:-2] + (Hp, Wp))
     pad[..., :H, :W] = x
@@ -108,14 +124,14 @@ def _tiles(x: np.ndarray, k: int) -> np.ndarray:
     cnt[:H, :W] = 1
     s = pad.reshape(x.shape[:-2] + (Hp // k, k, Wp // k, k)).sum(axis=(-3, -1))
     c = cnt.reshape(Hp // k, k, Wp // k, k).sum(axis=(1, 3))
-    return (s / c).reshape(x.shape[:-2] + (-1,)), c.ravel()
+    return (s / c**p).reshape(x.shape[:-2] + (-1,))
 
 
 @dataclass
 class Family:
     """One tile size: per tile the residual, its standard deviation and dof."""
 
-    size: int
+    size: int | str  # tile side [px], or the name of a weighted group
     ref: np.ndarray  # reference tile means (channel sum)
     limit: np.ndarray  # extrapolated limit L
     bias0: np.ndarray  # model bias at the report's budget, c n_0^-beta
@@ -130,13 +146,12 @@ class Family:
     bound_test: np.ndarray  # one render's float32 rounding bound, tile means
 
 
-def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0,
-            pooled: tuple[float, float] | None = None) -> Family:
+def _family(stacks, w_L, w_b, ref: Estimate, group, kappa_min: float = 1.0,
+            pooled: tuple[float, float] | None = None, name=None) -> Family:
     ref_sum = ref.mean.sum(axis=-1)
-    ref_t, cnt = _tiles(ref_sum, k)
+    ref_t = _group(ref_sum, group, 1)
     # Channels of a reference pixel come from the same paths: bound as fully correlated.
-    ref_v, _ = _tiles(np.sqrt(ref.var).sum(axis=-1) ** 2, k)
-    ref_v = ref_v / cnt
+    ref_v = _group(np.sqrt(ref.var).sum(axis=-1) ** 2, group, 2)
     ref_dof = ref.n - 1
 
     R = len(stacks[0])
@@ -147,13 +162,11 @@ def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0,
         # Per seed first: a seed's renders at the budgets may share photons (a photon's
         # random stream depends on the seed and its index), so only seeds are independent.
         per = sum(wj * st.sum(axis=-1) for wj, st in zip(w, stacks, strict=True))
-        tl, _ = _tiles(per, k)  # (R, T)
+        tl = _group(per, group, 1)  # (R, T)
         vs = tl.var(axis=0, ddof=1) / R
         s2 = per.var(axis=0, ddof=1) / R
-        vi, _ = _tiles(s2, k)
-        q2, _ = _tiles(s2 * s2, k)
-        return (tl.mean(axis=0), vs, vi / cnt, vs * vs / (R - 1),
-                q2 / cnt**3 / (R - 1))
+        return (tl.mean(axis=0), vs, _group(s2, group, 2), vs * vs / (R - 1),
+                _group(s2 * s2, group, 4) / (R - 1))
 
     limit, vs, vi, fs, fi = combine(w_L)
     bias0, vs_b, vi_b, _, _ = combine(w_b)
@@ -163,7 +176,7 @@ def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0,
         if pooled is None:
             kappa = max(kappa_min, own)
             dof_k = float(vs.sum() ** 2 / fs.sum()) if fs.sum() > 0 else np.inf
-        else:  # one tile (the image): the inflation of the largest tiles (docstring)
+        else:  # one tile (the image, a group): the inflation of the largest tiles
             kappa, dof_k = pooled
         # Satterthwaite's dof counts the pixels' variances as independent; they are
         # correlated as the pixels are, so at most 1/kappa of them count.
@@ -175,12 +188,12 @@ def _family(stacks, w_L, w_b, ref: Estimate, k: int, kappa_min: float = 1.0,
         dof = np.where(den > 0, V * V / np.where(den > 0, den, 1.0), np.inf)
     # Bounds, as in rtref.validation.stats.compare: an error the same in every render
     # (float32 rounding) does not average away over seeds or a tile's pixels.
-    bound_ref, _ = _tiles(ref.bound.sum(axis=-1), k)
+    bound_ref = _group(ref.bound.sum(axis=-1), group, 1)
     rounding = rounding_bound(np.abs(np.concatenate(stacks)).mean(axis=0), ASSUMED_SAMPLES)
-    bound_test, _ = _tiles(rounding.sum(axis=-1), k)
-    return Family(k, ref_t, limit, bias0, base, np.sqrt(V), np.sqrt(v_b),
-                  np.where(np.isfinite(dof), dof, 1e9), kappa, dof_k, own, bound_ref,
-                  bound_test)
+    bound_test = _group(rounding.sum(axis=-1), group, 1)
+    return Family(group if name is None else name, ref_t, limit, bias0, base, np.sqrt(V),
+                  np.sqrt(v_b), np.where(np.isfinite(dof), dof, 1e9), kappa, dof_k, own,
+                  bound_ref, bound_test)
 
 
 @dataclass
@@ -232,7 +245,8 @@ def _crit(alpha_t: float, dof, two_sided: bool = True):
 
 
 def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
-              alpha: float = 0.01, block: int = BLOCK) -> BiasTest:
+              alpha: float = 0.01, block: int = BLOCK,
+              groups: dict[str, np.ndarray] | None = None) -> BiasTest:
     """Tests (a) and (b) of the module docstring.
 
     Parameters
@@ -246,6 +260,11 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
         The bias exponent (:data:`RATES`).
     ref : Estimate
         The reference (Mitsuba's mean and variance of the mean, or a closed form).
+    groups : dict of str to numpy.ndarray, optional
+        Weighted pixel groups tested beside the tiles, each one more family of one
+        "tile": ``(H, W)`` non-negative weights (for example a caustic's light, to
+        test the pixels it lights). The weights must not depend on ``stacks`` or
+        ``ref`` (chosen from them, they would select those renders' noise).
     """
     w_L, w_b = model_weights(budgets, beta)
     sizes = tile_sizes(ref.shape, block)
@@ -255,6 +274,15 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
         one = -(-ref.shape[0] // k) * -(-ref.shape[1] // k) == 1
         fams.append(_family(stacks, w_L, w_b, ref, k, pooled=(
             (prev.kappa, prev.dof_kappa) if one and prev is not None else None)))
+    # A weighted group, like the whole image, takes the inflation of the largest tiles.
+    tiled = [f for f in fams if len(f.ref) > 1] or fams
+    for name, w in (groups or {}).items():
+        if np.shape(w) != ref.shape[:2] or np.any(~np.isfinite(w)) or np.any(
+                np.asarray(w) < 0) or not np.any(np.asarray(w) > 0):
+            raise ValueError(f"bias_test: group {name!r} needs finite non-negative "
+                             f"weights of shape {ref.shape[:2]}, not all zero")
+        fams.append(_family(stacks, w_L, w_b, ref, np.asarray(w, np.float64),
+                            pooled=(tiled[-1].kappa, tiled[-1].dof_kappa), name=name))
     F = len(fams)
     p_a, p_b, power_t, bound_t = [], [], {}, {}
     for f in fams:
@@ -276,7 +304,7 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
         with np.errstate(divide="ignore", invalid="ignore"):
             power_t[f.size] = _ncp(_crit(a_t, f.dof), f.dof) * f.sd / scale
             bound_t[f.size] = (np.abs(f.bias0) + _crit(a_t, f.dof, False) * f.sd_b) / scale
-    small, whole = fams[0], fams[-1]
+    small, whole = fams[0], fams[len(sizes) - 1]
     # Tiles with at least a tenth of the mean tile's light: a dim tile's relative
     # figures say little (its bias bound can be several times its value).
     lit = small.ref > 0.1 * np.mean(np.abs(small.ref))
@@ -284,26 +312,31 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
     # The tile of median power among the lit ones (the "tile" power and its check).
     pt = np.where(lit, power_t[small.size], np.inf)
     median_tile = int(np.argsort(pt)[max(int(lit.sum()) - 1, 0) // 2])
+    named = fams[len(sizes):]
     return BiasTest(
         alpha, min(1.0, F * min(p_a)), min(1.0, F * min(p_b)), fams,
         {"tile": float(power_t[small.size][median_tile]), "tile_index": median_tile,
          "tile_best": float(np.min(power_t[small.size][lit])),
-         "image": float(power_t[whole.size][0]), "tile_px": small.size},
+         "image": float(power_t[whole.size][0]), "tile_px": small.size,
+         **{f.size: float(power_t[f.size][0]) for f in named}},
         {"tile_max": float(np.max(bound_t[small.size][lit])),
-         "image": float(bound_t[whole.size][0])},
+         "image": float(bound_t[whole.size][0]),
+         **{f.size: float(bound_t[f.size][0]) for f in named}},
         {"image": float((whole.base[0] - whole.ref[0]) / whole.ref[0]),
-         "tile_max_abs": float(np.max(np.abs(rel0[lit])))})
+         "tile_max_abs": float(np.max(np.abs(rel0[lit]))),
+         **{f.size: float((f.base[0] - f.ref[0]) / f.ref[0]) for f in named}})
 
 
 def power_check(test: BiasTest, delta: float, where: str = "image", draws: int = 400,
                 seed: int = 0) -> float:
     """Detection rate of test (a) when a relative error ``delta`` that does not fall
-    with the budget is added to the limit (on the whole image, or on the tile of
-    median power among the smallest, ``power["tile_index"]``), in ``draws`` draws of
-    the t statistics: normal residuals with the test's standard deviations and
-    chi-square variance estimates with its dof, the families drawn independently.
-    An image-wide error shifts every family (each tile by ``delta``), a tile's only
-    its own."""
+    with the budget is added to the limit (on the whole image, on the tile of median
+    power among the smallest, ``power["tile_index"]`` (``where="tile"``), or on a
+    weighted group named ``where``), in ``draws`` draws of the t statistics: normal
+    residuals with the test's standard deviations and chi-square variance estimates
+    with its dof, the families drawn independently. An image-wide error shifts every
+    family (each tile by ``delta``); a tile's or a group's only its own family (an
+    error there would shift other families too, which can only add detections)."""
     rng = np.random.default_rng(seed)
     F = len(test.families)
     hits = 0
@@ -315,8 +348,10 @@ def power_check(test: BiasTest, delta: float, where: str = "image", draws: int =
             shift = np.zeros_like(f.ref)
             if where == "image":
                 shift = delta * f.ref  # every tile of every size
-            elif f is small:
+            elif where == "tile" and f is small:
                 shift[target] = delta * f.ref[target]
+            elif f.size == where:
+                shift = delta * f.ref
             # The t statistic with an estimated variance: (shift + sd Z) / (sd s),
             # s^2 ~ chi2_dof / dof.
             dof = np.minimum(f.dof, 1e6)

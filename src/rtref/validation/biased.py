@@ -38,14 +38,16 @@ def biased_renders(ctx: Context, scene, name: str, options: dict, seeds: int,
 
 
 def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimate,
-                   base_options: dict, levels: int = 2) -> tuple[Verdict, str]:
+                   base_options: dict, levels: int = 2,
+                   groups: dict | None = None) -> tuple[Verdict, str]:
     """The verdict of ``integrator`` (photon or sppm) on ``scene`` against ``ref``.
 
     ``base_options`` are the report's render options (its budget); the renders at
     ``FACTOR``, ``FACTOR^2``, ... times it (``levels`` budgets in all) are made here,
     ``ctx.budget.biased_replicas`` seeds each, and cached. Status: ``fail`` if (a) or
     (b) rejects; else ``pass`` if the report's render agrees with the reference
-    (:func:`rtref.validation.stats.compare`), else ``biased``.
+    (:func:`rtref.validation.stats.compare`), else ``biased``. ``groups``: weighted
+    pixel groups tested beside the tiles (:func:`bias_test`; a caustic's pixels).
     """
     key = budget_key(integrator)
     n0 = int(base_options[key])
@@ -57,16 +59,16 @@ def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimat
         ctx.log(f"biased {name} / {integrator} {key}={n} ({R} seeds)")
         # The same seeds at every budget, as rtref_estimate's (the renders pair up).
         stacks.append(biased_renders(ctx, scene, name, {**base_options, key: n}, R, seed))
-    return judge(name, integrator, budgets, stacks, ref, ctx.budget.alpha)
+    return judge(name, integrator, budgets, stacks, ref, ctx.budget.alpha, groups)
 
 
 def verdict_and_estimate(ctx: Context, scene, name: str, integ: str, ref: Estimate,
-                         opts: dict):
+                         opts: dict, groups: dict | None = None):
     """``(estimate, timing, (verdict, html))`` for photon mapping or SPPM: the
     two-budget verdict (:func:`biased_verdict`) and, from its renders at the report's
     budget (cached, not rendered twice), the estimate a section compares and shows."""
     t0 = time.perf_counter()
-    judged = biased_verdict(ctx, scene, name, integ, ref, opts)
+    judged = biased_verdict(ctx, scene, name, integ, ref, opts, groups=groups)
     stack = biased_renders(ctx, scene, name, opts, ctx.budget.biased_replicas,
                            int(opts.get("seed", 1)))
     wall = time.perf_counter() - t0
@@ -75,7 +77,7 @@ def verdict_and_estimate(ctx: Context, scene, name: str, integ: str, ref: Estima
 
 
 def injected_gain(ctx: Context, name: str, integ: str, ref: Estimate, opts: dict,
-                  gain: np.ndarray) -> dict:
+                  gain: np.ndarray, groups: dict | None = None) -> dict:
     """The verdict again with ``gain`` (an ``(H, W, 3)`` image, e.g. 5 % of the caustic)
     added to every render at every budget: an error that does not fall with the budget,
     which the verdict must turn into ``fail``. Reads the renders
@@ -85,19 +87,19 @@ def injected_gain(ctx: Context, name: str, integ: str, ref: Estimate, opts: dict
     budgets = [n0 * FACTOR**j for j in range(2)]
     stacks = [ctx.cache[("biased-renders", name, tuple(sorted({**opts, key: n}.items())),
                          R, seed)] + gain for n in budgets]
-    v, _ = judge(name, integ, budgets, stacks, ref, ctx.budget.alpha)
+    v, _ = judge(name, integ, budgets, stacks, ref, ctx.budget.alpha, groups)
     return {"status": v.status, "p": v.p_value, "why": v.note}
 
 
 def judge(name: str, integrator: str, budgets, stacks: list[np.ndarray], ref: Estimate,
-          alpha: float) -> tuple[Verdict, str]:
+          alpha: float, groups: dict | None = None) -> tuple[Verdict, str]:
     """The verdict from paired renders ``stacks`` at ``budgets`` (see
     :func:`biased_verdict`)."""
     from rtref.validation.stats import compare
 
     key = budget_key(integrator)
     R = len(stacks[0])
-    bt = bias_test(stacks, budgets, RATES[integrator], ref, alpha)
+    bt = bias_test(stacks, budgets, RATES[integrator], ref, alpha, groups=groups)
     cmp = compare(Estimate.from_renders(stacks[0]), ref, alpha=alpha, metrics=False)
     if not bt.consistent:
         status, why = "fail", "the extrapolated limit differs from the reference"
@@ -106,8 +108,7 @@ def judge(name: str, integrator: str, budgets, stacks: list[np.ndarray], ref: Es
     else:
         status = "pass" if cmp.verdict == "same" else "biased"
         why = ""
-    inj = {w: power_check(bt, bt.power["tile" if w == "tile" else "image"], w)
-           for w in ("tile", "image")}
+    inj = {w: power_check(bt, bt.power[w], w) for w in ("tile", "image", *(groups or {}))}
     measured = {
         "budgets": budgets, "budget_key": key, "seeds": R, "beta": RATES[integrator],
         "p_consistency": bt.p_consistency, "p_bound": bt.p_bound,
@@ -134,13 +135,15 @@ def _html(v: Verdict, bt: BiasTest) -> str:
             f"<td>{esc(m['budgets'])}</td><td>{fmt(bt.p_consistency)}</td>"
             f"<td>{fmt(bt.p_bound)}</td><td>{b['image']:+.2%} / {b['tile_max_abs']:.2%}</td>"
             f"<td>{m['bias_bound']['image']:.2%} / {m['bias_bound']['tile_max']:.2%}</td>"
-            f"<td>{pw['image']:.2%} / {pw['tile']:.2%}</td><td>{esc(v.note)}</td></tr>")
+            f"<td>{pw['image']:.2%} / {pw['tile']:.2%}"
+            f"{' / ' + format(pw['caustic'], '.2%') if 'caustic' in pw else ''}</td>"
+            f"<td>{esc(v.note)}</td></tr>")
 
 
 TABLE_HEAD = ("<table><tr><th>case</th><th>integrator</th><th>verdict</th><th>budgets</th>"
               "<th>p (a) limit = reference</th><th>p (b) within bound</th>"
               "<th>bias at budget: image / worst tile</th><th>bound: image / worst tile"
-              "</th><th>detects at 80 %: image / median tile</th><th>note</th></tr>")
+              "</th><th>detects at 80 %: image / median tile / caustic</th><th>note</th></tr>")
 
 
 # ---- Command line: the verdicts of a few cases ----

@@ -29,9 +29,11 @@ render that has every path class of the scene:
     the reference; otherwise the ``a^2`` extrapolation ``R0 = (a2^2 R1 - a1^2 R2) /
     (a2^2 - a1^2)``, replica by replica (so its variance is estimated with it).
 
-The *caustic region* (:func:`caustic_region`) is where the full reference exceeds
-Mitsuba's ``path`` by more than 3 standard errors and 2 % of its value: the pixels whose
-light the point-light reference lacks.
+The *caustic region* (:func:`caustic_region`) is where a render with every light path
+exceeds Mitsuba's ``path`` by more than 3 standard errors and 1 % of its value: the pixels
+whose light the point-light reference lacks. The suite selects it from rtref photon
+renders at seeds of their own (:mod:`rtref.validation.matrix`), not from the reference
+it is then compared with.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ import numpy as np
 
 from rtref.validation.stats import Estimate, compare
 
-__all__ = ["camera_sees_specular", "caustic_region", "choose_reference",
+__all__ = ["box3", "camera_sees_specular", "caustic_region", "choose_reference",
            "full_reference", "region_noise"]
 
 RADIUS_FRACTIONS = (0.05, 0.1)  # sphere radii, fractions of the light's clearance
@@ -312,12 +314,12 @@ def caustic_region(full: Estimate, path: Estimate) -> np.ndarray:
     errors and by more than 1 %, both over the pixel's 3 x 3 neighbourhood and its
     channels (a single pixel of a caustic render is too noisy to select by, and picking
     pixels by their own noise would bias the region's statistics)."""
-    d = _box3(np.sum(full.mean - path.mean, axis=-1))
-    se = np.sqrt(_box3(np.sum(full.var + path.var, axis=-1)))
-    return (d > 3 * se) & (d > 0.01 * _box3(np.sum(full.mean, axis=-1)))
+    d = box3(np.sum(full.mean - path.mean, axis=-1))
+    se = np.sqrt(box3(np.sum(full.var + path.var, axis=-1)))
+    return (d > 3 * se) & (d > 0.01 * box3(np.sum(full.mean, axis=-1)))
 
 
-def _box3(x: np.ndarray) -> np.ndarray:
+def box3(x: np.ndarray) -> np.ndarray:
     """Sums over each pixel's 3 x 3 neighbourhood (edges: the pixels inside)."""
     p = np.pad(x, 1)
     return sum(p[i:i + x.shape[0], j:j + x.shape[1]] for i in range(3) for j in range(3))

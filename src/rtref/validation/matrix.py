@@ -12,7 +12,15 @@ Cross-renderer matrix
     independent renders of ``ref_spp`` samples, whose mean and sample variance over
     the replicas form the reference :class:`Estimate` (n = replicas). Against it:
     rtref's ``photon`` and ``sppm`` (independent renders, biased: their bias is measured
-    and stated, over the image and over the caustic region; :func:`biased_verdict`).
+    and stated, over the image and over the caustic region;
+    :func:`rtref.validation.biased.biased_verdict`). On scenes with point-light
+    caustics the two-budget test also judges the caustic's pixels as one group,
+    weighted by the caustic's light (chosen from renders of their own,
+    :func:`_caustic_pixels`), and each verdict is judged again with 5 %
+    (``CAUSTIC_GAIN``) more light in the caustic region, and with 5 % more caustic light
+    there (5 % of the reference's excess over Mitsuba's ``path``, a smaller error where
+    the caustic is a small share of the region's light): the report says whether each
+    would have failed.
     rtref's ``path`` (film variance, n = spp) is compared with Mitsuba's ``path``: both
     miss the same point-light paths. Whitted's integrator is compared with rtref's
     path tracer restricted to Whitted's light paths (``subset="whitted"``): Mitsuba
@@ -93,7 +101,6 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
     ``ctx.cache[("matrix-ref-kind", name)] = description``."""
     from rtref.validation.caustic_refs import (
         camera_sees_specular,
-        caustic_region,
         choose_reference,
         full_reference,
         region_noise,
@@ -111,7 +118,9 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
         ref, info = full_reference(scene, b.width, b.height, b.ref_spp,
                                    b.caustic_replicas if kind != "path" else reps,
                                    max_depth, b.alpha, path_ref=path)
-        region = None if info["kind"] == "path" else caustic_region(ref, path)
+        region = weights = None
+        if info["kind"] != "path":
+            region, weights = _caustic_pixels(ctx, scene, path, max_depth)
         if region is not None:
             info.update(region_pixels=int(region.sum()),
                         region_noise=region_noise(ref, region),
@@ -121,10 +130,34 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
         info = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
                 for k, v in info.items()}
         ctx.timings[f"reference {name}"] = info["seconds"]
-        ctx.cache[key] = (ref, path, region, info)
+        ctx.cache[key] = (ref, path, region, weights, info)
         ctx.cache[("matrix-ref", name)] = (scene, ref, max_depth)
         ctx.cache[("matrix-ref-kind", name)] = info["description"]
     return ctx.cache[key]
+
+
+SELECTION_SEED = 500_001  # the caustic pixels' renders: seeds no verdict uses
+
+
+def _caustic_pixels(ctx: Context, scene, path, max_depth: int):
+    """The caustic region and its weights, from rtref photon renders at seeds of their
+    own against Mitsuba's ``path`` (:func:`rtref.validation.caustic_refs.caustic_region`):
+    chosen from the reference or the renders judged, the pixels would select their
+    noise (a region picked where the reference happens to be bright makes the renders
+    look dark). A pixel's weight is the caustic's share of its light (over 3 x 3
+    pixels): the matched filter for a caustic error where a pixel's variance grows as
+    its light, as photon counts' does (weights by the caustic's light would rest the
+    group on its few brightest pixels)."""
+    from rtref.validation.caustic_refs import box3, caustic_region
+
+    b = ctx.budget
+    sel, _ = ctx.rtref_estimate(scene, **render_options(
+        ctx, "photon", {"max_depth": max_depth}, b.width, b.height, SELECTION_SEED))
+    region = caustic_region(sel, path)
+    caustic = box3(np.sum(sel.mean - path.mean, axis=-1))
+    total = box3(np.sum(sel.mean, axis=-1))
+    share = np.clip(caustic / np.where(total > 0, total, 1.0), 0.0, 1.0)
+    return region, np.where(region, share, 0.0)
 
 
 def _sees_specular(scene, b, max_depth, sees) -> bool:
@@ -156,7 +189,9 @@ def cross_renderer(ctx: Context) -> SectionResult:
     for name, scene in exact:
         max_depth = resolve_options(scene).max_depth
         ctx.log(f"matrix {name}: Mitsuba reference")
-        ref, path_ref, region, info = matrix_reference(ctx, name, scene, max_depth)
+        ref, path_ref, region, weights, info = matrix_reference(ctx, name, scene,
+                                                                max_depth)
+        groups = {"caustic": weights} if weights is not None and weights.any() else None
         refs[name] = {k: v for k, v in info.items() if k != "renders"}
         ref_png = ctx.png(f"mx-{name}-mitsuba", ref.mean)
         ref_name = "Mitsuba path" if info["kind"] == "path" else f"Mitsuba {info['kind']}"
@@ -164,7 +199,8 @@ def cross_renderer(ctx: Context) -> SectionResult:
             ctx.log(f"matrix {name} / {integ}")
             opts = render_options(ctx, integ, {"max_depth": max_depth}, b.width, b.height)
             if integ in BIASED:
-                est, timing, judged = verdict_and_estimate(ctx, scene, name, integ, ref, opts)
+                est, timing, judged = verdict_and_estimate(ctx, scene, name, integ, ref, opts,
+                                                           groups)
             else:
                 est, timing = ctx.rtref_estimate(scene, **opts)
             against, against_name, ref_src, kind = ref, ref_name, ref_png, info["kind"]
@@ -202,12 +238,18 @@ def cross_renderer(ctx: Context) -> SectionResult:
                 if rb is not None and np.isfinite(rb):
                     v.note = (v.note + "; " if v.note else "") + (
                         f"{rb:+.2%} in the caustic region")
-                    # What the verdict guards against: 5 % more caustic light than the
-                    # reference's (its excess over Mitsuba path, in the region).
-                    gain = CAUSTIC_GAIN * (ref.mean - path_ref.mean) * region[..., None]
-                    inj = injected_gain(ctx, name, integ, ref, opts, gain)
-                    v.measured["injected_caustic_gain"] = {"gain": CAUSTIC_GAIN, **inj}
-                    v.note += f"; with {CAUSTIC_GAIN:.0%} more caustic: {inj['status']}"
+                    # What the verdict guards against: the caustic region's light 5 %
+                    # too bright, and (stricter) 5 % more caustic light than the
+                    # reference's (its excess over Mitsuba path there).
+                    for what, gain in (
+                            ("region", ref.mean * region[..., None]),
+                            ("caustic", (ref.mean - path_ref.mean) * region[..., None])):
+                        inj = injected_gain(ctx, name, integ, ref, opts,
+                                            CAUSTIC_GAIN * gain, groups)
+                        v.measured[f"injected_{what}_gain"] = {"gain": CAUSTIC_GAIN, **inj}
+                        v.note += (f"; {CAUSTIC_GAIN:.0%} more light in the caustic region: "
+                                   if what == "region" else
+                                   f", {CAUSTIC_GAIN:.0%} more caustic light: ") + inj["status"]
                 biased_rows.append(frag)
             if against is ref and info["kind"] != "path":
                 v.note = (v.note + "; " if v.note else "") + (
