@@ -21,8 +21,9 @@ from rtref.scene.description import Plane, Sphere
 
 
 @contextmanager
-def recorded_kernels():
-    """The hashes of every JIT kernel launched inside the block (a set, filled on exit).
+def recorded_kernels(entries: list | None = None):
+    """The hashes of every JIT kernel launched inside the block (a set, filled on exit);
+    ``entries``: a list that also receives their kernel history entries.
 
     The film clears Dr.Jit's kernel history and switches it off when it reads its
     timings, and photon maps are traced before the film starts; so the history stays
@@ -33,7 +34,10 @@ def recorded_kernels():
 
     def drain():
         h = history()
-        hashes.update(e["hash"] for e in h if str(e["type"]).endswith("JIT"))
+        jit = [e for e in h if str(e["type"]).endswith("JIT")]
+        hashes.update(e["hash"] for e in jit)
+        if entries is not None:
+            entries.extend(jit)
         return h
 
     def keep_on(flag, value):
@@ -124,3 +128,22 @@ def test_numpy_buffers_reach_kernels_aligned():
             dr.eval(from_numpy(Float, big[offset:offset + 32]) * 2.0)
         kernels |= hashes
     assert len(kernels) == 1
+
+
+@pytest.mark.parametrize("options", [{}, {"final_gather": 2}, {"photon_filter": "cone"}],
+                         ids=["photon", "final-gather", "cone"])
+def test_the_kernels_do_not_grow_with_k(options):
+    """The k-nearest query and the radiance estimate loop over the neighbours
+    symbolically: the largest kernel (the eye pass) has as many operations at k = 60 as
+    at k = 6. What would make it fail: a loop over the k neighbours or the candidate
+    buffer unrolled in Python (the estimate's was: the eye pass had 5070 operations at
+    k = 6 and 25045 at k = 60, and took 63 s to compile at k = 50 against 3 s at k = 5
+    on scene 10). SPPM has no k (its radius shrinks per pass)."""
+    ops = []
+    for k in (6, 60):
+        entries = []
+        with recorded_kernels(entries):
+            render_result(_caustic_scene(), width=8, height=6, spp=1, photons=2000,
+                          integrator="photon", k=k, **options)
+        ops.append(max(e["operation_count"] for e in entries))
+    assert ops[0] == ops[1], ops

@@ -50,9 +50,9 @@ per-class estimates sum to the full one.
 
 from __future__ import annotations
 
-from rtref.backend import Array3f, Bool, Color3f, UInt32, dr
+from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.photon.kdtree import KDTree
-from rtref.photon.knn import knn
+from rtref.photon.knn import knn_found
 from rtref.photon.trace import NORMAL_COS, Photons
 
 CONE_K = 1.1  # Jensen's filter constant, >= 1
@@ -81,20 +81,18 @@ class PhotonMap:
         minus the eye side's segments); longer photons still count for the radius."""
         if self.tree is None:
             return Color3f(0.0)
-        found = knn(self.tree, p, k, radius, active)
+        found = knn_found(self.tree, p, k, radius, active)
         r2 = dr.maximum(found.r2, 1e-12)
         inv_cr = dr.rsqrt(r2) / CONE_K if cone else None
-        # The k-th photon (the farthest slot) sets the disc and is not summed (see the
-        # module docstring); with fewer than k found, all of them count.
-        full = found.count >= k
-        last = UInt32(k)
-        far = dr.zeros(type(r2), dr.width(r2))
-        for j in range(k):
-            farther = found.valid(j) & (found.d2[j] >= far)
-            far, last = dr.select(farther, found.d2[j], far), dr.select(farther, j, last)
-        total = Color3f(0.0)
-        for j in range(k):
-            idx, ok = found.index[j], found.valid(j) & active & ~(full & (last == j))
+        # The k-th photon sets the disc and is not summed (see the module docstring);
+        # with fewer than k found, all of them count. A symbolic loop over the slots:
+        # the kernel is the same for every k.
+        width = dr.width(r2)
+
+        def body(j: UInt32, total: Color3f):
+            live = active & (j < found.count)
+            idx, d2, key = found.slot(j, live)
+            ok = live & (key != found.kth)
             power = dr.gather(Color3f, self.photons.power, idx, ok)
             wi = dr.gather(Array3f, self.photons.wi, idx, ok)
             pn = dr.gather(Array3f, self.photons.normal, idx, ok)
@@ -110,7 +108,12 @@ class PhotonMap:
                 lobes = (j_d, pf.join(state, q_g, ok) if pf.glossy_lobes else j_d)
             f = bsdf.eval(m, ns, wo, wi, ok, lobes) / dr.maximum(cos_i, 1e-8)
             if cone:
-                f *= dr.maximum(1.0 - dr.sqrt(found.d2[j]) * inv_cr, 0.0)
-            total += dr.select(ok, f * power, 0.0)
+                f *= dr.maximum(1.0 - dr.sqrt(d2) * inv_cr, 0.0)
+            return j + 1, total + dr.select(ok, f * power, 0.0)
+
+        _, total = dr.while_loop(
+            (dr.zeros(UInt32, width), Color3f(dr.zeros(Float, width))),
+            lambda j, total: active & (j < found.count), body, labels=("slot", "total"),
+            label="rtref.photon_estimate")
         norm = dr.pi * r2 * ((1.0 - 2.0 / (3.0 * CONE_K)) if cone else 1.0)
         return dr.select(active, total / norm, 0.0)

@@ -19,19 +19,23 @@ Query
       nearest and shrinks ``tau`` to the ``k``-th distance: before the buffer could
       overflow, every ``SQUEEZE_PERIOD`` iterations for lanes well past ``k`` (all
       lanes of a SIMD packet at once), and once at the end. A squeeze (bisection for
-      the k-th key, then compaction) reads the slots past ``k`` in blocks of ``BLOCK``
-      and skips a block that no lane of the packet fills: lanes hold a few more than
-      ``k``, not ``2k + B``, and the final squeeze was a third of a flat cloud's query
-      time (skipping: 5-19% more queries per second). A buffer costs one write
-      per candidate, where a max-heap costs ``log2 k`` dependent reads and writes at
-      lane-dependent slots per candidate.
+      the k-th key, then compaction) reads the slots in blocks of ``BLOCK``, a
+      symbolic loop that stops at the packet's fullest lane: lanes hold a few more
+      than ``k``, not ``2k + B``, and the final squeeze was a third of a flat cloud's
+      query time. Unrolled over the slots, the squeeze made the kernel grow with
+      ``k`` (the photon mapper's eye pass took 63 s to compile at k = 50, 3 s at k =
+      5); as loops, compilation is the same for every ``k``, at the same speed. A
+      buffer costs one write per candidate, where a max-heap costs ``log2 k``
+      dependent reads and writes at lane-dependent slots per candidate.
 
     Speed: queries in a spatially coherent order (pixels, or a Morton sort) run about
     1.5x faster than random ones; a ``max_radius`` near the expected k-th distance is
     fastest (an unbounded search is about 3x slower, as ``tau`` starts loose); pruning
     uses only the distance to the splitting plane (Jensen's), so a query far outside
-    the cloud with no radius visits most nodes. ``k``, not the tree's size or the
-    radius, selects the kernel.
+    the cloud with no radius visits most nodes. ``k`` (the buffer's size), not the
+    tree's size or the radius, selects the kernel; its code does not grow with ``k``.
+    ``knn_found`` leaves the neighbours in the buffer for a symbolic loop over them
+    (:class:`Found`; the radiance estimate), ``knn`` copies them into ``k`` slots.
 
 Dr.Jit 1.5 caveat (local memory)
     In a symbolic loop, a local-memory index whose *initial value has width 1* (for
@@ -60,6 +64,7 @@ from rtref.backend import Float32 as Float
 from rtref.photon.kdtree import KDTree
 
 INVALID = 0xFFFFFFFF  # index of an empty neighbour slot
+NO_KEY = 0xFFFFFFFFFFFFFFFF  # larger than every candidate's key
 BOTTOM_LEVELS = 3  # levels tested by brute force: subtrees of 7 points
 SQUEEZE_PERIOD = 32  # iterations between a packet's joint squeezes (a power of two)
 BLOCK = 8  # buffer slots past k that a squeeze scans or skips together
@@ -94,6 +99,27 @@ class Neighbours:
         return m
 
 
+@dataclass
+class Found:
+    """The ``k`` nearest points of each query, as :func:`knn_found` leaves them: keys
+    (a squared distance's bits above the point's index, :func:`_key`) in slots
+    ``0..count-1`` of the local buffer ``keys``, in no particular order (``keys`` is
+    None for an empty tree). ``kth`` is the ``k``-th nearest's key where ``count ==
+    k`` (else ``NO_KEY``) and ``r2`` Jensen's squared radius as in ``Neighbours``.
+    A symbolic loop over the slots (:meth:`slot`) compiles once for every ``k``."""
+
+    keys: object  # dr.Local of UInt64, or None
+    count: UInt32
+    r2: Float
+    kth: UInt64
+    k: int
+
+    def slot(self, j: UInt32, active: Bool) -> tuple[UInt32, Float, UInt64]:
+        """Point index, squared distance and key in slot ``j`` (``j < count``)."""
+        key = self.keys.read(j, active)
+        return UInt32(key & 0xFFFFFFFF), _key_d2(key), key
+
+
 # ---- Query: the candidate buffer ----
 # A candidate is one 64-bit key: the bit pattern of its squared distance (non-negative
 # floats order like their bits) above its point index, so keys order by distance and
@@ -106,41 +132,49 @@ def _key_d2(key: UInt64) -> Float:
     return dr.reinterpret_array(Float, UInt32(key >> 32))
 
 
-def _split_at(buf, count: UInt32, T: UInt64, k: int, cap: int):
-    """Over the buffered keys (slots ``< count``): how many are ``<= T``, the largest
-    of those and the smallest of the others."""
-    def scan(j0, j1, c, below, above):
-        for j in range(j0, j1):
-            v = buf[j]
+def _blocks(scan, state, count: UInt32, m: Bool, label: str):
+    """``scan(j0, *state)`` over the slots ``j0 .. j0 + BLOCK - 1`` for ``j0 = 0, BLOCK,
+    ...`` while ``j0 < count`` on lanes ``m``: a symbolic loop, so the kernel is the
+    same for every ``k``, each iteration a block of ``BLOCK`` slots unrolled (the loop's
+    own cost spread over them; lanes hold a few more than ``k``, and a packet stops at
+    its fullest lane's last block)."""
+    width = dr.width(count)
+
+    def body(j0, *s):
+        return (j0 + BLOCK, *scan(j0, *s))
+
+    out = dr.while_loop((dr.zeros(UInt32, width), *state),  # full width: see docstring
+                        lambda j0, *s: m & (j0 < count), body, label=label)
+    return tuple(out[1:])
+
+
+def _split_at(buf, count: UInt32, T: UInt64, m: Bool):
+    """Over the buffered keys (slots ``< count``) of lanes ``m``: how many are ``<= T``,
+    the largest of those and the smallest of the others."""
+    def scan(j0, c, below, above):
+        for t in range(BLOCK):
+            j = j0 + t
             ok = count > j
+            v = buf.read(j, ok)
             le = ok & (v <= T)
             c += dr.select(le, 1, 0)
             below = dr.select(le, dr.maximum(below, v), below)
             above = dr.select(ok & ~le, dr.minimum(above, v), above)
         return c, below, above
 
-    state = scan(0, k, UInt32(0), UInt64(0), UInt64(0xFFFFFFFFFFFFFFFF))
-    return _past_k(scan, state, count, k, cap)
-
-
-def _past_k(scan, state, count, k, cap):
-    """``scan`` the slots from ``k`` on in blocks of ``BLOCK``, each only where a lane
-    of the packet has keys there (most lanes hold a few more than ``k``)."""
-    for j0 in range(k, cap, BLOCK):
-        j1 = min(j0 + BLOCK, cap)
-        state = dr.if_stmt(state, count > j0, lambda *s, j0=j0, j1=j1: scan(j0, j1, *s),
-                           lambda *s: s, label="rtref.knn_block")
-    return state
+    width = dr.width(count)
+    return _blocks(scan, (dr.zeros(UInt32, width), dr.zeros(UInt64, width),
+                          dr.full(UInt64, NO_KEY, width)), count, m, "rtref.knn_split")
 
 
 def _keep_nearest(tau: Float, count: UInt32, buf, k: int, cap: int, m: Bool):
-    """On lanes ``m`` (``count > k``): keep the ``k`` nearest buffered candidates in
-    slots ``0..k-1`` and set ``tau`` to the ``k``-th squared distance."""
+    """On lanes ``m`` (``count >= k``): keep the ``k`` nearest buffered candidates in
+    slots ``0..k-1``, set ``tau`` to the ``k``-th squared distance and return its key."""
     # The k-th smallest key T by bisection of [lo, hi], which always holds T; both ends
     # snap to buffered keys, so it takes about log2(count) passes, not 64.
     def search(lo, hi):
-        c, below, above = _split_at(buf, count, lo + ((hi - lo) >> 1), k, cap)
         go = m & (lo < hi)
+        c, below, above = _split_at(buf, count, lo + ((hi - lo) >> 1), go)
         enough = c >= k
         return dr.select(go & ~enough, above, lo), dr.select(go & enough, below, hi)
 
@@ -150,29 +184,30 @@ def _keep_nearest(tau: Float, count: UInt32, buf, k: int, cap: int, m: Bool):
     _, T = dr.while_loop((dr.zeros(UInt64, width), hi), lambda lo, hi: m & (lo < hi),
                          search, labels=("lo", "hi"), label="rtref.knn_select",
                          max_iterations=64)
+
     # Compact in place (slot w <= j): the k keys <= T.
-    def compact(j0, j1, w, buf):
-        for j in range(j0, j1):
-            v = buf[j]
-            keep = m & (count > j) & (v <= T)
+    def compact(j0, w, buf):
+        for t in range(BLOCK):
+            j = j0 + t
+            ok = count > j
+            v = buf.read(j, ok)
+            keep = m & ok & (v <= T)
             buf.write(v, w, keep)
             w = dr.select(keep, w + 1, w)
         return w, buf
 
-    # slots below k hold keys of every squeezing lane (count > k) ...
-    w, buf = compact(0, k, dr.zeros(UInt32, width), buf)  # full width: see docstring
-    w, buf = _past_k(compact, (w, buf), count, k, cap)
-    return dr.select(m, _key_d2(T), tau), dr.select(m, UInt32(k), count), buf
+    _, buf = _blocks(compact, (dr.zeros(UInt32, width), buf), count, m, "rtref.knn_compact")
+    return dr.select(m, _key_d2(T), tau), dr.select(m, UInt32(k), count), buf, T
 
 
 # ---- Query ----
-def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float("inf"),
-        active: Bool | bool = True) -> Neighbours:
+def knn_found(tree: KDTree, query: Array3f, k: int,
+              max_radius: Float | float = float("inf"), active: Bool | bool = True) -> Found:
     """The ``k`` points of ``tree`` nearest to each query with ``d^2 < max_radius^2``.
 
     Exact (ties broken arbitrarily), vectorised over the queries, one Dr.Jit kernel;
     ``k`` is structural (one kernel per value). See the module's docstring for the
-    algorithm and ``Neighbours`` for the result's layout.
+    algorithm and :class:`Found` for the result's layout.
     """
     if not isinstance(k, int) or k < 1:
         raise ValueError(f"knn: k must be a positive int, not {k!r}")
@@ -184,8 +219,8 @@ def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float(
     active = dr.full(Bool, True, width) & active
     n = tree.size
     if n == 0:
-        return Neighbours([dr.full(UInt32, INVALID, width)] * k, [dr.full(Float, dr.inf,
-                          width)] * k, dr.zeros(UInt32, width), r2_max)
+        return Found(None, dr.zeros(UInt32, width), r2_max, dr.full(UInt64, NO_KEY, width),
+                     k)
     q = query
     bottom = min(BOTTOM_LEVELS, tree.depth)
     first_bottom = (1 << (tree.depth - bottom)) - 1  # first node of the bottom level
@@ -256,7 +291,7 @@ def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float(
         lockstep = (step & (SQUEEZE_PERIOD - 1)) == 0
         squeeze = active & ((count > cap - B) | (lockstep & (count > k + k // 2)))
         tau, count, buf = dr.if_stmt(
-            (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, cap, squeeze),
+            (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, cap, squeeze)[:3],
             lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
         return nxt, Int32(node), tau, count, buf, step + 1, active & (nxt >= 0)
 
@@ -265,19 +300,26 @@ def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float(
         labels=("node", "prev", "tau", "count", "buf", "step", "active"),
         label="rtref.knn", max_iterations=3 * n + 1)
     _, _, tau, count, buf, _, _ = state
-    # ---- ... and at the end, once for all the lanes of a packet ----
-    squeeze = count > k
-    tau, count, buf = dr.if_stmt(
-        (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, cap, squeeze),
-        lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
+    # ---- ... and at the end, once for all the lanes of a packet; where exactly k
+    # were found too, for the k-th key (their largest) ----
+    squeeze = count >= k
+    tau, count, buf, kth = dr.if_stmt(
+        (tau, count, buf, dr.full(UInt64, NO_KEY, width)), squeeze,
+        lambda *s: _keep_nearest(*s[:3], k, cap, squeeze), lambda *s: s,
+        arg_labels=("tau", "count", "buf", "kth"), label="rtref.knn_keep")
+    return Found(buf, count, dr.select(count >= k, _key_d2(kth), r2_max), kth, k)
 
-    # ---- Result: slots 0..count-1 ----
+
+def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float("inf"),
+        active: Bool | bool = True) -> Neighbours:
+    """The ``k`` points of ``tree`` nearest to each query with ``d^2 < max_radius^2``
+    (:func:`knn_found`), as ``k`` slots (``Neighbours``: one variable per slot, for
+    callers that read them all; :class:`Found` loops over them symbolically)."""
+    found = knn_found(tree, query, k, max_radius, active)
     index, d2 = [], []
     for j in range(k):
-        ok = count > j
-        key = buf[j]
+        ok = found.count > j
+        key = found.keys[j] if found.keys is not None else UInt64(0)
         index.append(dr.select(ok, UInt32(key & 0xFFFFFFFF), INVALID))
         d2.append(dr.select(ok, _key_d2(key), dr.inf))
-    nb = Neighbours(index, d2, count, r2_max)
-    nb.r2 = dr.select(count >= k, nb.d2_max, r2_max)
-    return nb
+    return Neighbours(index, d2, found.count, found.r2)
