@@ -147,3 +147,18 @@ def test_the_kernels_do_not_grow_with_k(options):
                           integrator="photon", k=k, **options)
         ops.append(max(e["operation_count"] for e in entries))
     assert ops[0] == ops[1], ops
+
+
+def test_the_sppm_camera_pass_does_not_grow_with_max_depth():
+    """SPPM's camera pass follows delta bounces in a symbolic loop: its kernel has as
+    many operations at max_depth 9 as at 3. What would make it fail: the vertices
+    unrolled in Python (they were: max_depth copies of the intersection and direct
+    light, 23 s of cold compilation on the Cornell box)."""
+    ops = []
+    for depth in (3, 9):
+        entries = []
+        with recorded_kernels(entries):
+            render_result(_caustic_scene(), width=8, height=6, spp=1, photons=2000,
+                          integrator="sppm", max_depth=depth)
+        ops.append(max(e["operation_count"] for e in entries))
+    assert ops[0] == ops[1], ops

@@ -50,6 +50,7 @@ from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
 from rtref.lpe_device import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
+from rtref.materials.surface import Material
 from rtref.photon.grid import HashGrid
 from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
 from rtref.rng import lane_streams
@@ -70,32 +71,52 @@ class VisiblePoint:
     depth: UInt32 = field(default_factory=UInt32)  # camera path segments up to it
 
 
+@dataclass
+class CameraState:
+    """The camera path of :func:`camera_pass`, one loop iteration per vertex."""
+
+    o: Array3f = field(default_factory=Array3f)
+    d: Array3f = field(default_factory=Array3f)
+    beta: Color3f = field(default_factory=Color3f)
+    L: Color3f = field(default_factory=Color3f)  # emission and direct light gathered
+    vp: VisiblePoint = field(default_factory=VisiblePoint)
+    m_vp: Material = field(default_factory=Material)  # the visible point's material
+    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe_device)
+    depth: UInt32 = field(default_factory=UInt32)  # segments so far
+    active: Bool = field(default_factory=Bool)
+
+
 def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None = None):
     """Follow delta bounces to the first smooth vertex chosen (at a surface with smooth and
     delta lobes, one of them by weight); returns the light gathered on the way (emission,
-    direct light at that vertex), the visible point and its material."""
+    direct light at that vertex), the visible point and its material (None for a scene
+    without smooth lobes). A symbolic loop over the vertices: the kernel's code is the
+    same for every ``max_depth`` (unrolled, it was ``max_depth`` copies of the
+    intersection and direct light, and most of SPPM's compile time)."""
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
     pf = pf or PathFilter(None)
-    o, d, beta, L = ray.o, ray.d, Color3f(1.0), Color3f(0.0)
-    vp = VisiblePoint(Array3f(0.0), Array3f(0.0), Array3f(0.0), Array3f(0.0), Color3f(0.0),
-                      Bool(False), UInt32(0), UInt32(0), UInt32(0))
-    q = pf.eye_start()
     emission, direct = pf.needs("L"), pf.needs("DL", "GL")
-    m_vp = None
-    active = Bool(True)
-    for depth in range(max_depth):  # unrolled: delta chains are short
-        hit = dev.geometry.intersect(Ray(o, d, Float(INF)), active, sh.need_uv, sh.need_dp)
-        wo = -d
-        sees = pf.eye_accepts(q, "L")
+    width = dr.width(ray.o)
+    zero3 = Array3f(dr.zeros(Float, width))
+    vp = VisiblePoint(zero3, zero3, zero3, zero3, Color3f(zero3), dr.zeros(Bool, width),
+                      dr.zeros(UInt32, width), dr.zeros(UInt32, width),
+                      dr.zeros(UInt32, width))
+    m_vp = dev.materials.at(dr.zeros(UInt32, width), dr.zeros(Bool, width), fx)
+
+    def body(s: CameraState, rng: PCG32):
+        hit = dev.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
+                                     sh.need_dp)
+        wo = -s.d
+        sees = pf.eye_accepts(s.q, "L")
         if fx.background and emission:
-            L += dr.select(active & ~hit.valid & sees, beta * dev.background, 0.0)
+            s.L += dr.select(s.active & ~hit.valid & sees, s.beta * dev.background, 0.0)
         m = dev.materials.at(hit.material, hit.valid, fx)
         if fx.emitters and emission:
-            L += dr.select(hit.valid & (dr.dot(hit.n, wo) > 0) & sees, beta * m.emission,
-                           0.0)
+            s.L += dr.select(hit.valid & (dr.dot(hit.n, wo) > 0) & sees, s.beta * m.emission,
+                             0.0)
         m, ns = sh.apply(hit, m, wo, hit.valid)
-        here = hit.valid & (depth + 1 < max_depth)
+        here = s.active & hit.valid & (s.depth + 1 < max_depth)
         c_s = bsdf.smooth_weight(m)
         share = 1.0 - c_s  # the delta lobes' weight
         # ---- The visible point, or a delta bounce ----
@@ -106,33 +127,46 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
         # one), dropping the diffuse light seen in a mixed mirror.
         mixed = here & (c_s > 0) & (share > 0)
         u_lobe = rng.next_float32()
+        vp = s.vp
         smooth = here & (c_s > 0) & ~vp.valid & (~mixed | (u_lobe < c_s))
         w_smooth = dr.select(mixed, dr.rcp(dr.maximum(c_s, 1e-12)), 1.0)
         if bsdf.smooth:
             Ld = direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth,
-                              pf.smooth_lobes(q, "L"), pruned=not direct)
-            L += dr.select(smooth, beta * w_smooth * Ld, 0.0)
-            vp = VisiblePoint(dr.select(smooth, hit.p, vp.p), dr.select(smooth, hit.n, vp.n),
-                              dr.select(smooth, ns, vp.ns), dr.select(smooth, wo, vp.wo),
-                              dr.select(smooth, beta * w_smooth, vp.beta), vp.valid | smooth,
-                              dr.select(smooth, pf.eye_step(q, D_), vp.q_d),
-                              dr.select(smooth, pf.eye_step(q, G_), vp.q_g),
-                              dr.select(smooth, dr.opaque(UInt32, depth + 1), vp.depth))
-            m_vp = m if m_vp is None else dr.select(smooth, m, m_vp)
+                              pf.smooth_lobes(s.q, "L"), pruned=not direct)
+            s.L += dr.select(smooth, s.beta * w_smooth * Ld, 0.0)
+            s.vp = VisiblePoint(dr.select(smooth, hit.p, vp.p), dr.select(smooth, hit.n, vp.n),
+                                dr.select(smooth, ns, vp.ns), dr.select(smooth, wo, vp.wo),
+                                dr.select(smooth, s.beta * w_smooth, vp.beta),
+                                vp.valid | smooth,
+                                dr.select(smooth, pf.eye_step(s.q, D_), vp.q_d),
+                                dr.select(smooth, pf.eye_step(s.q, G_), vp.q_g),
+                                dr.select(smooth, s.depth + 1, vp.depth))
+            s.m_vp = dr.select(smooth, m, s.m_vp)
         go = here & (share > 0) & ~smooth
         u1 = dr.fma(rng.next_float32(), share, c_s)
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
         go &= bs.valid & bs.delta
-        q = pf.eye_step(q, S_)
+        s.q = pf.eye_step(s.q, S_)
         # A dead state ends the path only once it has its visible point: the radii
         # shrink with the photons found there, whatever the class (see the docstring).
-        go &= pf.alive(q) | ~vp.valid
+        go &= pf.alive(s.q) | ~s.vp.valid
         # weight share from the remapped u1, divided by the choice's probability share
-        beta = dr.select(go, beta * bs.weight * dr.select(mixed, 1.0, share), beta)
+        s.beta = dr.select(go, s.beta * bs.weight * dr.select(mixed, 1.0, share), s.beta)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
-        o, d = nxt.o, nxt.d
-        active = go
-    return L, vp, m_vp
+        s.o, s.d = nxt.o, nxt.d
+        s.depth += 1
+        s.active = go
+        return s, rng
+
+    s = CameraState(Array3f(ray.o), Array3f(ray.d), Color3f(dr.full(Float, 1.0, width)),
+                    Color3f(dr.zeros(Float, width)), vp, m_vp,
+                    dr.zeros(UInt32, width) + pf.eye_start(), dr.zeros(UInt32, width),
+                    dr.full(Bool, True, width))
+    s, rng_out = dr.while_loop((s, rng), lambda s, rng: s.active, body,
+                               labels=("camera", "rng"), label="rtref.sppm_camera",
+                               max_iterations=max(max_depth, 1))
+    rng.state, rng.inc = rng_out.state, rng_out.inc
+    return s.L, s.vp, (s.m_vp if bsdf.smooth else None)
 
 
 def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> FilmResult:
