@@ -67,9 +67,14 @@ def advance(s, hit, bs, weight: Color3f, cont: Bool, rng: PCG32) -> None:
 
 
 def mis_power(a: Float, b: Float) -> Float:
-    """Power heuristic weight of strategy ``a`` against ``b`` (Veach 1997)."""
-    a2, b2 = a * a, b * b
-    return dr.select(a2 > 0, a2 / (a2 + b2), 0.0)
+    """Power heuristic weight of strategy ``a`` against ``b`` (Veach 1997),
+    ``a^2 / (a^2 + b^2)`` computed as ``1 / (1 + (b / a)^2)``: the densities of a small
+    or distant emitter exceed float32's square root of its range (a cone density of
+    1e20 from a point on an infinite plane far from a sphere light), where ``a^2 /
+    (a^2 + b^2)`` is ``inf / inf``, a NaN that poisons the pixel. Both infinite: 1/2."""
+    r = b / a
+    w = dr.rcp(1.0 + r * r)
+    return dr.select(a > 0, dr.select(dr.isnan(w), 0.5, w), 0.0)
 
 
 @dataclass
