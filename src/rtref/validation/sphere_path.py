@@ -36,10 +36,13 @@ __all__ = ["SpherePath", "substitute_point_lights"]
 
 
 def _mis(a, b):
-    """Power heuristic ``a^2 / (a^2 + b^2)`` (Veach 1997, 9.2), 0 where undefined."""
-    a2 = dr.square(a)
-    w = a2 / (a2 + dr.square(b))
-    return dr.select(dr.isfinite(w), w, 0)
+    """Power heuristic ``a^2 / (a^2 + b^2)`` (Veach 1997, 9.2) as ``1 / (1 + (b/a)^2)``,
+    as rtref's ``mis_power``: the squares of a distant sphere light's densities overflow
+    float32, and ``inf / inf`` there would drop the sample from both strategies. 0 where
+    ``a`` is 0, 1/2 where both are infinite."""
+    r = b / a
+    w = dr.rcp(1.0 + dr.square(r))
+    return dr.select(a > 0, dr.select(dr.isnan(w), 0.5, w), 0)
 
 
 class SpherePath(mi.SamplingIntegrator):
