@@ -162,3 +162,20 @@ def test_the_sppm_camera_pass_does_not_grow_with_max_depth():
                           integrator="sppm", max_depth=depth)
         ops.append(max(e["operation_count"] for e in entries))
     assert ops[0] == ops[1], ops
+
+
+@pytest.mark.parametrize("integrator", ["path", "photon"])
+def test_every_pass_runs_one_kernel(integrator):
+    """The film's passes after the first run one kernel for the camera rays (the merges
+    of the passes' sums are kernels of their own; the first pass's kernel has the same
+    operations in another order, and is compiled once more). What would make it fail:
+    the pass fused with a merge that differs between the second, middle and last pass
+    (it was: four large kernels, each compiled, 15 s of cold compilation for photon
+    mapping on the Cornell box instead of 5)."""
+    entries = []
+    with recorded_kernels(entries):
+        render_result(_caustic_scene(), width=8, height=6, spp=8, photons=2000,
+                      integrator=integrator)
+    big = max(e["operation_count"] for e in entries)
+    passes = [e["hash"] for e in entries if e["operation_count"] > big // 2]
+    assert len(passes) == 8 and len(set(passes[1:])) == 1, passes

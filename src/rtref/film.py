@@ -136,6 +136,11 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
         k = min(spp_pass, spp - done)
         s1, m2_k = _trace_pass(scene, radiance, aa, plots, rays, pass_seed(seed, index), done,
                                k, spp)
+        # The pass is its own kernel, the same for every pass: fused with the merge
+        # below, it was compiled four times (first pass, second, the others, the last,
+        # each merging differently), and an eye pass of photon mapping compiles in
+        # seconds.
+        dr.eval(s1, m2_k)
         if sum1 is None:
             sum1, m2 = s1, m2_k
         else:
@@ -149,7 +154,7 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
             sum1 = sum1 + s1
         done += k
         index += 1
-        if done < spp:  # the last pass is evaluated with the image below: one kernel less
+        if done < spp:
             dr.eval(sum1, m2)
             if progress is not None:
                 dr.sync_thread()  # the bar reports finished work, not queued kernels
