@@ -210,14 +210,16 @@ def test_matrix_photon_on_a_caustic_scene_is_judged(tmp_path):
 
 
 def test_sphere_path_mis_weights_stay_finite():
-    """The reference integrator's power heuristic of densities whose squares overflow
-    float32 is a weight (it dropped such samples from both strategies: 0 for both)."""
+    """The reference integrator's power heuristic (rtref's ``mis_power``, on Mitsuba's
+    arrays) of densities whose squares overflow float32 is a weight (its own formula
+    dropped such samples from both strategies: 0 for both)."""
     import mitsuba as mi
 
     if mi.variant() is None:
         mi.set_variant("llvm_ad_rgb")
-    from rtref.validation.sphere_path import _mis
+    from rtref.validation import sphere_path
 
     a = mi.Float([1e20, 1e20, 1.0, 0.0, 3.0])
     b = mi.Float([1e20, 1.0, 1e20, 5.0, 4.0])
-    assert np.allclose(np.asarray(_mis(a, b)), [0.5, 1.0, 0.0, 0.0, 9 / 25], rtol=1e-6)
+    w = sphere_path.mis_power(a, b)
+    assert np.allclose(np.asarray(w), [0.5, 1.0, 0.0, 0.0, 9 / 25], rtol=1e-6)

@@ -67,7 +67,7 @@ INVALID = 0xFFFFFFFF  # index of an empty neighbour slot
 NO_KEY = 0xFFFFFFFFFFFFFFFF  # larger than every candidate's key
 BOTTOM_LEVELS = 3  # levels tested by brute force: subtrees of 7 points
 SQUEEZE_PERIOD = 32  # iterations between a packet's joint squeezes (a power of two)
-BLOCK = 8  # buffer slots past k that a squeeze scans or skips together
+BLOCK = 8  # buffer slots a squeeze's loops read per iteration
 
 
 @dataclass
@@ -90,14 +90,6 @@ class Neighbours:
     def valid(self, j: int) -> Bool:
         return self.count > j
 
-    @property
-    def d2_max(self) -> Float:
-        """Largest squared distance among those found (0 where none was found)."""
-        m = Float(0.0)
-        for j, d2 in enumerate(self.d2):
-            m = dr.select(self.valid(j), dr.maximum(m, d2), m)
-        return m
-
 
 @dataclass
 class Found:
@@ -112,7 +104,6 @@ class Found:
     count: UInt32
     r2: Float
     kth: UInt64
-    k: int
 
     def slot(self, j: UInt32, active: Bool) -> tuple[UInt32, Float, UInt64]:
         """Point index, squared distance and key in slot ``j`` (``j < count``)."""
@@ -167,7 +158,7 @@ def _split_at(buf, count: UInt32, T: UInt64, m: Bool):
                           dr.full(UInt64, NO_KEY, width)), count, m, "rtref.knn_split")
 
 
-def _keep_nearest(tau: Float, count: UInt32, buf, k: int, cap: int, m: Bool):
+def _keep_nearest(tau: Float, count: UInt32, buf, k: int, m: Bool):
     """On lanes ``m`` (``count >= k``): keep the ``k`` nearest buffered candidates in
     slots ``0..k-1``, set ``tau`` to the ``k``-th squared distance and return its key."""
     # The k-th smallest key T by bisection of [lo, hi], which always holds T; both ends
@@ -219,8 +210,7 @@ def knn_found(tree: KDTree, query: Array3f, k: int,
     active = dr.full(Bool, True, width) & active
     n = tree.size
     if n == 0:
-        return Found(None, dr.zeros(UInt32, width), r2_max, dr.full(UInt64, NO_KEY, width),
-                     k)
+        return Found(None, dr.zeros(UInt32, width), r2_max, dr.full(UInt64, NO_KEY, width))
     q = query
     bottom = min(BOTTOM_LEVELS, tree.depth)
     first_bottom = (1 << (tree.depth - bottom)) - 1  # first node of the bottom level
@@ -291,7 +281,7 @@ def knn_found(tree: KDTree, query: Array3f, k: int,
         lockstep = (step & (SQUEEZE_PERIOD - 1)) == 0
         squeeze = active & ((count > cap - B) | (lockstep & (count > k + k // 2)))
         tau, count, buf = dr.if_stmt(
-            (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, cap, squeeze)[:3],
+            (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, squeeze)[:3],
             lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
         return nxt, Int32(node), tau, count, buf, step + 1, active & (nxt >= 0)
 
@@ -305,9 +295,9 @@ def knn_found(tree: KDTree, query: Array3f, k: int,
     squeeze = count >= k
     tau, count, buf, kth = dr.if_stmt(
         (tau, count, buf, dr.full(UInt64, NO_KEY, width)), squeeze,
-        lambda *s: _keep_nearest(*s[:3], k, cap, squeeze), lambda *s: s,
+        lambda *s: _keep_nearest(*s[:3], k, squeeze), lambda *s: s,
         arg_labels=("tau", "count", "buf", "kth"), label="rtref.knn_keep")
-    return Found(buf, count, dr.select(count >= k, _key_d2(kth), r2_max), kth, k)
+    return Found(buf, count, dr.select(count >= k, _key_d2(kth), r2_max), kth)
 
 
 def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float("inf"),

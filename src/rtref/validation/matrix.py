@@ -15,7 +15,7 @@ Cross-renderer matrix
     and stated, over the image and over the caustic region;
     :func:`rtref.validation.biased.biased_verdict`). On scenes with point-light
     caustics the two-budget test also judges the caustic's pixels as one group,
-    weighted by the caustic's light (chosen from renders of their own,
+    weighted by the caustic's share of their light (chosen from renders of their own,
     :func:`_caustic_pixels`), and each verdict is judged again with 5 %
     (``CAUSTIC_GAIN``) more light in the caustic region, and with 5 % more caustic light
     there (5 % of the reference's excess over Mitsuba's ``path``, a smaller error where

@@ -19,10 +19,10 @@ grows as ``1 / a^2``, so a pixel keeps a finite share of the light's power (a hi
 on a mirror sphere); a point light has none of these paths in Mitsuba or in rtref (a
 pinhole camera's rays never hit a point). :class:`SpherePath` is therefore Mitsuba's
 path tracer (next-event estimation and BSDF sampling combined by the power heuristic,
-Russian roulette as Mitsuba's ``path`` and ``prb``: ``src/python/python/ad/integrators/
-prb.py``) that counts emission from the substituted spheres only on paths with at least
-one non-delta vertex. Every other emitter (area lights, the environment) counts as in
-``path``.
+rtref's ``mis_power``; Russian roulette as Mitsuba's ``path`` and ``prb``:
+``src/python/python/ad/integrators/prb.py``) that counts emission from the substituted
+spheres only on paths with at least one non-delta vertex. Every other emitter (area
+lights, the environment) counts as in ``path``.
 """
 
 from __future__ import annotations
@@ -32,17 +32,9 @@ import math
 import drjit as dr
 import mitsuba as mi
 
+from rtref.integrators.path import mis_power
+
 __all__ = ["SpherePath", "substitute_point_lights"]
-
-
-def _mis(a, b):
-    """Power heuristic ``a^2 / (a^2 + b^2)`` (Veach 1997, 9.2) as ``1 / (1 + (b/a)^2)``,
-    as rtref's ``mis_power``: the squares of a distant sphere light's densities overflow
-    float32, and ``inf / inf`` there would drop the sample from both strategies. 0 where
-    ``a`` is 0, 1/2 where both are infinite."""
-    r = b / a
-    w = dr.rcp(1.0 + dr.square(r))
-    return dr.select(a > 0, dr.select(dr.isnan(w), 0.5, w), 0)
 
 
 class SpherePath(mi.SamplingIntegrator):
@@ -88,7 +80,7 @@ class SpherePath(mi.SamplingIntegrator):
             # ---- Emission where the ray lands (BSDF sampling's half of MIS) ----
             ds = mi.DirectionSample3f(scene, si=si, ref=prev_si)
             em_pdf = scene.pdf_emitter_direction(prev_si, ds, ~prev_delta)
-            w_bsdf = dr.select(prev_delta, 1.0, _mis(prev_pdf, em_pdf))
+            w_bsdf = dr.select(prev_delta, 1.0, mis_power(prev_pdf, em_pdf))
             is_hidden = mi.Bool(False)
             for e in hidden:  # unrolled over the scene's point lights, a handful
                 is_hidden |= ds.emitter == e
@@ -105,7 +97,7 @@ class SpherePath(mi.SamplingIntegrator):
             active_em &= ds.pdf != 0.0
             wo = si.to_local(ds.d)
             bsdf_val, bsdf_pdf = bsdf.eval_pdf(bsdf_ctx, si, wo, active_em)
-            w_em = dr.select(ds.delta, 1.0, _mis(ds.pdf, bsdf_pdf))
+            w_em = dr.select(ds.delta, 1.0, mis_power(ds.pdf, bsdf_pdf))
             L += dr.select(active_em, beta * w_em * bsdf_val * em_weight, 0)
 
             # ---- BSDF sampling ----
