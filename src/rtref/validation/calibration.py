@@ -7,20 +7,35 @@ rate, with a perturbed scene on one side it measures the detection rate (power).
 :func:`spike_estimate` makes synthetic "renders" with the heavy tail that traps naive
 tests (most samples near a base value, rare large spikes: a small bright light found by
 few paths), from exact sufficient statistics, so thousands of them take seconds.
+
+The report's section (:func:`calibration`): the verdict's false-positive rate, measured
+on pairs of rtref renders that differ only in the seed, and its power: a 2 % change of
+one object's colour and a 1 % change of a light's intensity, at rtref's default budget
+(256 x 192, 16 spp) in the full suite.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import stats as sps
 
+from rtref.validation.context import (
+    Context,
+    SectionResult,
+    Verdict,
+    esc,
+    fmt,
+    histogram_svg,
+    status_cell,
+)
 from rtref.validation.stats import Estimate, compare
 
-__all__ = ["RejectionRate", "binomial_upper", "expected_spike_mean", "rejection_rate",
-           "render_estimate", "spike_estimate"]
+__all__ = ["RejectionRate", "binomial_upper", "calibration", "expected_spike_mean",
+           "rejection_rate", "render_estimate", "spike_estimate"]
 
 
 @dataclass
@@ -163,6 +178,144 @@ def expected_spike_mean(p: float = 0.05, spike: float = 20.0,
     """The true per-channel mean of :func:`spike_estimate`'s pixels."""
     return base + p * spike * np.array([1.0, 0.9, 0.75])
 
+
+
+# ---- The report's calibration section ----
+def calibration(ctx: Context) -> SectionResult:
+    """False-positive rate over seed pairs, and detection of small changes."""
+    from rtref.validation.matrix import load_scene
+    quick = ctx.budget.name == "quick"
+    alpha = ctx.budget.alpha
+    pairs = 20 if quick else 40
+    # rtref's default budget (Options): 256 x 192, 16 spp, in both suites.
+    W, H, spp = 256, 192, 16
+    fp_rows, verdicts, summary = [], [], {"false_positive": {}, "detection": {}}
+    for name in ("cornell-diffuse", "glass-under-area-light"):
+        scene = load_scene(name)
+        ps = []
+        for i in range(pairs):
+            ctx.log(f"calibration {name}: seed pair {i + 1}/{pairs}")
+            a, _ = ctx.rtref(scene, integrator="path", spp=spp, width=W, height=H,
+                             seed=100 + 2 * i, aa="stochastic")
+            b, _ = ctx.rtref(scene, integrator="path", spp=spp, width=W, height=H,
+                             seed=101 + 2 * i, aa="stochastic")
+            ps.append(compare(a, b, alpha=alpha, metrics=False).p_value)
+        ps = np.asarray(ps)
+        rate = float(np.mean(ps <= alpha))
+        # Under the null, the count of rejections is Binomial(pairs, <= alpha): the
+        # check fails when P(count >= observed) < alpha.
+        k = int(np.sum(ps <= alpha))
+        from scipy.stats import binom
+
+        p_excess = float(binom.sf(k - 1, pairs, alpha)) if k > 0 else 1.0
+        v = Verdict("calibration", name, "path",
+                    "pass" if p_excess > alpha else "fail",
+                    f"seed pairs rejected at most at the nominal rate {alpha}", p_excess,
+                    alpha, {"pairs": pairs, "rejected": k, "rate": rate,
+                            "rate_at_0.05": float(np.mean(ps <= 0.05)),
+                            "rate_at_0.1": float(np.mean(ps <= 0.1))})
+        verdicts.append(v)
+        summary["false_positive"][name] = v.measured
+        fp_rows.append(f"<tr><td>{esc(name)}</td>{status_cell(v)}<td>{k} / {pairs}</td>"
+                       f"<td>{fmt(v.measured['rate_at_0.05'])}</td>"
+                       f"<td>{fmt(v.measured['rate_at_0.1'])}</td>"
+                       f"<td>{histogram_svg(ps, bins=10)}</td></tr>")
+    det_rows = []
+    trials = 3 if quick else 10
+    base = load_scene(DETECT_SCENE)
+    for label, change in (("2 % colour of the red sphere", _colour_change),
+                          ("1 % intensity of the key light", _light_change)):
+        mod = change(copy.deepcopy(base))
+        hits, ps, shifts, same = 0, [], [], []
+        for i in range(trials):
+            ctx.log(f"calibration detection: {label} {i + 1}/{trials}")
+            a = _reference(ctx, DETECT_SCENE, base, i, REF_FACTOR * spp, W, H)
+            b, _ = ctx.rtref(mod, integrator="path", spp=spp, width=W, height=H,
+                             seed=301 + 2 * i, aa="stochastic")
+            c = compare(b, a, alpha=alpha, metrics=False)
+            hits += c.verdict == "different"
+            ps.append(c.p_value)
+            shifts.append(float(b.mean.sum() / a.mean.sum() - 1))
+            key = ("calibration-same", i)
+            if key not in ctx.cache:
+                ctx.cache[key] = ctx.rtref(base, integrator="path", spp=spp, width=W,
+                                           height=H, seed=302 + 2 * i, aa="stochastic")[0]
+            same.append(compare(b, ctx.cache[key], alpha=alpha, metrics=False).p_value)
+        v = Verdict("calibration", DETECT_SCENE, "path",
+                    "pass" if hits == trials else "fail", f"detects a {label}",
+                    float(np.max(ps)), alpha, {"trials": trials, "detected": hits,
+                                               "p_values": [float(p) for p in ps],
+                                               "image_mean_shift": shifts,
+                                               "p_values_same_budget": same})
+        verdicts.append(v)
+        summary["detection"][label] = v.measured
+        det_rows.append(f"<tr><td>{esc(label)}</td>{status_cell(v)}<td>{hits} / {trials}"
+                        f"</td><td>{esc(', '.join(f'{p:.1e}' for p in ps))}</td>"
+                        f"<td>{esc(', '.join(f'{x:+.2%}' for x in shifts))}</td>"
+                        f"<td>{esc(', '.join(f'{p:.1e}' for p in same))}</td></tr>")
+    # The smallest light change the verdict detects in every trial, in a noisy scene
+    # (mirror spheres, a recessed ceiling: heavy-tailed path contributions).
+    sweep_rows, sweep = [], {}
+    noisy = load_scene(NOISY_SCENE)
+    for scale in (0.01, 0.02, 0.05, 0.1):
+        mod = _light_change(copy.deepcopy(noisy), scale)
+        found = 0
+        for i in range(trials):
+            ctx.log(f"calibration detection sweep: light +{scale:.0%} {i + 1}/{trials}")
+            b, _ = ctx.rtref(mod, integrator="path", spp=spp, width=W, height=H,
+                             seed=501 + 2 * i, aa="stochastic")
+            ref = _reference(ctx, NOISY_SCENE, noisy, i, REF_FACTOR * spp, W, H)
+            found += compare(b, ref, alpha=alpha, metrics=False).verdict == "different"
+        sweep[str(scale)] = found / trials
+        sweep_rows.append(f"<tr><td>+{scale:.0%}</td><td>{found} / {trials}</td></tr>")
+    detected = [float(k) for k, r in sweep.items() if r == 1.0]
+    summary["detection_sweep"] = {"scene": NOISY_SCENE,"light_scale_detection_rate": sweep,
+                                  "smallest_always_detected": min(detected) if detected
+                                  else None}
+    body = (
+        f"<p>Budget: {W} x {H}, {spp} spp, path tracer (rtref's default). alpha = "
+        f"{alpha}.</p><h3>False positives</h3>"
+        f"<p>{pairs} pairs of renders differing only in the seed. The check fails when so "
+        "many rejections would occur with probability below alpha at the nominal rate "
+        "(binomial tail).</p><table><tr><th>scene</th><th>verdict</th><th>rejected at "
+        "alpha</th><th>rate at 0.05</th><th>rate at 0.1</th><th>p histogram</th></tr>"
+        + "".join(fp_rows) + f"</table><h3>Detection</h3><p>{DETECT_SCENE}: the changed "
+        f"scene at the default budget against the original at {REF_FACTOR} x the spp "
+        f"(a reference), different seeds, {trials} trials each; the last column compares "
+        "with the original at the default budget too (both renders noisy).</p><table>"
+        "<tr><th>change</th><th>verdict</th><th>detected</th><th>p-values</th><th>image "
+        "mean shift (incl. noise)</th><th>p, both at the default budget</th></tr>"
+        + "".join(det_rows) + "</table><h3>Smallest detected change in a noisy scene"
+        f"</h3><p>{NOISY_SCENE} (mirror spheres, a point light, a recessed ceiling): the "
+        f"light's intensity scaled up, {trials} trials against {REF_FACTOR} x references."
+        "</p><table><tr><th>change</th><th>detected</th></tr>" + "".join(sweep_rows)
+        + "</table>")
+    return SectionResult("calibration", "Calibration of the verdict", body, summary,
+                         verdicts)
+
+
+REF_FACTOR = 16  # the detection reference's spp over the default budget's
+DETECT_SCENE = "bench-diffuse"  # diffuse spheres, two point lights
+NOISY_SCENE = "11-cornell-point"
+
+
+def _reference(ctx: Context, name: str, scene, i: int, spp: int, W: int, H: int):
+    key = ("calibration-ref", name, i)
+    if key not in ctx.cache:
+        ctx.cache[key] = ctx.rtref(scene, integrator="path", spp=spp, width=W, height=H,
+                                   seed=300 + 2 * i, aa="stochastic")[0]
+    return ctx.cache[key]
+
+
+def _colour_change(scene):
+    obj = next(o for o in scene.objects if getattr(o, "name", None) == "red")
+    obj.surface.color = tuple(1.02 * c for c in obj.surface.color)
+    return scene
+
+
+def _light_change(scene, scale: float = 0.01):
+    scene.lights[0].intensity *= 1 + scale
+    return scene
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -145,9 +145,9 @@ def _reference(ctx: Context, name: str):
     if hit is not None:
         return hit
     from rtref.rendering import resolve_options
-    from rtref.validation.matrix import _scene
+    from rtref.validation.matrix import load_scene
 
-    scene = _scene(name)
+    scene = load_scene(name)
     b = ctx.budget
     depth = resolve_options(scene).max_depth
     ref = ctx.mitsuba(scene, name, b.width, b.height, b.ref_spp, b.ref_replicas, depth)

@@ -52,7 +52,7 @@ SECTIONS = [
     ("energy", _lazy("rtref.validation.suites:energy")),
     ("matrix", _lazy("rtref.validation.matrix:cross_renderer")),
     ("convergence", _lazy("rtref.validation.convergence:convergence")),
-    ("calibration", _lazy("rtref.validation.matrix:calibration")),
+    ("calibration", _lazy("rtref.validation.calibration:calibration")),
     ("light_paths", _lazy("rtref.validation.sections:light_paths")),
     ("robustness", _lazy("rtref.validation.sections:robustness")),
 ]
