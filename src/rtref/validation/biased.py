@@ -136,14 +136,16 @@ def _html(v: Verdict, bt: BiasTest) -> str:
             f"<td>{fmt(bt.p_bound)}</td><td>{b['image']:+.2%} / {b['tile_max_abs']:.2%}</td>"
             f"<td>{m['bias_bound']['image']:.2%} / {m['bias_bound']['tile_max']:.2%}</td>"
             f"<td>{pw['image']:.2%} / {pw['tile']:.2%}"
-            f"{' / ' + format(pw['caustic'], '.2%') if 'caustic' in pw else ''}</td>"
+            + "".join(f" / {pw[g]:.2%}" for g in ("region", "caustic") if g in pw)
+            + "</td>"
             f"<td>{esc(v.note)}</td></tr>")
 
 
 TABLE_HEAD = ("<table><tr><th>case</th><th>integrator</th><th>verdict</th><th>budgets</th>"
               "<th>p (a) limit = reference</th><th>p (b) within bound</th>"
               "<th>bias at budget: image / worst tile</th><th>bound: image / worst tile"
-              "</th><th>detects at 80 %: image / median tile / caustic</th><th>note</th></tr>")
+              "</th><th>detects at 80 %: image / median tile / caustic region, share</th>"
+              "<th>note</th></tr>")
 
 
 # ---- Command line: the verdicts of a few cases ----

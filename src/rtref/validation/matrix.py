@@ -14,9 +14,9 @@ Cross-renderer matrix
     rtref's ``photon`` and ``sppm`` (independent renders, biased: their bias is measured
     and stated, over the image and over the caustic region;
     :func:`rtref.validation.biased.biased_verdict`). On scenes with point-light
-    caustics the two-budget test also judges the caustic's pixels as one group,
-    weighted by the caustic's share of their light (chosen from renders of their own,
-    :func:`_caustic_pixels`), and each verdict is judged again with 5 %
+    caustics the two-budget test also judges the caustic's pixels as two groups, one
+    weighting them alike and one by the caustic's share of their light (chosen from
+    renders of their own, :func:`_caustic_pixels`), and each verdict is judged again with 5 %
     (``CAUSTIC_GAIN``) more light in the caustic region, and with 5 % more caustic light
     there (5 % of the reference's excess over Mitsuba's ``path``, a smaller error where
     the caustic is a small share of the region's light): the report says whether each
@@ -137,10 +137,12 @@ def _caustic_pixels(ctx: Context, scene, path, max_depth: int):
     own against Mitsuba's ``path`` (:func:`rtref.validation.caustic_refs.caustic_region`):
     chosen from the reference or the renders judged, the pixels would select their
     noise (a region picked where the reference happens to be bright makes the renders
-    look dark). A pixel's weight is the caustic's share of its light (over 3 x 3
-    pixels): the matched filter for a caustic error where a pixel's variance grows as
-    its light, as photon counts' does (weights by the caustic's light would rest the
-    group on its few brightest pixels)."""
+    look dark). Where a pixel's variance grows as its light, as photon counts' does,
+    the matched filter for an error proportional to the region's light (``k`` times
+    too bright) weights its pixels alike (the region itself), and that for an error
+    proportional to the caustic's light weights each pixel by the caustic's share of
+    its light (over 3 x 3 pixels; weights by the caustic's light would rest the group
+    on its few brightest pixels). The share is returned as the weights."""
     from rtref.validation.caustic_refs import box3, caustic_region
 
     b = ctx.budget
@@ -184,7 +186,9 @@ def cross_renderer(ctx: Context) -> SectionResult:
         ctx.log(f"matrix {name}: Mitsuba reference")
         ref, path_ref, region, weights, info = matrix_reference(ctx, name, scene,
                                                                 max_depth)
-        groups = {"caustic": weights} if weights is not None and weights.any() else None
+        groups = None if region is None or not region.any() else {
+            "region": region.astype(np.float64), **(
+                {"caustic": weights} if weights.any() else {})}
         refs[name] = {k: v for k, v in info.items() if k != "renders"}
         ref_png = ctx.png(f"mx-{name}-mitsuba", ref.mean)
         ref_name = "Mitsuba path" if info["kind"] == "path" else f"Mitsuba {info['kind']}"
