@@ -37,6 +37,11 @@ def test_render_png_and_variance(scene_dir):
                "--width", "16", "--height", "12", "--spp", "4", "--quiet"])
     assert rc == 0 and png.exists() and var.exists()
     assert read_image(var).min() >= 0
+    # 4 stratified rays (2 x 2 cells): two pairs, two degrees of freedom, recorded in
+    # the file for rtref compare.
+    from rtref.io import VARIANCE_DOF, exr_attribute
+
+    assert exr_attribute(var, VARIANCE_DOF) == 2.0
 
 
 def test_png_exposure_brightens(scene_dir):
@@ -168,16 +173,16 @@ def test_render_refuses_one_file_for_image_and_variance(scene_dir, capsys):
 def test_a_failed_variance_write_leaves_neither_file(scene_dir, monkeypatch):
     """The variance's writer fails after the image's temporary is complete: no target
     appears, no temporary stays, an existing image keeps its old contents."""
-    import rtref
+    import rtref.io
 
-    write = rtref.write
+    write = rtref.io.write_exr
 
-    def failing(path, image, exposure=0.0):
+    def failing(path, image, attributes=None):
         if Path(path).name.startswith(("v.", ".v.")):  # the variance or its temporary
             raise OSError(28, "No space left on device")
-        write(path, image, exposure)
+        write(path, image, attributes)
 
-    monkeypatch.setattr(rtref, "write", failing)
+    monkeypatch.setattr(rtref.io, "write_exr", failing)
     (scene_dir / "e.exr").write_bytes(b"old")
     rc = main(["render", str(scene_dir / "s.xml"), "-o", str(scene_dir / "e.exr"),
                "--variance", str(scene_dir / "v.exr"), "--width", "8", "--height", "6",

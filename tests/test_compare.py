@@ -165,3 +165,19 @@ def test_validate_is_a_command():
     with pytest.raises(SystemExit) as e:
         main(["validate", "--help"])
     assert e.value.code == 0
+
+
+def test_a_variance_file_gives_its_degrees_of_freedom(tmp_path):
+    """The dof recorded in a variance EXR (rtref render --variance) replace n - 1;
+    a file without them keeps n - 1."""
+    from rtref.io import VARIANCE_DOF, write_exr
+    from rtref.validation.compare import load_estimate
+
+    mean = np.full((4, 5, 3), 0.5)
+    write_exr(tmp_path / "m.exr", mean)
+    write_exr(tmp_path / "v.exr", np.full_like(mean, 1e-3), {VARIANCE_DOF: 5.5})
+    write_exr(tmp_path / "w.exr", np.full_like(mean, 1e-3))
+    est, _ = load_estimate(tmp_path / "m.exr", tmp_path / "v.exr", 16, "TEST")
+    assert est.dof == 5.5 and est.n == 16
+    est, _ = load_estimate(tmp_path / "m.exr", tmp_path / "w.exr", 16, "TEST")
+    assert est.dof == 15

@@ -275,7 +275,9 @@ def _render(args) -> int:
     with atomic_paths(*targets) as temps:  # the image and its variance, or neither
         rtref.write(temps[0], film.image, exposure=exposure)
         if args.variance is not None:
-            rtref.write(temps[1], film.variance)
+            from rtref.io import VARIANCE_DOF, write_exr
+
+            write_exr(temps[1], film.variance, {VARIANCE_DOF: film.variance_dof})
     print(f"rtref: {opts.width}x{opts.height}, {film.spp} spp ({opts.aa}): wall time "
           f"{t.wall:.3f} s (kernel compilation {t.compile:.3f} s, execution "
           f"{t.execute:.3f} s), {t.samples_per_second / 1e6:.2f} M samples/s",

@@ -152,15 +152,13 @@ def _tangent_film(dev, radiance, spp: int, o):
 def _camera_samples(dev, spp: int, o):
     """The camera rays of :func:`rtref.film.render_film`, one sample index at a time:
     the same passes, seeds and random numbers (a sample draws two for its position)."""
-    from rtref.film import MIN_PASSES, pass_seed
+    from rtref.film import pass_seed, pass_sizes
     from rtref.rng import lane_streams
 
     W, n_pix = dev.camera.width, dev.camera.width * dev.camera.height
     corner = pixel_coords(dr.arange(UInt32, n_pix), W)
-    spp_pass = max(1, -(-spp // MIN_PASSES))
-    done, index = 0, 0
-    while done < spp:
-        k = min(spp_pass, spp - done)
+    done = 0
+    for index, k in enumerate(pass_sizes(spp)):
         for j in range(done, done + k):
             rng = lane_streams(n_pix, pass_seed(o.seed, index))
             if j > done:
@@ -170,7 +168,6 @@ def _camera_samples(dev, spp: int, o):
                                            spp)
             yield dev.camera.ray(film)
         done += k
-        index += 1
 
 
 def render(scene, params, opts, integrator: str, spp: int, build):

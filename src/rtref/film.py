@@ -6,6 +6,25 @@ draws from its own PCG32 streams, one per pixel, seeded from ``(seed, pass, pixe
 (:func:`rtref.rng.lane_streams`), so pixels, passes and seeds are independent and a
 render is reproducible. The seed enters the kernel as an opaque
 value: every full pass runs the same compiled kernel.
+
+The variance of a pixel's mean. Where the camera rays are stratified over the pixel
+(``super``, ``stochastic``: ray ``j`` in cell ``j`` of a g x g grid, row by row), the
+sample variance over all rays counts the differences between the cells' means, which
+stratification removes from the mean's error: on diffuse scenes at 16 spp it reported
+4-5 times the seed-to-seed variance. With one ray per cell nothing measures a cell's own
+variance directly, so the film uses a successive-difference estimator (Wolter,
+*Introduction to Variance Estimation*, 2007, 8.2): along each row of cells the second
+difference ``D = L_(j-2) - 2 L_(j-1) + L_j`` has ``E[D^2] = sigma^2_(j-2) + 4 sigma^2_(j-1)
++ sigma^2_j`` plus the square of the cells' means' own second difference, which is zero
+where the radiance varies linearly across three cells, so ``D^2 / 6`` estimates a cell's
+variance and errs high only at edges and highlights smaller than three cells. The
+variance of the mean of ``n`` rays is then ``S mean(D^2 / 6) / n^2`` over the ``S``
+stratified rays, plus ``t s^2 / n^2`` for the ``t`` rays past the last full grid (uniform
+over the pixel, ``s^2`` the sample variance of all rays). Grids of fewer than 3 cells a
+row, or of several rays per cell, use pairs of consecutive rays instead (``D = L_(j-1) -
+L_j``, ``E[D^2] / 2``: exact for two rays in one cell, high by the square of half the
+difference of two cells' means otherwise). Rays through the pixel centre (``none``) are
+independent: the sample variance over ``n``, with ``n - 1`` degrees of freedom.
 """
 
 from __future__ import annotations
@@ -76,13 +95,72 @@ class FilmResult:
     variance: TensorXf  # (H, W, 3) variance of the mean
     spp: int
     timing: Timing = field(default_factory=Timing)
+    dof: float | None = None  # of the variance estimate; None: spp - 1
+
+    @property
+    def variance_dof(self) -> float:
+        return float(self.spp - 1) if self.dof is None else float(self.dof)
+
+
+def pass_sizes(spp: int) -> list[int]:
+    """Rays per pixel in each pass: at least :data:`MIN_PASSES` passes where ``spp``
+    allows, so that the progress bar moves."""
+    k = max(1, -(-spp // MIN_PASSES))
+    return [min(k, spp - done) for done in range(0, spp, k)]
+
+
+@dataclass(frozen=True)
+class Differences:
+    """Which differences of consecutive rays estimate the variance (module docstring):
+    ``D_j = a L_(j-2) + b L_(j-1) + L_j`` for rays ``j < stratified`` with
+    ``j mod period >= start``; ``E[D^2] = divisor sigma^2``."""
+
+    a: float
+    b: float
+    period: int
+    start: int
+    stratified: int  # rays in full grids; the rest are uniform over the pixel
+    divisor: float
+    count: int  # differences per pixel
+    dof: float  # of their sum of squares, for equal variances (Satterthwaite)
+
+    @staticmethod
+    def of(aa: str, plots: int, rays: int, spp: int) -> Differences | None:
+        """The plan for a film of ``spp`` rays laid out by ``aa``; None where the rays
+        are independent (``none``)."""
+        if aa not in ("super", "stochastic") or spp < 2:
+            return None
+        g = plots
+        run = g * g * (1 if aa == "super" else rays)
+        full = spp if aa == "super" else (spp // run) * run
+        per_cell = 1 if aa == "super" else rays
+        if g >= 3 and per_cell == 1:
+            count = (full // g) * (g - 2) + max(0, full % g - 2)
+            # Overlapping second differences along a row of g cells are correlated
+            # (lag 1: -4/6, lag 2: 1/6): the Satterthwaite dof of their sum of squares.
+            rows, tail = divmod(full, g)
+            dof = rows * _second_difference_dof(g) + (
+                _second_difference_dof(tail) if tail >= 3 else 0.0)
+            return Differences(1.0, -2.0, g, 2, full, 6.0, count, dof)
+        count = full // 2
+        return Differences(0.0, -1.0, 2, 1, full, 2.0, count, float(count))
+
+
+def _second_difference_dof(g: int) -> float:
+    """``tr(A)^2 / tr(A^2)`` for ``A = sum_j d_j d_j^T`` over the ``g - 2`` second
+    differences ``d_j`` of ``g`` values of equal variance."""
+    m = g - 2
+    return 36.0 * m * m / (36.0 * m + 32.0 * max(m - 1, 0) + 2.0 * max(m - 2, 0))
 
 
 def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, rays: int,
-                state: int, start: int, k: int, spp: int) -> tuple[Color3f, Color3f]:
-    """The sum of ``L`` over samples ``start .. start + k`` of every pixel, and the sum of
+                state: int, start: int, k: int, spp: int, diff: Differences | None,
+                last: tuple[Color3f, Color3f]) -> tuple[Color3f, ...]:
+    """Samples ``start .. start + k`` of every pixel: the sum of ``L``, the sum of
     squared deviations from their mean (Welford's update: ``E[L^2] - E[L]^2`` in float32
-    cancels to noise where the variance is below ~1e-7 of the squared mean).
+    cancels to noise where the variance is below ~1e-7 of the squared mean), the sum of
+    ``D^2`` of ``diff`` (:class:`Differences`), and the last two ``L``: ``last`` is
+    ``(L_(start-1), L_(start-2))``, from the previous pass.
 
     One lane per pixel; a lane loops over its ``k`` samples, so nothing is reduced
     across lanes (no atomics, no reduction kernels) and the pass is one kernel.
@@ -91,58 +169,60 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
     pixel = dr.arange(UInt32, n_pix)
     corner = pixel_coords(pixel, W)
     rng = lane_streams(n_pix, state)
+    d = diff or Differences(0.0, 0.0, 1, 1, 0, 1.0, 0, 1.0)
+    # Opaque: every layout and pass reuses the kernel.
+    ca, cb = dr.opaque(Float, d.a), dr.opaque(Float, d.b)
+    period, first_d = dr.opaque(UInt32, d.period), dr.opaque(UInt32, d.start)
+    stratified = dr.opaque(UInt32, d.stratified)
+    first = dr.opaque(UInt32, start)
 
-    def sample(j: UInt32, rng: PCG32) -> Color3f:
+    def step(j, rng, s1, mean, m2, p1, p2, d2):
         u = Array2f(rng.next_float32(), rng.next_float32())
         film = corner + sample_offsets(aa, j, plots, rays, u, spp)
-        return radiance(scene, scene.camera.ray(film), rng, Bool(True))
-
-    j = dr.opaque(UInt32, start)
-    if k == 1:
-        # Widened: an estimator with nothing to add (no light at all) returns a literal.
-        L = sample(j, rng) + dr.zeros(Color3f, n_pix)
-        return L, dr.zeros(Color3f, n_pix)
-    # ---- Loop state ----
-    s1 = dr.zeros(Color3f, n_pix)  # sum of L
-    mean = dr.zeros(Color3f, n_pix)  # running mean of L (Welford)
-    m2 = dr.zeros(Color3f, n_pix)  # sum of squared deviations from it
-    first = dr.opaque(UInt32, start)
-    end = dr.opaque(UInt32, start + k)  # opaque: the last, shorter pass reuses the kernel
-
-    def body(j, rng, s1, mean, m2):
-        L = sample(j, rng)
+        L = radiance(scene, scene.camera.ray(film), rng, Bool(True))
         delta = L - mean
         mean = dr.fma(delta, dr.rcp(Float(j - first + 1)), mean)
-        return j + 1, rng, s1 + L, mean, dr.fma(delta, L - mean, m2)
+        D = dr.fma(ca, p2, dr.fma(cb, p1, L))
+        counted = (j < stratified) & (j % period >= first_d)
+        d2 = dr.select(counted, dr.fma(D, D, d2), d2)
+        return j + 1, rng, s1 + L, mean, dr.fma(delta, L - mean, m2), L, p1, d2
 
-    _, _, s1, _, m2 = dr.while_loop((j, rng, s1, mean, m2), lambda j, *_: j < end, body,
-                                    labels=("j", "rng", "s1", "mean", "m2"),
-                                    label="rtref.samples", max_iterations=k)
-    return s1, m2
+    zero = dr.zeros(Color3f, n_pix)
+    # Widened: an estimator with nothing to add (no light at all) returns a literal.
+    state0 = (dr.opaque(UInt32, start), rng, zero, zero, zero, last[0] + zero,
+              last[1] + zero, zero)
+    if k == 1:
+        out = step(*state0)
+    else:
+        end = dr.opaque(UInt32, start + k)  # opaque: the last, shorter pass reuses the kernel
+        out = dr.while_loop(state0, lambda j, *_: j < end, step,
+                            labels=("j", "rng", "s1", "mean", "m2", "p1", "p2", "d2"),
+                            label="rtref.samples", max_iterations=k)
+    _, _, s1, _, m2, p1, p2, d2 = out
+    return s1, m2, d2, p1, p2
 
 
 def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plots: int,
                 rays: int, seed: int, progress=None) -> FilmResult:
     """Average ``spp`` camera rays per pixel (laid out by ``aa``) through ``radiance``."""
     W, H = scene.camera.width, scene.camera.height
-    # At least MIN_PASSES passes where spp allows, so that the progress bar moves.
-    spp_pass = max(1, -(-spp // MIN_PASSES))
+    diff = Differences.of(aa, plots, rays, spp)
     timing = Timing()
     start_kernel_history()
     t0 = time.perf_counter()
-    sum1 = m2 = None
-    done, index = 0, 0
-    while done < spp:
-        k = min(spp_pass, spp - done)
-        s1, m2_k = _trace_pass(scene, radiance, aa, plots, rays, pass_seed(seed, index), done,
-                               k, spp)
+    sum1 = m2 = d2 = None
+    last = (dr.opaque(Color3f, 0.0, W * H), dr.opaque(Color3f, 0.0, W * H))
+    done = 0
+    for index, k in enumerate(pass_sizes(spp)):
+        s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, aa, plots, rays,
+                                            pass_seed(seed, index), done, k, spp, diff, last)
         # The pass is its own kernel, the same for every pass: fused with the merge
         # below, it was compiled four times (first pass, second, the others, the last,
         # each merging differently), and an eye pass of photon mapping compiles in
         # seconds.
-        dr.eval(s1, m2_k)
+        dr.eval(s1, m2_k, d2_k, *last)
         if sum1 is None:
-            sum1, m2 = s1, m2_k
+            sum1, m2, d2 = s1, m2_k, d2_k
         else:
             # Chan et al.'s pairwise update: the passes' deviations about their own means,
             # plus what the difference of the means contributes.
@@ -152,17 +232,25 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
             delta = s1 * inv_k - sum1 * inv_done
             m2 = m2 + m2_k + delta * delta * w
             sum1 = sum1 + s1
+            d2 = d2 + d2_k
         done += k
-        index += 1
         if done < spp:
-            dr.eval(sum1, m2)
+            dr.eval(sum1, m2, d2)
             if progress is not None:
                 dr.sync_thread()  # the bar reports finished work, not queued kernels
                 progress(k)
     shape = (H, W, 3)
     mean = sum1 * dr.opaque(Float, 1 / spp)
     image = TensorXf(dr.ravel(mean), shape)
-    if spp > 1:
+    dof = None
+    if diff is not None:
+        # The stratified rays' share from the differences, the rest's from the sample
+        # variance (module docstring).
+        tail = spp - diff.stratified
+        var = (d2 * dr.opaque(Float, diff.stratified / (diff.divisor * diff.count * spp * spp))
+               + dr.maximum(m2, 0.0) * dr.opaque(Float, tail / ((spp - 1) * spp * spp)))
+        variance, dof = TensorXf(dr.ravel(var), shape), diff.dof
+    elif spp > 1:
         # Variance of the mean: the sample variance over spp, divided by spp.
         var = dr.maximum(m2, 0.0) * dr.opaque(Float, 1 / ((spp - 1) * spp))
         variance = TensorXf(dr.ravel(var), shape)
@@ -175,7 +263,7 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
     timing.wall = time.perf_counter() - t0
     collect_kernel_times(timing)
     timing.samples = W * H * spp
-    return FilmResult(image, variance, spp, timing)
+    return FilmResult(image, variance, spp, timing, dof)
 
 
 def as_numpy(t: TensorXf) -> np.ndarray:

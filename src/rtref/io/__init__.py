@@ -12,8 +12,10 @@ from rtref.io.atomic import (
     check_targets,
 )
 from rtref.io.images import (
+    VARIANCE_DOF,
     WRITE_SUFFIXES,
     ImageReadError,
+    exr_attribute,
     read_image,
     srgb_decode,
     srgb_encode,
@@ -24,6 +26,7 @@ from rtref.io.images import (
 )
 
 __all__ = [
+    "VARIANCE_DOF",
     "WRITE_SUFFIXES",
     "ImageReadError",
     "ImageWriteError",
@@ -31,6 +34,7 @@ __all__ = [
     "atomic_paths",
     "atomic_write",
     "check_targets",
+    "exr_attribute",
     "read_image",
     "srgb_decode",
     "srgb_encode",

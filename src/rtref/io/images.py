@@ -35,6 +35,9 @@ __all__ = [
 ]
 
 _EXR_MAGIC = b"\x76\x2f\x31\x01"
+# The header attribute of a variance EXR that gives its estimate's degrees of freedom
+# (rtref render --variance; rtref compare reads it).
+VARIANCE_DOF = "rtrefVarianceDof"
 _JPEG_QUALITY = 95
 
 
@@ -116,6 +119,20 @@ def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     if path.suffix.lower() == ".exr":
         raise ImageReadError(path, "not an OpenEXR file (wrong magic number)")
     return _read_pillow(path)
+
+
+def exr_attribute(path: str | os.PathLike[str], name: str) -> float | None:
+    """A float attribute of an EXR file's header, None where the file has none (or is
+    not an EXR); :func:`write_exr` writes them."""
+    try:
+        with open(path, "rb") as file:
+            if file.read(4) != _EXR_MAGIC:
+                return None
+        with OpenEXR.File(str(path), header_only=True) as exr:
+            value = exr.header().get(name)
+    except (OSError, RuntimeError, ValueError, TypeError):
+        return None
+    return float(value) if isinstance(value, (int, float)) else None
 
 
 def _read_exr(path: Path) -> np.ndarray:
@@ -249,7 +266,8 @@ def _as_rgb(image: npt.ArrayLike) -> np.ndarray:
     return np.ascontiguousarray(array)
 
 
-def write_exr(path: str | os.PathLike[str], image: npt.ArrayLike) -> None:
+def write_exr(path: str | os.PathLike[str], image: npt.ArrayLike,
+              attributes: dict[str, float] | None = None) -> None:
     """Write linear float32 RGB to an OpenEXR file, atomically.
 
     The file has exactly the channels ``R``, ``G``, ``B`` (32-bit float, lossless ZIP
@@ -262,6 +280,9 @@ def write_exr(path: str | os.PathLike[str], image: npt.ArrayLike) -> None:
     image : array_like
         Shape ``(H, W, 3)``; ``(H, W)`` and ``(H, W, 1)`` are grey, written to all three
         channels. Dr.Jit tensors are accepted.
+    attributes : dict of str to float, optional
+        Extra header attributes (:data:`VARIANCE_DOF`), read back by
+        :func:`exr_attribute`.
 
     Raises
     ------
@@ -273,7 +294,8 @@ def write_exr(path: str | os.PathLike[str], image: npt.ArrayLike) -> None:
     rgb = _as_rgb(image)
     # Each plane must be contiguous: OpenEXR 3.x silently ignores numpy strides.
     channels = {name: np.ascontiguousarray(rgb[..., i]) for i, name in enumerate("RGB")}
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
+              **{k: float(v) for k, v in (attributes or {}).items()}}
 
     def write(temp: Path) -> None:
         try:

@@ -152,7 +152,7 @@ def _family(stacks, w_L, w_b, ref: Estimate, group, kappa_min: float = 1.0,
     ref_t = _group(ref_sum, group, 1)
     # Channels of a reference pixel come from the same paths: bound as fully correlated.
     ref_v = _group(np.sqrt(ref.var).sum(axis=-1) ** 2, group, 2)
-    ref_dof = ref.n - 1
+    ref_dof = ref.dof
 
     R = len(stacks[0])
     if any(len(st) != R for st in stacks):

@@ -113,7 +113,8 @@ def render_estimate(scene, seed: int, **options) -> Estimate:
     from rtref.rendering import render_result
 
     film = render_result(scene, seed=seed, **options).film
-    return Estimate(np.asarray(film.image), np.asarray(film.variance), film.spp)
+    return Estimate(np.asarray(film.image), np.asarray(film.variance), film.spp,
+                    dof=film.variance_dof)
 
 
 def spike_estimate(seed: int, shape: tuple[int, int], n: int, p: float = 0.05,

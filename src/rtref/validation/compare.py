@@ -12,8 +12,11 @@ Each of TEST and REF is either
   that mean, and ``n`` = the number of renders.
 
 The samples behind an EXR of means are not stored in the file; ``--test-n`` and
-``--ref-n`` default to 16 (rtref's default ``--spp``). ``n`` only sets the degrees of
-freedom of the per-pixel t tests (the variance floors pool many pixels, so their
+``--ref-n`` default to 16 (rtref's default ``--spp``). ``n`` sets the float32
+resolution of the variance and, unless the variance EXR records them (``rtref render
+--variance`` writes the header attribute ``rtrefVarianceDof``: its estimate of a
+stratified pixel has fewer than ``spp - 1``, :mod:`rtref.film`), the degrees of freedom
+of the per-pixel t tests, ``n - 1`` (the variance floors pool many pixels, so their
 degrees of freedom hardly depend on it): the default is conservative for renders of 16
 or more samples; give the true count for fewer.
 
@@ -39,7 +42,14 @@ from pathlib import Path
 
 import numpy as np
 
-from rtref.io import atomic_paths, check_targets, read_image, write_image
+from rtref.io import (
+    VARIANCE_DOF,
+    atomic_paths,
+    check_targets,
+    exr_attribute,
+    read_image,
+    write_image,
+)
 from rtref.validation.metrics import z_map_image
 from rtref.validation.stats import Comparison, Estimate, compare
 
@@ -142,8 +152,11 @@ def load_estimate(path: Path, var: Path | None, n: float | None,
                                 f"{variance.shape[0]} differs from {what}'s "
                                 f"{mean.shape[1]}x{mean.shape[0]}")
     n = DEFAULT_N if n is None else n
+    # rtref render --variance records its estimate's degrees of freedom (fewer than
+    # n - 1 for stratified rays, rtref.film); other files' are n - 1.
+    dof = exr_attribute(var, VARIANCE_DOF)
     try:
-        est = Estimate(mean, variance, n)
+        est = Estimate(mean, variance, n, dof=dof)
     except ValueError as e:
         raise CompareInputError(f"{what} {str(path)!r} with {flag}-var {str(var)!r}: "
                                 f"{e}") from None

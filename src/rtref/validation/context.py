@@ -142,7 +142,8 @@ class Context:
         tm = r.film.timing
         timing = {"wall": wall, "compile": float(tm.compile),
                   "execute": float(max(wall - tm.compile, 1e-9))}
-        return Estimate(mean, var, max(int(r.film.spp), 2)), timing
+        dof = max(r.film.variance_dof, 1.0)
+        return Estimate(mean, var, max(int(r.film.spp), 2), dof=dof), timing
 
     def rtref_estimate(self, scene, **options) -> tuple[Estimate, dict]:
         """Like :meth:`rtref`, but for photon mapping and SPPM the mean of

@@ -99,6 +99,9 @@ class Estimate:
         Independent samples behind each mean (spp, or the number of renders averaged);
         sets the Welch degrees of freedom and the per-sample variance ``n * var``.
         ``math.inf`` means "many": the t tests become z tests.
+    dof : float, optional
+        Degrees of freedom of ``var`` where they are not ``n - 1`` (a stratified
+        film's pair estimate has one per pair, :mod:`rtref.film`).
     resolution : numpy.ndarray or float, optional
         The smallest variance of the mean the data resolve (a variance below it may
         be anything up to it). Default: that of a float32 film's one-pass variance
@@ -118,6 +121,7 @@ class Estimate:
     n: float
     resolution: np.ndarray | float | None = None
     bound: np.ndarray | float | None = None
+    dof: float | None = None
 
     def __post_init__(self) -> None:
         self.mean = np.asarray(self.mean, dtype=np.float64)
@@ -137,6 +141,10 @@ class Estimate:
             raise ValueError(f"Estimate: negative variance (min {self.var.min():g})")
         if not self.n >= 2:
             raise ValueError(f"Estimate: n must be >= 2 samples for a variance, got {self.n}")
+        if self.dof is None:
+            self.dof = self.n - 1
+        elif not self.dof >= 1:
+            raise ValueError(f"Estimate: dof must be >= 1, got {self.dof}")
         if self.resolution is not None:
             self.resolution = np.broadcast_to(
                 np.asarray(self.resolution, dtype=np.float64), self.mean.shape)
@@ -299,7 +307,7 @@ def _tile_test(d, B, va, vb, test: Estimate, ref: Estimate, k: int,
     missed altogether). The bound ``B`` is a bias's, not noise: the tile mean's bound is
     the mean of its pixels' bounds, which shrinks the tile's mean difference first.
     """
-    dof_a, dof_b = test.n - 1, ref.n - 1
+    dof_a, dof_b = test.dof, ref.dof
     ones = np.ones(d.shape[:2] + (1,))
     count = _tile_sum(ones, k)
     D = shrink(_tile_sum(d, k) / count, _tile_sum(B, k) / count)
@@ -360,8 +368,8 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
     res_a, res_b = resolution(test), resolution(ref)
     va0, vb0 = np.maximum(test.var, res_a), np.maximum(ref.var, res_b)
-    va, dof_a = local_floor(va0, test.n - 1, local)
-    vb, dof_b = local_floor(vb0, ref.n - 1, local)
+    va, dof_a = local_floor(va0, test.dof, local)
+    vb, dof_b = local_floor(vb0, ref.dof, local)
     rho = cross_ratio(test, ref, cross)
     va, dof_a, vb, dof_b = cross_floor(va, dof_a, vb, dof_b, rho)
     # Where every sample of both renders was the same, both claim certainty: only the
@@ -372,8 +380,8 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     certain = (test.var <= 0) & (ref.var <= 0) & (not math.isinf(test.n)) & (
         not math.isinf(ref.n))
     va, vb = np.where(certain, res_a, va), np.where(certain, res_b, vb)
-    dof_a = np.where(certain, test.n - 1, dof_a)
-    dof_b = np.where(certain, ref.n - 1, dof_b)
+    dof_a = np.where(certain, test.dof, dof_a)
+    dof_b = np.where(certain, ref.dof, dof_b)
     p3, z3 = welch(shrink(d, B), va, vb, dof_a, dof_b)
     pixel_p = sidak(p3.min(axis=-1), 3)
     pick = np.argmax(np.abs(z3), axis=-1)[..., None]
