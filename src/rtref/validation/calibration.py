@@ -11,7 +11,9 @@ few paths), from exact sufficient statistics, so thousands of them take seconds.
 The report's section (:func:`calibration`): the verdict's false-positive rate, measured
 on pairs of rtref renders that differ only in the seed, and its power: a 2 % change of
 one object's colour and a 1 % change of a light's intensity, at rtref's default budget
-(256 x 192, 16 spp) in the full suite.
+(256 x 192, 16 spp) in the full suite; then the same at scale on cheap renders, with
+intervals, and power curves beside Mitsuba's render-test rule
+(:mod:`rtref.validation.power`).
 """
 
 from __future__ import annotations
@@ -291,8 +293,12 @@ def calibration(ctx: Context) -> SectionResult:
         f"light's intensity scaled up, {trials} trials against {REF_FACTOR} x references."
         "</p><table><tr><th>change</th><th>detected</th></tr>" + "".join(sweep_rows)
         + "</table>")
-    return SectionResult("calibration", "Calibration of the verdict", body, summary,
-                         verdicts)
+    from rtref.validation.power import false_positives, power_curves
+
+    fp_verdicts, summary["at_scale"], fp_body = false_positives(ctx)
+    summary["power_curves"], power_body = power_curves(ctx)
+    return SectionResult("calibration", "Calibration of the verdict",
+                         body + fp_body + power_body, summary, verdicts + fp_verdicts)
 
 
 REF_FACTOR = 16  # the detection reference's spp over the default budget's

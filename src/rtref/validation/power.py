@@ -1,0 +1,175 @@
+"""The verdict measured at scale: its false-positive rate over hundreds of seed pairs,
+and its power beside Mitsuba 3's own render-test rule on the same renders.
+
+A false-positive rate is known only as well as its binomial interval: 0 rejections in
+80 pairs says only "below 4.5 %" (95 %), which cannot tell a test at its nominal 1 %
+from one far below it (a conservative test is a weak one). So the verdict's rate is
+measured here on cheap renders (64 x 48, 16 spp, rtref's path tracer with its default
+stratified antialiasing) over :data:`PAIRS` seed pairs per scene, at alpha 0.01 and
+0.1, with Clopper-Pearson intervals, on scenes of three kinds of noise: a diffuse box
+under an area light, a glass sphere under one (caustic paths found by chance), and a
+box with mirror spheres and a point light.
+
+Power, as a curve: the same scenes with every light (point lights' intensity, emitting
+surfaces' radiance) 1, 2 and 5 % brighter, rendered at 128 x 96 and 16 spp against
+references at 16 x the spp, each trial with its own seeds; a change of 0 is the false-positive rate
+against a reference. Each trial is judged by rtref's test
+(:func:`rtref.validation.stats.compare`) and by Mitsuba's rule
+(:func:`mitsuba_rule`). That rule treats the reference as exact and takes its
+per-sample variance as the test's, so both renders here trace independent rays through
+the pixel centre (``aa="none"``): its variance is then the plain sample variance the
+rule assumes, as Mitsuba's independent sampler gives. Mitsuba applies the rule to
+renders of about 2 x 10^6 samples against references of 32000 spp; at 16 spp the
+test's heavy-tailed pixels (paths that found a bright light by chance) exceed its
+per-pixel z bound in more than 0.25 % of the pixel channels of some scenes even
+against references of 4096 spp, so there it rejects renders of the same scene.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from scipy import stats as sps
+
+from rtref.validation.calibration import RejectionRate
+from rtref.validation.context import Context, Verdict, esc, fmt, status_cell
+from rtref.validation.stats import Estimate, compare
+
+__all__ = ["LIGHT_CHANGES", "SCENES", "false_positives", "mitsuba_rule", "power_curves",
+           "scaled_lights"]
+
+SCENES = ("cornell-diffuse", "glass-under-area-light", "11-cornell-point")
+W, H, SPP = 64, 48, 16  # the false-positive pairs
+POWER_SIZE = (128, 96)  # the power curves' renders (more pixels: more power)
+REF_FACTOR = 16  # the references' spp over the tests'
+PAIRS = {"quick": 50, "full": 600}  # seed pairs per scene
+TRIALS = {"quick": 10, "full": 40}  # trials per scene and light change
+LIGHT_CHANGES = (0.0, 0.01, 0.02, 0.05)
+ALPHAS = (0.01, 0.1)
+# Mitsuba's rule: the share of pixel channels that must pass, and its variance floor.
+MITSUBA_PASS_SHARE = 0.9975
+MITSUBA_VARIANCE_FLOOR = 1e-4
+
+
+def mitsuba_rule(test: Estimate, ref: Estimate, alpha: float = 0.01) -> tuple[bool, float]:
+    """Mitsuba 3's render-test rule (``src/render/tests/test_renders.py``): does it
+    call ``test`` different from ``ref``?
+
+    Per pixel and channel a z test of ``test``'s mean against ``ref``'s, taken as
+    exact, with the variance of ``test``'s mean from ``ref``'s per-sample variance
+    (``n var``, at least 1e-4) over ``test``'s sample count; each at Sidak's level for
+    the pixel count; the images agree when at least 99.75 % of the pixel channels pass.
+    Returns ``(different, share of pixel channels that passed)``.
+    """
+    per_sample = np.maximum(ref.var * ref.n, MITSUBA_VARIANCE_FLOOR)
+    z = np.abs(test.mean - ref.mean) * np.sqrt(test.n / per_sample)
+    p = 2.0 * sps.norm.sf(z)
+    pixels = test.mean.shape[0] * test.mean.shape[1]
+    level = -np.expm1(np.log1p(-alpha) / pixels)
+    share = float(np.count_nonzero(p > level)) / (3 * pixels)
+    return share < MITSUBA_PASS_SHARE, share
+
+
+def scaled_lights(scene, factor: float):
+    """A copy of ``scene`` with every point light and emitting surface ``factor`` times
+    as bright."""
+    scene = copy.deepcopy(scene)
+    for light in scene.lights:
+        light.intensity *= factor
+    for obj in scene.objects:
+        surface = getattr(obj, "surface", None)
+        if surface is not None and surface.emission is not None:
+            surface.emission = tuple(factor * c for c in surface.emission)
+    return scene
+
+
+def _render(ctx: Context, scene, seed: int, spp: int = SPP, aa: str = "stochastic",
+            size: tuple[int, int] = (W, H)):
+    return ctx.rtref(scene, integrator="path", spp=spp, width=size[0], height=size[1],
+                     seed=seed, aa=aa)[0]
+
+
+def false_positives(ctx: Context) -> tuple[list[Verdict], dict, str]:
+    """The verdict's rejection rate over seed pairs of the same scene, per scene and
+    pooled, at :data:`ALPHAS`. A verdict per alpha fails when so many rejections
+    would occur with probability below the suite's alpha at the nominal rate."""
+    from rtref.validation.matrix import load_scene
+
+    pairs = PAIRS["quick" if ctx.budget.name == "quick" else "full"]
+    ps: dict[str, np.ndarray] = {}
+    for s, name in enumerate(SCENES):
+        scene, out = load_scene(name), []
+        for i in range(pairs):
+            if i % 50 == 0:
+                ctx.log(f"calibration at scale {name}: seed pairs {i + 1}-{min(i + 50, pairs)}"
+                        f" of {pairs}")
+            seed = 10_000 * (s + 1) + 2 * i
+            out.append(compare(_render(ctx, scene, seed), _render(ctx, scene, seed + 1),
+                               alpha=ctx.budget.alpha, metrics=False).p_value)
+        ps[name] = np.asarray(out)
+    ps["pooled"] = np.concatenate([ps[n] for n in SCENES])
+    verdicts, summary, rows = [], {}, []
+    for name, p in ps.items():
+        rates = {a: RejectionRate(int(np.sum(p <= a)), len(p), a) for a in ALPHAS}
+        summary[name] = {str(a): r.to_dict() for a, r in rates.items()}
+        cells = []
+        for a, r in rates.items():
+            p_excess = float(sps.binom.sf(r.rejections - 1, r.trials, a)) if r.rejections else 1.0
+            if name == "pooled":
+                verdicts.append(Verdict(
+                    "calibration", f"pooled ({', '.join(SCENES)})", "path",
+                    "pass" if p_excess > ctx.budget.alpha else "fail",
+                    f"seed pairs rejected at most at the nominal rate {a}", p_excess,
+                    ctx.budget.alpha, summary[name][str(a)]))
+            cells.append(f"<td>{r.rejections} / {r.trials}</td><td>{r.rate:.2%} "
+                         f"[{r.ci[0]:.2%}, {r.ci[1]:.2%}]</td>")
+        rows.append(f"<tr><td>{esc(name)}</td>{''.join(cells)}</tr>")
+    body = (f"<h3>False positives at scale</h3><p>{pairs} seed pairs per scene, {W} x {H}, "
+            f"{SPP} spp, rtref's path tracer (stratified antialiasing); the rate with its "
+            "95 % Clopper-Pearson interval. A rate well below alpha is a test weaker than "
+            "it needs to be.</p><table><tr><th>scene</th>"
+            + "".join(f"<th>rejected at {a}</th><th>rate [95 %]</th>" for a in ALPHAS)
+            + "</tr>" + "".join(rows) + "</table><table><tr><th>verdict</th><th>claim</th>"
+            "</tr>" + "".join(f"<tr>{status_cell(v)}<td>{esc(v.claim)}</td></tr>"
+                              for v in verdicts) + "</table>")
+    return verdicts, summary, body
+
+
+def power_curves(ctx: Context) -> tuple[dict, str]:
+    """Detection rates of rtref's test and of Mitsuba's rule against the light change,
+    per scene (module docstring)."""
+    from rtref.validation.matrix import load_scene
+
+    trials = TRIALS["quick" if ctx.budget.name == "quick" else "full"]
+    alpha = ctx.budget.alpha
+    summary, rows = {}, []
+    for s, name in enumerate(SCENES):
+        base = load_scene(name)
+        ctx.log(f"calibration power {name}: {trials} references at {REF_FACTOR * SPP} spp")
+        refs = [_render(ctx, base, 50_000 * (s + 1) + i, REF_FACTOR * SPP, "none",
+                        POWER_SIZE) for i in range(trials)]
+        summary[name] = {}
+        for c, change in enumerate(LIGHT_CHANGES):
+            ctx.log(f"calibration power {name}: light +{change:.0%}, {trials} trials")
+            scene = scaled_lights(base, 1.0 + change)
+            ours = theirs = 0
+            for i, ref in enumerate(refs):
+                test = _render(ctx, scene, 50_000 * (s + 1) + 1000 * (c + 1) + i, SPP, "none",
+                               POWER_SIZE)
+                ours += compare(test, ref, alpha=alpha, metrics=False).verdict == "different"
+                theirs += mitsuba_rule(test, ref, alpha)[0]
+            summary[name][str(change)] = {"trials": trials, "rtref": ours / trials,
+                                          "mitsuba_rule": theirs / trials}
+            rows.append(f"<tr><td>{esc(name)}</td><td>+{change:.0%}</td>"
+                        f"<td>{fmt(ours / trials)}</td><td>{fmt(theirs / trials)}</td></tr>")
+    body = (f"<h3>Power against Mitsuba's rule</h3><p>Every light brighter by the change, "
+            f"{POWER_SIZE[0]} x {POWER_SIZE[1]} at {SPP} spp against references at "
+            f"{REF_FACTOR * SPP} spp, rays "
+            f"through the pixel centre, {trials} trials per row; +0 % is the "
+            "false-positive rate against a reference. rtref: the suite's test at alpha "
+            f"{alpha}; Mitsuba: its render-test rule (per-pixel z against the reference "
+            "taken as exact, Sidak, pass when 99.75 % of the pixel channels pass).</p>"
+            "<table><tr><th>scene</th><th>light change</th><th>rtref detects</th>"
+            "<th>Mitsuba's rule detects</th></tr>" + "".join(rows) + "</table>")
+    return summary, body
