@@ -6,6 +6,7 @@ correct implementation fails it); all seeds are fixed, so a run is reproducible.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -438,3 +439,31 @@ def test_the_trap_in_a_real_caustic_render():
         floored += compare(test, ref, 0.001, metrics=False).verdict == "different"
     assert naive >= 4
     assert floored == 0
+
+
+def test_stated_power_is_the_shift_found_four_times_in_five():
+    """compare's power (the image-wide relative error its whole-image family alone
+    finds with probability 80 %) checked by injection: synthetic renders of 32 x 24
+    pixels, noise of known variance with 15-dof variance estimates, against an exact
+    reference. The verdict finds the stated shift at least 4 times in 5 (its tile
+    families see it too: measured 99.5 % of draws, and 81 % at 3/4 of the shift), and
+    half of it in far fewer (33 %), so the figure is a bound, and not a loose one. 200
+    draws: binomial standard deviation at most 3.5 %; an overstated power (the bound
+    violated) would fall below 75 %."""
+    rng = np.random.default_rng(11)
+    H, W, n = 24, 32, 16
+    exact = np.full((H, W, 3), 0.5) * np.array([1.0, 0.8, 0.6])
+    var = (0.2 * exact) ** 2 / n
+    ref = Estimate(exact, np.zeros_like(exact), math.inf)
+
+    def draw(shift):
+        mean = exact * (1 + shift) + rng.standard_normal(exact.shape) * np.sqrt(var)
+        v = var * rng.chisquare(n - 1, exact.shape) / (n - 1)
+        return Estimate(mean, v, n)
+
+    power = compare(draw(0.0), ref, metrics=False).power["image"]
+    assert 0.0 < power < 0.05
+    found = {s: np.mean([compare(draw(s * power), ref, metrics=False).verdict == "different"
+                         for _ in range(200)]) for s in (1.0, 0.5)}
+    assert found[1.0] >= 0.75, found
+    assert found[0.5] <= 0.5, found

@@ -76,7 +76,9 @@ from scipy import stats as sps
 
 from rtref.validation.stats import (
     ASSUMED_SAMPLES,
+    POWER,
     Estimate,
+    detectable_shift,
     rounding_bound,
     shrink,
     sidak,
@@ -90,7 +92,6 @@ SPPM_GAMMA = 2.0 / 3.0  # rtref.integrators.sppm.GAMMA: the radius-reduction par
 RATES = {"photon": 1.0, "sppm": 1.0 - SPPM_GAMMA}  # beta in bias ~ n^-beta
 FACTOR = 4  # budget ratio between renders
 BLOCK = 8  # the smallest tile side [px]
-POWER = 0.8
 
 
 def model_weights(budgets, beta: float) -> tuple[np.ndarray, np.ndarray]:
@@ -217,29 +218,6 @@ class BiasTest:
         return self.p_bound > self.alpha
 
 
-def _ncp(crit: np.ndarray, dof: np.ndarray) -> np.ndarray:
-    """The shift (in standard deviations) a t test with ``dof`` detects with
-    probability :data:`POWER` at the critical value ``crit``: the noncentrality of the
-    noncentral t whose upper tail beyond ``crit`` is POWER (the estimated variance's
-    own noise counts, which ``crit + t_0.8`` would ignore)."""
-    from scipy.optimize import brentq
-
-    out = np.empty(np.shape(crit))
-    for i, (c, d) in enumerate(zip(np.ravel(crit), np.ravel(dof), strict=True)):
-        if not (np.isfinite(c) and d >= 1):  # no variance estimate to speak of
-            out.flat[i] = np.inf
-            continue
-        if d >= 1e4:  # the noncentral t is the normal
-            out.flat[i] = c + sps.norm.ppf(POWER)
-            continue
-        try:
-            out.flat[i] = brentq(lambda m, c=c, d=d: sps.nct.sf(c, d, m) - POWER, 0.0,
-                                 min(50.0 * c + 50.0, 1e6))
-        except ValueError:  # the series fails far out: beyond any useful power
-            out.flat[i] = np.inf
-    return out
-
-
 def _crit(alpha_t: float, dof, two_sided: bool = True):
     return sps.t.isf(alpha_t / (2 if two_sided else 1), dof)
 
@@ -302,7 +280,7 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
         p_b.append(float(sidak(pb.min(), T)))
         scale = np.where(np.abs(f.ref) > 0, np.abs(f.ref), np.nan)
         with np.errstate(divide="ignore", invalid="ignore"):
-            power_t[f.size] = _ncp(_crit(a_t, f.dof), f.dof) * f.sd / scale
+            power_t[f.size] = detectable_shift(_crit(a_t, f.dof), f.dof) * f.sd / scale
             bound_t[f.size] = (np.abs(f.bias0) + _crit(a_t, f.dof, False) * f.sd_b) / scale
     small, whole = fams[0], fams[len(sizes) - 1]
     # Tiles with at least a tenth of the mean tile's light: a dim tile's relative

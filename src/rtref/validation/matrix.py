@@ -51,7 +51,7 @@ from rtref.validation.context import (
     relative_bias,
     status_for,
 )
-from rtref.validation.suites import TABLE_HEAD, render_options, verdict_row
+from rtref.validation.suites import TABLE_HEAD, render_options, state_power, verdict_row
 
 __all__ = ["cross_renderer", "load_scene", "matrix_scenes"]
 
@@ -223,7 +223,9 @@ def cross_renderer(ctx: Context) -> SectionResult:
                             "flip": cmp.metrics.get("flip"),
                             "max_abs_z": float(np.max(np.abs(cmp.z))),
                             "seconds": timing["wall"]})
-            if integ in BIASED:
+            if integ not in BIASED:
+                state_power(v, cmp)
+            else:
                 bv, frag = judged
                 v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
                 v.claim = (f"rtref {integ} converges to {against_name} (its error falls as "

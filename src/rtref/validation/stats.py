@@ -60,6 +60,7 @@ _F32_U = 2.0**-24  # float32 unit roundoff: one rounding moves x by at most u |x
 # Roundings of a render's value besides its sum: the division by n, a weight or colour
 # conversion, the EXR's float32 (two renders of one closed form may differ by 4 of them).
 ROUNDING_STEPS = 4
+POWER = 0.8  # the detection probability at which power is stated
 # Float32 terms behind each render of Estimate.from_renders when the caller does not
 # say: the suites' largest per-render budget (Mitsuba's full references, 1024 spp).
 ASSUMED_SAMPLES = 1024
@@ -199,6 +200,9 @@ class Comparison:
     family_p: dict[str, float] = field(default_factory=dict)  # Sidak p of each family
     channel_p: np.ndarray | None = None  # (H, W, 3) per-pixel, per-channel p-values
     channel_z: np.ndarray | None = None  # (H, W, 3) per-pixel, per-channel signed z
+    # "image": a relative error of the image's mean that the verdict finds with
+    # probability at least POWER (its whole-image family alone finds it with POWER).
+    power: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """A JSON-able summary (no arrays)."""
@@ -215,6 +219,7 @@ class Comparison:
             "max_abs_finite_z": float(np.max(np.abs(self.z), initial=0.0,
                                              where=np.isfinite(self.z))),
             "metrics": {k: float(v) for k, v in self.metrics.items()},
+            "power_80": dict(self.power),
         }
 
 
@@ -299,7 +304,8 @@ def shrink(d: np.ndarray, bound: np.ndarray | float) -> np.ndarray:
 
 def _tile_test(d, B, va, vb, test: Estimate, ref: Estimate, k: int,
                rho: np.ndarray | None):
-    """Welch test of each tile's mean difference; ``(p, z)`` of shape (H/k, W/k, 3).
+    """Welch test of each tile's mean difference: ``(p, z, V, nu)`` of shape
+    (H/k, W/k, 3), with ``V`` the difference's variance and ``nu`` its dof.
 
     The variances are the tiles' sums of the pixels' own ones; the cross floor applies
     to those sums (a tile's total is known far better than one pixel's, so the floor
@@ -319,7 +325,35 @@ def _tile_test(d, B, va, vb, test: Estimate, ref: Estimate, k: int,
         dof_ta = np.where(fa > 0, Va * Va / np.where(fa > 0, fa, 1), np.inf)
         dof_tb = np.where(fb > 0, Vb * Vb / np.where(fb > 0, fb, 1), np.inf)
     Va, dof_ta, Vb, dof_tb = cross_floor(Va, dof_ta, Vb, dof_tb, rho)
-    return welch(D, Va, Vb, dof_ta, dof_tb)
+    p, z = welch(D, Va, Vb, dof_ta, dof_tb)
+    V = Va + Vb
+    with np.errstate(divide="ignore", invalid="ignore"):
+        nu = V * V / (Va * Va / dof_ta + Vb * Vb / dof_tb)
+    return p, z, V, np.where(np.isfinite(nu), nu, np.inf)
+
+
+def detectable_shift(crit, dof) -> np.ndarray:
+    """The shift (in standard deviations) a t test with ``dof`` detects with
+    probability :data:`POWER` at the critical value ``crit``: the noncentrality of the
+    noncentral t whose upper tail beyond ``crit`` is POWER (the estimated variance's
+    own noise counts, which ``crit + t_0.8`` would ignore)."""
+    from scipy.optimize import brentq
+
+    crit, dof = np.broadcast_arrays(np.asarray(crit, np.float64), np.asarray(dof, np.float64))
+    out = np.empty(np.shape(crit))
+    for i, (c, d) in enumerate(zip(np.ravel(crit), np.ravel(dof), strict=True)):
+        if not (np.isfinite(c) and d >= 1):  # no variance estimate to speak of
+            out.flat[i] = np.inf
+            continue
+        if d >= 1e4:  # the noncentral t is the normal
+            out.flat[i] = c + sps.norm.ppf(POWER)
+            continue
+        try:
+            out.flat[i] = brentq(lambda m, c=c, d=d: sps.nct.sf(c, d, m) - POWER, 0.0,
+                                 min(50.0 * c + 50.0, 1e6))
+        except ValueError:  # the series fails far out: beyond any useful power
+            out.flat[i] = np.inf
+    return out
 
 
 # ---- The combined test ----
@@ -391,13 +425,23 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Tiles of every size; the smallest ones give the block map.
     block_p = None
     for k in tile_sizes(test.shape, block):
-        pt, _ = _tile_test(d, B, va0, vb0, test, ref, k, rho)
+        pt, _, V, nu = _tile_test(d, B, va0, vb0, test, ref, k, rho)
         if block_p is None:
             block_p = sidak(pt.min(axis=-1), 3)
         family_p[f"tiles {k}"] = float(sidak(pt.min(), pt.size))
 
     # Bonferroni across the families.
     p_value = min(1.0, len(family_p) * min(family_p.values()))
+    # Power: the difference of the whole image's mean, relative to the reference's,
+    # that its family alone finds with probability POWER (in its most sensitive
+    # channel, at that family's level: Sidak over 3 channels). The tile families see
+    # such a difference too, so the verdict finds it at least as often.
+    level = -math.expm1(math.log1p(-alpha / len(family_p)) / 3)
+    shift = detectable_shift(sps.t.isf(level / 2, nu[0, 0]), nu[0, 0]) * np.sqrt(V[0, 0])
+    scale = np.abs(ref.mean.mean(axis=(0, 1)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(scale > 0, shift / np.where(scale > 0, scale, 1.0), np.inf)
+    power = {"image": float(np.min(rel))}
     floors = [f for f, on in ((f"cross ({cross})", cross != "none"),
                                      (f"local r={local}", local > 0)) if on]
     sizes = ", ".join(str(k) for k in tile_sizes(test.shape, block))
@@ -409,7 +453,7 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     result = Comparison(
         verdict="different" if p_value <= alpha else "same", p_value=p_value,
         alpha=alpha, test=name, pixel_p=pixel_p, z=z, block_p=block_p,
-        family_p=family_p, channel_p=p3, channel_z=z3)
+        family_p=family_p, channel_p=p3, channel_z=z3, power=power)
     if metrics:
         from rtref.validation import metrics as m
 

@@ -56,18 +56,35 @@ def render_options(ctx: Context, integrator: str, extra: dict, width: int,
     return opts
 
 
+POWER_LIMIT = 0.01  # a verdict that cannot find a 1 % image-wide error says so
+
+
+def state_power(v: Verdict, cmp) -> None:
+    """Put the comparison's power (an image-wide relative error it finds with
+    probability at least 80 %, :func:`rtref.validation.stats.compare`) into ``v``, and
+    say so in its note where that error is larger than :data:`POWER_LIMIT`."""
+    v.measured["power_80"] = dict(cmp.power)
+    if cmp.power["image"] > POWER_LIMIT:
+        v.note = (v.note + "; " if v.note else "") + (
+            f"sure to find (80 %) only an image-wide error of {cmp.power['image']:.1%}, "
+            "not 1 %: the reference's or the render's noise is too large")
+
+
 def verdict_row(v: Verdict, images: list[str], hist: str) -> str:
     m = v.measured
     cells = "".join(img_tag(src, t, 96) for src, t in images)
+    pw = (m.get("power_80") or {}).get("image")
     return (f"<tr><td>{esc(v.case)}</td><td>{esc(v.integrator)}</td>{status_cell(v)}"
-            f"<td>{fmt(v.p_value)}</td><td>{fmt(m.get('relative_bias'))}</td>"
+            f"<td>{fmt(v.p_value)}</td><td>{fmt(pw)}</td>"
+            f"<td>{fmt(m.get('relative_bias'))}</td>"
             f"<td>{fmt(m.get('relmse'))}</td><td>{fmt(m.get('max_abs_z'))}</td>"
             f"<td>{fmt(m.get('seconds'))}</td><td class='imgs'>{cells}</td>"
             f"<td>{hist}</td><td>{esc(v.note)}</td></tr>")
 
 
 TABLE_HEAD = ("<table><tr><th>case</th><th>integrator</th><th>verdict</th><th>p</th>"
-              "<th>bias (rel.)</th><th>relMSE</th><th>max |z|</th><th>s</th>"
+              "<th>detects at 80 % (image)</th><th>bias (rel.)</th><th>relMSE</th>"
+              "<th>max |z|</th><th>s</th>"
               "<th>test / reference / z map</th><th>p histogram</th><th>note</th></tr>")
 
 
@@ -111,7 +128,9 @@ def closed_forms(ctx: Context) -> SectionResult:
                             "relmse": cmp.metrics.get("relmse"),
                             "max_abs_z": float(np.max(np.abs(cmp.z))),
                             "seconds": timing["wall"], "spp": opts["spp"]})
-            if judged is not None:
+            if judged is None:
+                state_power(v, cmp)
+            else:
                 bv, _ = judged
                 v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
                 v.claim = f"{claim} (the limit of {integ}'s bias model over two budgets)"
