@@ -96,3 +96,21 @@ def test_second_difference_dof_is_satterthwaites(g):
     assert d.stratified == g * g
     assert d.count == sum(1 for j in range(d.stratified) if j % d.period >= d.start)
     assert d.dof == pytest.approx(g * _second_difference_dof(g))
+
+
+@pytest.mark.parametrize("aa, plots, spp", [("stochastic", 8, 16), ("super", 4, 2),
+                                            ("stochastic", 1, 2)])
+def test_layouts_without_differences_keep_the_sample_variance(aa, plots, spp):
+    """More cells than rays (no full grid: every ray is uniform over the pixel), or too
+    few rays to difference: the sample variance, with spp - 1 dof (a plan with no
+    differences divided by zero)."""
+    from rtref.film import Differences
+
+    plan = Differences.of(aa, plots, 1, spp)
+    assert plan is None or plan.count > 0
+    dev = build(scene_of(), 4, 3)
+    film = render_film(dev, _gradient, spp, aa, plots, 1, seed=0)
+    var = np.asarray(film.variance)
+    assert np.all(np.isfinite(var)) and np.all(var > 0)
+    if plan is None:
+        assert film.variance_dof == spp - 1

@@ -141,9 +141,13 @@ class Differences:
             rows, tail = divmod(full, g)
             dof = rows * _second_difference_dof(g) + (
                 _second_difference_dof(tail) if tail >= 3 else 0.0)
-            return Differences(1.0, -2.0, g, 2, full, 6.0, count, dof)
-        count = full // 2
-        return Differences(0.0, -1.0, 2, 1, full, 2.0, count, float(count))
+            plan = Differences(1.0, -2.0, g, 2, full, 6.0, count, dof)
+        else:
+            count = full // 2
+            plan = Differences(0.0, -1.0, 2, 1, full, 2.0, count, float(count))
+        # No full grid (more cells than rays) or no difference in it: the rays are
+        # independent (uniform over the pixel) or too few to pair; the sample variance.
+        return plan if plan.count > 0 else None
 
 
 def _second_difference_dof(g: int) -> float:
