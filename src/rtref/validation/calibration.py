@@ -260,6 +260,7 @@ def calibration(ctx: Context) -> SectionResult:
     # (mirror spheres, a recessed ceiling: heavy-tailed path contributions).
     sweep_rows, sweep = [], {}
     noisy = load_scene(NOISY_SCENE)
+    stated = []  # each comparison's own power (rtref.validation.stats.compare)
     for scale in (0.01, 0.02, 0.05, 0.1):
         mod = _light_change(copy.deepcopy(noisy), scale)
         found = 0
@@ -268,13 +269,17 @@ def calibration(ctx: Context) -> SectionResult:
             b, _ = ctx.rtref(mod, integrator="path", spp=spp, width=W, height=H,
                              seed=501 + 2 * i, aa="stochastic")
             ref = _reference(ctx, NOISY_SCENE, noisy, i, REF_FACTOR * spp, W, H)
-            found += compare(b, ref, alpha=alpha, metrics=False).verdict == "different"
+            c = compare(b, ref, alpha=alpha, metrics=False)
+            found += c.verdict == "different"
+            stated.append(c.power["image"])
         sweep[str(scale)] = found / trials
         sweep_rows.append(f"<tr><td>+{scale:.0%}</td><td>{found} / {trials}</td></tr>")
     detected = [float(k) for k, r in sweep.items() if r == 1.0]
     summary["detection_sweep"] = {"scene": NOISY_SCENE,"light_scale_detection_rate": sweep,
                                   "smallest_always_detected": min(detected) if detected
-                                  else None}
+                                  else None,
+                                  "stated_power_80": {"median": float(np.median(stated)),
+                                                      "max": float(np.max(stated))}}
     body = (
         f"<p>Budget: {W} x {H}, {spp} spp, path tracer (rtref's default). alpha = "
         f"{alpha}.</p><h3>False positives</h3>"
@@ -291,6 +296,8 @@ def calibration(ctx: Context) -> SectionResult:
         + "".join(det_rows) + "</table><h3>Smallest detected change in a noisy scene"
         f"</h3><p>{NOISY_SCENE} (mirror spheres, a point light, a recessed ceiling): the "
         f"light's intensity scaled up, {trials} trials against {REF_FACTOR} x references."
+        f" The comparisons' stated power (an image-wide error each finds with probability"
+        f" at least 80 %): median {np.median(stated):.2%}, at most {np.max(stated):.2%}."
         "</p><table><tr><th>change</th><th>detected</th></tr>" + "".join(sweep_rows)
         + "</table>")
     from rtref.validation.power import false_positives, power_curves

@@ -25,7 +25,8 @@ Cross-renderer matrix
     miss the same point-light paths. Whitted's integrator is compared with rtref's
     path tracer restricted to Whitted's light paths (``subset="whitted"``): Mitsuba
     has no such restriction, and Whitted's integrator leaves out the diffuse
-    interreflection Mitsuba's ``path`` computes. Every rendered comparison gets a
+    interreflection Mitsuba's ``path`` computes; that reference has
+    ``WHITTED_REF_FACTOR`` times the budget's spp. Every rendered comparison gets a
     verdict (pass, biased or fail).
 
 The report's calibration section is :func:`rtref.validation.calibration.calibration`.
@@ -58,6 +59,10 @@ __all__ = ["cross_renderer", "load_scene", "matrix_scenes"]
 SCENES = Path(__file__).resolve().parents[3] / "scenes"
 QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror")
 CAUSTIC_GAIN = 0.05  # the caustic error each photon/SPPM verdict is shown to catch
+# The spp of Whitted's reference (rtref's path tracer on Whitted's paths) over the
+# budget's: at the budget's own spp its noise was 3 % of the mean on
+# glass-under-area-light, so a 5 % Whitted error would pass.
+WHITTED_REF_FACTOR = 16
 
 
 def matrix_scenes(quick: bool, only=None) -> tuple[list[tuple[str, object]],
@@ -203,7 +208,9 @@ def cross_renderer(ctx: Context) -> SectionResult:
             against, against_name, ref_src, kind = ref, ref_name, ref_png, info["kind"]
             if integ == "whitted":
                 against, _ = ctx.rtref(scene, **render_options(
-                    ctx, "path-whitted", {"max_depth": max_depth}, b.width, b.height, 2))
+                    ctx, "path-whitted", {"max_depth": max_depth,
+                                          "spp": WHITTED_REF_FACTOR * b.spp},
+                    b.width, b.height, 2))
                 against_name, kind = "rtref path, subset whitted", "rtref path-whitted"
                 ref_src = ctx.png(f"mx-{name}-path-whitted", against.mean)
             elif integ == "path" and info["kind"] != "path":
