@@ -55,7 +55,8 @@ def _spread_over_reported(radiance, spp, aa="stochastic", rays=1, plots=None):
     return means.var(axis=0, ddof=1).sum() / reported.mean(axis=0).sum(), films[0]
 
 
-@pytest.mark.parametrize("spp, rays", [(16, 1), (64, 1), (20, 1), (32, 2), (4, 1)])
+@pytest.mark.parametrize("spp, rays", [(16, 1), (64, 1), (20, 1), (32, 2), (27, 3),
+                                       (4, 1)])
 def test_stratified_variance_matches_the_seed_to_seed_spread(spp, rays):
     """A ramp across the pixel plus noise: the film's variance of the mean against the
     variance of the means over 48 seeds. 48 pixel means of 48 seeds: the spread's sum
@@ -63,11 +64,13 @@ def test_stratified_variance_matches_the_seed_to_seed_spread(spp, rays):
     sqrt(2 / (47 * 48)) = 3 %; 15 % is 5 of them. The sample variance over all rays
     (what the film reported before) counts the ramp and gives 0.016-0.25 here; pairs of
     neighbouring cells instead of second differences 0.17-0.53. 20 spp: 16 stratified
-    rays and 4 uniform ones; 32 spp with 2 rays per cell: pairs within a cell; 4 spp: a
-    2 x 2 grid, pairs of neighbouring cells, which err high (0.17: below 1, not above)."""
+    rays and 4 uniform ones; 32 and 27 spp with 2 and 3 rays per cell: pairs inside a
+    cell (pairs across two cells, as for an odd count before, gave half the ratio at 3
+    rays); 4 spp: a 2 x 2 grid, pairs of neighbouring cells, which count the ramp
+    between them: 0.17 (the pairs' divisor off by 2 would give 0.09 or 0.35)."""
     ratio, film = _spread_over_reported(_gradient, spp, rays=rays)
     if spp == 4:
-        assert ratio < 1.15, ratio
+        assert 0.12 < ratio < 0.25, ratio
     else:
         assert abs(ratio - 1) < 0.15, ratio
     assert film.dof is not None and film.variance_dof < spp - 1
@@ -80,37 +83,44 @@ def test_independent_rays_keep_the_sample_variance():
     assert film.dof is None and film.variance_dof == 15
 
 
-@pytest.mark.parametrize("g", [3, 4, 5, 8, 32])
-def test_second_difference_dof_is_satterthwaites(g):
-    """The closed form against the eigenvalues of the quadratic form of one row's
-    overlapping second differences, and the count against an enumeration of the rays."""
-    from rtref.film import Differences, _second_difference_dof
-
-    rows = np.zeros((g - 2, g))
-    for j in range(g - 2):
-        rows[j, j:j + 3] = (1.0, -2.0, 1.0)
-    lam = np.linalg.eigvalsh(rows.T @ rows)
-    assert _second_difference_dof(g) == pytest.approx(lam.sum() ** 2 / (lam**2).sum())
-    spp = g * g + 3
-    d = Differences.of("stochastic", g, 1, spp)
-    assert d.stratified == g * g
-    assert d.count == sum(1 for j in range(d.stratified) if j % d.period >= d.start)
-    assert d.dof == pytest.approx(g * _second_difference_dof(g))
-
-
-@pytest.mark.parametrize("aa, plots, spp", [("stochastic", 8, 16), ("super", 4, 2),
-                                            ("stochastic", 1, 2)])
-def test_layouts_without_differences_keep_the_sample_variance(aa, plots, spp):
-    """More cells than rays (no full grid: every ray is uniform over the pixel), or too
-    few rays to difference: the sample variance, with spp - 1 dof (a plan with no
-    differences divided by zero)."""
+@pytest.mark.parametrize("aa, g, rays, spp", [("stochastic", 3, 1, 12), ("stochastic", 4, 1, 19),
+                                              ("super", 4, 1, 19), ("super", 5, 1, 57),
+                                              ("stochastic", 32, 1, 1030),
+                                              ("stochastic", 2, 3, 27), ("stochastic", 2, 1, 9)])
+def test_difference_plan_counts_and_dof(aa, g, rays, spp):
+    """The plan's count against an enumeration of the rays its kernel mask selects, and
+    its dof against the eigenvalues of the quadratic form of those differences (rows of
+    unequal length included: the super layouts' last row is partial)."""
     from rtref.film import Differences
 
-    plan = Differences.of(aa, plots, 1, spp)
-    assert plan is None or plan.count > 0
+    d = Differences.of(aa, g, rays, spp)
+    picked = [j for j in range(d.stratified) if j % d.period >= d.start
+              and (not d.odd or (j % d.period) % 2 == 1)]
+    assert d.count == len(picked)
+    rows = np.zeros((len(picked), d.stratified))
+    for i, j in enumerate(picked):
+        if d.a:
+            rows[i, j - 2:j + 1] = (d.a, d.b, 1.0)
+        else:
+            rows[i, j - 1:j + 1] = (d.b, 1.0)
+    lam = np.linalg.eigvalsh(rows.T @ rows)
+    assert d.dof == pytest.approx(lam.sum() ** 2 / (lam**2).sum())
+    if rays > 1:  # pairs inside a cell: both rays of a pair in the same cell
+        assert all(j // rays == (j - 1) // rays for j in picked)
+
+
+@pytest.mark.parametrize("aa, plots, spp, plan", [("stochastic", 8, 16, False),
+                                                  ("super", 4, 2, False),
+                                                  ("stochastic", 1, 2, True)])
+def test_layouts_without_differences_keep_the_sample_variance(aa, plots, spp, plan):
+    """More cells than rays (no full grid: every ray is uniform over the pixel), or too
+    few rays along a row to difference: no plan, the sample variance with spp - 1 dof (a
+    plan with no differences divided by zero). One cell of two rays: one pair."""
+    from rtref.film import Differences
+
+    assert (Differences.of(aa, plots, 1, spp) is not None) is plan
     dev = build(scene_of(), 4, 3)
     film = render_film(dev, _gradient, spp, aa, plots, 1, seed=0)
     var = np.asarray(film.variance)
     assert np.all(np.isfinite(var)) and np.all(var > 0)
-    if plan is None:
-        assert film.variance_dof == spp - 1
+    assert film.variance_dof == (1 if plan else spp - 1)

@@ -10,22 +10,35 @@ from rtref.validation import power
 from rtref.validation.stats import Estimate
 
 
-def _pair(failing: int, side: int = 100):
-    """A reference of per-sample variance 1 (16 samples behind the test) and a test
-    equal to it except ``failing`` pixel channels, 10 standard deviations off."""
-    ref = Estimate(np.zeros((side, side, 3)), np.full((side, side, 3), 1.0 / 256), 256)
-    mean = np.zeros((side, side, 3))
-    mean.reshape(-1)[:failing] = 10.0 / 4.0  # z = 10 with sd sqrt(1 / 16)
+def _pair(failing: int, z: float = 10.0, side: int = 100):
+    """A grey reference whose per-sample variance is 1 in every XYZ channel (16
+    samples behind the test) and a test equal to it except ``failing`` pixels, each of
+    whose X, Y and Z is ``z`` standard deviations off."""
+    import colour
+
+    to_xyz = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ
+    ones = np.linalg.solve(to_xyz, np.ones(3))  # the RGB whose XYZ is (1, 1, 1)
+    ref = Estimate(np.full((side, side, 3), 0.5), np.broadcast_to(ones / 256,
+                                                                  (side, side, 3)), 256)
+    mean = ref.mean.copy()
+    mean.reshape(-1, 3)[:failing] += ones * z / 4.0  # sd of the mean: 1 / 4
     return Estimate(mean, np.full_like(mean, 1.0 / 16), 16), ref
 
 
 def test_mitsuba_rule_passes_at_99_75_percent_of_the_pixel_channels():
-    """100 x 100 pixels: 30000 channels, of which 0.25 % (75) may fail."""
-    test, ref = _pair(75)
-    different, share = power.mitsuba_rule(test, ref)
-    assert not different and share == pytest.approx(0.9975)
-    different, _ = power.mitsuba_rule(*_pair(76))
-    assert different
+    """100 x 100 pixels: 30000 channels, of which 0.25 % (75) may fail: 25 shifted
+    pixels (75 channels) pass, 26 fail."""
+    different, share = power.mitsuba_rule(*_pair(25))
+    assert not different and share == pytest.approx(0.9975, abs=1e-4)
+    assert power.mitsuba_rule(*_pair(26))[0]
+
+
+def test_mitsuba_rule_tests_at_sidaks_level_for_the_pixel_count():
+    """z = 5: beyond the critical z for 10^4 pixels (4.89) and within that for 3 x 10^4
+    (5.12, a level over the channels) or for alpha itself: 26 such pixels fail only at
+    the pixel count's level."""
+    assert power.mitsuba_rule(*_pair(26, z=5.0))[0]
+    assert not power.mitsuba_rule(*_pair(26, z=4.7))[0]
 
 
 def test_mitsuba_rule_uses_the_references_variance_with_its_floor():
@@ -33,9 +46,9 @@ def test_mitsuba_rule_uses_the_references_variance_with_its_floor():
     at least 1e-4 (a shift of 4 standard deviations of that floor passes Sidak's level
     for 10^4 pixels, 8 fails)."""
     side = 100
-    ref = Estimate(np.zeros((side, side, 3)), np.zeros((side, side, 3)), 256)
+    ref = Estimate(np.full((side, side, 3), 0.5), np.zeros((side, side, 3)), 256)
     for shift, fails in ((4.0, False), (8.0, True)):
-        mean = np.full((side, side, 3), shift * np.sqrt(1e-4 / 16))
+        mean = ref.mean + shift * np.sqrt(1e-4 / 16)
         test = Estimate(mean, np.full_like(mean, 1e3), 16)
         assert power.mitsuba_rule(test, ref)[0] is fails
 

@@ -467,3 +467,40 @@ def test_stated_power_is_the_shift_found_four_times_in_five():
                          for _ in range(200)]) for s in (1.0, 0.5)}
     assert found[1.0] >= 0.75, found
     assert found[0.5] <= 0.5, found
+
+
+@pytest.mark.parametrize("bound", [0.0, 0.01])
+def test_stated_power_is_the_whole_image_familys(bound):
+    """The power figure recomputed from its definition: the whole image's mean
+    difference has variance sum(var) / N^2 and N (n - 1) Satterthwaite dof (equal
+    pixels); its family's level is Sidak over 3 channels of alpha / F (F families:
+    pixels and each tile size); the shift found with probability 0.8 is the
+    noncentral t's, plus the mean error bound the difference uses up first (here a
+    declared 1 % of the value). Solved here by bisection on SciPy's noncentral t (16 x
+    24 pixels: 5760 dof, below where the power takes the normal limit)."""
+    H, W, n = 16, 24, 16
+    exact = np.full((H, W, 3), 0.5) * np.array([1.0, 0.8, 0.6])
+    var = (0.2 * exact) ** 2 / n
+    test = Estimate(exact, var, n, bound=bound * exact)
+    ref = Estimate(exact, np.zeros_like(exact), math.inf, bound=0.0)
+    got = compare(test, ref, metrics=False).power["image"]
+    N = H * W
+    F = 1 + len(tile_sizes((H, W, 3), 8))
+    level = 1 - (1 - 0.01 / F) ** (1 / 3)
+    nu = N * (n - 1)
+    crit = sps.t.isf(level / 2, nu)
+    lo, hi = 0.0, 50.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if sps.nct.sf(crit, nu, mid) < 0.8 else (lo, mid)
+    sd = np.sqrt(var.sum(axis=(0, 1))) / N
+    B = test.bound.mean(axis=(0, 1)) + ref.bound.mean(axis=(0, 1))
+    expected = np.min((lo * sd + B) / exact.mean(axis=(0, 1)))
+    assert got == pytest.approx(expected, rel=1e-6)
+
+
+def test_a_black_reference_states_no_power():
+    zero = np.zeros((8, 8, 3))
+    c = compare(Estimate(zero, zero + 1e-4, 16), Estimate(zero, zero + 1e-4, 16),
+                metrics=False)
+    assert c.power == {"image": None}

@@ -17,14 +17,20 @@ variance directly, so the film uses a successive-difference estimator (Wolter,
 difference ``D = L_(j-2) - 2 L_(j-1) + L_j`` has ``E[D^2] = sigma^2_(j-2) + 4 sigma^2_(j-1)
 + sigma^2_j`` plus the square of the cells' means' own second difference, which is zero
 where the radiance varies linearly across three cells, so ``D^2 / 6`` estimates a cell's
-variance and errs high only at edges and highlights smaller than three cells. The
-variance of the mean of ``n`` rays is then ``S mean(D^2 / 6) / n^2`` over the ``S``
-stratified rays, plus ``t s^2 / n^2`` for the ``t`` rays past the last full grid (uniform
-over the pixel, ``s^2`` the sample variance of all rays). Grids of fewer than 3 cells a
-row, or of several rays per cell, use pairs of consecutive rays instead (``D = L_(j-1) -
-L_j``, ``E[D^2] / 2``: exact for two rays in one cell, high by the square of half the
-difference of two cells' means otherwise). Rays through the pixel centre (``none``) are
-independent: the sample variance over ``n``, with ``n - 1`` degrees of freedom.
+variance. The variance of the mean of ``n`` rays is then ``S mean(D^2 / 6) / n^2`` over
+the ``S`` stratified rays, plus ``t s^2 / n^2`` for the ``t`` rays past the last full grid
+(uniform over the pixel, ``s^2`` the sample variance of all rays). Its errors: high where
+the radiance bends within three cells (an edge or a highlight inside the pixel); low
+where a pixel's variance sits in the first or last column of cells, which the second
+differences weight 1/6 of a middle column (a vertical edge in the first column of a 4 x
+4 grid: about 0.4 of the true variance; the validation's local variance floor raises a
+pixel's variance to its neighbourhood's mean, :mod:`rtref.validation.variance`).
+Measured on whole images it is close to 1 (``validation/README.md``). Grids of fewer than
+3 cells a row use pairs of neighbouring cells (``D = L_(j-1) - L_j``, ``E[D^2] / 2``:
+high by half the square of the two cells' means' difference), and cells of several rays
+pairs inside a cell (exact). Rays through the pixel centre (``none``) are independent:
+the sample variance over ``n``, with ``n - 1`` degrees of freedom. The stated degrees of
+freedom are the differences' (the uniform rays' sample variance has more).
 """
 
 from __future__ import annotations
@@ -112,13 +118,15 @@ def pass_sizes(spp: int) -> list[int]:
 @dataclass(frozen=True)
 class Differences:
     """Which differences of consecutive rays estimate the variance (module docstring):
-    ``D_j = a L_(j-2) + b L_(j-1) + L_j`` for rays ``j < stratified`` with
-    ``j mod period >= start``; ``E[D^2] = divisor sigma^2``."""
+    ``D_j = a L_(j-2) + b L_(j-1) + L_j`` for rays ``j < stratified`` whose ``m = j mod
+    period`` has ``m >= start`` and, where ``odd``, is odd; ``E[D^2] = divisor
+    sigma^2``."""
 
     a: float
     b: float
     period: int
     start: int
+    odd: bool  # count only odd m: pairs (0, 1), (2, 3), ... inside a period
     stratified: int  # rays in full grids; the rest are uniform over the pixel
     divisor: float
     count: int  # differences per pixel
@@ -127,34 +135,36 @@ class Differences:
     @staticmethod
     def of(aa: str, plots: int, rays: int, spp: int) -> Differences | None:
         """The plan for a film of ``spp`` rays laid out by ``aa``; None where the rays
-        are independent (``none``)."""
+        are independent (``none``), or no difference can be formed."""
         if aa not in ("super", "stochastic") or spp < 2:
             return None
         g = plots
-        run = g * g * (1 if aa == "super" else rays)
-        full = spp if aa == "super" else (spp // run) * run
         per_cell = 1 if aa == "super" else rays
+        run = g * g * per_cell
+        full = spp if aa == "super" else (spp // run) * run
         if g >= 3 and per_cell == 1:
-            count = (full // g) * (g - 2) + max(0, full % g - 2)
-            # Overlapping second differences along a row of g cells are correlated
-            # (lag 1: -4/6, lag 2: 1/6): the Satterthwaite dof of their sum of squares.
+            # Second differences along each row of g cells; the last row may be partial.
             rows, tail = divmod(full, g)
-            dof = rows * _second_difference_dof(g) + (
-                _second_difference_dof(tail) if tail >= 3 else 0.0)
-            plan = Differences(1.0, -2.0, g, 2, full, 6.0, count, dof)
+            lengths = [g] * rows + ([tail] if tail >= 3 else [])
+            count = sum(n - 2 for n in lengths)
+            plan = Differences(1.0, -2.0, g, 2, False, full, 6.0, count,
+                               _second_difference_dof(lengths))
         else:
-            count = full // 2
-            plan = Differences(0.0, -1.0, 2, 1, full, 2.0, count, float(count))
-        # No full grid (more cells than rays) or no difference in it: the rays are
-        # independent (uniform over the pixel) or too few to pair; the sample variance.
+            # Pairs of rays: inside a cell where it has several (the period is the
+            # cell's rays, the last of an odd count unpaired), else neighbouring cells.
+            period = per_cell if per_cell > 1 else 2
+            count = (full // period) * (period // 2) + (full % period) // 2
+            plan = Differences(0.0, -1.0, period, 1, True, full, 2.0, count, float(count))
         return plan if plan.count > 0 else None
 
 
-def _second_difference_dof(g: int) -> float:
-    """``tr(A)^2 / tr(A^2)`` for ``A = sum_j d_j d_j^T`` over the ``g - 2`` second
-    differences ``d_j`` of ``g`` values of equal variance."""
-    m = g - 2
-    return 36.0 * m * m / (36.0 * m + 32.0 * max(m - 1, 0) + 2.0 * max(m - 2, 0))
+def _second_difference_dof(lengths: list[int]) -> float:
+    """``tr(A)^2 / tr(A^2)`` for ``A = sum_j d_j d_j^T`` over the overlapping second
+    differences ``d_j`` of independent rows of values of equal variance, ``lengths[i]``
+    values in row ``i`` (neighbouring differences correlate: lag 1 -4/6, lag 2 1/6)."""
+    tr = sum(6.0 * (n - 2) for n in lengths)
+    tr2 = sum(36.0 * (n - 2) + 32.0 * max(n - 3, 0) + 2.0 * max(n - 4, 0) for n in lengths)
+    return tr * tr / tr2 if tr2 > 0 else 0.0
 
 
 def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, rays: int,
@@ -173,10 +183,11 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
     pixel = dr.arange(UInt32, n_pix)
     corner = pixel_coords(pixel, W)
     rng = lane_streams(n_pix, state)
-    d = diff or Differences(0.0, 0.0, 1, 1, 0, 1.0, 0, 1.0)
+    d = diff or Differences(0.0, 0.0, 1, 1, False, 0, 1.0, 0, 1.0)
     # Opaque: every layout and pass reuses the kernel.
     ca, cb = dr.opaque(Float, d.a), dr.opaque(Float, d.b)
     period, first_d = dr.opaque(UInt32, d.period), dr.opaque(UInt32, d.start)
+    parity = dr.opaque(UInt32, int(d.odd))
     stratified = dr.opaque(UInt32, d.stratified)
     first = dr.opaque(UInt32, start)
 
@@ -187,7 +198,8 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
         delta = L - mean
         mean = dr.fma(delta, dr.rcp(Float(j - first + 1)), mean)
         D = dr.fma(ca, p2, dr.fma(cb, p1, L))
-        counted = (j < stratified) & (j % period >= first_d)
+        m = j % period
+        counted = (j < stratified) & (m >= first_d) & ((m & parity) == parity)
         d2 = dr.select(counted, dr.fma(D, D, d2), d2)
         return j + 1, rng, s1 + L, mean, dr.fma(delta, L - mean, m2), L, p1, d2
 

@@ -271,7 +271,8 @@ def calibration(ctx: Context) -> SectionResult:
             ref = _reference(ctx, NOISY_SCENE, noisy, i, REF_FACTOR * spp, W, H)
             c = compare(b, ref, alpha=alpha, metrics=False)
             found += c.verdict == "different"
-            stated.append(c.power["image"])
+            if c.power["image"] is not None:
+                stated.append(c.power["image"])
         sweep[str(scale)] = found / trials
         sweep_rows.append(f"<tr><td>+{scale:.0%}</td><td>{found} / {trials}</td></tr>")
     detected = [float(k) for k, r in sweep.items() if r == 1.0]

@@ -56,14 +56,20 @@ def mitsuba_rule(test: Estimate, ref: Estimate, alpha: float = 0.01) -> tuple[bo
     """Mitsuba 3's render-test rule (``src/render/tests/test_renders.py``): does it
     call ``test`` different from ``ref``?
 
-    Per pixel and channel a z test of ``test``'s mean against ``ref``'s, taken as
-    exact, with the variance of ``test``'s mean from ``ref``'s per-sample variance
-    (``n var``, at least 1e-4) over ``test``'s sample count; each at Sidak's level for
-    the pixel count; the images agree when at least 99.75 % of the pixel channels pass.
-    Returns ``(different, share of pixel channels that passed)``.
+    Both images and the reference's variance are taken to CIE XYZ first, as Mitsuba
+    reads them (its bitmap conversion applies the sRGB matrix to the variance image
+    too). Then per pixel and channel a z test of ``test``'s mean against ``ref``'s,
+    taken as exact, with the variance of ``test``'s mean from ``ref``'s per-sample
+    variance (``n var``, at least 1e-4) over ``test``'s sample count; each at Sidak's
+    level for the pixel count; the images agree when at least 99.75 % of the pixel
+    channels pass. Returns ``(different, share of pixel channels that passed)``.
     """
-    per_sample = np.maximum(ref.var * ref.n, MITSUBA_VARIANCE_FLOOR)
-    z = np.abs(test.mean - ref.mean) * np.sqrt(test.n / per_sample)
+    import colour
+
+    to_xyz = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ.T
+    t, r, v = (x @ to_xyz for x in (test.mean, ref.mean, ref.var * ref.n))
+    per_sample = np.maximum(v, MITSUBA_VARIANCE_FLOOR)
+    z = np.abs(t - r) * np.sqrt(test.n / per_sample)
     p = 2.0 * sps.norm.sf(z)
     pixels = test.mean.shape[0] * test.mean.shape[1]
     level = -np.expm1(np.log1p(-alpha) / pixels)

@@ -201,8 +201,9 @@ class Comparison:
     channel_p: np.ndarray | None = None  # (H, W, 3) per-pixel, per-channel p-values
     channel_z: np.ndarray | None = None  # (H, W, 3) per-pixel, per-channel signed z
     # "image": a relative error of the image's mean that the verdict finds with
-    # probability at least POWER (its whole-image family alone finds it with POWER).
-    power: dict[str, float] = field(default_factory=dict)
+    # probability at least POWER (its whole-image family alone finds it with POWER);
+    # None for a black reference.
+    power: dict[str, float | None] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """A JSON-able summary (no arrays)."""
@@ -434,14 +435,18 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     p_value = min(1.0, len(family_p) * min(family_p.values()))
     # Power: the difference of the whole image's mean, relative to the reference's,
     # that its family alone finds with probability POWER (in its most sensitive
-    # channel, at that family's level: Sidak over 3 channels). The tile families see
-    # such a difference too, so the verdict finds it at least as often.
+    # channel, at that family's level: Sidak over 3 channels), beyond the mean error
+    # bound that the family's difference first uses up. The tile families see such a
+    # difference too, so the verdict finds it at least as often. None for a black
+    # reference (no relative error to speak of).
     level = -math.expm1(math.log1p(-alpha / len(family_p)) / 3)
     shift = detectable_shift(sps.t.isf(level / 2, nu[0, 0]), nu[0, 0]) * np.sqrt(V[0, 0])
+    shift = shift + B.mean(axis=(0, 1))
     scale = np.abs(ref.mean.mean(axis=(0, 1)))
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(scale > 0, shift / np.where(scale > 0, scale, 1.0), np.inf)
-    power = {"image": float(np.min(rel))}
+    best = float(np.min(rel))
+    power = {"image": best if math.isfinite(best) else None}
     floors = [f for f, on in ((f"cross ({cross})", cross != "none"),
                                      (f"local r={local}", local > 0)) if on]
     sizes = ", ".join(str(k) for k in tile_sizes(test.shape, block))

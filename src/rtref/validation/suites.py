@@ -64,7 +64,7 @@ def state_power(v: Verdict, cmp) -> None:
     probability at least 80 %, :func:`rtref.validation.stats.compare`) into ``v``, and
     say so in its note where that error is larger than :data:`POWER_LIMIT`."""
     v.measured["power_80"] = dict(cmp.power)
-    if cmp.power["image"] > POWER_LIMIT:
+    if cmp.power["image"] is not None and cmp.power["image"] > POWER_LIMIT:
         v.note = (v.note + "; " if v.note else "") + (
             f"sure to find (80 %) only an image-wide error of {cmp.power['image']:.1%}, "
             "not 1 %: the reference's or the render's noise is too large")
