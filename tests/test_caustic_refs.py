@@ -202,6 +202,10 @@ def test_matrix_photon_on_a_caustic_scene_is_judged(tmp_path):
     (v,) = res.verdicts
     assert v.status in ("pass", "biased", "fail"), v.status
     assert v.measured["reference"] == "spheres"
+    # The caustic's pixels are judged as two groups, alike and by the caustic's share,
+    # each with its power, and the verdict says what a 5 % region error does to it.
+    assert {"region", "caustic"} <= set(v.measured["power_80"])
+    assert v.measured["injected_region_gain"]["status"] in ("pass", "biased", "fail")
     assert "spheres" in ctx.cache[("matrix-ref-kind", name)]
     _, ref, _ = ctx.cache[("matrix-ref", name)]
     _, path, _, _, _ = ctx.cache[("matrix-ref-info", name)]

@@ -32,7 +32,7 @@ import copy
 import numpy as np
 from scipy import stats as sps
 
-from rtref.validation.calibration import RejectionRate
+from rtref.validation.calibration import REF_FACTOR, RejectionRate
 from rtref.validation.context import Context, Verdict, esc, fmt, status_cell
 from rtref.validation.stats import Estimate, compare
 
@@ -42,7 +42,6 @@ __all__ = ["LIGHT_CHANGES", "SCENES", "false_positives", "mitsuba_rule", "power_
 SCENES = ("cornell-diffuse", "glass-under-area-light", "11-cornell-point")
 W, H, SPP = 64, 48, 16  # the false-positive pairs
 POWER_SIZE = (128, 96)  # the power curves' renders (more pixels: more power)
-REF_FACTOR = 16  # the references' spp over the tests'
 PAIRS = {"quick": 50, "full": 600}  # seed pairs per scene
 TRIALS = {"quick": 10, "full": 40}  # trials per scene and light change
 LIGHT_CHANGES = (0.0, 0.01, 0.02, 0.05)
