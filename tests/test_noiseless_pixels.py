@@ -88,3 +88,25 @@ def test_a_sky_1e_4_brighter_is_different(renders):
     c = compare(Estimate.from_renders(brighter, samples=SPP), ref, alpha=ALPHA,
                 metrics=False)
     assert c.verdict == "different", c.family_p
+
+
+def test_a_glossy_lobes_far_tail_does_not_decide():
+    # 3-highlight's sphere is orange (blue 0): its blue channel is the Phong lobe alone,
+    # down to 1e-20 of the pixel near the rim. There the variance of the mean, ~1e-44,
+    # is below float32's range and stored as 0, while renders at two seeds differ by a
+    # few per cent. Two renders by one integrator at two seeds are one estimator: the
+    # verdict is "same" unless the test errs (probability <= ALPHA; fixed seeds). What
+    # would fail it: a resolution that lets a variance of 0 there stand for certainty
+    # (as `tiny32 / (n - 1)` did: p = 0).
+    scene = rtref.load("scenes/3-highlight.xml")
+
+    def estimate(seed):
+        film = render_result(scene, integrator="path", subset="whitted", spp=1024,
+                             width=48, height=36, seed=seed).film
+        return Estimate(film.image, film.variance, film.spp, dof=film.variance_dof)
+
+    a, b = estimate(1), estimate(2)
+    tail = (b.mean[..., 2] > 0) & (b.mean[..., 2] < 1e-18)
+    assert tail.sum() >= 10 and np.all(b.var[..., 2][tail] == 0)  # the case guarded
+    c = compare(a, b, alpha=ALPHA, metrics=False)
+    assert c.verdict == "same", c.family_p

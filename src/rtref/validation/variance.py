@@ -73,7 +73,7 @@ from scipy import ndimage
 __all__ = ["cross_floor", "cross_ratio", "local_floor", "resolution"]
 
 _F32_EPS = float(np.finfo(np.float32).eps)
-_F32_TINY = float(np.finfo(np.float32).tiny)  # squares below it flush to zero
+_F32_TINY = float(np.finfo(np.float32).tiny)  # the smallest normal float32
 
 
 def resolution(e) -> np.ndarray:
@@ -82,18 +82,22 @@ def resolution(e) -> np.ndarray:
     ``e.resolution`` where the estimate gives one; else this, for a film that
     accumulates ``sum x`` and ``sum x^2`` in float32 (rtref's ``film.py``) and returns
     ``(sum x^2 / n - mean^2) / (n - 1)``: it loses every variance below the rounding of
-    ``sum x^2``, about ``eps32 sqrt(n) E[x^2]`` for a float32 sum of ``n`` terms, and
-    everything where ``x^2`` underflows (``|x| < 1e-19``). A variance of 0 is then
-    "below resolution", not "exact": it is raised to
-    ``(eps32 sqrt(n) (mean^2 + n var) + tiny32) / (n - 1)`` (relative standard deviation
-    about ``3.5e-4 n^(1/4) / sqrt(n - 1)``). Zero for ``n = inf`` (closed forms).
+    ``sum x^2``, about ``eps32 sqrt(n) E[x^2]`` for a float32 sum of ``n`` terms. The
+    variance of the mean is itself a float32: below the smallest normal number
+    ``tiny32`` (1.2e-38) it keeps few bits, below 1.4e-45 it is 0. That happens in the
+    far tail of a glossy lobe, a channel 1e-18 of a pixel's light, where the variance of
+    the mean is ~1e-44: two renders of the same scene then differ by many "standard
+    deviations" of 0. A variance of 0 is "below resolution", not "exact": it is raised
+    to ``eps32 sqrt(n) (mean^2 + n var) / (n - 1) + tiny32`` (relative standard deviation
+    about ``3.5e-4 n^(1/4) / sqrt(n - 1)``; a standard deviation of at least 1.1e-19).
+    Zero for ``n = inf`` (closed forms).
     """
     if getattr(e, "resolution", None) is not None:
         return np.asarray(e.resolution, dtype=np.float64)
     if math.isinf(e.n):
         return np.zeros_like(e.var)
     second = e.mean * e.mean + e.n * e.var  # E[x^2] of one sample
-    return (_F32_EPS * math.sqrt(e.n) * second + _F32_TINY) / (e.n - 1)
+    return _F32_EPS * math.sqrt(e.n) * second / (e.n - 1) + _F32_TINY
 
 
 def cross_ratio(test, ref, mode: str) -> np.ndarray | None:
