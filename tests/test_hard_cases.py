@@ -25,7 +25,7 @@ def test_every_scene_has_a_case_or_is_a_reference():
 @pytest.mark.parametrize("case", [c.name for c in hc.CASES])
 def test_hard_case_passes(results, case):
     r = results[case]
-    assert set(r) == {"name", "verdict", "f32_vs_f64_error", "notes"}
+    assert set(r) == {"name", "verdict", "f32_vs_f64_error", "power_80", "notes"}
     assert r["verdict"] == "pass", r["notes"]
 
 
@@ -95,6 +95,43 @@ def test_z_compare_allows_the_rounding_of_a_noiseless_mean():
     assert abs(float(mean32) / n - 0.2) > 2 * hc.ULP32 * 0.2  # several ULPs off
     assert hc.z_compare(a.astype(np.float64), zero, ref, zero, n)["ok"]
     assert not hc.z_compare(a + 100 * np.sqrt(n) * hc.ULP32 * 0.2, zero, ref, zero, n)["ok"]
+
+
+def test_compare_states_the_error_it_finds_for_sure():
+    # Deterministic: an image-wide relative error just past the stated power fails, one
+    # just inside passes. A bright spot is one edge pixel (allowed past the tolerance), a
+    # bright line more than allowed. What would fail it: a power taken at the peak (the
+    # spot), one that ignores how many edge pixels may flip (the line), or one that
+    # forgets the absolute tolerance.
+    y, x = np.mgrid[0:20, 0:30]
+    for bright in ((10, 27), (slice(None), 25)):
+        ref = np.repeat((0.5 + 0.01 * x + 0.005 * y)[..., None], 3, -1)
+        ref[:, 25:] = 4.0
+        ref[bright] = 8.0
+        pw = hc.compare(ref, ref, 3e-5, abs_tol=1e-4)["power"]
+        assert not hc.compare(ref * (1 + 1.01 * pw), ref, 3e-5, abs_tol=1e-4)["ok"], bright
+        assert hc.compare(ref * (1 + 0.99 * pw), ref, 3e-5, abs_tol=1e-4)["ok"], bright
+
+
+def test_z_compare_finds_its_stated_power_80_percent_of_the_time():
+    # Statistical: an image-wide shift of the stated size is found in 80 % of draws where
+    # one block and channel carries it (fixed seed, 400 draws: +-2 % binomial noise),
+    # half of it far less often. What would fail it: a power from the wrong block, or
+    # one without the 80 % quantile.
+    rng = np.random.default_rng(3)
+    sd = np.full((8, 8, 3), 0.02)
+    b = np.zeros((8, 8, 3))
+    b[:4, :4, 0], b[4:, 4:, 1] = 2.0, 0.5  # one block and channel finds it first
+    var = sd * sd
+    pw = hc.z_compare(b, var, b, var)["power"]
+
+    def rate(shift):
+        return np.mean([not hc.z_compare(b * (1 + shift) + rng.normal(0, sd), var,
+                                         b + rng.normal(0, sd), var)["ok"]
+                        for _ in range(400)])
+
+    assert 0.78 <= rate(pw) <= 0.9, rate(pw)
+    assert rate(pw / 2) < 0.1
 
 
 def test_table_lists_every_case(results):

@@ -54,6 +54,17 @@ def test_closed_form_verdicts_pass(reduced):
     assert not bad
 
 
+def test_every_verdict_states_its_power(reduced):
+    # The closed forms, the energy balance and the photon bookkeeping each say what they
+    # find at 80 %; the page shows it. What would fail it: a verdict built without
+    # state_power.
+    out, summary = reduced
+    for v in summary["verdicts"]:
+        pw = v["measured"].get("power_80")
+        assert pw and all(x >= 0 for x in pw.values() if isinstance(x, float)), v["claim"]
+    assert "detects at 80 %" in (out / "index.html").read_text()
+
+
 def test_point_light_at_the_sphere_centre_to_float_precision(tmp_path):
     """Whitted at pixel centres against the closed form to float precision. It found the
     inverse-square falloff taken from the shadow ray's offset origin (2^-18 (1 + |p|) off

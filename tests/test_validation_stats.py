@@ -20,7 +20,14 @@ from rtref.validation.calibration import (
     rejection_rate,
     spike_estimate,
 )
-from rtref.validation.stats import Estimate, compare, tile_sizes, welch
+from rtref.validation.stats import (
+    Estimate,
+    compare,
+    rate_power,
+    tile_sizes,
+    welch,
+    z_power,
+)
 
 NAIVE = {"cross": False, "local": 0}  # Welch with each render's own variances
 
@@ -504,3 +511,33 @@ def test_a_black_reference_states_no_power():
     c = compare(Estimate(zero, zero + 1e-4, 16), Estimate(zero, zero + 1e-4, 16),
                 metrics=False)
     assert c.power == {"image": None}
+
+
+def test_z_power_is_found_80_percent_of_the_time():
+    # A two-sided z test at level 0.01/3 on the most precise of three channels, shifted
+    # alike by the stated relative error: found in 80 % of 20000 draws (+-0.6 %). What
+    # would fail it: the level not halved (two-sided), or the least precise channel used.
+    rel_se = np.array([0.002, 0.001, 0.004])
+    level = 0.01 / 3
+    pw = z_power(rel_se, level)
+    z = (pw + np.random.default_rng(5).normal(0, rel_se, (20000, 3))) / rel_se
+    found = np.any(np.abs(z) > sps.norm.isf(level / 2), axis=1).mean()
+    assert 0.79 <= found <= 0.84, found
+
+
+def test_rate_power_fails_80_percent_of_the_time_at_its_rate():
+    # The calibration check's power: at the stated rejection rate the check fails with
+    # probability 0.8, at the nominal rate with at most `level`, by enumerating every
+    # count with the check's own rule. What would fail it: an off-by-one in the fewest
+    # failing count (0.8 becomes about 0.7 or 0.87 at 600 trials).
+    for trials, alpha in ((600, 0.01), (1800, 0.1), (40, 0.01)):
+        r = rate_power(trials, alpha, 0.01)
+        k = np.arange(trials + 1)
+        fail = sps.binom.sf(k - 1, trials, alpha) <= 0.01
+
+        def p_fail(rate, k=k, fail=fail, trials=trials):
+            return float(np.sum(sps.binom.pmf(k, trials, rate)[fail]))
+
+        assert alpha < r < 1
+        assert abs(p_fail(r) - 0.8) < 1e-6, (trials, alpha, p_fail(r))
+        assert p_fail(alpha) <= 0.01

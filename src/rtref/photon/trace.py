@@ -130,12 +130,15 @@ class PhotonStats:
     stored: int = 0
     residual_var: np.ndarray = field(default_factory=lambda: np.zeros(3))  # [W^2]
 
+    def se(self) -> np.ndarray:
+        """Per channel, the standard error of ``emitted - absorbed - escaped -
+        truncated``: ``residual_var`` plus float32 rounding (1e-6 of the emitted power)."""
+        return np.sqrt(self.residual_var + (1e-6 * self.emitted) ** 2)
+
     def z(self) -> np.ndarray:
-        """Per channel ``(emitted - absorbed - escaped - truncated) / se``, ``se`` from
-        ``residual_var`` plus float32 rounding (1e-6 of the emitted power)."""
+        """Per channel ``(emitted - absorbed - escaped - truncated) / se``."""
         diff = self.emitted - self.absorbed - self.escaped - self.truncated
-        se = np.sqrt(self.residual_var + (1e-6 * self.emitted) ** 2)
-        return diff / np.maximum(se, 1e-300)
+        return diff / np.maximum(self.se(), 1e-300)
 
 
 def _sum(c: Color3f, mask=None) -> np.ndarray:

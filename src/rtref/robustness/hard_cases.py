@@ -26,11 +26,13 @@ Every case is checked for
 
 ``run(quick=True)`` returns one dict per case: ``name``, ``verdict`` (``pass`` or
 ``fail``), ``f32_vs_f64_error`` (largest difference over the peak, or for Monte Carlo the
-largest z) and ``notes``.
+largest z), ``power_80`` (per comparison, the image-wide relative error it finds with
+probability at least 80 %: for sure past a deterministic tolerance) and ``notes``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +48,7 @@ KAPPA_ULPS = 8
 FLIP_SHARE = 0.005
 BLOCK = 4  # Monte Carlo cases are compared on 4 x 4 pixel means (z_compare)
 Z_MAX = 4.5  # per block and channel: P(|z| > 4.5) = 6.8e-6, 1e-3 for 144 values
+_Z_POWER = 0.8416  # the normal's 80 % quantile: a shift of Z_MAX + it is found 80 %
 
 
 @dataclass(frozen=True)
@@ -151,16 +154,25 @@ def _edges(img: np.ndarray, peak: float) -> np.ndarray:
 def compare(test: np.ndarray, ref: np.ndarray, tol: float, abs_tol: float = 0.0) -> dict:
     """The deterministic rule of the module docstring: ``{"error", "flips", "ok"}``;
     ``flips`` are the reference's edge pixels past the tolerance, ``error`` the largest
-    difference over the peak of all other pixels (edge pixels within it included)."""
+    difference over the peak of all other pixels (edge pixels within it included),
+    ``power`` the smallest image-wide relative error that fails for sure."""
     peak = max(float(np.abs(ref).max()), 1e-30)
     diff = np.abs(test - ref).max(-1)
     bad = diff > tol * peak + abs_tol
     edges = _edges(ref, peak)
     flips = bad & edges
-    allowed = int(flips.sum()) <= max(1, FLIP_SHARE * diff.size)
+    most = max(1, FLIP_SHARE * diff.size)  # edge pixels allowed past the tolerance
+    allowed = int(flips.sum()) <= most
     rest = np.where(flips, 0.0, diff)
+    # An image-wide error fails once it moves the brightest non-edge pixel, or more
+    # edge pixels than allowed, past the tolerance.
+    value = np.abs(ref).max(-1)
+    on_edges = np.sort(value[edges])[::-1]
+    first = max(float(value[~edges].max(initial=0.0)),
+                float(on_edges[int(most)]) if on_edges.size > most else 0.0)
+    power = (tol * peak + abs_tol) / first if first > 0 else math.inf
     return {"error": float(rest.max() / peak), "flips": int(flips.sum()),
-            "ok": bool(allowed and not (bad & ~flips).any())}
+            "ok": bool(allowed and not (bad & ~flips).any()), "power": power}
 
 
 def _blocks(x: np.ndarray, k: int) -> np.ndarray:
@@ -183,13 +195,19 @@ def z_compare(a, va, b, vb, n: int = 1) -> dict:
     to about ``sqrt(n)`` ULPs of the value (glass-ior1 at 512 spp: 8 ULPs of its
     background, against a floor of one ULP before, z = 6.8). The rounding floor of a
     block mean's standard deviation is ``sqrt(n)`` float32 ULPs of the peak.
+
+    ``power``: the image-wide relative error found with probability at least 80 %, by
+    the block whose mean is largest against its standard deviation.
     """
     peak = max(float(np.abs(b).max()), 1e-30)
     k2 = BLOCK * BLOCK
     diff = _blocks(a, BLOCK) - _blocks(b, BLOCK)
     var = (_blocks(va, BLOCK) + _blocks(vb, BLOCK)) / k2  # variance of a block's mean
-    z = np.abs(diff) / np.sqrt(var + n * (ULP32 * peak) ** 2)
-    return {"error": float(z.max()), "ok": bool(z.max() <= Z_MAX)}
+    sd = np.sqrt(var + n * (ULP32 * peak) ** 2)
+    z = np.abs(diff) / sd
+    snr = float((np.abs(_blocks(b, BLOCK)) / sd).max())
+    power = (Z_MAX + _Z_POWER) / snr if snr > 0 else math.inf
+    return {"error": float(z.max()), "ok": bool(z.max() <= Z_MAX), "power": power}
 
 
 def _check(case: Case, r32, r64, partner32, scene) -> dict:
@@ -206,12 +224,14 @@ def _check(case: Case, r32, r64, partner32, scene) -> dict:
         c = compare(a, b, tol)
         notes.append(f"f32/f64 {c['error']:.2e} (tol {tol:.1e}, {c['flips']} flips)")
     error, ok = c["error"], ok and c["ok"]
+    power = {"float64": c["power"]}
     if case.same_as is not None:
         p, vp, _ = partner32
         s = z_compare(a, va, p, vp, n) if case.statistical else compare(a, p, tol)
         notes.append(f"vs {case.same_as}: {s['error']:.2e}" + ("" if case.statistical else
                                                                 f" ({s['flips']} flips)"))
         ok = ok and s["ok"]
+        power[case.same_as] = s["power"]
     if case.analytic is not None:
         H, W = a.shape[:2]
         ref = REFERENCES[case.analytic](scene, W, H)
@@ -223,8 +243,9 @@ def _check(case: Case, r32, r64, partner32, scene) -> dict:
             notes.append(f"vs analytic {case.analytic}: {s['error']:.2e} "
                          f"({s['flips']} flips)")
         ok = ok and s["ok"]
+        power["analytic"] = s["power"]
     return {"name": case.name, "verdict": "pass" if ok else "fail",
-            "f32_vs_f64_error": error, "notes": "; ".join(notes)}
+            "f32_vs_f64_error": error, "power_80": power, "notes": "; ".join(notes)}
 
 
 def run(quick: bool = True, cases: list[Case] | None = None) -> list[dict]:

@@ -34,7 +34,8 @@ from rtref.validation.context import (
     histogram_svg,
     status_cell,
 )
-from rtref.validation.stats import Estimate, compare
+from rtref.validation.stats import Estimate, compare, rate_power
+from rtref.validation.suites import state_power
 
 __all__ = ["RejectionRate", "binomial_upper", "calibration", "expected_spike_mean",
            "rejection_rate", "render_estimate", "spike_estimate"]
@@ -217,6 +218,7 @@ def calibration(ctx: Context) -> SectionResult:
                     alpha, {"pairs": pairs, "rejected": k, "rate": rate,
                             "rate_at_0.05": float(np.mean(ps <= 0.05)),
                             "rate_at_0.1": float(np.mean(ps <= 0.1))})
+        state_power(v, {"false-positive rate": rate_power(pairs, alpha, alpha)})
         verdicts.append(v)
         summary["false_positive"][name] = v.measured
         fp_rows.append(f"<tr><td>{esc(name)}</td>{status_cell(v)}<td>{k} / {pairs}</td>"
@@ -229,7 +231,7 @@ def calibration(ctx: Context) -> SectionResult:
     for label, change in (("2 % colour of the red sphere", _colour_change),
                           ("1 % intensity of the key light", _light_change)):
         mod = change(copy.deepcopy(base))
-        hits, ps, shifts, same = 0, [], [], []
+        hits, ps, shifts, same, power = 0, [], [], [], []
         for i in range(trials):
             ctx.log(f"calibration detection: {label} {i + 1}/{trials}")
             a = _reference(ctx, DETECT_SCENE, base, i, REF_FACTOR * spp, W, H)
@@ -238,6 +240,7 @@ def calibration(ctx: Context) -> SectionResult:
             c = compare(b, a, alpha=alpha, metrics=False)
             hits += c.verdict == "different"
             ps.append(c.p_value)
+            power.append(c.power["image"])
             shifts.append(float(b.mean.sum() / a.mean.sum() - 1))
             key = ("calibration-same", i)
             if key not in ctx.cache:
@@ -250,6 +253,8 @@ def calibration(ctx: Context) -> SectionResult:
                                                "p_values": [float(p) for p in ps],
                                                "image_mean_shift": shifts,
                                                "p_values_same_budget": same})
+        # Each trial's comparison states what it finds; the check needs all of them.
+        state_power(v, {"image": float(np.median(power))})
         verdicts.append(v)
         summary["detection"][label] = v.measured
         det_rows.append(f"<tr><td>{esc(label)}</td>{status_cell(v)}<td>{hits} / {trials}"

@@ -31,11 +31,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import stats as sps
 
 from rtref.validation import references as refs
 from rtref.validation.context import Context, SectionResult, Verdict, esc, fmt
 from rtref.validation.metrics import RELMSE_EPS, relmse
-from rtref.validation.suites import render_options
+from rtref.validation.stats import detectable_shift
+from rtref.validation.suites import render_options, state_power
 
 __all__ = ["convergence", "fit_slope", "relmse_se", "slope_test", "time_to"]
 
@@ -255,12 +257,17 @@ def _path_verdict(name: str, spp: np.ndarray, e: np.ndarray, se: np.ndarray,
     standard errors)."""
     st = slope_test(spp, e, -1.0, alpha, se)
     ci = st.get("ci", (float("nan"),) * 2)
-    return Verdict("convergence", name, "path", "pass" if st["pass"] else "fail",
-                   "relMSE falls as 1/spp (log-log slope -1)", st.get("p_value"), alpha,
-                   {**st, "spp": spp.tolist(), "relmse": e.tolist(),
-                    "relmse_se": se.tolist()},
-                   f"slope {st['slope']:.3f}, {1 - alpha:.0%} interval "
-                   f"[{ci[0]:.3f}, {ci[1]:.3f}]")
+    v = Verdict("convergence", name, "path", "pass" if st["pass"] else "fail",
+                "relMSE falls as 1/spp (log-log slope -1)", st.get("p_value"), alpha,
+                {**st, "spp": spp.tolist(), "relmse": e.tolist(),
+                 "relmse_se": se.tolist()},
+                f"slope {st['slope']:.3f}, {1 - alpha:.0%} interval "
+                f"[{ci[0]:.3f}, {ci[1]:.3f}]")
+    if "se" in st:  # the slope's error the test finds at 80 %
+        crit = float(sps.norm.isf(alpha / 2) if math.isinf(st["dof"])
+                     else sps.t.isf(alpha / 2, st["dof"]))
+        state_power(v, {"slope": float(detectable_shift(crit, st["dof"])) * st["se"]})
+    return v
 
 
 def photon_bias(ctx: Context) -> tuple[str, dict]:

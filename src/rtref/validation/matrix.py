@@ -231,7 +231,7 @@ def cross_renderer(ctx: Context) -> SectionResult:
                             "max_abs_z": float(np.max(np.abs(cmp.z))),
                             "seconds": timing["wall"]})
             if integ not in BIASED:
-                state_power(v, cmp)
+                state_power(v, cmp.power)
             else:
                 bv, frag = judged
                 v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note

@@ -34,7 +34,8 @@ from scipy import stats as sps
 
 from rtref.validation.calibration import REF_FACTOR, RejectionRate
 from rtref.validation.context import Context, Verdict, esc, fmt, status_cell
-from rtref.validation.stats import Estimate, compare
+from rtref.validation.stats import Estimate, compare, rate_power
+from rtref.validation.suites import state_power
 
 __all__ = ["LIGHT_CHANGES", "SCENES", "false_positives", "mitsuba_rule", "power_curves",
            "scaled_lights"]
@@ -127,6 +128,8 @@ def false_positives(ctx: Context) -> tuple[list[Verdict], dict, str]:
                     "pass" if p_excess > ctx.budget.alpha else "fail",
                     f"seed pairs rejected at most at the nominal rate {a}", p_excess,
                     ctx.budget.alpha, summary[name][str(a)]))
+                state_power(verdicts[-1], {"false-positive rate": rate_power(
+                    r.trials, a, ctx.budget.alpha)})
             cells.append(f"<td>{r.rejections} / {r.trials}</td><td>{r.rate:.2%} "
                          f"[{r.ci[0]:.2%}, {r.ci[1]:.2%}]</td>")
         rows.append(f"<tr><td>{esc(name)}</td>{''.join(cells)}</tr>")

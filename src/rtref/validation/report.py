@@ -31,6 +31,7 @@ import time
 from pathlib import Path
 
 from rtref.validation.context import FULL, QUICK, Budget, Context, SectionResult, esc, fmt
+from rtref.validation.suites import power_cell
 
 __all__ = ["SECTIONS", "machine_info", "main", "run"]
 
@@ -190,6 +191,7 @@ def _page(summary: dict, results: list[SectionResult]) -> str:
         f"<tr><td>{esc(v['section'])}</td><td>{esc(v['case'])}</td>"
         f"<td>{esc(v['integrator'])}</td><td class='{esc(v['status'])}'>"
         f"{esc(v['status'])}</td><td>{esc(v['claim'])}</td><td>{fmt(v['p_value'])}</td>"
+        f"<td>{power_cell(v['measured'])}</td>"
         f"<td>{fmt(v['measured'].get('relative_bias'))}</td><td>{esc(v['note'])}</td></tr>"
         for v in summary["verdicts"])
     toc = "".join(f"<li><a href='#{esc(r.key)}'>{esc(r.title)}</a></li>" for r in results)
@@ -202,13 +204,17 @@ def _page(summary: dict, results: list[SectionResult]) -> str:
         f"</span></h1><p>{c['pass']} pass, {c['fail']} fail, {c['biased']} biased "
         f"(measured and stated, not failures), {c['skip']} skipped. Every verdict is a "
         f"statistical test at false-positive rate alpha = {b['alpha']} (per verdict) "
-        "unless it says otherwise. Status <b>biased</b>: photon mapping or SPPM differ "
+        "unless it says otherwise. <b>Detects at 80 %</b>: the smallest error the verdict "
+        "finds with probability at least 80 % (<i>image</i>: an image-wide relative error; "
+        "otherwise the quantity it tests; a deterministic check finds every error past "
+        "its tolerance). Status <b>biased</b>: photon mapping or SPPM differ "
         "from the reference by more than noise; the bias is given. Images are tone-"
         "mapped (sRGB, clipped); z maps: red where rtref is brighter, blue darker, full "
         f"at |z| = 5.</p><ul>{toc}<li><a href='#table'>All verdicts</a></li>"
         "<li><a href='#machine'>Machine and versions</a></li></ul>"
         f"{body}<h2 id='table'>All verdicts</h2><table><tr><th>section</th><th>case</th>"
-        "<th>integrator</th><th>verdict</th><th>claim</th><th>p</th><th>bias (rel.)</th>"
+        "<th>integrator</th><th>verdict</th><th>claim</th><th>p</th>"
+        "<th>detects at 80 %</th><th>bias (rel.)</th>"
         f"<th>note</th></tr>{table}</table><h2 id='machine'>Machine and versions</h2>"
         f"<table>{machine}</table><h3>Run time [s]</h3><table>{secs}</table>"
         "</body></html>")

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from rtref.validation.context import SectionResult, Verdict, esc, fmt
+from rtref.validation.suites import state_power
 
 SCENES = Path(__file__).resolve().parents[3] / "scenes"
 CLASSES = ("LE", "LDE", "LDDE", "LDDD+E")  # disjoint, together L D* E: the whole box
@@ -97,6 +98,8 @@ def light_paths(ctx) -> SectionResult:
                             "pass" if err < 1e-5 else "fail",
                             f"sum over {', '.join(CLASSES)} = L.*E (same samples)",
                             measured={"max_relative_difference": err}))
+    # Deterministic: an error of the sum past 1e-5 of the peak fails for sure.
+    state_power(verdicts[-1], {"image": 1e-5})
     # ---- What pruning saves ----
     ctx.log("light paths: pruning")
     prune_rows = []
@@ -122,6 +125,7 @@ def light_paths(ctx) -> SectionResult:
                                 "LDE pruned = unpruned exactly; scene's lobes = every lobe",
                                 measured={"lde_identical": same,
                                           "lobes_max_relative_difference": close}))
+        state_power(verdicts[-1], {"image": 1e-5})
         if integrator == "path":
             prune_rows.append([name, integrator, "LDE vs full", "", "", "",
                                f"{w / w1:.2f}x faster"])
@@ -162,12 +166,17 @@ def robustness(ctx) -> SectionResult:
                         "pass" if r["verdict"] == "pass" else "fail", r["notes"][:200],
                         measured={"f32_vs_f64_error": r["f32_vs_f64_error"]})
                 for r in results]
+    for v, r in zip(verdicts, results, strict=True):
+        state_power(v, r["power_80"])
     bad = list(counts["failures"])
     verdicts.append(Verdict("robustness", "fuzzing", "loader and renderer",
                             "pass" if not bad else "fail",
                             "every case renders without NaN or ends in a located scene error",
                             measured={k: v for k, v in counts.items()
                                       if isinstance(v, (int, float))}))
+    # A defect that breaks a share f of the generated cases goes unseen in all of them
+    # with probability (1 - f)^cases.
+    state_power(verdicts[-1], {"share of cases": 1 - 0.2 ** (1 / max(counts["cases"], 1))})
     rows = [[r["name"], r["verdict"], f"{r['f32_vs_f64_error']:.2e}", r["notes"]]
             for r in results]
     counted = ", ".join(f"{k} {v}" for k, v in counts.items() if isinstance(v, (int, float)))

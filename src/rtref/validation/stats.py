@@ -222,6 +222,30 @@ def detectable_shift(crit, dof) -> np.ndarray:
     return out
 
 
+def z_power(rel_se, level: float) -> float:
+    """The relative error a two-sided z test at ``level`` finds with probability at
+    least :data:`POWER`: ``(z_(1 - level/2) + z_POWER) rel_se``. ``rel_se``: the relative
+    standard errors of quantities that all shift by the same relative error (the
+    channels of one power, say); the most precise one finding it suffices."""
+    return float((sps.norm.isf(level / 2) + sps.norm.ppf(POWER)) * np.min(rel_se))
+
+
+def rate_power(trials: int, alpha: float, level: float) -> float:
+    """The true rejection rate at which a calibration check fails with probability
+    :data:`POWER`: the check counts ``k`` rejections in ``trials`` and fails when
+    ``P(Binomial(trials, alpha) >= k) <= level``."""
+    from scipy.optimize import brentq
+
+    k = int(sps.binom.isf(level, trials, alpha)) + 1  # the fewest rejections that fail
+    while k > 1 and sps.binom.sf(k - 2, trials, alpha) <= level:
+        k -= 1
+    while sps.binom.sf(k - 1, trials, alpha) > level:
+        k += 1
+    if k > trials:
+        return math.inf
+    return float(brentq(lambda r: sps.binom.sf(k - 1, trials, r) - POWER, alpha, 1.0))
+
+
 # ---- The combined test ----
 
 

@@ -35,7 +35,7 @@ from rtref.validation.context import (
     status_cell,
     status_for,
 )
-from rtref.validation.stats import Estimate
+from rtref.validation.stats import Estimate, z_power
 
 __all__ = ["closed_forms", "energy", "render_options"]
 
@@ -59,23 +59,34 @@ def render_options(ctx: Context, integrator: str, extra: dict, width: int,
 POWER_LIMIT = 0.01  # a verdict that cannot find a 1 % image-wide error says so
 
 
-def state_power(v: Verdict, cmp) -> None:
-    """Put the comparison's power (an image-wide relative error it finds with
-    probability at least 80 %, :func:`rtref.validation.stats.compare`) into ``v``, and
-    say so in its note where that error is larger than :data:`POWER_LIMIT`."""
-    v.measured["power_80"] = dict(cmp.power)
-    if cmp.power["image"] is not None and cmp.power["image"] > POWER_LIMIT:
+def state_power(v: Verdict, power: dict) -> None:
+    """Put a verdict's power into ``v``: per quantity it tests, the error it finds with
+    probability at least 80 % (``"image"``: an image-wide relative error, as
+    :func:`rtref.validation.stats.compare` states it; a deterministic check finds every
+    error past its tolerance). The note says so where the image-wide error is larger
+    than :data:`POWER_LIMIT`."""
+    v.measured["power_80"] = dict(power)
+    image = power.get("image")
+    if image is not None and image > POWER_LIMIT:
         v.note = (v.note + "; " if v.note else "") + (
-            f"sure to find (80 %) only an image-wide error of {cmp.power['image']:.1%}, "
+            f"sure to find (80 %) only an image-wide error of {image:.1%}, "
             "not 1 %: the reference's or the render's noise is too large")
+
+
+def power_cell(m: dict) -> str:
+    """A verdict's stated power for a table cell: the image-wide error, or else each
+    quantity's."""
+    pw = m.get("power_80") or {}
+    if "image" in pw or not pw:
+        return fmt(pw.get("image"))
+    return esc(", ".join(f"{k} {fmt(x)}" for k, x in pw.items()))
 
 
 def verdict_row(v: Verdict, images: list[str], hist: str) -> str:
     m = v.measured
     cells = "".join(img_tag(src, t, 96) for src, t in images)
-    pw = (m.get("power_80") or {}).get("image")
     return (f"<tr><td>{esc(v.case)}</td><td>{esc(v.integrator)}</td>{status_cell(v)}"
-            f"<td>{fmt(v.p_value)}</td><td>{fmt(pw)}</td>"
+            f"<td>{fmt(v.p_value)}</td><td>{power_cell(m)}</td>"
             f"<td>{fmt(m.get('relative_bias'))}</td>"
             f"<td>{fmt(m.get('relmse'))}</td><td>{fmt(m.get('max_abs_z'))}</td>"
             f"<td>{fmt(m.get('seconds'))}</td><td class='imgs'>{cells}</td>"
@@ -129,7 +140,7 @@ def closed_forms(ctx: Context) -> SectionResult:
                             "max_abs_z": float(np.max(np.abs(cmp.z))),
                             "seconds": timing["wall"], "spp": opts["spp"]})
             if judged is None:
-                state_power(v, cmp)
+                state_power(v, cmp.power)
             else:
                 bv, _ = judged
                 v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
@@ -292,6 +303,8 @@ def energy(ctx: Context) -> SectionResult:
                     {"relative_bias": bias,
                      "absorbed_over_emitted": (total / phi).tolist(),
                      "max_abs_z": float(np.max(np.abs(z))), "seconds": seconds})
+        # An image-wide relative error moves the absorbed power by as much.
+        state_power(v, {"image": z_power(se / phi, ctx.budget.alpha / 3)})
         verdicts.append(v)
         rows.append(f"<tr><td>{esc(integ)}</td>{status_cell(v)}<td>{fmt(p)}</td>"
                     f"<td>{esc(', '.join(f'{x:.5f}' for x in total / phi))}</td>"
@@ -374,29 +387,35 @@ def photon_bookkeeping(ctx: Context, rho, I) -> tuple[list[Verdict], str]:
         return float(min(1.0, 3 * 2 * (1 - _norm_cdf(float(np.max(np.abs(z)))))))
 
     z_closure = st.z()
+    level = ctx.budget.alpha / 3  # per channel
     mean_a, sd_a, mean_t, sd_t = roulette_sphere_moments(rho, D, N, phi)
     z_abs, z_trunc = (st.absorbed - mean_a) / sd_a, (st.truncated - mean_t) / sd_t
+    # Each check's power, as a share of the power it tests: what escapes (any photon
+    # fails), the emitted power's tolerance, and the z tests' detectable relative errors.
     checks = [
         ("nothing escapes a closed sphere", bool(np.all(st.escaped == 0)), None,
-         {"escaped": st.escaped.tolist()}),
+         {"escaped": st.escaped.tolist()}, {"escaped share": 0.0}),
         ("emitted = 4 pi I", bool(np.allclose(st.emitted, phi, rtol=1e-6)), None,
-         {"emitted": st.emitted.tolist()}),
+         {"emitted": st.emitted.tolist()}, {"emitted": 1e-6}),
         ("emitted = absorbed + escaped + truncated (z test on the roulette's residual, "
          "Bonferroni x3)", p_of(z_closure) > ctx.budget.alpha, p_of(z_closure),
-         {"z": z_closure.tolist()}),
+         {"z": z_closure.tolist()}, {"emitted": z_power(st.se() / st.emitted, level)}),
         (f"absorbed power after {D} hits = Phi (1 - rho^D) (z test, Bonferroni x3)",
          p_of(z_abs) > ctx.budget.alpha, p_of(z_abs),
          {"absorbed_over_expected": (st.absorbed / mean_a).tolist(),
-          "max_abs_z": float(np.max(np.abs(z_abs)))}),
+          "max_abs_z": float(np.max(np.abs(z_abs)))}, {"absorbed": z_power(sd_a / mean_a,
+                                                                          level)}),
         (f"truncated power after {D} hits = Phi rho^D (z test, Bonferroni x3)",
          p_of(z_trunc) > ctx.budget.alpha, p_of(z_trunc),
          {"truncated_over_expected": (st.truncated / mean_t).tolist(),
-          "max_abs_z": float(np.max(np.abs(z_trunc)))}),
+          "max_abs_z": float(np.max(np.abs(z_trunc)))}, {"truncated": z_power(sd_t / mean_t,
+                                                                            level)}),
     ]
     verdicts, rows = [], []
-    for claim, ok, p, measured in checks:
+    for claim, ok, p, measured, power in checks:
         v = Verdict("energy", "photon bookkeeping", "photon trace", "pass" if ok else "fail",
                     claim, p, ctx.budget.alpha if p is not None else None, measured)
+        state_power(v, power)
         verdicts.append(v)
         rows.append(f"<tr><td>{esc(claim)}</td>{status_cell(v)}<td>{fmt(p)}</td>"
                     f"<td>{esc(measured)}</td></tr>")
