@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 
 from rtref.backend import Array3f, Bool, Float, UInt32, dr
 from rtref.photon.kdtree import KDTree
-from rtref.photon.knn import INVALID, knn
+from rtref.photon.knn import INVALID, knn, nearest
 
 
 # ---- Point sets ----
@@ -184,6 +184,36 @@ def test_equidistant_points_fill_the_buffer():
     for k in (1, 5, 50):
         check_knn(P, Q, k, math.inf, knn(tree, device(Q), k))
         check_knn(P, Q, k, 1.0, knn(tree, device(Q), k, 1.0))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_nearest_with_a_filter_matches_brute_force(kind):
+    """``nearest``: the nearest point within the radius among those a filter accepts
+    (here: an even index, or any point), as brute force finds it."""
+    rng = np.random.default_rng(8)
+    P = cloud(kind, 3000, rng)
+    tree = KDTree.from_numpy(P)
+    Q = queries(P, 600, rng)
+    P64, Q64 = P.astype(np.float64), Q.astype(np.float64)
+    d2_all = ((Q64[:, None, :] - P64[None, :, :]) ** 2).sum(-1)
+    even = dr.arange(UInt32, len(P)) % 2 == 0
+    for radius in (0.05, math.inf):
+        for accept, ok in ((None, np.ones(len(P), bool)),
+                           (lambda i, m: dr.gather(Bool, even, i, m), np.arange(len(P)) % 2 == 0)):
+            index, d2 = nearest(tree, device(Q), radius, accept)
+            index, d2 = index.numpy().astype(np.int64), d2.numpy()
+            ref = np.where(ok[None, :] & (d2_all < radius * radius), d2_all, np.inf).min(1)
+            found = index != INVALID
+            # none found only where none lies within the radius (up to float32 rounding
+            # of a point on the search sphere)
+            edge = np.isclose(ref, radius**2, rtol=1e-5)
+            assert np.all((found == np.isfinite(ref)) | edge)
+            assert np.all(ok[index[found]])
+            true = d2_all[found, index[found]]
+            assert np.allclose(d2[found], true, rtol=1e-5, atol=1e-12)
+            both = np.isfinite(ref[found])
+            assert np.allclose(true[both], ref[found][both], rtol=1e-5, atol=1e-12)
+            assert np.all(np.isinf(d2[~found]))
 
 
 # ---- Symbolic and evaluated loops agree (local memory, see the module's docstring) ----

@@ -37,6 +37,11 @@ Query
     ``knn_found`` leaves the neighbours in the buffer for a symbolic loop over them
     (:class:`Found`; the radiance estimate), ``knn`` copies them into ``k`` slots.
 
+Nearest point
+    ``nearest`` is the same traversal for ``k = 1`` with a filter: no buffer, the
+    search radius shrinks to each accepted point as it is found (final gathering's
+    look-up of precomputed irradiance, :mod:`rtref.photon.irradiance`).
+
 Dr.Jit 1.5 caveat (local memory)
     In a symbolic loop, a local-memory index whose *initial value has width 1* (for
     example ``UInt32(0)``) is compiled as uniform across the lanes even after the body
@@ -191,6 +196,75 @@ def _keep_nearest(tau: Float, count: UInt32, buf, k: int, m: Bool):
     return dr.select(m, _key_d2(T), tau), dr.select(m, UInt32(k), count), buf, T
 
 
+# ---- Query: the traversal ----
+def _traverse(tree: KDTree, q: Array3f, tau: Float, state: tuple, offer, active: Bool,
+              label: str, squeeze=None):
+    """The stack-free traversal (module docstring) of ``tree`` about the queries ``q``
+    with the squared search radius ``tau``, on lanes ``active``.
+
+    ``offer(p, point, m, tau, *state) -> (tau, *state)`` sees every point (position,
+    index) of the nodes whose half-spaces intersect the ball of ``tau`` on lanes ``m``
+    and may shrink ``tau``; ``squeeze(step, tau, *state, active) -> (tau, *state)``, if
+    given, runs after each iteration (``step`` counts them, equal on a packet's live
+    lanes). Returns the final ``(tau, *state)``."""
+    width = dr.width(q)
+    n = tree.size
+    bottom = min(BOTTOM_LEVELS, tree.depth)
+    first_bottom = (1 << (tree.depth - bottom)) - 1  # first node of the bottom level
+    # Opaque sizes: one kernel for every tree (SPPM rebuilds one each pass).
+    n_ = dr.opaque(Int32, n)
+    first_bottom_ = dr.opaque(Int32, first_bottom)
+
+    def record(idx: UInt32, m: Bool):
+        """The node's position, axis and point index (one 16-byte record)."""
+        rec = dr.gather(Array4f, tree.node, idx, m)
+        code = dr.reinterpret_array(UInt32, rec.w)
+        return Array3f(rec.x, rec.y, rec.z), code & 3, code >> 2
+
+    def body(node, prev, step, active, tau, *state):
+        at_bottom = active & (node >= first_bottom_)
+        inner = active & ~at_bottom
+        # ---- Inner node: test its point when coming down ----
+        p, axis, point = record(UInt32(node), inner)
+        from_parent = prev < node
+        tau, *state = offer(p, point, inner & from_parent, tau, *state)
+
+        # ---- Bottom subtree: test all its points ----
+        def test_subtree(tau, *state):
+            for r in range(bottom):
+                base = (UInt32(node) + 1) * (1 << r) - 1
+                for o in range(1 << r):
+                    idx = base + o
+                    m = at_bottom & (Int32(idx) < n_)
+                    pb, _, point_b = record(idx, m)
+                    tau, *state = offer(pb, point_b, m, tau, *state)
+            return (tau, *state)
+
+        tau, *state = dr.if_stmt((tau, *state), at_bottom, test_subtree, lambda *s: s,
+                                 label="rtref.knn_bottom")
+
+        # ---- Next node (stack-free: from where we came) ----
+        diff = dr.select(axis == 0, q.x - p.x, dr.select(axis == 1, q.y - p.y, q.z - p.z))
+        right = dr.select(diff > 0, 1, 0)  # the query's side of the splitting plane
+        near = 2 * node + 1 + right
+        far = near + 1 - 2 * right
+        far_ok = (far < n_) & (dr.square(diff) < tau)
+        up = (node + 1) // 2 - 1
+        down = dr.select(near < n_, near, dr.select(far_ok, far, up))
+        back = dr.select((prev == near) & far_ok, far, up)
+        nxt = dr.select(at_bottom, up, dr.select(from_parent, down, back))
+        if squeeze is not None:
+            tau, *state = squeeze(step, tau, *state, active)
+        return (nxt, Int32(node), step + 1, active & (nxt >= 0), tau, *state)
+
+    node = dr.zeros(Int32, width)  # node visited now (-1: traversal done)
+    prev = dr.full(Int32, -1, width)  # node visited before it
+    step = dr.zeros(UInt32, width)  # iterations so far: equal on a packet's live lanes
+    out = dr.while_loop((node, prev, step, active, tau, *state), lambda *s: s[3], body,
+                        label=label, max_iterations=3 * n + 1)
+    return tuple(out[4:])
+
+
 # ---- Query ----
 def knn_found(tree: KDTree, query: Array3f, k: int,
               max_radius: Float | float = float("inf"), active: Bool | bool = True) -> Found:
@@ -203,101 +277,80 @@ def knn_found(tree: KDTree, query: Array3f, k: int,
     if not isinstance(k, int) or k < 1:
         raise ValueError(f"knn: k must be a positive int, not {k!r}")
     width = max(dr.width(query), dr.width(max_radius), dr.width(active))
-    if isinstance(max_radius, (int, float)):  # opaque: one kernel for every radius
-        max_radius = dr.opaque(Float, max_radius)
-    query, max_radius = Array3f(query), Float(max_radius)  # float32 (see the imports)
-    r2_max = dr.zeros(Float, width) + dr.square(max_radius)
-    active = dr.full(Bool, True, width) & active
-    n = tree.size
-    if n == 0:
+    q, r2_max, active = _prepare(query, max_radius, active, width)
+    if tree.size == 0:
         return Found(None, dr.zeros(UInt32, width), r2_max, dr.full(UInt64, NO_KEY, width))
-    q = query
-    bottom = min(BOTTOM_LEVELS, tree.depth)
-    first_bottom = (1 << (tree.depth - bottom)) - 1  # first node of the bottom level
-    B = (1 << bottom) - 1  # points of a bottom subtree
+    B = (1 << min(BOTTOM_LEVELS, tree.depth)) - 1  # points of a bottom subtree
     cap = 2 * k + B  # buffer slots: room for one more iteration after a squeeze
-    # Opaque sizes: one kernel for every tree (SPPM rebuilds one each pass).
-    n_ = dr.opaque(Int32, n)
-    first_bottom_ = dr.opaque(Int32, first_bottom)
-
-    def record(idx: UInt32, m: Bool):
-        """The node's position, axis and point index (one 16-byte record)."""
-        rec = dr.gather(Array4f, tree.node, idx, m)
-        code = dr.reinterpret_array(UInt32, rec.w)
-        return Array3f(rec.x, rec.y, rec.z), code & 3, code >> 2
 
     def offer(p: Array3f, point: UInt32, m: Bool, tau: Float, count: UInt32, buf):
         d2 = dr.squared_norm(p - q)
         take = m & (d2 < tau)
         buf.write(_key(d2, point), count, take)
-        return dr.select(take, count + 1, count)
+        return tau, dr.select(take, count + 1, count), buf
+
+    # ---- Keep the k nearest before the buffer could overflow ----
+    # A squeeze costs the same for one lane as for all lanes of a SIMD packet, so lanes
+    # well past k also squeeze together every SQUEEZE_PERIOD iterations (the step count
+    # is the same on all live lanes of a packet); large search radii would otherwise
+    # squeeze each lane at its own time.
+    def squeeze(step, tau, count, buf, active):
+        lockstep = (step & (SQUEEZE_PERIOD - 1)) == 0
+        now = active & ((count > cap - B) | (lockstep & (count > k + k // 2)))
+        return dr.if_stmt(
+            (tau, count, buf), now, lambda *s: _keep_nearest(*s, k, now)[:3],
+            lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
 
     # ---- Loop state ----
-    node = dr.zeros(Int32, width)  # node visited now (-1: traversal done)
-    prev = dr.full(Int32, -1, width)  # node visited before it
     tau = Float(r2_max)  # squared search radius: max_radius^2, then the k-th distance
     count = dr.zeros(UInt32, width)  # buffered candidates (full width: see docstring)
     buf = dr.alloc_local(UInt64, cap)  # candidates' keys
-    step = dr.zeros(UInt32, width)  # iterations so far: equal on a packet's live lanes
-
-    def body(node, prev, tau, count, buf, step, active):
-        at_bottom = active & (node >= first_bottom_)
-        inner = active & ~at_bottom
-        # ---- Inner node: test its point when coming down ----
-        p, axis, point = record(UInt32(node), inner)
-        from_parent = prev < node
-        count = offer(p, point, inner & from_parent, tau, count, buf)
-
-        # ---- Bottom subtree: test all its points ----
-        def test_subtree(count, buf):
-            for r in range(bottom):
-                base = (UInt32(node) + 1) * (1 << r) - 1
-                for o in range(1 << r):
-                    idx = base + o
-                    m = at_bottom & (Int32(idx) < n_)
-                    pb, _, point_b = record(idx, m)
-                    count = offer(pb, point_b, m, tau, count, buf)
-            return count, buf
-
-        count, buf = dr.if_stmt((count, buf), at_bottom, test_subtree, lambda *s: s,
-                                arg_labels=("count", "buf"), label="rtref.knn_bottom")
-
-        # ---- Next node (stack-free: from where we came) ----
-        diff = dr.select(axis == 0, q.x - p.x, dr.select(axis == 1, q.y - p.y, q.z - p.z))
-        right = dr.select(diff > 0, 1, 0)  # the query's side of the splitting plane
-        near = 2 * node + 1 + right
-        far = near + 1 - 2 * right
-        far_ok = (far < n_) & (dr.square(diff) < tau)
-        up = (node + 1) // 2 - 1
-        down = dr.select(near < n_, near, dr.select(far_ok, far, up))
-        back = dr.select((prev == near) & far_ok, far, up)
-        nxt = dr.select(at_bottom, up, dr.select(from_parent, down, back))
-
-        # ---- Keep the k nearest before the buffer could overflow ----
-        # A squeeze costs the same for one lane as for all lanes of a SIMD packet, so
-        # lanes well past k also squeeze together every SQUEEZE_PERIOD iterations (the
-        # step count is the same on all live lanes of a packet); large search radii
-        # would otherwise squeeze each lane at its own time.
-        lockstep = (step & (SQUEEZE_PERIOD - 1)) == 0
-        squeeze = active & ((count > cap - B) | (lockstep & (count > k + k // 2)))
-        tau, count, buf = dr.if_stmt(
-            (tau, count, buf), squeeze, lambda *s: _keep_nearest(*s, k, squeeze)[:3],
-            lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
-        return nxt, Int32(node), tau, count, buf, step + 1, active & (nxt >= 0)
-
-    state = dr.while_loop(
-        (node, prev, tau, count, buf, step, active), lambda *s: s[-1], body,
-        labels=("node", "prev", "tau", "count", "buf", "step", "active"),
-        label="rtref.knn", max_iterations=3 * n + 1)
-    _, _, tau, count, buf, _, _ = state
+    tau, count, buf = _traverse(tree, q, tau, (count, buf), offer, active, "rtref.knn",
+                                squeeze)
     # ---- ... and at the end, once for all the lanes of a packet; where exactly k
     # were found too, for the k-th key (their largest) ----
-    squeeze = count >= k
+    last = count >= k
     tau, count, buf, kth = dr.if_stmt(
-        (tau, count, buf, dr.full(UInt64, NO_KEY, width)), squeeze,
-        lambda *s: _keep_nearest(*s[:3], k, squeeze), lambda *s: s,
+        (tau, count, buf, dr.full(UInt64, NO_KEY, width)), last,
+        lambda *s: _keep_nearest(*s[:3], k, last), lambda *s: s,
         arg_labels=("tau", "count", "buf", "kth"), label="rtref.knn_keep")
     return Found(buf, count, dr.select(count >= k, _key_d2(kth), r2_max), kth)
+
+
+def _prepare(query, max_radius, active, width: int):
+    """The queries in float32, ``max_radius^2`` (opaque: one kernel for every radius)
+    and the mask, all at the queries' width."""
+    if isinstance(max_radius, (int, float)):
+        max_radius = dr.opaque(Float, max_radius)
+    query, max_radius = Array3f(query), Float(max_radius)  # float32 (see the imports)
+    r2_max = dr.zeros(Float, width) + dr.square(max_radius)
+    return query, r2_max, dr.full(Bool, True, width) & active
+
+
+def nearest(tree: KDTree, query: Array3f, max_radius: Float | float = float("inf"),
+            accept=None, active: Bool | bool = True) -> tuple[UInt32, Float]:
+    """The point of ``tree`` nearest to each query with ``d^2 < max_radius^2`` among
+    those that ``accept(point, mask) -> Bool`` keeps (all if None): its index into the
+    array given to ``KDTree.build`` (``INVALID`` if none) and squared distance (``inf``).
+
+    Exact, one Dr.Jit kernel; the search radius shrinks at each point found, so no
+    buffer is needed (``knn_found`` with ``k = 1`` would squeeze at every candidate).
+    Points that ``accept`` rejects do not shrink it."""
+    width = max(dr.width(query), dr.width(max_radius), dr.width(active))
+    q, r2_max, active = _prepare(query, max_radius, active, width)
+    best = dr.full(UInt32, INVALID, width)
+    if tree.size == 0:
+        return best, dr.full(Float, dr.inf, width)
+
+    def offer(p: Array3f, point: UInt32, m: Bool, tau: Float, best: UInt32):
+        d2 = dr.squared_norm(p - q)
+        take = m & (d2 < tau)
+        if accept is not None:
+            take &= accept(point, take)
+        return dr.select(take, d2, tau), dr.select(take, point, best)
+
+    tau, best = _traverse(tree, q, Float(r2_max), (best,), offer, active, "rtref.nearest")
+    return best, dr.select(best != INVALID, tau, dr.inf)
 
 
 def knn(tree: KDTree, query: Array3f, k: int, max_radius: Float | float = float("inf"),
