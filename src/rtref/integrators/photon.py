@@ -32,6 +32,16 @@ is not uniform across the disc (edges, corners; rtref.photon.estimate: for unifo
 density they are exact); that bias falls as the photon count grows (at fixed k the disc
 shrinks), the noise does not. ``sppm`` is the consistent variant.
 
+Where a gather ray lands on a surface whose smooth part is Lambert's alone (and not
+bumped), the map is read through irradiance precomputed at a quarter of its photons
+(:mod:`rtref.photon.irradiance`, Christensen's "radiance photons"): one nearest-photon
+look-up instead of a k-nearest estimate per gather ray (64 rays: ~12 M look-ups on the
+Cornell box at 256x192, 4 spp). Its estimates come from the other three quarters, so
+their disc is ``sqrt(4/3)`` times as wide at the same ``k``, and a gather ray reads the
+value of the nearest look-up photon, not of where it landed: more blur, falling as
+photons grow like the estimate's own (consistent; exact for uniform density). Glossy
+surfaces, bump maps and light path expressions keep the full estimate.
+
 ``paths`` (:class:`rtref.lpe_device.PathFilter`): the eye path carries the reversed DFA's
 state through its delta chain; emission counts where ``L`` is accepted, direct light per
 lobe where ``D L`` / ``G L`` is, and each photon where its forward state joins the eye
@@ -53,6 +63,7 @@ from rtref.lpe import D_, G_, S_
 from rtref.lpe_device import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.estimate import PhotonMap
+from rtref.photon.irradiance import PhotonIrradiance, lambert_only
 from rtref.photon.trace import (
     CAUSTIC,
     DIRECT,
@@ -89,6 +100,7 @@ class PhotonMaps:
             self.stats = PhotonStats(z, z, z, z)
             empty = empty_photons()
             self.caustic = self.global_ = PhotonMap(empty, ())
+            self.irradiance = None
             return
         photons, self.stats = trace_photons(dev, settings.photons, seed, depth, paths)
         caustic = photons
@@ -102,6 +114,13 @@ class PhotonMaps:
         # final gathering it is read one bounce later and holds every photon.
         kinds = (DIRECT, CAUSTIC, INDIRECT) if settings.final_gather else (INDIRECT,)
         self.global_ = PhotonMap(photons, kinds)
+        # Gather rays read precomputed irradiance where that equals the estimate in the
+        # limit (rtref.photon.irradiance), not with a light path expression (its classes
+        # split the photons per eye state).
+        self.irradiance = None
+        if settings.final_gather and paths is None and self.global_.size >= 2:
+            self.irradiance = PhotonIrradiance(self.global_, settings.k, settings.radius,
+                                               settings.cone, settings.max_depth)
 
 
 @dataclass
@@ -230,6 +249,7 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
     c_s = bsdf.smooth_weight(m)
     eye_depth = UInt32(1) if eye_depth is None else UInt32(eye_depth)
     q0 = q if q is not None else UInt32(0)
+    table = None if pf.on else maps.irradiance
 
     def chain(g: GatherState, rng: PCG32):
         """One segment of the gather chain: the map at a smooth vertex, then a delta lobe."""
@@ -240,9 +260,21 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
         my, nsy = sh.apply(y, my, wy, y.valid)
         here = g.active & y.valid
         if compiled:
-            Ly = maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, settings.k,
-                                       settings.radius, here, settings.cone,
-                                       _classes(pf, g.q), max_depth - g.depth)
+            room = max_depth - g.depth
+            full = here
+            Ly = Color3f(0.0)
+            if table is not None:
+                # Lambert's lobe from the table; glossy lobes and bumped surfaces (whose
+                # sides follow the shading normal) by the full estimate.
+                lambert = here & lambert_only(bsdf, my)
+                for mat, _, _ in sh.bumps:
+                    lambert &= y.material != UInt32(mat)
+                Ly += table.radiance(my, y.n, y.p, wy, settings.radius, room, lambert)
+                full = here & ~lambert
+            if table is None or bsdf.phong or bsdf.schlick or sh.bumps:
+                Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, settings.k,
+                                            settings.radius, full, settings.cone,
+                                            _classes(pf, g.q), room)
             g.L += dr.select(here, g.beta * Ly, 0.0)
         # ---- The delta part goes on, as in the eye pass ----
         _delta_step(g, bsdf, pf, y, my, nsy, wy, here & (g.depth + 1 < max_depth), rng)
