@@ -115,7 +115,15 @@ def check_balanced(P, tree: KDTree):
         hi[c[left], a[left]] = pos[p[left], a[left]]
         lo[c[~left], a[~left]] = pos[p[~left], a[~left]]
     assert np.all(pos >= lo) and np.all(pos <= hi)
-    # The root splits along the axis of largest extent (Jensen's rule).
+    # Every node splits along the axis of its subtree's largest extent (the points'
+    # spread, not the cell's: see rtref.photon.kdtree), bounds gathered bottom-up.
+    sub_lo, sub_hi = pos.copy(), pos.copy()
+    for c in range(n - 1, 0, -1):
+        p = (c - 1) // 2
+        sub_lo[p] = np.minimum(sub_lo[p], sub_lo[c])
+        sub_hi[p] = np.maximum(sub_hi[p], sub_hi[c])
+    inner = np.arange(n) < n // 2  # the nodes with a child
+    assert np.array_equal(axis[inner], np.argmax(sub_hi - sub_lo, 1)[inner])
     assert axis[0] == np.argmax(P.max(0) - P.min(0))
 
 

@@ -13,12 +13,20 @@ Layout
 
 Build
     Jensen's ``balance_segment``, one level at a time for all nodes of the level at
-    once: each node splits along the axis of largest extent of its *cell* (the
-    points' bounding box cut by the splitting planes of its ancestors, as Jensen's code
-    does), and its points are ordered by one vectorised sort of integer keys
+    once: each node splits along the axis of largest extent of its *points* (their
+    spread, Friedman, Bentley & Finkel 1977), and its points are ordered by one
+    vectorised sort of integer keys
     ``(node, rank along the node's axis)`` per level (NumPy). Ranks along each axis
     come from one sort per axis; points with equal coordinates are told apart by their
     index, so duplicates and flat clouds (all photons on a floor) balance exactly.
+
+    Why the points' extent, not the cell's (Jensen's code cuts the points' bounding box
+    by the ancestors' planes): in a box of walls, a cell at an edge holds a floor and a
+    strip of wall and is tallest along z, so it split at a median z that is the floor's
+    own height; a query on the floor lies on that plane and must search both children,
+    at every such node below. The points' extent splits such a cell across the floor.
+    Measured on the Cornell box's look-up photons (6.5 x 10^4), a nearest query took 52
+    loop iterations instead of 77 and tested 53 points instead of 87.
 
 Query
     :mod:`rtref.photon.knn` (k nearest points with a maximum search distance, in one
@@ -80,7 +88,6 @@ def balance(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     bits = max(1, (n - 1).bit_length())
     mask = (1 << bits) - 1
     order, rank = _ranks(P, bits)
-    coord = np.stack([P[order[a], a] for a in range(3)])  # sorted, per axis
     # remap[a, b][r]: rank along b of the point of rank r along a
     remap = np.empty((3, 3, n), np.int32)
     for a in range(3):
@@ -90,8 +97,8 @@ def balance(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     node_rank = np.empty(n, np.int64)
     node_axis = np.empty(n, np.int64)
 
-    lo, hi = coord[:, :1].T.copy(), coord[:, -1:].T.copy()  # cell of each node
-    axis = np.argmax(hi - lo, axis=1)
+    axis = np.argmax(P.max(0) - P.min(0))[None]  # the root's: its points' extent
+    PT = np.ascontiguousarray(P.T)  # coordinates per axis, for the children's extents
     key = np.empty(n, np.int64)  # (node, rank) of each point left
     r = rank[axis[0]].copy()  # rank of each point left along its node's axis
     seg = np.zeros(n, np.int64)  # node (of the current level) of each point left
@@ -116,26 +123,29 @@ def balance(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         node_axis[first:first + count] = axis
         if last:
             break
-        split = coord.ravel()[axis * n + r_[med]]
-        # ---- Children: cells cut at the split, axes, sizes, points ----
+        # ---- Children: sizes, points, axes (of their points' extent) ----
         nc = min(2 * count, n - (2 * first + 1))
-        clo, chi = np.repeat(lo, 2, axis=0)[:nc], np.repeat(hi, 2, axis=0)[:nc]
-        L, R = np.arange(0, nc, 2), np.arange(1, nc, 2)
-        chi.reshape(-1)[L * 3 + axis[L >> 1]] = split[L >> 1]
-        clo.reshape(-1)[R * 3 + axis[R >> 1]] = split[R >> 1]
-        caxis = np.argmax(chi - clo, axis=1)
         csizes = _level_sizes(level + 1, nc, n, depth)
         kp = keep[:m]
         kp[:] = True
         kp[med] = False
+        pid = order.ravel()[np.repeat(axis, sizes) * n + r_]  # each point left's index
         m -= count
         np.compress(kp, r_, out=kept[:m])
         seg[:m] = np.repeat(np.arange(nc, dtype=np.int64), csizes)
+        pts = np.compress(kp, pid)  # children's points, each child's contiguous
+        starts = (np.cumsum(csizes) - csizes)[csizes > 0]
+        extent = np.zeros((3, nc), np.float32)
+        for a in range(3):
+            v = PT[a][pts]
+            extent[a, csizes > 0] = (np.maximum.reduceat(v, starts)
+                                     - np.minimum.reduceat(v, starts))
+        caxis = np.argmax(extent, axis=0)
         code = (axis[np.arange(nc) >> 1] * 3 + caxis) * n  # table of (parent, child) axes
         idx = code[seg[:m]]
         idx += kept[:m]
         np.take(remap, idx, out=r[:m])
-        lo, hi, axis, sizes = clo, chi, caxis, csizes
+        axis, sizes = caxis, csizes
     node_point = order.ravel()[node_axis * n + node_rank]
     return node_point, node_axis
 
