@@ -14,17 +14,22 @@ Query
       the root of a small subtree whose points are all tested in one loop iteration,
       which halves the iterations (and the lanes' divergence);
     * candidates nearer than the search radius ``tau`` are appended, as one 64-bit key
-      (distance bits above point index), to a buffer of ``2k + B`` slots in local
+      (distance bits above point index), to a buffer of ``6k + B`` slots in local
       memory (``B`` = points of a bottom subtree). A *squeeze* keeps the buffer's ``k``
       nearest and shrinks ``tau`` to the ``k``-th distance: before the buffer could
-      overflow, every ``SQUEEZE_PERIOD`` iterations for lanes well past ``k`` (all
-      lanes of a SIMD packet at once), and once at the end. A squeeze (bisection for
-      the k-th key, then compaction) reads the slots in blocks of ``BLOCK``, a
-      symbolic loop that stops at the packet's fullest lane: lanes hold a few more
-      than ``k``, not ``2k + B``, and the final squeeze was a third of a flat cloud's
-      query time. Unrolled over the slots, the squeeze made the kernel grow with
-      ``k`` (the photon mapper's eye pass took 63 s to compile at k = 50, 3 s at k =
-      5); as loops, compilation is the same for every ``k``, at the same speed. A
+      overflow, every ``SQUEEZE_PERIOD`` iterations for lanes past ``5k`` (all lanes
+      of a SIMD packet at once), and once at the end. A squeeze (bisection for the
+      k-th key, then compaction) reads the slots in blocks of ``BLOCK``, a symbolic
+      loop that stops at the packet's fullest lane: lanes hold a few more than ``k``,
+      not ``6k + B``, and the final squeeze was a third of a flat cloud's query time.
+      Squeezes during the traversal cost more than the candidates they spare: with
+      ``2k + B`` slots (squeezing past ``1.5k``), queries on the caustic scene's floor
+      (k = 50 within R = 0.25, where the ball often holds many more) took 2.7 s for
+      4 x 10^5; with ``6k + B``, 1.8 s (1.75 s with ``8k``); the benchmark's uniform
+      cube and floor ran as fast as before. Unrolled over the slots, the squeeze
+      made the kernel grow with ``k`` (the photon mapper's eye pass took 63 s to
+      compile at k = 50, 3 s at k = 5); as loops, compilation is the same for every
+      ``k``, at the same speed. A
       buffer costs one write per candidate, where a max-heap costs ``log2 k``
       dependent reads and writes at lane-dependent slots per candidate.
 
@@ -72,6 +77,8 @@ INVALID = 0xFFFFFFFF  # index of an empty neighbour slot
 NO_KEY = 0xFFFFFFFFFFFFFFFF  # larger than every candidate's key
 BOTTOM_LEVELS = 3  # levels tested by brute force: subtrees of 7 points
 SQUEEZE_PERIOD = 32  # iterations between a packet's joint squeezes (a power of two)
+BUFFER_K = 6  # candidate buffer: BUFFER_K * k slots, plus one bottom subtree's
+LOCKSTEP_K = 5  # lanes past LOCKSTEP_K * k squeeze together, every SQUEEZE_PERIOD
 BLOCK = 8  # buffer slots a squeeze's loops read per iteration
 
 
@@ -281,7 +288,7 @@ def knn_found(tree: KDTree, query: Array3f, k: int,
     if tree.size == 0:
         return Found(None, dr.zeros(UInt32, width), r2_max, dr.full(UInt64, NO_KEY, width))
     B = (1 << min(BOTTOM_LEVELS, tree.depth)) - 1  # points of a bottom subtree
-    cap = 2 * k + B  # buffer slots: room for one more iteration after a squeeze
+    cap = BUFFER_K * k + B  # buffer slots: room for one more iteration after a squeeze
 
     def offer(p: Array3f, point: UInt32, m: Bool, tau: Float, count: UInt32, buf):
         d2 = dr.squared_norm(p - q)
@@ -296,7 +303,7 @@ def knn_found(tree: KDTree, query: Array3f, k: int,
     # squeeze each lane at its own time.
     def squeeze(step, tau, count, buf, active):
         lockstep = (step & (SQUEEZE_PERIOD - 1)) == 0
-        now = active & ((count > cap - B) | (lockstep & (count > k + k // 2)))
+        now = active & ((count > cap - B) | (lockstep & (count > LOCKSTEP_K * k)))
         return dr.if_stmt(
             (tau, count, buf), now, lambda *s: _keep_nearest(*s, k, now)[:3],
             lambda *s: s, arg_labels=("tau", "count", "buf"), label="rtref.knn_keep")
