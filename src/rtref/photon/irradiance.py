@@ -65,6 +65,8 @@ from rtref.photon.knn import INVALID, knn_found, nearest
 from rtref.photon.trace import NORMAL_COS
 
 LOOKUP_SHARE = 0.25  # expected share of look-up photons (the hash's top two bits are 0)
+SAMPLE = 4096  # look-up photons whose k-th distance sets the first search radius
+FIRST_PER_RK = 1.5  # first search radius over their median k-th distance
 
 
 def lambert_only(bsdf, m) -> Bool:
@@ -98,38 +100,64 @@ class PhotonIrradiance:
         longest = int(dr.max(ph.segments)[0])
         self.slots = min(max(max_depth, 1), longest + 1)
         S = dr.opaque(UInt32, self.slots)  # opaque: the count follows the photons
-        # ---- Estimates at the look-up photons, in the tree's node order (coherent) ----
-        me = self.tree.point
-        x = dr.gather(Array3f, self.lookup.position, me)
-        nx = dr.gather(Array3f, self.lookup.normal, me)
-        found = knn_found(tree_e, x, k, radius)
-        r2 = dr.maximum(found.r2, 1e-12)
-        inv_cr = dr.rsqrt(r2) / CONE_K if cone else None
-        norm = (1.0 - LOOKUP_SHARE) * dr.pi * r2 * ((1.0 - 2.0 / (3.0 * CONE_K)) if cone
-                                                     else 1.0)
         E = dr.zeros(Color3f, len(self.lookup) * 2 * self.slots)
 
-        def body(j: UInt32):
-            live = j < found.count
-            idx, d2, key = found.slot(j, live)
-            ok = live & (key != found.kth)  # the k-th photon sets the disc
-            pn = dr.gather(Array3f, est.normal, idx, ok)
-            ok &= dr.abs(dr.dot(pn, nx)) > NORMAL_COS
-            wi = dr.gather(Array3f, est.wi, idx, ok)
-            w = dr.gather(Color3f, est.power, idx, ok) / norm
-            if cone:
-                w *= dr.maximum(1.0 - dr.sqrt(d2) * inv_cr, 0.0)
-            side = dr.select(dr.dot(wi, nx) > 0, 1, 0)
-            seg = dr.minimum(dr.gather(UInt32, est.segments, idx, ok), S - 1)
-            # A slot belongs to one look-up photon, so to one lane: no conflicts. (The
-            # default mode expands small tables per thread, which puts the table's
-            # size into the kernel.)
-            dr.scatter_reduce(dr.ReduceOp.Add, E, w, (me * 2 + side) * S + seg, ok,
-                              mode=dr.ReduceMode.NoConflicts)
-            return (j + 1,)
+        def accumulate(me: UInt32, search: float | Float):
+            """Add the estimates at look-up photons ``me`` found within ``search`` to
+            ``E``; returns the lanes that found fewer than ``k`` there."""
+            x = dr.gather(Array3f, self.lookup.position, me)
+            nx = dr.gather(Array3f, self.lookup.normal, me)
+            found = knn_found(tree_e, x, k, search)
+            done = (found.count >= k) | (dr.opaque(Float, radius) <= search)
+            r2 = dr.maximum(found.r2, 1e-12)
+            inv_cr = dr.rsqrt(r2) / CONE_K if cone else None
+            norm = (1.0 - LOOKUP_SHARE) * dr.pi * r2 * (
+                (1.0 - 2.0 / (3.0 * CONE_K)) if cone else 1.0)
 
-        dr.while_loop((dr.zeros(UInt32, dr.width(me)),), lambda j: j < found.count, body,
-                      labels=("slot",), label="rtref.photon_irradiance")
+            def body(j: UInt32):
+                live = done & (j < found.count)
+                idx, d2, key = found.slot(j, live)
+                ok = live & (key != found.kth)  # the k-th photon sets the disc
+                pn = dr.gather(Array3f, est.normal, idx, ok)
+                ok &= dr.abs(dr.dot(pn, nx)) > NORMAL_COS
+                wi = dr.gather(Array3f, est.wi, idx, ok)
+                w = dr.gather(Color3f, est.power, idx, ok) / norm
+                if cone:
+                    w *= dr.maximum(1.0 - dr.sqrt(d2) * inv_cr, 0.0)
+                side = dr.select(dr.dot(wi, nx) > 0, 1, 0)
+                seg = dr.minimum(dr.gather(UInt32, est.segments, idx, ok), S - 1)
+                # A slot belongs to one look-up photon, so to one lane: no conflicts.
+                # (The default mode expands small tables per thread, which puts the
+                # table's size into the kernel.)
+                dr.scatter_reduce(dr.ReduceOp.Add, E, w, (me * 2 + side) * S + seg, ok,
+                                  mode=dr.ReduceMode.NoConflicts)
+                return (j + 1,)
+
+            dr.while_loop((dr.zeros(UInt32, dr.width(me)),),
+                          lambda j: done & (j < found.count), body, labels=("slot",),
+                          label="rtref.photon_irradiance")
+            dr.eval(E, done)
+            return ~done
+
+        # ---- Estimates at the look-up photons, in the tree's node order (coherent),
+        # first within a radius near the typical k-th distance, then within the full
+        # one where fewer than k were found ----
+        # Where the full radius holds many more than k (near a light), the query starts
+        # loose and visits them all: those queries took half the build (measured on the
+        # Cornell box). Within a smaller radius, the k found are the k nearest within
+        # any larger one, so both steps together are the full query.
+        me = self.tree.point
+        step = max(1, len(self.lookup) // SAMPLE)
+        sample = dr.gather(Array3f, self.lookup.position,
+                           dr.arange(UInt32, 0, len(self.lookup), step))
+        f = knn_found(tree_e, sample, k, radius)
+        r2 = f.r2.numpy()[f.count.numpy() >= k]
+        first = min(float(radius), FIRST_PER_RK * float(np.sqrt(np.median(r2)))) if len(
+            r2) else float(radius)
+        left = accumulate(me, dr.opaque(Float, first))
+        rest = dr.gather(UInt32, me, dr.compress(left))
+        if dr.width(rest):
+            accumulate(rest, dr.opaque(Float, radius))
         dr.eval(E)
         # ---- Cumulative over the segment bound: slot s holds photons of <= s segments ----
         table = [np.cumsum(np.asarray(c).reshape(-1, self.slots), 1).ravel() for c in E]
