@@ -265,12 +265,14 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
             Ly = Color3f(0.0)
             if table is not None:
                 # Lambert's lobe from the table; glossy lobes and bumped surfaces (whose
-                # sides follow the shading normal) by the full estimate.
-                lambert = here & lambert_only(bsdf, my)
+                # sides follow the shading normal) by the full estimate; a surface with
+                # no smooth lobe (a mirror) reflects none of the map.
+                smooth = here & (bsdf.smooth_weight(my) > 0)
+                lambert = smooth & lambert_only(bsdf, my)
                 for mat, _, _ in sh.bumps:
                     lambert &= y.material != UInt32(mat)
                 Ly += table.radiance(my, y.n, y.p, wy, settings.radius, room, lambert)
-                full = here & ~lambert
+                full = smooth & ~lambert
             if table is None or bsdf.phong or bsdf.schlick or sh.bumps:
                 Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, settings.k,
                                             settings.radius, full, settings.cone,

@@ -70,9 +70,8 @@ FIRST_PER_RK = 1.5  # first search radius over their median k-th distance
 
 
 def lambert_only(bsdf, m) -> Bool:
-    """Where the smooth part of ``m`` is Lambert's lobe alone (no Phong, no Schlick) and
-    reflects (``k_d > 0``: a mirror's look-up would be multiplied by 0)."""
-    ok = m.kd > 0 if bsdf.diffuse else Bool(False)
+    """Where the smooth part of ``m`` is Lambert's lobe alone (no Phong, no Schlick)."""
+    ok = Bool(bool(bsdf.diffuse))
     if bsdf.phong:
         ok &= m.ks <= 0
     if bsdf.schlick:
