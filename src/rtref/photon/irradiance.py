@@ -4,9 +4,9 @@ Christensen 1999, "Faster Photon Map Global Illumination", JGT 4(3); pbrt-v2's
 
 A final-gather ray that lands on a surface needs the reflected radiance there; a full
 estimate (:class:`rtref.photon.estimate.PhotonMap`) is a k-nearest query and a loop over
-``k`` photons for every gather ray. Here the irradiance is estimated once per photon of
-the map, and a gather ray reads the value of the photon nearest to where it lands
-(one nearest-point query, :func:`rtref.photon.knn.nearest`).
+``k`` photons for every gather ray. Here the irradiance is estimated once at each of a
+quarter of the map's photons, and a gather ray reads the value of the one nearest to
+where it lands (one nearest-point query, :func:`rtref.photon.knn.nearest`).
 
 Build
     The map's photons are split by a hash of their index, independent of where they
@@ -31,7 +31,8 @@ Build
     process at 2 x 10^4 and 8 x 10^4 photons). Split independently of the positions
     (a thinning), the two sets are independent processes, so a photon's cell says
     nothing about its estimate, which is the estimate's at a fixed point: exact for
-    uniform density (+0.03 %, +0.08 % measured, the noise).
+    uniform density (+0.03 %, +0.08 % in the same simulation, the noise; the table on
+    a lit floor, tests/test_photon_irradiance.py: -0.3 % +- 0.4 %).
 
 Read
     At a point ``y`` (normal ``n``) seen from ``wo``, for a surface whose smooth part is
@@ -45,13 +46,19 @@ Read
     not blurred).
 
 Bias beyond the estimate's: the irradiance is the one at the nearest look-up photon, not
-at ``y``, a blur of the order of their spacing (a third of the disc's radius at k = 50),
-and a photon of another surface with an agreeing normal may be the nearest within that
-spacing (a step, a thin slab); the estimate's disc, from three quarters of the photons,
-is ``sqrt(4/3)`` times as wide (more blur, the same noise at the same ``k``). All of it
-shrinks as photons grow, so the estimator stays consistent. Sides follow the photon's
-geometric normal, which is the query's where the surface is flat; the caller does not
-use the table where shading normals differ from geometric ones (bump maps).
+at ``y``, a blur of the order of their spacing (the nearest lies about a fifth of the
+disc's radius away at k = 50), and a photon of another surface with an agreeing normal
+may be the nearest within that spacing (a step, a thin slab); the estimate's disc, from
+three quarters of the photons, is ``sqrt(4/3)`` times as wide (more blur, the same noise
+at the same ``k``). All of it shrinks as photons grow, so the estimator stays
+consistent. Sides follow the photon's geometric normal, which is the query's where the
+surface is flat; the caller does not use the table where shading normals differ from
+geometric ones (bump maps).
+
+Cost: the build is one k-nearest query per look-up photon, first within 1.5 times their
+median k-th distance, then within ``R`` where fewer than ``k`` were found (exact: the
+``k`` found within a smaller radius are the ``k`` nearest); the read, one nearest query
+per gather ray.
 """
 
 from __future__ import annotations
