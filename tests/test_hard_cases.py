@@ -113,6 +113,14 @@ def test_compare_states_the_error_it_finds_for_sure():
         assert hc.compare(ref * (1 + 0.99 * pw), ref, 3e-5, abs_tol=1e-4)["ok"], bright
 
 
+def test_a_black_reference_has_no_relative_power():
+    # No relative error to speak of; None, not inf (which summary.json could not hold
+    # as standard JSON).
+    black = np.zeros((8, 8, 3))
+    assert hc.compare(black, black, 3e-5)["power"] is None
+    assert hc.z_compare(black, black, black, black)["power"] is None
+
+
 def test_z_compare_finds_its_stated_power_80_percent_of_the_time():
     # Statistical: an image-wide shift of the stated size is found in 80 % of draws where
     # one block and channel carries it (fixed seed, 400 draws: +-2 % binomial noise),

@@ -32,7 +32,6 @@ probability at least 80 %: for sure past a deterministic tolerance) and ``notes`
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -155,7 +154,8 @@ def compare(test: np.ndarray, ref: np.ndarray, tol: float, abs_tol: float = 0.0)
     """The deterministic rule of the module docstring: ``{"error", "flips", "ok"}``;
     ``flips`` are the reference's edge pixels past the tolerance, ``error`` the largest
     difference over the peak of all other pixels (edge pixels within it included),
-    ``power`` the smallest image-wide relative error that fails for sure."""
+    ``power`` the smallest image-wide relative error that fails for sure (None for a
+    black reference: no relative error to speak of)."""
     peak = max(float(np.abs(ref).max()), 1e-30)
     diff = np.abs(test - ref).max(-1)
     bad = diff > tol * peak + abs_tol
@@ -170,7 +170,7 @@ def compare(test: np.ndarray, ref: np.ndarray, tol: float, abs_tol: float = 0.0)
     on_edges = np.sort(value[edges])[::-1]
     first = max(float(value[~edges].max(initial=0.0)),
                 float(on_edges[int(most)]) if on_edges.size > most else 0.0)
-    power = (tol * peak + abs_tol) / first if first > 0 else math.inf
+    power = (tol * peak + abs_tol) / first if first > 0 else None
     return {"error": float(rest.max() / peak), "flips": int(flips.sum()),
             "ok": bool(allowed and not (bad & ~flips).any()), "power": power}
 
@@ -197,7 +197,8 @@ def z_compare(a, va, b, vb, n: int = 1) -> dict:
     block mean's standard deviation is ``sqrt(n)`` float32 ULPs of the peak.
 
     ``power``: the image-wide relative error found with probability at least 80 %, by
-    the block whose mean is largest against its standard deviation.
+    the block whose mean is largest against its standard deviation (None for a black
+    reference).
     """
     peak = max(float(np.abs(b).max()), 1e-30)
     k2 = BLOCK * BLOCK
@@ -206,7 +207,7 @@ def z_compare(a, va, b, vb, n: int = 1) -> dict:
     sd = np.sqrt(var + n * (ULP32 * peak) ** 2)
     z = np.abs(diff) / sd
     snr = float((np.abs(_blocks(b, BLOCK)) / sd).max())
-    power = (Z_MAX + _Z_POWER) / snr if snr > 0 else math.inf
+    power = (Z_MAX + _Z_POWER) / snr if snr > 0 else None
     return {"error": float(z.max()), "ok": bool(z.max() <= Z_MAX), "power": power}
 
 
