@@ -21,8 +21,11 @@ the machine delivers when no other process shares its cores). Goals (issue 6): b
 the radius, as many workers as Dr.Jit has threads; ``--scipy-queries`` of them), and its
 rate is printed with rtref's over it.
 
-December 2026, this machine, quiet: rtref 1.03 (cube) and 2.17 (floor) M queries/s in
-Morton order, 3.7-4.3 times SciPy's 0.28 and 0.50. Switches in a copy of ``knn.py`` (floor,
+At bc38082, on a quiet 2-core AMD EPYC without AVX-512: rtref 0.33 (cube) and 0.58
+(floor) M queries/s in Morton order, 1.7 and 2.4 times SciPy's 0.19 and 0.24; the build
+1.55 s and 1.39 s, over the goal (at ff7bd3d, before nodes split along their points'
+extent, 0.89 s and 0.77 s; the queries were 0.31 and 0.67 M/s). Earlier in December 2026
+on a 2-core AVX-512 machine: 1.03 and 2.17 M/s, 3.7-4.3 times SciPy's 0.28 and 0.50. Switches in a copy of ``knn.py`` (floor,
 Morton): without the appends to the candidate buffer 4.2 M/s instead of 2.4 (the appends
 are scatters to lane-dependent local-memory slots), without the final squeeze 2.95, the
 traversal alone (no bottom subtrees tested) 6.6; appending 32-bit node indices instead
