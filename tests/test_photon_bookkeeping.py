@@ -22,7 +22,7 @@ import rtref.photon.trace as trace
 from rtref.device import build
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.trace import trace_photons
-from rtref.validation import suites
+from rtref.validation import energy, suites
 
 # Two-sided z bound: 4.0 is p = 6.3e-5 per channel; over the 12 channel-scene pairs
 # below, a false-positive rate < 1e-3.
@@ -33,7 +33,7 @@ SCENES = Path(__file__).parent.parent / "scenes"
 
 def sphere():
     """The validation suite's closed sphere (R = 1) with a point light off centre."""
-    return build(suites._loads(suites._sphere_scene(RHO, I, suites.ENERGY_LIGHT, (0, 0, 0))),
+    return build(suites.loads_scene(energy._sphere_scene(RHO, I, energy.ENERGY_LIGHT, (0, 0, 0))),
                  8, 8)
 
 
@@ -50,11 +50,11 @@ def test_emitted_equals_absorbed_escaped_truncated_within_noise(name):
 def test_closed_sphere_absorbs_one_minus_rho_to_the_D(D):
     """After D hits a point light's photons inside a closed sphere of albedo rho have
     left ``1 - rho^D`` of their power in the walls and carry ``rho^D`` on; the spreads
-    are the roulette's, exact (suites.roulette_sphere_moments)."""
+    are the roulette's, exact (energy.roulette_sphere_moments)."""
     N = 100_000
     _, st = trace_photons(sphere(), N, seed=7, max_depth=D)
     phi = 4 * math.pi * I
-    mean_a, sd_a, mean_t, sd_t = suites.roulette_sphere_moments(RHO, D, N, np.full(3, phi))
+    mean_a, sd_a, mean_t, sd_t = energy.roulette_sphere_moments(RHO, D, N, np.full(3, phi))
     assert mean_a == pytest.approx(phi * (1 - RHO**D), rel=1e-12)
     assert np.all(st.escaped == 0)
     assert np.all(np.abs(st.absorbed - mean_a) < Z * np.maximum(sd_a, 1e-6 * phi))
@@ -68,7 +68,7 @@ def _ctx():
 
 
 def test_suite_check_passes():
-    verdicts, _ = suites.photon_bookkeeping(_ctx(), RHO, I)
+    verdicts, _ = energy.photon_bookkeeping(_ctx(), RHO, I)
     assert [v.status for v in verdicts] == ["pass"] * 5
 
 
@@ -85,7 +85,7 @@ def test_checks_fail_on_a_broken_power_update(monkeypatch):
     monkeypatch.setattr(trace, "SurfaceBSDF", _LoudBSDF)
     _, st = trace_photons(sphere(), 100_000, seed=7, max_depth=6)
     assert np.all(np.abs(st.z()) > Z)
-    verdicts, _ = suites.photon_bookkeeping(_ctx(), RHO, I)
+    verdicts, _ = energy.photon_bookkeeping(_ctx(), RHO, I)
     status = {v.claim.split(" (")[0]: v.status for v in verdicts}
     assert status["emitted = absorbed + escaped + truncated"] == "fail"
 
@@ -95,7 +95,7 @@ def test_checks_fail_on_a_broken_absorbed_sum(monkeypatch):
     monkeypatch.setattr(trace, "albedo", lambda *a, **kw: real(*a, **kw) * 0.98)
     _, st = trace_photons(sphere(), 100_000, seed=7, max_depth=6)
     assert np.all(np.abs(st.z()) > Z)
-    verdicts, _ = suites.photon_bookkeeping(_ctx(), RHO, I)
+    verdicts, _ = energy.photon_bookkeeping(_ctx(), RHO, I)
     failed = [v.claim for v in verdicts if v.status == "fail"]
     assert any(c.startswith("emitted = absorbed") for c in failed)
     assert any(c.startswith("absorbed power after") for c in failed)

@@ -14,8 +14,8 @@ import pytest
 from rtref.validation import report
 from rtref.validation.context import QUICK
 from rtref.validation.convergence import fit_slope, time_to
+from rtref.validation.energy import face_solid_angles
 from rtref.validation.references import CASES, camera_rays
-from rtref.validation.suites import face_solid_angles
 
 PASSING = ("point-over-plane", "sphere-point-offcentre", "emitting-shell", "furnace-diffuse",
            "mirror-image")

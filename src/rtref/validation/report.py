@@ -50,7 +50,7 @@ def _lazy(target: str):
 # (key, function): the report's sections, in order.
 SECTIONS = [
     ("closed_forms", _lazy("rtref.validation.suites:closed_forms")),
-    ("energy", _lazy("rtref.validation.suites:energy")),
+    ("energy", _lazy("rtref.validation.energy:energy")),
     ("matrix", _lazy("rtref.validation.matrix:cross_renderer")),
     ("convergence", _lazy("rtref.validation.convergence:convergence")),
     ("calibration", _lazy("rtref.validation.calibration:calibration")),
