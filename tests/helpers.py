@@ -10,6 +10,7 @@ from rtref.scene.description import (
     Background,
     Camera,
     Light,
+    Plane,
     Scene,
     Surface,
     Transform,
@@ -51,3 +52,31 @@ def v3(a: np.ndarray) -> Array3f:
 
 def v2(a: np.ndarray) -> Array2f:
     return Array2f(*(Float(np.ascontiguousarray(c, dtype=np.float32)) for c in a.T))
+
+
+# A Lambert floor (z = 0) under a strong point light FLOOR_H above the origin: a nearly
+# uniform irradiance E = I h / (h^2 + x^2)^(3/2), the photon estimates' reference.
+FLOOR_H, FLOOR_I, FLOOR_RHO = 10.0, 100.0, 0.5
+
+
+def lit_floor():
+    """The floor's device scene and its material as the kernels see it."""
+    from rtref.backend import Color3f
+    from rtref.device import build
+    from rtref.materials.surface import Material
+
+    s = scene_of(Plane(surface=surface(color=(FLOOR_RHO,) * 3)),
+                 lights=[(FLOOR_I, (0, 0, FLOOR_H))])
+    m = Material(Color3f(FLOOR_RHO), Float(1.0), Float(0.0), Float(0.0), Float(0.0),
+                 Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
+    return build(s, 4, 4), m
+
+
+def floor_points(q: np.ndarray) -> Array3f:
+    """Points ``(x, y)`` (an (n, 2) float32 array) on the floor."""
+    return Array3f(Float(q[:, 0]), Float(q[:, 1]), Float(np.zeros(len(q), np.float32)))
+
+
+def floor_radiance(q: np.ndarray) -> np.ndarray:
+    """The floor's reflected radiance ``rho / pi E`` at points ``(x, y)``."""
+    return FLOOR_RHO / np.pi * FLOOR_I * FLOOR_H / (FLOOR_H**2 + (q**2).sum(1)) ** 1.5

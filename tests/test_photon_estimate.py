@@ -22,14 +22,11 @@ import numpy as np
 import pytest
 
 import rtref
-from helpers import scene_of, surface
-from rtref.device import build
+from helpers import floor_points, floor_radiance, lit_floor
 from rtref.photon.trace import DIRECT, trace_photons
 from rtref.rendering import render_result
-from rtref.scene.description import Light, Plane
 from rtref.validation.references import sphere_point
 
-H, I_FLOOR, RHO_FLOOR = 10.0, 100.0, 0.5
 RHO_SPHERE, I_SPHERE = 0.8, 1.0
 
 
@@ -38,21 +35,14 @@ def uniform_ratios(ks, seeds, n_photons=400_000, cone=False):
     ``E = I h / (h^2 + x^2)^(3/2)``, summed over 4096 queries in ``|x|, |y| < 4`` (h =
     10: the density falls by 30% there, smoothly, so its curvature moves a k = 50 disc's
     estimate by < 1e-3), per map (seed) and k: an array (len(ks), len(seeds))."""
-    from rtref.backend import Array3f, Bool, Color3f, Float
+    from rtref.backend import Array3f, Bool
     from rtref.materials.bsdf import SurfaceBSDF
-    from rtref.materials.surface import Material
     from rtref.photon.estimate import PhotonMap
 
-    s = scene_of(Plane(surface=surface(color=(RHO_FLOOR,) * 3)))
-    s.lights = [Light(intensity=I_FLOOR, position=(0, 0, H))]
-    dev = build(s, 4, 4)
-    m = Material(Color3f(RHO_FLOOR), Float(1.0), Float(0.0), Float(0.0), Float(0.0),
-                 Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
+    dev, m = lit_floor()
     g = (np.arange(64) - 31.5) * 0.125
     q = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2).astype(np.float32)
-    p = Array3f(Float(q[:, 0]), Float(q[:, 1]), Float(np.zeros(len(q), np.float32)))
-    n = Array3f(0.0, 0.0, 1.0)
-    truth = RHO_FLOOR / math.pi * I_FLOOR * H / (H**2 + (q**2).sum(1)) ** 1.5
+    p, n, truth = floor_points(q), Array3f(0.0, 0.0, 1.0), floor_radiance(q)
     out = np.zeros((len(ks), len(seeds)))
     for j, seed in enumerate(seeds):
         photons, _ = trace_photons(dev, n_photons, seed=seed, max_depth=1)

@@ -19,32 +19,21 @@ import math
 import numpy as np
 import pytest
 
-from helpers import scene_of, surface
-from rtref.device import build
+from helpers import floor_points, floor_radiance, lit_floor
 from rtref.photon.trace import DIRECT, trace_photons
-from rtref.scene.description import Light, Plane
-
-H, I_FLOOR, RHO = 10.0, 100.0, 0.5
 
 
 def table_ratios(ks, seeds, n_photons=400_000, cone=False):
     """The table's Lambert radiance on the floor over its closed form ``rho/pi E(x)``,
     summed over 8192 points uniform in ``|x|, |y| < 4``, per map (seed) and k: an array
     (len(ks), len(seeds))."""
-    from rtref.backend import Array3f, Bool, Color3f, Float, UInt32
-    from rtref.materials.surface import Material
+    from rtref.backend import Array3f, Bool, UInt32
     from rtref.photon.estimate import PhotonMap
     from rtref.photon.irradiance import PhotonIrradiance
 
-    s = scene_of(Plane(surface=surface(color=(RHO,) * 3)))
-    s.lights = [Light(intensity=I_FLOOR, position=(0, 0, H))]
-    dev = build(s, 4, 4)
-    m = Material(Color3f(RHO), Float(1.0), Float(0.0), Float(0.0), Float(0.0),
-                 Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
+    dev, m = lit_floor()
     q = np.random.default_rng(99).uniform(-4, 4, (8192, 2)).astype(np.float32)
-    p = Array3f(Float(q[:, 0]), Float(q[:, 1]), Float(np.zeros(len(q), np.float32)))
-    n = Array3f(0.0, 0.0, 1.0)
-    truth = RHO / math.pi * I_FLOOR * H / (H**2 + (q**2).sum(1)) ** 1.5
+    p, n, truth = floor_points(q), Array3f(0.0, 0.0, 1.0), floor_radiance(q)
     out = np.zeros((len(ks), len(seeds)))
     for j, seed in enumerate(seeds):
         photons, _ = trace_photons(dev, n_photons, seed=seed, max_depth=1)
@@ -72,18 +61,13 @@ def test_table_is_unbiased_for_uniform_density(cone):
 
 def test_table_slots_follow_the_segment_bound():
     """Direct photons have one segment: a bound of 0 segments reads nothing."""
-    from rtref.backend import Array3f, Bool, Color3f, Float, UInt32
-    from rtref.materials.surface import Material
+    from rtref.backend import Array3f, Bool, UInt32
     from rtref.photon.estimate import PhotonMap
     from rtref.photon.irradiance import PhotonIrradiance
 
-    s = scene_of(Plane(surface=surface(color=(RHO,) * 3)))
-    s.lights = [Light(intensity=I_FLOOR, position=(0, 0, H))]
-    dev = build(s, 4, 4)
+    dev, m = lit_floor()
     photons, _ = trace_photons(dev, 20_000, seed=1, max_depth=1)
     table = PhotonIrradiance(PhotonMap(photons, (DIRECT,)), 10, 2.0, False, max_depth=2)
-    m = Material(Color3f(RHO), Float(1.0), Float(0.0), Float(0.0), Float(0.0),
-                 Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
     p, n = Array3f(0.1, 0.2, 0.0), Array3f(0.0, 0.0, 1.0)
     L = [float(table.radiance(m, n, p, n, 2.0, UInt32(room), Bool(True)).x[0])
          for room in (0, 1, 5)]
