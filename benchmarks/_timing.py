@@ -8,7 +8,7 @@ import statistics
 def time_per_sample(scene, width: int, height: int, repeats: int, **options) -> float:
     """Median wall time per camera ray [s] over ``repeats`` renders, after a warm-up
     render (which compiles); Whitted at ``aa=none`` unless ``options`` say otherwise."""
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     options = {"integrator": "whitted", "aa": "none", **options}
 
@@ -36,7 +36,7 @@ def marginal_costs(scenes: dict, sizes: list[tuple[int, int]], repeats: int,
     """
     import numpy as np
 
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     options = {"integrator": "whitted", "aa": "none", **options}
 

@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def without_csg(scene):
     """The scene with each CSG tree replaced by its placed leaves."""
-    from rtref.effects import placed
+    from rtref.device.effects import placed
     from rtref.scene.description import Transform
 
     free, trees = placed(scene)
@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=7)
     args = ap.parse_args(argv)
     scene = rtref.load(args.scene)
-    from rtref.device import build
+    from rtref.device.scene import build
 
     dev = build(scene, 4, 4)
     for k, solid in enumerate(dev.geometry.solids):

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import rtref  # first: picks a working libLLVM
-from rtref.backend import dr
+from rtref.core.backend import dr
 
 SCENE = Path(__file__).parent.parent / "scenes" / "cornell-diffuse.xml"
 KEYS = ("left.surface.color", "right.surface.color", "lamp.surface.emission")

@@ -56,7 +56,7 @@ import time
 import numpy as np
 
 import rtref  # noqa: F401  (before drjit: picks a working libLLVM)
-from rtref.backend import Array3f, Float, dr
+from rtref.core.backend import Array3f, Float, dr
 from rtref.photon.kdtree import KDTree
 from rtref.photon.knn import knn
 

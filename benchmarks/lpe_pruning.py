@@ -1,6 +1,6 @@
 """What "only what is called for" saves: kernel compilation and render time of each
-scene as rtref compiles it (lobes the scene lacks are not traced, rtref.effects; with an
-expression also what the expression excludes, rtref.lpe_device) against the same scene
+scene as rtref compiles it (lobes the scene lacks are not traced, rtref.device.effects; with an
+expression also what the expression excludes, rtref.lpe.filter) against the same scene
 compiled with every lobe enabled (diffuse, Phong, Schlick, mirror, dielectric), and the
 speed of ``--paths LDE`` against the full path tracer at the same spp.
 
@@ -39,8 +39,8 @@ def _render(scene, all_lobes: bool, **opts):
     """(compile s, wall s, image) of one render; ``all_lobes`` compiles every lobe."""
     import numpy as np
 
-    from rtref import device
-    from rtref.rendering import render_result
+    from rtref.device import scene as device
+    from rtref.rendering.render import render_result
 
     build = device.build
     if all_lobes:

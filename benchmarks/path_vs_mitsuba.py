@@ -78,7 +78,7 @@ def bench_rtref(scene, W: int, H: int, spp: int, max_depth: int, repeats: int):
     included, the warm-up image)."""
     import numpy as np
 
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     def once(seed: int):
         return render_result(scene, integrator="path", aa="stochastic", spp=spp, width=W,

@@ -58,8 +58,8 @@ ROWS = {
 CHILD = r"""
 import json, sys, time
 import rtref
-from rtref.backend import dr
-from rtref.rendering import render_result
+from rtref.core.backend import dr
+from rtref.rendering.render import render_result
 
 scene_path, options, seed = sys.argv[1], json.loads(sys.argv[2]), int(sys.argv[3])
 scene = rtref.load(scene_path)

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def render(scene, args, **options):
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     r = render_result(scene, width=args.width, height=args.height, seed=1, **options)
     return np.asarray(r.film.image), r.film.timing.wall

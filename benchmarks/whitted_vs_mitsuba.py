@@ -87,7 +87,7 @@ def bench_rtref(scene, W: int, H: int, repeats: int, aa: str = "none",
                 spp: int = 1) -> tuple[Row, float]:
     """rtref Whitted: (row, wall time of the whole first ``render_result`` call, device
     build included)."""
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     def once():
         return render_result(scene, integrator="whitted", aa=aa, spp=spp, width=W,
@@ -137,7 +137,7 @@ def sanity_check(scene, base_factory, W: int, H: int, spp: int) -> dict:
     import mitsuba as mi
     import numpy as np
 
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     r = render_result(scene, integrator="whitted", aa="stochastic", spp=spp, width=W,
                       height=H, seed=0).film

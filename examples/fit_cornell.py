@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import rtref  # first: picks a working libLLVM
-from rtref.backend import dr
+from rtref.core.backend import dr
 
 HERE = Path(__file__).parent
 TRUE_COLOR = (0.75, 0.15, 0.12)

@@ -21,7 +21,7 @@ import rtref  # noqa: E402, F401
 # Import name -> the requirement in pyproject.toml's [project] dependencies.
 HARD_DEPENDENCIES = {
     "drjit": "drjit==1.5.0",
-    "rtref.backend": "drjit==1.5.0 with a usable libLLVM (karellen-llvm-core>=16)",
+    "rtref.core.backend": "drjit==1.5.0 with a usable libLLVM (karellen-llvm-core>=16)",
     "mitsuba": "mitsuba==3.9.1",
     "OpenEXR": "OpenEXR>=3.2",
     "colour": "colour-science>=0.4.4",

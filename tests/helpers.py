@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.backend import Array2f, Array3f, Float
+from rtref.core.backend import Array2f, Array3f, Float
 from rtref.scene.description import (
     Background,
     Camera,
@@ -35,7 +35,7 @@ def surface(**kw) -> Surface:
 
 
 def render_np(scene: Scene, **options) -> np.ndarray:
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     return np.asarray(render_result(scene, **options).film.image)
 
@@ -61,8 +61,8 @@ FLOOR_H, FLOOR_I, FLOOR_RHO = 10.0, 100.0, 0.5
 
 def lit_floor():
     """The floor's device scene and its material as the kernels see it."""
-    from rtref.backend import Color3f
-    from rtref.device import build
+    from rtref.core.backend import Color3f
+    from rtref.device.scene import build
     from rtref.materials.surface import Material
 
     s = scene_of(Plane(surface=surface(color=(FLOOR_RHO,) * 3)),

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from rtref.backend import Array2f, Array3f, Bool, Color3f, Float, dr
+from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, dr
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from helpers import at, render_np, scene_of, surface
-from rtref.backend import Array2f, Float, UInt32
-from rtref.camera import grid_size, sample_offsets
-from rtref.rendering import resolve_options
+from rtref.core.backend import Array2f, Float, UInt32
+from rtref.device.camera import grid_size, sample_offsets
+from rtref.rendering.options import resolve_options
 from rtref.scene.description import Camera, Scene, Sphere, Transform
 
 W, H = 40, 30
@@ -91,7 +91,7 @@ def test_antialiasing_modes_agree_on_the_edge_coverage():
 
 
 def test_adaptive_on_a_smooth_image_traces_only_corners():
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     s = scene_of(background=(0.3, 0.3, 0.3))
     r = render_result(s, integrator="whitted", width=W, height=H, aa="adaptive")

@@ -122,7 +122,7 @@ def test_choose_reference(mi, name, sees, kind):
 
 def test_light_classes_need_a_smooth_vertex():
     # A point light in front of a mirror and nothing diffuse: no class to miss.
-    from rtref.effects import analyse
+    from rtref.device.effects import analyse
 
     kind, why = cr.choose_reference(rtref.loads(MIRROR_BALL_XML), True)
     assert kind == "path", why

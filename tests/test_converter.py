@@ -38,8 +38,8 @@ import pytest
 import rtref
 from rtref.convert import ConversionWarning, convert, convert_file, to_mitsuba
 from rtref.convert.materials import phong_alpha, surface_bsdf
-from rtref.convert.report import Notes
-from rtref.rendering import render_result
+from rtref.convert.notes import Notes
+from rtref.rendering.render import render_result
 from rtref.scene.description import (
     Background,
     Camera,
@@ -318,8 +318,8 @@ def _only(scene: Scene, root_name: str | None) -> Scene:
 def _ortho_hits(scene: Scene, mscene, direction, n: int = 400):
     """Hit masks of a square grid of n x n parallel rays from ``direction``, for rtref's
     analytic solid and Mitsuba's converted meshes, and the grid's cell area."""
-    from rtref import device
-    from rtref.backend import Array3f, Bool, Float
+    from rtref.core.backend import Array3f, Bool, Float
+    from rtref.device import scene as device
     from rtref.geometry.ray import INF, Ray
 
     bbox = mscene.bbox()

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from helpers import at, render_np, scene_of, surface
-from rtref.backend import Array3f, Bool, Float
-from rtref.device import build
+from rtref.core.backend import Array3f, Bool, Float
+from rtref.device.scene import build
 from rtref.geometry.ray import Ray
 from rtref.scene.description import CSG, Cylinder, Plane, Sphere, Transform
 

@@ -1,4 +1,4 @@
-"""Differentiable rendering (rtref.traverse, rtref.diff, integrators.prb).
+"""Differentiable rendering (rtref.traverse, rtref.ad.render_op, integrators.prb).
 
 Gradients are checked three ways: forward against reverse mode (the same estimator, so
 they agree to float rounding), against central finite differences with common random
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import rtref
-from rtref.backend import Color3f, Float, TensorXf, dr
-from rtref.params import ParameterError
+from rtref.ad.params import ParameterError
+from rtref.core.backend import Color3f, Float, TensorXf, dr
 
 SCENES = Path(__file__).parent.parent / "scenes"
 SMALL = dict(width=24, height=18, seed=3)

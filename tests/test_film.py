@@ -1,12 +1,12 @@
-"""The film's per-pixel variance of the mean (rtref.film)."""
+"""The film's per-pixel variance of the mean (rtref.rendering.film)."""
 
 import numpy as np
 import pytest
 
 from helpers import scene_of
-from rtref.backend import Color3f
-from rtref.device import build
-from rtref.film import render_film
+from rtref.core.backend import Color3f
+from rtref.device.scene import build
+from rtref.rendering.film import render_film
 
 
 def test_variance_survives_a_large_mean():
@@ -45,7 +45,7 @@ def _spread_over_reported(radiance, spp, aa="stochastic", rays=1, plots=None):
     """Sum over pixels of the seed-to-seed variance of the pixel means, over the sum
     of the film's reported variance of the mean (averaged over the seeds): 1 where the
     reported variance is right."""
-    from rtref.camera import grid_size
+    from rtref.device.camera import grid_size
 
     dev = build(scene_of(), 8, 6)
     g = plots or grid_size(spp, rays)
@@ -91,7 +91,7 @@ def test_difference_plan_counts_and_dof(aa, g, rays, spp):
     """The plan's count against an enumeration of the rays its kernel mask selects, and
     its dof against the eigenvalues of the quadratic form of those differences (rows of
     unequal length included: the super layouts' last row is partial)."""
-    from rtref.film import Differences
+    from rtref.rendering.film import Differences
 
     d = Differences.of(aa, g, rays, spp)
     picked = [j for j in range(d.stratified) if j % d.period >= d.start
@@ -116,7 +116,7 @@ def test_layouts_without_differences_keep_the_sample_variance(aa, plots, spp, pl
     """More cells than rays (no full grid: every ray is uniform over the pixel), or too
     few rays along a row to difference: no plan, the sample variance with spp - 1 dof (a
     plan with no differences divided by zero). One cell of two rays: one pair."""
-    from rtref.film import Differences
+    from rtref.rendering.film import Differences
 
     assert (Differences.of(aa, plots, 1, spp) is not None) is plan
     dev = build(scene_of(), 4, 3)

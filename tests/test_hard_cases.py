@@ -34,7 +34,7 @@ def test_far_sphere_normals():
     the normal of a unit sphere 10^4 away is exact to float32 rounding at the radius
     (it was 1.5e-4 rad mean, 5.1e-4 max from ray(t) - c), against float64 NumPy for the
     same float32 rays."""
-    from rtref.backend import Array3f, Float, UInt32, dr
+    from rtref.core.backend import Array3f, Float, UInt32, dr
     from rtref.geometry.ray import Ray
     from rtref.geometry.shapes import SphereGroup
 

@@ -384,7 +384,7 @@ def test_successful_write_replaces_and_cleans_up(tmp_path):
 
 
 def test_accepts_drjit_tensor(tmp_path):
-    from rtref.backend import TensorXf
+    from rtref.core.backend import TensorXf
     img = _random_image(3, 4)
     tensor = TensorXf(img)
     write_image(tmp_path / "t.exr", tensor)

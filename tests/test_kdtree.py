@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from rtref.backend import Array3f, Bool, Float, UInt32, dr
+from rtref.core.backend import Array3f, Bool, Float, UInt32, dr
 from rtref.photon.kdtree import KDTree
 from rtref.photon.knn import INVALID, knn, nearest
 

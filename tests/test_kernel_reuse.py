@@ -5,7 +5,7 @@ were compiled already (architecture.md).
 What would make these fail: any per-run number (a seed, a pass's sample count, the
 number of photons stored, a kd-tree's depth, a light's power) reaching a kernel as a
 Python scalar, which Dr.Jit bakes in as a literal, or a NumPy buffer of chance alignment
-read by a kernel (``rtref.backend.from_numpy``): the second render then runs a kernel of
+read by a kernel (``rtref.core.backend.from_numpy``): the second render then runs a kernel of
 a hash the first did not.
 """
 
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from helpers import at, scene_of, surface
-from rtref.backend import dr
-from rtref.rendering import render_result
+from rtref.core.backend import dr
+from rtref.rendering.render import render_result
 from rtref.scene.description import Plane, Sphere
 
 
@@ -119,7 +119,7 @@ def test_a_second_render_compiles_nothing(case):
 def test_numpy_buffers_reach_kernels_aligned():
     # Dr.Jit maps a NumPy buffer as it is and compiles its alignment into the kernel;
     # views at each 4-byte offset of a 64-byte line run one kernel once from_numpy copies them.
-    from rtref.backend import NUMPY_FLOAT, Float, from_numpy
+    from rtref.core.backend import NUMPY_FLOAT, Float, from_numpy
 
     big = np.arange(96, dtype=NUMPY_FLOAT)
     kernels = set()

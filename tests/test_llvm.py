@@ -2,7 +2,7 @@
 
 import pytest
 
-from rtref import _llvm
+from rtref.core import llvm as _llvm
 
 
 @pytest.mark.parametrize("name,version", [
@@ -54,6 +54,6 @@ def test_newest_system_library_at_least_16(tmp_path, monkeypatch):
 
 
 def test_the_loaded_library_works():
-    from rtref.backend import dr
+    from rtref.core.backend import dr
 
     assert dr.detail.llvm_version()[0] >= 16

@@ -10,7 +10,7 @@ from dataclasses import replace
 
 import pytest
 
-from rtref.effects import Effects
+from rtref.device.effects import Effects
 from rtref.lpe import (
     ALPHABET,
     LPEError,
@@ -18,7 +18,7 @@ from rtref.lpe import (
     join_table,
     to_python_regex,
 )
-from rtref.lpe_scene import check_integrator, choose, coverage
+from rtref.lpe.classes import check_integrator, choose, coverage
 from rtref.scene import SceneError
 
 # Every construct of the grammar, alone and combined.

@@ -96,7 +96,7 @@ def test_lde_is_the_direct_light_render():
 def test_pruning_never_changes_an_image(integrator, scene_name, expr):
     scene = rtref.load(SCENES / scene_name)
     # spp 16: two samples per lane and pass, so a path cut short must not shift the
-    # random numbers of the next sample (rtref.lpe_device.end_sample).
+    # random numbers of the next sample (rtref.lpe.filter.end_sample).
     opts = dict(integrator=integrator, width=32, height=24, spp=16, seed=2, paths=expr)
     a = render_np(scene, **opts)
     b = render_np(scene, prune=False, **opts)
@@ -177,7 +177,7 @@ def test_caustic_is_the_mirror_image_term():
     W, H, k, radius = 48, 36, 100, 0.25
     img = render_np(scene, integrator="photon", paths="LS+DE", width=W, height=H, spp=1,
                     aa="none", photons=400_000, k=k, radius=radius, seed=11)
-    # Camera rays through the pixel centres (rtref.camera's convention), onto the floor.
+    # Camera rays through the pixel centres (rtref.device.camera's convention), onto the floor.
     cam = scene.camera
     R = cam.transform.rotation_matrix()
     o = np.asarray(cam.transform.position, float)
@@ -228,12 +228,12 @@ def test_glossy_and_diffuse_classes_schlick_scene():
 @pytest.mark.statistical
 def test_mixed_lobes_classes_are_unbiased():
     """Surfaces with both a Lambert and a Phong lobe: the type of a sampled direction is
-    drawn (rtref.lpe_device), so classes sum to the full image in expectation only. A
+    drawn (rtref.lpe.filter), so classes sum to the full image in expectation only. A
     z-test on the image mean (classes rendered with another seed, independent):
     |z| <= 4, false-positive rate 6e-5."""
     from tests.helpers import at, scene_of, surface
 
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
     from rtref.scene.description import Camera, Plane, Sphere, Transform
 
     floor = Plane(surface=surface(color=(0.7, 0.7, 0.7), specular_amount=0.4,

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import rtref
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 from rtref.scene.description import Camera, Light, Scene, Sphere, Surface, Transform
 
 # isort: split

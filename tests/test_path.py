@@ -13,7 +13,7 @@ import pytest
 
 import rtref
 from helpers import at, scene_of, surface
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 from rtref.scene.description import Sphere
 
 SCENES = Path(__file__).parent.parent / "scenes"
@@ -141,7 +141,7 @@ def test_mis_weights_stay_finite_for_huge_densities():
     passes 1e19 at a distance of 1e9 radii) is a weight, not NaN: a^2 / (a^2 + b^2) was
     inf / inf, one NaN sample in ~10^7 on a floor and a wall lit by an emitting
     sphere, a NaN pixel in every render of 64 x 48 at 4096 spp."""
-    from rtref.backend import Float
+    from rtref.core.backend import Float
     from rtref.integrators.path import mis_power
 
     a = Float([1e20, 1e20, 1.0, 0.0, 3.0, 1e30, 2.0])

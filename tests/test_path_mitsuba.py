@@ -56,7 +56,7 @@ import pytest
 from scipy.stats import t as student_t
 
 import rtref
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 from rtref.scene.description import (
     Background,
     Camera,

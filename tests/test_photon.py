@@ -8,9 +8,9 @@ import pytest
 
 import rtref
 from helpers import at, scene_of, surface
-from rtref.device import build
+from rtref.device.scene import build
 from rtref.photon.trace import CAUSTIC, DIRECT, INDIRECT, trace_photons
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 from rtref.scene.description import Camera, Light, Plane, Sphere, Transform
 
 # The power bookkeeping (emitted = absorbed + escaped + truncated within noise, and the
@@ -147,7 +147,7 @@ def test_knn_equals_scipy(cloud):
     reference), on the point sets that matter: a volume, a floor, exact duplicates."""
     from scipy.spatial import cKDTree
 
-    from rtref.backend import Array3f, Float, dr
+    from rtref.core.backend import Array3f, Float, dr
     from rtref.photon.kdtree import KDTree
     from rtref.photon.knn import knn
 
@@ -180,7 +180,7 @@ def test_photon_estimate_of_uniform_irradiance(cone):
     (Queries within 2 of the origin shared most of their photons: the mean of 4 maps
     spread by ~3 %, and the old bound of 4 % hid it only while neighbouring photons drew
     correlated numbers.)"""
-    from rtref.backend import Array3f, Bool, Color3f, Float
+    from rtref.core.backend import Array3f, Bool, Color3f, Float
     from rtref.materials.bsdf import SurfaceBSDF
     from rtref.materials.surface import Material
     from rtref.photon.estimate import PhotonMap
@@ -210,7 +210,7 @@ def test_photon_estimate_of_uniform_irradiance(cone):
 def test_a_separate_caustic_pass_estimates_the_same_caustic():
     """--caustic-photons: the caustic map from its own pass (powers divided by its own
     count) agrees with the shared pass's, and has more photons to work with."""
-    from rtref.integrators.photon import PhotonMaps, PhotonSettings
+    from rtref.integrators.photon_mapping import PhotonMaps, PhotonSettings
 
     s, _ = caustic_scene()
     dev = build(s, 3, 3)

@@ -19,7 +19,7 @@ import pytest
 
 import rtref
 import rtref.photon.trace as trace
-from rtref.device import build
+from rtref.device.scene import build
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.trace import trace_photons
 from rtref.validation import energy, suites

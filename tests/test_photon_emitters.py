@@ -14,10 +14,10 @@ import pytest
 
 import rtref
 from helpers import at, scene_of, surface
-from rtref.device import build
-from rtref.lpe_scene import choose
+from rtref.device.scene import build
+from rtref.lpe.classes import choose
 from rtref.photon.trace import EmittingPlaneError, trace_photons
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 from rtref.scene.description import CSG, Camera, Cylinder, Plane, Sphere, Transform
 
 RHO, LE, DEPTH = 0.5, 1.0, 6
@@ -141,7 +141,7 @@ def test_emitting_planes_are_refused(integrator, csg):
 def test_auto_never_picks_photon_for_emitting_planes():
     """``auto`` picks photon mapping for point-light caustics without emitters; an
     emitting plane (any emitter) makes it choose the path tracer, with or without an
-    expression (rtref.lpe_scene.choose), so auto never meets the refusal."""
+    expression (rtref.lpe.classes.choose), so auto never meets the refusal."""
     from rtref.lpe import compile_lpe
 
     mirror = Sphere(radius=0.5, transform=at(0, 0, 1), surface=surface(reflection=1.0))

@@ -24,7 +24,7 @@ import pytest
 import rtref
 from helpers import floor_points, floor_radiance, lit_floor
 from rtref.photon.trace import DIRECT, trace_photons
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 from rtref.validation.references import sphere_point
 
 RHO_SPHERE, I_SPHERE = 0.8, 1.0
@@ -35,7 +35,7 @@ def uniform_ratios(ks, seeds, n_photons=400_000, cone=False):
     ``E = I h / (h^2 + x^2)^(3/2)``, summed over 4096 queries in ``|x|, |y| < 4`` (h =
     10: the density falls by 30% there, smoothly, so its curvature moves a k = 50 disc's
     estimate by < 1e-3), per map (seed) and k: an array (len(ks), len(seeds))."""
-    from rtref.backend import Array3f, Bool
+    from rtref.core.backend import Array3f, Bool
     from rtref.materials.bsdf import SurfaceBSDF
     from rtref.photon.estimate import PhotonMap
 

@@ -27,7 +27,7 @@ def table_ratios(ks, seeds, n_photons=400_000, cone=False):
     """The table's Lambert radiance on the floor over its closed form ``rho/pi E(x)``,
     summed over 8192 points uniform in ``|x|, |y| < 4``, per map (seed) and k: an array
     (len(ks), len(seeds))."""
-    from rtref.backend import Array3f, Bool, UInt32
+    from rtref.core.backend import Array3f, Bool, UInt32
     from rtref.photon.estimate import PhotonMap
     from rtref.photon.irradiance import PhotonIrradiance
 
@@ -61,7 +61,7 @@ def test_table_is_unbiased_for_uniform_density(cone):
 
 def test_table_slots_follow_the_segment_bound():
     """Direct photons have one segment: a bound of 0 segments reads nothing."""
-    from rtref.backend import Array3f, Bool, UInt32
+    from rtref.core.backend import Array3f, Bool, UInt32
     from rtref.photon.estimate import PhotonMap
     from rtref.photon.irradiance import PhotonIrradiance
 

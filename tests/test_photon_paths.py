@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from helpers import at, scene_of, surface
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 from rtref.scene.description import CSG, Camera, Sphere, Transform
 from rtref.validation.references import camera_rays, hit_sphere
 

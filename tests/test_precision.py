@@ -1,4 +1,4 @@
-"""Double precision through the one backend switch (rtref.backend, rtref.precision)."""
+"""Double precision through the one backend switch (rtref.core.backend, rtref.core.precision)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rtref
-from rtref import precision
+from rtref.core import precision
 from rtref.robustness import analytic
 from rtref.robustness.hard_cases import HARD_DIR, KAPPA_ULPS, TOL_ULPS, ULP32
 
@@ -29,7 +29,7 @@ def _python(code: str, env_precision: str | None) -> str:
 
 
 def test_env_var_switches_every_type():
-    code = ("import numpy; import rtref.backend as b; import rtref.materials.texture as t; "
+    code = ("import numpy; import rtref.core.backend as b; import rtref.materials.texture as t; "
             "tex = t.ImageTexture(numpy.ones((2, 2, 3))).tensor; "
             "print(b.PRECISION, b.Float.__name__, b.Array3f.__name__, b.Matrix3f.__name__, "
             "b.TensorXf.__name__, b.Texture2f.__name__, type(tex).__name__, "

@@ -1,4 +1,4 @@
-"""rtref.rng: one independent random stream per lane, as Mitsuba's ``independent`` sampler.
+"""rtref.core.rng: one independent random stream per lane, as Mitsuba's ``independent`` sampler.
 
 The independence test (``test_lanes_are_independent``). A pass of ``N`` lanes draws ``K``
 floats per lane; ``m[p, k]`` is the mean over the lanes of pass ``p``'s k-th draw. For
@@ -11,8 +11,8 @@ or too much), and ``T = sum_k q_k^2`` is chi-square with ``K`` degrees of freedo
 test rejects when ``T`` exceeds its ``1 - FALSE_POSITIVE_RATE`` quantile, so independent
 streams fail it with probability 1e-3; the seed is fixed, so the outcome is
 deterministic. Measured (seed 0): consecutive PCG32 streams with one state (Dr.Jit's
-``PCG32(n, state)``, rtref's seeding before rtref.rng) give T = 1943 (the spread of m is
-0.38 - 3.30 times the independent one, by k); :func:`rtref.rng.lane_streams` gives
+``PCG32(n, state)``, rtref's seeding before rtref.core.rng) give T = 1943 (the spread of m is
+0.38 - 3.30 times the independent one, by k); :func:`rtref.core.rng.lane_streams` gives
 T = 73.8 (spread 0.82 - 1.28) and Mitsuba's independent sampler, seeded with the low 32
 bits of the same pass states, 87.5 (0.76 - 1.22); the threshold is 104.7. Printed by
 ``python tests/test_rng.py``.
@@ -23,9 +23,9 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
-from rtref.backend import UInt32, dr
-from rtref.film import pass_seed
-from rtref.rng import lane_streams, tea32
+from rtref.core.backend import UInt32, dr
+from rtref.core.rng import lane_streams, tea32
+from rtref.rendering.film import pass_seed
 
 # isort: split
 import mitsuba as mi  # after rtref, which chose a working libLLVM
@@ -67,9 +67,9 @@ def test_lanes_are_independent():
 
 
 def test_the_test_rejects_consecutive_streams_of_one_state():
-    """The streams rtref drew before rtref.rng, ``PCG32(n, state)`` (consecutive
+    """The streams rtref drew before rtref.core.rng, ``PCG32(n, state)`` (consecutive
     increments and states of one pass state), fail the same test: it can fail."""
-    from rtref.backend import PCG32, UInt64
+    from rtref.core.backend import PCG32, UInt64
 
     T = _independence_statistic(lambda state: PCG32(N_LANES, dr.opaque(UInt64, state)))
     assert T > stats.chi2.isf(FALSE_POSITIVE_RATE, DRAWS)
@@ -124,7 +124,7 @@ def test_new_states_reuse_the_kernel():
 if __name__ == "__main__":
     # The figures of the module docstring: T and the spread of the lanes' mean of each
     # draw over the passes, relative to independent draws (smallest - largest over k).
-    from rtref.backend import PCG32, UInt64
+    from rtref.core.backend import PCG32, UInt64
 
     def mitsuba_streams(state):
         sampler = mi.load_dict({"type": "independent"})

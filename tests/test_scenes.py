@@ -30,7 +30,7 @@ def test_highlight_scene_is_brighter_than_diffuse_at_the_highlight():
 
 
 def test_default_scene_uses_every_whitted_effect():
-    from rtref.effects import analyse
+    from rtref.device.effects import analyse
 
     fx = analyse(rtref.load(SCENES[0].parent / "default.xml"))
     assert fx.diffuse and fx.phong and fx.mirror and fx.dielectric and fx.background

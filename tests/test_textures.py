@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from helpers import np2, v2, v3
-from rtref.backend import Array2f, Array3f, Float, TensorXf, UInt32, dr
+from rtref.core.backend import Array2f, Array3f, Float, TensorXf, UInt32, dr
 from rtref.geometry.shapes import BOTTOM, SIDE, TOP, _sphere_uv
 from rtref.io.images import read_image, srgb_decode
 from rtref.materials.bump import (
@@ -98,7 +98,7 @@ def test_bilinear_midpoints_and_random_points(image):
 def test_lookup_and_gradient_equal_drjit_texture2f(image):
     """rtref's own bilinear lookup against Dr.Jit's Texture2f (linear filter, repeat),
     an independent implementation of the same convention, far outside [0, 1) too."""
-    from rtref.backend import Texture2f
+    from rtref.core.backend import Texture2f
 
     tex = ImageTexture(image, scale=(1.5, 2.0), offset=(0.1, -0.3))
     ref = Texture2f(TensorXf(np.ascontiguousarray(image[::-1])), use_accel=False,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from helpers import np2, v2, v3
-from rtref.backend import Array3f, Float, UInt32, dr
+from rtref.core.backend import Array3f, Float, UInt32, dr
 from rtref.geometry.shapes import SIDE, TOP, _sphere_uv
 from rtref.io.images import read_image
 from rtref.materials.bump import (

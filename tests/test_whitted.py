@@ -7,7 +7,7 @@ import pytest
 
 from helpers import at, scene_of, surface
 from helpers import render_np as _render
-from rtref.backend import Float
+from rtref.core.backend import Float
 from rtref.materials.surface import fresnel_dielectric
 from rtref.scene.description import Camera, Plane, Sphere, Transform
 
@@ -189,7 +189,7 @@ def test_no_nan_or_inf_in_hard_views():
 def test_symbolic_and_evaluated_loops_agree():
     """The recursion must not depend on how Dr.Jit runs the loop (a local-memory stack
     once lost writes in symbolic mode when lanes diverged)."""
-    from rtref.backend import dr
+    from rtref.core.backend import dr
     from rtref.scene.description import CSG
 
     glass = surface(refraction_amount=0.9, reflection=0.05, ior=1.5)

@@ -7,7 +7,7 @@ The public API of ``shared/spec/interfaces.md``::
     rtref.write("out.exr", img)
 
 Importing ``rtref`` does not import Dr.Jit (the first render does), but it sets
-``DRJIT_LIBLLVM_PATH`` to a libLLVM that works (:mod:`rtref._llvm`), so import rtref
+``DRJIT_LIBLLVM_PATH`` to a libLLVM that works (:mod:`rtref.core.llvm`), so import rtref
 before drjit or mitsuba.
 """
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from rtref import _llvm
+from rtref.core import llvm as _llvm
 from rtref.scene import SceneError, SceneWarning, load, loads
 
 # Choose a working libLLVM now, cheaply, so that importing drjit or mitsuba after rtref
@@ -25,7 +25,7 @@ _llvm.configure()
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:  # pragma: no cover
-    from rtref.backend import TensorXf
+    from rtref.core.backend import TensorXf
     from rtref.scene.description import Scene
 
 
@@ -38,14 +38,14 @@ def render(scene: Scene, precision: str | None = None, **options: Any) -> Tensor
     ``paths`` (a light path expression, :mod:`rtref.lpe`).
     ``precision`` (``"single"`` or ``"double"``; default: ``RTREF_PRECISION``, else
     single) picks 32- or 64-bit floats for the whole computation; a process that already
-    rendered in the other one renders in a child process (:mod:`rtref.precision`).
+    rendered in the other one renders in a child process (:mod:`rtref.core.precision`).
     Raises :class:`SceneError` for bad options or what cannot be rendered.
     """
-    from rtref import precision as precision_mod
+    from rtref.core import precision as precision_mod
 
     if not precision_mod.select(precision):
         return precision_mod.render_in_child(scene, precision, options)
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     return render_result(scene, **options).film.image
 
@@ -61,10 +61,10 @@ def write(path, image, exposure: float = 0.0) -> None:
 
 
 def traverse(scene: Scene):
-    """The differentiable parameters of ``scene`` by name (:mod:`rtref.params`):
+    """The differentiable parameters of ``scene`` by name (:mod:`rtref.ad.params`):
     ``params[key]``, ``dr.enable_grad(params[key])``, ``params.update()``; renders of
     ``scene`` use them from then on."""
-    from rtref.params import traverse as _traverse
+    from rtref.ad.params import traverse as _traverse
 
     return _traverse(scene)
 

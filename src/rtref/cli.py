@@ -252,8 +252,9 @@ def _render(args) -> int:
         "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset",
         "final_gather", "photon_filter", "caustic_photons", "paths")}
 
-    from rtref.progress import Progress
-    from rtref.rendering import render_result, resolve_options
+    from rtref.core.progress import Progress
+    from rtref.rendering.options import resolve_options
+    from rtref.rendering.render import render_result
 
     opts = resolve_options(scene, **options)
     show_bar = not args.quiet and (args.progress or sys.stderr.isatty())
@@ -284,7 +285,7 @@ def _render(args) -> int:
           file=sys.stderr)
     print(f"rtref: wrote {output.resolve()}", file=sys.stderr)
     if args.show:
-        from rtref.show import show
+        from rtref.io.show import show
 
         show(film.image, exposure=exposure, title=str(output))
     return 0
@@ -297,7 +298,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     if args.command == "render" and args.precision is not None:
-        from rtref import precision
+        from rtref.core import precision
 
         if not precision.select(args.precision):  # this process already chose the other
             argv = sys.argv[1:] if argv is None else argv

@@ -36,7 +36,7 @@ import warnings as _warnings
 from pathlib import Path
 
 from rtref.convert.mitsuba import Conversion, convert
-from rtref.convert.report import ConversionWarning
+from rtref.convert.notes import ConversionWarning
 
 __all__ = ["Conversion", "ConversionWarning", "convert", "convert_file", "to_mitsuba",
            "write_mitsuba_xml"]

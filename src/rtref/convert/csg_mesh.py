@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rtref.convert.tessellate import corner_attributes, leaf_mesh
-from rtref.effects import CSGTree, Placed
+from rtref.device.effects import CSGTree, Placed
 from rtref.scene.description import Plane
 
 __all__ = ["DEFAULT_TOLERANCE", "MeshPart", "csg_parts"]

@@ -76,8 +76,8 @@ import math
 
 import numpy as np
 
+from rtref.convert.notes import Notes
 from rtref.convert.plugins import ImageData, Transform3, rgb
-from rtref.convert.report import Notes
 from rtref.materials.texture import LUMINANCE
 from rtref.scene.description import BumpMap, ImageMap, Surface
 

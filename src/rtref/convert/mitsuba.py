@@ -1,7 +1,7 @@
 """An rtref scene description as an equivalent Mitsuba 3 scene (the neutral tree).
 
 Exact where Mitsuba has the same thing, approximate and saying so where it does not
-(:class:`~rtref.convert.report.Notes`). The mapping, element by element (Mitsuba 3.9):
+(:class:`~rtref.convert.notes.Notes`). The mapping, element by element (Mitsuba 3.9):
 
 =====================  ==================================================  =============
 rtref                  Mitsuba                                             exact?
@@ -58,9 +58,9 @@ import numpy as np
 from rtref.convert import shapes as shape_mod
 from rtref.convert.csg_mesh import DEFAULT_TOLERANCE, csg_parts
 from rtref.convert.materials import Images, surface_bsdf
+from rtref.convert.notes import Notes
 from rtref.convert.plugins import MeshData, Point, Transform4, rgb
-from rtref.convert.report import Notes
-from rtref.effects import analyse, placed, primitives
+from rtref.device.effects import analyse, placed, primitives
 from rtref.scene.description import CSG, Plane, Scene
 
 __all__ = ["RR_DEPTH", "Conversion", "camera_to_world", "convert"]
@@ -150,7 +150,7 @@ def _surface_where(surface, obj) -> str:
 
 
 def _integrator(scene: Scene, opts, notes: Notes) -> tuple[dict, str]:
-    from rtref.rendering import choose_integrator
+    from rtref.rendering.render import choose_integrator
 
     name = opts.integrator
     chosen = ""
@@ -189,7 +189,7 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
     and smooth lobes), which Mitsuba knows only after
     :func:`rtref.convert.mitsuba_plugins.register`.
     """
-    from rtref.rendering import resolve_options
+    from rtref.rendering.options import resolve_options
 
     opts = resolve_options(scene, **options)
     notes = Notes()

@@ -42,9 +42,9 @@ import math
 
 import numpy as np
 
+from rtref.convert.notes import Notes
 from rtref.convert.plugins import MeshData, Transform4, rgb
-from rtref.convert.report import Notes
-from rtref.effects import Placed
+from rtref.device.effects import Placed
 from rtref.scene.description import Cylinder, Plane, Sphere
 
 __all__ = ["CAP_SEGMENTS", "area_emitter", "plane_mesh", "plane_size", "primitive_shapes"]

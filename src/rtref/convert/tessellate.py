@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from rtref.effects import Placed
+from rtref.device.effects import Placed
 from rtref.scene.description import Cylinder, Plane, Sphere
 
 __all__ = ["corner_attributes", "leaf_mesh", "segments"]

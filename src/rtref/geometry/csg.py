@@ -25,8 +25,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rtref.backend import Bool, Float, UInt32
-from rtref.effects import Expr
+from rtref.core.backend import Bool, Float, UInt32
+from rtref.device.effects import Expr
 from rtref.geometry.ray import Interval, Ray
 
 # Orientation of a hit's normal, decided by the solid it belongs to.

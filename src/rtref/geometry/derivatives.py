@@ -6,7 +6,7 @@ tilts the normal along them (:mod:`rtref.materials.bump`). Also the faces of a c
 
 from __future__ import annotations
 
-from rtref.backend import Array3f, Float, UInt32, dr
+from rtref.core.backend import Array3f, Float, UInt32, dr
 
 TWO_PI = 2.0 * dr.pi
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import ULP, Array3f, Bool, Float, UInt32, dr
+from rtref.core.backend import ULP, Array3f, Bool, Float, UInt32, dr
 
 INF = float("inf")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from rtref.backend import Array2f, Array3f, Float, Matrix3f, UInt32, dr
+from rtref.core.backend import Array2f, Array3f, Float, Matrix3f, UInt32, dr
 from rtref.geometry.shapes import ShapeGroup, _gather
 
 

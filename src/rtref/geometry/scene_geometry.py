@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import Array2f, Array3f, Bool, Float, UInt32, dr
+from rtref.core.backend import Array2f, Array3f, Bool, Float, UInt32, dr
 from rtref.geometry.csg import AS_IS, FACE_AWAY, FACE_RAY, CSGSolid
 from rtref.geometry.ray import INF, Interval, Ray
 from rtref.geometry.shapes import ShapeGroup, _gather

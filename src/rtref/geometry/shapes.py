@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from rtref.backend import Array2f, Array3f, Bool, Float, Matrix3f, UInt32, dr
+from rtref.core.backend import Array2f, Array3f, Bool, Float, Matrix3f, UInt32, dr
 from rtref.geometry.derivatives import (
     BOTTOM,
     SIDE,

@@ -6,14 +6,14 @@ emitter strategy) and one direction sampled from the smooth lobes. The second st
 is the only one that finds emitting planes and CSG parts (not sampled by area), so
 without it their direct light would be missing (direct light is never read from a map).
 
-``lobes``: the (D, G) masks of a light path expression (rtref.lpe_device): the value of
+``lobes``: the (D, G) masks of a light path expression (rtref.lpe.filter): the value of
 each strategy is split by lobe type, its MIS weight is not. ``pruned``: the caller knows
 no direct light is accepted; only the random numbers are drawn (same stream after).
 """
 
 from __future__ import annotations
 
-from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, dr
+from rtref.core.backend import PCG32, Array2f, Bool, Color3f, Float, dr
 from rtref.geometry.ray import spawn_ray, spawn_ray_to
 from rtref.integrators.path import mis_power
 

@@ -13,7 +13,7 @@ reached from a smooth vertex, and delta chains (mirror, dielectric) ending in em
 the background; a smooth vertex ends its path. Its expectation is Whitted's image (up to
 Whitted's importance cutoff), which makes the two integrators comparable.
 
-``paths`` (a :class:`rtref.lpe_device.PathFilter`): only light paths its expression
+``paths`` (a :class:`rtref.lpe.filter.PathFilter`): only light paths its expression
 accepts contribute; each path carries the reversed DFA's state ``q`` (``E`` first). An
 emitter hit or the environment appends ``L``, next-event estimation appends the smooth
 vertex's type and ``L`` (MIS weights unchanged: both strategies see the same class), a
@@ -21,7 +21,7 @@ sampled lobe appends its type. A dead state ends the path; terms no state accept
 not traced (their random numbers are still drawn, so the other terms are unchanged);
 where the language is finite the loop is unrolled and its last segment traces emission
 only. With an expression every camera path leaves the lane's generator a fixed stride
-past where it began (:func:`rtref.lpe_device.end_sample`), so the next sample of a pass
+past where it began (:func:`rtref.lpe.filter.end_sample`), so the next sample of a pass
 draws the same numbers however long this path was: pruned and unpruned renders are
 identical. (Without one the streams stay as they were: a plain render's image is the
 same as before expressions existed; so classes sum exactly to the plain render where a
@@ -32,10 +32,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
-from rtref.device import DeviceScene
+from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
+from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
-from rtref.lpe_device import PathFilter, end_sample, hash_uniform
+from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 
 RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth

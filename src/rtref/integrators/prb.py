@@ -20,16 +20,16 @@ the tangent (Dr.Jit's symbolic loops propagate forward derivatives).
 
 The replay must draw the same random numbers in the same order as ``path.radiance``
 (tests/test_diff.py checks that the replay's primal equals the path tracer's image).
-Only the values of :mod:`rtref.params` are differentiable; directions, hit points and
-densities are not (see rtref.params for geometry).
+Only the values of :mod:`rtref.ad.params` are differentiable; directions, hit points and
+densities are not (see rtref.ad.params for geometry).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
-from rtref.device import DeviceScene
+from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import INF, Ray, spawn_ray_to
 from rtref.integrators import path
 from rtref.integrators.path import advance, mis_power

@@ -20,7 +20,7 @@ The gather is a fixed-radius range query, not a k-nearest one: the photons withi
 over ``pi r^2`` is unbiased for uniform density at any count (the k-nearest estimate's
 ``k / (k - 1)`` does not arise; rtref.photon.estimate).
 
-``paths`` (:class:`rtref.lpe_device.PathFilter`): the camera path carries the reversed
+``paths`` (:class:`rtref.lpe.filter.PathFilter`): the camera path carries the reversed
 DFA's state; the visible point keeps its states after ``D`` and ``G``, and a photon
 counts (per lobe) where its forward state joins them. ``M`` counts every photon found,
 whatever its class, so the radii shrink as in the full render and the per-class images
@@ -32,7 +32,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from rtref.backend import (
+from rtref.core.backend import (
     PCG32,
     Array2f,
     Array3f,
@@ -43,17 +43,23 @@ from rtref.backend import (
     UInt32,
     dr,
 )
-from rtref.camera import pixel_coords, sample_offsets
-from rtref.film import FilmResult, Timing, collect_kernel_times, pass_seed, start_kernel_history
+from rtref.core.rng import lane_streams
+from rtref.device.camera import pixel_coords, sample_offsets
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
-from rtref.lpe_device import PathFilter
+from rtref.lpe.filter import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material
 from rtref.photon.grid import HashGrid
 from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
-from rtref.rng import lane_streams
+from rtref.rendering.film import (
+    FilmResult,
+    Timing,
+    collect_kernel_times,
+    pass_seed,
+    start_kernel_history,
+)
 
 GAMMA = 2.0 / 3.0
 
@@ -81,7 +87,7 @@ class CameraState:
     L: Color3f = field(default_factory=Color3f)  # emission and direct light gathered
     vp: VisiblePoint = field(default_factory=VisiblePoint)
     m_vp: Material = field(default_factory=Material)  # the visible point's material
-    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe_device)
+    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe.filter)
     depth: UInt32 = field(default_factory=UInt32)  # segments so far
     active: Bool = field(default_factory=Bool)
 
@@ -197,7 +203,7 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
         dr.eval(Ld, vp, m, r)
         # ---- Photon pass: every photon hit but the first (direct light) ----
         # At most max_depth - 1 photon segments; a visible point reached by e segments
-        # takes those with at most max_depth - e (see rtref.integrators.photon).
+        # takes those with at most max_depth - e (see rtref.integrators.photon_mapping).
         Phi = dr.zeros(Color3f, n_pix)
         M = dr.zeros(Float, n_pix)
         if need_photons:

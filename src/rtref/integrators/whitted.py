@@ -11,7 +11,7 @@ lights alone (scene format, "background").
 The recursion is a wavefront: one Dr.Jit loop over all rays of a pass, with per-lane
 slots for the branches not yet taken (a dielectric splits a ray in two).
 
-``paths`` (:class:`rtref.lpe_device.PathFilter`): each branch carries the reversed DFA's
+``paths`` (:class:`rtref.lpe.filter.PathFilter`): each branch carries the reversed DFA's
 state; emitted and background light count where ``L`` is accepted after it, point lights
 where ``D L`` or ``G L`` is (per lobe), and a branch appends ``S``; a branch in the dead
 state is not followed.
@@ -23,12 +23,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
-from rtref.device import DeviceScene
+from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import INF, Ray, offset_origin, spawn_ray_to
 from rtref.geometry.scene_geometry import Hit
 from rtref.lpe import S_
-from rtref.lpe_device import PathFilter
+from rtref.lpe.filter import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material, fresnel_dielectric, reflect, refract
 
@@ -43,7 +43,7 @@ class Branch:
     d: Array3f = field(default_factory=Array3f)
     beta: Color3f = field(default_factory=Color3f)
     depth: UInt32 = field(default_factory=UInt32)
-    q: UInt32 = field(default_factory=UInt32)  # DFA state (rtref.lpe_device)
+    q: UInt32 = field(default_factory=UInt32)  # DFA state (rtref.lpe.filter)
 
 
 def direct_light(scene: DeviceScene, hit: Hit, m: Material, ns: Array3f, wo: Array3f,

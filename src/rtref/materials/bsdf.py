@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import Array2f, Array3f, Bool, Color3f, Float, dr
+from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, dr
 from rtref.materials import schlick
 from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
 
@@ -89,7 +89,7 @@ class BSDFSample:
 
 
 class SurfaceBSDF:
-    """The mixture, specialised to the lobes present (an :class:`rtref.effects.Effects`)."""
+    """The mixture, specialised to the lobes present (an :class:`rtref.device.effects.Effects`)."""
 
     def __init__(self, effects):
         self.diffuse = effects.diffuse
@@ -97,7 +97,7 @@ class SurfaceBSDF:
         self.mirror = effects.mirror
         self.dielectric = effects.dielectric
         self.schlick = getattr(effects, "schlick", False)
-        # Lobes whose sampling code is traced (rtref.lpe_device prunes those no path
+        # Lobes whose sampling code is traced (rtref.lpe.filter prunes those no path
         # class needs). Their ranges on u1 stay, so the other lobes are picked as before.
         self.sample_smooth = True
         self.sample_delta = True

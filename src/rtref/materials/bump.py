@@ -46,7 +46,7 @@ and gradient, not the same UV formulas.
 
 from __future__ import annotations
 
-from rtref.backend import Array2f, Array3f, Bool, Float, dr
+from rtref.core.backend import Array2f, Array3f, Bool, Float, dr
 from rtref.geometry.derivatives import (  # noqa: F401 - re-exported
     cylinder_dpdu_dpdv,
     plane_dpdu_dpdv,

@@ -31,7 +31,7 @@ angle of wo), else a cosine-weighted direction; the density is the mixture of th
 
 from __future__ import annotations
 
-from rtref.backend import Array2f, Array3f, Color3f, Float, dr
+from rtref.core.backend import Array2f, Array3f, Color3f, Float, dr
 
 INV_PI = 1.0 / dr.pi
 

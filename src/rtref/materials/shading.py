@@ -10,7 +10,7 @@ integrators turn it toward the viewer where a lobe is two-sided.
 
 from __future__ import annotations
 
-from rtref.backend import Array3f, Bool, UInt32, dr
+from rtref.core.backend import Array3f, Bool, UInt32, dr
 from rtref.materials.bump import light_mask, shading_normal
 from rtref.materials.surface import Material
 from rtref.materials.texture import ImageTexture

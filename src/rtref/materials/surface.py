@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 
 INV_PI = 1.0 / dr.pi
 INV_TWO_PI = 0.5 / dr.pi
@@ -48,7 +48,7 @@ class Materials:
 
     def at(self, index: UInt32, active: Bool, effects) -> Material:
         """The materials of the hits ``index``: only the fields of the lobes that
-        ``effects`` (an :class:`rtref.effects.Effects`) has; the others stay zero."""
+        ``effects`` (an :class:`rtref.device.effects.Effects`) has; the others stay zero."""
         m = Material(Color3f(0.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
                      Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
         for lobe, names in LOBE_FIELDS.items():

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
+from rtref.core.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
 from rtref.scene.description import BumpMap, ImageMap
 
 __all__ = ["LUMINANCE", "ImageTexture", "as_rgb"]

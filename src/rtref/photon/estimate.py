@@ -50,7 +50,7 @@ per-class estimates sum to the full one.
 
 from __future__ import annotations
 
-from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.photon.kdtree import KDTree
 from rtref.photon.knn import knn_found
 from rtref.photon.trace import NORMAL_COS, Photons

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.backend import Array3f, Bool, Float, Int32, UInt32, dr, from_numpy
+from rtref.core.backend import Array3f, Bool, Float, Int32, UInt32, dr, from_numpy
 from rtref.photon.trace import Photons
 
 _P1, _P2, _P3 = 73856093, 19349663, 83492791

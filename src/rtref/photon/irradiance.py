@@ -65,7 +65,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.backend import Array3f, Bool, Color3f, Float, UInt32, dr, from_numpy
+from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr, from_numpy
 from rtref.photon.estimate import CONE_K, PhotonMap
 from rtref.photon.kdtree import KDTree
 from rtref.photon.knn import INVALID, knn_found, nearest

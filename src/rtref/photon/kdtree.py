@@ -42,9 +42,9 @@ import numpy as np
 # The tree is a float32 structure in both precisions (keys pack a float32 distance's bits
 # above a 32-bit index; a node record packs x, y, z and a 32-bit code in 16 bytes):
 # photon positions rounded to float32 move a neighbour's distance by ~1e-7 relative.
-from rtref.backend import Array3f32 as Array3f
-from rtref.backend import Float32 as Float
-from rtref.backend import UInt32, dr, from_numpy
+from rtref.core.backend import Array3f32 as Array3f
+from rtref.core.backend import Float32 as Float
+from rtref.core.backend import UInt32, dr, from_numpy
 
 MAX_POINTS = 1 << 29  # point index and axis share 32 bits; child indices fit an Int32
 

@@ -67,10 +67,10 @@ from dataclasses import dataclass
 # The tree is a float32 structure in both precisions (keys pack a float32 distance's bits
 # above a 32-bit index; a node record packs x, y, z and a 32-bit code in 16 bytes):
 # photon positions rounded to float32 move a neighbour's distance by ~1e-7 relative.
-from rtref.backend import Array3f32 as Array3f
-from rtref.backend import Array4f32 as Array4f
-from rtref.backend import Bool, Int32, UInt32, UInt64, dr
-from rtref.backend import Float32 as Float
+from rtref.core.backend import Array3f32 as Array3f
+from rtref.core.backend import Array4f32 as Array4f
+from rtref.core.backend import Bool, Int32, UInt32, UInt64, dr
+from rtref.core.backend import Float32 as Float
 from rtref.photon.kdtree import KDTree
 
 INVALID = 0xFFFFFFFF  # index of an empty neighbour slot

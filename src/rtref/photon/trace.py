@@ -52,7 +52,7 @@ path's segments), so the eye side's delta bounces shorten the photon side.
 
 The pass is a wavefront: one kernel per bounce over the photons still alive, compacted.
 
-With a light path expression (``paths``, :class:`rtref.lpe_device.PathFilter`) each
+With a light path expression (``paths``, :class:`rtref.lpe.filter.PathFilter`) each
 photon carries the forward DFA's state from ``L`` and is stored with the state of its
 path *before* the stored vertex (the eye side appends that vertex's type). Photons are
 never dropped for their class: the maps keep every photon, so that the k nearest (and
@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import (
+from rtref.core.backend import (
     PCG32,
     ULP,
     Array2f,
@@ -78,11 +78,11 @@ from rtref.backend import (
     UInt32,
     dr,
 )
+from rtref.core.rng import lane_streams
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.geometry.sampling import sample_area, uniform_sphere
 from rtref.materials.bsdf import SurfaceBSDF, coordinate_system, from_frame
 from rtref.materials.bsdf import square_to_cosine_hemisphere as cosine_dir
-from rtref.rng import lane_streams
 from rtref.scene.errors import SceneError
 
 DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
@@ -105,7 +105,7 @@ class Photons:
     wi: Array3f = field(default_factory=Array3f)  # unit direction toward where it came from
     normal: Array3f = field(default_factory=Array3f)  # geometric normal of the surface
     kind: UInt32 = field(default_factory=UInt32)  # DIRECT, CAUSTIC or INDIRECT
-    state: UInt32 = field(default_factory=UInt32)  # forward DFA state (rtref.lpe_device)
+    state: UInt32 = field(default_factory=UInt32)  # forward DFA state (rtref.lpe.filter)
     segments: UInt32 = field(default_factory=UInt32)  # light path segments up to here
 
     def __len__(self) -> int:
@@ -261,7 +261,7 @@ def albedo(bsdf: SurfaceBSDF, m, ns: Array3f, wi: Array3f, state, active: Bool) 
     generator's ``state`` (independent of the photon's own scattering, stream unchanged),
     in flux (``eta^2`` undoes the radiance scaling of refraction)."""
     if bsdf.phong or bsdf.schlick:
-        from rtref.lpe_device import hash_uniform
+        from rtref.lpe.filter import hash_uniform
 
         u = [hash_uniform(state, 0x85EBCA6B + i) for i in range(3)]
         bs = bsdf.sample(m, ns, wi, u[0], Array2f(u[1], u[2]), active)
@@ -279,7 +279,7 @@ def albedo(bsdf: SurfaceBSDF, m, ns: Array3f, wi: Array3f, state, active: Bool) 
 
 def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=None):
     """Shoot ``n_photons`` photons; returns the stored :class:`Photons` and the stats."""
-    from rtref.lpe_device import PathFilter, hash_uniform
+    from rtref.lpe.filter import PathFilter, hash_uniform
 
     pf = paths or PathFilter(None)
     check_emitters(dev)

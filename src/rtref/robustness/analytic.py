@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from rtref.effects import placed
+from rtref.device.effects import placed
 
 
 def camera_rays(scene, W: int, H: int) -> tuple[np.ndarray, np.ndarray]:

@@ -247,7 +247,7 @@ def check_text(text: str | bytes, must_render: bool, name: str = "<fuzz>") -> tu
     ``scene_error`` (clean and located) or a failure: ``unlocated_error``,
     ``nan``, ``crash``, ``hang``, ``refused`` (a generated, valid scene refused)."""
     import rtref
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     old = signal.signal(signal.SIGALRM, _alarm)
     signal.setitimer(signal.ITIMER_REAL, CASE_SECONDS)
@@ -312,7 +312,7 @@ def check_cli(text: str | bytes, workdir: Path) -> tuple[str, str]:
 
 
 def _child_env():
-    from rtref.precision import child_env
+    from rtref.core.precision import child_env
 
     return child_env("single")
 

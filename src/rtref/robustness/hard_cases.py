@@ -4,7 +4,7 @@ Every case is checked for
 
 * **finiteness**: no NaN or Inf in either image;
 * **float32 against float64**: the same computation in both precisions
-  (:mod:`rtref.precision`). Whitted with ``--aa none`` is deterministic, so the images
+  (:mod:`rtref.core.precision`). Whitted with ``--aa none`` is deterministic, so the images
   must agree pixel by pixel within ``(TOL_ULPS + KAPPA_ULPS * kappa) * ULP32`` of the
   image's peak. ``TOL_ULPS = 512`` bounds the rounding of a path's arithmetic (up to 8
   segments, each a few dozen operations of one rounding apiece); ``kappa`` is the case's
@@ -18,7 +18,7 @@ Every case is checked for
   ``FLIP_SHARE`` of the pixels. Monte Carlo cases (``statistical``) are compared by a
   z-test on 4 x 4 pixel blocks, ``|a - b| / sqrt(var_a + var_b) <= Z_MAX``, conservative
   for these
-  renders because both precisions draw the same samples (:mod:`rtref.backend`);
+  renders because both precisions draw the same samples (:mod:`rtref.core.backend`);
 * a **reference** where one exists: another scene's float32 image (``same_as``: scale
   invariance, glass that must vanish, a texture that must equal its colour) or an
   independent NumPy float64 value (``analytic``, :mod:`rtref.robustness.analytic`),
@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtref import precision
+from rtref.core import precision
 from rtref.robustness import analytic
 
 HARD_DIR = Path(__file__).resolve().parents[3] / "scenes" / "hard"
@@ -123,9 +123,9 @@ def _options(scene, quick: bool) -> dict:
 def render_cases(stems: list[str], quick: bool = True) -> dict[str, tuple]:
     """Render ``scenes/hard/<stem>.xml`` for each stem in this process's precision:
     ``{stem: (image, variance, spp)}``, the arrays as float64 NumPy arrays. Called through
-    :func:`rtref.precision.call_in`."""
+    :func:`rtref.core.precision.call_in`."""
     from rtref import load
-    from rtref.rendering import render_result
+    from rtref.rendering.render import render_result
 
     out = {}
     for stem in stems:

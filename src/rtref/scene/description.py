@@ -5,7 +5,7 @@ source location of each element so that later stages can still report errors pre
 Values are in the units of ``shared/spec/scene-format.md``: lengths in scene units,
 rotations in fractions of a full turn, colours linear Rec. 709 RGB.
 
-The device scene (``rtref.device``) is built from this and never the other way round;
+The device scene (``rtref.device.scene``) is built from this and never the other way round;
 the Mitsuba converter reads the same objects.
 """
 

@@ -28,7 +28,7 @@ def check_csg_size(scene: Scene) -> None:
     computed without recursion (the loader refused cycles), so neither can happen.
     The format lets CSG nest to any depth, so the loader reads such a scene; this is
     the renderer's limit, checked with the other resource limits
-    (``rtref.rendering.resolve_options``), before the tree is expanded.
+    (``rtref.rendering.options.resolve_options``), before the tree is expanded.
     """
     count: dict[int, int] = {}
     for start in (o for o in scene.objects if isinstance(o, CSG)):

@@ -112,8 +112,8 @@ def rejection_rate(make_test: Callable[[int], Estimate], make_ref: Callable[[int
 
 def render_estimate(scene, seed: int, **options) -> Estimate:
     """One rtref render as an :class:`Estimate`: the film's mean, variance of the mean
-    and spp (``rtref.rendering.render_result(scene, seed=seed, **options)``)."""
-    from rtref.rendering import render_result
+    and spp (``rtref.rendering.render.render_result(scene, seed=seed, **options)``)."""
+    from rtref.rendering.render import render_result
 
     film = render_result(scene, seed=seed, **options).film
     return Estimate(np.asarray(film.image), np.asarray(film.variance), film.spp,

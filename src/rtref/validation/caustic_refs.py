@@ -1,7 +1,7 @@
 """References with every light path of a scene, for the cross-renderer matrix.
 
 Mitsuba's ``path`` misses the paths that leave a point light through a specular surface
-(``L S+ ...``, caustics: :mod:`rtref.lpe_scene`'s rule for a path tracer), which rtref's
+(``L S+ ...``, caustics: :mod:`rtref.lpe.classes`'s rule for a path tracer), which rtref's
 photon mappers compute. Per scene, :func:`choose_reference` picks the cheapest Mitsuba
 render that has every path class of the scene:
 
@@ -59,7 +59,7 @@ def _types(eff) -> str:
 
 def _ptracer_paths(eff):
     from rtref.lpe import compile_lpe
-    from rtref.lpe_scene import NEVER
+    from rtref.lpe.classes import NEVER
 
     types = _types(eff)
     smooth = "".join(c for c in types if c in "DG")
@@ -72,7 +72,7 @@ def _ptracer_paths(eff):
 def _shortest_missing(scene_dfa, have) -> str | None:
     """The shortest path of ``scene_dfa`` that ``have`` lacks (breadth first over the
     product automaton), or None."""
-    from rtref.lpe_grammar import ALPHABET
+    from rtref.lpe.grammar import ALPHABET
 
     start = (scene_dfa.start, have.start)
     seen, frontier = {start: ""}, [start]
@@ -136,7 +136,7 @@ def _union(a, b):
 def light_classes(eff, sees_specular: bool) -> dict:
     """Per kind of light (``point``; ``soft``: emitting surfaces and the environment),
     ``(scene, path, ptracer)``: the scene's path classes from that light
-    (:func:`rtref.lpe_scene.scene_paths` on the scene with only those lights, as the
+    (:func:`rtref.lpe.classes.scene_paths` on the scene with only those lights, as the
     camera sees them) and those Mitsuba's ``path`` and ``ptracer`` compute.
 
     The type alphabet does not tell a point light's ``L`` from an emitter's, hence one
@@ -148,7 +148,7 @@ def light_classes(eff, sees_specular: bool) -> dict:
     """
     from dataclasses import replace
 
-    from rtref.lpe_scene import integrator_paths, scene_paths
+    from rtref.lpe.classes import integrator_paths, scene_paths
 
     point = replace(eff, emitters=False, background=False)
     soft = replace(eff, point_lights=0)
@@ -179,7 +179,7 @@ def choose_reference(scene, sees_specular: bool) -> tuple[str, str]:
     first whose paths include every class the scene has (:func:`light_classes`);
     ``sees_specular``: whether a camera ray's first hit has a delta lobe
     (:func:`camera_sees_specular`)."""
-    from rtref.effects import analyse
+    from rtref.device.effects import analyse
 
     eff = analyse(scene)
     classes = light_classes(eff, sees_specular)

@@ -15,7 +15,7 @@ The samples behind an EXR of means are not stored in the file; ``--test-n`` and
 ``--ref-n`` default to 16 (rtref's default ``--spp``). ``n`` sets the float32
 resolution of the variance and, unless the variance EXR records them (``rtref render
 --variance`` writes the header attribute ``rtrefVarianceDof``: its estimate of a
-stratified pixel has fewer than ``spp - 1``, :mod:`rtref.film`), the degrees of freedom
+stratified pixel has fewer than ``spp - 1``, :mod:`rtref.rendering.film`), the degrees of freedom
 of the per-pixel t tests, ``n - 1`` (the variance floors pool many pixels, so their
 degrees of freedom hardly depend on it): the default is conservative for renders of 16
 or more samples; give the true count for fewer.
@@ -153,7 +153,7 @@ def load_estimate(path: Path, var: Path | None, n: float | None,
                                 f"{mean.shape[1]}x{mean.shape[0]}")
     n = DEFAULT_N if n is None else n
     # rtref render --variance records its estimate's degrees of freedom (fewer than
-    # n - 1 for stratified rays, rtref.film); other files' are n - 1.
+    # n - 1 for stratified rays, rtref.rendering.film); other files' are n - 1.
     dof = exr_attribute(var, VARIANCE_DOF)
     try:
         est = Estimate(mean, variance, n, dof=dof)

@@ -132,7 +132,7 @@ class Context:
     def rtref(self, scene, **options) -> tuple[Estimate, dict]:
         """An rtref render as an :class:`Estimate` (film mean, variance of the mean,
         n = spp) and its timing: ``wall``, ``compile`` and ``execute`` seconds."""
-        from rtref.rendering import render_result
+        from rtref.rendering.render import render_result
 
         t0 = time.perf_counter()
         r = render_result(scene, **options)

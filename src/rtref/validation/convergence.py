@@ -146,7 +146,7 @@ def _reference(ctx: Context, name: str):
     hit = ctx.cache.get(("matrix-ref", name))
     if hit is not None:
         return hit
-    from rtref.rendering import resolve_options
+    from rtref.rendering.options import resolve_options
     from rtref.validation.matrix import load_scene
 
     scene = load_scene(name)

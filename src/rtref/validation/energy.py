@@ -175,7 +175,7 @@ def photon_bookkeeping(ctx: Context, rho, I) -> tuple[list[Verdict], str]:
     what continues: rtref.photon.trace): nothing escapes; emitted = absorbed + escaped +
     truncated within the roulette's noise; the absorbed share after D hits is ``1 -
     rho^D`` and the truncated ``rho^D``, each by a z test against its exact spread."""
-    from rtref.device import build
+    from rtref.device.scene import build
     from rtref.photon.trace import trace_photons
 
     N, D = (200_000, 6) if ctx.budget.name == "quick" else (2_000_000, 8)

@@ -78,7 +78,7 @@ class Estimate:
         ``math.inf`` means "many": the t tests become z tests.
     dof : float, optional
         Degrees of freedom of ``var`` where they are not ``n - 1`` (a stratified
-        film's pair estimate has one per pair, :mod:`rtref.film`).
+        film's pair estimate has one per pair, :mod:`rtref.rendering.film`).
     resolution : numpy.ndarray or float, optional
         The smallest variance of the mean the data resolve (a variance below it may
         be anything up to it). Default: that of a float32 film's one-pass variance

@@ -178,7 +178,7 @@ def _bias_in(test, ref, region) -> float:
 
 
 def cross_renderer(ctx: Context) -> SectionResult:
-    from rtref.rendering import resolve_options
+    from rtref.rendering.options import resolve_options
     from rtref.validation.metrics import z_map_image
 
     b = ctx.budget

@@ -2,7 +2,7 @@
 
 ``light_paths``: per light-path class, path tracing against photon mapping on the
 Cornell box (error and time per class against a longer path-traced render of the same
-class, :func:`rtref.lpe_compare.per_class_comparison`); the check that the disjoint
+class, :func:`rtref.lpe.compare.per_class_comparison`); the check that the disjoint
 classes sum to the whole image; and what pruning saves (kernel compile time and render
 time of scenes as rtref compiles them against the same scenes with every lobe compiled,
 and ``--paths LDE`` pruned against unpruned).
@@ -39,8 +39,8 @@ def _table(header: list[str], rows: list[list]) -> str:
 def _render(scene, all_lobes: bool = False, **opts):
     """(compile s, execution s, image); ``all_lobes`` compiles every lobe (the device
     scene's effects switched on), which is what pruning is measured against."""
-    from rtref import device
-    from rtref.rendering import render_result
+    from rtref.device import scene as device
+    from rtref.rendering.render import render_result
 
     build = device.build
 
@@ -74,7 +74,7 @@ def _pair(scene, a: dict, b: dict, repeats: int = 5):
 
 def light_paths(ctx) -> SectionResult:
     import rtref
-    from rtref.lpe_compare import per_class_comparison
+    from rtref.lpe.compare import per_class_comparison
 
     b = ctx.budget
     scene = rtref.load(SCENES / "cornell-diffuse.xml")

@@ -22,11 +22,11 @@ grows with the number of branches of one sample (scenes/1-transmission.xml at 25
 
 from __future__ import annotations
 
-from rtref.backend import Array2f, Bool, Color3f, TensorXf, UInt32, dr
-from rtref.camera import pixel_coords, sample_offsets
-from rtref.film import render_film
+from rtref.ad.params import ParameterError
+from rtref.core.backend import Array2f, Bool, Color3f, TensorXf, UInt32, dr
+from rtref.device.camera import pixel_coords, sample_offsets
 from rtref.integrators import prb, whitted
-from rtref.params import ParameterError
+from rtref.rendering.film import render_film
 from rtref.scene.errors import SceneError
 
 DIFFERENTIABLE = ("whitted", "path")
@@ -150,10 +150,10 @@ def _tangent_film(dev, radiance, spp: int, o):
 
 
 def _camera_samples(dev, spp: int, o):
-    """The camera rays of :func:`rtref.film.render_film`, one sample index at a time:
+    """The camera rays of :func:`rtref.rendering.film.render_film`, one sample index at a time:
     the same passes, seeds and random numbers (a sample draws two for its position)."""
-    from rtref.film import pass_seed, pass_sizes
-    from rtref.rng import lane_streams
+    from rtref.core.rng import lane_streams
+    from rtref.rendering.film import pass_seed, pass_sizes
 
     W, n_pix = dev.camera.width, dev.camera.width * dev.camera.height
     corner = pixel_coords(dr.arange(UInt32, n_pix), W)

@@ -27,7 +27,7 @@ by the longest accepted path when the language is finite.
 
 from __future__ import annotations
 
-from rtref.backend import Bool, Color3f, Float, UInt32, dr
+from rtref.core.backend import Bool, Color3f, Float, UInt32, dr
 from rtref.lpe import DFA, LPE, SYMBOL, join_table
 
 D, G, S, L, E = (SYMBOL[c] for c in "DGSLE")
@@ -273,6 +273,6 @@ def end_sample(rng, start_state) -> None:
     began), however many the path drew: the next sample of the lane then draws the same
     numbers whether or not this path was cut short (pruned, ended by a dead DFA state),
     so pruning never changes an image."""
-    from rtref.backend import UInt64
+    from rtref.core.backend import UInt64
 
     rng.state = start_state * UInt64(_STRIDE_A) + rng.inc * UInt64(_STRIDE_C)

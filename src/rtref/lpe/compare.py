@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.rendering import render_result
+from rtref.rendering.render import render_result
 
 
 @dataclass
@@ -102,7 +102,7 @@ def table(results) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m rtref.lpe_compare [SCENE]``: path tracing against photon mapping per
+    """``python -m rtref.lpe.compare [SCENE]``: path tracing against photon mapping per
     class on the Cornell box (the validation report's table)."""
     import argparse
     import warnings

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rtref.backend import Array2f, Array3f, Color3f, Float, UInt32, dr
+from rtref.core.backend import Array2f, Array3f, Color3f, Float, UInt32, dr
 from rtref.geometry.sampling import sample_area, uniform_sphere
 
 INV_FOUR_PI = 0.25 / dr.pi

@@ -1,6 +1,6 @@
 """Single or double precision for a render: the one backend switch, decided per process.
 
-:mod:`rtref.backend` binds ``Float``, ``Array3f``, ... to the 32- or 64-bit Dr.Jit types
+:mod:`rtref.core.backend` binds ``Float``, ``Array3f``, ... to the 32- or 64-bit Dr.Jit types
 when it is first imported (``RTREF_PRECISION``), and every module takes its types from it
 at import time, so a process renders in one precision. ``rtref.render(scene,
 precision="double")`` and ``rtref render --precision double`` therefore:
@@ -8,7 +8,7 @@ precision="double")`` and ``rtref render --precision double`` therefore:
 * set ``RTREF_PRECISION`` and render here when the backend is not loaded yet (a fresh
   process: the usual case for the command line and for scripts), or when it is already
   loaded in the precision asked for;
-* otherwise render in a child process (``python -m rtref.precision``) with the variable
+* otherwise render in a child process (``python -m rtref.core.precision``) with the variable
   set, and hand back its image as a tensor of the precision asked for. Slower (a new
   process compiles its kernels), but the result is the same computation a fresh process
   makes, which is what a reference mode must guarantee.
@@ -41,7 +41,7 @@ def check(precision: str | None) -> str | None:
 
 def loaded() -> str | None:
     """The precision of the backend this process has loaded, or None if none yet."""
-    backend = sys.modules.get("rtref.backend")
+    backend = sys.modules.get("rtref.core.backend")
     return getattr(backend, "PRECISION", None)
 
 
@@ -87,7 +87,7 @@ def call_in(precision: str, target: str, *args: Any) -> Any:
     with tempfile.TemporaryDirectory(prefix="rtref-precision-") as tmp:
         job, out = Path(tmp) / "job.pickle", Path(tmp) / "out.pickle"
         job.write_bytes(pickle.dumps((target, args)))
-        proc = subprocess.run([sys.executable, "-m", "rtref.precision", str(job), str(out)],
+        proc = subprocess.run([sys.executable, "-m", "rtref.core.precision", str(job), str(out)],
                               env=child_env(precision), capture_output=True, text=True)
         if proc.returncode != 0 or not out.exists():
             raise RuntimeError(f"rtref: {target} in a {precision}-precision child process "
@@ -113,7 +113,7 @@ def render_in_child(scene, precision: str, options: dict[str, Any]):
     import drjit.auto.ad as ad
     import numpy as np
 
-    image = call_in(precision, "rtref.precision:render_numpy", scene, options)
+    image = call_in(precision, "rtref.core.precision:render_numpy", scene, options)
     tensor = ad.TensorXf64 if precision == "double" else ad.TensorXf
     return tensor(np.ascontiguousarray(image))
 

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from rtref.backend import (
+from rtref.core.backend import (
     NUMPY_FLOAT,
     Array2f,
     Bool,
@@ -28,7 +28,8 @@ from rtref.backend import (
     dr,
     from_numpy,
 )
-from rtref.film import (
+from rtref.core.rng import lane_streams
+from rtref.rendering.film import (
     MAX_LANES,
     FilmResult,
     Timing,
@@ -36,7 +37,6 @@ from rtref.film import (
     pass_seed,
     start_kernel_history,
 )
-from rtref.rng import lane_streams
 
 
 def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) -> np.ndarray:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.backend import Array3f, Color3f, UInt32, dr
+from rtref.core.backend import Array3f, Color3f, UInt32, dr
 
 
 @dataclass

@@ -8,7 +8,7 @@ Precision (issue 11): ``RTREF_PRECISION=double`` in the environment when this mo
 first imported makes ``Float``, ``Array3f``, ``Matrix3f``, ``TensorXf``, ``Texture2f``, ...
 the 64-bit types, so that the same code computes every render in float64 and any float32
 image can be compared with exact-arithmetic's stand-in. Modules bind these names at their
-own import, so the choice is made once per process; :mod:`rtref.precision` decides it
+own import, so the choice is made once per process; :mod:`rtref.core.precision` decides it
 (and renders in a child process when a caller asks for the other one).
 
 ``NUMPY_FLOAT`` is the matching NumPy dtype (host arrays that become device arrays) and
@@ -27,10 +27,10 @@ import os
 
 import numpy as np
 
-from rtref import _llvm
+from rtref.core import llvm as _llvm
 
 # Must run before Dr.Jit first loads libLLVM (``import drjit`` does); ``import rtref``
-# already did it, this covers ``import rtref.backend`` alone.
+# already did it, this covers ``import rtref.core.backend`` alone.
 _llvm.configure()
 
 import drjit as dr  # noqa: E402

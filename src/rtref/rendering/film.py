@@ -3,7 +3,7 @@
 A pass traces ``k`` rays for every pixel, one lane per pixel looping over its samples,
 so memory is bounded by the resolution for any sample count. Each pass
 draws from its own PCG32 streams, one per pixel, seeded from ``(seed, pass, pixel)``
-(:func:`rtref.rng.lane_streams`), so pixels, passes and seeds are independent and a
+(:func:`rtref.core.rng.lane_streams`), so pixels, passes and seeds are independent and a
 render is reproducible. The seed enters the kernel as an opaque
 value: every full pass runs the same compiled kernel.
 
@@ -42,11 +42,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import PCG32, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
-from rtref.camera import pixel_coords, sample_offsets
-from rtref.device import DeviceScene
+from rtref.core.backend import PCG32, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
+from rtref.core.rng import lane_streams
+from rtref.device.camera import pixel_coords, sample_offsets
+from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import Ray
-from rtref.rng import lane_streams
 
 MAX_LANES = 1 << 22  # rays traced at once where rays are listed (adaptive AA)
 MIN_PASSES = 8
@@ -57,7 +57,7 @@ Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
 
 def pass_seed(seed: int, index: int) -> int:
     """A 64-bit state for pass ``index`` of seed ``seed`` (well mixed, so that
-    neighbouring seeds give unrelated streams); :func:`rtref.rng.lane_streams` makes the
+    neighbouring seeds give unrelated streams); :func:`rtref.core.rng.lane_streams` makes the
     pass's per-lane streams from it."""
     h = hashlib.blake2b(f"rtref:{seed}:{index}".encode(), digest_size=8).digest()
     return int.from_bytes(h, "little")

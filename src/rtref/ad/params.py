@@ -32,7 +32,7 @@ key                                       type       scene-format meaning
 ``k_d = 1 - k_s - k_r - k_t`` follows the weights (rescaled where they sum past 1, as the
 reader does). The *structure* of a scene is fixed when it is loaded: a lobe, an emitter or
 a texture the scene does not have cannot be switched on through a parameter, because the
-kernels are compiled for what the scene contains (``rtref.effects``); such keys are absent.
+kernels are compiled for what the scene contains (``rtref.device.effects``); such keys are absent.
 
 Geometry (positions, radii, heights, rotations, the camera) is not differentiable here:
 moving an object moves the edges of its silhouette and its shadows, whose derivative a
@@ -51,8 +51,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rtref.backend import Color3f, Float, TensorXf, UInt32, dr
-from rtref.effects import analyse
+from rtref.core.backend import Color3f, Float, TensorXf, UInt32, dr
+from rtref.device.effects import analyse
 from rtref.scene.description import CSG, Scene
 
 GEOMETRY = ("position", "radius", "height", "rotation", "rotate", "transform", "fov",
@@ -96,7 +96,7 @@ class SceneParameters(Mapping):
     """The differentiable parameters of one scene (see the module docstring)."""
 
     def __init__(self, scene: Scene):
-        from rtref import device as device_mod
+        from rtref.device import scene as device_mod
 
         self._scene = scene
         self._entries: dict[str, _Entry] = {}
@@ -210,7 +210,7 @@ class SceneParameters(Mapping):
         """Replace the values of device scene ``dev`` by the parameters' (or by
         ``values``, one per key in order: the differentiable render's detached copies).
         The device arrays become functions of those values, so gradients reach them."""
-        from rtref.lights import PointLights
+        from rtref.device.lights import PointLights
         from rtref.materials.surface import Material, Materials
 
         vals = dict(zip(self._entries, values if values is not None else self.leaves(),

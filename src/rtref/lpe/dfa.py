@@ -34,18 +34,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
-from rtref.lpe_grammar import (  # noqa: F401  (re-exported: rtref.lpe is the API)
+from rtref.lpe.grammar import (
     ALPHABET,
-    D_,
-    E_,
-    G_,
-    L_,
-    S_,
     SYMBOL,
-    LPEError,
     parse,
     reverse_ast,
-    to_python_regex,
 )
 
 # ---- Thompson's construction ----

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rtref.backend import NUMPY_FLOAT, Array2f, Array3f, Float, Matrix3f, UInt32, dr
+from rtref.core.backend import NUMPY_FLOAT, Array2f, Array3f, Float, Matrix3f, UInt32, dr
 from rtref.geometry.ray import INF, Ray
 from rtref.scene.description import Camera as CameraDescription
 

@@ -42,7 +42,7 @@ value of the nearest look-up photon, not of where it landed: more blur, falling 
 photons grow like the estimate's own (consistent; exact for uniform density). Glossy
 surfaces, bump maps and light path expressions keep the full estimate.
 
-``paths`` (:class:`rtref.lpe_device.PathFilter`): the eye path carries the reversed DFA's
+``paths`` (:class:`rtref.lpe.filter.PathFilter`): the eye path carries the reversed DFA's
 state through its delta chain; emission counts where ``L`` is accepted, direct light per
 lobe where ``D L`` / ``G L`` is, and each photon where its forward state joins the eye
 state after the gather vertex's type (:func:`rtref.lpe.join_table`). Terms that no state
@@ -55,12 +55,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
+from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.nee import direct_light
 from rtref.integrators.path import roulette
 from rtref.lpe import D_, G_, S_
-from rtref.lpe_device import PathFilter, end_sample, hash_uniform
+from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.estimate import PhotonMap
 from rtref.photon.irradiance import PhotonIrradiance, lambert_only
@@ -131,7 +131,7 @@ class EyeState:
     L: Color3f = field(default_factory=Color3f)
     eta: Float = field(default_factory=Float)  # product of relative IORs crossed
     depth: UInt32 = field(default_factory=UInt32)  # delta bounces so far
-    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe_device)
+    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe.filter)
     active: Bool = field(default_factory=Bool)
 
 
@@ -228,7 +228,7 @@ class GatherState:
     beta: Color3f = field(default_factory=Color3f)  # f cos / pdf along the chain
     eta: Float = field(default_factory=Float)  # product of relative IORs crossed
     depth: UInt32 = field(default_factory=UInt32)  # segments of the eye side so far
-    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe_device)
+    q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe.filter)
     L: Color3f = field(default_factory=Color3f)  # the global map's light gathered
     active: Bool = field(default_factory=Bool)
 
@@ -240,7 +240,7 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
     path does and reading the global map (all photons) at every smooth vertex it meets,
     its smooth part there (``L ... D S* [D] E``); ``max_depth`` bounds the whole path
     (module docstring). With an expression the gather ray's vertex type is drawn as in
-    the path tracer (rtref.lpe_device); ``compiled=False``: no photon joins, only the
+    the path tracer (rtref.lpe.filter); ``compiled=False``: no photon joins, only the
     random numbers are drawn. The rays are a symbolic loop whose count is opaque, so the
     kernel is the same for every count."""
     pf = pf or PathFilter(None)

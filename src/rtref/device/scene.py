@@ -12,15 +12,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.backend import NUMPY_FLOAT, Array3f, Color3f, Float, Matrix3f, UInt32, dr, from_numpy
-from rtref.camera import Camera
-from rtref.effects import Effects, analyse, placed, primitives
-from rtref.emitters import Emitters
+from rtref.core.backend import (
+    NUMPY_FLOAT,
+    Array3f,
+    Color3f,
+    Float,
+    Matrix3f,
+    UInt32,
+    dr,
+    from_numpy,
+)
+from rtref.device.camera import Camera
+from rtref.device.effects import Effects, analyse, placed, primitives
+from rtref.device.emitters import Emitters
+from rtref.device.lights import PointLights
 from rtref.geometry.csg import CSGSolid
 from rtref.geometry.sampling import area
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
-from rtref.lights import PointLights
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
@@ -76,7 +85,7 @@ class DeviceScene:
     bounds: tuple  # (centre, radius) of a sphere around the finite objects, lights, camera
     light_intensities: list  # host copies of I * color per point light
     # Per material row: the primitive, and the index of its CSG tree (None: free); what
-    # rtref.params needs to name a row's parameters.
+    # rtref.ad.params needs to name a row's parameters.
     rows: list = field(default_factory=list)
 
 
@@ -138,7 +147,7 @@ def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list, list]:
 def _emitters(free_prims, n_materials: int, environment: bool, rows=(),
               groups=()) -> Emitters:
     """Emitting free spheres and cylinders are sampled by area; planes and CSG parts
-    are found by BSDF sampling only (rtref.emitters). Emitting CSG spheres and cylinders
+    are found by BSDF sampling only (rtref.device.emitters). Emitting CSG spheres and cylinders
     (from ``rows`` and the ``groups``) and the count of emitting planes are recorded for
     the photon tracer (the planes as their description objects, for its refusal)."""
     def emits(p):
@@ -186,7 +195,7 @@ def _bounds(scene: Scene) -> tuple[np.ndarray, float]:
 
 def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
     """The device scene of ``scene`` at ``width`` x ``height``; ``params`` (a
-    :class:`rtref.params.SceneParameters`) replaces the values it holds."""
+    :class:`rtref.ad.params.SceneParameters`) replaces the values it holds."""
     effects = analyse(scene)
     geometry, surfaces, free_prims, rows = _geometry(scene)
     outside = scene.background.ior
