@@ -16,10 +16,9 @@ import math
 from dataclasses import dataclass
 
 from rtref.core.backend import NUMPY_FLOAT, Array2f, Array3f, Float, Matrix3f, UInt32, dr
+from rtref.device.aa_modes import AA_MODES  # noqa: F401  (the modes sample_offsets has)
 from rtref.geometry.ray import INF, Ray
 from rtref.scene.description import Camera as CameraDescription
-
-AA_MODES = ("none", "super", "stochastic", "adaptive")
 
 
 @dataclass
