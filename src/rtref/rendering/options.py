@@ -1,94 +1,230 @@
-"""Render options: their declarations, defaults, and resolution.
+"""Render options: the one table that declares them, and their resolution.
+
+Each option is declared once, as a field of :class:`Options`: its type, bounds, default,
+help text, the integrators or antialiasing modes that read it, whether a scene's
+``<render>`` element may set it and whether it is a flag of ``rtref render`` (and of
+``rtref convert``). Everything else is generated from that table: the command line's
+flags and its "has no effect" warnings (:mod:`rtref.cli`), the attributes of
+``<render>`` (:mod:`rtref.scene.schema`), the option list in :func:`rtref.render`'s
+docstring (:func:`format_option_docs`) and :func:`resolve_options`.
 
 Options come from three places, highest first: the caller's arguments (the command
-line's flags), the scene's ``<render>`` element, then rtref's defaults below.
+line's flags), the scene's ``<render>`` element, then the defaults declared here.
+
+This module loads neither Dr.Jit nor the device layer: the scene reader and the command
+line's parser read the table before a render has chosen its precision
+(:mod:`rtref.core.precision`).
 """
 
 from __future__ import annotations
 
+import math
 import os
-from dataclasses import dataclass, fields
+import textwrap
+from dataclasses import dataclass, field, fields, replace
+from typing import TYPE_CHECKING, Any
 
-from rtref.device.camera import AA_MODES, grid_size
+from rtref.device.aa_modes import AA_MODES
 from rtref.integrators.registry import NAMES
-from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
-from rtref.scene.limits import check_csg_size
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rtref.scene.description import Scene
 
 INTEGRATORS = ("auto", *NAMES)
+KINDS = ("int", "float", "choice", "str", "bool")
+
+
+@dataclass(frozen=True)
+class Option:
+    """The declaration of one render option.
+
+    ``ge`` / ``gt``: the value must be >= ``ge`` or > ``gt``. ``read_by``: the option
+    that chooses (``integrator`` or ``aa``) and the choices that read this option; other
+    choices ignore it. A default of None means "computed" (``plots``) or "off"; the help
+    states it in words (``default_text``).
+    """
+
+    kind: str
+    help: str  # what the option does, without its default
+    name: str = ""
+    default: Any = None
+    ge: float | None = None
+    gt: float | None = None
+    choices: tuple[str, ...] = ()
+    read_by: tuple[str, tuple[str, ...]] | None = None
+    scene: bool = False  # an attribute of the scene's <render> element
+    cli: bool = True  # a flag of rtref render
+    convert: bool = False  # a flag of rtref convert too
+    metavar: str | None = None
+    default_text: str | None = None
+
+    @property
+    def flag(self) -> str:
+        return "--" + self.name.replace("_", "-")
+
+    @property
+    def expected(self) -> str:
+        """What a valid value is, completing "found ..., expected ..."."""
+        if self.kind == "int":
+            text = f"an integer >= {self.ge}"
+        elif self.kind == "float":
+            text = "a finite number"
+            if self.gt is not None:
+                text += f" > {self.gt:g}"
+            elif self.ge is not None:
+                text += f" >= {self.ge:g}"
+        elif self.kind == "choice":
+            text = ("one of " if len(self.choices) > 1 else "") + ", ".join(
+                f"'{c}'" for c in self.choices)
+        elif self.kind == "bool":
+            text = "True or False"
+        else:
+            text = "a string"
+        return f"None or {text}" if self.default is None and self.kind == "choice" else text
+
+    @property
+    def help_text(self) -> str:
+        """The help with the default, as ``--help`` and the docstring state it."""
+        default = self.default_text if self.default is None else self.default
+        return f"{self.help} (default {default})"
+
+    def valid(self, value: Any) -> bool:
+        if value is None and self.default is None:
+            return True
+        if self.kind == "int":
+            return isinstance(value, int) and not isinstance(value, bool) and value >= self.ge
+        if self.kind == "float":
+            return (isinstance(value, (int, float)) and math.isfinite(value)
+                    and (self.gt is None or value > self.gt)
+                    and (self.ge is None or value >= self.ge))
+        if self.kind == "choice":
+            return isinstance(value, str) and value in self.choices
+        if self.kind == "bool":
+            return isinstance(value, bool)
+        return isinstance(value, str)
+
+    def check(self, value: Any) -> None:
+        """Raise a :class:`SceneError` naming the option unless ``value`` is valid."""
+        if not self.valid(value):
+            raise SceneError(f"option {self.name}: found {value!r}, expected {self.expected}")
+
+
+def _option(default: Any, kind: str, help: str, **declaration: Any) -> Any:
+    return field(default=default, metadata={"option": Option(kind, help, **declaration)})
+
+
+_PHOTON = ("integrator", ("photon",))
+_PHOTON_SPPM = ("integrator", ("photon", "sppm"))
+_ADAPTIVE = ("aa", ("adaptive",))
 
 
 @dataclass
 class Options:
     """Every render option, after defaults were applied (see the module docstring)."""
 
-    integrator: str = "auto"
-    width: int = 256
-    height: int = 192
-    spp: int = 16
-    aa: str = "stochastic"
-    plots: int | None = None  # cells per pixel side; default from spp and rays
-    rays: int = 1  # rays per cell
-    max_depth: int = 8
-    photons: int = 100_000
-    k: int = 50
-    radius: float = 0.1
-    seed: int = 0
-    aa_threshold: float = 0.05  # adaptive: largest corner difference left alone
-    aa_depth: int = 2  # adaptive: subdivision levels
-    subset: str | None = None  # path: "whitted" renders only Whitted's light paths
-    final_gather: int = 0  # photon: gather rays at the first smooth vertex
-    photon_filter: str = "box"  # photon: "box" or "cone" (Jensen's cone filter)
-    caustic_photons: int = 0  # photon: a separate caustic pass of this many photons
-    paths: str | None = None  # a light path expression (rtref.lpe), e.g. "LS+DE"
-    prune: bool = True  # internal: trace only what the expression can accept
+    integrator: str = _option(
+        "auto", "choice", "integrator; auto chooses from what the scene contains and says "
+        "which", choices=INTEGRATORS, scene=True, convert=True)
+    spp: int = _option(16, "int", "samples (camera rays) per pixel",
+                       ge=1, scene=True, convert=True)
+    width: int = _option(256, "int", "image width in pixels", ge=1, scene=True,
+                         convert=True)
+    height: int = _option(192, "int", "image height in pixels", ge=1, scene=True,
+                          convert=True)
+    aa: str = _option(
+        "stochastic", "choice", "antialiasing: pixel centres, a regular or a jittered grid "
+        "of cells, or corner rays subdivided where they differ", choices=AA_MODES,
+        scene=True, convert=True)
+    plots: int | None = _option(
+        None, "int", "antialiasing cells per pixel side", ge=1, scene=True,
+        default_text="from spp and rays: the largest G with G^2 x rays <= spp")
+    rays: int = _option(1, "int", "rays per antialiasing cell", ge=1, scene=True)
+    aa_threshold: float = _option(
+        0.05, "float", "adaptive: corner difference that triggers subdivision",
+        read_by=_ADAPTIVE)
+    aa_depth: int = _option(2, "int", "adaptive: subdivision levels", ge=0,
+                            read_by=_ADAPTIVE)
+    max_depth: int = _option(8, "int", "longest path in segments, as Mitsuba's max_depth",
+                             ge=1, scene=True, convert=True)
+    photons: int = _option(100_000, "int", "photon, sppm: photons emitted, per pass for sppm",
+                           ge=1, read_by=_PHOTON_SPPM, scene=True)
+    k: int = _option(50, "int", "photon: photons per radiance estimate", ge=1,
+                     read_by=_PHOTON, scene=True)
+    radius: float = _option(0.1, "float", "photon: maximum search distance of an estimate",
+                            gt=0.0, read_by=_PHOTON_SPPM, scene=True)
+    caustic_photons: int = _option(
+        0, "int", "photon: shoot N photons apart for the caustic map; 0 shares one map",
+        ge=0, read_by=_PHOTON, metavar="N")
+    photon_filter: str = _option("box", "choice",
+                                 "photon: weight of the photons in an estimate",
+                                 choices=("box", "cone"), read_by=_PHOTON)
+    final_gather: int = _option(
+        0, "int", "photon: final gathering rays at the first diffuse vertex; 0 turns it off",
+        ge=0, read_by=_PHOTON, metavar="RAYS")
+    paths: str | None = _option(None, "str", "only light paths matching EXPR",
+                                metavar="EXPR", default_text="every light path")
+    subset: str | None = _option(None, "choice",
+                                 "path: only the light paths Whitted's integrator follows",
+                                 choices=("whitted",), read_by=("integrator", ("path",)),
+                                 default_text="every light path")
+    seed: int = _option(0, "int", "random seed", ge=0, scene=True, convert=True)
+    # Trace only what the expression can accept; never changes an image (rtref.lpe.filter).
+    prune: bool = _option(True, "bool", "internal: prune paths the expression cannot "
+                          "accept", cli=False)
 
 
-def _check_int(name: str, value, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise SceneError(f"option {name}: found {value!r}, expected an integer >= {low}")
-    return value
+OPTIONS: tuple[Option, ...] = tuple(
+    replace(f.metadata["option"], name=f.name, default=f.default) for f in fields(Options))
+BY_NAME = {o.name: o for o in OPTIONS}
 
 
-def resolve_options(scene: Scene, **given) -> Options:
-    """Merge the caller's options over the scene's ``<render>`` over the defaults."""
-    names = {f.name for f in fields(Options)}
-    unknown = sorted(set(given) - names)
+def format_option_docs() -> str:
+    """The option list of :func:`rtref.render`'s docstring (its test keeps them equal)."""
+    lines = ["Options (all optional; each overrides the scene's ``<render>``, which "
+             "overrides the default):", ""]
+    for o in OPTIONS:
+        if o.cli:
+            name = f"``{o.name}``" + (f", {o.expected}" if o.kind == "choice" else "")
+            lines += textwrap.wrap(f"- {name}: {o.help_text}.", 88,
+                                   subsequent_indent="  ", break_on_hyphens=False)
+    return "\n".join(lines)
+
+
+def resolve_options(scene: Scene, options: Options | None = None, **given: Any) -> Options:
+    """Merge the caller's options over the scene's ``<render>`` over the defaults.
+
+    ``given`` maps option names to values (None: not given). Already resolved
+    ``options`` (for this scene) come back as they are, so that a caller that resolved
+    them once can hand them on; nothing else may be given with them.
+    """
+    if options is not None:
+        if not isinstance(options, Options) or any(v is not None for v in given.values()):
+            raise TypeError("resolve_options: pass resolved Options alone, or option values")
+        return options
+    unknown = sorted(set(given) - set(BY_NAME))
     if unknown:
         raise SceneError(f"unknown render option(s) {', '.join(unknown)}; expected one "
-                         f"of {', '.join(sorted(names))}")
+                         f"of {', '.join(sorted(BY_NAME))}")
     opts = Options()
-    for f in fields(Options):
-        v = given.get(f.name)
+    for o in OPTIONS:
+        v = given.get(o.name)
         if v is None:
-            v = getattr(scene.render, f.name, None)
+            v = getattr(scene.render, o.name, None)
         if v is not None:
-            setattr(opts, f.name, v)
-    for name, low in (("width", 1), ("height", 1), ("spp", 1), ("rays", 1),
-                      ("max_depth", 1), ("photons", 1), ("k", 1), ("seed", 0),
-                      ("aa_depth", 0), ("final_gather", 0), ("caustic_photons", 0)):
-        _check_int(name, getattr(opts, name), low)
-    if not (isinstance(opts.radius, (int, float)) and 0 < opts.radius < float("inf")):
-        raise SceneError(f"option radius: found {opts.radius!r}, expected a finite number > 0")
-    if opts.plots is not None:
-        _check_int("plots", opts.plots, 1)
-    else:
+            setattr(opts, o.name, v)
+    for o in OPTIONS:
+        o.check(getattr(opts, o.name))
+    if opts.plots is None:
+        from rtref.device.camera import grid_size
+
         opts.plots = grid_size(opts.spp, opts.rays)
-    if opts.integrator not in INTEGRATORS:
-        raise SceneError(f"option integrator: found {opts.integrator!r}, expected one of "
-                         f"{', '.join(INTEGRATORS)}")
-    if opts.photon_filter not in ("box", "cone"):
-        raise SceneError(f"option photon_filter: found {opts.photon_filter!r}, expected "
-                         "'box' or 'cone'")
-    if opts.subset not in (None, "whitted"):
-        raise SceneError(f"option subset: found {opts.subset!r}, expected None or 'whitted'")
     if opts.paths is not None:
         from rtref.lpe import compile_lpe
 
         compile_lpe(opts.paths)  # raises LPEError (a SceneError) with the column
-    if opts.aa not in AA_MODES:
-        raise SceneError(f"option aa: found {opts.aa!r}, expected one of "
-                         f"{', '.join(AA_MODES)}")
+    from rtref.scene.limits import check_csg_size
+
     check_memory(opts)
     check_csg_size(scene)
     return opts

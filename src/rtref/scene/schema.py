@@ -18,6 +18,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from rtref.rendering.options import OPTIONS, Option
+
 # A decimal number as people write it. Python's float() alone would also take "nan",
 # "infinity" and "1_000", none of which belongs in a scene file.
 _FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -182,25 +184,22 @@ BACKGROUND = Element("background", {"refraction": real(1.0, gt=0.0)},
                      {"color": BACKGROUND_COLOR})
 CAMERA = Element("camera", {"fov": real(45.0, gt=0.0, lt=180.0)}, TRANSFORM_CHILDREN)
 
-INTEGRATORS = ("whitted", "path", "photon", "sppm", "auto")
-AA_MODES = ("none", "super", "adaptive", "stochastic")
-RENDER = Element(
-    "render",
-    {
-        "width": integer(ge=1),
-        "height": integer(ge=1),
-        "spp": integer(ge=1),
-        "integrator": choice(*INTEGRATORS),
-        "max_depth": integer(ge=1),
-        "aa": choice(*AA_MODES),
-        "plots": integer(ge=1),
-        "rays": integer(ge=1),
-        "photons": integer(ge=1),
-        "k": integer(ge=1),
-        "radius": real(gt=0.0),
-        "seed": integer(ge=0),
-    },
-)
+# ---- Render settings: the render options' own table ------------------------------------
+
+
+def _render_attr(option: Option) -> Attr:
+    """The ``<render>`` attribute of a render option: its type and bounds, no default (the
+    renderer applies its own, :mod:`rtref.rendering.options`)."""
+    if option.kind == "int":
+        return integer(ge=option.ge)
+    if option.kind == "float":
+        return real(ge=option.ge, gt=option.gt)
+    if option.kind == "choice":
+        return choice(*option.choices)
+    raise TypeError(f"render option {option.name}: no <render> attribute of kind {option.kind}")
+
+
+RENDER = Element("render", {o.name: _render_attr(o) for o in OPTIONS if o.scene})
 
 SCENE = Element(
     "scene",
