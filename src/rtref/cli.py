@@ -18,6 +18,7 @@ from pathlib import Path
 
 from rtref import __version__
 from rtref.io.atomic import atomic_paths, check_targets
+from rtref.rendering.options import BY_NAME, OPTIONS, Option, resolve_options
 from rtref.scene import SceneError
 
 OUTPUT_SUFFIXES = (".exr", ".png", ".jpg", ".jpeg")
@@ -55,41 +56,34 @@ def _finite(text: str) -> float:
     return v
 
 
+def _add_options(parser: argparse.ArgumentParser, options: list[Option]) -> None:
+    """Flags for render options (:mod:`rtref.rendering.options`). Their argparse default
+    is None, "not given", so that the scene's ``<render>`` still applies; floats are only
+    checked to be finite here, their bounds where every caller's values are
+    (``resolve_options``)."""
+    for o in options:
+        kwargs: dict = {"metavar": o.metavar, "help": o.help_text}
+        if o.kind == "choice":
+            kwargs["choices"] = o.choices
+        elif o.kind == "int":
+            kwargs["type"] = _int_at_least(o.ge)
+        elif o.kind == "float":
+            kwargs["type"] = _finite
+        parser.add_argument(o.flag, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rtref", description="A reference renderer in Dr.Jit.")
     p.add_argument("--version", action="version", version=f"rtref {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
-    r = sub.add_parser("render", help="render a scene file")
+    r = sub.add_parser("render", help="render a scene file",
+                       epilog="A render option the scene's <render> element gives overrides "
+                              "the default stated here; a flag overrides both.")
     r.add_argument("scene", type=Path, help="scene file (XML)")
     r.add_argument("-o", "--output", type=Path,
                    help="output image: .exr (linear float32) or .png (sRGB); default: the "
                         "scene's name with .exr, next to the scene")
-    r.add_argument("--integrator", choices=("auto", "whitted", "path", "photon", "sppm"))
-    r.add_argument("--spp", type=_positive_int, help="samples (camera rays) per pixel")
-    r.add_argument("--width", type=_positive_int)
-    r.add_argument("--height", type=_positive_int)
-    r.add_argument("--aa", choices=("none", "super", "stochastic", "adaptive"))
-    r.add_argument("--plots", type=_positive_int, help="antialiasing cells per pixel side")
-    r.add_argument("--rays", type=_positive_int, help="rays per antialiasing cell")
-    r.add_argument("--aa-threshold", type=_finite,
-                   help="adaptive: corner difference that triggers subdivision (0.05)")
-    r.add_argument("--aa-depth", type=_nonneg_int, help="adaptive: subdivision levels (2)")
-    r.add_argument("--max-depth", type=_positive_int,
-                   help="longest path in segments, as Mitsuba's max_depth (default 8)")
-    r.add_argument("--photons", type=_positive_int)
-    r.add_argument("--k", type=_positive_int)
-    r.add_argument("--radius", type=_finite,
-                   help="photon: maximum search distance of an estimate (default 0.1)")
-    r.add_argument("--caustic-photons", type=_nonneg_int, metavar="N",
-                   help="photon: shoot N photons apart for the caustic map (0: share)")
-    r.add_argument("--photon-filter", choices=("box", "cone"),
-                   help="photon: weight of the photons in an estimate (default box)")
-    r.add_argument("--final-gather", type=_nonneg_int, metavar="RAYS",
-                   help="photon: final gathering rays at the first diffuse vertex (0: off)")
-    r.add_argument("--paths", metavar="EXPR", help="only light paths matching EXPR")
-    r.add_argument("--subset", choices=("whitted",),
-                   help="path: only the light paths Whitted's integrator follows")
-    r.add_argument("--seed", type=_nonneg_int, help="random seed (default 0)")
+    _add_options(r, [o for o in OPTIONS if o.cli])
     r.add_argument("--precision", choices=("single", "double"),
                    help="32- or 64-bit floats for the whole render (default single)")
     r.add_argument("--exposure", type=_finite,
@@ -106,13 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("scene", type=Path, help="scene file (XML)")
     c.add_argument("-o", "--output", type=Path, required=True,
                    help="Mitsuba scene file (.xml); meshes and images are written beside it")
-    c.add_argument("--integrator", choices=("auto", "whitted", "path", "photon", "sppm"))
-    c.add_argument("--spp", type=_positive_int)
-    c.add_argument("--width", type=_positive_int)
-    c.add_argument("--height", type=_positive_int)
-    c.add_argument("--max-depth", type=_positive_int)
-    c.add_argument("--seed", type=_nonneg_int)
-    c.add_argument("--aa", choices=("none", "super", "stochastic", "adaptive"))
+    _add_options(c, [o for o in OPTIONS if o.convert])
     c.add_argument("--plugins", action="store_true",
                    help="use rtref's Python BSDF plugins for exact Phong and mixtures")
     c.add_argument("--allow-outside-paths", action="store_true",
@@ -181,9 +169,8 @@ def _convert(args) -> int:
 
     _check_output(args.output, "output", (".xml",))
     check_targets(args.output)  # before converting; its meshes and images are checked with it
-    options = {k: getattr(args, k) for k in (
-        "integrator", "spp", "width", "height", "max_depth", "seed", "aa")
-        if getattr(args, k) is not None}
+    options = {o.name: getattr(args, o.name) for o in OPTIONS
+               if o.convert and getattr(args, o.name) is not None}
     convert_file(args.scene, args.output, plugins=args.plugins,
                  allow_outside_paths=args.allow_outside_paths, **options)
     return 0
@@ -197,34 +184,23 @@ def _check_output(path: Path, what: str, suffixes=OUTPUT_SUFFIXES) -> None:
         raise UsageError(f"{what} {str(path)!r}: folder {str(path.parent)!r} does not exist")
 
 
-# Options that only some integrators or antialiasing modes read, with the flag that
-# chooses and the choices that read them. Given with an explicit choice that ignores
-# them they are said to have no effect (a warning, not an error: scripts that sweep
-# integrators pass one set of options to all, as with Mitsuba's and pbrt's); with no
-# choice (or "auto") the scene or the automatic choice may still use them.
-_ONLY_WITH = (
-    (("photons", "radius"), "integrator", ("photon", "sppm")),
-    (("k", "caustic_photons", "photon_filter", "final_gather"), "integrator", ("photon",)),
-    (("subset",), "integrator", ("path",)),
-    (("aa_threshold", "aa_depth"), "aa", ("adaptive",)),
-)
-
-
-def _flag(dest: str) -> str:
-    return "--" + dest.replace("_", "-")
-
-
 def _warn_ignored(args, output: Path) -> None:
-    """Say which given options have no effect on this render (stderr), naming both flags."""
-    for options, chooser, readers in _ONLY_WITH:
-        choice = getattr(args, chooser)
+    """Say which given options have no effect on this render (stderr), naming both flags.
+
+    An option that only some integrators or antialiasing modes read (its ``read_by``),
+    given with an explicit choice that ignores it, is a warning, not an error: scripts that
+    sweep integrators pass one set of options to all, as with Mitsuba's and pbrt's. With
+    no choice (or "auto") the scene or the automatic choice may still use it.
+    """
+    for o in OPTIONS:
+        if o.read_by is None or not o.cli or getattr(args, o.name) is None:
+            continue
+        chooser, readers = BY_NAME[o.read_by[0]], o.read_by[1]
+        choice = getattr(args, chooser.name)
         if choice is None or choice == "auto" or choice in readers:
             continue
-        for option in options:
-            if getattr(args, option) is not None:
-                print(f"rtref: warning: {_flag(option)} has no effect with {_flag(chooser)} "
-                      f"{choice}: only {_flag(chooser)} {' or '.join(readers)} uses it",
-                      file=sys.stderr)
+        print(f"rtref: warning: {o.flag} has no effect with {chooser.flag} {choice}: only "
+              f"{chooser.flag} {' or '.join(readers)} uses it", file=sys.stderr)
     if args.exposure is not None and output.suffix.lower() == ".exr" and not args.show:
         print(f"rtref: warning: --exposure has no effect on the EXR output {str(output)!r}: "
               "an EXR holds linear radiance; exposure applies to PNG/JPEG and --show",
@@ -247,13 +223,9 @@ def _render(args) -> int:
         _check_output(args.variance, "--variance", (".exr",))
         targets.append(args.variance)
     check_targets(*targets)  # before the render, which may take hours
-    options = {k: getattr(args, k) for k in (
-        "integrator", "spp", "width", "height", "aa", "plots", "rays", "aa_threshold",
-        "aa_depth", "max_depth", "photons", "k", "radius", "seed", "subset",
-        "final_gather", "photon_filter", "caustic_photons", "paths")}
+    options = {o.name: getattr(args, o.name) for o in OPTIONS if o.cli}
 
     from rtref.core.progress import Progress
-    from rtref.rendering.options import resolve_options
     from rtref.rendering.render import render_result
 
     opts = resolve_options(scene, **options)
@@ -261,7 +233,7 @@ def _render(args) -> int:
     with warnings.catch_warnings(record=True) as caught, \
             Progress(total=opts.spp, enabled=show_bar) as bar:
         warnings.simplefilter("always")
-        result = render_result(scene, progress=bar.update, **options)
+        result = render_result(scene, progress=bar.update, options=opts)
     for w in caught:
         print(f"rtref: warning: {w.message}", file=sys.stderr)
     film, t = result.film, result.film.timing
