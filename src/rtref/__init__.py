@@ -32,10 +32,40 @@ if TYPE_CHECKING:  # pragma: no cover
 def render(scene: Scene, precision: str | None = None, **options: Any) -> TensorXf:
     """Render ``scene``; returns linear radiance as a Dr.Jit ``TensorXf`` (H, W, 3).
 
-    Options (all optional, overriding the scene's ``<render>``): ``integrator``,
-    ``spp``, ``width``, ``height``, ``aa``, ``plots``, ``rays``, ``max_depth``,
-    ``photons``, ``k``, ``radius``, ``seed``, ``aa_threshold``, ``aa_depth``,
-    ``paths`` (a light path expression, :mod:`rtref.lpe`).
+    Options (all optional; each overrides the scene's ``<render>``, which overrides the default):
+
+    - ``integrator``, one of 'auto', 'whitted', 'path', 'photon', 'sppm': integrator; auto
+      chooses from what the scene contains and says which (default auto).
+    - ``spp``: samples (camera rays) per pixel (default 16).
+    - ``width``: image width in pixels (default 256).
+    - ``height``: image height in pixels (default 192).
+    - ``aa``, one of 'none', 'super', 'stochastic', 'adaptive': antialiasing: pixel centres,
+      a regular or a jittered grid of cells, or corner rays subdivided where they differ
+      (default stochastic).
+    - ``plots``: antialiasing cells per pixel side (default from spp and rays: the largest G
+      with G^2 x rays <= spp).
+    - ``rays``: rays per antialiasing cell (default 1).
+    - ``aa_threshold``: adaptive: corner difference that triggers subdivision (default
+      0.05).
+    - ``aa_depth``: adaptive: subdivision levels (default 2).
+    - ``max_depth``: longest path in segments, as Mitsuba's max_depth (default 8).
+    - ``photons``: photon, sppm: photons emitted, per pass for sppm (default 100000).
+    - ``k``: photon: photons per radiance estimate (default 50).
+    - ``radius``: photon: maximum search distance of an estimate (default 0.1).
+    - ``caustic_photons``: photon: shoot N photons apart for the caustic map; 0 shares one
+      map (default 0).
+    - ``photon_filter``, one of 'box', 'cone': photon: weight of the photons in an estimate
+      (default box).
+    - ``final_gather``: photon: final gathering rays at the first diffuse vertex; 0 turns it
+      off (default 0).
+    - ``paths``: only light paths matching EXPR (default every light path).
+    - ``subset``, None or 'whitted': path: only the light paths Whitted's integrator follows
+      (default every light path).
+    - ``seed``: random seed (default 0).
+
+    The list follows the declarations in :mod:`rtref.rendering.options`; ``paths`` takes
+    a light path expression (:mod:`rtref.lpe`).
+
     ``precision`` (``"single"`` or ``"double"``; default: ``RTREF_PRECISION``, else
     single) picks 32- or 64-bit floats for the whole computation; a process that already
     rendered in the other one renders in a child process (:mod:`rtref.core.precision`).
