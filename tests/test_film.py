@@ -6,6 +6,7 @@ import pytest
 from helpers import scene_of
 from rtref.core.backend import Color3f
 from rtref.device.scene import build
+from rtref.rendering.driver import CameraSamples
 from rtref.rendering.film import render_film
 
 
@@ -21,7 +22,7 @@ def test_variance_survives_a_large_mean():
     def radiance(scene, ray, rng, active):
         return Color3f(1000.0 + 0.01 * rng.next_float32())
 
-    film = render_film(dev, radiance, 64, "stochastic", 8, 1, seed=4)
+    film = render_film(dev, radiance, CameraSamples(dev.camera, "stochastic", 8, 1, 64, 4))
     var = np.asarray(film.variance, dtype=np.float64)
     assert abs(np.mean(var) / (1e-4 / 12 / 64) - 1) < 0.06
     # The mean: 1000.005 with a standard deviation of 0.01 / sqrt(12 * 64) per pixel;
@@ -49,7 +50,8 @@ def _spread_over_reported(radiance, spp, aa="stochastic", rays=1, plots=None):
 
     dev = build(scene_of(), 8, 6)
     g = plots or grid_size(spp, rays)
-    films = [render_film(dev, radiance, spp, aa, g, rays, seed=s) for s in range(SEEDS)]
+    films = [render_film(dev, radiance, CameraSamples(dev.camera, aa, g, rays, spp, s))
+             for s in range(SEEDS)]
     means = np.array([np.asarray(f.image, np.float64) for f in films])
     reported = np.array([np.asarray(f.variance, np.float64) for f in films])
     return means.var(axis=0, ddof=1).sum() / reported.mean(axis=0).sum(), films[0]
@@ -120,7 +122,7 @@ def test_layouts_without_differences_keep_the_sample_variance(aa, plots, spp, pl
 
     assert (Differences.of(aa, plots, 1, spp) is not None) is plan
     dev = build(scene_of(), 4, 3)
-    film = render_film(dev, _gradient, spp, aa, plots, 1, seed=0)
+    film = render_film(dev, _gradient, CameraSamples(dev.camera, aa, plots, 1, spp, 0))
     var = np.asarray(film.variance)
     assert np.all(np.isfinite(var)) and np.all(var > 0)
     assert film.variance_dof == (1 if plan else spp - 1)

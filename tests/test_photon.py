@@ -210,13 +210,14 @@ def test_photon_estimate_of_uniform_irradiance(cone):
 def test_a_separate_caustic_pass_estimates_the_same_caustic():
     """--caustic-photons: the caustic map from its own pass (powers divided by its own
     count) agrees with the shared pass's, and has more photons to work with."""
-    from rtref.integrators.photon_mapping import PhotonMaps, PhotonSettings
+    from rtref.integrators.photon_mapping import PhotonMaps
+    from rtref.rendering.options import Options
 
     s, _ = caustic_scene()
     dev = build(s, 3, 3)
-    shared = PhotonMaps(dev, PhotonSettings(photons=100_000, max_depth=3), seed=1)
-    apart = PhotonMaps(dev, PhotonSettings(photons=100_000, max_depth=3,
-                                           caustic_photons=400_000), seed=1)
+    shared = PhotonMaps(dev, Options(photons=100_000, max_depth=3), seed=1)
+    apart = PhotonMaps(dev, Options(photons=100_000, max_depth=3,
+                                   caustic_photons=400_000), seed=1)
     assert apart.caustic.size > 3 * shared.caustic.size
     total = [float(np.asarray(m.caustic.photons.power[0], dtype=np.float64).sum())
              for m in (shared, apart)]

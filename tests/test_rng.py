@@ -25,7 +25,7 @@ from scipy import stats
 
 from rtref.core.backend import UInt32, dr
 from rtref.core.rng import lane_streams, tea32
-from rtref.rendering.film import pass_seed
+from rtref.rendering.driver import pass_seed
 
 # isort: split
 import mitsuba as mi  # after rtref, which chose a working libLLVM

@@ -47,7 +47,7 @@ def render(scene: Scene, precision: str | None = None, **options: Any) -> Tensor
         return precision_mod.render_in_child(scene, precision, options)
     from rtref.rendering.render import render_result
 
-    return render_result(scene, **options).film.image
+    return render_result(scene, params=scene.parameters, **options).film.image
 
 
 def write(path, image, exposure: float = 0.0) -> None:

@@ -285,8 +285,6 @@ def _flip_index(shape) -> UInt32:
 def traverse(scene: Scene) -> SceneParameters:
     """The differentiable parameters of ``scene``; ``rtref.render(scene)`` uses them from
     then on. Calling it again returns the same object."""
-    params = getattr(scene, "_rtref_params", None)
-    if params is None:
-        params = SceneParameters(scene)
-        object.__setattr__(scene, "_rtref_params", params)
-    return params
+    if scene.parameters is None:
+        scene.parameters = SceneParameters(scene)
+    return scene.parameters

@@ -23,24 +23,26 @@ grows with the number of branches of one sample (scenes/1-transmission.xml at 25
 from __future__ import annotations
 
 from rtref.ad.params import ParameterError
-from rtref.core.backend import Array2f, Bool, Color3f, TensorXf, UInt32, dr
-from rtref.device.camera import pixel_coords, sample_offsets
-from rtref.integrators import prb, whitted
+from rtref.core.backend import Bool, Color3f, TensorXf, dr
+from rtref.integrators import registry
+from rtref.rendering.driver import CameraSamples
 from rtref.rendering.film import render_film
 from rtref.scene.errors import SceneError
 
-DIFFERENTIABLE = ("whitted", "path")
 
-
-def check(integrator: str, opts, params) -> None:
+def check(integrator, params) -> None:
     """Refuse what the differentiable render cannot do, with why."""
-    if integrator not in DIFFERENTIABLE:
-        raise SceneError(f"integrator {integrator!r} is not differentiable (gradients are "
-                         f"enabled on scene parameters); use one of "
-                         f"{', '.join(DIFFERENTIABLE)}")
+    opts = integrator.options
+    if not integrator.differentiable:
+        names = registry.differentiable()
+        raise SceneError(f"integrator {integrator.name!r} is not differentiable (gradients "
+                         f"are enabled on scene parameters); use one of {', '.join(names)}")
     if opts.paths is not None:
         raise SceneError("paths (a light path expression) is not differentiable; render "
                          "the gradient of the whole image")
+    if opts.subset is not None:
+        raise SceneError(f"subset {opts.subset!r} is not differentiable; render the "
+                         "gradient of the whole image")
     if opts.aa == "adaptive":
         raise SceneError("aa 'adaptive' is not differentiable (its sample positions depend "
                          "on the image); use 'stochastic', 'super' or 'none'")
@@ -86,94 +88,69 @@ class _RenderOp(dr.CustomOp):
 class Job:
     """One render's settings, to run primal, tangent or adjoint with given values."""
 
-    def __init__(self, scene, params, opts, integrator: str, spp: int, build):
-        self.scene, self.params, self.opts = scene, params, opts
-        self.integrator, self.spp, self.build = integrator, spp, build
+    def __init__(self, params, integrator, build):
+        self.params, self.integrator, self.build = params, integrator, build
         self.primal = None  # the primal FilmResult (image detached, variance, timing)
 
     def render(self, values, mode, adjoint: TensorXf | None = None):
-        o = self.opts
+        integ = self.integrator
         dev = self.build()
         self.params.apply(dev, values)
-        if self.integrator == "whitted":
-            return self._whitted(dev, mode, adjoint, values)
-        dL = None
-        if mode == "backward":
-            dL = Color3f(*(dr.ravel(adjoint)[c::3] for c in range(3))) / self.spp
-
-        def radiance(scene_dev, ray, rng, active):
-            if mode is None:
-                from rtref.integrators import path
-
-                return path.radiance(scene_dev, ray, rng, o.max_depth, active)
-            return prb.replay(scene_dev, ray, rng, o.max_depth, active, dL)
-
+        samples = CameraSamples.of(dev, integ.options, integ.spp)
+        if mode is None:
+            return render_film(dev, integ.sample, samples)
         if mode == "forward":
-            return _tangent_film(dev, radiance, self.spp, o)
-        film = render_film(dev, radiance, self.spp, o.aa, o.plots, o.rays, o.seed)
-        if mode == "backward":
-            dr.eval([dr.grad(v) for v in values])
+            return _tangent_film(dev, self._forward_sample(), samples)
+        dL = Color3f(*(dr.ravel(adjoint)[c::3] for c in range(3))) / samples.spp
+        if integ.adjoint_by_loop_ad:
+            # One camera sample at a time, the integrator's loop in evaluated mode (its
+            # loop AD records each branch), with the primal's sample positions.
+            for ray in samples.one_at_a_time():
+                with dr.resume_grad():
+                    with dr.scoped_set_flag(dr.JitFlag.SymbolicLoops, False):
+                        L = integ.sample(dev, ray, None, Bool(True))
+                    # Keep the edges: the next sample back-propagates through the same
+                    # parameter-to-device part of the graph.
+                    dr.backward_from(dL * L, flags=dr.ADFlag.ClearInterior)
+                dr.eval([dr.grad(v) for v in values])
+            return None
+
+        def adjoint_sample(scene_dev, ray, rng, active):
+            return integ.sample_adjoint(scene_dev, ray, rng, active, dL)
+
+        film = render_film(dev, adjoint_sample, samples)
+        dr.eval([dr.grad(v) for v in values])
         return film
 
-    def _whitted(self, dev, mode, adjoint, values):
-        o = self.opts
+    def _forward_sample(self):
+        """The radiance estimator whose result carries the tangents: the adjoint sample
+        without an adjoint (path replay's forward mode) where there is one, else the
+        sample itself (Dr.Jit's loop AD)."""
+        integ = self.integrator
+        if integ.adjoint_by_loop_ad:
+            return integ.sample
 
-        def radiance(scene_dev, ray, rng, active):
-            return whitted.radiance(scene_dev, ray, o.max_depth, active)
+        def tangent_sample(scene_dev, ray, rng, active):
+            return integ.sample_adjoint(scene_dev, ray, rng, active, None)
 
-        if mode is None:
-            return render_film(dev, radiance, self.spp, o.aa, o.plots, o.rays, o.seed)
-        if mode == "forward":
-            return _tangent_film(dev, radiance, self.spp, o)
-        # Reverse: one camera sample at a time, the Whitted loop in evaluated mode (its
-        # loop AD records each branch), with the primal's sample positions.
-        dL = Color3f(*(dr.ravel(adjoint)[c::3] for c in range(3))) / self.spp
-        for ray in _camera_samples(dev, self.spp, o):
-            with dr.resume_grad():
-                with dr.scoped_set_flag(dr.JitFlag.SymbolicLoops, False):
-                    L = whitted.radiance(dev, ray, o.max_depth, Bool(True))
-                # Keep the edges: the next sample back-propagates through the same
-                # parameter-to-device part of the graph.
-                dr.backward_from(dL * L, flags=dr.ADFlag.ClearInterior)
-            dr.eval([dr.grad(v) for v in values])
-        return None
+        return tangent_sample
 
 
-def _tangent_film(dev, radiance, spp: int, o):
+def _tangent_film(dev, radiance, samples: CameraSamples):
     """The film of an attached render with its image replaced by the image's tangent
     (forward mode: the parameters' copies carry the incoming tangents)."""
     with dr.resume_grad():
-        film = render_film(dev, radiance, spp, o.aa, o.plots, o.rays, o.seed)
+        film = render_film(dev, radiance, samples)
         dr.forward_to(film.image)
         film.image = dr.grad(film.image)
     return film
 
 
-def _camera_samples(dev, spp: int, o):
-    """The camera rays of :func:`rtref.rendering.film.render_film`, one sample index at a time:
-    the same passes, seeds and random numbers (a sample draws two for its position)."""
-    from rtref.core.rng import lane_streams
-    from rtref.rendering.film import pass_seed, pass_sizes
-
-    W, n_pix = dev.camera.width, dev.camera.width * dev.camera.height
-    corner = pixel_coords(dr.arange(UInt32, n_pix), W)
-    done = 0
-    for index, k in enumerate(pass_sizes(spp)):
-        for j in range(done, done + k):
-            rng = lane_streams(n_pix, pass_seed(o.seed, index))
-            if j > done:
-                rng.advance(dr.opaque(dr.auto.ad.Int64, 2 * (j - done)))
-            u = Array2f(rng.next_float32(), rng.next_float32())
-            film = corner + sample_offsets(o.aa, dr.opaque(UInt32, j), o.plots, o.rays, u,
-                                           spp)
-            yield dev.camera.ray(film)
-        done += k
-
-
-def render(scene, params, opts, integrator: str, spp: int, build):
+def render(scene, params, integrator, build):
     """The primal film and the differentiable image (H, W, 3) of ``scene`` with
-    ``params``' current values."""
-    check(integrator, opts, params)
-    job = Job(scene, params, opts, integrator, spp, build)
+    ``params``' current values, rendered by ``integrator`` (an
+    :class:`rtref.integrators.base.Integrator`)."""
+    check(integrator, params)
+    job = Job(params, integrator, build)
     image = dr.custom(_RenderOp, params.leaves(), job)
     return job.primal, image

@@ -12,7 +12,7 @@ scrambles the seed and the lane index with the Tiny Encryption Algorithm and see
 PCG32 with the two halves of the cipher text, ``(v0, v1) = TEA(seed, index)``,
 ``initstate = v0``, ``initseq = v1`` [Zafar, Olano and Curtis 2010, "GPU random numbers
 via the tiny encryption algorithm", HPG]. :func:`lane_streams` does the same, with the
-64-bit pass state of :func:`rtref.rendering.film.pass_seed`: its low half is TEA's seed
+64-bit pass state of :func:`rtref.rendering.driver.pass_seed`: its low half is TEA's seed
 and its high half the upper bits of ``initstate``, so passes differ in all 64 bits. Both
 halves reach the kernel as opaque values, so every pass and seed reuses one compiled kernel.
 """
@@ -55,7 +55,7 @@ def lane_streams(n: int, state: int) -> PCG32:
     n : int
         Lanes (the width of every draw).
     state : int
-        The pass's 64-bit state, e.g. :func:`rtref.rendering.film.pass_seed` of (seed, pass).
+        The pass's 64-bit state, e.g. :func:`rtref.rendering.driver.pass_seed` of (seed, pass).
 
     Returns
     -------

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
+from rtref.integrators.base import Integrator
 from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
 
@@ -191,3 +192,30 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
     if pf.on:  # (not without an expression: plain renders keep their random streams)
         end_sample(rng, start)
     return s.L
+
+
+class Path(Integrator):
+    """The path tracer (the module docstring); differentiable by path replay
+    (:mod:`rtref.integrators.prb`)."""
+
+    name = "path"
+    differentiable = True
+    misses = ("a path tracer cannot sample a point light (a delta) through a specular "
+              "chain: paths L S... from point lights are never found")
+    auto_reason = "the path tracer computes every such path, unbiased"
+
+    @staticmethod
+    def estimates(types) -> list[str]:
+        parts = [f"L{types.any()}E"] if types.soft else []
+        if types.point_lights and types.smooth:
+            parts.append(f"L[{types.smooth}]{types.any()}E")
+        return parts
+
+    def sample(self, scene, ray, sampler, active):
+        o = self.options
+        return radiance(scene, ray, sampler, o.max_depth, active, o.subset, self.paths)
+
+    def sample_adjoint(self, scene, ray, sampler, active, dL):
+        from rtref.integrators.prb import replay  # TODO(merge): top-level once prb imports common
+
+        return replay(scene, ray, sampler, self.options.max_depth, active, dL, radiance)

@@ -57,6 +57,7 @@ import numpy as np
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
+from rtref.integrators.base import Integrator
 from rtref.integrators.nee import direct_light
 from rtref.integrators.path import roulette
 from rtref.lpe import D_, G_, S_
@@ -72,28 +73,18 @@ from rtref.photon.trace import (
     empty_photons,
     trace_photons,
 )
-
-
-@dataclass
-class PhotonSettings:
-    photons: int = 100_000  # photons shot
-    k: int = 50  # photons per radiance estimate
-    radius: float = 0.1  # maximum search distance [scene units]
-    final_gather: int = 0  # gather rays at the first smooth vertex (0: read the map)
-    max_depth: int = 8
-    cone: bool = False  # Jensen's cone filter on the estimates (else a box)
-    caustic_photons: int = 0  # photons of a separate caustic pass (0: share the pass)
+from rtref.rendering.options import Options
 
 
 class PhotonMaps:
     """The caustic and global maps of one photon pass."""
 
-    def __init__(self, dev, settings: PhotonSettings, seed: int, paths=None):
+    def __init__(self, dev, opts: Options, seed: int, paths=None):
         # Photon paths get at most max_depth - 1 segments (an eye path has at least one);
         # each estimate keeps those that fit its eye side's count (module docstring).
-        depth = max(settings.max_depth - 1, 1)
+        depth = max(opts.max_depth - 1, 1)
         need = paths is None or (paths.joins("caustic") or paths.joins(
-            "all" if settings.final_gather else "indirect", int(bool(settings.final_gather))))
+            "all" if opts.final_gather else "indirect", int(bool(opts.final_gather))))
         if not need:
             # No photon can join an eye path of the expression: the maps are never read.
             z = np.zeros(3)
@@ -102,25 +93,25 @@ class PhotonMaps:
             self.caustic = self.global_ = PhotonMap(empty, ())
             self.irradiance = None
             return
-        photons, self.stats = trace_photons(dev, settings.photons, seed, depth, paths)
+        photons, self.stats = trace_photons(dev, opts.photons, seed, depth, paths)
         caustic = photons
-        if settings.caustic_photons:
+        if opts.caustic_photons:
             # Caustics want many photons and sharp estimates (Jensen shoots them apart):
             # their own pass, whose powers are divided by its own count.
-            caustic, _ = trace_photons(dev, settings.caustic_photons, seed + 0x5EED, depth,
+            caustic, _ = trace_photons(dev, opts.caustic_photons, seed + 0x5EED, depth,
                                        paths)
         self.caustic = PhotonMap(caustic, (CAUSTIC,))
         # Read directly, the global map must leave out what other terms compute; through
         # final gathering it is read one bounce later and holds every photon.
-        kinds = (DIRECT, CAUSTIC, INDIRECT) if settings.final_gather else (INDIRECT,)
+        kinds = (DIRECT, CAUSTIC, INDIRECT) if opts.final_gather else (INDIRECT,)
         self.global_ = PhotonMap(photons, kinds)
         # Gather rays read precomputed irradiance where that equals the estimate in the
         # limit (rtref.photon.irradiance), not with a light path expression (its classes
         # split the photons per eye state).
         self.irradiance = None
-        if settings.final_gather and paths is None and self.global_.size >= 2:
-            self.irradiance = PhotonIrradiance(self.global_, settings.k, settings.radius,
-                                               settings.cone, settings.max_depth)
+        if opts.final_gather and paths is None and self.global_.size >= 2:
+            self.irradiance = PhotonIrradiance(self.global_, opts.k, opts.radius,
+                                               opts.photon_filter == "cone", opts.max_depth)
 
 
 @dataclass
@@ -140,16 +131,16 @@ def _classes(pf: PathFilter, q):
     return (pf, pf.eye_step(q, D_), pf.eye_step(q, G_)) if pf.on else None
 
 
-def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: PCG32,
+def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
              active: Bool, paths: PathFilter | None = None) -> Color3f:
     fx, sh = scene.effects, scene.shading
     bsdf = SurfaceBSDF(fx)
-    k, radius, max_depth = settings.k, settings.radius, settings.max_depth
+    k, radius, max_depth = opts.k, opts.radius, opts.max_depth
     pf = paths or PathFilter(None)
     emission = pf.needs("L")
     direct = pf.needs("DL", "GL")
     caustics = pf.joins("caustic")
-    indirect = pf.joins("all", 1) if settings.final_gather else pf.joins("indirect")
+    indirect = pf.joins("all", 1) if opts.final_gather else pf.joins("indirect")
 
     def body(s: EyeState, rng: PCG32):
         hit = scene.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
@@ -173,13 +164,13 @@ def radiance(scene, maps: PhotonMaps, settings: PhotonSettings, ray: Ray, rng: P
             room = max_depth - (s.depth + 1)
             if caustics:
                 Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                            settings.cone, classes, room)
-            if settings.final_gather:
-                Ls += _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, here, pf,
+                                            opts.photon_filter == "cone", classes, room)
+            if opts.final_gather:
+                Ls += _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, here, pf,
                               s.q, indirect, s.depth + 1)
             elif indirect:
                 Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                            settings.cone, classes, room)
+                                            opts.photon_filter == "cone", classes, room)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
         _delta_step(s, bsdf, pf, hit, m, ns, wo, here, rng)
@@ -233,7 +224,7 @@ class GatherState:
     active: Bool = field(default_factory=Bool)
 
 
-def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q=None,
+def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=None,
             compiled: bool = True, eye_depth: UInt32 | None = None) -> Color3f:
     """Final gathering: ``final_gather`` rays sampled from the smooth lobes at the vertex
     ``hit`` (reached by ``eye_depth`` segments), each following delta lobes as the eye
@@ -245,7 +236,7 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
     kernel is the same for every count."""
     pf = pf or PathFilter(None)
     fx, sh = scene.effects, scene.shading
-    max_depth = settings.max_depth
+    max_depth = opts.max_depth
     c_s = bsdf.smooth_weight(m)
     eye_depth = UInt32(1) if eye_depth is None else UInt32(eye_depth)
     q0 = q if q is not None else UInt32(0)
@@ -271,11 +262,11 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
                 lambert = smooth & lambert_only(bsdf, my)
                 for mat, _, _ in sh.bumps:
                     lambert &= y.material != UInt32(mat)
-                Ly += table.radiance(my, y.n, y.p, wy, settings.radius, room, lambert)
+                Ly += table.radiance(my, y.n, y.p, wy, opts.radius, room, lambert)
                 full = smooth & ~lambert
             if table is None or bsdf.phong or bsdf.schlick or sh.bumps:
-                Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, settings.k,
-                                            settings.radius, full, settings.cone,
+                Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, opts.k,
+                                            opts.radius, full, opts.photon_filter == "cone",
                                             _classes(pf, g.q), room)
             g.L += dr.select(here, g.beta * Ly, 0.0)
         # ---- The delta part goes on, as in the eye pass ----
@@ -304,7 +295,7 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
             total += g.L
         return i + 1, total, rng
 
-    count = dr.opaque(UInt32, settings.final_gather)
+    count = dr.opaque(UInt32, opts.final_gather)
     width = dr.width(active)
     _, total, rng_out = dr.while_loop(
         (dr.zeros(UInt32, width), Color3f(dr.zeros(Float, width)), rng),
@@ -312,3 +303,22 @@ def _gather(scene, maps, settings, bsdf, hit, m, ns, wo, rng, active, pf=None, q
         label="rtref.photon_gather")
     rng.state = rng_out.state
     return total / Float(count)
+
+
+class PhotonMapping(Integrator):
+    """Photon mapping (the module docstring): the maps are traced once per render, then
+    every camera sample reads them."""
+
+    name = "photon"
+    auto_reason = ("only photons reach these paths (from point lights through specular "
+                   "surfaces)")
+
+    @staticmethod
+    def estimates(types) -> list[str]:
+        return [f"L{types.any()}E"]
+
+    def prepare(self, scene) -> None:
+        self.maps = PhotonMaps(scene, self.options, self.options.seed, self.paths)
+
+    def sample(self, scene, ray, sampler, active):
+        return radiance(scene, self.maps, self.options, ray, sampler, active, self.paths)

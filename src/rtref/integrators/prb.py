@@ -31,7 +31,6 @@ from dataclasses import dataclass, field
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import INF, Ray, spawn_ray_to
-from rtref.integrators import path
 from rtref.integrators.path import advance, mis_power
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import fresnel_dielectric
@@ -82,11 +81,13 @@ def _ratio(value: Color3f) -> Color3f:
 
 
 def replay(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Bool,
-           dL_image: Color3f | None) -> Color3f:
+           dL_image: Color3f | None, primal) -> Color3f:
     """One camera sample's radiance. Reverse mode (``dL_image`` given: the adjoint of
     this sample's radiance): back-propagates into the scene's values and returns the
     primal radiance. Forward mode (None): returns the sum of the vertices' ``Lo``, equal
-    to the radiance in value and carrying its derivative (for ``dr.forward_to``)."""
+    to the radiance in value and carrying its derivative (for ``dr.forward_to``).
+    ``primal(scene, ray, rng, max_depth, active)``: the path tracer's radiance, whose
+    paths this replays."""
     fx = scene.effects
     bsdf = SurfaceBSDF(fx)
     em, sh = scene.emitters, scene.shading
@@ -97,7 +98,7 @@ def replay(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Boo
     # ---- Primal pass (detached), on a copy of the sampler ----
     rng_replay = PCG32(rng)
     with dr.suspend_grad():
-        L_primal = path.radiance(scene, ray, rng, max_depth, active)
+        L_primal = primal(scene, ray, rng, max_depth, active)
 
     def body(s: ReplayState, rng: PCG32):
         with dr.resume_grad():

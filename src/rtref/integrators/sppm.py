@@ -29,7 +29,6 @@ sum to the full one.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 from rtref.core.backend import (
@@ -43,9 +42,8 @@ from rtref.core.backend import (
     UInt32,
     dr,
 )
-from rtref.core.rng import lane_streams
-from rtref.device.camera import pixel_coords, sample_offsets
 from rtref.geometry.ray import INF, Ray, spawn_ray
+from rtref.integrators.base import Integrator
 from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
 from rtref.lpe.filter import PathFilter
@@ -53,13 +51,8 @@ from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material
 from rtref.photon.grid import HashGrid
 from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
-from rtref.rendering.film import (
-    FilmResult,
-    Timing,
-    collect_kernel_times,
-    pass_seed,
-    start_kernel_history,
-)
+from rtref.rendering.driver import CameraSamples, Timing, pass_seed, timed
+from rtref.rendering.film import FilmResult
 
 GAMMA = 2.0 / 3.0
 
@@ -184,21 +177,31 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
     # No photon joins the expression: every tau stays 0, the image is Ld / n whatever
     # the radii, so the photon passes are skipped (the image is the same).
     need_photons = pf.joins("caustic") or pf.joins("indirect")
+    samples = CameraSamples.of(dev, opts)
+    corner = samples.corners()
     timing = Timing()
-    start_kernel_history()
-    t0 = time.perf_counter()
+    with timed(timing):
+        image = _passes(dev, opts, samples, corner, bsdf, pf, need_photons, progress)
+    timing.samples = n_pix * opts.spp
+    # SPPM's estimate is not an average of samples: no variance.
+    return FilmResult(image, dr.zeros(TensorXf, (H, W, 3)), opts.spp, timing)
+
+
+def _passes(dev, opts, samples: CameraSamples, corner: Array2f, bsdf: SurfaceBSDF,
+            pf: PathFilter, need_photons: bool, progress) -> TensorXf:
+    """The image after ``opts.spp`` passes (the module docstring's update)."""
+    W, H = dev.camera.width, dev.camera.height
+    n_pix = W * H
     r = dr.full(Float, opts.radius, n_pix)
     N = dr.zeros(Float, n_pix)
     tau = dr.zeros(Color3f, n_pix)
     Ld = dr.zeros(Color3f, n_pix)
-    pixel = dr.arange(UInt32, n_pix)
-    for it in range(opts.spp):
-        # ---- Camera pass ----
-        rng = lane_streams(n_pix, pass_seed(opts.seed, it))
-        film = pixel_coords(pixel, W) + sample_offsets(
-            opts.aa, dr.opaque(UInt32, it), opts.plots, opts.rays,
-            Array2f(rng.next_float32(), rng.next_float32()), opts.spp)
-        L, vp, m = camera_pass(dev, dev.camera.ray(film), rng, opts.max_depth, pf)
+    for p in samples.passes([1] * opts.spp):
+        it = p.index
+        # ---- Camera pass: one sample per pixel ----
+        rng = samples.streams(it)
+        ray = samples.ray(corner, dr.opaque(UInt32, it), rng)
+        L, vp, m = camera_pass(dev, ray, rng, opts.max_depth, pf)
         Ld += L
         dr.eval(Ld, vp, m, r)
         # ---- Photon pass: every photon hit but the first (direct light) ----
@@ -246,14 +249,22 @@ def render_sppm(dev, opts, progress=None, paths: PathFilter | None = None) -> Fi
             progress(1)
     inv_n = dr.opaque(Float, 1 / opts.spp)  # opaque: one kernel for every pass count
     mean = Ld * inv_n + tau * inv_n / (dr.pi * r * r)
-    shape = (H, W, 3)
-    image = TensorXf(dr.ravel(mean), shape)
-    variance = dr.zeros(TensorXf, shape)  # SPPM's estimate is not an average of samples
+    image = TensorXf(dr.ravel(mean), (H, W, 3))
     dr.eval(image)
-    dr.sync_thread()
-    timing.wall = time.perf_counter() - t0
-    collect_kernel_times(timing)
-    timing.samples = n_pix * opts.spp
-    return FilmResult(image, variance, opts.spp, timing)
+    return image
+
+
+class SPPM(Integrator):
+    """Stochastic progressive photon mapping (the module docstring): its own pass loop,
+    a camera pass and a photon pass each."""
+
+    name = "sppm"
+
+    @staticmethod
+    def estimates(types) -> list[str]:
+        return [f"L{types.any()}E"]
+
+    def render(self, scene, progress=None) -> FilmResult:
+        return render_sppm(scene, self.options, progress, self.paths)
 
 

@@ -27,6 +27,7 @@ from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import INF, Ray, offset_origin, spawn_ray_to
 from rtref.geometry.scene_geometry import Hit
+from rtref.integrators.base import Integrator
 from rtref.lpe import S_
 from rtref.lpe.filter import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
@@ -182,3 +183,27 @@ def radiance(scene: DeviceScene, ray: Ray, max_depth: int, active: Bool,
         (active, first, L, slots, waiting), lambda active, *_: active, body,
         labels=("active", "br", "L", "slots", "waiting"), label="rtref.whitted")
     return L
+
+
+class Whitted(Integrator):
+    """Whitted's ray tracer (the module docstring), deterministic and differentiable by
+    Dr.Jit's loop AD."""
+
+    name = "whitted"
+    differentiable = True
+    deterministic = True
+    adjoint_by_loop_ad = True
+    misses = ("Whitted's ray tracer follows only L [DG] S* E from point lights and "
+              "L S* E from emitters")
+    auto_reason = "Whitted's ray tracer computes every such path, deterministically"
+
+    @staticmethod
+    def estimates(types) -> list[str]:
+        spec = "S*" if "S" in types.all else ""
+        parts = [f"L{spec}E"] if types.soft else []
+        if types.point_lights and types.smooth:
+            parts.append(f"L[{types.smooth}]{spec}E")
+        return parts
+
+    def sample(self, scene, ray, sampler, active):
+        return radiance(scene, ray, self.options.max_depth, active, self.paths)

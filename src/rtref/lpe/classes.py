@@ -19,38 +19,50 @@ estimates (``max_depth`` aside):
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
+from rtref.integrators import registry
 from rtref.lpe import DFA, LPE, compile_lpe, intersect_empty
 from rtref.scene import SceneError, SceneWarning
 
 
-def _types(effects) -> str:
-    t = ""
-    if effects.diffuse:
-        t += "D"
-    if effects.phong or effects.schlick:
-        t += "G"
-    if effects.specular:
-        t += "S"
-    return t
+@dataclass(frozen=True)
+class VertexTypes:
+    """The vertex types a scene's surfaces have (``all``, over ``D G S``), its smooth ones
+    (``D G``), whether it has soft light (emitting surfaces or a background) and point
+    lights: what an integrator's :meth:`~rtref.integrators.base.Integrator.estimates`
+    writes its light paths from."""
 
+    all: str
+    smooth: str
+    soft: bool
+    point_lights: bool
 
-def _any(types: str) -> str:
-    return f"[{types}]*" if types else ""
+    @classmethod
+    def of(cls, effects) -> VertexTypes:
+        t = ""
+        if effects.diffuse:
+            t += "D"
+        if effects.phong or effects.schlick:
+            t += "G"
+        if effects.specular:
+            t += "S"
+        return cls(t, "".join(c for c in t if c in "DG"),
+                   bool(effects.emitters or effects.background), bool(effects.point_lights))
 
-
-def _soft(effects) -> bool:
-    return bool(effects.emitters or effects.background)
+    def any(self) -> str:
+        """Any number of vertices of the scene's types, as an expression."""
+        return f"[{self.all}]*" if self.all else ""
 
 
 def scene_paths(effects) -> DFA:
     """Every path the scene can have (as a forward DFA)."""
-    types = _types(effects)
-    if not (_soft(effects) or effects.point_lights):
+    t = VertexTypes.of(effects)
+    if not (t.soft or t.point_lights):
         return NEVER
-    if not _soft(effects):  # a point light is never seen directly: one vertex at least
-        return compile_lpe(f"L[{types}]+E").forward if types else NEVER
-    return compile_lpe(f"L{_any(types)}E").forward
+    if not t.soft:  # a point light is never seen directly: one vertex at least
+        return compile_lpe(f"L[{t.all}]+E").forward if t.all else NEVER
+    return compile_lpe(f"L{t.any()}E").forward
 
 
 # The empty language: one dead state.
@@ -59,22 +71,7 @@ NEVER = DFA(((0,) * 5,), 0, frozenset(), 0)
 
 def integrator_paths(name: str, effects) -> DFA:
     """The paths ``name`` estimates in this scene (forward DFA)."""
-    types = _types(effects)
-    smooth = "".join(c for c in types if c in "DG")
-    parts = []
-    if name in ("photon", "sppm"):
-        parts.append(f"L{_any(types)}E")
-    elif name == "path":
-        if _soft(effects):
-            parts.append(f"L{_any(types)}E")
-        if effects.point_lights and smooth:
-            parts.append(f"L[{smooth}]{_any(types)}E")
-    elif name == "whitted":
-        spec = "S*" if "S" in types else ""
-        if _soft(effects):
-            parts.append(f"L{spec}E")
-        if effects.point_lights and smooth:
-            parts.append(f"L[{smooth}]{spec}E")
+    parts = registry.get(name).estimates(VertexTypes.of(effects))
     if not parts:
         return NEVER
     return compile_lpe("|".join(f"({p})" for p in parts)).forward
@@ -109,56 +106,48 @@ def coverage(lpe: LPE, name: str, effects) -> tuple[bool, bool]:
     return some, missing
 
 
-def _why_missing(name: str, effects) -> str:
-    if name == "path":
-        return ("a path tracer cannot sample a point light (a delta) through a specular "
-                "chain: paths L S... from point lights are never found")
-    if name == "whitted":
-        return ("Whitted's ray tracer follows only L [DG] S* E from point lights and "
-                "L S* E from emitters")
-    return "the integrator does not estimate these paths"
-
-
 def check_integrator(lpe: LPE, name: str, effects) -> None:
     """Raise SceneError where ``name`` computes none of the expression's paths that the
     scene has, warn (SceneWarning) where it computes only some of them."""
     if not _product_accepts(lpe.forward, scene_paths(effects)):
         warnings.warn(f"--paths {lpe.text!r}: this scene has no such light paths (its "
-                      f"vertex types: L {_types(effects)} E); the image is black",
+                      f"vertex types: L {VertexTypes.of(effects).all} E); the image is black",
                       SceneWarning, stacklevel=3)
         return
     some, missing = coverage(lpe, name, effects)
-    alt = next((n for n in ("path", "photon") if n != name
-                and not coverage(lpe, n, effects)[1]), "photon")
+    alt = next((n for n in _candidates() if n != name
+                and not coverage(lpe, n, effects)[1]), _candidates()[-1])
     if not some:
         raise SceneError(f"--paths {lpe.text!r} with integrator {name}: "
-                         f"{_why_missing(name, effects)}; every such path of this scene "
+                         f"{registry.get(name).misses}; every such path of this scene "
                          f"is of that kind. Use --integrator {alt}.")
     if missing:
         warnings.warn(f"--paths {lpe.text!r} with integrator {name}: some of these paths "
-                      f"are missing ({_why_missing(name, effects)}); --integrator {alt} "
+                      f"are missing ({registry.get(name).misses}); --integrator {alt} "
                       "computes them all", SceneWarning, stacklevel=3)
 
 
 def choose(effects, lpe: LPE | None) -> tuple[str, str]:
     """The integrator ``auto`` stands for, and why (a sentence for the command line)."""
-    caustics = (effects.point_lights and not _soft(effects) and effects.specular
-                and (effects.diffuse or effects.phong or effects.schlick))
+    t = VertexTypes.of(effects)
+    caustics = t.point_lights and not t.soft and "S" in t.all and t.smooth
     if lpe is None:
         if caustics:
             return "photon", ("point lights reach smooth surfaces through specular ones "
                               "(caustics, L S+ D ... E), which only photons find")
-        if _soft(effects):
+        if t.soft:
             return "path", "emitting surfaces or a background: the path tracer (unbiased)"
         return "whitted", ("point lights only, no caustic path: Whitted's ray tracer "
                            "(L D? S* E), deterministic")
     if not _product_accepts(lpe.forward, scene_paths(effects)):
         return "path", f"the scene has no {lpe.text!r} paths (black image)"
-    for name, why in (("whitted", "Whitted's ray tracer computes every such path, "
-                                  "deterministically"),
-                      ("path", "the path tracer computes every such path, unbiased"),
-                      ("photon", "only photons reach these paths (from point lights "
-                                 "through specular surfaces)")):
+    for name in _candidates():
         if not coverage(lpe, name, effects)[1]:
-            return name, f"--paths {lpe.text!r}: {why}"
-    return "photon", f"--paths {lpe.text!r}: photon mapping computes the most of them"
+            return name, f"--paths {lpe.text!r}: {registry.get(name).auto_reason}"
+    return _candidates()[-1], (f"--paths {lpe.text!r}: photon mapping computes the most "
+                               "of them")
+
+
+def _candidates() -> list[str]:
+    """The integrators ``auto`` may pick for an expression, in the registry's order."""
+    return [n for n in registry.NAMES if registry.get(n).auto_reason is not None]

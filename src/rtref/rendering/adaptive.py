@@ -15,40 +15,20 @@ round suffices; a stochastic integrator averages ``spp`` independent rounds.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
-from rtref.core.backend import (
-    NUMPY_FLOAT,
-    Array2f,
-    Bool,
-    Float,
-    TensorXf,
-    dr,
-    from_numpy,
-)
-from rtref.core.rng import lane_streams
-from rtref.rendering.film import (
-    MAX_LANES,
-    FilmResult,
-    Timing,
-    collect_kernel_times,
-    pass_seed,
-    start_kernel_history,
-)
+from rtref.core.backend import NUMPY_FLOAT, Bool, TensorXf
+from rtref.rendering.driver import CameraSamples, Timing, timed
+from rtref.rendering.film import FilmResult
 
 
-def trace_points(dev, radiance, film: np.ndarray, seed: int, first_pass: int) -> np.ndarray:
+def trace_points(dev, radiance, samples: CameraSamples, film: np.ndarray,
+                 first_pass: int) -> np.ndarray:
     """Radiance (n, 3) of camera rays through film positions ``film`` (n, 2), in pixels."""
     out = np.empty((len(film), 3), NUMPY_FLOAT)
-    for i, start in enumerate(range(0, len(film), MAX_LANES)):
-        chunk = film[start:start + MAX_LANES]
-        n = len(chunk)
-        rng = lane_streams(n, pass_seed(seed, first_pass + i))
-        xy = Array2f(*(from_numpy(Float, chunk[:, a]) for a in range(2)))
-        L = radiance(dev, dev.camera.ray(xy), rng, Bool(True))
-        out[start:start + n] = np.stack([np.asarray(L[c]) for c in range(3)], axis=1)
+    for where, ray, rng in samples.listed(film, first_pass):
+        L = radiance(dev, ray, rng, Bool(True))
+        out[where] = np.stack([np.asarray(L[c]) for c in range(3)], axis=1)
     return out
 
 
@@ -57,13 +37,14 @@ def _split(corners: np.ndarray, threshold: float) -> np.ndarray:
     return (np.abs(c - c.mean(axis=1, keepdims=True)) > threshold).any(axis=(1, 2))
 
 
-def adaptive_round(dev, radiance, W: int, H: int, threshold: float, depth: int,
-                   seed: int, round_index: int) -> tuple[np.ndarray, int]:
+def adaptive_round(dev, radiance, samples: CameraSamples, threshold: float, depth: int,
+                   round_index: int) -> tuple[np.ndarray, int]:
     """One adaptive estimate of the image (H, W, 3) and the number of rays it traced."""
+    W, H = samples.camera.width, samples.camera.height
     gy, gx = np.mgrid[0:H + 1, 0:W + 1]
     grid = np.stack([gx.ravel(), gy.ravel()], axis=1).astype(np.float64)
     passes = round_index * 1000
-    Lg = trace_points(dev, radiance, grid, seed, passes).reshape(H + 1, W + 1, 3)
+    Lg = trace_points(dev, radiance, samples, grid, passes).reshape(H + 1, W + 1, 3)
     rays = len(grid)
     # Squares: origin (x0, y0), size s; corners ordered (00, 10, 01, 11).
     py, px = np.mgrid[0:H, 0:W]
@@ -82,7 +63,7 @@ def adaptive_round(dev, radiance, W: int, H: int, threshold: float, depth: int,
         # New points: bottom-mid, left-mid, centre, right-mid, top-mid (film y grows down).
         offs = np.array([[h, 0], [0, h], [h, h], [2 * h, h], [h, 2 * h]])
         pts = (o[:, None, :] + offs[None]).reshape(-1, 2)
-        Ln = trace_points(dev, radiance, pts, seed, passes + level + 1).reshape(-1, 5, 3)
+        Ln = trace_points(dev, radiance, samples, pts, passes + level + 1).reshape(-1, 5, 3)
         rays += len(pts)
         c00, c10, c01, c11 = c[:, 0], c[:, 1], c[:, 2], c[:, 3]
         m0, ml, mc, mr, m1 = (Ln[:, i] for i in range(5))
@@ -104,22 +85,18 @@ def adaptive_round(dev, radiance, W: int, H: int, threshold: float, depth: int,
 
 
 def render_adaptive(dev, radiance, opts, progress=None, deterministic: bool = True) -> FilmResult:
-    W, H = dev.camera.width, dev.camera.height
     rounds = 1 if deterministic else opts.spp
+    samples = CameraSamples.of(dev, opts)
     timing = Timing()
-    start_kernel_history()
-    t0 = time.perf_counter()
     images = []
-    for r in range(rounds):
-        img, rays = adaptive_round(dev, radiance, W, H, opts.aa_threshold, opts.aa_depth,
-                                   opts.seed, r)
-        images.append(img)
-        timing.samples += rays
-        if progress is not None:
-            progress(opts.spp if deterministic else 1)
-    dr.sync_thread()  # kernels run asynchronously: wait before reading the clock
-    timing.wall = time.perf_counter() - t0
-    collect_kernel_times(timing)
+    with timed(timing):
+        for r in range(rounds):
+            img, rays = adaptive_round(dev, radiance, samples, opts.aa_threshold,
+                                       opts.aa_depth, r)
+            images.append(img)
+            timing.samples += rays
+            if progress is not None:
+                progress(opts.spp if deterministic else 1)
     stack = np.stack(images)
     mean = stack.mean(axis=0)
     var = stack.var(axis=0, ddof=1) / rounds if rounds > 1 else np.zeros_like(mean)

@@ -1,11 +1,9 @@
-"""The film: camera rays in passes, per-pixel mean and variance, progress and timing.
+"""The film: camera samples accumulated in passes into per-pixel mean and variance.
 
-A pass traces ``k`` rays for every pixel, one lane per pixel looping over its samples,
-so memory is bounded by the resolution for any sample count. Each pass
-draws from its own PCG32 streams, one per pixel, seeded from ``(seed, pass, pixel)``
-(:func:`rtref.core.rng.lane_streams`), so pixels, passes and seeds are independent and a
-render is reproducible. The seed enters the kernel as an opaque
-value: every full pass runs the same compiled kernel.
+A pass traces ``k`` samples of every pixel (:mod:`rtref.rendering.driver` decides which
+rays, with which random numbers), one lane per pixel looping over its samples, so memory
+is bounded by the resolution for any sample count, and every full pass runs the same
+compiled kernel.
 
 The variance of a pixel's mean. Where the camera rays are stratified over the pixel
 (``super``, ``stochastic``: ray ``j`` in cell ``j`` of a g x g grid, row by row), the
@@ -35,64 +33,18 @@ freedom are the differences' (the uniform rays' sample variance has more).
 
 from __future__ import annotations
 
-import hashlib
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.core.backend import PCG32, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
-from rtref.core.rng import lane_streams
-from rtref.device.camera import pixel_coords, sample_offsets
+from rtref.core.backend import PCG32, Bool, Color3f, Float, TensorXf, UInt32, dr
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import Ray
-
-MAX_LANES = 1 << 22  # rays traced at once where rays are listed (adaptive AA)
-MIN_PASSES = 8
+from rtref.rendering.driver import CameraSamples, Pass, Timing, timed
 
 # radiance(scene, rays, sampler, active) -> Color3f
 Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
-
-
-def pass_seed(seed: int, index: int) -> int:
-    """A 64-bit state for pass ``index`` of seed ``seed`` (well mixed, so that
-    neighbouring seeds give unrelated streams); :func:`rtref.core.rng.lane_streams` makes the
-    pass's per-lane streams from it."""
-    h = hashlib.blake2b(f"rtref:{seed}:{index}".encode(), digest_size=8).digest()
-    return int.from_bytes(h, "little")
-
-
-@dataclass
-class Timing:
-    """Wall time of a render, split by Dr.Jit's kernel history."""
-
-    wall: float = 0.0
-    compile: float = 0.0  # code generation + LLVM/CUDA compilation, seconds
-    execute: float = 0.0  # the rest of the wall time: tracing, kernel launches, seconds
-    kernels: int = 0
-    samples: int = 0  # camera rays traced
-
-    @property
-    def samples_per_second(self) -> float:
-        return self.samples / self.execute if self.execute > 0 else float("nan")
-
-
-def start_kernel_history() -> None:
-    """Record kernel compile and run times from now on (see :func:`collect_kernel_times`)."""
-    dr.set_flag(dr.JitFlag.KernelHistory, True)
-    dr.kernel_history_clear()
-
-
-def collect_kernel_times(timing: Timing) -> None:
-    """Add the recorded kernels' times (Dr.Jit reports milliseconds) and stop recording."""
-    for entry in dr.kernel_history():
-        timing.compile += (entry.get("codegen_time", 0) + entry.get("backend_time", 0)) / 1e3
-        timing.kernels += 1
-    dr.set_flag(dr.JitFlag.KernelHistory, False)
-    # Kernel history's execution times are per worker thread; wall time is what a user
-    # waits for, so execution is the wall time not spent compiling.
-    timing.execute = max(timing.wall - timing.compile, 0.0)
 
 
 @dataclass
@@ -106,13 +58,6 @@ class FilmResult:
     @property
     def variance_dof(self) -> float:
         return float(self.spp - 1) if self.dof is None else float(self.dof)
-
-
-def pass_sizes(spp: int) -> list[int]:
-    """Rays per pixel in each pass: at least :data:`MIN_PASSES` passes where ``spp``
-    allows, so that the progress bar moves."""
-    k = max(1, -(-spp // MIN_PASSES))
-    return [min(k, spp - done) for done in range(0, spp, k)]
 
 
 @dataclass(frozen=True)
@@ -167,22 +112,20 @@ def _second_difference_dof(lengths: list[int]) -> float:
     return tr * tr / tr2 if tr2 > 0 else 0.0
 
 
-def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, rays: int,
-                state: int, start: int, k: int, spp: int, diff: Differences | None,
-                last: tuple[Color3f, Color3f]) -> tuple[Color3f, ...]:
-    """Samples ``start .. start + k`` of every pixel: the sum of ``L``, the sum of
-    squared deviations from their mean (Welford's update: ``E[L^2] - E[L]^2`` in float32
-    cancels to noise where the variance is below ~1e-7 of the squared mean), the sum of
-    ``D^2`` of ``diff`` (:class:`Differences`), and the last two ``L``: ``last`` is
-    ``(L_(start-1), L_(start-2))``, from the previous pass.
+def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples, p: Pass,
+                diff: Differences | None, last: tuple[Color3f, Color3f]) -> tuple[Color3f, ...]:
+    """Samples ``p.start .. p.start + p.count`` of every pixel: the sum of ``L``, the sum
+    of squared deviations from their mean (Welford's update: ``E[L^2] - E[L]^2`` in
+    float32 cancels to noise where the variance is below ~1e-7 of the squared mean), the
+    sum of ``D^2`` of ``diff`` (:class:`Differences`), and the last two ``L``: ``last``
+    is ``(L_(start-1), L_(start-2))``, from the previous pass.
 
-    One lane per pixel; a lane loops over its ``k`` samples, so nothing is reduced
-    across lanes (no atomics, no reduction kernels) and the pass is one kernel.
+    One lane per pixel; a lane loops over its samples, so nothing is reduced across
+    lanes (no atomics, no reduction kernels) and the pass is one kernel.
     """
-    W, n_pix = scene.camera.width, scene.camera.width * scene.camera.height
-    pixel = dr.arange(UInt32, n_pix)
-    corner = pixel_coords(pixel, W)
-    rng = lane_streams(n_pix, state)
+    corner = samples.corners()
+    rng = samples.streams(p.index)
+    start, k = p.start, p.count
     d = diff or Differences(0.0, 0.0, 1, 1, False, 0, 1.0, 0, 1.0)
     # Opaque: every layout and pass reuses the kernel.
     ca, cb = dr.opaque(Float, d.a), dr.opaque(Float, d.b)
@@ -190,11 +133,10 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
     parity = dr.opaque(UInt32, int(d.odd))
     stratified = dr.opaque(UInt32, d.stratified)
     first = dr.opaque(UInt32, start)
+    n_pix = samples.pixels
 
     def step(j, rng, s1, mean, m2, p1, p2, d2):
-        u = Array2f(rng.next_float32(), rng.next_float32())
-        film = corner + sample_offsets(aa, j, plots, rays, u, spp)
-        L = radiance(scene, scene.camera.ray(film), rng, Bool(True))
+        L = radiance(scene, samples.ray(corner, j, rng), rng, Bool(True))
         delta = L - mean
         mean = dr.fma(delta, dr.rcp(Float(j - first + 1)), mean)
         D = dr.fma(ca, p2, dr.fma(cb, p1, L))
@@ -218,20 +160,28 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, aa: str, plots: int, ra
     return s1, m2, d2, p1, p2
 
 
-def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plots: int,
-                rays: int, seed: int, progress=None) -> FilmResult:
-    """Average ``spp`` camera rays per pixel (laid out by ``aa``) through ``radiance``."""
+def render_film(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
+                progress=None) -> FilmResult:
+    """Average ``samples.spp`` camera samples per pixel through ``radiance``."""
     W, H = scene.camera.width, scene.camera.height
-    diff = Differences.of(aa, plots, rays, spp)
+    spp = samples.spp
+    diff = Differences.of(samples.aa, samples.plots, samples.rays, spp)
     timing = Timing()
-    start_kernel_history()
-    t0 = time.perf_counter()
+    with timed(timing):
+        image, variance, dof = _accumulate(scene, radiance, samples, diff, progress)
+    timing.samples = W * H * spp
+    return FilmResult(image, variance, spp, timing, dof)
+
+
+def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differences | None,
+                progress) -> tuple[TensorXf, TensorXf, float | None]:
+    W, H, spp = scene.camera.width, scene.camera.height, samples.spp
     sum1 = m2 = d2 = None
     last = (dr.opaque(Color3f, 0.0, W * H), dr.opaque(Color3f, 0.0, W * H))
     done = 0
-    for index, k in enumerate(pass_sizes(spp)):
-        s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, aa, plots, rays,
-                                            pass_seed(seed, index), done, k, spp, diff, last)
+    for p in samples.passes():
+        k = p.count
+        s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, samples, p, diff, last)
         # The pass is its own kernel, the same for every pass: fused with the merge
         # below, it was compiled four times (first pass, second, the others, the last,
         # each merging differently), and an eye pass of photon mapping compiles in
@@ -273,13 +223,10 @@ def render_film(scene: DeviceScene, radiance: Estimator, spp: int, aa: str, plot
     else:
         variance = dr.zeros(TensorXf, shape)
     dr.eval(image, variance)
-    dr.sync_thread()  # kernels run asynchronously: wait before reading the clock
     if progress is not None:
+        dr.sync_thread()
         progress(k)
-    timing.wall = time.perf_counter() - t0
-    collect_kernel_times(timing)
-    timing.samples = W * H * spp
-    return FilmResult(image, variance, spp, timing, dof)
+    return image, variance, dof
 
 
 def as_numpy(t: TensorXf) -> np.ndarray:

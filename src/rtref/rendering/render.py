@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 from rtref.device import scene as device_mod
 from rtref.device.effects import Effects
-from rtref.integrators import path, whitted
+from rtref.integrators import registry
 from rtref.integrators.registry import NAMES
-from rtref.rendering.film import FilmResult, render_film
+from rtref.rendering.film import FilmResult
 from rtref.rendering.options import Options, resolve_options
 from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
@@ -47,13 +47,14 @@ class RenderResult:
     reason: str = ""  # why this integrator (auto's choice)
 
 
-def render_result(scene: Scene, progress=None, **options) -> RenderResult:
-    """Render and return the image with its variance, timing and what was chosen."""
+def render_result(scene: Scene, progress=None, params=None, **options) -> RenderResult:
+    """Render and return the image with its variance, timing and what was chosen.
+    ``params``: the scene's differentiable parameters (:func:`rtref.traverse`), whose
+    values the render uses; with a gradient enabled on one, the image is differentiable
+    (:mod:`rtref.ad.render_op`)."""
     opts = resolve_options(scene, **options)
-    params = getattr(scene, "_rtref_params", None)  # set by rtref.traverse
     dev = device_mod.build(scene, opts.width, opts.height, params)
-    integrator, reason = choose_integrator_why(opts.integrator, dev.effects, opts.paths)
-    max_depth = opts.max_depth
+    name, reason = choose_integrator_why(opts.integrator, dev.effects, opts.paths)
     pf = None
     if opts.paths is not None:
         from rtref.lpe import compile_lpe
@@ -61,54 +62,15 @@ def render_result(scene: Scene, progress=None, **options) -> RenderResult:
         from rtref.lpe.filter import PathFilter
 
         lpe = compile_lpe(opts.paths)
-        check_integrator(lpe, integrator, dev.effects)
+        check_integrator(lpe, name, dev.effects)
         pf = PathFilter(lpe, dev.effects, opts.prune)
-
-    if integrator == "whitted":
-        def radiance(scene_dev, ray, rng, active):
-            return whitted.radiance(scene_dev, ray, max_depth, active, pf)
-    elif integrator == "photon":
-        from rtref.integrators import photon_mapping as photon
-
-        settings = photon.PhotonSettings(opts.photons, opts.k, opts.radius,
-                                         opts.final_gather, max_depth,
-                                         opts.photon_filter == "cone", opts.caustic_photons)
-        maps = photon.PhotonMaps(dev, settings, opts.seed, pf)
-
-        def radiance(scene_dev, ray, rng, active):
-            return photon.radiance(scene_dev, maps, settings, ray, rng, active, pf)
-    else:
-        subset = opts.subset
-
-        def radiance(scene_dev, ray, rng, active):
-            return path.radiance(scene_dev, ray, rng, max_depth, active, subset, pf)
-
-    spp = opts.spp
-    if integrator == "whitted":
-        # Deterministic: a camera ray traced twice returns the same radiance, so fixed
-        # ray positions are traced once each (the pixel centre, or the g x g grid).
-        if opts.aa == "none":
-            spp = 1
-        elif opts.aa == "super":
-            spp = min(spp, opts.plots**2)
+    integrator = registry.get(name)(opts, pf)
     if params is not None and params.grad_enabled():
-        from rtref.ad import render_op as diff
+        from rtref.ad import render_op
 
-        film, image = diff.render(scene, params, opts, integrator, spp,
-                                  lambda: device_mod.build(scene, opts.width, opts.height))
+        film, image = render_op.render(scene, params, integrator,
+                                       lambda: device_mod.build(scene, opts.width, opts.height))
         film.image = image
-        return RenderResult(film, integrator, dev.effects, opts, reason)
-    if integrator == "sppm":
-        from rtref.integrators.sppm import render_sppm
-
-        return RenderResult(render_sppm(dev, opts, progress, pf), integrator, dev.effects,
-                            opts, reason)
-    if opts.aa == "adaptive":
-        from rtref.rendering.adaptive import render_adaptive
-
-        film = render_adaptive(dev, radiance, opts, progress,
-                               deterministic=integrator == "whitted")
     else:
-        film = render_film(dev, radiance, spp, opts.aa, opts.plots, opts.rays, opts.seed,
-                           progress)
-    return RenderResult(film, integrator, dev.effects, opts, reason)
+        film = integrator.render(dev, progress)
+    return RenderResult(film, name, dev.effects, opts, reason)

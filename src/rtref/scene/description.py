@@ -226,6 +226,9 @@ class Scene:
     render: RenderSettings = field(default_factory=RenderSettings)
     source: Path | None = None
     base_dir: Path | None = None
+    # The differentiable parameters rtref.traverse made for this scene (an
+    # rtref.ad.params.SceneParameters): rtref.render passes them to the renderer.
+    parameters: object | None = field(default=None, repr=False, compare=False)
 
     @property
     def roots(self) -> list[Object]:
