@@ -47,12 +47,14 @@ class RenderResult:
     reason: str = ""  # why this integrator (auto's choice)
 
 
-def render_result(scene: Scene, progress=None, params=None, **options) -> RenderResult:
+def render_result(scene: Scene, progress=None, params=None, options: Options | None = None,
+                  **given) -> RenderResult:
     """Render and return the image with its variance, timing and what was chosen.
-    ``params``: the scene's differentiable parameters (:func:`rtref.traverse`), whose
-    values the render uses; with a gradient enabled on one, the image is differentiable
-    (:mod:`rtref.ad.render_op`)."""
-    opts = resolve_options(scene, **options)
+    ``options``: options resolved for this scene, or ``given``: option values
+    (:func:`rtref.rendering.options.resolve_options`). ``params``: the scene's
+    differentiable parameters (:func:`rtref.traverse`), whose values the render uses;
+    with a gradient enabled on one, the image is differentiable (:mod:`rtref.ad.render_op`)."""
+    opts = resolve_options(scene, options, **given)
     dev = device_mod.build(scene, opts.width, opts.height, params)
     name, reason = choose_integrator_why(opts.integrator, dev.effects, opts.paths)
     pf = None
