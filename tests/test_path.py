@@ -142,7 +142,7 @@ def test_mis_weights_stay_finite_for_huge_densities():
     inf / inf, one NaN sample in ~10^7 on a floor and a wall lit by an emitting
     sphere, a NaN pixel in every render of 64 x 48 at 4096 spp."""
     from rtref.core.backend import Float
-    from rtref.integrators.path import mis_power
+    from rtref.integrators.common import mis_power
 
     a = Float([1e20, 1e20, 1.0, 0.0, 3.0, 1e30, 2.0])
     b = Float([1e20, 1.0, 1e20, 5.0, 4.0, 0.0, float("inf")])

@@ -13,9 +13,9 @@ no direct light is accepted; only the random numbers are drawn (same stream afte
 
 from __future__ import annotations
 
-from rtref.core.backend import PCG32, Array2f, Bool, Color3f, Float, dr
-from rtref.geometry.ray import spawn_ray, spawn_ray_to
-from rtref.integrators.path import mis_power
+from rtref.core.backend import PCG32, Array2f, Bool, Color3f, dr
+from rtref.geometry.ray import spawn_ray
+from rtref.integrators.common import BsdfStrategy, emitted, emitter_nee, point_lights
 
 
 def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool, lobes=None,
@@ -28,26 +28,15 @@ def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool, lobes=No
             for _ in range(6 if em.strategies else 3):
                 rng.next_float32()
         return L
-    for i in range(scene.lights.count):
-        pos, intensity = scene.lights.at(i)
-        shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
-        f = bsdf.eval(m, ns, wo, shadow.d, active, lobes)
-        lit = active & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
-        lit &= ~scene.geometry.occluded(shadow, lit)
-        L += dr.select(lit, f * intensity / (dist * dist), 0.0)
+    L = point_lights(scene, bsdf, hit, m, ns, wo, active, L, lobes=lobes)
     if not (fx.emitters or fx.background):
         return L
     # The BSDF strategy draws from the smooth lobes alone: density pdf / c_s.
     c_s = dr.maximum(bsdf.smooth_weight(m), 1e-12)
     # ---- Strategy 1: next-event estimation of one emitter strategy ----
     if em.strategies:
-        es = em.sample(scene, hit.p, rng.next_float32(),
-                       Array2f(rng.next_float32(), rng.next_float32()), active)
-        shadow = em.shadow_ray(es, hit.p, hit.n)
-        f, pdf_b = bsdf.eval_pdf(m, ns, wo, shadow.d, active, lobes)
-        ok = active & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
-        ok &= ~scene.geometry.occluded(shadow, ok)
-        L += dr.select(ok, f * es.Le * mis_power(es.pdf, pdf_b / c_s) / es.pdf, 0.0)
+        L = emitter_nee(scene, bsdf, hit, m, ns, wo, rng, active, L, lobes=lobes,
+                        smooth_share=c_s)
     # ---- Strategy 2: a direction from the smooth lobes, seeing an emitter ----
     bs = bsdf.sample(m, ns, wo, rng.next_float32() * c_s,
                      Array2f(rng.next_float32(), rng.next_float32()), active)
@@ -58,12 +47,5 @@ def direct_light(scene, bsdf, hit, m, ns, wo, rng: PCG32, active: Bool, lobes=No
     weight = bs.weight * c_s  # f cos / q
     if lobes is not None:
         weight = bsdf.eval(m, ns, wo, bs.wo, go, lobes) / dr.maximum(q, 1e-30)
-    if fx.background:
-        w = mis_power(q, Float(em.pdf_env())) if em.environment else Float(1.0)
-        L += dr.select(go & ~g.valid, weight * scene.background * w, 0.0)
-    if fx.emitters:
-        mg = scene.materials.at(g.material, g.valid, fx)
-        front = go & g.valid & (dr.dot(g.n, -bs.wo) > 0)
-        w = mis_power(q, em.pdf_hit(scene, g, hit.p, front)) if em.area else Float(1.0)
-        L += dr.select(front, weight * mg.emission * w, 0.0)
-    return L
+    mg = scene.materials.at(g.material, g.valid, fx) if fx.emitters else None
+    return emitted(scene, g, mg, -bs.wo, weight, go, L, BsdfStrategy(q, hit.p))

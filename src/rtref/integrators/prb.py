@@ -18,7 +18,9 @@ derivative of ``E[f / p]`` with samples drawn from ``p`` is ``E[df / p]``. In re
 forward mode the ``Lo`` are summed, attached, so that the sample's radiance carries
 the tangent (Dr.Jit's symbolic loops propagate forward derivatives).
 
-The replay must draw the same random numbers in the same order as ``path.radiance``
+The estimates at a vertex are the path tracer's (:mod:`rtref.integrators.common`), here
+with the scene's values attached. The replay must draw the same random numbers in the
+same order as ``path.radiance``
 (tests/test_diff.py checks that the replay's primal equals the path tracer's image).
 Only the values of :mod:`rtref.ad.params` are differentiable; directions, hit points and
 densities are not (see rtref.ad.params for geometry).
@@ -30,9 +32,9 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
-from rtref.geometry.ray import INF, Ray, spawn_ray_to
+from rtref.geometry.ray import INF, Ray
 from rtref.integrators import path
-from rtref.integrators.path import advance, mis_power
+from rtref.integrators.common import BsdfStrategy, advance, emitted, emitter_nee, point_lights
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import fresnel_dielectric
 
@@ -104,46 +106,19 @@ def replay(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Boo
             hit = scene.geometry.intersect(Ray(s.ray_o, s.ray_d, Float(INF)), s.active,
                                            sh.need_uv, sh.need_dp)
             wi = -s.ray_d
-            Le = Color3f(0.0)
-            # ---- Emitted light along the ray (attached) ----
-            if fx.background:
-                escaped = s.active & ~hit.valid
-                w = Float(1.0)
-                if em.environment:
-                    w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, Float(em.pdf_env())))
-                Le += dr.select(escaped, s.beta * scene.background * w, 0.0)
             m = scene.materials.at(hit.material, hit.valid, fx)
-            if fx.emitters:
-                front = s.active & hit.valid & (dr.dot(hit.n, wi) > 0)
-                w = Float(1.0)
-                if em.area:
-                    p_light = em.pdf_hit(scene, hit, s.prev_p, front)
-                    w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, p_light))
-                Le += dr.select(front, s.beta * m.emission * w, 0.0)
+            # ---- Emitted light along the ray (attached) ----
+            Le = emitted(scene, hit, m, wi, s.beta, s.active, Color3f(0.0),
+                         BsdfStrategy(s.prev_pdf, s.prev_p, s.prev_delta))
             m, ns = sh.apply(hit, m, wi, hit.valid)
             md = dr.detach(m)
             go_on = s.active & hit.valid & (s.depth + 1 < max_depth)
             # ---- Next-event estimation (attached) ----
             Lr_dir = Color3f(0.0)
             if nee_points:
-                for i in range(scene.lights.count):
-                    pos, intensity = scene.lights.at(i)
-                    shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
-                    f = bsdf.eval(m, ns, wi, shadow.d, go_on) * dr.rcp(dist * dist)
-                    lit = go_on & (dr.max(dr.detach(f)) > 0) & sh.visible(hit, ns, shadow.d)
-                    lit &= ~scene.geometry.occluded(shadow, lit)
-                    Lr_dir += dr.select(lit, s.beta * f * intensity, 0.0)
+                Lr_dir = point_lights(scene, bsdf, hit, m, ns, wi, go_on, Lr_dir, s.beta)
             if nee_area:
-                es = em.sample(scene, hit.p, rng.next_float32(),
-                               Array2f(rng.next_float32(), rng.next_float32()), go_on)
-                shadow = em.shadow_ray(es, hit.p, hit.n)
-                f, pdf_b = bsdf.eval_pdf(m, ns, wi, shadow.d, go_on)
-                pdf_b = dr.detach(pdf_b)
-                ok = go_on & (es.pdf > 0) & (dr.max(dr.detach(f)) > 0)
-                ok &= sh.visible(hit, ns, shadow.d)
-                ok &= ~scene.geometry.occluded(shadow, ok)
-                w = mis_power(dr.detach(es.pdf), pdf_b)
-                Lr_dir += dr.select(ok, s.beta * f * es.Le * w / dr.detach(es.pdf), 0.0)
+                Lr_dir = emitter_nee(scene, bsdf, hit, m, ns, wi, rng, go_on, Lr_dir, s.beta)
             # ---- Continue: the primal's sample, its value attached ----
             u1 = rng.next_float32()
             u2 = Array2f(rng.next_float32(), rng.next_float32())

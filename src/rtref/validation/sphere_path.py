@@ -32,7 +32,7 @@ import math
 import drjit as dr
 import mitsuba as mi
 
-from rtref.integrators.path import mis_power
+from rtref.integrators.common import mis_power
 
 __all__ = ["SpherePath", "substitute_point_lights"]
 
