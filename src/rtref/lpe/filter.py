@@ -23,14 +23,22 @@ Pruning (``prune=True``, the default; it never changes an image, see the tests):
 whose state is the DFA's dead state stops; terms no state can accept are not traced
 (emission, next-event estimation, the delta lobes' continuation); ``max_depth`` is capped
 by the longest accepted path when the language is finite.
+
+An integrator's loop consults the filter at defined points (the "hooks" of
+:class:`PathFilter`: which lobes to trace, before emission, before next-event estimation,
+after a lobe was sampled, around a camera sample), so that its body still reads as the
+physics it computes; without an expression every hook leaves the loop as it was.
 """
 
 from __future__ import annotations
 
-from rtref.core.backend import Bool, Color3f, Float, UInt32, dr
+from rtref.core.backend import Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.lpe import DFA, LPE, SYMBOL, join_table
 
 D, G, S, L, E = (SYMBOL[c] for c in "DGSLE")
+# Salt of the hash that draws an eye path's smooth lobe type (:meth:`PathFilter.sampled`);
+# a choice elsewhere on the same path (a final gather's) uses another, independent salt.
+LOBE_SALT = 0x1F3D5B79
 
 
 def _step_const(dfa: DFA, q: UInt32, sym: int) -> UInt32:
@@ -154,6 +162,59 @@ class PathFilter:
         n = self.rev.longest()
         return max_depth if n is None else max(1, min(max_depth, n - 1))
 
+    # ---- Hooks of an eye path's loop ----
+    # The points at which an integrator's loop consults the expression, in loop order:
+    # which lobes to trace, before emission, before next-event estimation, after a lobe
+    # was sampled, and around the camera sample. Off, each one is the identity.
+    def prune_lobes(self, bsdf) -> None:
+        """Trace the sampling code of only the lobes some accepted path goes through
+        (their ranges on ``u1`` stay, so the other lobes are picked as before)."""
+        bsdf.sample_delta = self.uses("S")
+        bsdf.sample_smooth = self.uses("D") or self.uses("G")
+
+    def sees_light(self, q: UInt32):
+        """Before emission: whether light seen along the ray counts (``L`` appended is
+        accepted). True / False when the same for every state, else a per-lane Bool."""
+        return self.eye_accepts(q, "L")
+
+    def nee_lobes(self, q: UInt32):
+        """Before next-event estimation: the (D, G) masks that split the smooth lobes'
+        value by the type this vertex takes when a light is connected to it (None:
+        whole). The MIS weights stay those of the whole mixture."""
+        return self.smooth_lobes(q, "L")
+
+    def sampled(self, q: UInt32, bsdf, m, ns, wi, bs, cont: Bool, rng,
+                salt: int = LOBE_SALT) -> tuple[UInt32, Bool, Color3f]:
+        """After a lobe was sampled (``bs``, taken where ``cont``): the state with the
+        lobe's type appended, where the path goes on (a dead state ends it), and the
+        sample's weight (a smooth direction's type drawn by value where ``D`` and ``G``
+        move apart, from a hash of ``rng``'s state and ``salt``, which leaves the random
+        stream as it was). Returns (q, cont, weight)."""
+        if not self.on:
+            return q, cont, bs.weight
+        glossy, weight = self.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
+                                            hash_uniform(rng.state, salt), cont)
+        q = dr.select(cont, self.eye_step_lobe(q, bs.delta, glossy), q)
+        return q, cont & self.alive(q), weight
+
+    def unrolled(self) -> bool:
+        """Whether the accepted language is finite: its paths have at most
+        :meth:`max_depth` segments, so the loop can be unrolled and its last segment
+        traces emission only (no next-event estimation, no sampling)."""
+        return self.on and self.prune and self.rev.longest() is not None
+
+    def begin_sample(self, rng):
+        """At the start of a camera sample: the generator's state (see :meth:`end_sample`)."""
+        return UInt64(rng.state)
+
+    def end_sample(self, rng, start_state) -> None:
+        """At the end of a camera sample: with an expression, ``rng`` is put a fixed
+        stride past ``start_state`` (:func:`end_sample`), so that pruned and unpruned
+        renders draw the same numbers; without, the stream is left as it is, so a plain
+        render's image is the one it was before expressions existed."""
+        if self.on:
+            end_sample(rng, start_state)
+
     # ---- Light side (forward DFA) and the join ----
     def light_start(self) -> UInt32:
         return UInt32(self.fwd.trans[self.fwd.start][L]) if self.on else UInt32(0)
@@ -273,6 +334,4 @@ def end_sample(rng, start_state) -> None:
     began), however many the path drew: the next sample of the lane then draws the same
     numbers whether or not this path was cut short (pruned, ended by a dead DFA state),
     so pruning never changes an image."""
-    from rtref.core.backend import UInt64
-
     rng.state = start_state * UInt64(_STRIDE_A) + rng.inc * UInt64(_STRIDE_C)
