@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
-from rtref.geometry.ray import INF, Ray, offset_origin, spawn_ray_to
+from rtref.geometry.ray import INF, Ray, offset_origin
 from rtref.geometry.scene_geometry import Hit
+from rtref.integrators.common import emitted, point_lights
 from rtref.lpe import S_
 from rtref.lpe.filter import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
@@ -46,48 +47,30 @@ class Branch:
     q: UInt32 = field(default_factory=UInt32)  # DFA state (rtref.lpe.filter)
 
 
-def direct_light(scene: DeviceScene, hit: Hit, m: Material, ns: Array3f, wo: Array3f,
-                 active: Bool, lobes=None) -> Color3f:
-    """Radiance toward ``wo`` from all point lights through the smooth lobes.
-
-    ``L = sum_lights f(wo, wi) I cos(theta) / r^2`` over the lights that a shadow ray
-    reaches, with ``theta`` measured from the shading normal ``ns``, turned toward the
-    viewer (the opaque lobes are two-sided).
-    """
-    bsdf = SurfaceBSDF(scene.effects)
-    L = Color3f(0.0)
-    for i in range(scene.lights.count):
-        pos, intensity = scene.lights.at(i)
-        shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
-        wi = shadow.d
-        # f cos(theta) for the smooth lobes (zero below the shading normal)
-        f_cos = bsdf.eval(m, ns, wo, wi, active, lobes)
-        lit = active & (dr.max(f_cos) > 0) & scene.shading.visible(hit, ns, wi)
-        lit &= ~scene.geometry.occluded(shadow, lit)
-        L += dr.select(lit, f_cos * intensity / (dist * dist), 0.0)
-    return L
-
-
 def shade(scene: DeviceScene, br: Branch, max_depth: int, active: Bool,
           pf: PathFilter | None = None):
-    """Trace one branch: its emitted, background and direct light, and the hit."""
-    fx = scene.effects
+    """Trace one branch: its emitted, background and direct light, and the hit.
+
+    Direct light is ``L = sum_lights f(wo, wi) I cos(theta) / r^2`` over the point lights
+    a shadow ray reaches, with ``theta`` measured from the shading normal ``ns``, turned
+    toward the viewer (the opaque lobes are two-sided).
+    """
+    fx, sh = scene.effects, scene.shading
     pf = pf or PathFilter(None)
-    sees = pf.eye_accepts(br.q, "L")
-    sh = scene.shading
+    bsdf = SurfaceBSDF(fx)
     hit = scene.geometry.intersect(Ray(br.o, br.d, Float(INF)), active, sh.need_uv, sh.need_dp)
-    L = Color3f(0.0)
-    if fx.background and pf.needs("L"):
-        L += dr.select(active & ~hit.valid & sees, br.beta * scene.background, 0.0)
     m = scene.materials.at(hit.material, hit.valid, fx)
     wo = -br.d
     m, ns = sh.apply(hit, m, wo, hit.valid)
-    if fx.emitters and pf.needs("L"):
-        front = hit.valid & (dr.dot(hit.n, wo) > 0) & sees
-        L += dr.select(front, br.beta * m.emission, 0.0)
-    if fx.point_lights and (fx.diffuse or fx.phong) and pf.needs("DL", "GL"):
+    L = Color3f(0.0)
+    # ---- Emitted light along the ray (no MIS: no strategy samples emitters) ----
+    if pf.needs("L"):
+        L = emitted(scene, hit, m, wo, br.beta, active & pf.sees_light(br.q), L)
+    # ---- Point lights through the smooth lobes ----
+    if fx.point_lights and bsdf.smooth and pf.needs("DL", "GL"):
         lit = hit.valid & (br.depth + 1 <= max_depth)
-        L += br.beta * direct_light(scene, hit, m, ns, wo, lit, pf.smooth_lobes(br.q, "L"))
+        L += br.beta * point_lights(scene, bsdf, hit, m, ns, wo, lit, Color3f(0.0),
+                                    lobes=pf.nee_lobes(br.q))
     return L, hit, m, ns
 
 
