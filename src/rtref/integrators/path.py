@@ -4,9 +4,14 @@ At every vertex: emitted light seen along the ray (weighted by MIS against next-
 estimation), next-event estimation to every point light and to one emitter strategy
 (an emitting sphere or cylinder, or the environment), then one continuation sampled
 from the surface mixture (a lobe by its weight, then a direction). MIS uses the power
-heuristic; Russian roulette starts at ``RR_DEPTH`` bounces and is unbiased. ``max_depth``
-counts segments exactly as Mitsuba's ``path`` does (1: emitters seen directly, 2: direct
-light, ...). One Dr.Jit loop traces all paths of a pass.
+heuristic; Russian roulette starts at ``RR_DEPTH`` bounces (:mod:`rtref.integrators.common`)
+and is unbiased. ``max_depth`` counts segments exactly as Mitsuba's ``path`` does (1:
+emitters seen directly, 2: direct light, ...). One Dr.Jit loop traces all paths of a pass.
+
+The body reads as Mitsuba's ``path.cpp``: intersect, emission, next-event estimation,
+sample, advance (the estimates live in :mod:`rtref.integrators.common`). What a light path
+expression or a subset changes is asked of them at the same points (:class:`Subset` and
+the hooks of :class:`rtref.lpe.filter.PathFilter`).
 
 ``subset="whitted"`` renders exactly what the Whitted integrator estimates: point lights
 reached from a smooth vertex, and delta chains (mirror, dielectric) ending in emitters or
@@ -32,49 +37,42 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
+from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
-from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
-from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
+from rtref.geometry.ray import INF, Ray
+from rtref.integrators.common import (
+    BsdfStrategy,
+    advance,
+    emitted,
+    emitter_nee,
+    point_lights,
+    roulette,
+)
+from rtref.lpe.filter import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
 
-RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
+# (``roulette`` is the photon eye pass's too, which imports it from here.)
+__all__ = ["SUBSETS", "PathState", "Subset", "radiance", "roulette"]
 
 
-def roulette(beta: Color3f, eta: Float, depth: UInt32, u: Float) -> tuple[Color3f, Bool]:
-    """Russian roulette from ``RR_DEPTH`` bounces on (Mitsuba's ``path``): a path goes on
-    with probability ``q = min(max(beta) eta^2, 0.95)`` (``eta^2`` undoes the radiance
-    scaling of refraction) and survivors are divided by ``q``, so it is unbiased. Returns
-    the new throughput and whether the path survives."""
-    q = dr.minimum(dr.max(beta) * eta * eta, 0.95)
-    rr = depth >= RR_DEPTH
-    survive = ~rr | (u < q)
-    return dr.select(rr & survive, beta / q, beta), survive
+@dataclass(frozen=True)
+class Subset:
+    """The part of light transport the path tracer estimates. The loop consults it at
+    the points where it consults a light path expression."""
+
+    emitter_nee: bool = True  # emitters by next-event estimation, emission MIS-weighted
+    smooth_continues: bool = True  # a smooth vertex goes on (else: delta chains only)
+
+    def sees(self, s: PathState) -> Bool:
+        """Before emission: where light seen along the ray counts."""
+        return s.active if self.smooth_continues else s.active & s.prev_delta
+
+    def continues(self, bs, cont: Bool) -> Bool:
+        """After a lobe was sampled: where the path goes on."""
+        return cont if self.smooth_continues else cont & bs.delta
 
 
-def advance(s, hit, bs, weight: Color3f, cont: Bool, rng: PCG32) -> None:
-    """Move path state ``s`` (a :class:`PathState` or the replay's) past vertex ``hit``
-    along the sample ``bs`` of throughput ``weight`` where ``cont``, then Russian
-    roulette: the loop-state update the path tracer and its replay share."""
-    s.beta = dr.select(cont, s.beta * weight, s.beta)
-    s.eta = dr.select(cont, s.eta * bs.eta, s.eta)
-    nxt = spawn_ray(hit.p, hit.n, bs.wo)
-    s.ray_o, s.ray_d = nxt.o, nxt.d
-    s.prev_pdf, s.prev_delta, s.prev_p = bs.pdf, bs.delta, hit.p
-    s.depth += 1
-    s.beta, survive = roulette(s.beta, s.eta, s.depth, rng.next_float32())
-    s.active = cont & survive & (dr.max(s.beta) > 0)
-
-
-def mis_power(a: Float, b: Float) -> Float:
-    """Power heuristic weight of strategy ``a`` against ``b`` (Veach 1997),
-    ``a^2 / (a^2 + b^2)`` computed as ``1 / (1 + (b / a)^2)``: the densities of a small
-    or distant emitter exceed float32's square root of its range (a cone density of
-    1e20 from a point on an infinite plane far from a sphere light), where ``a^2 /
-    (a^2 + b^2)`` is ``inf / inf``, a NaN that poisons the pixel. Both infinite: 1/2."""
-    r = b / a
-    w = dr.rcp(1.0 + r * r)
-    return dr.select(a > 0, dr.select(dr.isnan(w), 0.5, w), 0.0)
+SUBSETS = {None: Subset(), "whitted": Subset(emitter_nee=False, smooth_continues=False)}
 
 
 @dataclass
@@ -94,93 +92,57 @@ class PathState:
 
 def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Bool,
              subset: str | None = None, paths: PathFilter | None = None) -> Color3f:
-    fx = scene.effects
+    """Radiance along the camera rays ``ray``, one path per lane (module docstring)."""
+    fx, em, sh = scene.effects, scene.emitters, scene.shading
     pf = paths or PathFilter(None)
+    sub = SUBSETS[subset]
     bsdf = SurfaceBSDF(fx)
-    bsdf.sample_delta = pf.uses("S")
-    bsdf.sample_smooth = pf.uses("D") or pf.uses("G")
+    pf.prune_lobes(bsdf)
     max_depth = pf.max_depth(max_depth)
-    emission = pf.needs("L")
-    em = scene.emitters
-    sh = scene.shading
-    whitted_only = subset == "whitted"
-    nee_area = em.strategies > 0 and bsdf.smooth and not whitted_only
-    nee_points = fx.point_lights > 0 and bsdf.smooth
-    need_nee = pf.needs("DL", "GL")
+    # Terms traced (a term no accepted path contains is not; an emitter sample's random
+    # numbers are drawn all the same).
+    emission, nee = pf.needs("L"), pf.needs("DL", "GL")
+    nee_points = fx.point_lights > 0 and bsdf.smooth and nee
+    nee_area = em.strategies > 0 and bsdf.smooth and sub.emitter_nee
 
     def body(s: PathState, rng: PCG32, last: bool = False):
         hit = scene.geometry.intersect(Ray(s.ray_o, s.ray_d, Float(INF)), s.active,
                                        sh.need_uv, sh.need_dp)
         wi = -s.ray_d  # toward the previous vertex
-        seen = s.active if not whitted_only else s.active & s.prev_delta
-        seen = seen & pf.eye_accepts(s.q, "L")  # (not &=: seen may be s.active)
-        # ---- Emitted light along the ray ----
-        if fx.background and emission:
-            escaped = seen & ~hit.valid
-            w = Float(1.0)
-            if em.environment and not whitted_only:
-                w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, Float(em.pdf_env())))
-            s.L += dr.select(escaped, s.beta * scene.background * w, 0.0)
         m = scene.materials.at(hit.material, hit.valid, fx)
-        if fx.emitters and emission:
-            front = seen & hit.valid & (dr.dot(hit.n, wi) > 0)
-            w = Float(1.0)
-            if em.area and not whitted_only:
-                # The density with which next-event estimation would have found this
-                # point, as a solid angle density at the previous vertex.
-                p_light = em.pdf_hit(scene, hit, s.prev_p, front)
-                w = dr.select(s.prev_delta, 1.0, mis_power(s.prev_pdf, p_light))
-            s.L += dr.select(front, s.beta * m.emission * w, 0.0)
+        # ---- Emitted light along the ray, MIS-weighted against next-event estimation ----
+        if emission:
+            seen = sub.sees(s) & pf.sees_light(s.q)
+            bsdf_strategy = BsdfStrategy(s.prev_pdf, s.prev_p, s.prev_delta)
+            s.L = emitted(scene, hit, m, wi, s.beta, seen, s.L,
+                          bsdf_strategy if sub.emitter_nee else None)
         m, ns = sh.apply(hit, m, wi, hit.valid)
         go_on = s.active & hit.valid & (s.depth + 1 < max_depth)
         if last:  # the deepest segment of an unrolled loop: emission only
             s.active = Bool(False)
             return s, rng
-        # ---- Next-event estimation: point lights (deltas, no MIS) ----
-        lobes = pf.smooth_lobes(s.q, "L")
-        if nee_points and need_nee:
-            for i in range(scene.lights.count):
-                pos, intensity = scene.lights.at(i)
-                shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
-                f = bsdf.eval(m, ns, wi, shadow.d, go_on, lobes) * dr.rcp(dist * dist)
-                lit = go_on & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
-                lit &= ~scene.geometry.occluded(shadow, lit)
-                s.L += dr.select(lit, s.beta * f * intensity, 0.0)
-        # ---- Next-event estimation: one emitter strategy, MIS against the BSDF ----
-        if nee_area and not need_nee:
-            for _ in range(3):  # pruned: keep the random stream of what follows
-                rng.next_float32()
-        elif nee_area:
-            es = em.sample(scene, hit.p, rng.next_float32(),
-                           Array2f(rng.next_float32(), rng.next_float32()), go_on)
-            shadow = em.shadow_ray(es, hit.p, hit.n)
-            f, pdf_b = bsdf.eval_pdf(m, ns, wi, shadow.d, go_on, lobes)
-            ok = go_on & (es.pdf > 0) & (dr.max(f) > 0) & sh.visible(hit, ns, shadow.d)
-            ok &= ~scene.geometry.occluded(shadow, ok)
-            w = mis_power(es.pdf, pdf_b)
-            s.L += dr.select(ok, s.beta * f * es.Le * w / es.pdf, 0.0)
+        # ---- Next-event estimation: point lights, then one emitter strategy ----
+        lobes = pf.nee_lobes(s.q)
+        if nee_points:
+            s.L = point_lights(scene, bsdf, hit, m, ns, wi, go_on, s.L, s.beta, lobes)
+        if nee_area:
+            s.L = emitter_nee(scene, bsdf, hit, m, ns, wi, rng, go_on, s.L, s.beta, lobes,
+                              pruned=not nee)
         # ---- Continue the path: sample the surface mixture ----
         bs = bsdf.sample(m, ns, wi, rng.next_float32(),
                          Array2f(rng.next_float32(), rng.next_float32()), go_on)
         if sh.need_dp:
             bs.valid &= sh.visible(hit, ns, bs.wo) | bs.delta
-        cont = go_on & bs.valid
-        if whitted_only:
-            cont &= bs.delta
-        weight = bs.weight
-        if pf.on:
-            glossy, weight = pf.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
-                                              hash_uniform(rng.state, 0x1F3D5B79), cont)
-            s.q = dr.select(cont, pf.eye_step_lobe(s.q, bs.delta, glossy), s.q)
-            cont &= pf.alive(s.q)
+        cont = sub.continues(bs, go_on & bs.valid)
+        s.q, cont, weight = pf.sampled(s.q, bsdf, m, ns, wi, bs, cont, rng)
+        # ---- Update the loop state, then Russian roulette ----
         advance(s, hit, bs, weight, cont, rng)
         return s, rng
 
     s = PathState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
                   Float(0.0), Bool(True), ray.o, pf.eye_start(), Bool(active))
-    start = UInt64(rng.state)
-    longest = pf.rev.longest() if pf.on and pf.prune else None
-    if longest is not None:
+    start = pf.begin_sample(rng)
+    if pf.unrolled():
         # A finite language: at most max_depth segments, so the loop is unrolled and
         # its last segment compiles no next-event estimation and no sampling.
         for d in range(max_depth):
@@ -188,6 +150,5 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
     else:
         s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body,
                                labels=("state", "rng"), label="rtref.path")
-    if pf.on:  # (not without an expression: plain renders keep their random streams)
-        end_sample(rng, start)
+    pf.end_sample(rng, start)
     return s.L
