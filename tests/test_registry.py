@@ -46,11 +46,9 @@ class Albedo(Integrator):
 SCENE = """<scene>
   <camera fov="30"/>
   <render integrator="albedo" width="8" height="6" spp="1"/>
-  <plane>
+  <sphere radius="10">
     <surface specularamount="0.25"><color r="0.2" g="0.4" b="0.6"/></surface>
-    <position x="2" y="0" z="0"/>
-    <rotate y="-90"/>
-  </plane>
+  </sphere>
 </scene>
 """
 
@@ -68,7 +66,7 @@ sys.exit(status)
 
 
 def _run(src_root: Path, tmp: Path):
-    scene = tmp / "plane.xml"
+    scene = tmp / "sphere.xml"
     scene.write_text(SCENE)
     env = dict(os.environ, PYTHONPATH=str(src_root))
     return subprocess.run([sys.executable, "-c", RUN, str(scene), str(tmp / "out.exr"),
@@ -88,11 +86,11 @@ def test_an_integrator_is_one_file_and_one_registry_line(tmp_path):
 
     done = _run(root, tmp_path)
     assert done.returncode == 0, done.stderr
-    from rtref.io import read_exr
+    from rtref.io import read_image
 
-    # k_d = 1 - k_s = 0.75 of the colour, in every pixel (the plane fills the view).
+    # k_d = 1 - k_s = 0.75 of the colour, in every pixel (the camera is inside the sphere).
     expected = 0.75 * np.array([0.2, 0.4, 0.6], np.float32)
-    for image in (read_exr(tmp_path / "out.exr")[0], np.load(tmp_path / "api.npy")):
+    for image in (read_image(tmp_path / "out.exr"), np.load(tmp_path / "api.npy")):
         assert image.shape == (6, 8, 3)
         np.testing.assert_allclose(image, np.broadcast_to(expected, image.shape), rtol=1e-6)
 

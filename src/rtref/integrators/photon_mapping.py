@@ -23,7 +23,7 @@ emitters seen directly, 2: direct light, ...). Each photon records its segments 
 light, and an estimate at an eye vertex reached by ``e`` segments (camera, delta bounces,
 a gather ray) accepts it only where ``e + segments <= max_depth``.
 
-Russian roulette (the path tracer's, :func:`rtref.integrators.path.roulette`: from
+Russian roulette (the path tracer's, :func:`rtref.integrators.common.roulette`: from
 ``RR_DEPTH`` bounces on, survivors reweighted) ends weak eye paths and gather chains
 without bias; there is no throughput cutoff.
 
@@ -58,8 +58,8 @@ import numpy as np
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.base import Integrator
+from rtref.integrators.common import roulette
 from rtref.integrators.nee import direct_light
-from rtref.integrators.path import roulette
 from rtref.lpe import D_, G_, S_
 from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
