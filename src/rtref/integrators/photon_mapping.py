@@ -58,7 +58,7 @@ import numpy as np
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.base import Integrator
-from rtref.integrators.common import roulette
+from rtref.integrators.common import emitted, roulette
 from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
 from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
@@ -146,13 +146,9 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
         hit = scene.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
                                        sh.need_dp)
         wo = -s.d
-        sees = pf.eye_accepts(s.q, "L")
-        if fx.background and emission:
-            s.L += dr.select(s.active & ~hit.valid & sees, s.beta * scene.background, 0.0)
         m = scene.materials.at(hit.material, hit.valid, fx)
-        if fx.emitters and emission:
-            front = hit.valid & (dr.dot(hit.n, wo) > 0) & sees
-            s.L += dr.select(front, s.beta * m.emission, 0.0)
+        if emission:
+            s.L = emitted(scene, hit, m, wo, s.beta, s.active & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = hit.valid & (s.depth + 1 < max_depth)
         # ---- The smooth part ends the path: direct light and the two maps ----

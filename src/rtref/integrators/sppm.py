@@ -44,6 +44,7 @@ from rtref.core.backend import (
 )
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.integrators.base import Integrator
+from rtref.integrators.common import emitted
 from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
 from rtref.lpe.filter import PathFilter
@@ -107,13 +108,9 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
         hit = dev.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
                                      sh.need_dp)
         wo = -s.d
-        sees = pf.eye_accepts(s.q, "L")
-        if fx.background and emission:
-            s.L += dr.select(s.active & ~hit.valid & sees, s.beta * dev.background, 0.0)
         m = dev.materials.at(hit.material, hit.valid, fx)
-        if fx.emitters and emission:
-            s.L += dr.select(hit.valid & (dr.dot(hit.n, wo) > 0) & sees, s.beta * m.emission,
-                             0.0)
+        if emission:
+            s.L = emitted(dev, hit, m, wo, s.beta, s.active & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = s.active & hit.valid & (s.depth + 1 < max_depth)
         c_s = bsdf.smooth_weight(m)
