@@ -1,4 +1,4 @@
-"""The one error type for bad input."""
+"""The one error type for bad input, and how its messages quote what was found."""
 
 from __future__ import annotations
 
@@ -15,3 +15,8 @@ class SceneError(ValueError):
     def __init__(self, message: str, location: Location | None = None):
         self.location = location
         super().__init__(f"{location}: {message}" if location is not None else message)
+
+
+def show(value: str, limit: int = 200) -> str:
+    """A value as quoted in a message, cut short so a huge attribute stays readable."""
+    return value if len(value) <= limit else value[:limit] + "..."

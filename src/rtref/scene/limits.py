@@ -7,8 +7,7 @@ located :class:`SceneError` instead of running out of time or stack.
 from __future__ import annotations
 
 from rtref.scene.description import CSG, Scene
-from rtref.scene.errors import SceneError
-from rtref.scene.xml_tree import show
+from rtref.scene.errors import SceneError, show
 
 # Leaves (primitives, counted with multiplicity) of one CSG tree at most. Each ray tests
 # all 2N entry/exit events of a tree against all N leaves in one unrolled kernel

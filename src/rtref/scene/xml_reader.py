@@ -37,8 +37,8 @@ from rtref.scene.description import (
     Transform,
     Vec3,
 )
-from rtref.scene.errors import SceneError
-from rtref.scene.xml_tree import Node, parse, show
+from rtref.scene.errors import SceneError, show
+from rtref.scene.xml_tree import Node, parse
 
 
 class SceneWarning(UserWarning):

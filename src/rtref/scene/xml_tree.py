@@ -15,7 +15,7 @@ from xml.parsers import expat
 
 from rtref.scene import schema
 from rtref.scene.description import Location
-from rtref.scene.errors import SceneError
+from rtref.scene.errors import SceneError, show
 
 
 @dataclass(eq=False)
@@ -31,11 +31,6 @@ class Node:
     def child(self, spec: schema.Element) -> Node | None:
         """The child filed under ``spec`` (at most one, the parser made sure)."""
         return next((c for c in self.children if c.spec is spec), None)
-
-
-def show(value: str, limit: int = 200) -> str:
-    """A value as quoted in a message, cut short so a huge attribute stays readable."""
-    return value if len(value) <= limit else value[:limit] + "..."
 
 
 def parse(data: str | bytes, file: str) -> Node:
