@@ -248,7 +248,7 @@ def check_memory(opts: Options) -> None:
             f"resolution {opts.width} x {opts.height}: needs about {pixels / 2**30:.1f} "
             f"GiB of image buffers, more than this machine's {have / 2**30:.1f} GiB")
     photons = opts.photons * PHOTON_BYTES
-    if opts.integrator in ("photon", "sppm") and photons > have:
+    if opts.integrator in BY_NAME["photons"].read_by[1] and photons > have:
         raise SceneError(
             f"photons {opts.photons}: needs about {photons / 2**30:.1f} GiB, more than "
             f"this machine's {have / 2**30:.1f} GiB")
