@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rtref.core.backend import Array2f, Array3f, Color3f, Float, UInt32, dr
-from rtref.geometry.sampling import sample_area, uniform_sphere
+from rtref.geometry.sampling import from_frame, sample_area, uniform_sphere
 
 INV_FOUR_PI = 0.25 / dr.pi
 
@@ -141,8 +141,6 @@ def sample_sphere_cone(ref: Array3f, c: Array3f, r: Float, u: Array2f):
     cone of directions it subtends: ``cos theta = 1 - u (1 - cos theta_max)``, density
     ``1 / (2 pi (1 - cos theta_max))`` per solid angle. Returns the point, its normal,
     the density and whether ``ref`` lies outside (elsewhere the result is unused)."""
-    from rtref.materials.bsdf import from_frame
-
     v = c - ref
     d2 = dr.squared_norm(v)
     d = dr.sqrt(d2)

@@ -1,5 +1,6 @@
-"""Uniform sampling: directions on the sphere, points on the disk, and points by area on
-a shape group's spheres and cylinders (for emitters: next-event estimation, photons)."""
+"""Sampling warps: local frames, directions on the sphere and hemisphere (uniform,
+cosine-weighted, Phong lobes), points on the disk, and points by area on a shape group's
+spheres and cylinders (for BSDFs, emitters, next-event estimation and photons)."""
 
 from __future__ import annotations
 
@@ -22,6 +23,42 @@ def uniform_disk(u: Array2f) -> Array2f:
     r = dr.sqrt(u.x)
     s, c = dr.sincos(2.0 * dr.pi * u.y)
     return Array2f(r * c, r * s)
+
+
+def coordinate_system(n: Array3f) -> tuple[Array3f, Array3f]:
+    """Two unit vectors completing ``n`` to an orthonormal basis (Duff et al. 2017,
+    "Building an orthonormal basis, revisited"): continuous, no square root."""
+    sign = dr.copysign(1.0, n.z)
+    a = -1.0 / (sign + n.z)
+    b = n.x * n.y * a
+    return (Array3f(dr.fma(n.x * n.x, sign * a, 1.0), sign * b, -sign * n.x),
+            Array3f(b, dr.fma(n.y * n.y, a, sign), -n.y))
+
+
+def from_frame(n: Array3f, v: Array3f) -> Array3f:
+    """The vector with coordinates ``v`` in the frame whose z axis is ``n``."""
+    s, t = coordinate_system(n)
+    return dr.fma(s, v.x, dr.fma(t, v.y, n * v.z))
+
+
+def square_to_cosine_hemisphere(u: Array2f) -> Array3f:
+    """Cosine-weighted direction about +z (Malley: concentric disk, lifted)."""
+    # Shirley-Chiu concentric mapping of [0,1)^2 to the unit disk.
+    a, b = dr.fma(u.x, 2.0, -1.0), dr.fma(u.y, 2.0, -1.0)
+    first = dr.abs(a) > dr.abs(b)
+    r = dr.select(first, a, b)
+    phi = dr.select(first, (dr.pi / 4) * b / a, dr.pi / 2 - (dr.pi / 4) * a / b)
+    phi = dr.select((a == 0) & (b == 0), 0.0, phi)
+    x, y = r * dr.cos(phi), r * dr.sin(phi)
+    return Array3f(x, y, dr.safe_sqrt(1.0 - x * x - y * y))
+
+
+def square_to_phong_lobe(u: Array2f, exponent: Float) -> Array3f:
+    """Direction about +z with density ``(n+1)/(2 pi) cos^n``."""
+    cos_a = dr.power(u.x, dr.rcp(exponent + 1.0))
+    sin_a = dr.safe_sqrt(1.0 - cos_a * cos_a)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array3f(sin_a * c, sin_a * s, cos_a)
 
 
 def area(obj) -> float | None:

@@ -30,47 +30,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, dr
+from rtref.geometry.sampling import from_frame, square_to_cosine_hemisphere, square_to_phong_lobe
 from rtref.materials import schlick
 from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
 
 INV_PI = 1.0 / dr.pi
 INV_TWO_PI = 0.5 / dr.pi
-
-
-def coordinate_system(n: Array3f) -> tuple[Array3f, Array3f]:
-    """Two unit vectors completing ``n`` to an orthonormal basis (Duff et al. 2017,
-    "Building an orthonormal basis, revisited"): continuous, no square root."""
-    sign = dr.copysign(1.0, n.z)
-    a = -1.0 / (sign + n.z)
-    b = n.x * n.y * a
-    return (Array3f(dr.fma(n.x * n.x, sign * a, 1.0), sign * b, -sign * n.x),
-            Array3f(b, dr.fma(n.y * n.y, a, sign), -n.y))
-
-
-def from_frame(n: Array3f, v: Array3f) -> Array3f:
-    """The vector with coordinates ``v`` in the frame whose z axis is ``n``."""
-    s, t = coordinate_system(n)
-    return dr.fma(s, v.x, dr.fma(t, v.y, n * v.z))
-
-
-def square_to_cosine_hemisphere(u: Array2f) -> Array3f:
-    """Cosine-weighted direction about +z (Malley: concentric disk, lifted)."""
-    # Shirley-Chiu concentric mapping of [0,1)^2 to the unit disk.
-    a, b = dr.fma(u.x, 2.0, -1.0), dr.fma(u.y, 2.0, -1.0)
-    first = dr.abs(a) > dr.abs(b)
-    r = dr.select(first, a, b)
-    phi = dr.select(first, (dr.pi / 4) * b / a, dr.pi / 2 - (dr.pi / 4) * a / b)
-    phi = dr.select((a == 0) & (b == 0), 0.0, phi)
-    x, y = r * dr.cos(phi), r * dr.sin(phi)
-    return Array3f(x, y, dr.safe_sqrt(1.0 - x * x - y * y))
-
-
-def square_to_phong_lobe(u: Array2f, exponent: Float) -> Array3f:
-    """Direction about +z with density ``(n+1)/(2 pi) cos^n``."""
-    cos_a = dr.power(u.x, dr.rcp(exponent + 1.0))
-    sin_a = dr.safe_sqrt(1.0 - cos_a * cos_a)
-    s, c = dr.sincos(2.0 * dr.pi * u.y)
-    return Array3f(sin_a * c, sin_a * s, cos_a)
 
 
 def _pow(x: Float, n: Float) -> Float:

@@ -32,6 +32,7 @@ angle of wo), else a cosine-weighted direction; the density is the mixture of th
 from __future__ import annotations
 
 from rtref.core.backend import Array2f, Array3f, Color3f, Float, dr
+from rtref.geometry.sampling import from_frame, square_to_cosine_hemisphere
 
 INV_PI = 1.0 / dr.pi
 
@@ -72,8 +73,6 @@ def pdf(r: Float, n: Array3f, wi: Array3f, wo: Array3f) -> Float:
 
 def sample(r: Float, n: Array3f, wi: Array3f, pick_ggx, u2: Array2f) -> Array3f:
     """A direction ``wo`` (density :func:`pdf`); ``pick_ggx`` chooses the strategy."""
-    from rtref.materials.bsdf import from_frame, square_to_cosine_hemisphere
-
     cos2 = (1.0 - u2.x) / dr.fma(r - 1.0, u2.x, 1.0)
     ct = dr.safe_sqrt(cos2)
     st = dr.safe_sqrt(1.0 - cos2)

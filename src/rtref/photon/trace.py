@@ -80,9 +80,9 @@ from rtref.core.backend import (
 )
 from rtref.core.rng import lane_streams
 from rtref.geometry.ray import INF, Ray, spawn_ray
-from rtref.geometry.sampling import sample_area, uniform_sphere
-from rtref.materials.bsdf import SurfaceBSDF, coordinate_system, from_frame
-from rtref.materials.bsdf import square_to_cosine_hemisphere as cosine_dir
+from rtref.geometry.sampling import coordinate_system, from_frame, sample_area, uniform_sphere
+from rtref.geometry.sampling import square_to_cosine_hemisphere as cosine_dir
+from rtref.materials.bsdf import SurfaceBSDF
 from rtref.scene.errors import SceneError
 
 DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
