@@ -78,13 +78,13 @@ def write_mitsuba_xml(scene, out_path, **options) -> Conversion:
 def convert_file(scene_path, out_path, stderr=None, **options) -> Conversion:
     """What ``rtref convert SCENE -o OUT.xml`` does: load, convert, write, and print each
     warning to ``stderr`` as ``rtref: warning: ...`` (the rendering command's form)."""
-    import rtref
+    from rtref.scene import load
 
     stderr = stderr if stderr is not None else sys.stderr
     allow = options.pop("allow_outside_paths", False)
     with _warnings.catch_warnings(record=True) as caught:
         _warnings.simplefilter("always")
-        scene = rtref.load(scene_path, allow_outside_paths=allow)
+        scene = load(scene_path, allow_outside_paths=allow)
     for w in caught:
         print(f"rtref: warning: {w.message}", file=stderr)
     out = Path(out_path)

@@ -99,12 +99,16 @@ def call_in(precision: str, target: str, *args: Any) -> Any:
 
 
 def render_numpy(scene, options: dict[str, Any]):
-    """``rtref.render`` as a NumPy array (what a child process hands back)."""
+    """``rtref.render`` as a NumPy array (what a child process hands back).
+
+    The child's backend already has its precision, so this is the render itself, not
+    ``rtref.render`` (the public API calls into this module, not the other way round).
+    """
     import numpy as np
 
-    import rtref
+    from rtref.rendering.render import render_result
 
-    return np.asarray(rtref.render(scene, **options))
+    return np.asarray(render_result(scene, **options).film.image)
 
 
 def render_in_child(scene, precision: str, options: dict[str, Any]):
@@ -122,8 +126,11 @@ def _child(job: str, out: str) -> int:
     """Entry point of the child process: call the pickled target, pickle its result."""
     import importlib
 
-    import rtref  # noqa: F401  (chooses libLLVM before anything imports drjit)
+    from rtref.core import llvm
     from rtref.scene.errors import SceneError
+
+    # Choose libLLVM before the target's imports load drjit.
+    llvm.configure()
 
     target, args = pickle.loads(Path(job).read_bytes())
     module, name = target.split(":")
