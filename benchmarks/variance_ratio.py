@@ -25,7 +25,7 @@ import rtref  # noqa: F401  (before drjit: rtref picks libLLVM)
 def ratio(name: str, spp: int, aa: str, rays: int, seeds: int, width: int,
           height: int) -> tuple[float, float]:
     from rtref.rendering.render import render_result
-    from rtref.validation.matrix import load_scene
+    from rtref.validation.scenes import load_scene
 
     scene = load_scene(name)
     means, reported = [], []

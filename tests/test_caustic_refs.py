@@ -109,7 +109,7 @@ def test_sphere_seen_in_mirror_is_hidden(mi):
     ("closed:mirror-image", False, "ptracer"),   # point light, mirror out of view
 ])
 def test_choose_reference(mi, name, sees, kind):
-    from rtref.validation.matrix import SCENES
+    from rtref.validation.scenes import SCENES
 
     if name.startswith("closed:"):
         scene = rtref.loads(CASES[name[7:]].xml)
@@ -191,7 +191,7 @@ def test_matrix_photon_on_a_caustic_scene_is_judged(tmp_path):
     from dataclasses import replace
 
     from rtref.validation.context import QUICK, Context
-    from rtref.validation.matrix import cross_renderer
+    from rtref.validation.sections.matrix import cross_renderer
 
     tiny = replace(QUICK, name="tiny", width=16, height=12, spp=16, ref_spp=64,
                    ref_replicas=4, caustic_replicas=4, biased_replicas=2, photons=5000)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.stats import binom
 
-from rtref.validation.convergence import relmse_se, slope_test, time_to
 from rtref.validation.metrics import RELMSE_EPS, relmse
+from rtref.validation.sections.convergence import relmse_se, slope_test, time_to
 
 
 def test_time_to_interpolates_a_falling_curve():
@@ -115,8 +115,8 @@ def test_section_issues_verdicts(tmp_path, monkeypatch):
     """The section end to end at a tiny budget (16 x 12 px, short sweeps): a verdict
     per integrator, the path tracer's from the slope test and the biased estimators'
     from the consistency test."""
-    from rtref.validation import convergence as conv
     from rtref.validation.context import Budget, Context
+    from rtref.validation.sections import convergence as conv
 
     monkeypatch.setattr(conv, "sweeps", lambda quick: {
         "path": [16, 64, 256], "photon": [5_000, 20_000], "sppm": [2, 8]})

@@ -147,11 +147,23 @@ def test_table_lists_every_case(results):
     assert all(name in text for name in results)
 
 
-def test_report_section(monkeypatch):
-    from rtref.robustness import fuzz, report
+@pytest.mark.parametrize("failures", [[], [("generated 3", "nan", "NaN in the image", "")]])
+def test_report_section(monkeypatch, tmp_path, results, failures):
+    """The validation report's robustness section: a verdict per hard case and one for
+    fuzzing, which fails when a fuzzing case did."""
+    import io
 
+    from rtref.robustness import fuzz
+    from rtref.validation.context import QUICK, Context
+    from rtref.validation.sections.robustness import robustness
+
+    monkeypatch.setattr(hc, "run", lambda quick: list(results.values()))
     monkeypatch.setattr(fuzz, "run", lambda *a, **k: {
-        **{key: 0 for key in report.COUNT_KEYS}, "by_mutation": {"truncate": 1},
-        "failures": []})
-    text = report.section(quick=True)
-    assert text.startswith("## Robustness") and "far-sphere" in text and "truncate 1" in text
+        "cases": 20, "generated": 10, "mutated": 10, "by_mutation": {"truncate": 1},
+        "failures": failures})
+    result = robustness(Context(QUICK, tmp_path, log=io.StringIO()))
+    assert "far-sphere" in result.html and "mutated 10" in result.html
+    fuzzing = result.verdicts[-1]
+    assert fuzzing.case == "fuzzing"
+    assert fuzzing.status == ("fail" if failures else "pass")
+    assert [v.case for v in result.verdicts[:-1]] == list(results)

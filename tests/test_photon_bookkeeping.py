@@ -22,7 +22,8 @@ import rtref.photon.trace as trace
 from rtref.device.scene import build
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.photon.trace import trace_photons
-from rtref.validation import energy, suites
+from rtref.validation.scenes import loads_scene
+from rtref.validation.sections import energy
 
 # Two-sided z bound: 4.0 is p = 6.3e-5 per channel; over the 12 channel-scene pairs
 # below, a false-positive rate < 1e-3.
@@ -33,7 +34,7 @@ SCENES = Path(__file__).parent.parent / "scenes"
 
 def sphere():
     """The validation suite's closed sphere (R = 1) with a point light off centre."""
-    return build(suites.loads_scene(energy._sphere_scene(RHO, I, energy.ENERGY_LIGHT, (0, 0, 0))),
+    return build(loads_scene(energy._sphere_scene(RHO, I, energy.ENERGY_LIGHT, (0, 0, 0))),
                  8, 8)
 
 

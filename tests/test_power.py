@@ -1,4 +1,4 @@
-"""The calibration at scale (rtref.validation.power): Mitsuba's render-test rule as
+"""The calibration at scale (rtref.validation.sections.calibration): Mitsuba's render-test rule as
 Mitsuba states it, and the section's renders end to end on a tiny budget."""
 
 import io
@@ -6,7 +6,7 @@ import io
 import numpy as np
 import pytest
 
-from rtref.validation import power
+from rtref.validation.sections import calibration as power
 from rtref.validation.stats import Estimate
 
 
@@ -54,7 +54,7 @@ def test_mitsuba_rule_uses_the_references_variance_with_its_floor():
 
 
 def test_scaled_lights_scales_point_lights_and_emitters():
-    from rtref.validation.matrix import load_scene
+    from rtref.validation.scenes import load_scene
 
     for name, attr in (("11-cornell-point", "lights"), ("cornell-diffuse", "objects")):
         scene = load_scene(name)

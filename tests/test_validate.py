@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from rtref.validation import report
+from rtref.validation import run as report
 from rtref.validation.context import QUICK
-from rtref.validation.convergence import fit_slope, time_to
-from rtref.validation.energy import face_solid_angles
 from rtref.validation.references import CASES, camera_rays
+from rtref.validation.sections.convergence import fit_slope, time_to
+from rtref.validation.sections.energy import face_solid_angles
 
 PASSING = ("point-over-plane", "sphere-point-offcentre", "emitting-shell", "furnace-diffuse",
            "mirror-image")

@@ -14,7 +14,7 @@ import pytest
 from scipy import stats as sps
 
 from rtref.validation import metrics
-from rtref.validation.calibration import (
+from rtref.validation.rejection import (
     binomial_upper,
     expected_spike_mean,
     rejection_rate,
@@ -270,7 +270,7 @@ def test_whitted_glass_furnace_passes_without_an_allowance(tmp_path):
 
     from rtref.validation import references as refs
     from rtref.validation.context import QUICK, Context
-    from rtref.validation.suites import closed_forms
+    from rtref.validation.sections.closed_forms import closed_forms
 
     ctx = Context(QUICK, tmp_path, log=io.StringIO(),
                   selection={"closed_forms": ["furnace-glass"], "integrators": ["whitted"]})
@@ -434,7 +434,7 @@ def test_the_trap_in_a_real_caustic_render():
     # Welch test calls every pair "different"; the floored one none of 5 pairs at
     # alpha = 0.001 (false-failure probability <= 1 - 0.999^5 = 0.5 %).
     import rtref
-    from rtref.validation.calibration import render_estimate
+    from rtref.validation.rejection import render_estimate
 
     scene = rtref.load(Path(__file__).parent.parent / "scenes" / "glass-under-area-light.xml")
     opts = {"width": 64, "height": 48, "integrator": "path"}

@@ -8,7 +8,7 @@ report's alpha (0.01) per verdict.
 
 import pytest
 
-from rtref.validation import report
+from rtref.validation import run as report
 from rtref.validation.context import FULL
 
 

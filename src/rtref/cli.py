@@ -169,7 +169,7 @@ def _compare(args) -> int:
 
 def _validate(args) -> int:
     try:
-        from rtref.validation import report
+        from rtref.validation import run as report
     except ImportError as e:
         raise RuntimeError(f"the validation suite is not available ({e})") from None
     status = report.main(args)

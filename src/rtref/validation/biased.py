@@ -153,19 +153,16 @@ def case_inputs(ctx: Context, name: str, integrator: str):
     """``(scene, reference, options)`` for a closed-form case (the exact image, n = inf)
     or a matrix scene (Mitsuba's reference, as the matrix renders it)."""
     from rtref.validation import references as refs
-    from rtref.validation.suites import render_options
+    from rtref.validation.options import render_options
+    from rtref.validation.scenes import loads_scene, scene_reference
 
     b = ctx.budget
     if name in refs.CASES:
-        import rtref
-
         case = refs.CASES[name]
         exact, unc = case.exact(integrator, b.width, b.height)
         opts = render_options(ctx, integrator, dict(case.options), b.width, b.height)
-        return rtref.loads(case.xml), Estimate(exact, unc**2, math.inf), opts
-    from rtref.validation.convergence import _reference
-
-    scene, ref, depth = _reference(ctx, name)
+        return loads_scene(case.xml), Estimate(exact, unc**2, math.inf), opts
+    scene, ref, depth = scene_reference(ctx, name)
     return scene, ref, render_options(ctx, integrator, {"max_depth": depth}, b.width,
                                       b.height)
 

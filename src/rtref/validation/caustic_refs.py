@@ -32,7 +32,7 @@ render that has every path class of the scene:
 The *caustic region* (:func:`caustic_region`) is where a render with every light path
 exceeds Mitsuba's ``path`` by more than 3 standard errors and 1 % of its value: the pixels
 whose light the point-light reference lacks. The suite selects it from rtref photon
-renders at seeds of their own (:mod:`rtref.validation.matrix`), not from the reference
+renders at seeds of their own (:mod:`rtref.validation.sections.matrix`), not from the reference
 it is then compared with.
 """
 
@@ -368,39 +368,3 @@ def full_reference(scene, width, height, spp, replicas, max_depth, alpha,
 
 def _radii(radii) -> str:
     return " and ".join("/".join(f"{a:.3g}" for a in r) for r in radii)
-
-
-def main(argv=None) -> None:
-    """``python -m rtref.validation.caustic_refs [--quick] SCENE ...``: the matrix
-    section at the suite's budget, one scene at a time, printing each reference (kind,
-    noise, cost) and each row (integrator, reference, relative bias over the image and
-    the caustic region, p, status)."""
-    import argparse
-    import json
-    import sys
-    import tempfile
-    from pathlib import Path
-
-    from rtref.validation.context import FULL, QUICK, Context
-    from rtref.validation.matrix import cross_renderer
-
-    ap = argparse.ArgumentParser(prog="python -m rtref.validation.caustic_refs")
-    ap.add_argument("scenes", nargs="+")
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args(argv)
-    out = Path(tempfile.mkdtemp(prefix="caustic-refs-"))
-    for name in args.scenes:
-        ctx = Context(QUICK if args.quick else FULL, out / name, sys.stderr,
-                      {"matrix": [name]})
-        res = cross_renderer(ctx)
-        print(name, json.dumps(res.summary["references"][name], default=str), flush=True)
-        for v in res.verdicts:
-            rb = v.measured["caustic_region_bias"]
-            print(f"  {v.integrator:8s} {v.measured['reference']:20s} "
-                  f"{v.measured['relative_bias']:+.4f} "
-                  f"{'n/a' if rb is None else f'{rb:+.4f}'} p={v.p_value:.3g} {v.status}",
-                  flush=True)
-
-
-if __name__ == "__main__":
-    main()

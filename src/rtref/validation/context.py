@@ -2,8 +2,9 @@
 
 A section is a function ``section(ctx) -> SectionResult``: it renders what it needs
 (through :meth:`Context.rtref` and :meth:`Context.mitsuba`, which cache), decides its
-verdicts, and returns an HTML fragment and a JSON-able summary. The report
-(:mod:`rtref.validation.report`) lists the sections, so adding one is one line.
+verdicts, and returns an HTML fragment and a JSON-able summary. The sections are the
+modules of :mod:`rtref.validation.sections`; the runner (:mod:`rtref.validation.run`)
+lists them, so adding one is one module and one line.
 
 Verdict statuses: ``pass`` (the check holds at its stated false-positive rate),
 ``fail`` (it does not: a bug or a wrong claim), ``biased`` (a consistent but biased

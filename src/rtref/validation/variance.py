@@ -44,7 +44,7 @@ correlates neighbours and the tile variances, sums of pixel variances, would the
 too small), and the samples behind one mean are independent.
 
 Measured (``tests/test_validation_stats.py``; rtref's path tracer at 64 x 48 with
-``python -m rtref.validation.calibration SCENE --spp 16 --ref-spp 512``): for a 16-spp
+``python -m rtref.validation.rejection SCENE --spp 16 --ref-spp 512``): for a 16-spp
 against a 4096-spp render of heavy-tailed synthetic pixels the naive Welch test says
 ``different`` for 200 of 200 seed pairs at alpha = 0.01, the floored test for none; on
 ``glass-under-area-light`` (16 against 1024 spp, 128 x 96) 20 of 20 against 0 of 20; on

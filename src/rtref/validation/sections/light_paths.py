@@ -1,40 +1,28 @@
-"""The report's sections on light path classes (issue 10) and robustness (issue 11).
+"""Report section: light path classes and what pruning saves.
 
-``light_paths``: per light-path class, path tracing against photon mapping on the
+Per light-path class, path tracing against photon mapping on the
 Cornell box (error and time per class against a longer path-traced render of the same
 class, :func:`rtref.lpe.compare.per_class_comparison`); the check that the disjoint
 classes sum to the whole image; and what pruning saves (kernel compile time and render
 time of scenes as rtref compiles them against the same scenes with every lobe compiled,
 and ``--paths LDE`` pruned against unpruned).
-
-``robustness``: the hard cases of ``scenes/hard/`` (float32 against float64 and the
-analytic values, :mod:`rtref.robustness.hard_cases`) and a bounded fuzzing run
-(:mod:`rtref.robustness.fuzz`).
 """
 
 from __future__ import annotations
 
 import statistics
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
-from rtref.validation.context import SectionResult, Verdict, esc, fmt
-from rtref.validation.suites import state_power
+from rtref.validation.context import SectionResult, Verdict, fmt
+from rtref.validation.scenes import SCENES
+from rtref.validation.stated_power import state_power
+from rtref.validation.verdict_table import table
 
-SCENES = Path(__file__).resolve().parents[3] / "scenes"
 CLASSES = ("LE", "LDE", "LDDE", "LDDD+E")  # disjoint, together L D* E: the whole box
 ALL_LOBES = dict(diffuse=True, phong=True, schlick=True, mirror=True, dielectric=True)
 
-
-def _table(header: list[str], rows: list[list]) -> str:
-    head = "".join(f"<th>{esc(h)}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><tr>{head}</tr>{body}</table>"
-
-
-# ---- Light path classes ----
 
 def _render(scene, all_lobes: bool = False, **opts):
     """(compile s, execution s, image); ``all_lobes`` compiles every lobe (the device
@@ -135,7 +123,7 @@ def light_paths(ctx) -> SectionResult:
         f"photon mapping ({4 * b.photons} photons, {b.spp // 4} eye rays) against a "
         f"{16 * b.spp}-spp path-traced render of the same class. Time includes the "
         "photon pass and kernel compilation.</p>"
-        + _table(["paths", "integrator", "time [s]", "rel. RMSE", "rel. bias",
+        + table(["paths", "integrator", "time [s]", "rel. RMSE", "rel. bias",
                   "reference noise"], rows)
         + "<p>Pruning: kernel compile time and render wall time (median of 5 interleaved "
         "renders, kernels compiled) of each scene as "
@@ -143,50 +131,9 @@ def light_paths(ctx) -> SectionResult:
         "<code>--paths LDE</code> with and without the expression's pruning (Dr.Jit's "
         "on-disk kernel cache may shorten compile times of configurations seen before; "
         "<code>benchmarks/lpe_pruning.py</code> measures them in a fresh cache).</p>"
-        + _table(["scene", "integrator", "paths", "compiled", "compile [s]", "render [s]",
+        + table(["scene", "integrator", "paths", "compiled", "compile [s]", "render [s]",
                   "speed-up"], prune_rows))
     summary = {"classes": [{k: v for k, v in vars(r).items() if k != "options"}
                            for r in results], "pruning": prune_rows}
     return SectionResult("light_paths", "Light path classes and pruning", html, summary,
                          verdicts)
-
-
-# ---- Robustness ----
-
-def robustness(ctx) -> SectionResult:
-    from rtref.robustness import fuzz, hard_cases
-
-    quick = ctx.budget.name == "quick"
-    ctx.log("robustness: hard cases (float32 and float64)")
-    results = hard_cases.run(quick=quick)
-    count, seconds, cli = (20, 60.0, 0) if quick else (100, 300.0, 10)
-    ctx.log(f"robustness: fuzzing ({count} cases, at most {seconds:.0f} s)")
-    counts = fuzz.run(count, seconds, 0, cli_every=cli)
-    verdicts = [Verdict("robustness", r["name"], "float32 vs float64",
-                        "pass" if r["verdict"] == "pass" else "fail", r["notes"][:200],
-                        measured={"f32_vs_f64_error": r["f32_vs_f64_error"]})
-                for r in results]
-    for v, r in zip(verdicts, results, strict=True):
-        state_power(v, r["power_80"])
-    bad = list(counts["failures"])
-    verdicts.append(Verdict("robustness", "fuzzing", "loader and renderer",
-                            "pass" if not bad else "fail",
-                            "every case renders without NaN or ends in a located scene error",
-                            measured={k: v for k, v in counts.items()
-                                      if isinstance(v, (int, float))}))
-    # A defect that breaks a share f of the generated cases goes unseen in all of them
-    # with probability (1 - f)^cases.
-    state_power(verdicts[-1], {"share of cases": 1 - 0.2 ** (1 / max(counts["cases"], 1))})
-    rows = [[r["name"], r["verdict"], f"{r['f32_vs_f64_error']:.2e}", r["notes"]]
-            for r in results]
-    counted = ", ".join(f"{k} {v}" for k, v in counts.items() if isinstance(v, (int, float)))
-    html = ("<p>Hard cases (<code>scenes/hard/</code>): float32 against float64 (largest "
-            "pixel difference over the peak for deterministic cases, tolerance (512 + 8 "
-            "kappa) ulp; the largest z of 4 x 4 pixel blocks for Monte Carlo ones) and "
-            "the analytic values.</p>"
-            + _table(["case", "verdict", "f32 vs f64", "notes"], rows)
-            + f"<p>Fuzzing (seed 0): {esc(counted)}.</p>"
-            + "".join(f"<p>failure: {esc(str(f)[:300])}</p>" for f in bad))
-    return SectionResult("robustness", "Numerical robustness", html,
-                         {"hard_cases": results, "fuzz": {k: v for k, v in counts.items()
-                                                          if k != "failures"}}, verdicts)

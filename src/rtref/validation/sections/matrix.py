@@ -1,4 +1,4 @@
-"""Report sections: rtref against Mitsuba 3 on the project's scenes, and calibration.
+"""Report section: rtref against Mitsuba 3 on the project's scenes.
 
 Cross-renderer matrix
     Every scene in ``scenes/`` that :func:`rtref.convert.convert` translates exactly
@@ -28,17 +28,15 @@ Cross-renderer matrix
     interreflection Mitsuba's ``path`` computes; that reference has
     ``WHITTED_REF_FACTOR`` times the budget's spp. Every rendered comparison gets a
     verdict (pass, biased or fail).
-
-The report's calibration section is :func:`rtref.validation.calibration.calibration`.
 """
 
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
 
 import numpy as np
 
+from rtref.validation import caustic_refs as cr
 from rtref.validation.biased import TABLE_HEAD as BIASED_HEAD
 from rtref.validation.biased import injected_gain, verdict_and_estimate
 from rtref.validation.context import (
@@ -52,11 +50,13 @@ from rtref.validation.context import (
     relative_bias,
     status_for,
 )
-from rtref.validation.suites import TABLE_HEAD, render_options, state_power, verdict_row
+from rtref.validation.options import render_options
+from rtref.validation.scenes import SCENES
+from rtref.validation.stated_power import state_power
+from rtref.validation.verdict_table import TABLE_HEAD, verdict_row
 
-__all__ = ["cross_renderer", "load_scene", "matrix_scenes"]
+__all__ = ["cross_renderer", "matrix_reference", "matrix_scenes"]
 
-SCENES = Path(__file__).resolve().parents[3] / "scenes"
 QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror")
 CAUSTIC_GAIN = 0.05  # the caustic error each photon/SPPM verdict is shown to catch
 # The spp of Whitted's reference (rtref's path tracer on Whitted's paths) over the
@@ -97,23 +97,16 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
     ``why``, ``description``, noise and cost). Cached: ``ctx.cache[("matrix-ref",
     name)] = (scene, reference, max_depth)`` (the convergence section reads it) and
     ``ctx.cache[("matrix-ref-kind", name)] = description``."""
-    from rtref.validation.caustic_refs import (
-        camera_sees_specular,
-        choose_reference,
-        full_reference,
-        region_noise,
-    )
-
     b = ctx.budget
     key = ("matrix-ref-info", name)
     if key not in ctx.cache:
-        kind, _ = choose_reference(scene, _sees_specular(scene, b, max_depth,
-                                                         camera_sees_specular))
+        kind, _ = cr.choose_reference(scene, _sees_specular(scene, b, max_depth,
+                                                         cr.camera_sees_specular))
         # Where another render is the reference, Mitsuba's path is the reference of
         # rtref's path tracer alone (and marks the caustic region): half the replicas.
         reps = b.ref_replicas if kind == "path" else max(b.ref_replicas // 2, 2)
         path = ctx.mitsuba(scene, name, b.width, b.height, b.ref_spp, reps, max_depth)
-        ref, info = full_reference(scene, b.width, b.height, b.ref_spp,
+        ref, info = cr.full_reference(scene, b.width, b.height, b.ref_spp,
                                    b.caustic_replicas if kind != "path" else reps,
                                    max_depth, b.alpha, path_ref=path)
         region = weights = None
@@ -121,9 +114,9 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
             region, weights = _caustic_pixels(ctx, scene, path, max_depth)
         if region is not None:
             info.update(region_pixels=int(region.sum()),
-                        region_noise=region_noise(ref, region),
-                        path_region_noise=region_noise(path, region),
-                        path_region_deficit=-_bias_in(path.mean, ref.mean, region))
+                        region_noise=cr.region_noise(ref, region),
+                        path_region_noise=cr.region_noise(path, region),
+                        path_region_deficit=-cr.region_bias(path.mean, ref.mean, region))
         info["image_noise"] = float(np.sqrt(np.sum(ref.var)) / np.sum(ref.mean))
         info = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
                 for k, v in info.items()}
@@ -148,14 +141,12 @@ def _caustic_pixels(ctx: Context, scene, path, max_depth: int):
     proportional to the caustic's light weights each pixel by the caustic's share of
     its light (over 3 x 3 pixels; weights by the caustic's light would rest the group
     on its few brightest pixels). The share is returned as the weights."""
-    from rtref.validation.caustic_refs import box3, caustic_region
-
     b = ctx.budget
     sel, _ = ctx.rtref_estimate(scene, **render_options(
         ctx, "photon", {"max_depth": max_depth}, b.width, b.height, SELECTION_SEED))
-    region = caustic_region(sel, path)
-    caustic = box3(np.sum(sel.mean - path.mean, axis=-1))
-    total = box3(np.sum(sel.mean, axis=-1))
+    region = cr.caustic_region(sel, path)
+    caustic = cr.box3(np.sum(sel.mean - path.mean, axis=-1))
+    total = cr.box3(np.sum(sel.mean, axis=-1))
     share = np.clip(caustic / np.where(total > 0, total, 1.0), 0.0, 1.0)
     return region, np.where(region, share, 0.0)
 
@@ -163,18 +154,10 @@ def _caustic_pixels(ctx: Context, scene, path, max_depth: int):
 def _sees_specular(scene, b, max_depth, sees) -> bool:
     import mitsuba as mi
 
-    from rtref.validation.caustic_refs import _converted
-
     if mi.variant() is None:
         mi.set_variant("llvm_ad_rgb")
-    ms = mi.load_dict(_converted(scene, b.width, b.height, 1, max_depth))
+    ms = mi.load_dict(cr._converted(scene, b.width, b.height, 1, max_depth))
     return bool(sees(ms, b.width, b.height).any())
-
-
-def _bias_in(test, ref, region) -> float:
-    from rtref.validation.caustic_refs import region_bias
-
-    return region_bias(test, ref, region)
 
 
 def cross_renderer(ctx: Context) -> SectionResult:
@@ -219,7 +202,7 @@ def cross_renderer(ctx: Context) -> SectionResult:
                 ref_src = ctx.png(f"mx-{name}-mitsuba-path", path_ref.mean)
             cmp = ctx.compare(est, against)
             bias = relative_bias(est.mean, against.mean)
-            rb = None if region is None else _bias_in(est.mean, against.mean, region)
+            rb = None if region is None else cr.region_bias(est.mean, against.mean, region)
             v = Verdict("matrix", name, integ, status_for(integ, cmp, bias),
                         f"rtref {integ} = {against_name}", cmp.p_value, cmp.alpha, {
                             "relative_bias": bias,
@@ -315,8 +298,37 @@ def _mitsuba_version() -> str:
     return mi.__version__
 
 
-# ---- Calibration ----
-def load_scene(name: str):
-    import rtref
+# ---- Command line: the section for a few scenes ----
+def main(argv=None) -> None:
+    """``python -m rtref.validation.sections.matrix [--quick] SCENE ...``: the matrix
+    section at the suite's budget, one scene at a time, printing each reference (kind,
+    noise, cost) and each row (integrator, reference, relative bias over the image and
+    the caustic region, p, status)."""
+    import argparse
+    import json
+    import sys
+    import tempfile
+    from pathlib import Path
 
-    return rtref.load(SCENES / f"{name}.xml")
+    from rtref.validation.context import FULL, QUICK, Context
+
+    ap = argparse.ArgumentParser(prog="python -m rtref.validation.sections.matrix")
+    ap.add_argument("scenes", nargs="+")
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    out = Path(tempfile.mkdtemp(prefix="caustic-refs-"))
+    for name in args.scenes:
+        ctx = Context(QUICK if args.quick else FULL, out / name, sys.stderr,
+                      {"matrix": [name]})
+        res = cross_renderer(ctx)
+        print(name, json.dumps(res.summary["references"][name], default=str), flush=True)
+        for v in res.verdicts:
+            rb = v.measured["caustic_region_bias"]
+            print(f"  {v.integrator:8s} {v.measured['reference']:20s} "
+                  f"{v.measured['relative_bias']:+.4f} "
+                  f"{'n/a' if rb is None else f'{rb:+.4f}'} p={v.p_value:.3g} {v.status}",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -24,8 +24,10 @@ from rtref.validation.context import (
     fmt,
     status_cell,
 )
+from rtref.validation.options import render_options
+from rtref.validation.scenes import loads_scene
+from rtref.validation.stated_power import state_power
 from rtref.validation.stats import z_power
-from rtref.validation.suites import loads_scene, render_options, state_power
 
 __all__ = ["energy", "face_rotations", "face_solid_angles", "photon_bookkeeping",
            "roulette_sphere_moments"]

@@ -1,8 +1,6 @@
-"""Report sections: closed-form references, and what every section's verdicts share
-(render options, stated power, table rows); energy conservation is
-:mod:`rtref.validation.energy`.
+"""Report section: rtref against closed-form references.
 
-Each section renders with rtref, tests against a reference with
+Like every section, it renders with rtref, tests against a reference with
 :func:`rtref.validation.stats.compare` (per-pixel and tile Welch tests with variance
 floors, Sidak within and Bonferroni across families, false-positive rate ``alpha``),
 and returns a :class:`~rtref.validation.context.SectionResult`.
@@ -29,75 +27,20 @@ from rtref.validation.context import (
     SectionResult,
     Verdict,
     esc,
-    fmt,
     histogram_svg,
-    img_tag,
     relative_bias,
-    status_cell,
     status_for,
 )
+from rtref.validation.options import render_options
+from rtref.validation.scenes import loads_scene
+from rtref.validation.stated_power import state_power
 from rtref.validation.stats import Estimate
+from rtref.validation.verdict_table import TABLE_HEAD, verdict_row
 
-__all__ = ["closed_forms", "loads_scene", "power_cell", "render_options", "state_power"]
+__all__ = ["closed_forms", "float_exactness"]
 
 QUICK_CASES = ("point-over-plane", "sphere-point-centre", "sphere-point-offcentre",
                "emitting-shell", "furnace-diffuse", "furnace-glass", "mirror-image")
-
-
-def render_options(ctx: Context, integrator: str, extra: dict, width: int,
-                   height: int, seed: int = 1) -> dict:
-    """rtref options for one render at the suite's budget."""
-    b = ctx.budget
-    opts = dict(width=width, height=height, spp=b.spp, seed=seed, aa="stochastic",
-                photons=b.photons)
-    opts.update(extra)
-    opts.update(refs.INTEGRATOR_OPTIONS[integrator])
-    if integrator == "sppm":
-        opts["spp"] = b.sppm_passes  # passes of `photons` photons each
-    return opts
-
-
-POWER_LIMIT = 0.01  # a verdict that cannot find a 1 % image-wide error says so
-
-
-def state_power(v: Verdict, power: dict) -> None:
-    """Put a verdict's power into ``v``: per quantity it tests, the error it finds with
-    probability at least 80 % (``"image"``: an image-wide relative error, as
-    :func:`rtref.validation.stats.compare` states it; a deterministic check finds every
-    error past its tolerance). The note says so where the image-wide error is larger
-    than :data:`POWER_LIMIT`."""
-    v.measured["power_80"] = dict(power)
-    image = power.get("image")
-    if image is not None and image > POWER_LIMIT:
-        v.note = (v.note + "; " if v.note else "") + (
-            f"sure to find (80 %) only an image-wide error of {image:.1%}, "
-            "not 1 %: the reference's or the render's noise is too large")
-
-
-def power_cell(m: dict) -> str:
-    """A verdict's stated power for a table cell: the image-wide error, or else each
-    quantity's."""
-    pw = m.get("power_80") or {}
-    if "image" in pw or not pw:
-        return fmt(pw.get("image"))
-    return esc(", ".join(f"{k} {fmt(x)}" for k, x in pw.items()))
-
-
-def verdict_row(v: Verdict, images: list[str], hist: str) -> str:
-    m = v.measured
-    cells = "".join(img_tag(src, t, 96) for src, t in images)
-    return (f"<tr><td>{esc(v.case)}</td><td>{esc(v.integrator)}</td>{status_cell(v)}"
-            f"<td>{fmt(v.p_value)}</td><td>{power_cell(m)}</td>"
-            f"<td>{fmt(m.get('relative_bias'))}</td>"
-            f"<td>{fmt(m.get('relmse'))}</td><td>{fmt(m.get('max_abs_z'))}</td>"
-            f"<td>{fmt(m.get('seconds'))}</td><td class='imgs'>{cells}</td>"
-            f"<td>{hist}</td><td>{esc(v.note)}</td></tr>")
-
-
-TABLE_HEAD = ("<table><tr><th>case</th><th>integrator</th><th>verdict</th><th>p</th>"
-              "<th>detects at 80 % (image)</th><th>bias (rel.)</th><th>relMSE</th>"
-              "<th>max |z|</th><th>s</th>"
-              "<th>test / reference / z map</th><th>p histogram</th><th>note</th></tr>")
 
 
 def closed_forms(ctx: Context) -> SectionResult:
@@ -221,10 +164,3 @@ def _case_list(names) -> str:
 def _test_name(ctx: Context) -> str:
     z = np.zeros((8, 8, 3))
     return ctx.compare(Estimate(z, z + 1, 16), Estimate(z, z + 1, 16)).test
-
-
-def loads_scene(xml: str):
-    """A scene from XML text (:func:`rtref.loads`)."""
-    import rtref
-
-    return rtref.loads(xml)

@@ -13,8 +13,9 @@ Exit status: 0 when no verdict is ``fail``; 3 when some verdict is ``fail`` (as 
 bias is reported) and ``skip`` do not fail the run; see
 :mod:`rtref.validation.context`.
 
-Sections are functions ``section(ctx) -> SectionResult`` in :data:`SECTIONS`; adding
-one (light-path classes, robustness) is one line there.
+Sections are functions ``section(ctx) -> SectionResult``, one module each in
+:mod:`rtref.validation.sections`, listed in :data:`SECTIONS`; adding one is one module and
+one line there.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import time
 from pathlib import Path
 
 from rtref.validation.context import FULL, QUICK, Budget, Context, SectionResult, esc, fmt
-from rtref.validation.suites import power_cell
+from rtref.validation.stated_power import power_cell
 
 __all__ = ["SECTIONS", "machine_info", "main", "run"]
 
@@ -49,13 +50,13 @@ def _lazy(target: str):
 
 # (key, function): the report's sections, in order.
 SECTIONS = [
-    ("closed_forms", _lazy("rtref.validation.suites:closed_forms")),
-    ("energy", _lazy("rtref.validation.energy:energy")),
-    ("matrix", _lazy("rtref.validation.matrix:cross_renderer")),
-    ("convergence", _lazy("rtref.validation.convergence:convergence")),
-    ("calibration", _lazy("rtref.validation.calibration:calibration")),
-    ("light_paths", _lazy("rtref.validation.sections:light_paths")),
-    ("robustness", _lazy("rtref.validation.sections:robustness")),
+    ("closed_forms", _lazy("rtref.validation.sections.closed_forms:closed_forms")),
+    ("energy", _lazy("rtref.validation.sections.energy:energy")),
+    ("matrix", _lazy("rtref.validation.sections.matrix:cross_renderer")),
+    ("convergence", _lazy("rtref.validation.sections.convergence:convergence")),
+    ("calibration", _lazy("rtref.validation.sections.calibration:calibration")),
+    ("light_paths", _lazy("rtref.validation.sections.light_paths:light_paths")),
+    ("robustness", _lazy("rtref.validation.sections.robustness:robustness")),
 ]
 
 

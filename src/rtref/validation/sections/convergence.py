@@ -33,11 +33,14 @@ import math
 import numpy as np
 from scipy import stats as sps
 
+from rtref.validation import biased
 from rtref.validation import references as refs
 from rtref.validation.context import Context, SectionResult, Verdict, esc, fmt
 from rtref.validation.metrics import RELMSE_EPS, relmse
+from rtref.validation.options import render_options
+from rtref.validation.scenes import loads_scene, scene_reference
+from rtref.validation.stated_power import state_power
 from rtref.validation.stats import detectable_shift
-from rtref.validation.suites import render_options, state_power
 
 __all__ = ["convergence", "fit_slope", "relmse_se", "slope_test", "time_to"]
 
@@ -141,30 +144,12 @@ SWEEP_SCENES_QUICK = ("cornell-diffuse",)
 SWEEP_SCENES_FULL = ("cornell-diffuse", "glass-under-area-light", "bench-path")
 
 
-def _reference(ctx: Context, name: str):
-    """The matrix's Mitsuba reference, rendered here if the matrix did not run."""
-    hit = ctx.cache.get(("matrix-ref", name))
-    if hit is not None:
-        return hit
-    from rtref.rendering.options import resolve_options
-    from rtref.validation.matrix import load_scene
-
-    scene = load_scene(name)
-    b = ctx.budget
-    depth = resolve_options(scene).max_depth
-    ref = ctx.mitsuba(scene, name, b.width, b.height, b.ref_spp, b.ref_replicas, depth)
-    ctx.cache[("matrix-ref", name)] = (scene, ref, depth)
-    return ctx.cache[("matrix-ref", name)]
-
-
 def convergence(ctx: Context) -> SectionResult:
     import matplotlib
     import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from rtref.validation import biased
 
     b = ctx.budget
     quick = b.name == "quick"
@@ -173,7 +158,7 @@ def convergence(ctx: Context) -> SectionResult:
     summary: dict = {"target_relmse": TARGET, "scenes": {}}
     html, verdicts, vrows = [], [], []
     for name in names:
-        scene, ref, depth = _reference(ctx, name)
+        scene, ref, depth = scene_reference(ctx, name)
         floor = float(np.mean(ref.var / (ref.mean**2 + RELMSE_EPS)))
         fig, ax = plt.subplots(figsize=(4.2, 3.2))
         rows, per = [], {}
@@ -275,11 +260,9 @@ def photon_bias(ctx: Context) -> tuple[str, dict]:
     count (radius fixed) and the radius (photons fixed)."""
     import matplotlib.pyplot as plt
 
-    import rtref
-
     quick = ctx.budget.name == "quick"
     case = refs.CASES["mirror-image"]
-    scene = rtref.loads(case.xml)
+    scene = loads_scene(case.xml)
     W, H = ctx.budget.width, ctx.budget.height
     exact, _ = case.exact("photon", W, H)
     direct, _ = case.exact("path", W, H)
