@@ -30,10 +30,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def without_csg(scene):
     """The scene with each CSG tree replaced by its placed leaves."""
-    from rtref.device.effects import placed
+    from rtref.scene.flatten import flatten
     from rtref.scene.description import Transform
 
-    free, trees = placed(scene)
+    flat = flatten(scene)
+    free, trees = flat.free, flat.trees
     plain = copy.copy(scene)
     objects = []
     for p in free + [leaf for t in trees for leaf in t.leaves]:

@@ -35,8 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from rtref.convert.tessellate import corner_attributes, leaf_mesh
-from rtref.device.effects import CSGTree, Placed
 from rtref.scene.description import Plane
+from rtref.scene.flatten import CSGTree, Placed
 
 __all__ = ["DEFAULT_TOLERANCE", "MeshPart", "csg_parts"]
 

@@ -60,8 +60,9 @@ from rtref.convert.csg_mesh import DEFAULT_TOLERANCE, csg_parts
 from rtref.convert.materials import Images, surface_bsdf
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import MeshData, Point, Transform4, rgb
-from rtref.device.effects import analyse, placed, primitives
+from rtref.device.effects import analyse
 from rtref.scene.description import CSG, Plane, Scene
+from rtref.scene.flatten import Flat, flatten
 
 __all__ = ["RR_DEPTH", "Conversion", "camera_to_world", "convert"]
 
@@ -111,22 +112,6 @@ def camera_to_world(R: np.ndarray, position) -> np.ndarray:
     return m
 
 
-def _bounds(scene: Scene) -> tuple[np.ndarray, float]:
-    """Centre and radius of the camera, the lights and the finite primitives."""
-    pts = [np.asarray(scene.camera.transform.position, float)]
-    rad = [0.0]
-    for p in primitives(scene):
-        pts.append(np.asarray(p.position, float))
-        rad.append(float(np.hypot(getattr(p.obj, "radius", 0.0),
-                                  getattr(p.obj, "height", 0.0) / 2)))
-    for light in scene.lights:
-        pts.append(np.asarray(light.position, float))
-        rad.append(0.0)
-    pts, rad = np.array(pts), np.array(rad)
-    centre = (pts.min(0) + pts.max(0)) / 2
-    return centre, max(float(np.max(np.linalg.norm(pts - centre, axis=1) + rad)), 1e-3)
-
-
 def _key(kind: str, name: str | None, index: int, used: set[str]) -> str:
     base = re.sub(r"[^A-Za-z0-9_]", "_", f"{kind}_{name}" if name else f"{kind}_{index}")
     key, k = base, 1
@@ -149,13 +134,13 @@ def _surface_where(surface, obj) -> str:
     return f"{_where(obj)} (default surface)"
 
 
-def _integrator(scene: Scene, opts, notes: Notes) -> tuple[dict, str]:
+def _integrator(scene: Scene, flat: Flat, opts, notes: Notes) -> tuple[dict, str]:
     from rtref.rendering.render import choose_integrator
 
     name = opts.integrator
     chosen = ""
     if name == "auto":
-        name = choose_integrator("auto", analyse(scene))
+        name = choose_integrator("auto", analyse(scene, flat))
         chosen = " (chosen by integrator auto)"
     if name != "path":
         notes.warn(f"integrator {name}{chosen}: Mitsuba 3 has no {name} integrator; "
@@ -197,9 +182,10 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
     cam = scene.camera
     R_cam = cam.transform.rotation_matrix()
     cam_pos = np.asarray(cam.transform.position, float)
-    centre, extent = _bounds(scene)
+    flat = flatten(scene)
+    centre, extent = flat.bounds
     bg = scene.background
-    free, trees = placed(scene)
+    free, trees = flat.free, flat.trees
 
     # ---- Sizes of the stand-ins for infinite planes ----
     def plane_info(p) -> dict:
@@ -212,7 +198,7 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
     far = max([extent] + [i["L"] for i in infos.values()])
     L_csg = plane_half_size or 100.0 * extent  # half-spaces inside CSG trees
 
-    integrator, asked = _integrator(scene, opts, notes)
+    integrator, asked = _integrator(scene, flat, opts, notes)
     _sampler_note(opts, notes)
     tree: dict = {
         "type": "scene",

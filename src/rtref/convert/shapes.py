@@ -44,8 +44,8 @@ import numpy as np
 
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import MeshData, Transform4, rgb
-from rtref.device.effects import Placed
 from rtref.scene.description import Cylinder, Plane, Sphere
+from rtref.scene.flatten import Placed
 
 __all__ = ["CAP_SEGMENTS", "area_emitter", "plane_mesh", "plane_size", "primitive_shapes"]
 
@@ -162,7 +162,7 @@ def primitive_shapes(p: Placed, key: str, bsdf: dict, notes: Notes, where: str,
         normal = np.tile(R @ (0.0, 0.0, 1.0), (len(verts), 1))
         shapes[key] = {"type": "mesh",
                        "data": MeshData(key, verts @ R.T + t, normal, verts[:, :2], faces)}
-    else:  # pragma: no cover - placed() yields primitives only
+    else:  # pragma: no cover - flatten() yields primitives only
         raise TypeError(f"not a primitive: {type(obj).__name__}")
     for shape in shapes.values():
         shape["bsdf"] = bsdf

@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from rtref.device.effects import Placed
 from rtref.scene.description import Cylinder, Plane, Sphere
+from rtref.scene.flatten import Placed
 
 __all__ = ["corner_attributes", "leaf_mesh", "segments"]
 
@@ -115,7 +115,7 @@ def leaf_mesh(leaf: Placed, tol: float, halfspace_centre: np.ndarray, L: float
     elif isinstance(obj, Plane):
         local_centre = leaf.rotation.T @ (halfspace_centre - leaf.position)
         verts, faces = halfspace_local(local_centre[:2], L)
-    else:  # pragma: no cover - placed() yields primitives only
+    else:  # pragma: no cover - flatten() yields primitives only
         raise TypeError(f"not a primitive: {type(obj).__name__}")
     return verts @ leaf.rotation.T + leaf.position, faces
 

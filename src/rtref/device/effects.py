@@ -10,11 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from rtref.scene.description import CSG, Object, Scene, Surface
-
-DEFAULT_SURFACE = Surface()
+from rtref.scene.description import CSG, Scene
+from rtref.scene.flatten import Flat, flatten
 
 
 @dataclass(frozen=True)
@@ -53,77 +50,10 @@ class Effects:
         return ", ".join(self.names()) or "nothing"
 
 
-@dataclass
-class Placed:
-    """A primitive as rendered: its surface (inherited through CSG nodes) and its
-    transform composed with those of the CSG nodes above it (world = R p + position)."""
-
-    obj: Object
-    surface: Surface
-    rotation: np.ndarray  # 3x3, to world
-    position: np.ndarray  # 3
-
-    @property
-    def kind(self) -> str:
-        return type(self.obj).__name__.lower()
-
-
-# A CSG expression over the leaves of one tree: ("leaf", i) or (op, left, right).
-Expr = tuple
-
-
-@dataclass
-class CSGTree:
-    """One CSG root: its leaves (primitives) and the expression that combines them."""
-
-    leaves: list[Placed]
-    expr: Expr
-    depth: int
-
-
-def placed(scene: Scene) -> tuple[list[Placed], list[CSGTree]]:
-    """The primitives rendered on their own, and the CSG trees with their leaves.
-
-    CSG children without a surface take their node's (scene format, "Objects"); a child's
-    transform is local to its node. An object referenced by two nodes becomes two leaves.
-    """
-    free: list[Placed] = []
-    trees: list[CSGTree] = []
-
-    def place(obj: Object, inherited: Surface, R: np.ndarray, t: np.ndarray):
-        surface = obj.surface or inherited
-        R2 = R @ obj.transform.rotation_matrix()
-        t2 = R @ np.asarray(obj.transform.position, float) + t
-        return surface, R2, t2
-
-    def visit(obj: Object, inherited: Surface, R, t, leaves: list[Placed]) -> tuple[Expr, int]:
-        surface, R2, t2 = place(obj, inherited, R, t)
-        if isinstance(obj, CSG):
-            left, dl = visit(obj.left_obj, surface, R2, t2, leaves)
-            right, dr_ = visit(obj.right_obj, surface, R2, t2, leaves)
-            return (obj.op, left, right), 1 + max(dl, dr_)
-        leaves.append(Placed(obj, surface, R2, t2))
-        return ("leaf", len(leaves) - 1), 0
-
-    identity, origin = np.eye(3), np.zeros(3)
-    for root in scene.roots:
-        if isinstance(root, CSG):
-            leaves: list[Placed] = []
-            expr, depth = visit(root, DEFAULT_SURFACE, identity, origin, leaves)
-            trees.append(CSGTree(leaves, expr, depth))
-        else:
-            free.append(Placed(root, *place(root, DEFAULT_SURFACE, identity, origin)))
-    return free, trees
-
-
-def primitives(scene: Scene) -> list[Placed]:
-    """Every primitive rendered, free or a CSG leaf."""
-    free, trees = placed(scene)
-    return free + [leaf for tree in trees for leaf in tree.leaves]
-
-
-def analyse(scene: Scene) -> Effects:
-    prims = primitives(scene)
+def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
+    """What ``scene`` calls for; ``flat``: the scene flattened (:func:`flatten`), where
+    the caller has it already."""
+    prims = (flat or flatten(scene)).primitives
     surfaces = [p.surface for p in prims]
     counts: dict[str, int] = {}
     for p in prims:

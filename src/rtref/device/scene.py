@@ -23,7 +23,7 @@ from rtref.core.backend import (
     from_numpy,
 )
 from rtref.device.camera import Camera
-from rtref.device.effects import Effects, analyse, placed, primitives
+from rtref.device.effects import Effects, analyse
 from rtref.device.emitters import Emitters
 from rtref.device.lights import PointLights
 from rtref.geometry.csg import CSGSolid
@@ -35,6 +35,7 @@ from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
 from rtref.scene.description import Scene, Surface
 from rtref.scene.errors import SceneError
+from rtref.scene.flatten import Flat, flatten
 
 
 def _floats(values) -> Float:
@@ -107,11 +108,11 @@ def _shading(surfaces: list[Surface]) -> Shading:
     return Shading(textures, bumps)
 
 
-def _geometry(scene: Scene) -> tuple[SceneGeometry, list[Surface], list, list]:
+def _geometry(flat: Flat) -> tuple[SceneGeometry, list[Surface], list, list]:
     """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces, the
     free primitives as ``(placed, group position, index, material)``, and per material
     row ``(placed, CSG tree index or None)``."""
-    free, trees = placed(scene)
+    free, trees = flat.free, flat.trees
     tree_of = {id(leaf): t for t, tree in enumerate(trees) for leaf in tree.leaves}
     groups, n_free, surfaces, rows = [], [], [], []
     where: dict[int, tuple[int, int]] = {}  # id(Placed) -> (group position, index)
@@ -177,27 +178,12 @@ def _emitters(free_prims, n_materials: int, environment: bool, rows=(),
                     any(p.kind == "sphere" for p, *_ in area_emitters), csg_area, planes)
 
 
-def _bounds(scene: Scene) -> tuple[np.ndarray, float]:
-    """A bounding sphere of the finite primitives, the point lights and the camera (planes
-    are infinite and only contribute their position); for environment photons."""
-    pts, rad = [np.asarray(scene.camera.transform.position, float)], [0.0]
-    for p in primitives(scene):
-        pts.append(np.asarray(p.position, float))
-        size = getattr(p.obj, "radius", 0.0)
-        rad.append(float(np.hypot(size, getattr(p.obj, "height", 0.0) / 2)))
-    pts += [np.asarray(light.position, float) for light in scene.lights]
-    rad += [0.0] * len(scene.lights)
-    pts, rad = np.array(pts), np.array(rad)
-    centre = (pts.min(0) + pts.max(0)) / 2
-    radius = float(np.max(np.linalg.norm(pts - centre, axis=1) + rad))
-    return centre, max(radius, 1e-3)
-
-
 def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
     """The device scene of ``scene`` at ``width`` x ``height``; ``params`` (a
     :class:`rtref.ad.params.SceneParameters`) replaces the values it holds."""
-    effects = analyse(scene)
-    geometry, surfaces, free_prims, rows = _geometry(scene)
+    flat = flatten(scene)
+    effects = analyse(scene, flat)
+    geometry, surfaces, free_prims, rows = _geometry(flat)
     outside = scene.background.ior
     materials = Materials(_material(surfaces or [Surface()], outside))
     lit = [light for light in scene.lights]
@@ -209,10 +195,9 @@ def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
     camera = Camera.from_description(scene.camera, width, height)
     emitters = _emitters(free_prims, len(surfaces), effects.background, rows,
                          geometry.groups)
-    bounds = _bounds(scene)
     dev = DeviceScene(effects, geometry, materials, lights, camera,
                       Color3f(*scene.background.color), outside, _shading(surfaces),
-                      emitters, bounds, [tuple(light.intensity * c for c in light.color)
+                      emitters, flat.bounds, [tuple(light.intensity * c for c in light.color)
                                          for light in scene.lights], rows)
     if params is not None:
         params.apply(dev)

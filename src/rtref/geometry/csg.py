@@ -26,8 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from rtref.core.backend import Bool, Float, UInt32
-from rtref.device.effects import Expr
 from rtref.geometry.ray import Interval, Ray
+from rtref.scene.flatten import Expr
 
 # Orientation of a hit's normal, decided by the solid it belongs to.
 AS_IS, FACE_RAY, FACE_AWAY = 0, 1, 2

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from rtref.device.effects import placed
+from rtref.scene.flatten import flatten
 
 
 def camera_rays(scene, W: int, H: int) -> tuple[np.ndarray, np.ndarray]:
@@ -121,7 +121,8 @@ def lambert(scene, W: int, H: int, shadow_offset: float = 1e-9) -> np.ndarray:
     """The Whitted image (H, W, 3) of a scene of diffuse free primitives lit by point
     lights (see the module docstring). ``shadow_offset``: the relative length of the
     shadow segment left out at each end, so that it does not find its own surface."""
-    free, trees = placed(scene)
+    flat = flatten(scene)
+    free, trees = flat.free, flat.trees
     if trees:
         raise ValueError("lambert: CSG is not modelled")
     o, d = camera_rays(scene, W, H)
