@@ -53,7 +53,9 @@ import numpy as np
 
 from rtref.core.backend import Color3f, Float, TensorXf, UInt32, dr
 from rtref.device.effects import analyse
+from rtref.device.scene import material_rows, texture_of
 from rtref.scene.description import CSG, Scene
+from rtref.scene.flatten import flatten
 
 GEOMETRY = ("position", "radius", "height", "rotation", "rotate", "transform", "fov",
             "camera")
@@ -96,26 +98,22 @@ class SceneParameters(Mapping):
     """The differentiable parameters of one scene (see the module docstring)."""
 
     def __init__(self, scene: Scene):
-        from rtref.device import scene as device_mod
-
         self._scene = scene
         self._entries: dict[str, _Entry] = {}
-        fx = analyse(scene)
-        dev = device_mod.build(scene, 1, 1)
+        flat = flatten(scene)
+        fx = analyse(scene, flat)
         names = _owner_names(scene)
-        textured = {mat for mat, _ in dev.shading.textures}
         owners: dict[str, list[int]] = {}
         surf_of: dict[str, object] = {}
-        for row, (placed, tree) in enumerate(dev.rows):
+        for row, (placed, tree) in enumerate(material_rows(flat)):
             owner = _row_owner(scene, placed, tree)
             owners.setdefault(names[id(owner)], []).append(row)
             surf_of[names[id(owner)]] = placed.surface
         for name, rows in owners.items():
             s = surf_of[name]
             pre = f"{name}.surface."
-            if rows[0] in textured:
-                tex = dict(dev.shading.textures)[rows[0]]
-                data = np.flipud(np.asarray(tex.tensor))  # stored bottom-up
+            if s.texture is not None:
+                data = np.flipud(np.asarray(texture_of(s.texture).tensor))  # stored bottom-up
                 self._add(pre + "texture.data", "tensor", "texture", rows, TensorXf(data))
             elif fx.diffuse:
                 self._add(pre + "color", "color", "color", rows, Color3f(*s.color))

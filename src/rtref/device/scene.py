@@ -35,7 +35,7 @@ from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
 from rtref.scene.description import Scene, Surface
 from rtref.scene.errors import SceneError
-from rtref.scene.flatten import Flat, flatten
+from rtref.scene.flatten import Flat, Placed, flatten
 
 
 def _floats(values) -> Float:
@@ -90,6 +90,14 @@ class DeviceScene:
     rows: list = field(default_factory=list)
 
 
+def texture_of(image_map) -> ImageTexture:
+    """The device texture of a ``<texture>`` or ``<bumpmap>``."""
+    try:
+        return ImageTexture.from_map(image_map)
+    except ValueError as e:
+        raise SceneError(f"image {image_map.file}: {e}", image_map.location) from None
+
+
 def _shading(surfaces: list[Surface]) -> Shading:
     """Device textures of the surfaces that have them (material index = surface index)."""
     textures, bumps = [], []
@@ -97,10 +105,7 @@ def _shading(surfaces: list[Surface]) -> Shading:
         for image_map in (surface.texture, surface.bumpmap):
             if image_map is None:
                 continue
-            try:
-                tex = ImageTexture.from_map(image_map)
-            except ValueError as e:
-                raise SceneError(f"image {image_map.file}: {e}", image_map.location) from None
+            tex = texture_of(image_map)
             if image_map is surface.texture:
                 textures.append((k, tex))
             else:
@@ -108,24 +113,38 @@ def _shading(surfaces: list[Surface]) -> Shading:
     return Shading(textures, bumps)
 
 
+def _by_kind(flat: Flat) -> list[tuple[str, list[Placed], int]]:
+    """The primitives per shape kind, in the order of ``GROUPS``: the free ones, then
+    the CSG leaves; with the count of free ones."""
+    out = []
+    for kind in GROUPS:
+        leaves = [leaf for tree in flat.trees for leaf in tree.leaves if leaf.kind == kind]
+        free = [p for p in flat.free if p.kind == kind]
+        if free or leaves:
+            out.append((kind, free + leaves, len(free)))
+    return out
+
+
+def material_rows(flat: Flat) -> list[tuple[Placed, int | None]]:
+    """The device scene's material rows in order: per primitive, its placement and the
+    index of its CSG tree (None: free). What :func:`build` lays out, without building."""
+    tree_of = {id(leaf): t for t, tree in enumerate(flat.trees) for leaf in tree.leaves}
+    return [(p, tree_of.get(id(p))) for _, mine, _ in _by_kind(flat) for p in mine]
+
+
 def _geometry(flat: Flat) -> tuple[SceneGeometry, list[Surface], list, list]:
     """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces, the
     free primitives as ``(placed, group position, index, material)``, and per material
     row ``(placed, CSG tree index or None)``."""
-    free, trees = flat.free, flat.trees
-    tree_of = {id(leaf): t for t, tree in enumerate(trees) for leaf in tree.leaves}
-    groups, n_free, surfaces, rows = [], [], [], []
+    groups, n_free, surfaces = [], [], []
+    rows = material_rows(flat)
     where: dict[int, tuple[int, int]] = {}  # id(Placed) -> (group position, index)
-    for kind, cls in GROUPS.items():
-        leaves = [leaf for tree in trees for leaf in tree.leaves if leaf.kind == kind]
-        mine = [p for p in free if p.kind == kind] + leaves
-        if not mine:
-            continue
+    for kind, mine, free in _by_kind(flat):
+        cls = GROUPS[kind]
         for i, p in enumerate(mine):
             where[id(p)] = (len(groups), i)
         first = len(surfaces)
         surfaces += [p.surface for p in mine]
-        rows += [(p, tree_of.get(id(p))) for p in mine]
         extra = {}
         if kind in ("sphere", "cylinder"):
             extra["radius"] = _floats([p.obj.radius for p in mine])
@@ -136,12 +155,12 @@ def _geometry(flat: Flat) -> tuple[SceneGeometry, list[Surface], list, list]:
             position=_array3(Array3f, [p.position for p in mine]),
             material=dr.arange(UInt32, first, first + len(mine)),
             count=len(mine), **extra))
-        n_free.append(len(mine) - len(leaves))
+        n_free.append(free)
     solids = [CSGSolid(t.expr, [where[id(leaf)] for leaf in t.leaves], t.depth)
-              for t in trees]
+              for t in flat.trees]
     firsts = np.cumsum([0] + [g.count for g in groups])
     free_prims = [(p, *where[id(p)], int(firsts[where[id(p)][0]]) + where[id(p)][1])
-                  for p in free]
+                  for p in flat.free]
     return SceneGeometry(groups, n_free, solids), surfaces, free_prims, rows
 
 
