@@ -72,10 +72,10 @@ def _bsdf(surface: Surface | None, background_ior: float, where: str) -> dict:
     if s.texture is not None or s.bumpmap is not None:
         raise ValueError(f"{where}: textures and bump maps are not translated by "
                          f"mitsuba_dict")
-    if s.specular_amount != 0.0:
+    if s.ks != 0.0:
         raise ValueError(f"{where}: surface has specularamount > 0; mitsuba_dict does not "
                          f"translate the Phong lobe")
-    kr, kt = s.reflection, s.refraction_amount
+    kr, kt = s.kr, s.kt
     if kr == 0.0 and kt == 0.0:
         return {"type": "twosided",
                 "bsdf": {"type": "diffuse", "reflectance": _rgb(s.color)}}

@@ -166,8 +166,8 @@ def _lobe_weights(bsdf: dict, w: float = 1.0, out: dict | None = None) -> dict:
 
 
 def test_mixture_weights_multiply_out():
-    s = Surface(color=(0.5, 0.4, 0.3), specular_amount=0.2, reflection=0.1,
-                refraction_amount=0.3)
+    s = Surface(color=(0.5, 0.4, 0.3), ks=0.2, kr=0.1,
+                kt=0.3)
     from rtref.convert.materials import Images
 
     tree = surface_bsdf(s, 1.0, Notes(), "here", Images())
@@ -438,9 +438,9 @@ def _textured() -> Scene:
     light: textures on every shape kind and a bump map, all exact."""
     scene = rtref.load(ROOT / "scenes" / "texture-floor.xml")
     can = scene.objects[1]
-    can.surface.specular_amount = 0.0
+    can.surface.ks = 0.0
     bumpy = rtref.load(ROOT / "scenes" / "9-bumpmap.xml").objects[0]
-    bumpy.surface.specular_amount = 0.0
+    bumpy.surface.ks = 0.0
     bumpy.radius = 0.7
     bumpy.transform = Transform((4.2, -1.4, -0.3), (0.1, 0.05, 0.0))
     scene.objects.append(bumpy)

@@ -260,7 +260,7 @@ def test_difference_hole_shows_the_cutters_colour():
 def test_glass_lens_conserves_energy():
     lens = csg("intersection", Sphere(radius=2, transform=at(4.5, 0, 0)),
                Sphere(radius=2, transform=at(1.5, 0, 0)),
-               surface=surface(refraction_amount=1.0, ior=1.5))
+               surface=surface(kt=1.0, ior=1.5))
     s = scene_of(lens, background=(1, 1, 1))
     img = render_np(s, integrator="whitted", width=33, height=33, aa="none", max_depth=32)
     assert img.max() <= 1 + 1e-4 and img.min() >= 0.98

@@ -62,7 +62,7 @@ def _kernel_hashes(scene, **options):
 def _scene(radius, color, intensity, position):
     return scene_of(
         Sphere(radius=radius, transform=at(*position),
-               surface=surface(color=color, specular_amount=0.2)),
+               surface=surface(color=color, ks=0.2)),
         Plane(transform=at(0, 0, -1)), lights=[(intensity, (0, 1, 2))])
 
 
@@ -75,7 +75,7 @@ def test_values_and_seeds_reuse_the_kernel():
 
 def test_structure_changes_the_kernel():
     a = _kernel_hashes(_scene(1.0, (0.8, 0.2, 0.2), 10.0, (5, 0, 0)))
-    mirror = scene_of(Sphere(radius=1, transform=at(5, 0, 0), surface=surface(reflection=1)),
+    mirror = scene_of(Sphere(radius=1, transform=at(5, 0, 0), surface=surface(kr=1)),
                       Plane(transform=at(0, 0, -1)), lights=[(10.0, (0, 1, 2))])
     assert _kernel_hashes(mirror) != a
 
@@ -84,7 +84,7 @@ def _caustic_scene():
     # A mirror sphere and a diffuse floor under a point light: every photon map
     # (direct, caustic, indirect) has photons.
     return scene_of(
-        Sphere(radius=0.7, transform=at(4, 0, 0), surface=surface(reflection=1)),
+        Sphere(radius=0.7, transform=at(4, 0, 0), surface=surface(kr=1)),
         Sphere(radius=0.5, transform=at(4, 1.2, -0.5), surface=surface(color=(0.7, 0.6, 0.5))),
         Plane(transform=at(0, 0, -1), surface=surface(color=(0.8, 0.8, 0.8))),
         lights=[(20.0, (2, 0.5, 2))])

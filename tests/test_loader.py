@@ -109,7 +109,7 @@ def test_every_element_and_attribute(tmp_path, images):
     assert isinstance(ball, Sphere) and ball.radius == 2 and ball.name == "ball"
     assert ball.transform.position == (1, -2, 0.3) and ball.transform.rotate == (0.5, 0.25, 3)
     f = ball.surface
-    assert (f.reflection, f.refraction_amount, f.ior, f.specular_amount, f.specular_exp) == (
+    assert (f.kr, f.kt, f.ior, f.ks, f.exponent) == (
         0.1, 0.2, 1.33, 0.3, 7)
     assert f.color == (1, 0.5, 0) and f.emission == (2, 3, 4.5)
     assert f.texture.file == tmp_path / "tex.png"
@@ -147,7 +147,7 @@ def test_element_defaults():
     assert a.radius == 1.0 and (cyl.radius, cyl.height) == (1.0, 1.0)
     assert a.surface == Surface(location=a.surface.location)
     assert a.surface.color == (0.8, 0.8, 0.8) and a.surface.ior == 1.5
-    assert a.surface.specular_exp == 20 and a.surface.emission is None
+    assert a.surface.exponent == 20 and a.surface.emission is None
     assert a.surface.texture is None and a.surface.bumpmap is None
     assert b.transform.position == (0, 2, 0)
     light = s.lights[0]
@@ -178,10 +178,10 @@ def test_weights_over_one_are_rescaled_with_a_warning():
                'refractionamount="0.8"/></sphere>')
     with pytest.warns(SceneWarning, match=r"<string>:4:9: .*= 2 > 1"):
         f = loads(xml).objects[0].surface
-    assert (f.specular_amount, f.reflection, f.refraction_amount) == pytest.approx((.3, .3, .4))
-    assert f.diffuse_amount == pytest.approx(0.0, abs=1e-12)
+    assert (f.ks, f.kr, f.kt) == pytest.approx((.3, .3, .4))
+    assert f.kd == pytest.approx(0.0, abs=1e-12)
     f = loads(wrap('<sphere><surface specularamount="0.5" reflection="0.5"/></sphere>'))
-    assert f.objects[0].surface.reflection == 0.5  # exactly 1: no warning, no change
+    assert f.objects[0].surface.kr == 0.5  # exactly 1: no warning, no change
 
 
 @pytest.mark.parametrize("xml", [

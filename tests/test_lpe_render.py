@@ -236,11 +236,11 @@ def test_mixed_lobes_classes_are_unbiased():
     from rtref.rendering.render import render_result
     from rtref.scene.description import Camera, Plane, Sphere, Transform
 
-    floor = Plane(surface=surface(color=(0.7, 0.7, 0.7), specular_amount=0.4,
-                                  specular_exp=10))
+    floor = Plane(surface=surface(color=(0.7, 0.7, 0.7), ks=0.4,
+                                  exponent=10))
     ball = Sphere(radius=0.5, transform=at(3, 0, -0.5),
-                  surface=surface(color=(0.6, 0.3, 0.2), specular_amount=0.5,
-                                  specular_exp=30))
+                  surface=surface(color=(0.6, 0.3, 0.2), ks=0.5,
+                                  exponent=30))
     cam = Camera(fov=50, transform=Transform(position=(0, 0, 0.5), rotate=(0, 0.05, 0)))
     s = scene_of(floor, ball, background=(0.5, 0.6, 0.8), camera=cam)
     o = dict(integrator="path", width=32, height=24, spp=256, max_depth=4)

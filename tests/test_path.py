@@ -29,9 +29,9 @@ def mean_and_se(scene, **options):
 
 
 @pytest.mark.parametrize("surf", [
-    {"color": (1, 1, 1)}, {"reflection": 1.0}, {"refraction_amount": 1.0},
-    {"refraction_amount": 1.0, "ior": 1.33},
-    {"color": (1, 1, 1), "reflection": 0.3, "refraction_amount": 0.3}],
+    {"color": (1, 1, 1)}, {"kr": 1.0}, {"kt": 1.0},
+    {"kt": 1.0, "ior": 1.33},
+    {"color": (1, 1, 1), "kr": 0.3, "kt": 0.3}],
     ids=["diffuse", "mirror", "glass", "water", "mixture"])
 def test_white_furnace(surf):
     """Lossless surfaces in a uniform white environment: radiance 1 everywhere."""
@@ -46,7 +46,7 @@ def test_phong_furnace_loses_energy_off_normal_incidence():
     """The normalised modified Phong lobe is lossless only at normal incidence: in the
     furnace it stays below 1 (the spec's expectation of 1 does not hold for it)."""
     s = scene_of(Sphere(radius=1, transform=at(3, 0, 0),
-                        surface=surface(specular_amount=1.0, specular_exp=10)),
+                        surface=surface(ks=1.0, exponent=10)),
                  background=(1, 1, 1))
     img, mean, se = mean_and_se(s, width=32, height=24, spp=64, max_depth=64, seed=2)
     assert np.all(mean <= 1 + Z * se) and img.max() < 1.2
@@ -124,7 +124,7 @@ def test_no_nan_with_small_and_distant_sphere_lights():
     cos theta_max cancelled to 0) and turned MIS weights into NaN."""
     s = scene_of(Sphere(radius=0.01, transform=at(200, 0, 30),
                         surface=surface(emission=(1e6, 1e6, 1e6), color=(0, 0, 0))),
-                 Sphere(radius=1, transform=at(4, 0, 0), surface=surface(specular_amount=0.5)),
+                 Sphere(radius=1, transform=at(4, 0, 0), surface=surface(ks=0.5)),
                  background=(0.1, 0.1, 0.1))
     img = np.asarray(render_result(s, integrator="path", width=32, height=24, spp=32,
                                    seed=9).film.image)

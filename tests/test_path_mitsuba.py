@@ -115,9 +115,9 @@ def mirror_water_scene() -> Scene:
     s.objects = [
         Plane(transform=Transform(position=(0, 0, -1)), surface=Surface(color=(0.7,) * 3)),
         Sphere(radius=0.7, transform=Transform(position=(5.0, 1.0, -0.3)),
-               surface=Surface(reflection=1.0)),
+               surface=Surface(kr=1.0)),
         Sphere(radius=0.6, transform=Transform(position=(4.5, -0.8, -0.4)),
-               surface=Surface(refraction_amount=1.0, ior=1.33)),
+               surface=Surface(kt=1.0, ior=1.33)),
         Sphere(radius=1.0, transform=Transform(position=(7.0, 0.0, 0.0)),
                surface=Surface(color=(0.3, 0.5, 0.8))),
     ]

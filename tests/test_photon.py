@@ -20,7 +20,7 @@ from rtref.scene.description import Camera, Light, Plane, Sphere, Transform
 def test_photon_kinds_follow_their_paths():
     """A light above a mirror sphere over a floor: DIRECT where the floor is lit, CAUSTIC
     only after the mirror, INDIRECT only after a smooth bounce."""
-    s = scene_of(Sphere(radius=1, transform=at(0, 0, 1), surface=surface(reflection=1.0)),
+    s = scene_of(Sphere(radius=1, transform=at(0, 0, 1), surface=surface(kr=1.0)),
                  Plane(surface=surface(color=(0.5, 0.5, 0.5))), lights=[(10.0, (0, 3, 4))])
     ph, _ = trace_photons(build(s, 8, 8), 50_000, seed=1, max_depth=4)
     kinds = np.bincount(np.asarray(ph.kind), minlength=3)
@@ -51,7 +51,7 @@ def caustic_scene():
                                             rotate=(0, 0.125, 0.5)))
     s = scene_of(Sphere(radius=0.6, transform=at(5, 0, -0.2), surface=surface(color=(0, 0, 0))),
                  Plane(transform=at(0, -1.6, 0, rotate=(-0.25, 0, 0)),
-                       surface=surface(reflection=1.0)),
+                       surface=surface(kr=1.0)),
                  Plane(transform=at(0, 0, -1), surface=surface(color=(0.7, 0.7, 0.7))),
                  camera=cam)
     s.lights = [Light(intensity=20.0, position=(5, 0, 3))]

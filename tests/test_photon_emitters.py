@@ -144,7 +144,7 @@ def test_auto_never_picks_photon_for_emitting_planes():
     expression (rtref.lpe.classes.choose), so auto never meets the refusal."""
     from rtref.lpe import compile_lpe
 
-    mirror = Sphere(radius=0.5, transform=at(0, 0, 1), surface=surface(reflection=1.0))
+    mirror = Sphere(radius=0.5, transform=at(0, 0, 1), surface=surface(kr=1.0))
     floor = Plane(surface=surface(color=(0.5, 0.5, 0.5)))
     plain = build(scene_of(mirror, floor, lights=[(1.0, (0, 0, 3))]), 4, 4).effects
     lamp = Plane(transform=at(0, 0, 5, rotate=(0.5, 0, 0)),

@@ -28,7 +28,7 @@ def weak_mirror_sphere():
     (k_r = 0.05), around a small black emitting sphere: the only light reaching the
     camera is ``Le k_r^n`` along a chain of ``n`` reflections that ends on the emitter.
     The photons and direct light land on black surfaces and add nothing."""
-    wall = Sphere(radius=1.0, surface=surface(color=(0, 0, 0), reflection=KR))
+    wall = Sphere(radius=1.0, surface=surface(color=(0, 0, 0), kr=KR))
     lamp = Sphere(radius=EMITTER_R, transform=at(*EMITTER_C),
                   surface=surface(color=(0, 0, 0), emission=(LE_BRIGHT,) * 3))
     fov, pos, rot = CAM
@@ -87,7 +87,7 @@ def mirror_in_cavity(fov=40.0):
     cosine-weighted hemisphere (half-angle 30 degrees about its normal)."""
     outer = Sphere(radius=2.0, surface=surface(color=(0.3, 0.3, 0.3)))
     inner = Sphere(radius=1.0, surface=surface(color=(RHO,) * 3, emission=(LE,) * 3))
-    ball = Sphere(radius=0.5, surface=surface(color=(0, 0, 0), reflection=1.0))
+    ball = Sphere(radius=0.5, surface=surface(color=(0, 0, 0), kr=1.0))
     cam = Camera(fov=fov, transform=Transform(position=(-0.85, 0.05, 0.02)))
     return scene_of(outer, inner, CSG(op="difference", left_obj=outer, right_obj=inner),
                     ball, camera=cam)

@@ -47,10 +47,10 @@ def test_texture_orientation_on_a_plane():
 
 def test_constant_bump_map_changes_nothing():
     plain = scene_of(Sphere(radius=1, transform=at(4, 0.2, 0.1),
-                            surface=surface(specular_amount=0.3)),
+                            surface=surface(ks=0.3)),
                      lights=[(10.0, (0, 1, 1))])
     bumped = scene_of(Sphere(radius=1, transform=at(4, 0.2, 0.1), surface=surface(
-        specular_amount=0.3, bumpmap=image_map(np.full((8, 8, 3), 0.6), BumpMap, height=3.0))),
+        ks=0.3, bumpmap=image_map(np.full((8, 8, 3), 0.6), BumpMap, height=3.0))),
         lights=[(10.0, (0, 1, 1))])
     a = render_np(plain, width=W, height=H, aa="none")
     b = render_np(bumped, width=W, height=H, aa="none")

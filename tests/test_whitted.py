@@ -36,7 +36,7 @@ def test_phong_highlight_head_on():
     """wo = wi = n: alpha = 0, so L = (kd C/pi + ks (n+2)/(2 pi)) I / r^2."""
     C, I, ks, n = (0.5, 0.5, 0.5), 4.0, 0.3, 40.0
     s = scene_of(Sphere(radius=1, transform=at(3, 0, 0),
-                        surface=surface(color=C, specular_amount=ks, specular_exp=n)),
+                        surface=surface(color=C, ks=ks, exponent=n)),
                  lights=[(I, (0, 0, 0))])
     img = render_np(s, width=W, height=H, aa="none")
     expect = ((1 - ks) * np.array(C) / math.pi + ks * (n + 2) / (2 * math.pi)) * I / 4
@@ -91,7 +91,7 @@ def test_shadow_ray_blocks_light():
 
 
 def test_mirror_sphere_in_a_white_world_is_white():
-    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0), surface=surface(reflection=1.0)),
+    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0), surface=surface(kr=1.0)),
                  background=(1, 1, 1))
     img = render_np(s, width=W, height=H, aa="none")
     assert img == pytest.approx(1.0, abs=1e-6)
@@ -102,7 +102,7 @@ def test_glass_sphere_in_a_white_world_conserves_energy():
     the importance cutoff and max_depth drop. The (eta_i/eta_t)^2 radiance factors cancel
     in and out of the glass."""
     s = scene_of(Sphere(radius=1, transform=at(3, 0, 0),
-                        surface=surface(refraction_amount=1.0, ior=1.5)),
+                        surface=surface(kt=1.0, ior=1.5)),
                  background=(1, 1, 1))
     img = render_np(s, width=W, height=H, aa="none", max_depth=32)
     assert img.max() <= 1 + 1e-4
@@ -110,7 +110,7 @@ def test_glass_sphere_in_a_white_world_conserves_energy():
 
 
 def test_max_depth_counts_segments_like_mitsuba():
-    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0), surface=surface(reflection=1.0)),
+    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0), surface=surface(kr=1.0)),
                  background=(1, 1, 1))
     # 1 segment: the camera ray hits the mirror; the reflected ray is a second segment.
     img1 = render_np(s, width=W, height=H, aa="none", max_depth=1)
@@ -176,9 +176,9 @@ def test_background_seen_only_at_the_end_of_specular_chains():
 def test_no_nan_or_inf_in_hard_views():
     # Camera on a surface, grazing planes, a light on a surface, a zero-exponent lobe.
     cam = Camera(fov=170, transform=Transform(position=(0, 0, 0)))
-    s = scene_of(Plane(surface=surface(specular_amount=0.5, specular_exp=0)),
-                 Sphere(radius=1, transform=at(0, 0, 0), surface=surface(refraction_amount=0.5)),
-                 Sphere(radius=1, transform=at(2, 0, 0), surface=surface(reflection=0.5)),
+    s = scene_of(Plane(surface=surface(ks=0.5, exponent=0)),
+                 Sphere(radius=1, transform=at(0, 0, 0), surface=surface(kt=0.5)),
+                 Sphere(radius=1, transform=at(2, 0, 0), surface=surface(kr=0.5)),
                  lights=[(1.0, (1, 0, 0)), (1.0, (0, 0, 0))], background=(0.2, 0.2, 0.2),
                  camera=cam)
     for aa in ("none", "stochastic", "adaptive"):
@@ -192,7 +192,7 @@ def test_symbolic_and_evaluated_loops_agree():
     from rtref.core.backend import dr
     from rtref.scene.description import CSG
 
-    glass = surface(refraction_amount=0.9, reflection=0.05, ior=1.5)
+    glass = surface(kt=0.9, kr=0.05, ior=1.5)
     lens = CSG(op="intersection", left_obj=Sphere(radius=2, transform=at(4.5, 0, 0)),
                right_obj=Sphere(radius=2, transform=at(1.5, 0, 0)), surface=glass)
     s = scene_of(lens, Sphere(radius=0.5, transform=at(6, 1, 0), surface=glass),

@@ -120,12 +120,12 @@ class SceneParameters(Mapping):
             if s.emission is not None and max(s.emission) > 0:
                 self._add(pre + "emission", "color", "emission", rows, Color3f(*s.emission))
             if fx.phong:
-                self._add(pre + "specularamount", "float", "ks", rows, s.specular_amount)
-                self._add(pre + "specularexp", "float", "exponent", rows, s.specular_exp)
+                self._add(pre + "specularamount", "float", "ks", rows, s.ks)
+                self._add(pre + "specularexp", "float", "exponent", rows, s.exponent)
             if fx.mirror:
-                self._add(pre + "reflection", "float", "kr", rows, s.reflection)
+                self._add(pre + "reflection", "float", "kr", rows, s.kr)
             if fx.dielectric:
-                self._add(pre + "refractionamount", "float", "kt", rows, s.refraction_amount)
+                self._add(pre + "refractionamount", "float", "kt", rows, s.kt)
                 self._add(pre + "refraction", "float", "ior", rows, s.ior)
         for i, light in enumerate(scene.lights):
             name = light.name or f"light_{i}"

@@ -176,9 +176,9 @@ def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: s
     """Report Mitsuba's blendbsdf bias (mitsuba_plugins) with its size at normal
     incidence: a delta sample of probability P weighs ``(k P + S_f) / (k P + S_p)``
     instead of 1, ``S_f``, ``S_p`` the smooth lobes' weighted value and density there."""
-    kd, ks, kr, kt = s.diffuse_amount, s.specular_amount, s.reflection, s.refraction_amount
+    kd, ks, kr, kt = s.kd, s.ks, s.kr, s.kt
     C = _mean_colour(s) if s.model != "schlick" else np.ones(3)
-    q = 1.0 / (4.0 * math.pi * phong_alpha(s.specular_exp) ** 2)  # Beckmann peak, f = p
+    q = 1.0 / (4.0 * math.pi * phong_alpha(s.exponent) ** 2)  # Beckmann peak, f = p
     S_f, S_p = kd * C / math.pi + ks * q, kd / math.pi + ks * q
     worst = []
     if kr > 0.0:
@@ -203,7 +203,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     (u, v) as a 3x3 affine matrix (None: the same). ``plugins``: use ``rtref_phong`` and
     ``rtref_blend`` (rtref.convert.mitsuba_plugins), which make Phong and mixtures of
     delta and smooth lobes exact. Approximations go to ``notes``."""
-    kd, ks, kr, kt = s.diffuse_amount, s.specular_amount, s.reflection, s.refraction_amount
+    kd, ks, kr, kt = s.kd, s.ks, s.kr, s.kt
     opaque: list[tuple[float, dict, bool]] = []
     if kd > 0.0:
         colour = (bitmap(s.texture, images, uv_map) if s.texture is not None
@@ -214,12 +214,12 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
             opaque.append((kd, {"type": "diffuse", "reflectance": colour}, False))
     if ks > 0.0:
         if plugins:
-            opaque.append((ks, {"type": "rtref_phong", "exponent": float(s.specular_exp)},
+            opaque.append((ks, {"type": "rtref_phong", "exponent": float(s.exponent)},
                            False))
         else:
-            a = phong_alpha(s.specular_exp)
+            a = phong_alpha(s.exponent)
             notes.warn(f"{where}: Phong highlight (specularamount {ks:g}, specularexp "
-                       f"{s.specular_exp:g}) approximated by a white Beckmann "
+                       f"{s.exponent:g}) approximated by a white Beckmann "
                        f"roughconductor, alpha {a:.4f}: within 1% at normal incidence, "
                        f"brighter by about 1/cos(incidence) at oblique incidence "
                        f"(plugins=True: exact rtref_phong)")

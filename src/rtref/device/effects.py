@@ -61,15 +61,15 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
     bg = scene.background.color
     return Effects(
         shapes=tuple(sorted(counts.items())),
-        diffuse=any(s.diffuse_amount > 0 for s in surfaces),
-        phong=any(s.specular_amount > 0 for s in surfaces),
-        mirror=any(s.reflection > 0 for s in surfaces),
-        dielectric=any(s.refraction_amount > 0 for s in surfaces),
+        diffuse=any(s.kd > 0 for s in surfaces),
+        phong=any(s.ks > 0 for s in surfaces),
+        mirror=any(s.kr > 0 for s in surfaces),
+        dielectric=any(s.kt > 0 for s in surfaces),
         textures=any(s.texture is not None for s in surfaces),
         bumpmaps=any(s.bumpmap is not None for s in surfaces),
         csg=any(isinstance(o, CSG) for o in scene.roots),
         point_lights=len(scene.lights),
         emitters=any(s.emission is not None and max(s.emission) > 0 for s in surfaces),
         background=max(bg) > 0,
-        schlick=any(s.model == "schlick" and s.diffuse_amount > 0 for s in surfaces),
+        schlick=any(s.model == "schlick" and s.kd > 0 for s in surfaces),
     )

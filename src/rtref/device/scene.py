@@ -60,11 +60,11 @@ def _material(surfaces: list[Surface], outside_ior: float) -> Material:
     f = _floats
     return Material(
         color=_array3(Color3f, [s.color for s in surfaces]),
-        kd=f([s.diffuse_amount for s in surfaces]),
-        ks=f([s.specular_amount for s in surfaces]),
-        exponent=f([s.specular_exp for s in surfaces]),
-        kr=f([s.reflection for s in surfaces]),
-        kt=f([s.refraction_amount for s in surfaces]),
+        kd=f([s.kd for s in surfaces]),
+        ks=f([s.ks for s in surfaces]),
+        exponent=f([s.exponent for s in surfaces]),
+        kr=f([s.kr for s in surfaces]),
+        kt=f([s.kt for s in surfaces]),
         eta=f([s.ior / outside_ior for s in surfaces]),
         emission=_array3(Color3f, [s.emission or (0, 0, 0) for s in surfaces]),
         schlick=f([1.0 if s.model == "schlick" else 0.0 for s in surfaces]),

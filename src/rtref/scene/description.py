@@ -89,16 +89,28 @@ class Surface:
     """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
 
     ``k_d = 1 - k_s - k_r - k_t``; the reader has already rescaled the three weights if
-    they summed to more than one (and warned). ``ior`` is the interior's index of
-    refraction; the relative index is ``ior / background.ior``.
+    they summed to more than one (and warned). The fields are named for the formula's
+    symbols, as the device's material rows (:class:`rtref.materials.surface.Material`)
+    are; the scene file and the differentiable parameters use the scene format's names:
+
+    ====================  ============  ================================================
+    ``<surface>``         field         device row
+    ====================  ============  ================================================
+    ``color``             ``color``     ``color`` (C)
+    ``specularamount``    ``ks``        ``ks``; ``kd`` = 1 - ks - kr - kt
+    ``specularexp``       ``exponent``  ``exponent`` (n)
+    ``reflection``        ``kr``        ``kr``
+    ``refractionamount``  ``kt``        ``kt``
+    ``refraction``        ``ior``       ``eta`` = ior / ``<background refraction>``
+    ====================  ============  ================================================
     """
 
     color: Vec3 = (0.8, 0.8, 0.8)
-    reflection: float = 0.0  # k_r, perfect mirror
-    refraction_amount: float = 0.0  # k_t, smooth dielectric
+    kr: float = 0.0  # k_r, perfect mirror
+    kt: float = 0.0  # k_t, smooth dielectric
     ior: float = 1.5
-    specular_amount: float = 0.0  # k_s, normalised modified Phong
-    specular_exp: float = 20.0  # Phong exponent n
+    ks: float = 0.0  # k_s, normalised modified Phong
+    exponent: float = 20.0  # Phong exponent n
     # "schlick" (extension): the diffuse lobe k_d C/pi becomes k_d times Schlick's 1994
     # BRDF with specular colour C and this roughness (rtref.materials.schlick).
     model: str = "mixture"
@@ -109,9 +121,9 @@ class Surface:
     location: Location = field(default_factory=Location)
 
     @property
-    def diffuse_amount(self) -> float:
+    def kd(self) -> float:
         """k_d = 1 - k_s - k_r - k_t."""
-        return max(0.0, 1.0 - self.specular_amount - self.reflection - self.refraction_amount)
+        return max(0.0, 1.0 - self.ks - self.kr - self.kt)
 
 
 @dataclass

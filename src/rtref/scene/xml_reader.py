@@ -229,11 +229,11 @@ class _Builder:
         bump_node = node.child(schema.BUMPMAP)
         return Surface(
             color=self.vec(node.child(schema.SURFACE_COLOR), schema.SURFACE_COLOR),
-            reflection=kr,
-            refraction_amount=kt,
+            kr=kr,
+            kt=kt,
             ior=a["refraction"],
-            specular_amount=ks,
-            specular_exp=a["specularexp"],
+            ks=ks,
+            exponent=a["specularexp"],
             model=a["model"],
             roughness=a["roughness"],
             texture=self.image_map(texture_node) if texture_node is not None else None,
