@@ -22,7 +22,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
-from rtref.geometry.ray import spawn_ray, spawn_ray_to
+from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
 
 RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
 
@@ -75,6 +75,18 @@ class BsdfStrategy(NamedTuple):
     def weight(self, pdf_light: Float) -> Float:
         w = mis_power(self.pdf, pdf_light)
         return w if self.delta is None else dr.select(self.delta, 1.0, w)
+
+
+# ---- The next vertex of an eye path ----
+
+def trace(scene, o: Array3f, d: Array3f, active: Bool):
+    """The next vertex of an eye path from ``o`` along ``d``: its closest hit (with uv and
+    surface tangents where the scene's textures or bump maps need them), the direction
+    ``wi`` back toward ``o``, and the material row there (before textures and bump maps
+    apply: emission reads it)."""
+    sh = scene.shading
+    hit = scene.geometry.intersect(Ray(o, d, Float(INF)), active, sh.need_uv, sh.need_dp)
+    return hit, -d, scene.materials.at(hit.material, hit.valid, scene.effects)
 
 
 # ---- Emitted light along a ray ----

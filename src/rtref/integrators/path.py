@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
-from rtref.geometry.ray import INF, Ray
+from rtref.geometry.ray import Ray
 from rtref.integrators.base import Integrator
 from rtref.integrators.common import (
     BsdfStrategy,
@@ -47,6 +47,7 @@ from rtref.integrators.common import (
     emitted,
     emitter_nee,
     point_lights,
+    trace,
 )
 from rtref.integrators.prb import replay
 from rtref.lpe.filter import PathFilter
@@ -106,10 +107,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
     nee_area = em.strategies > 0 and bsdf.smooth and sub.emitter_nee
 
     def body(s: PathState, rng: PCG32, last: bool = False):
-        hit = scene.geometry.intersect(Ray(s.ray_o, s.ray_d, Float(INF)), s.active,
-                                       sh.need_uv, sh.need_dp)
-        wi = -s.ray_d  # toward the previous vertex
-        m = scene.materials.at(hit.material, hit.valid, fx)
+        hit, wi, m = trace(scene, s.ray_o, s.ray_d, s.active)  # wi: toward the last vertex
         # ---- Emitted light along the ray, MIS-weighted against next-event estimation ----
         if emission:
             seen = sub.sees(s) & pf.sees_light(s.q)

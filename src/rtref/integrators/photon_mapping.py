@@ -56,9 +56,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, UInt64, dr
-from rtref.geometry.ray import INF, Ray, spawn_ray
+from rtref.geometry.ray import Ray, spawn_ray
 from rtref.integrators.base import Integrator
-from rtref.integrators.common import emitted, roulette
+from rtref.integrators.common import emitted, roulette, trace
 from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
 from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
@@ -143,10 +143,7 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
     indirect = pf.joins("all", 1) if opts.final_gather else pf.joins("indirect")
 
     def body(s: EyeState, rng: PCG32):
-        hit = scene.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
-                                       sh.need_dp)
-        wo = -s.d
-        m = scene.materials.at(hit.material, hit.valid, fx)
+        hit, wo, m = trace(scene, s.o, s.d, s.active)
         if emission:
             s.L = emitted(scene, hit, m, wo, s.beta, s.active & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)
@@ -231,7 +228,7 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
     random numbers are drawn. The rays are a symbolic loop whose count is opaque, so the
     kernel is the same for every count."""
     pf = pf or PathFilter(None)
-    fx, sh = scene.effects, scene.shading
+    sh = scene.shading
     max_depth = opts.max_depth
     c_s = bsdf.smooth_weight(m)
     eye_depth = UInt32(1) if eye_depth is None else UInt32(eye_depth)
@@ -240,10 +237,7 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
 
     def chain(g: GatherState, rng: PCG32):
         """One segment of the gather chain: the map at a smooth vertex, then a delta lobe."""
-        y = scene.geometry.intersect(Ray(g.o, g.d, Float(INF)), g.active, sh.need_uv,
-                                     sh.need_dp)
-        wy = -g.d
-        my = scene.materials.at(y.material, y.valid, fx)
+        y, wy, my = trace(scene, g.o, g.d, g.active)
         my, nsy = sh.apply(y, my, wy, y.valid)
         here = g.active & y.valid
         if compiled:

@@ -32,8 +32,15 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
-from rtref.geometry.ray import INF, Ray
-from rtref.integrators.common import BsdfStrategy, advance, emitted, emitter_nee, point_lights
+from rtref.geometry.ray import Ray
+from rtref.integrators.common import (
+    BsdfStrategy,
+    advance,
+    emitted,
+    emitter_nee,
+    point_lights,
+    trace,
+)
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import fresnel_dielectric
 
@@ -104,10 +111,7 @@ def replay(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Boo
 
     def body(s: ReplayState, rng: PCG32):
         with dr.resume_grad():
-            hit = scene.geometry.intersect(Ray(s.ray_o, s.ray_d, Float(INF)), s.active,
-                                           sh.need_uv, sh.need_dp)
-            wi = -s.ray_d
-            m = scene.materials.at(hit.material, hit.valid, fx)
+            hit, wi, m = trace(scene, s.ray_o, s.ray_d, s.active)
             # ---- Emitted light along the ray (attached) ----
             Le = emitted(scene, hit, m, wi, s.beta, s.active, Color3f(0.0),
                          BsdfStrategy(s.prev_pdf, s.prev_p, s.prev_delta))

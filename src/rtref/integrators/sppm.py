@@ -42,9 +42,9 @@ from rtref.core.backend import (
     UInt32,
     dr,
 )
-from rtref.geometry.ray import INF, Ray, spawn_ray
+from rtref.geometry.ray import Ray, spawn_ray
 from rtref.integrators.base import Integrator
-from rtref.integrators.common import emitted
+from rtref.integrators.common import emitted, trace
 from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
 from rtref.lpe.filter import PathFilter
@@ -105,10 +105,7 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
     m_vp = dev.materials.at(dr.zeros(UInt32, width), dr.zeros(Bool, width), fx)
 
     def body(s: CameraState, rng: PCG32):
-        hit = dev.geometry.intersect(Ray(s.o, s.d, Float(INF)), s.active, sh.need_uv,
-                                     sh.need_dp)
-        wo = -s.d
-        m = dev.materials.at(hit.material, hit.valid, fx)
+        hit, wo, m = trace(dev, s.o, s.d, s.active)
         if emission:
             s.L = emitted(dev, hit, m, wo, s.beta, s.active & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)

@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.device.scene import DeviceScene
-from rtref.geometry.ray import INF, Ray, offset_origin
+from rtref.geometry.ray import Ray, offset_origin
 from rtref.geometry.scene_geometry import Hit
 from rtref.integrators.base import Integrator
-from rtref.integrators.common import emitted, point_lights
+from rtref.integrators.common import emitted, point_lights, trace
 from rtref.lpe import S_
 from rtref.lpe.filter import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
@@ -59,9 +59,7 @@ def shade(scene: DeviceScene, br: Branch, max_depth: int, active: Bool,
     fx, sh = scene.effects, scene.shading
     pf = pf or PathFilter(None)
     bsdf = SurfaceBSDF(fx)
-    hit = scene.geometry.intersect(Ray(br.o, br.d, Float(INF)), active, sh.need_uv, sh.need_dp)
-    m = scene.materials.at(hit.material, hit.valid, fx)
-    wo = -br.d
+    hit, wo, m = trace(scene, br.o, br.d, active)
     m, ns = sh.apply(hit, m, wo, hit.valid)
     L = Color3f(0.0)
     # ---- Emitted light along the ray (no MIS: no strategy samples emitters) ----
