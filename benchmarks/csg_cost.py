@@ -11,7 +11,7 @@ lobes, only without the set operation. Both are rendered with Whitted at ``aa=no
 (one ray per pixel, deterministic) ``--spp`` times; the figure is the median wall time
 per camera ray after a warm-up render, and the ratio CSG / plain. Also printed: each CSG
 tree's depth, leaves and interval storage per lane (two floats and two face ids per
-leaf, see rtref.geometry.csg). Goal (issue 3): the difference scene's ratio <= 1.5.
+leaf, see rtref.geometry.csg). Goal: the difference scene's ratio <= 1.5.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Time and peak memory of one reverse-mode pass of the path tracer against one primal
-render, on the Cornell box (issue 9's goal: reverse <= 4x the primal's peak memory,
+render, on the Cornell box (the goal: reverse <= 4x the primal's peak memory,
 independent of max_depth).
 
 Peak memory is Dr.Jit's own allocation watermark for the backend in use

@@ -15,7 +15,7 @@ unbounded; median time of one ``knn`` call over all queries after a warm-up call
 compiles), results evaluated. The queries are timed in random order and sorted along a
 Morton curve (as neighbouring pixels of an eye pass are). Rates are given per wall
 second and per CPU second of the process times its thread count (the latter is what
-the machine delivers when no other process shares its cores). Goals (issue 6): build
+the machine delivers when no other process shares its cores). Goals: build
 < 1 s for 10^6 photons; >= 5 million k = 50 queries per second. For scale, SciPy's
 ``cKDTree`` answers the same Morton-ordered queries (``k``, ``distance_upper_bound`` =
 the radius, as many workers as Dr.Jit has threads; ``--scipy-queries`` of them), and its

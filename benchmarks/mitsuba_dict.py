@@ -1,6 +1,6 @@
 """A minimal rtref-description -> Mitsuba 3 scene dictionary, for benchmarks and tests.
 
-This is *not* rtref's Mitsuba converter (that is a later issue, under ``converters/``).
+This is *not* rtref's Mitsuba converter (:mod:`rtref.convert`).
 It translates a small subset exactly and refuses everything else with
 :class:`ValueError`, so that a benchmark or test never compares against a silently
 different scene. The subset:

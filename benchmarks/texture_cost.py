@@ -12,7 +12,7 @@ Two figures per scene: the median wall time per camera ray of a ``--width`` x
 ``--height`` render after a warm-up render, and the cost per sample, the slope of the
 wall time against the sample count over renders of 1, 4 and 16 times that size
 (``_timing.marginal_costs``); the fixed cost of a render (tracing the kernel, 0.5-1 ms)
-is the line's intercept. Goal (issue 4): a textured, bump-mapped sphere costs at most
+is the line's intercept. Goal: a textured, bump-mapped sphere costs at most
 1.5 times a plain one per sample, i.e. the ratio of the slopes.
 """
 

@@ -59,7 +59,7 @@ import manifold3d  # noqa: E402, F401  (CSG meshes; tests/conftest.py says how t
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = sorted((ROOT / "scenes").glob("*.xml"))
-CONVERT_SECONDS = 10.0  # the issue's budget for converting any shipped scene
+CONVERT_SECONDS = 10.0  # the converter's budget for any shipped scene
 
 
 # ---- Every shipped scene converts and loads ----
@@ -346,7 +346,7 @@ def _ortho_hits(scene: Scene, mscene, direction, n: int = 400):
 @pytest.mark.parametrize(("name", "root"), [("csg-glass-lens", "lens"),
                                             ("csg-hemisphere", None), ("csg-die", "die")])
 def test_csg_projected_area_matches_the_analytic_solid(name, root):
-    """The issue's check: the converted lens, hemisphere and die cover the same projected
+    """The converted lens, hemisphere and die cover the same projected
     area as rtref's analytic CSG within 0.5%, from five directions (measured: at most
     0.2%, the lens)."""
     scene = _only(rtref.load(ROOT / "scenes" / f"{name}.xml"), root)

@@ -4,7 +4,7 @@
 otherwise, with automatic differentiation enabled, so that gradients can be taken of any
 render without rewriting it. Every other module imports its array types from here.
 
-Precision (issue 11): ``RTREF_PRECISION=double`` in the environment when this module is
+Precision: ``RTREF_PRECISION=double`` in the environment when this module is
 first imported makes ``Float``, ``Array3f``, ``Matrix3f``, ``TensorXf``, ``Texture2f``, ...
 the 64-bit types, so that the same code computes every render in float64 and any float32
 image can be compared with exact-arithmetic's stand-in. Modules bind these names at their

@@ -3,7 +3,7 @@
 Built once per render from :mod:`rtref.scene.description` and read by every integrator.
 One block of arrays per primitive kind, one for materials, one for point lights, plus
 the camera and the background. The values are AD-capable arrays: :func:`rtref.traverse`
-(a later issue) exposes them as differentiable parameters.
+exposes them as differentiable parameters (:mod:`rtref.ad.params`).
 """
 
 from __future__ import annotations

@@ -115,7 +115,7 @@ class ImageTexture:
     Why not Dr.Jit's ``Texture2f``: it gives the same values (``tests/test_textures.py``
     compares the two) but pads three channels to four and wraps each of the four corners
     by integer division, 142 IR operations a lookup against about 60 here; a textured,
-    bump-mapped sphere cost 1.8-2.1 times a plain one with it (issue 4 asks <= 1.5,
+    bump-mapped sphere cost 1.8-2.1 times a plain one with it (the goal is <= 1.5,
     ``benchmarks/texture_cost.py``).
     """
 

@@ -1,4 +1,4 @@
-"""Numerical robustness (issue 11): the hard-case suite and the fuzzer.
+"""Numerical robustness: the hard-case suite and the fuzzer.
 
 :mod:`rtref.robustness.hard_cases` renders the scenes of ``scenes/hard/`` in float32 and
 float64 and checks each against what it must show; :mod:`rtref.robustness.analytic`
