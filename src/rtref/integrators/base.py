@@ -36,6 +36,9 @@ class Integrator:
     # A camera ray traced twice returns the same radiance: fixed ray positions are traced
     # once each, and adaptive antialiasing needs one round.
     deterministic: ClassVar[bool] = False
+    # The expectation of a render is the image (else the estimator is consistent: its
+    # bias falls as the photon count grows, and the validation suite measures it).
+    unbiased: ClassVar[bool] = True
     # Reverse mode through Dr.Jit's loop AD, one camera sample at a time (else
     # sample_adjoint).
     adjoint_by_loop_ad: ClassVar[bool] = False

@@ -300,6 +300,7 @@ class PhotonMapping(Integrator):
     every camera sample reads them."""
 
     name = "photon"
+    unbiased = False
     auto_reason = ("only photons reach these paths (from point lights through specular "
                    "surfaces)")
 

@@ -253,6 +253,7 @@ class SPPM(Integrator):
     a camera pass and a photon pass each."""
 
     name = "sppm"
+    unbiased = False
 
     @staticmethod
     def estimates(types) -> list[str]:

@@ -26,11 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
+from rtref.integrators import registry
 from rtref.validation.stats import Comparison, Estimate, compare
 
 __all__ = ["BIASED", "Budget", "Context", "SectionResult", "Verdict"]
 
-BIASED = ("photon", "sppm")  # consistent, biased estimators
+# Consistent, biased estimators: their verdicts may say "biased" (with the bias measured).
+BIASED = tuple(n for n in registry.NAMES if not registry.get(n).unbiased)
 # The energy section's bound on a biased estimator's share of the emitted power (the
 # matrix and the closed forms use the two-budget test of rtref.validation.bias_model).
 BIAS_LIMIT = 0.05
