@@ -1,1 +1,1 @@
-"""The surface mixture of the scene format: its lobes, Fresnel and (later) textures."""
+"""The surface mixture of the scene format: its lobes, Fresnel, textures and bump maps."""
