@@ -10,13 +10,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rtref.scene.description import CSG, Scene
+from rtref.scene.description import CSG, Mesh, Scene
+from rtref.scene.errors import SceneError
 from rtref.scene.flatten import Flat, flatten
 
 
 @dataclass(frozen=True)
 class Effects:
-    shapes: tuple[tuple[str, int], ...]  # (kind, count) of the primitives rendered
+    # (kind, count) of the primitives rendered; for "mesh", the count of triangles
+    shapes: tuple[tuple[str, int], ...]
     diffuse: bool
     phong: bool
     mirror: bool
@@ -35,7 +37,8 @@ class Effects:
         return self.mirror or self.dielectric
 
     def names(self) -> list[str]:
-        out = [f"{kind} x{n}" for kind, n in self.shapes]
+        out = [f"{'mesh triangles' if kind == 'mesh' else kind} x{n}"
+               for kind, n in self.shapes]
         out += [name for name, on in (
             ("diffuse", self.diffuse), ("phong highlight", self.phong),
             ("mirror", self.mirror), ("dielectric", self.dielectric),
@@ -57,7 +60,14 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
     surfaces = [p.surface for p in prims]
     counts: dict[str, int] = {}
     for p in prims:
-        counts[p.kind] = counts.get(p.kind, 0) + 1
+        if isinstance(p.obj, Mesh) and p.obj.uvs is None:
+            for m in (p.surface.texture, p.surface.bumpmap):
+                if m is not None:
+                    raise SceneError(f"a texture or bump map ({m.file}) on a mesh without "
+                                     f"UVs ({p.obj.file}): expected a mesh file with "
+                                     "per-vertex UVs", p.obj.location)
+        n = p.obj.triangle_count if isinstance(p.obj, Mesh) else 1
+        counts[p.kind] = counts.get(p.kind, 0) + n
     bg = scene.background.color
     return Effects(
         shapes=tuple(sorted(counts.items())),

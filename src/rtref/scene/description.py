@@ -160,6 +160,56 @@ class Cylinder(Object):
     height: float = 1.0
 
 
+@dataclass(eq=False)  # compared by identity: its arrays have no single truth value
+class Mesh(Object):
+    """A triangle mesh read from a PLY or OBJ file (``rtref.scene.meshes``).
+
+    Geometry is in the file's own coordinates; the mesh is placed by
+    ``p_parent = R (scale * p_file) + position`` (``scale`` uniform, applied before the
+    rotation), so world normals are ``R n`` and world UVs are the file's.
+
+    Fields (the device scene and the converter read exactly these):
+
+    ``file: Path``
+        The file read (resolved against the scene's folder).
+    ``scale: float``
+        > 0, default 1.
+    ``smooth: bool``
+        True: shade with the file's vertex normals where it has them (default); False:
+        flat. ``normals`` is None unless ``smooth`` and the file has normals.
+    ``vertices: np.ndarray``
+        (V, 3) float64, the file's positions.
+    ``faces: np.ndarray``
+        (F, 3) int64 indices into ``vertices``, F >= 1, each triangle counter-clockwise
+        seen from its front (as in the file: nothing reordered, merged or flipped).
+        Polygons are split into fans ``(v0, v1, v2), (v0, v2, v3), ...``.
+    ``normals: np.ndarray | None``
+        (V, 3) float64, the file's vertex normals (finite, non-zero, not necessarily unit
+        length), or None: flat shading with the geometric normal.
+    ``uvs: np.ndarray | None``
+        (V, 2) float64, the file's (u, v) per vertex, or None (then a texture or bump
+        map on the mesh is an error).
+
+    An OBJ position used with several UVs or normals is one vertex per distinct use, so
+    every vertex has one UV and one normal. A mesh is a surface, not a solid: it may not
+    be an operand of a CSG node. Build one from arrays with
+    :func:`rtref.scene.meshes.mesh_from_arrays`, which checks them as a file's would be.
+    """
+
+    file: Path = field(default_factory=lambda: Path("<arrays>"))
+    scale: float = 1.0
+    smooth: bool = True
+    vertices: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)), repr=False)
+    faces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64),
+                              repr=False)
+    normals: np.ndarray | None = field(default=None, repr=False)
+    uvs: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def triangle_count(self) -> int:
+        return int(len(self.faces))
+
+
 @dataclass
 class CSG(Object):
     """``op`` in {"union", "intersection", "difference"} of the objects named ``left``,

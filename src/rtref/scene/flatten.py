@@ -11,10 +11,12 @@ and a sphere around the finite part of the scene. :func:`flatten` is its one hom
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from rtref.scene.description import CSG, Object, Scene, Surface
+from rtref.scene.description import CSG, Mesh, Object, Scene, Surface
+from rtref.scene.errors import SceneError
 
 __all__ = ["CSGTree", "Expr", "Flat", "Placed", "bounds", "flatten"]
 
@@ -34,6 +36,21 @@ class Placed:
     @property
     def kind(self) -> str:
         return type(self.obj).__name__.lower()
+
+    @cached_property
+    def world_vertices(self) -> np.ndarray:
+        """A mesh's vertices in the world, ``R (scale * v) + position``, (V, 3) float64
+        (computed once); a TypeError for other primitives."""
+        if not isinstance(self.obj, Mesh):
+            raise TypeError(f"a {self.kind} has no vertices")
+        return (self.obj.scale * self.obj.vertices) @ self.rotation.T + self.position
+
+    @cached_property
+    def mesh_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """A mesh's world-space axis-aligned box ``(lo, hi)`` over its vertices (all of
+        them, used by a face or not)."""
+        v = self.world_vertices
+        return v.min(axis=0), v.max(axis=0)
 
 
 # A CSG expression over the leaves of one tree: ("leaf", i) or (op, left, right).
@@ -83,6 +100,11 @@ def flatten(scene: Scene) -> Flat:
     def visit(obj: Object, inherited: Surface, R, t, leaves: list[Placed]) -> tuple[Expr, int]:
         surface, R2, t2 = place(obj, inherited, R, t)
         if isinstance(obj, CSG):
+            for child in (obj.left_obj, obj.right_obj):
+                if isinstance(child, Mesh):
+                    raise SceneError(f"<{obj.op}>: found a <mesh> operand ({child.file}), "
+                                     "expected a solid: a mesh is a surface and cannot be "
+                                     "a CSG operand", obj.location)
             left, dl = visit(obj.left_obj, surface, R2, t2, leaves)
             right, dr_ = visit(obj.right_obj, surface, R2, t2, leaves)
             return (obj.op, left, right), 1 + max(dl, dr_)
@@ -104,13 +126,21 @@ def flatten(scene: Scene) -> Flat:
 def bounds(scene: Scene, primitives: list[Placed]) -> tuple[np.ndarray, float]:
     """``(centre, radius)``: a sphere around the camera, the point lights and the finite
     ``primitives`` of ``scene`` (a plane is infinite and contributes its position only;
-    a cylinder, the sphere through its rims). The radius is at least 1e-3.
+    a cylinder, the sphere through its rims; a mesh, the corners of the box around its
+    world vertices). The radius is at least 1e-3.
 
     The centre is the middle of the points' bounding box; used for environment photons
     and for the converter's clipping planes and plane sizes.
     """
     pts, rad = [np.asarray(scene.camera.transform.position, float)], [0.0]
     for p in primitives:
+        if isinstance(p.obj, Mesh):
+            lo, hi = p.mesh_bounds
+            corners = np.array([[(lo, hi)[k >> i & 1][i] for i in range(3)]
+                                for k in range(8)])
+            pts += list(corners)
+            rad += [0.0] * 8
+            continue
         pts.append(np.asarray(p.position, float))
         size = getattr(p.obj, "radius", 0.0)
         rad.append(float(np.hypot(size, getattr(p.obj, "height", 0.0) / 2)))

@@ -116,6 +116,12 @@ def choice(*options: str, default: str | None = None) -> Attr:
                 default)
 
 
+def boolean(default: bool) -> Attr:
+    """``true`` or ``false`` (as Mitsuba's XML writes them)."""
+    words = {"true": True, "false": False}
+    return Attr("'true' or 'false'", lambda t: words.get(t.strip()), default)
+
+
 def text(what: str, *, required: bool = False) -> Attr:
     """A non-empty string, kept verbatim (names are compared exactly)."""
     return Attr(f"a non-empty {what}", lambda t: t if t.strip() else None, None, required)
@@ -172,11 +178,15 @@ SPHERE = Element("sphere", {"radius": real(1.0, gt=0.0), **_NAME}, _OBJECT_CHILD
 PLANE = Element("plane", dict(_NAME), _OBJECT_CHILDREN, True)
 CYLINDER = Element("cylinder", {"radius": real(1.0, gt=0.0), "height": real(1.0, gt=0.0),
                                 **_NAME}, _OBJECT_CHILDREN, True)
+# Extension: a triangle mesh from a file (rtref.scene.meshes reads it).
+MESH = Element("mesh", {"file": text("file name", required=True),
+                        "scale": real(1.0, gt=0.0), "smooth": boolean(True), **_NAME},
+               _OBJECT_CHILDREN, True)
 _CSG_ATTRS = {"left": text("object name", required=True),
               "right": text("object name", required=True), **_NAME}
 CSG_OPS = ("union", "intersection", "difference")
 CSG = {op: Element(op, _CSG_ATTRS, _OBJECT_CHILDREN, True) for op in CSG_OPS}
-OBJECTS = {"sphere": SPHERE, "plane": PLANE, "cylinder": CYLINDER, **CSG}
+OBJECTS = {"sphere": SPHERE, "plane": PLANE, "cylinder": CYLINDER, "mesh": MESH, **CSG}
 
 LIGHT = Element("light", {"int": real(ge=0.0, required=True), **_NAME},
                 {"color": LIGHT_COLOR, "position": POSITION}, True)

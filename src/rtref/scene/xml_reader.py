@@ -28,6 +28,7 @@ from rtref.scene.description import (
     ImageMap,
     Light,
     Location,
+    Mesh,
     Object,
     Plane,
     RenderSettings,
@@ -38,6 +39,7 @@ from rtref.scene.description import (
     Vec3,
 )
 from rtref.scene.errors import SceneError, show
+from rtref.scene.meshes import read_mesh
 from rtref.scene.xml_tree import Node, parse
 
 
@@ -212,6 +214,8 @@ class _Builder:
             return Plane(**common)
         if node.spec is schema.CYLINDER:
             return Cylinder(radius=a["radius"], height=a["height"], **common)
+        if node.spec is schema.MESH:
+            return self.mesh(node, a, common)
         return CSG(op=node.spec.name, left=a["left"], right=a["right"], **common)
 
     def surface(self, node: Node) -> Surface:
@@ -243,6 +247,22 @@ class _Builder:
             location=node.loc,
         )
 
+    def mesh(self, node: Node, a: dict[str, Any], common: dict[str, Any]) -> Mesh:
+        """A ``<mesh>``, its file read now so that errors carry the element's place."""
+        path = self.image_path(node, a["file"])
+        data = read_mesh(path, smooth=a["smooth"], where=node.loc, shown=show(a["file"]))
+        surface = common["surface"]
+        if data.uvs is None and surface is not None:
+            for m in (surface.texture, surface.bumpmap):
+                if m is not None:
+                    kind = "bumpmap" if isinstance(m, BumpMap) else "texture"
+                    raise SceneError(f"<{kind}> on <mesh> '{show(a['file'])}': found a mesh "
+                                     f"file without per-vertex UVs ({path}), expected UVs "
+                                     f"(PLY u v, s t or texture_u texture_v; OBJ vt) for "
+                                     f"the {kind} to follow", m.location)
+        return Mesh(file=path, scale=a["scale"], smooth=a["smooth"], vertices=data.vertices,
+                    faces=data.faces, normals=data.normals, uvs=data.uvs, **common)
+
     # ---- Images ----
 
     def image_map(self, node: Node) -> ImageMap:
@@ -265,7 +285,8 @@ class _Builder:
         return ImageMap(**common)
 
     def image_path(self, node: Node, raw: str) -> Path:
-        """Where ``raw`` points, refusing absolute paths and ``..`` escapes unless allowed.
+        """Where ``raw`` (an image or mesh file) points, refusing absolute paths and ``..``
+        escapes unless allowed.
 
         The check is lexical (``sub/../a.png`` stays inside and is fine), and the file
         opened is the normalised path that was checked; symbolic links inside the folder
@@ -331,6 +352,11 @@ class _Builder:
                     raise SceneError(f"<{node.op}> attribute '{side}': found '{show(name)}'"
                                      f"{hint}, expected the name of an object in this file "
                                      f"(named objects: {listed or 'none'})", node.location)
+                if isinstance(target, Mesh):
+                    raise SceneError(f"<{node.op}> attribute '{side}': found '{show(name)}', "
+                                     f"a <mesh> (at {target.location}), expected a solid: a "
+                                     "mesh is a surface and cannot be a CSG operand",
+                                     node.location)
                 setattr(node, f"{side}_obj", target)
         _refuse_cycles(csgs)
 
