@@ -32,6 +32,7 @@ HARD_DEPENDENCIES = {
     "flip_evaluator": "flip-evaluator>=1.5",
     "tqdm": "tqdm>=4.66",
     "matplotlib": "matplotlib>=3.8",
+    "trimesh": "trimesh>=4.5,<6",
 }
 
 INSTALL = "pip install -e '.[test]' (from the repository root; see pyproject.toml)"

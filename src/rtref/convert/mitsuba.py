@@ -23,6 +23,8 @@ sphere, cylinder       ``sphere``; ``cylinder`` + two ``disk`` caps        yes; 
                        (:mod:`rtref.convert.shapes`)                       caps: reported
 plane                  graded flat mesh over a square of half-size L       yes (its edge
                        (:mod:`rtref.convert.shapes`)                       < 1e-3 pixel)
+mesh                   ``ply`` (XML) / ``mitsuba.Mesh`` (dict), world      yes
+                       vertices (:mod:`rtref.convert.shapes`)
 CSG                    meshes, :mod:`rtref.convert.csg_mesh`               no: reported
 surfaces               :mod:`rtref.convert.materials`                      Phong, Schlick,
                                                                            delta + smooth

@@ -69,21 +69,26 @@ class ImageData:
 class MeshData:
     """A triangle mesh in world space with per-vertex normals and UVs.
 
-    ``positions`` and ``normals`` (V, 3), ``uvs`` (V, 2), all float32; ``faces`` (F, 3)
-    uint32, counter-clockwise seen from the side the face normal points to (Mitsuba's
-    front side, the side an ``area`` emitter lights).
+    ``positions`` (V, 3), ``normals`` (V, 3) or None, ``uvs`` (V, 2) or None, all
+    float32; ``faces`` (F, 3) uint32, counter-clockwise seen from the side the face
+    normal points to (Mitsuba's front side, the side an ``area`` emitter lights).
+    Without ``normals`` the mesh is shaded flat (Mitsuba's ``face_normals``); without
+    ``uvs`` it has no texture coordinates.
     """
 
     name: str
     positions: np.ndarray
-    normals: np.ndarray
-    uvs: np.ndarray
+    normals: np.ndarray | None
+    uvs: np.ndarray | None
     faces: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "positions", np.ascontiguousarray(self.positions, np.float32))
-        object.__setattr__(self, "normals", np.ascontiguousarray(self.normals, np.float32))
-        object.__setattr__(self, "uvs", np.ascontiguousarray(self.uvs, np.float32))
+        def f32(a):
+            return None if a is None else np.ascontiguousarray(a, np.float32)
+
+        object.__setattr__(self, "positions", f32(self.positions))
+        object.__setattr__(self, "normals", f32(self.normals))
+        object.__setattr__(self, "uvs", f32(self.uvs))
         object.__setattr__(self, "faces", np.ascontiguousarray(self.faces, np.uint32))
 
     @property

@@ -24,6 +24,11 @@
   edge of report scene 1). A mesh vertex's position and uv are exact and Mitsuba's
   barycentric interpolation inside a small triangle near the camera is as precise as
   rtref's own float32 arithmetic at that distance.
+- **Mesh**: a ``mesh`` of the same triangles in the same order, vertices placed in the
+  world in float64 (``R (scale * v) + position``) and stored as float32, as rtref's
+  device scene stores them; normals ``R n`` where the mesh is smooth and the file has
+  them, else ``face_normals`` (flat, as rtref); the file's UVs. In XML it is a binary
+  PLY beside the scene (Mitsuba's ``ply``), in a dictionary a ``mitsuba.Mesh``. Exact.
 - **Emission**: an ``area`` emitter of radiance = the emission on each Mitsuba shape
   (both emit from the side the outward normal points to). Exact.
 
@@ -44,10 +49,11 @@ import numpy as np
 
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import MeshData, Transform4, rgb
-from rtref.scene.description import Cylinder, Plane, Sphere
+from rtref.scene.description import Cylinder, Mesh, Plane, Sphere
 from rtref.scene.flatten import Placed
 
-__all__ = ["CAP_SEGMENTS", "area_emitter", "plane_mesh", "plane_size", "primitive_shapes"]
+__all__ = ["CAP_SEGMENTS", "area_emitter", "mesh_data", "plane_mesh", "plane_size",
+           "primitive_shapes"]
 
 CAP_SEGMENTS = 256
 HORIZON_PIXELS = 1e-3  # largest gap between the horizon and the square's edge, in pixels
@@ -122,6 +128,14 @@ def _cap_mesh(name: str, r: float, h: float, top: bool, R, t) -> MeshData:
     return MeshData(name, local @ R.T + t, normal, uv, faces)
 
 
+def mesh_data(p: Placed, name: str) -> MeshData:
+    """A free mesh's world-space triangles for Mitsuba (module docstring)."""
+    obj = p.obj
+    assert isinstance(obj, Mesh)
+    normals = None if obj.normals is None else obj.normals @ p.rotation.T
+    return MeshData(name, p.world_vertices, normals, obj.uvs, obj.faces)
+
+
 def primitive_shapes(p: Placed, key: str, bsdf: dict, notes: Notes, where: str,
                      plane: dict | None = None) -> dict[str, dict]:
     """The Mitsuba shape(s) of a free primitive, keyed by ``key`` (and suffixes).
@@ -154,6 +168,8 @@ def primitive_shapes(p: Placed, key: str, bsdf: dict, notes: Notes, where: str,
                 local[2, 3] = h / 2 if top else -h / 2
                 shapes[f"{key}_{'top' if top else 'bottom'}"] = {
                     "type": "disk", "to_world": Transform4(_matrix(R, t, local))}
+    elif isinstance(obj, Mesh):
+        shapes[key] = {"type": "mesh", "data": mesh_data(p, key)}
     elif isinstance(obj, Plane):
         assert plane is not None
         L = plane["L"]

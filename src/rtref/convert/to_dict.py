@@ -2,9 +2,10 @@
 
 Transforms become ``ScalarTransform4f`` / ``ScalarTransform3f``, points
 ``ScalarPoint3f``, texel arrays ``TensorXf`` (a bitmap's ``data``), and each mesh an
-in-memory ``mitsuba.Mesh`` whose BSDF and emitter are loaded first (a ``Mesh`` built from
-Python takes them through its ``Properties``), so no file is written. The objects belong
-to Mitsuba's current variant; if none is set, ``llvm_ad_rgb`` (else ``scalar_rgb``) is.
+in-memory ``mitsuba.Mesh`` (vertex normals and UVs where the mesh has them) whose BSDF
+and emitter are loaded first (a ``Mesh`` built from Python takes them through its
+``Properties``), so no file is written. The objects belong to Mitsuba's current variant;
+if none is set, ``llvm_ad_rgb`` (else ``scalar_rgb``) is.
 """
 
 from __future__ import annotations
@@ -33,11 +34,14 @@ def _mesh(mi, d: dict):
         if slot in d:
             props[slot] = mi.load_dict(_plugin(mi, d[slot], {}))
     mesh = mi.Mesh(data.name, data.vertex_count, data.face_count, props,
-                   has_vertex_normals=True, has_vertex_texcoords=True)
+                   has_vertex_normals=data.normals is not None,
+                   has_vertex_texcoords=data.uvs is not None)
     params = mi.traverse(mesh)
     params["vertex_positions"] = mi.Float(data.positions.ravel())
-    params["vertex_normals"] = mi.Float(data.normals.ravel())
-    params["vertex_texcoords"] = mi.Float(data.uvs.ravel())
+    if data.normals is not None:
+        params["vertex_normals"] = mi.Float(data.normals.ravel())
+    if data.uvs is not None:
+        params["vertex_texcoords"] = mi.Float(data.uvs.ravel())
     params["faces"] = mi.UInt32(data.faces.ravel())
     params.update()
     return mesh

@@ -1,7 +1,8 @@
 """The neutral plugin tree as a Mitsuba 3 XML file, with its meshes and images beside it.
 
 ``OUT.xml`` refers to ``OUT.<name>.ply`` (binary little-endian PLY: float ``x y z nx ny nz
-u v`` per vertex, ``uchar``/``uint`` index lists) and ``OUT.<name>.exr`` (float32,
+u v`` per vertex, the normals and UVs only where the mesh has them, ``uchar``/``uint``
+index lists; ``face_normals`` where it has no normals) and ``OUT.<name>.exr`` (float32,
 channels R, G, B, or Y for a one-channel bump map) by paths relative to its own folder,
 where ``mitsuba.load_file`` looks for them. Numbers are written with Python's ``repr``,
 which reads back to the same float. The conversion's warnings head the file as a
@@ -38,13 +39,17 @@ def write_ply(path: Path, mesh: MeshData) -> None:
 
 def _ply(mesh: MeshData):
     """A function writing ``mesh`` as PLY to the path it is given."""
+    names, columns = ["x", "y", "z"], [mesh.positions]
+    if mesh.normals is not None:
+        names, columns = [*names, "nx", "ny", "nz"], [*columns, mesh.normals]
+    if mesh.uvs is not None:
+        names, columns = [*names, "u", "v"], [*columns, mesh.uvs]
     header = "\n".join([
         "ply", "format binary_little_endian 1.0", "comment written by rtref convert",
-        f"element vertex {mesh.vertex_count}",
-        *[f"property float {c}" for c in ("x", "y", "z", "nx", "ny", "nz", "u", "v")],
+        f"element vertex {mesh.vertex_count}", *[f"property float {c}" for c in names],
         f"element face {mesh.face_count}", "property list uchar uint vertex_indices",
         "end_header"]) + "\n"
-    verts = np.concatenate([mesh.positions, mesh.normals, mesh.uvs], axis=1).astype("<f4")
+    verts = np.concatenate(columns, axis=1).astype("<f4")
     faces = np.zeros(mesh.face_count, dtype=[("n", "u1"), ("i", "<u4", (3,))])
     faces["n"], faces["i"] = 3, mesh.faces
 
@@ -137,7 +142,9 @@ class _Writer:
         elif isinstance(v, MeshData):
             fname = self._file(v, ".ply", _ply(v))
             self._line(depth, f"<string name=\"filename\" value={quoteattr(fname)}/>")
-            self._line(depth, "<boolean name=\"face_normals\" value=\"false\"/>")
+            # Mitsuba computes smooth normals for a PLY without them unless told not to.
+            flat = "true" if v.normals is None else "false"
+            self._line(depth, f"<boolean name=\"face_normals\" value=\"{flat}\"/>")
         elif isinstance(v, ImageData):
             fname = self._file(v, ".exr", _exr(v.pixels))
             self._line(depth, f"<string name=\"filename\" value={quoteattr(fname)}/>")
