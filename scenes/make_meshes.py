@@ -186,7 +186,7 @@ CORNELL_XML = """<?xml version="1.0"?>
     <rotate x="0" y="0" z="0.06"/>
   </mesh>
   <mesh file="sphere-small.ply" scale="0.5" name="ball">
-    <surface specularamount="0.3" specularexp="40"/>
+    <surface><color r="0.6" g="0.55" b="0.3"/></surface>
     <position x="2.0" y="-0.7" z="-1.0"/>
   </mesh>
   <mesh file="light.ply" name="lamp">

@@ -191,11 +191,12 @@ def read_mesh(path: str | Path, *, smooth: bool = True, where: Location | None =
     except OSError as e:
         raise _fail(f"expected a readable file ({e.strerror or e})", path, where,
                     shown) from None
-    except IndexError:
-        # trimesh's OBJ reader indexes its vertex arrays with the face indices.
-        raise _fail("expected face indices within the file's vertices (a face refers to a "
-                    "vertex that does not exist)", path, where, shown) from None
     except Exception as e:  # trimesh raises many kinds of error on malformed files
+        if suffix == ".obj" and isinstance(e, IndexError):
+            # trimesh's OBJ reader indexes its vertex arrays with the face indices (its
+            # PLY reader raises IndexError for a broken header too).
+            raise _fail("expected face indices within the file's vertices (a face refers "
+                        "to a vertex that does not exist)", path, where, shown) from None
         raise _fail(f"expected a valid {suffix[1:].upper()} file (trimesh could not read "
                     f"it: {type(e).__name__}: {e})", path, where, shown) from None
     return check_mesh(mesh.vertices, mesh.faces, mesh.normals if smooth else None, mesh.uvs,
