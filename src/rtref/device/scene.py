@@ -27,9 +27,10 @@ from rtref.device.effects import Effects, analyse
 from rtref.device.emitters import Emitters
 from rtref.device.lights import PointLights
 from rtref.geometry.csg import CSGSolid
-from rtref.geometry.sampling import area
+from rtref.geometry.sampling import area, triangle_areas
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
+from rtref.geometry.triangles import TriangleGroup
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
@@ -125,17 +126,60 @@ def _by_kind(flat: Flat) -> list[tuple[str, list[Placed], int]]:
     return out
 
 
+def _mesh_sets(flat: Flat) -> list[tuple[bool, list[Placed]]]:
+    """The meshes (always free: CSG refuses them) in at most two triangle groups: those
+    with vertex normals (interpolated for shading) and those shaded flat."""
+    meshes = [p for p in flat.free if p.kind == "mesh"]
+    sets = ((True, [p for p in meshes if p.obj.normals is not None]),
+            (False, [p for p in meshes if p.obj.normals is None]))
+    return [(smooth, ms) for smooth, ms in sets if ms]
+
+
 def material_rows(flat: Flat) -> list[tuple[Placed, int | None]]:
-    """The device scene's material rows in order: per primitive, its placement and the
-    index of its CSG tree (None: free). What :func:`build` lays out, without building."""
+    """The device scene's material rows in order: per primitive (a mesh is one), its
+    placement and the index of its CSG tree (None: free). What :func:`build` lays out,
+    without building."""
     tree_of = {id(leaf): t for t, tree in enumerate(flat.trees) for leaf in tree.leaves}
-    return [(p, tree_of.get(id(p))) for _, mine, _ in _by_kind(flat) for p in mine]
+    rows = [(p, tree_of.get(id(p))) for _, mine, _ in _by_kind(flat) for p in mine]
+    return rows + [(p, None) for _, meshes in _mesh_sets(flat) for p in meshes]
 
 
-def _geometry(flat: Flat) -> tuple[SceneGeometry, list[Surface], list, list]:
-    """Shape groups (free primitives first, then CSG leaves), CSG solids, surfaces, the
-    free primitives as ``(placed, group position, index, material)``, and per material
-    row ``(placed, CSG tree index or None)``."""
+def _triangles(meshes: list[Placed], first_row: int, smooth: bool) -> TriangleGroup:
+    """One triangle group of ``meshes`` in world space, mesh ``m``'s faces of material row
+    ``first_row + m``; with, per mesh, its faces' range and the cumulative distribution of
+    their areas (for sampling the mesh by area, :func:`rtref.geometry.sampling.sample_area`)."""
+    vertices, faces, normals, uvs, material, cdf, ranges = [], [], [], [], [], [], []
+    offset = n_faces = 0
+    for m, p in enumerate(meshes):
+        v, f = p.world_vertices, p.obj.faces
+        vertices.append(v)
+        faces.append(f + offset)
+        offset += len(v)
+        material.append(np.full(len(f), first_row + m, np.uint32))
+        if smooth:
+            n = p.obj.normals @ p.rotation.T
+            normals.append(n / np.linalg.norm(n, axis=1, keepdims=True))
+        uvs.append(p.obj.uvs if p.obj.uvs is not None else np.zeros((len(v), 2)))
+        a = triangle_areas(v, f)
+        cdf.append(np.cumsum(a) / a.sum())
+        ranges.append((n_faces, len(f)))
+        n_faces += len(f)
+    any_uv = any(p.obj.uvs is not None for p in meshes)
+    g = TriangleGroup.from_numpy(np.concatenate(vertices), np.concatenate(faces),
+                                 np.concatenate(material),
+                                 np.concatenate(normals) if smooth else None,
+                                 np.concatenate(uvs) if any_uv else None)
+    g.mesh_faces = ranges
+    g.area_cdf = _floats(np.concatenate(cdf))
+    return g
+
+
+def _geometry(flat: Flat) -> tuple[SceneGeometry, list[Surface], list, list, dict]:
+    """Shape groups (per kind the free primitives first, then CSG leaves; the meshes'
+    triangles last), CSG solids, surfaces, the free primitives (a mesh is one) as
+    ``(placed, group position, index, material row)``, and per material row ``(placed,
+    CSG tree index or None)``; and where each primitive lies, ``id(placed) -> (group
+    position, index)``."""
     groups, n_free, surfaces = [], [], []
     rows = material_rows(flat)
     where: dict[int, tuple[int, int]] = {}  # id(Placed) -> (group position, index)
@@ -156,32 +200,35 @@ def _geometry(flat: Flat) -> tuple[SceneGeometry, list[Surface], list, list]:
             material=dr.arange(UInt32, first, first + len(mine)),
             count=len(mine), **extra))
         n_free.append(free)
+    for smooth, meshes in _mesh_sets(flat):
+        for i, p in enumerate(meshes):  # a mesh's index: its place in the group's meshes
+            where[id(p)] = (len(groups), i)
+        groups.append(_triangles(meshes, len(surfaces), smooth))
+        surfaces += [p.surface for p in meshes]
+        n_free.append(groups[-1].count)
     solids = [CSGSolid(t.expr, [where[id(leaf)] for leaf in t.leaves], t.depth)
               for t in flat.trees]
-    firsts = np.cumsum([0] + [g.count for g in groups])
-    free_prims = [(p, *where[id(p)], int(firsts[where[id(p)][0]]) + where[id(p)][1])
-                  for p in flat.free]
-    return SceneGeometry(groups, n_free, solids), surfaces, free_prims, rows
+    row_of = {id(p): r for r, (p, _) in enumerate(rows)}
+    free_prims = [(p, *where[id(p)], row_of[id(p)]) for p in flat.free]
+    return SceneGeometry(groups, n_free, solids), surfaces, free_prims, rows, where
 
 
 def _emitters(free_prims, n_materials: int, environment: bool, rows=(),
-              groups=()) -> Emitters:
-    """Emitting free spheres and cylinders are sampled by area; planes and CSG parts
-    are found by BSDF sampling only (rtref.device.emitters). Emitting CSG spheres and cylinders
-    (from ``rows`` and the ``groups``) and the count of emitting planes are recorded for
-    the photon tracer (the planes as their description objects, for its refusal)."""
+              where=None) -> Emitters:
+    """Emitting free spheres, cylinders and meshes are sampled by area; planes and CSG
+    parts are found by BSDF sampling only (rtref.device.emitters). Emitting CSG spheres and
+    cylinders (from ``rows``, located in their groups by ``where``) and the count of
+    emitting planes are recorded for the photon tracer (the planes as their description
+    objects, for its refusal)."""
     def emits(p):
         return p.surface.emission is not None and max(p.surface.emission) > 0
 
     area_emitters = [(p, k, i, mat) for p, k, i, mat in free_prims
                      if emits(p) and area(p.obj) is not None]
-    firsts = np.cumsum([0] + [g.count for g in groups])
     csg_area = []
     for mat, (p, tree) in enumerate(rows):
         if tree is not None and emits(p) and area(p.obj) is not None:
-            k = int(np.searchsorted(firsts, mat, side="right")) - 1
-            csg_area.append((k, mat - int(firsts[k]), mat, area(p.obj),
-                             tuple(p.surface.emission)))
+            csg_area.append((*where[id(p)], mat, area(p.obj), tuple(p.surface.emission)))
     planes = [p.obj for p, _ in rows if emits(p) and area(p.obj) is None]
     strategies = len(area_emitters) + (1 if environment else 0)
     pdf = np.zeros(max(n_materials, 1))
@@ -202,7 +249,7 @@ def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
     :class:`rtref.ad.params.SceneParameters`) replaces the values it holds."""
     flat = flatten(scene)
     effects = analyse(scene, flat)
-    geometry, surfaces, free_prims, rows = _geometry(flat)
+    geometry, surfaces, free_prims, rows, where = _geometry(flat)
     outside = scene.background.ior
     materials = Materials(_material(surfaces or [Surface()], outside))
     lit = [light for light in scene.lights]
@@ -212,8 +259,7 @@ def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
                                     for light in lit] or [(0, 0, 0)]),
         count=len(lit))
     camera = Camera.from_description(scene.camera, width, height)
-    emitters = _emitters(free_prims, len(surfaces), effects.background, rows,
-                         geometry.groups)
+    emitters = _emitters(free_prims, len(surfaces), effects.background, rows, where)
     dev = DeviceScene(effects, geometry, materials, lights, camera,
                       Color3f(*scene.background.color), outside, _shading(surfaces),
                       emitters, flat.bounds, [tuple(light.intensity * c for c in light.color)

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from rtref.core.backend import Array2f, Array3f, Float, Matrix3f, UInt32, dr
 from rtref.geometry.shapes import ShapeGroup, _gather
 
@@ -69,12 +71,24 @@ def area(obj) -> float | None:
         return 4.0 * math.pi * obj.radius**2
     if kind == "cylinder":
         return 2.0 * math.pi * obj.radius * (obj.radius + obj.height)
+    if kind == "mesh":  # the scale is uniform: areas grow by its square
+        return obj.scale**2 * float(triangle_areas(obj.vertices, obj.faces).sum())
     return None
+
+
+def triangle_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The area of every triangle ``faces`` (F, 3) of ``vertices`` (V, 3), float64."""
+    v = np.asarray(vertices, np.float64)
+    p0, p1, p2 = (v[faces[:, c]] for c in range(3))
+    return 0.5 * np.linalg.norm(np.cross(p1 - p0, p2 - p0), axis=1)
 
 
 def sample_area(g: ShapeGroup, i: int, u: Array2f) -> tuple[Array3f, Array3f]:
     """A point uniformly distributed by area on primitive ``i`` of ``g`` (unrolled
-    index), and its outward normal, both in world space."""
+    index; in a triangle group, mesh ``i``), and its outward normal, both in world
+    space."""
+    if g.kind == "triangle":
+        return _sample_mesh(g, i, u)
     R = _gather(Matrix3f, g.rotation, UInt32(i))
     pos = _gather(Array3f, g.position, UInt32(i))
     r = _gather(Float, g.radius, UInt32(i))
@@ -96,3 +110,24 @@ def sample_area(g: ShapeGroup, i: int, u: Array2f) -> tuple[Array3f, Array3f]:
     p = dr.select(on_side, p_side, p_cap)
     n = dr.select(on_side, n_side, n_cap)
     return R @ p + pos, R @ n
+
+
+def _sample_mesh(g, i: int, u: Array2f) -> tuple[Array3f, Array3f]:
+    """A point uniformly distributed by area on mesh ``i`` of triangle group ``g``: a
+    triangle by its share of the area (the mesh's cumulative distribution ``g.area_cdf``
+    over its faces ``g.mesh_faces[i]``, searched for ``u.x``, which is then reused inside
+    the chosen interval), then a point uniform in it (``sqrt`` warp), with the triangle's
+    geometric normal (its front: counter-clockwise)."""
+    first, count = g.mesh_faces[i]
+    # The search's bounds are the mesh's place in the group, fixed by the scene's
+    # structure (a triangle count changes the number of halving steps).
+    j = dr.binary_search(first, first + count - 1,
+                         lambda j: dr.gather(Float, g.area_cdf, j) <= u.x)
+    hi = dr.gather(Float, g.area_cdf, j)
+    lo = dr.select(j > first, dr.gather(Float, g.area_cdf, j - 1, j > first), 0.0)
+    ux = dr.clip((u.x - lo) / dr.maximum(hi - lo, 1e-30), 0.0, 1.0 - 2.0**-24)
+    s = dr.sqrt(ux)
+    b1, b2 = 1.0 - s, u.y * s
+    p0, p1, p2 = (dr.gather(Array3f, q, j) for q in (g.p0, g.p1, g.p2))
+    p = p0 * (1.0 - b1 - b2) + p1 * b1 + p2 * b2
+    return p, dr.normalize(dr.cross(p1 - p0, p2 - p0))
