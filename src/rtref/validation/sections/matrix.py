@@ -1,9 +1,9 @@
 """Report section: rtref against Mitsuba 3 on the project's scenes.
 
 Cross-renderer matrix
-    Every scene in ``scenes/`` that :func:`rtref.convert.convert` translates exactly
-    (``plugins=True``: rtref's Python BSDFs give Mitsuba exact Phong lobes and
-    mixtures); the others are listed with the converter's reasons. The reference is a
+    Every scene in ``scenes/`` and ``scenes/meshes/`` that :func:`rtref.convert.convert`
+    translates exactly (``plugins=True``: rtref's Python BSDFs give Mitsuba exact Phong
+    lobes and mixtures); the others are listed with the converter's reasons. The reference is a
     Mitsuba render with every light path class of the scene
     (:mod:`rtref.validation.caustic_refs` chooses it): ``path`` where it has them all,
     else the light tracer or the point lights as small emitting spheres (limit
@@ -57,7 +57,7 @@ from rtref.validation.verdict_table import TABLE_HEAD, verdict_row
 
 __all__ = ["cross_renderer", "matrix_reference", "matrix_scenes"]
 
-QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror")
+QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror", "meshes/cornell-mesh")
 CAUSTIC_GAIN = 0.05  # the caustic error each photon/SPPM verdict is shown to catch
 # The spp of Whitted's reference (rtref's path tracer on Whitted's paths) over the
 # budget's: at the budget's own spp its noise was 3 % of the mean on
@@ -74,8 +74,8 @@ def matrix_scenes(quick: bool, only=None) -> tuple[list[tuple[str, object]],
     from rtref.convert import convert
 
     exact, skipped = [], []
-    for path in sorted(SCENES.glob("*.xml")):
-        name = path.stem
+    for path in sorted(SCENES.glob("*.xml")) + sorted(SCENES.glob("meshes/*.xml")):
+        name = path.relative_to(SCENES).with_suffix("").as_posix()
         if (only is not None and name not in only) or (
                 only is None and quick and name not in QUICK_SCENES):
             continue
