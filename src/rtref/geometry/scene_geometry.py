@@ -13,11 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from rtref.core.backend import Array2f, Array3f, Bool, Float, UInt32, dr
+from rtref.geometry.bvh import BVH
 from rtref.geometry.csg import AS_IS, FACE_AWAY, FACE_RAY, CSGSolid
 from rtref.geometry.ray import INF, Interval, Ray
 from rtref.geometry.shapes import ShapeGroup, _gather
 
-# Kinds with at most this many primitives are unrolled.
+# Kinds with at most this many primitives are unrolled; a bounded kind with more is
+# searched through a BVH (rtref.geometry.bvh), an unbounded one (planes) by a loop.
 UNROLL_LIMIT = 16
 
 
@@ -37,6 +39,13 @@ class Hit:
     material: UInt32 = field(default_factory=UInt32)
     dp_du: Array3f = field(default_factory=Array3f)  # zero unless asked for
     dp_dv: Array3f = field(default_factory=Array3f)
+    # Shading normal: interpolated from a mesh's vertex normals, else ``n``. Offsets
+    # and sidedness use ``n``.
+    ns: Array3f = None
+
+    def __post_init__(self):
+        if self.ns is None:
+            self.ns = self.n
 
 
 @dataclass
@@ -60,6 +69,10 @@ def _consider(best: _Best, iv: Interval, tmax: Float, kind: int, prim) -> _Best:
     return _closer(best, found, t, kind, prim, face, UInt32(AS_IS))
 
 
+def _interval(g: ShapeGroup, i, ray: Ray, frame) -> Interval:
+    return g.interval(i, ray) if frame is None else g.interval(i, ray, frame)
+
+
 class SceneGeometry:
     """All primitive groups of a scene (only the kinds present) and its CSG solids.
 
@@ -76,6 +89,10 @@ class SceneGeometry:
         self.solids = solids or []
         for solid in self.solids:
             solid.leaves = [(remap[k], i) for k, i in solid.leaves]
+        # ---- A BVH per bounded kind with many free primitives ----
+        self.bvh: list[BVH | None] = [
+            BVH.build(*g.bounds(n)) if n > UNROLL_LIMIT and g.bounds is not None else None
+            for g, n in zip(self.groups, self.free, strict=True)]
         for k, g in enumerate(self.groups):
             unrolled = range(self.free[k]) if self.free[k] <= UNROLL_LIMIT else range(0)
             leaves = [i for s in self.solids for kk, i in s.leaves if kk == k]
@@ -87,9 +104,12 @@ class SceneGeometry:
                      UInt32(AS_IS))
         for k, g in enumerate(self.groups):
             n = self.free[k]
+            frame = g.ray_data(ray)
             if n <= UNROLL_LIMIT:
                 for i in range(n):
-                    best = _consider(best, g.interval(i, ray), best.t, k, UInt32(i))
+                    best = _consider(best, _interval(g, i, ray, frame), best.t, k, UInt32(i))
+            elif self.bvh[k] is not None:
+                best = self._traverse(g, k, ray, active, frame, best)
             else:
                 best = self._loop(g, k, n, ray, best)
         # ---- CSG solids: the first event where membership changes ----
@@ -100,6 +120,15 @@ class SceneGeometry:
                 orient = dr.select(ev.entering, UInt32(FACE_RAY), UInt32(FACE_AWAY))
                 best = _closer(best, found, ev.t, k, UInt32(i), ev.face, orient)
         return best
+
+    def _traverse(self, g: ShapeGroup, k: int, ray: Ray, active: Bool, frame,
+                  best: _Best) -> _Best:
+        def consider(best, prim, m):
+            t, face, found = _interval(g, prim, ray, frame).first_hit(best.t)
+            return _closer(best, found & m, t, k, prim, face, UInt32(AS_IS))
+
+        return self.bvh[k].closest(ray, active, best, lambda b: b.t, consider,
+                                   label=f"rtref.bvh_{g.kind}s")
 
     @staticmethod
     def _loop(g: ShapeGroup, k: int, n: int, ray: Ray, best: _Best) -> _Best:
@@ -124,6 +153,7 @@ class SceneGeometry:
         p = ray(t)
         need_uv |= need_dp
         n, uv, mat = Array3f(0, 0, 1), Array2f(0, 0), UInt32(0)
+        ns = None  # only where a kind has its own shading normals
         p_kind = Array3f(p)  # the hit point as the primitive's kind recomputes it
         hit_ray = Ray(ray.o, ray.d, t)
         du, dv = Array3f(0.0), Array3f(0.0)
@@ -131,6 +161,8 @@ class SceneGeometry:
         for k, g in enumerate(self.groups):
             mask = valid & (best.kind == k) if len(self.groups) > 1 else valid
             sg = g.surface(best.prim, p, best.face, mask, need_uv, need_dp, hit_ray)
+            if sg.ns is not None or ns is not None:
+                ns = dr.select(mask, sg.n if sg.ns is None else sg.ns, n if ns is None else ns)
             n = dr.select(mask, sg.n, n)
             if sg.p is not None:
                 p_kind = dr.select(mask, sg.p, p_kind)
@@ -144,7 +176,9 @@ class SceneGeometry:
             dn = dr.dot(n, ray.d)
             flip = ((best.orient == FACE_RAY) & (dn > 0)) | ((best.orient == FACE_AWAY) & (dn < 0))
             n = dr.select(flip, -n, n)
-        return Hit(valid, t, p_kind, n, uv, mat, du, dv)
+            if ns is not None:
+                ns = dr.select(flip, -ns, ns)
+        return Hit(valid, t, p_kind, n, uv, mat, du, dv, ns)
 
     # ---- Shadow rays ----
     def occluded(self, ray: Ray, active: Bool) -> Bool:
@@ -153,9 +187,16 @@ class SceneGeometry:
         hit = Bool(False)
         for k, g in enumerate(self.groups):
             n = self.free[k]
+            frame = g.ray_data(ray)
             if n <= UNROLL_LIMIT:
                 for i in range(n):
-                    hit |= g.interval(i, ray).first_hit(ray.tmax)[2]
+                    hit |= _interval(g, i, ray, frame).first_hit(ray.tmax)[2]
+            elif self.bvh[k] is not None:
+                def test(prim, m, g=g, frame=frame):
+                    return _interval(g, prim, ray, frame).first_hit(ray.tmax)[2]
+
+                hit |= self.bvh[k].any_hit(ray, active & ~hit, test,
+                                           label=f"rtref.bvh_any_{g.kind}")
             else:
                 hit |= self._loop_any(g, n, ray, active)
         for solid in self.solids:

@@ -16,6 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numpy as np
+
 from rtref.core.backend import Array2f, Array3f, Bool, Float, Matrix3f, UInt32, dr
 from rtref.geometry.derivatives import (
     BOTTOM,
@@ -62,6 +64,7 @@ class SurfaceGeometry:
     dp_du: Array3f | None = None
     dp_dv: Array3f | None = None
     p: Array3f | None = None  # a better hit point than the caller's, where the kind has one
+    ns: Array3f | None = None  # shading normal (interpolated), where it differs from n
 
 
 def transpose(m: Matrix3f) -> Matrix3f:
@@ -145,6 +148,19 @@ class ShapeGroup:
             dp_du, dp_dv = R @ du, R @ dv
         return SurfaceGeometry(n, uv if need_uv else None, dp_du, dp_dv)
 
+    def ray_data(self, ray: Ray):
+        """What :meth:`interval` needs of a ray that does not depend on the primitive,
+        computed once per ray (a BVH tests many primitives per ray); None for most kinds."""
+        return None
+
+    bounds = None  # (n) -> host (lo, hi), (n, 3) float64, of the first n; None: unbounded
+
+    def _host(self, name: str, n: int) -> np.ndarray:
+        a = getattr(self, name)
+        if dr.depth_v(a) > 1:
+            return np.stack([_host_column(a[c], n) for c in range(len(a))], axis=-1)
+        return _host_column(a, n)
+
     def local_dp(self, i, p, face, active):  # pragma: no cover
         raise NotImplementedError
 
@@ -153,6 +169,21 @@ class ShapeGroup:
 
     def local_surface(self, i, p, face, active):  # pragma: no cover
         raise NotImplementedError
+
+
+def _host_column(a, n: int) -> np.ndarray:
+    x = np.asarray(a, dtype=np.float64).ravel()
+    return np.broadcast_to(x, (n,)) if len(x) == 1 else x[:n]
+
+
+# Bounds are widened by this fraction of their size and of their position's magnitude:
+# the intersection's rounding finds grazing hits a hair outside the exact solid.
+BOUNDS_PAD = 2.0**-16
+
+
+def _padded(c: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pad = BOUNDS_PAD * (half + np.abs(c))
+    return c - half - pad, c + half + pad
 
 
 def _sphere_uv(p: Array3f, r: Float) -> Array2f:
@@ -170,6 +201,10 @@ class SphereGroup(ShapeGroup):
 
     kind = "sphere"
     interval_fields = ("position", "radius")
+
+    def bounds(self, n: int):
+        r = np.abs(self._host("radius", n))
+        return _padded(self._host("position", n), np.repeat(r[:, None], 3, axis=1))
 
     def interval(self, i, ray: Ray) -> Interval:
         # A sphere needs no rotation: intersect in world space.
@@ -303,6 +338,16 @@ class CylinderGroup(ShapeGroup):
 
     kind = "cylinder"
     interval_fields = ("rotation", "position", "radius", "height")
+
+    def bounds(self, n: int):
+        """The box of the local box ``[-r, r]^2 x [-h/2, h/2]`` turned by ``R``:
+        half extents ``|R| (r, r, h/2)``."""
+        R = np.stack([np.stack([_host_column(self.rotation[r][c], n) for c in range(3)],
+                               axis=-1) for r in range(3)], axis=-2)  # (n, 3, 3)
+        r = np.abs(self._host("radius", n))
+        local = np.stack([r, r, 0.5 * np.abs(self._host("height", n))], axis=-1)
+        half = np.einsum("nij,nj->ni", np.abs(R), local)
+        return _padded(self._host("position", n), half)
 
     def local_interval(self, i, o, d):
         r = self.value("radius", i)
