@@ -32,7 +32,7 @@ def octasphere(levels: int) -> tuple[np.ndarray, np.ndarray]:
     for _ in range(levels):
         mid: dict = {}
 
-        def m(a, b):
+        def m(a, b, mid=mid):
             key = (min(a, b), max(a, b))
             if key not in mid:
                 p = v[a] + v[b]
@@ -89,7 +89,7 @@ def _crossings(levels: int = 2, seed: int = 3) -> dict[str, np.ndarray]:
                   Array3f(*(from_numpy(Float, d[:, c]) for c in range(3))), Float(np.inf))
         frame = ray_frame(ray)
 
-        def body(i, n):
+        def body(i, n, frame=frame):
             t, hit = watertight(g.value("p0", i), g.value("p1", i), g.value("p2", i), frame)
             return i + 1, n + dr.select(hit & (t > 0), UInt32(1), UInt32(0))
 

@@ -20,6 +20,8 @@ from rtref.geometry.shapes import ShapeGroup, _gather
 
 # Kinds with at most this many primitives are unrolled; a bounded kind with more is
 # searched through a BVH (rtref.geometry.bvh), an unbounded one (planes) by a loop.
+# The switch point, measured (path, spheres on a floor, 128x96, 16 spp, depth 4, LLVM,
+# 2 cores; ns/sample unrolled vs BVH): N=8 321 vs 373, N=16 612 vs 694, N=32 1068 vs 577.
 UNROLL_LIMIT = 16
 
 
