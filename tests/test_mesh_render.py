@@ -86,29 +86,29 @@ def _lit(obj):
     return scene_of(obj, lights=[(60.0, (0.0, 3.0, 4.0))])
 
 
-def test_a_tessellated_sphere_converges_to_the_sphere():
+@pytest.mark.parametrize("smooth, factor, bound", [(True, 8, 2e-3), (False, 3, 1e-2)])
+def test_a_tessellated_sphere_converges_to_the_sphere(smooth, factor, bound):
     """Whitted, one point light, 2 x 2 regular rays per pixel: the mean absolute
     difference from the analytic sphere's image, over the pixels either shows, falls by
-    at least 3 times for every 4 times finer tessellation, and at n = 64 (49152
-    triangles) is below 1 % of the sphere's mean radiance.
+    at least ``factor`` for every 4 times finer tessellation, and at n = 64 (49152
+    triangles) is below ``bound`` times the sphere's mean radiance.
 
-    Why first order, not the 1/n^2 of the silhouette and the interpolated normals: near
-    the shadow terminator a flat triangle faces away from the light where its
-    interpolated normal still faces it, so its shadow ray starts into the mesh (the
-    "shadow terminator" of smooth-shaded meshes, Mitsuba's too). That band's width is
-    about an edge, 1/n. Measured: 0.038, 0.0071, 0.00097 at n = 4, 16, 64 (0.40 % of
-    the sphere's mean radiance at 64), almost all inside the sphere's outline, not at
-    it."""
+    Shaded with the interpolated vertex normals, the errors of the silhouette, of the
+    hit points and of the normals are all second order in the edge length 1/n: 16 times
+    per step of 4. Measured: 0.020, 0.0018, 0.00012 at n = 4, 16, 64 (11 and 15 times;
+    0.05 % of the sphere's mean at 64). Shaded flat, the facets' normals are off by about
+    an edge's angle, first order: 0.038, 0.0071, 0.00097 (5.4 and 7.3 times; 0.40 %).
+    Shading a smooth mesh with its geometric normals fails the first case."""
     opts = dict(integrator="whitted", width=96, height=72, aa="super", plots=2, spp=4)
     ref = render_np(_lit(Sphere(radius=1.0, transform=at(4, 0, 0))), **opts)
     errors = []
     for n in (4, 16, 64):
-        img = render_np(_lit(sphere_mesh(n, transform=at(4, 0, 0))), **opts)
+        img = render_np(_lit(sphere_mesh(n, transform=at(4, 0, 0), smooth=smooth)), **opts)
         seen = (ref.sum(axis=2) > 0) | (img.sum(axis=2) > 0)
         errors.append(np.abs(img - ref)[seen].mean())
-    assert errors[0] > 3 * errors[1] > 9 * errors[2], errors
+    assert errors[0] > factor * errors[1] > factor**2 * errors[2], errors
     sphere = ref[ref.sum(axis=2) > 0].mean()
-    assert errors[2] < 0.01 * sphere, (errors, sphere)
+    assert errors[2] < bound * sphere, (errors, sphere)
 
 
 # ---- UVs: a textured, bump-mapped square equals the plane ----

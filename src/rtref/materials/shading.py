@@ -4,8 +4,9 @@ Both integrators call :meth:`Shading.apply` right after gathering a hit's materi
 Textures and bump maps belong to materials (one per surface); a scene has few of them,
 so each is looked up in a branch under the mask of the lanes whose hit uses it (only
 those lanes fetch texels, and only SIMD packets with such a lane run the branch). The
-shading normal keeps the orientation of the geometric one (out of the solid); the
-integrators turn it toward the viewer where a lobe is two-sided.
+shading normal starts as the hit's (the geometric normal, or a smooth mesh's normal
+interpolated from its vertices), keeps the orientation of the geometric one (out of the
+solid), and the integrators turn it toward the viewer where a lobe is two-sided.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ class Shading:
         # on it: a packet of background or other materials skips the lookups (masked
         # lookups cost every lane of a packet as much as taken ones). One branch for a
         # material's texture and bump map together: two cost 10-20% more.
-        ns = hit.n
+        ns = hit.ns  # the geometric normal, or a mesh's interpolated one
         textures, bumps = dict(self.textures), {mat: (t, h) for mat, t, h in self.bumps}
         for mat in sorted(textures.keys() | bumps.keys()):
             here = active & (hit.material == UInt32(mat))
@@ -54,7 +55,7 @@ class Shading:
                     color = textures[mat].lookup(hit.uv, here)
                 if mat in bumps:
                     tex, height = bumps[mat]
-                    ns = shading_normal(tex, height, hit.uv, hit.n, hit.dp_du, hit.dp_dv,
+                    ns = shading_normal(tex, height, hit.uv, hit.ns, hit.dp_du, hit.dp_dv,
                                         wo, here)
                 return color, ns
 
