@@ -20,30 +20,7 @@ import numpy as np
 from rtref.core.backend import Array3f, Float, UInt32, dr, from_numpy
 from rtref.geometry.ray import Ray
 from rtref.geometry.triangles import TriangleGroup, ray_frame, watertight
-
-
-def octasphere(levels: int) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (V, 3) and counter-clockwise faces (F, 3) of an octahedron subdivided
-    ``levels`` times, pushed onto the unit sphere."""
-    v = [np.array(p, float) for p in
-         [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]]
-    f = [(0, 2, 4), (2, 1, 4), (1, 3, 4), (3, 0, 4), (2, 0, 5), (1, 2, 5), (3, 1, 5),
-         (0, 3, 5)]
-    for _ in range(levels):
-        mid: dict = {}
-
-        def m(a, b, mid=mid):
-            key = (min(a, b), max(a, b))
-            if key not in mid:
-                p = v[a] + v[b]
-                v.append(p / np.linalg.norm(p))
-                mid[key] = len(v) - 1
-            return mid[key]
-
-        f = [t for a, b, c in f for t in
-             ((a, m(a, b), m(c, a)), (m(a, b), b, m(b, c)), (m(c, a), m(b, c), c),
-              (m(a, b), m(b, c), m(c, a)))]
-    return np.array(v), np.array(f)
+from rtref.robustness.mesh_leaks import octasphere
 
 
 def _crossings(levels: int = 2, seed: int = 3) -> dict[str, np.ndarray]:

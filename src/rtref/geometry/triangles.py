@@ -45,7 +45,7 @@ from rtref.core.backend import (
     from_numpy,
 )
 from rtref.geometry.ray import INF, Interval, Ray
-from rtref.geometry.shapes import ShapeGroup, SurfaceGeometry, _gather
+from rtref.geometry.shapes import BOUNDS_PAD, ShapeGroup, SurfaceGeometry, _gather
 
 
 @dataclass
@@ -180,8 +180,16 @@ class TriangleGroup(ShapeGroup):
         """Host ``(lo, hi)``, (n, 3) float64, of the first ``n`` triangles."""
         p = [np.stack([np.asarray(q[c], dtype=np.float64)[:n] for c in range(3)], axis=1)
              for q in (self.p0, self.p1, self.p2)]
-        return np.minimum(np.minimum(p[0], p[1]), p[2]), np.maximum(np.maximum(p[0], p[1]),
-                                                                    p[2])
+        lo = np.minimum(np.minimum(p[0], p[1]), p[2])
+        hi = np.maximum(np.maximum(p[0], p[1]), p[2])
+        # Padded in every axis by a share of the box's size and distance from the origin,
+        # also where the triangle is flat in that axis: a ray lying in a tight box's face
+        # (a direction component of 0, the origin in the face's plane) is outside the
+        # slab or not by the sign of that 0, while the triangle test's tie-break may take
+        # the triangle (rays from a closed mesh's centre leaked through 5 % of such boxes).
+        pad = BOUNDS_PAD * (0.5 * (hi - lo).max(axis=1, keepdims=True)
+                            + np.abs(0.5 * (lo + hi)).max(axis=1, keepdims=True))
+        return lo - pad, hi + pad
 
     def device_bytes(self) -> int:
         """Device memory this group holds [bytes]."""
