@@ -101,11 +101,17 @@ def build_host(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX,
         raise ValueError(f"BVH of {n} primitives: at most {(1 << (32 - _COUNT_BITS)) - 1}")
     # float32 columns for the binning (half the memory traffic of float64; the SAH only
     # ranks splits, the stored bounds come from the float64 ones).
-    cols = [np.ascontiguousarray(a[:, c], np.float32) for a in (lo, hi) for c in range(3)]
-    cent = [0.5 * (cols[c] + cols[c + 3]) for c in range(3)]
-    order = np.arange(n, dtype=np.int64)
-    # Per node, by breadth-first id: bounds, children (-1: leaf), first, count.
-    n_lo, n_hi, left, right, first, count = [], [], [], [], [], []
+    box = [np.ascontiguousarray(a[:, c], np.float32) for a in (lo, hi) for c in range(3)]
+    cent = [0.5 * (box[c] + box[c + 3]) for c in range(3)]
+    # The primitives of the nodes still to split, kept grouped by node between levels
+    # (each node a contiguous run) so that every per-node quantity is a segment
+    # reduction over contiguous memory instead of a gather from the input. A level's
+    # nodes run SAH nodes first, then middle-split ones, then leaves: the binning sees a
+    # prefix of the arrays (``box`` holds only that prefix) and leaves drop off the end.
+    prim = np.arange(n, dtype=np.int32)
+    order = np.empty(n, np.int32)
+    # Per node, by id: children (-1: leaf), first, and its range's length.
+    left, right, first, size = [], [], [], []
     levels: list[np.ndarray] = []
     act_start, act_count = np.array([0]), np.array([n])
     next_id = 0
@@ -114,107 +120,144 @@ def build_host(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX,
         ids = np.arange(next_id, next_id + A)
         next_id += A
         levels.append(ids)
-        # ---- Positions of this level's primitives, and which node each is in ----
-        total = int(act_count.sum())
-        seg_begin = np.cumsum(act_count) - act_count
-        s = np.repeat(np.arange(A), act_count)
-        rank = np.arange(total) - seg_begin[s]
-        pr = order[act_start[s] + rank]
-        # ---- Node bounds (float64) and centroid bounds, by segment ----
-        n_lo.append(np.minimum.reduceat(lo[pr], seg_begin, axis=0))
-        n_hi.append(np.maximum.reduceat(hi[pr], seg_begin, axis=0))
-        c = [x[pr] for x in cent]
-        box = [x[pr] for x in cols]
         first.append(act_start)
-        if A and act_count.max() <= leaf_max:
-            count.append(act_count)
-            left.append(np.full(A, -1))
-            right.append(np.full(A, -1))
-            break
-        # ---- Centroid bounds per node and axis ----
-        c_lo = np.stack([np.minimum.reduceat(c[k], seg_begin) for k in range(3)], axis=1)
-        c_ext = np.stack([np.maximum.reduceat(c[k], seg_begin) for k in range(3)],
-                         axis=1) - c_lo
-        # Small nodes split at the middle of their longest centroid axis; binning them
-        # costs more than the quality it buys.
-        best_axis = np.argmax(c_ext, axis=1)
-        best_mid = c_lo[np.arange(A), best_axis] + 0.5 * c_ext[np.arange(A), best_axis]
-        best_cost = np.where(c_ext.max(axis=1) > 0, 0.0, np.inf)
-        sah = act_count > SAH_MIN
-        binned = _sah(sah, s, c, box, c_lo, c_ext, act_count, max_bins, best_axis,
-                      best_cost) if sah.any() else None
-        # ---- Leaf or split ----
+        size.append(act_count)
+        seg_begin = np.cumsum(act_count) - act_count
         # The traversal tests LEAF_MAX primitives per leaf whatever its count, so a node
         # that fits is always a leaf.
-        leaf = act_count <= leaf_max
-        median = ~leaf & ~np.isfinite(best_cost)  # centroids coincide
-        count.append(np.where(leaf, act_count, 0))
-        # ---- Partition the split nodes' primitives, stably, left side first ----
-        split = ~leaf
-        ps = split[s]
-        go_left = np.choose(best_axis[s], c) < best_mid[s]
-        if binned is not None:
-            sel, b_axes, axis_p, split_p = binned
-            go_left[sel] = np.choose(axis_p, b_axes) <= split_p
-        go_left = np.where(median[s], rank < (act_count[s] // 2), go_left)
-        # A plane that rounding put outside the centroids' range leaves a side empty:
-        # those nodes too are split at the median, so that every level makes progress.
-        n_left = np.bincount(s, weights=go_left, minlength=A)
-        empty = ~leaf & ((n_left == 0) | (n_left == act_count))
-        go_left = np.where(empty[s], rank < (act_count[s] // 2), go_left)
-        gl = go_left.astype(np.int64)
-        csum = np.cumsum(gl) - gl
-        left_before = csum - csum[seg_begin][s]
-        n_left = np.bincount(s, weights=gl, minlength=A).astype(np.int64)
-        new_pos = act_start[s] + np.where(go_left, left_before,
-                                          n_left[s] + rank - left_before)
-        order[new_pos[ps]] = pr[ps]
-        # ---- Children: the next level ----
-        sp = np.nonzero(split)[0]
-        k = len(sp)
-        ch = next_id + np.arange(2 * k).reshape(k, 2)
-        lc = np.full(A, -1)
-        rc = np.full(A, -1)
-        lc[sp], rc[sp] = ch[:, 0], ch[:, 1]
+        n_inner = int(np.count_nonzero(act_count > leaf_max))
+        m = int(act_count[:n_inner].sum())
+        if n_inner < A:  # ---- Leaves: their primitives are final ----
+            lc = act_count[n_inner:]
+            offset = np.repeat(act_start[n_inner:] - seg_begin[n_inner:], lc)
+            order[offset + np.arange(m, m + int(lc.sum()))] = prim[m:]
+        lc, rc = np.full(A, -1), np.full(A, -1)
         left.append(lc)
         right.append(rc)
-        act_start = np.stack([act_start[sp], act_start[sp] + n_left[sp]], axis=1).ravel()
-        act_count = np.stack([n_left[sp], act_count[sp] - n_left[sp]], axis=1).ravel()
-    return _layout(np.concatenate(n_lo), np.concatenate(n_hi), np.concatenate(left),
-                   np.concatenate(right), np.concatenate(first), np.concatenate(count),
-                   levels, order)
+        if n_inner == 0:
+            break
+        cnt, sb = act_count[:n_inner], seg_begin[:n_inner]
+        c = [x[:m] for x in cent]
+        # ---- Centroid bounds per node and axis ----
+        c_lo = np.stack([np.minimum.reduceat(c[k], sb) for k in range(3)], axis=1)
+        c_ext = np.stack([np.maximum.reduceat(c[k], sb) for k in range(3)],
+                         axis=1) - c_lo
+        best_axis = np.argmax(c_ext, axis=1)
+        best_cost = np.where(c_ext.max(axis=1) > 0, 0.0, np.inf)
+        n_sah = int(np.count_nonzero(cnt > SAH_MIN))
+        m_sah = int(cnt[:n_sah].sum())
+        go_left = np.empty(m, bool)
+        # Small nodes split at the middle of their longest centroid axis; binning them
+        # costs more than the quality it buys.
+        if n_sah < n_inner:
+            k = slice(n_sah, n_inner)
+            mid = c_lo[k][np.arange(n_inner - n_sah), best_axis[k]] + 0.5 * c_ext[k][
+                np.arange(n_inner - n_sah), best_axis[k]]
+            ax = np.repeat(best_axis[k], cnt[k])
+            v = c[0][m_sah:].copy()
+            for a in (1, 2):
+                np.copyto(v, c[a][m_sah:], where=ax == a)
+            go_left[m_sah:] = v < np.repeat(mid, cnt[k])
+        if n_sah:
+            cost, bin_p, split = _sah([x[:m_sah] for x in c], box, cnt[:n_sah],
+                                      c_lo[:n_sah], c_ext[:n_sah], max_bins)
+            best_cost[:n_sah] = cost
+            np.less_equal(bin_p, split, out=go_left[:m_sah])
+        # ---- Leaf or split: every node here splits ----
+        median = ~np.isfinite(best_cost)  # centroids coincide
+        if median.any():
+            go_left = _median_split(go_left, median, sb, cnt)
+        # A plane that rounding put outside the centroids' range leaves a side empty:
+        # those nodes too are split at the median, so that every level makes progress.
+        n_left = np.add.reduceat(go_left, sb, dtype=np.int64)
+        empty = (n_left == 0) | (n_left == cnt)
+        if empty.any():
+            go_left = _median_split(go_left, empty, sb, cnt)
+            n_left = np.add.reduceat(go_left, sb, dtype=np.int64)
+        # ---- Children: the next level, SAH nodes first and leaves last ----
+        ch_start = np.stack([act_start[:n_inner], act_start[:n_inner] + n_left],
+                            axis=1).ravel()
+        ch_count = np.stack([n_left, cnt - n_left], axis=1).ravel()
+        kind = np.where(ch_count > SAH_MIN, 0, np.where(ch_count > leaf_max, 1, 2))
+        perm = np.argsort(kind, kind="stable")
+        slot = np.empty_like(perm)
+        slot[perm] = np.arange(len(perm))
+        lc[:n_inner], rc[:n_inner] = next_id + slot[0::2], next_id + slot[1::2]
+        act_start, act_count = ch_start[perm], ch_count[perm]
+        # ---- Partition, stably, into the children's runs in the next level's order ----
+        # A primitive at i with ``before`` left-goers ahead of it in the level goes to
+        # its left run's start plus the left-goers ahead of it in its node, or to its
+        # right run's start plus the right-goers ahead of it (i - before, less the
+        # node's start): per node a constant, plus before or i - before.
+        run = (np.cumsum(act_count) - act_count)[slot]  # per child, its run's start
+        before = np.cumsum(go_left, dtype=np.int64)
+        before -= go_left
+        b0 = before[sb]
+        i_minus = np.arange(m) - before
+        dest = np.where(go_left, before + np.repeat(run[0::2] - b0, cnt),
+                        i_minus + np.repeat(run[1::2] - sb + b0, cnt))
+        src = np.empty(m, np.int64)
+        src[dest] = np.arange(m)
+        m_next = int(act_count[kind[perm] < 2].sum())
+        m_next_sah = int(act_count[kind[perm] == 0].sum())
+        src_inner = src[:m_next]
+        prim = prim[:m][src]
+        cent = [x[src_inner] for x in c]
+        box = [x[src[:m_next_sah]] for x in box]
+    first_all, size_all = np.concatenate(first), np.concatenate(size)
+    left_all, right_all = np.concatenate(left), np.concatenate(right)
+    # ---- Node bounds (float64): leaves from their primitives, inner ones bottom up ----
+    leaves = np.nonzero(left_all < 0)[0]
+    leaves = leaves[np.argsort(first_all[leaves])]
+    pl, ph = lo[order], hi[order]
+    n_lo, n_hi = np.empty((len(first_all), 3)), np.empty((len(first_all), 3))
+    n_lo[leaves] = np.minimum.reduceat(pl, first_all[leaves], axis=0)
+    n_hi[leaves] = np.maximum.reduceat(ph, first_all[leaves], axis=0)
+    for ids in reversed(levels):
+        inner = ids[left_all[ids] >= 0]
+        a, b = left_all[inner], right_all[inner]
+        n_lo[inner] = np.minimum(n_lo[a], n_lo[b])
+        n_hi[inner] = np.maximum(n_hi[a], n_hi[b])
+    count = np.where(left_all < 0, size_all, 0)
+    return _layout(n_lo, n_hi, left_all, right_all, first_all, count, levels, order)
 
 
-def _sah(sah, s, c, box, c_lo, c_ext, count, max_bins, best_axis, best_cost):
-    """Binned SAH for the nodes in ``sah`` (a mask over this level's nodes): sets their
-    ``best_axis`` and ``best_cost`` in place (inf: no split, the centroids coincide) and
-    returns which primitives are theirs, and per such primitive its bins, best axis and
-    split bin (it goes left if its bin on that axis is at most the split)."""
-    nodes = np.nonzero(sah)[0]
-    A = len(nodes)
-    sel = sah[s]
-    sb = (np.cumsum(sah) - 1)[s[sel]]
-    cb, boxb, cnt_node = [x[sel] for x in c], [x[sel] for x in box], count[nodes]
+def _median_split(go_left, nodes, sb, cnt):
+    """``go_left`` with the nodes in ``nodes`` split at their median position."""
+    rank = np.arange(len(go_left)) - np.repeat(sb, cnt)
+    return np.where(np.repeat(nodes, cnt), rank < np.repeat(cnt // 2, cnt), go_left)
+
+
+def _sah(c, box, count, c_lo, c_ext, max_bins):
+    """Binned SAH for nodes whose primitives are contiguous runs (``count`` each) of
+    ``c`` and ``box``: per node the cost of its best split (inf: none, the centroids
+    coincide), and per primitive its bin on that node's best axis and the split bin (it
+    goes left if its bin is at most the split)."""
+    A = len(count)
     bins = max_bins
+    base = np.repeat(np.arange(A) * bins, count)
     cost_best = np.full(A, np.inf)
     axis_best = np.zeros(A, np.int64)
     split_best = np.zeros(A, np.int64)
     b_axes = []
     for axis in range(3):
-        lo, ext = c_lo[nodes, axis], c_ext[nodes, axis]
+        lo, ext = c_lo[:, axis], c_ext[:, axis]
         scale = np.where(ext > 0, bins / np.where(ext > 0, ext, 1), 0).astype(np.float32)
-        b = np.minimum(((cb[axis] - lo[sb]) * scale[sb]).astype(np.int64), bins - 1)
+        t = c[axis] - np.repeat(lo, count)
+        t *= np.repeat(scale, count)
+        b = t.astype(np.intp)
+        np.minimum(b, bins - 1, out=b)
         b_axes.append(b)
-        key = sb * bins + b
+        key = b + base
         cnt = np.bincount(key, minlength=A * bins).reshape(A, bins)
         blo = np.empty((A, bins, 3), np.float32)
         bhi = np.empty((A, bins, 3), np.float32)
         for d in range(3):
             x = np.full(A * bins, np.inf, np.float32)
-            np.minimum.at(x, key, boxb[d])
+            np.minimum.at(x, key, box[d])
             blo[:, :, d] = x.reshape(A, bins)
             x = np.full(A * bins, -np.inf, np.float32)
-            np.maximum.at(x, key, boxb[d + 3])
+            np.maximum.at(x, key, box[d + 3])
             bhi[:, :, d] = x.reshape(A, bins)
         # Left of split j: bins 0..j; right: j+1..bins-1.
         l_lo = np.minimum.accumulate(blo, axis=1)[:, :-1]
@@ -222,7 +265,7 @@ def _sah(sah, s, c, box, c_lo, c_ext, count, max_bins, best_axis, best_cost):
         r_lo = np.minimum.accumulate(blo[:, ::-1], axis=1)[:, ::-1][:, 1:]
         r_hi = np.maximum.accumulate(bhi[:, ::-1], axis=1)[:, ::-1][:, 1:]
         n_l = np.cumsum(cnt, axis=1)[:, :-1]
-        n_r = cnt_node[:, None] - n_l
+        n_r = count[:, None] - n_l
         with np.errstate(invalid="ignore"):
             cost = np.where((n_l > 0) & (n_r > 0),
                             _area(l_lo, l_hi) * n_l + _area(r_lo, r_hi) * n_r, np.inf)
@@ -232,9 +275,11 @@ def _sah(sah, s, c, box, c_lo, c_ext, count, max_bins, best_axis, best_cost):
         cost_best = np.where(better, cj, cost_best)
         axis_best = np.where(better, axis, axis_best)
         split_best = np.where(better, j, split_best)
-    best_axis[nodes] = axis_best
-    best_cost[nodes] = cost_best
-    return sel, b_axes, axis_best[sb], split_best[sb]
+    ax = np.repeat(axis_best, count)
+    bin_p = b_axes[0]
+    for a in (1, 2):
+        np.copyto(bin_p, b_axes[a], where=ax == a)
+    return cost_best, bin_p, np.repeat(split_best, count)
 
 
 def _layout(lo, hi, left, right, first, count, levels, order) -> HostBVH:
@@ -250,13 +295,16 @@ def _layout(lo, hi, left, right, first, count, levels, order) -> HostBVH:
         pre[left[inner]] = pre[inner] + 1
         pre[right[inner]] = pre[inner] + 1 + size[left[inner]]
     miss = pre + size
-    nodes = np.zeros((m, 8), np.uint32)
+    # Packed by id, then one row gather into depth-first order.
+    words = np.empty((m, 8), np.uint32)
     lo32, hi32 = _outward32(lo, hi)
-    nodes[pre, 0:3] = lo32.view(np.uint32)
-    nodes[pre, 4:7] = hi32.view(np.uint32)
-    nodes[pre, 3] = np.where(miss >= m, END, miss).astype(np.uint32)
-    nodes[pre, 7] = ((first << _COUNT_BITS) | count).astype(np.uint32)
-    return HostBVH(nodes, order.astype(np.uint32))
+    words[:, 0:3] = lo32.view(np.uint32)
+    words[:, 4:7] = hi32.view(np.uint32)
+    words[:, 3] = np.where(miss >= m, END, miss)
+    words[:, 7] = (first << _COUNT_BITS) | count
+    by_pre = np.empty(m, np.int64)
+    by_pre[pre] = np.arange(m)
+    return HostBVH(words[by_pre], order.astype(np.uint32))
 
 
 class BVH:
