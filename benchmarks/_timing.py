@@ -76,3 +76,25 @@ def with_fresh_kernel_cache(run, args) -> int:
     finally:
         if cache_dir is not None:
             shutil.rmtree(cache_dir, ignore_errors=True)
+
+
+def mitsuba_time_per_sample(mitsuba_scene, spp: int, repeats: int) -> float:
+    """Median wall time per camera ray [s] of ``mi.render`` over ``repeats`` renders
+    (seeds 1, 2, ...) after a warm-up render (seed 0, which compiles), from the call to
+    ``dr.sync_thread()``: the counterpart of :func:`time_per_sample` for Mitsuba."""
+    import time
+
+    import drjit as dr
+    import mitsuba as mi
+
+    size = mitsuba_scene.sensors()[0].film().size()
+    n = int(size[0]) * int(size[1]) * spp
+
+    def once(seed):
+        t0 = time.perf_counter()
+        dr.eval(mi.render(mitsuba_scene, spp=spp, seed=seed))
+        dr.sync_thread()
+        return (time.perf_counter() - t0) / n
+
+    once(0)
+    return statistics.median(once(seed) for seed in range(1, repeats + 1))

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -51,6 +50,7 @@ def _make_meshes():
 
 def _rtref(scene, opts: dict, repeats: int) -> dict:
     import drjit as dr
+    from _timing import time_per_sample
 
     from rtref.device.scene import build
     from rtref.rendering.render import render_result
@@ -62,38 +62,23 @@ def _rtref(scene, opts: dict, repeats: int) -> dict:
     build_s = time.perf_counter() - t0
     k = next(k for k, g in enumerate(dev.geometry.groups) if g.kind == "triangle")
     g, bvh = dev.geometry.groups[k], dev.geometry.bvh[k]
-    count = g.count
     nbytes = g.device_bytes() + (bvh.device_bytes() if bvh is not None else 0)
-    first = render_result(scene, seed=0, **opts)
-    times = []
-    for seed in range(1, repeats + 1):
-        t = render_result(scene, seed=seed, **opts).film.timing
-        times.append(t.wall / t.samples)
-    return {"build": build_s, "bytes": nbytes / count, "compile": first.film.timing.compile,
-            "ns": 1e9 * statistics.median(times)}
+    compile_s = render_result(scene, seed=0, **opts).film.timing.compile
+    size = {k: v for k, v in opts.items() if k not in ("width", "height")}
+    ns = 1e9 * time_per_sample(scene, opts["width"], opts["height"], repeats, **size)
+    return {"build": build_s, "bytes": nbytes / g.count, "compile": compile_s, "ns": ns}
 
 
 def _mitsuba(scene, opts: dict, repeats: int) -> dict:
-    import drjit as dr
     import mitsuba as mi
+    from _timing import mitsuba_time_per_sample
 
     import rtref
 
     mi.set_variant("llvm_ad_rgb")
     d = rtref.to_mitsuba(scene, integrator="path", spp=opts["spp"], width=opts["width"],
                          height=opts["height"], max_depth=opts["max_depth"])
-    ms = mi.load_dict(d)
-    mi.render(ms, spp=opts["spp"], seed=0)
-    dr.sync_thread()
-    times = []
-    n = opts["width"] * opts["height"] * opts["spp"]
-    for seed in range(1, repeats + 1):
-        t0 = time.perf_counter()
-        img = mi.render(ms, spp=opts["spp"], seed=seed)
-        dr.eval(img)
-        dr.sync_thread()
-        times.append((time.perf_counter() - t0) / n)
-    return {"ns": 1e9 * statistics.median(times)}
+    return {"ns": 1e9 * mitsuba_time_per_sample(mi.load_dict(d), opts["spp"], repeats)}
 
 
 def main(argv=None) -> None:

@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
 GOAL_GROWTH = 2.0  # rtref ns/sample at N = 1024 over N = 16
@@ -57,34 +55,18 @@ def scene_xml(n: int) -> str:
 
 
 def bench(n: int, args, folder: Path) -> tuple[float, float]:
-    import drjit as dr
     import mitsuba as mi
+    from _timing import mitsuba_time_per_sample, time_per_sample
 
     import rtref
-    from rtref.rendering.render import render_result
 
     path = folder / f"spheres-{n}.xml"
     path.write_text(scene_xml(n))
     scene = rtref.load(path)
-    opts = dict(integrator="path", aa="stochastic", spp=args.spp, width=args.width,
-                height=args.height, max_depth=args.max_depth)
-
-    def ours(seed):
-        film = render_result(scene, seed=seed, **opts).film
-        return film.timing.wall / film.timing.samples
-
-    ours(0)
-    rt = statistics.median(ours(1 + i) for i in range(args.repeats))
-    ms = mi.load_dict(rtref.to_mitsuba(scene, **opts))
-
-    def theirs(seed):
-        t0 = time.perf_counter()
-        dr.eval(mi.render(ms, spp=args.spp, seed=seed))
-        dr.sync_thread()
-        return (time.perf_counter() - t0) / (args.width * args.height * args.spp)
-
-    theirs(0)
-    mt = statistics.median(theirs(1 + i) for i in range(args.repeats))
+    opts = dict(integrator="path", aa="stochastic", spp=args.spp, max_depth=args.max_depth)
+    rt = time_per_sample(scene, args.width, args.height, args.repeats, **opts)
+    ms = mi.load_dict(rtref.to_mitsuba(scene, width=args.width, height=args.height, **opts))
+    mt = mitsuba_time_per_sample(ms, args.spp, args.repeats)
     return rt * 1e9, mt * 1e9
 
 
