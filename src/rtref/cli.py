@@ -106,7 +106,19 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--allow-outside-paths", action="store_true",
                    help="let the scene read image files outside its folder")
     _add_compare(sub)
-    v = sub.add_parser("validate", help="run the validation suite and write the report")
+    _add_validate(sub)
+    return p
+
+
+def _add_validate(sub) -> None:
+    v = sub.add_parser(
+        "validate", help="run the validation suite, or compare integrators on scene files",
+        description="Without SCENE: the built-in suite. With SCENE...: every integrator at "
+        "every budget against a reference, jobs kept under DIR/jobs/ (a second run "
+        "resumes). Exit status: 0 every verdict holds, 3 otherwise (or a verdict changed "
+        "against --baseline), 2 bad input, 130 interrupted.")
+    v.add_argument("scenes", nargs="*", type=Path, metavar="SCENE",
+                   help="scene files to compare integrators on (rtref's format)")
     # argparse rejects both at once (exit 2: "argument --full: not allowed with argument
     # --quick") rather than one silently winning.
     suite = v.add_mutually_exclusive_group()
@@ -114,7 +126,28 @@ def build_parser() -> argparse.ArgumentParser:
     suite.add_argument("--full", action="store_true", help="the full suite (hours)")
     v.add_argument("-o", "--output", type=Path, default=Path("validation-report"),
                    help="report folder (default: validation-report); DIR/index.html")
-    return p
+    v.add_argument("--integrators", metavar="LIST",
+                   help="comma-separated: rtref integrators and mitsuba:NAME (default: "
+                   "every rtref integrator and mitsuba:path)")
+    v.add_argument("--spp", metavar="LIST",
+                   help="budgets as samples per pixel (sppm: passes), e.g. 4,16,64 "
+                   "(default 16)")
+    v.add_argument("--budgets", metavar="LIST", help="budgets as wall times, e.g. 2s,8s")
+    v.add_argument("--seeds", type=int, default=1, metavar="N",
+                   help="independent renders per integrator and budget (default 1)")
+    v.add_argument("--reference", metavar="SPEC",
+                   help="mitsuba:NAME@SPP, rtref:NAME@SPP or an EXR (default: chosen per "
+                   "scene, and the report says why)")
+    v.add_argument("--reference-var", metavar="EXR",
+                   help="variance of an EXR reference's pixel means")
+    v.add_argument("--baseline", type=Path, metavar="DIR",
+                   help="a previous report (folder or summary.json): write what changed "
+                   "beyond noise to DIR/changes.json")
+    v.add_argument("--cluster", default="local", metavar="WHERE",
+                   help="where the jobs run: local (default)")
+    v.add_argument("--width", type=int, help="image width (default: the scene's)")
+    v.add_argument("--height", type=int, help="image height (default: the scene's)")
+    v.add_argument("--max-depth", type=int, help="longest path (default: the scene's)")
 
 
 def _add_compare(sub) -> None:
@@ -156,6 +189,20 @@ def _compare(args) -> int:
 
 
 def _validate(args) -> int:
+    if args.cluster != "local":
+        raise UsageError(f"--cluster {args.cluster}: only local is available in this "
+                         "version")
+    if args.scenes:
+        from rtref.study.run import main as study
+
+        return study(args)
+    given = [f for f in ("integrators", "spp", "budgets", "reference", "reference_var",
+                         "baseline", "width", "height", "max_depth")
+             if getattr(args, f) is not None] + (["seeds"] if args.seeds != 1 else [])
+    if given:
+        raise UsageError(f"--{given[0].replace('_', '-')} compares integrators on scene "
+                         "files: give SCENE... (the built-in suite takes --quick or "
+                         "--full only)")
     try:
         from rtref.validation import run as report
     except ImportError as e:

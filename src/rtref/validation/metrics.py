@@ -13,8 +13,9 @@ import numpy.typing as npt
 
 from rtref.io.srgb import srgb_encode
 
-__all__ = ["RELMSE_EPS", "SMAPE_EPS", "all_metrics", "ciede2000", "error_map", "flip",
-           "relmse", "smape", "tonemap", "z_map_image"]
+__all__ = ["MAPE_EPS", "RELMSE_EPS", "SMAPE_EPS", "TRIM", "all_metrics", "ciede2000",
+           "error_map", "flip", "flip_map", "mape", "pixel_errors", "relmse", "smape",
+           "tonemap", "trimmed_mean", "z_map_image"]
 
 # relMSE's denominator offset: the value of Rousselle et al. 2011 ("Adaptive sampling and
 # reconstruction using greedy error minimization") and Mitsuba/pbrt benchmarks; it keeps
@@ -23,6 +24,12 @@ RELMSE_EPS = 1e-2
 # SMAPE's offset, as in Vogels et al. 2018 ("Denoising with kernel prediction and
 # asymmetric loss functions"): |a - b| / (|a| + |b| + eps), between 0 and 1.
 SMAPE_EPS = 1e-2
+# MAPE's offset: |a - b| / (|b| + eps), the relative error of each value, kept finite over
+# black reference pixels (the offset of relMSE's denominator, as in the path-guiding
+# comparisons of Mueller et al. that report both).
+MAPE_EPS = 1e-2
+# The share of pixels a trimmed relMSE drops, the largest errors first (fireflies): 0.1 %.
+TRIM = 1e-3
 
 
 def _pair(test: npt.ArrayLike, ref: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -46,6 +53,32 @@ def smape(test: npt.ArrayLike, ref: npt.ArrayLike, eps: float = SMAPE_EPS) -> fl
     return float(np.mean(np.abs(a - b) / (np.abs(a) + np.abs(b) + eps)))
 
 
+def mape(test: npt.ArrayLike, ref: npt.ArrayLike, eps: float = MAPE_EPS) -> float:
+    """Mean absolute percentage error: the mean of ``|test - ref| / (|ref| + eps)``."""
+    a, b = _pair(test, ref)
+    return float(np.mean(np.abs(a - b) / (np.abs(b) + eps)))
+
+
+def pixel_errors(test: npt.ArrayLike, ref: npt.ArrayLike) -> dict[str, np.ndarray]:
+    """Per-pixel error terms ``(H, W)`` whose means are the image's errors: ``relmse``
+    and ``mape`` (channel means of the terms of :func:`relmse` and :func:`mape`) and
+    ``flip`` (FLIP's error map, :func:`flip_map`). A mean's standard error over the
+    pixels is then ``std / sqrt(pixels)``; the trimmed relMSE is the mean of the
+    ``relmse`` terms without the largest :data:`TRIM` of them."""
+    a, b = _pair(test, ref)
+    return {"relmse": np.mean((a - b) ** 2 / (b * b + RELMSE_EPS), axis=-1),
+            "mape": np.mean(np.abs(a - b) / (np.abs(b) + MAPE_EPS), axis=-1),
+            "flip": flip_map(a, b)}
+
+
+def trimmed_mean(terms: np.ndarray, trim: float = TRIM) -> tuple[float, float]:
+    """The mean of ``terms`` without its largest ``trim`` share (at least one value is
+    dropped once there are 1/trim or more; none below), and its standard error."""
+    x = np.sort(np.ravel(terms))
+    keep = x[:len(x) - int(np.floor(trim * len(x)))]
+    return float(np.mean(keep)), float(np.std(keep) / np.sqrt(max(len(keep), 1)))
+
+
 def tonemap(image: npt.ArrayLike, exposure: float = 0.0) -> np.ndarray:
     """The display image: ``srgb_encode(clip(2^exposure * L, 0, 1))`` (as PNG output)."""
     x = np.asarray(image, dtype=np.float64) * 2.0**exposure
@@ -59,14 +92,19 @@ def flip(test: npt.ArrayLike, ref: npt.ArrayLike, exposure: float = 0.0) -> floa
     NVIDIA's ``flip_evaluator.evaluate(ref, test, "LDR")`` at its default 67 pixels per
     degree. 0 is identical, 1 the largest error.
     """
+    return float(np.mean(flip_map(test, ref, exposure)))
+
+
+def flip_map(test: npt.ArrayLike, ref: npt.ArrayLike, exposure: float = 0.0) -> np.ndarray:
+    """LDR-FLIP's per-pixel error map ``(H, W)`` in [0, 1] (:func:`flip`: its mean)."""
     import flip_evaluator
 
     a, b = _pair(test, ref)
-    _, mean_error, _ = flip_evaluator.evaluate(
+    err, _, _ = flip_evaluator.evaluate(
         np.ascontiguousarray(tonemap(b, exposure), dtype=np.float32),
         np.ascontiguousarray(tonemap(a, exposure), dtype=np.float32),
-        "LDR", inputsRGB=True, applyMagma=False, computeMeanError=True)
-    return float(mean_error)
+        "LDR", inputsRGB=True, applyMagma=False, computeMeanError=False)
+    return np.asarray(err, dtype=np.float64).reshape(a.shape[:2])
 
 
 def ciede2000(test: npt.ArrayLike, ref: npt.ArrayLike, exposure: float = 0.0) -> float:

@@ -1,0 +1,148 @@
+"""Running one job in this process: rtref's integrators and Mitsuba 3's, timed alike.
+
+Both renderers run on Dr.Jit, so both are timed the same way
+(:func:`rtref.rendering.driver.timed`): wall time once the kernels finished, with the
+kernel compilation that Dr.Jit's kernel history reports taken out (``compile_seconds``)
+and the rest reported as ``seconds``. A Mitsuba job renders the scene as converted for
+Mitsuba (:func:`rtref.convert.convert`, with rtref's exact BSDF plugins) with the named
+integrator, at the same size, samples and ``max_depth``.
+
+A wall-time budget (``Job.seconds``) becomes a sample count: two short probe renders (1
+and 4 spp, seeds of their own) give the fixed cost ``a`` and the cost per sample ``b``
+of the execution (photon tracing is fixed, camera samples per sample), and the job
+renders ``max(1, round((T - a) / b))`` samples, recording the time it actually took.
+One render of a planned size, rather than chunks until the clock runs out, keeps every
+estimator what it is at a sample count (SPPM's passes are one chain, not several).
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+
+import numpy as np
+
+from rtref.study.jobs import Job, JobResult
+
+__all__ = ["execute", "mitsuba_tree", "planned_spp"]
+
+PROBE_SPP = (1, 4)
+PROBE_SEED = 900_001  # probes draw seeds no job uses
+
+
+@functools.cache
+def _machine() -> dict:
+    from rtref.validation.run import machine_info
+
+    return machine_info()
+
+
+@functools.cache
+def load_scene(path: str):
+    import rtref
+
+    return rtref.load(path)
+
+
+def execute(job: Job) -> JobResult:
+    """Render ``job``; a job that fails on its own input (a :class:`rtref.SceneError`)
+    returns a result with ``error`` set rather than raising, so that it is reported
+    once and not retried."""
+    from rtref.scene.errors import SceneError
+
+    try:
+        scene = load_scene(job.scene)
+        render = _mitsuba if job.renderer == "mitsuba" else _rtref
+        spp = job.spp if job.spp is not None else planned_spp(
+            lambda n, seed: render(scene, job, n, seed)[3], job.seconds, job.seed)
+        mean, var, dof, timing = render(scene, job, spp, job.seed)
+    except SceneError as e:
+        return JobResult(np.zeros((0, 0, 3)), None, 0, 0.0, 0.0, machine=_machine(),
+                         error=str(e))
+    return JobResult(mean, var, spp, timing.execute, timing.compile, dof, _machine())
+
+
+def planned_spp(run, seconds: float, seed: int) -> int:
+    """The sample count whose execution takes about ``seconds``: ``run(spp, seed)`` renders
+    and returns its Timing (module docstring)."""
+    t = [run(n, PROBE_SEED + seed * len(PROBE_SPP) + i).execute
+         for i, n in enumerate(PROBE_SPP)]
+    b = max((t[1] - t[0]) / (PROBE_SPP[1] - PROBE_SPP[0]), 1e-9)
+    a = max(t[0] - b * PROBE_SPP[0], 0.0)
+    return max(1, int(round((seconds - a) / b)))
+
+
+def _rtref(scene, job: Job, spp: int, seed: int):
+    from rtref.rendering.render import render_result
+
+    opts = dict(job.options)
+    r = render_result(scene, integrator=job.integrator, spp=spp, seed=seed, **opts)
+    film = r.film
+    mean = np.asarray(film.image, dtype=np.float32)
+    var = np.asarray(film.variance, dtype=np.float32)
+    # SPPM's film reports no variance of its own (it is not an average of samples).
+    if not np.any(var) and job.integrator == "sppm":
+        var = None
+    return mean, var, (film.variance_dof if var is not None else None), film.timing
+
+
+def mitsuba_tree(scene, integrator: str, options: dict, spp: int) -> dict:
+    """The converted scene dict with Mitsuba's ``integrator`` (a plugin name)."""
+    from rtref.convert import convert
+
+    md = int(options.get("max_depth", 8))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        c = convert(scene, integrator="path", aa="stochastic",
+                    width=int(options["width"]), height=int(options["height"]), spp=spp,
+                    max_depth=md, plugins=True)
+    tree = c.to_dict()
+    rr = int(tree["integrator"].get("rr_depth", 5))
+    tree["integrator"] = {"type": integrator, "max_depth": md, "rr_depth": rr}
+    if integrator == "ptracer":
+        tree["integrator"]["hide_emitters"] = False
+    return tree
+
+
+def _mitsuba(scene, job: Job, spp: int, seed: int):
+    import mitsuba as mi
+
+    from rtref.rendering.driver import Timing, timed
+
+    if mi.variant() is None:
+        mi.set_variant("llvm_ad_rgb")
+    opts = dict(job.options)
+    name = job.integrator.split(":", 1)[1]
+    tree = mitsuba_tree(scene, name, opts, spp)
+    integrator = None
+    if "light_spheres" in opts:  # point lights as small emitting spheres (caustic_refs)
+        ms, integrator = _sphere_scene(tree, float(opts["light_spheres"]))
+    else:
+        ms = mi.load_dict(tree)
+    timing = Timing()
+    with timed(timing):
+        image = np.asarray(mi.render(ms, integrator=integrator, spp=spp, seed=seed),
+                           dtype=np.float32)
+    return image, None, None, timing
+
+
+def _sphere_scene(tree: dict, fraction: float):
+    """The scene with each point light a sphere of ``fraction`` times its clearance and
+    the integrator that hides the spheres from the camera (:mod:`rtref.validation.
+    sphere_path`)."""
+    import mitsuba as mi
+
+    from rtref.validation.caustic_refs import light_clearance
+    from rtref.validation.sphere_path import SpherePath, sphere_emitters, substitute_point_lights
+
+    base = mi.load_dict(tree)
+    lights = [v for v in tree.values() if isinstance(v, dict) and v.get("type") == "point"]
+    radii = [fraction * light_clearance(base, v["position"]) for v in lights]
+    sub, keys = substitute_point_lights(tree, radii)
+    ms = mi.load_dict(sub)
+    props = mi.Properties()
+    props["max_depth"] = int(tree["integrator"]["max_depth"])
+    props["rr_depth"] = int(tree["integrator"]["rr_depth"])
+    integ = SpherePath(props)
+    integ.hidden = sphere_emitters(ms, keys)
+    return ms, integ
