@@ -224,8 +224,10 @@ def test_job_store_entries_are_atomic(tmp_path, monkeypatch):
 
 
 def test_a_time_budget_becomes_the_samples_that_fill_it():
-    """Two probes fit ``execution = a + b spp``; the job renders ``(T - a) / b``. Fails
-    if the fixed cost (a photon map) were charged per sample, or the probes ignored."""
+    """Probes at 1, 2, 4, ... spp until the samples' cost shows (module docstring) fit
+    ``execution = a + b spp``; the job renders ``(T - a) / b``. Fails if the fixed cost
+    (a photon map) were charged per sample, or a probe dominated by it (1 spp) set the
+    cost per sample."""
     class T:
         def __init__(self, s):
             self.execute = s
@@ -237,7 +239,12 @@ def test_a_time_budget_becomes_the_samples_that_fill_it():
         return T(0.3 + 0.01 * n)
 
     assert planned_spp(run, 2.3, 0) == 200
-    assert [n for n, _ in calls] == [1, 4] and len({s for _, s in calls}) == 2
+    # Stopped by an eighth of the budget: the fixed cost is most of every probe.
+    assert [n for n, _ in calls] == [1, 1, 2, 2] and len({s for _, s in calls}) == 4
+    calls.clear()
+    assert planned_spp(run, 30.0, 0) == 2970
+    assert [n for n, _ in calls] == [2**i for i in range(9) for _ in range(2)]
+    assert planned_spp(lambda n, s: T(1e-4 * n), 1.0, 0) == 10_000
     assert planned_spp(run, 0.1, 0) == 1
 
 

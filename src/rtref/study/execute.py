@@ -7,12 +7,16 @@ and the rest reported as ``seconds``. A Mitsuba job renders the scene as convert
 Mitsuba (:func:`rtref.convert.convert`, with rtref's exact BSDF plugins) with the named
 integrator, at the same size, samples and ``max_depth``.
 
-A wall-time budget (``Job.seconds``) becomes a sample count: two short probe renders (1
-and 4 spp, seeds of their own) give the fixed cost ``a`` and the cost per sample ``b``
-of the execution (photon tracing is fixed, camera samples per sample), and the job
-renders ``max(1, round((T - a) / b))`` samples, recording the time it actually took.
-One render of a planned size, rather than chunks until the clock runs out, keeps every
-estimator what it is at a sample count (SPPM's passes are one chain, not several).
+A wall-time budget (``Job.seconds``) becomes a sample count: probe renders at 1, 2, 4,
+... spp (seeds of their own; each twice, the shorter counts), until one takes a sixteenth of the budget and twice the
+first probe's time (a photon map's or a kernel launch's fixed cost dominates the first
+ones), or an eighth of the budget (the probes cost at most about half of it, not counted
+in the job's time); the last two give the fixed cost
+``a`` and the cost per sample ``b`` of the execution (photon tracing is fixed, camera
+samples per sample), and the job renders ``max(1, round((T - a) / b))`` samples,
+recording the time it actually took. One render of a planned size, rather than chunks
+until the clock runs out, keeps every estimator what it is at a sample count (SPPM's
+passes are one chain, not several).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from rtref.study.jobs import Job, JobResult
 
 __all__ = ["execute", "mitsuba_tree", "planned_spp"]
 
-PROBE_SPP = (1, 4)
+PROBE_MAX = 2**20  # the largest probe, spp
 PROBE_SEED = 900_001  # probes draw seeds no job uses
 
 
@@ -65,11 +69,27 @@ def execute(job: Job) -> JobResult:
 def planned_spp(run, seconds: float, seed: int) -> int:
     """The sample count whose execution takes about ``seconds``: ``run(spp, seed)`` renders
     and returns its Timing (module docstring)."""
-    t = [run(n, PROBE_SEED + seed * len(PROBE_SPP) + i).execute
-         for i, n in enumerate(PROBE_SPP)]
-    b = max((t[1] - t[0]) / (PROBE_SPP[1] - PROBE_SPP[0]), 1e-9)
-    a = max(t[0] - b * PROBE_SPP[0], 0.0)
-    return max(1, int(round((seconds - a) / b)))
+    points, n = [], 1
+    while True:
+        # The shorter of two: other work on the machine only ever adds time.
+        t = min(run(n, PROBE_SEED + 128 * seed + 2 * len(points) + i).execute
+                for i in range(2))
+        points.append((n, t))
+        # Stop once the probe is a sixteenth of the budget and its samples cost as much
+        # as the fixed part (before that, their difference is mostly noise), or once
+        # it took an eighth of the budget, which is then mostly fixed cost.
+        if len(points) > 1 and ((t >= 2 * points[0][1] and t >= seconds / 16)
+                                or t >= seconds / 8 or n >= PROBE_MAX):
+            break
+        n *= 2
+    n2, t2 = points[-1]
+    b = t2 / n2  # no fixed cost, where one probe is all there is or the two disagree
+    if len(points) > 1:
+        n1, t1 = points[-2]
+        if t2 > t1:
+            b = (t2 - t1) / (n2 - n1)
+    a = max(t2 - b * n2, 0.0)
+    return max(1, int(round((seconds - a) / max(b, 1e-12))))
 
 
 def _rtref(scene, job: Job, spp: int, seed: int):
