@@ -282,3 +282,32 @@ def test_the_default_reference_has_the_scenes_caustics(tmp_path):
     assert dict(sp.verdict_refs["whitted"][0][0].options)["subset"] == "whitted"
     budgets, per_seed = sp.bias["photon"]
     assert budgets[1] == 4 * budgets[0] and len(per_seed) == 1
+
+
+def test_a_light_path_class_is_compared_apart(scene, tmp_path):
+    """``--paths`` adds the class's own comparison: rtref's integrators on those paths
+    against rtref's path tracer on them (Mitsuba cannot restrict its paths, and is left
+    out with a warning); its runs carry ``paths``. The direct light alone (``L D E``) of
+    the scene is a fraction of the image, so a class run measured against the whole
+    image's reference would fail: fails if the class's reference were the full one."""
+    out = tmp_path / "c"
+    rc = study_main(_args(str(scene), "--integrators", "path,mitsuba:path", "--spp", "4",
+                          "--seeds", "1", "--reference", "mitsuba:path@256",
+                          "--paths", "L D E", "-o", str(out)))
+    assert rc == 0
+    s = json.loads((out / "summary.json").read_text())
+    cls = [r for r in s["runs"] if r.get("paths") == "L D E"]
+    assert [r["integrator"] for r in cls] == ["path"]
+    label = f"{scene} [paths L D E]"
+    assert s["reference"]["scenes"][label]["kind"] == "rtref path"
+    assert "Mitsuba renders no light path" in s["warnings"][label][0]
+    by = {(v["case"], v["integrator"]): v["status"] for v in s["verdicts"]}
+    assert by[(label, "path")] == "pass" and by[(str(scene), "path")] == "pass"
+    whole = next(r for r in s["runs"] if r["integrator"] == "path" and "paths" not in r)
+    assert cls[0]["relmse"] < whole["relmse"]
+
+
+def test_a_bad_light_path_expression_is_refused(scene, tmp_path, capsys):
+    assert main(["validate", str(scene), "--paths", "L (D E", "-o", str(tmp_path / "o")]) == 2
+    assert "--paths: light path expression 'L (D E'" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -140,6 +140,9 @@ def _add_validate(sub) -> None:
                    "scene, and the report says why)")
     v.add_argument("--reference-var", metavar="EXR",
                    help="variance of an EXR reference's pixel means")
+    v.add_argument("--paths", action="append", metavar="EXPR",
+                   help="also compare on this light path class alone (a light path "
+                   "expression, repeatable; rtref's integrators)")
     v.add_argument("--baseline", type=Path, metavar="DIR",
                    help="a previous report (folder or summary.json): write what changed "
                    "beyond noise to DIR/changes.json")
@@ -197,7 +200,7 @@ def _validate(args) -> int:
 
         return study(args)
     given = [f for f in ("integrators", "spp", "budgets", "reference", "reference_var",
-                         "baseline", "width", "height", "max_depth")
+                         "paths", "baseline", "width", "height", "max_depth")
              if getattr(args, f) is not None] + (["seeds"] if args.seeds != 1 else [])
     if given:
         raise UsageError(f"--{given[0].replace('_', '-')} compares integrators on scene "

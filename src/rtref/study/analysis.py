@@ -137,7 +137,7 @@ def _scene(plan: Plan, sp: ScenePlan, store: JobStore) -> SceneAnalysis:
     ref, info = _reference(plan, sp, store)
     a = SceneAnalysis(sp, ref, info)
     if ref is None:
-        a.verdicts.append(Verdict("study", sp.scene, "reference", "fail",
+        a.verdicts.append(Verdict("study", sp.label, "reference", "fail",
                                   "the reference renders", None, None, {}, info["error"]))
         return a
     named = set(study.integrators or ())
@@ -152,7 +152,8 @@ def _scene(plan: Plan, sp: ScenePlan, store: JobStore) -> SceneAnalysis:
                                  "error": r.error})
                 failed.add(job.integrator)
             continue
-        rec = {"scene": sp.scene, "integrator": job.integrator, "seed": job.seed,
+        rec = {"scene": sp.scene, **({"paths": sp.paths} if sp.paths else {}),
+               "integrator": job.integrator, "seed": job.seed,
                "seconds": r.seconds, "compile_seconds": r.compile_seconds,
                "spp": int(r.spp) if job.spp is not None else None,
                "budget": job.seconds, "rendered_spp": int(r.spp), "job": job.key()}
@@ -226,11 +227,11 @@ def _verdict(plan: Plan, sp: ScenePlan, store: JobStore, integ: str, ref: Estima
     elif len(results) >= 2:
         test = _estimate_of(results)
     else:
-        return Verdict("study", sp.scene, integ, "skip", claim, None, alpha, {},
+        return Verdict("study", sp.label, integ, "skip", claim, None, alpha, {},
                        "the renderer reports no variance of its pixels: a verdict needs "
                        "--seeds 2 or more")
     cmp = compare(test, against, alpha=alpha, metrics=False)
-    v = Verdict("study", sp.scene, integ, "pass" if cmp.verdict == "same" else "fail",
+    v = Verdict("study", sp.label, integ, "pass" if cmp.verdict == "same" else "fail",
                 claim, cmp.p_value, alpha,
                 {"budget": jobs[0].budget, "seeds": len(results),
                  "family_p": cmp.family_p}, why_ref)
@@ -244,7 +245,7 @@ def _biased_verdict(plan: Plan, sp: ScenePlan, store: JobStore, integ: str,
 
     budgets, per_seed = sp.bias[integ]
     if len(per_seed) < 2:
-        return Verdict("study", sp.scene, integ, "skip",
+        return Verdict("study", sp.label, integ, "skip",
                        f"{integ}'s error falls as its bias model says", None,
                        plan.study.alpha, {"budgets": budgets},
                        "the two-budget test needs --seeds 2 or more (its noise is "
@@ -254,9 +255,9 @@ def _biased_verdict(plan: Plan, sp: ScenePlan, store: JobStore, integ: str,
         results = _results(store, [seed[level] for seed in per_seed])
         bad = [r.error for r in results if r.error]
         if bad:
-            return Verdict("study", sp.scene, integ, "fail", f"{integ} renders the scene",
+            return Verdict("study", sp.label, integ, "fail", f"{integ} renders the scene",
                            None, None, {}, bad[0])
         stacks.append(np.stack([r.mean for r in results]).astype(np.float64))
-    v, _ = judge(sp.scene, integ, budgets, stacks, ref, plan.study.alpha)
+    v, _ = judge(sp.label, integ, budgets, stacks, ref, plan.study.alpha)
     v.section = "study"
     return v

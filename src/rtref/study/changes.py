@@ -49,12 +49,15 @@ def load_baseline(path) -> dict:
     return data
 
 
+KEYS = ("scene", "paths", "integrator", "spp", "budget", "seed")  # what a run is
+
+
 def _run_key(r: dict) -> tuple:
-    return (r.get("scene"), r.get("integrator"), r.get("spp"), r.get("budget"), r.get("seed"))
+    return tuple(r.get(k) for k in KEYS)
 
 
 def _run_keys(r: dict) -> dict:
-    return {k: r[k] for k in ("scene", "integrator", "spp", "budget", "seed") if k in r}
+    return {k: r[k] for k in KEYS if k in r}
 
 
 def changes(before: dict, after: dict) -> list[dict]:

@@ -8,15 +8,15 @@ Mitsuba (:func:`rtref.convert.convert`, with rtref's exact BSDF plugins) with th
 integrator, at the same size, samples and ``max_depth``.
 
 A wall-time budget (``Job.seconds``) becomes a sample count: probe renders at 1, 2, 4,
-... spp (seeds of their own; each twice, the shorter counts), until one takes a sixteenth of the budget and twice the
-first probe's time (a photon map's or a kernel launch's fixed cost dominates the first
-ones), or an eighth of the budget (the probes cost at most about half of it, not counted
-in the job's time); the last two give the fixed cost
-``a`` and the cost per sample ``b`` of the execution (photon tracing is fixed, camera
-samples per sample), and the job renders ``max(1, round((T - a) / b))`` samples,
-recording the time it actually took. One render of a planned size, rather than chunks
-until the clock runs out, keeps every estimator what it is at a sample count (SPPM's
-passes are one chain, not several).
+... spp (seeds of their own; each twice, the shorter counts), until one takes a
+sixteenth of the budget and twice the first probe's time (a photon map's or a kernel
+launch's fixed cost dominates the first ones), or an eighth of the budget (the probes
+cost at most about half of it, not counted in the job's time); the last two give the
+fixed cost ``a`` and the cost per sample ``b`` of the execution, and the job renders
+``max(1, round((T - a) / b))`` samples, recording the time it actually took: equal time
+is approximate, and the plots use the times taken. One render of a planned size, rather
+than chunks until the clock runs out, keeps every estimator what it is at a sample count
+(SPPM's passes are one chain, not several).
 """
 
 from __future__ import annotations

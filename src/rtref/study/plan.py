@@ -19,6 +19,11 @@ Per scene: the reference's jobs, every integrator at every budget and seed (the
   Whitted's paths (``subset="whitted"``); the path tracers (rtref's ``path``, Mitsuba's
   ``path``) on a scene with point-light caustics against Mitsuba's ``path``, which
   misses the same paths.
+- **Light path classes** (``--paths EXPR``, repeatable): the scene again with every job
+  restricted to the class (the render option ``paths``), rtref's path tracer (or the
+  ``rtref:NAME`` of ``--reference``) as its reference and rtref's integrators alone
+  (Mitsuba cannot restrict its paths). An integrator that does not estimate the class
+  fails its job with the reason, reported once.
 - **Bias renders**: photon mapping and SPPM are consistent but biased, and their verdict
   is the two-budget test (:mod:`rtref.validation.bias_model`): the same seeds at a budget
   ``n`` and at ``4 n`` (photons for ``photon``, at the smallest spp budget; passes for
@@ -74,6 +79,7 @@ class Study:
     height: int | None = None
     max_depth: int | None = None
     alpha: float = 0.01
+    paths: list[str] = field(default_factory=list)  # light path classes compared apart
 
 
 @dataclass
@@ -90,6 +96,12 @@ class ScenePlan:
     bias: dict = field(default_factory=dict)  # integrator -> (budgets, [[job per seed]])
     warnings: list[str] = field(default_factory=list)
     sphere_fractions: tuple = ()
+    paths: str | None = None  # a light path expression: this class of paths alone
+
+    @property
+    def label(self) -> str:
+        """The scene as the report names it: the path, and the class for ``--paths``."""
+        return self.scene if self.paths is None else f"{self.scene} [paths {self.paths}]"
 
 
 @dataclass
@@ -225,6 +237,7 @@ def plan(study: Study) -> Plan:
         _refuse_mitsuba_file(path)
         scene = load_scene(path)
         scenes.append(_scene_plan(study, path, scene))
+        scenes += [_scene_plan(study, path, scene, expr) for expr in study.paths]
     return Plan(study, scenes)
 
 
@@ -235,12 +248,15 @@ def _refuse_mitsuba_file(path: str) -> None:
                          "format only so far (Mitsuba files are not supported yet)")
 
 
-def _scene_plan(study: Study, path: str, scene) -> ScenePlan:
+def _scene_plan(study: Study, path: str, scene, paths: str | None = None) -> ScenePlan:
+    """The jobs of one scene, or of one class of its light paths (``paths``: a light path
+    expression; module docstring)."""
     from rtref.rendering.options import resolve_options
 
     o = resolve_options(scene, width=study.width, height=study.height,
-                        max_depth=study.max_depth)
-    opts = {"width": o.width, "height": o.height, "max_depth": o.max_depth}
+                        max_depth=study.max_depth, paths=paths)
+    opts = {"width": o.width, "height": o.height, "max_depth": o.max_depth,
+            **({"paths": paths} if paths else {})}
     digest = scene_digest(path)
     rt, mv = version(), None
 
@@ -261,7 +277,22 @@ def _scene_plan(study: Study, path: str, scene) -> ScenePlan:
     spec = study.reference
     warnings: list[str] = []
     fractions: tuple = ()
-    if spec.kind == "auto":
+    integrators = study.integrators or default_integrators()
+    if paths is not None:
+        # Mitsuba renders no light path expressions: the class's reference and runs are
+        # rtref's.
+        skipped = [i for i in integrators if i.startswith("mitsuba:")]
+        integrators = [i for i in integrators if i not in skipped]
+        if skipped:
+            warnings.append(f"{', '.join(skipped)}: Mitsuba renders no light path "
+                            "expressions, so not in this class's comparison")
+        name = spec.integrator if spec.kind == "rtref" else "path"
+        kind = f"rtref {name}"
+        why = (f"rtref's {name} on the paths {paths} alone (Mitsuba cannot restrict "
+               f"its paths), {REF_REPLICAS} renders of {max(1, ref_spp // REF_REPLICAS)} "
+               "spp")
+        ref = replicas(name, ref_spp)
+    elif spec.kind == "auto":
         kind, why, warnings = _auto_reference(scene, opts)
         if kind == "spheres":
             from rtref.validation.caustic_refs import RADIUS_FRACTIONS
@@ -281,17 +312,16 @@ def _scene_plan(study: Study, path: str, scene) -> ScenePlan:
         why = (f"as asked (--reference), {REF_REPLICAS} renders of "
                f"{max(1, spec.spp // REF_REPLICAS)} spp")
         ref = replicas(spec.integrator, spec.spp)
-    integrators = study.integrators or default_integrators()
     budgets = study.spp or study.budgets
     runs = [job(i, spp=b if study.spp else None, seconds=None if study.spp else b, seed=s)
             for i in integrators for b in budgets for s in range(study.seeds)]
     sp = ScenePlan(path, opts, ref, kind, why, runs, warnings=warnings,
-                   sphere_fractions=fractions)
+                   sphere_fractions=fractions, paths=paths)
     if "whitted" in integrators:
         sp.verdict_refs["whitted"] = (replicas("path", ref_spp, subset="whitted"),
                                       "rtref path on Whitted's light paths (subset "
                                       "whitted): Whitted's integrator computes only these")
-    if kind in ("ptracer", "spheres"):
+    if kind in ("ptracer", "spheres") and paths is None:
         for i in integrators:
             if i in PATH_TRACERS:
                 sp.verdict_refs[i] = (replicas("mitsuba:path", ref_spp),

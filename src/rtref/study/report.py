@@ -9,15 +9,19 @@ or removed one raises it):
   seeds and reference as given; ``machine``: the machine and versions
   (:func:`rtref.validation.run.machine_info`); ``seconds``: the run's wall time;
 - ``reference``: ``{"spec": the --reference as given or "auto", "scenes": {scene:
-  {"kind", "why", "description", "spp", "replicas", "seconds", "jobs"}}}``;
-- ``runs``: one record per test render: ``scene`` (the path as given), ``integrator``
+  {"kind", "why", "description", "spp", "replicas", "seconds", "jobs"}}}`` (scenes keyed
+  as in ``convergence``);
+- ``runs``: one record per test render: ``scene`` (the path as given), ``paths`` (the
+  light path expression of a per-class comparison, ``--paths``; absent for the whole
+  image), ``integrator``
   (as given), ``spp`` (an integer) or ``budget`` (seconds), ``seed``, ``seconds``
   (execution wall time, kernel compilation excluded), ``compile_seconds``,
   ``rendered_spp``, ``relmse``, ``relmse_trimmed``, ``mape``, ``flip`` and each one's
   standard error ``*_se``, ``efficiency`` (1 / (relMSE x seconds)) and ``job`` (its entry
   under ``jobs/``);
-- ``convergence``: per scene and integrator, per budget the seeds' mean time and errors,
-  each error's log-log slope against time and the time to reach relMSE 1e-2 and 1e-3;
+- ``convergence``: per scene (``"SCENE [paths EXPR]"`` for a class) and integrator, per
+  budget the seeds' mean time and errors, each error's log-log slope against time and
+  the time to reach relMSE 1e-2 and 1e-3;
 - ``verdicts``: as the suite's (``section`` ``"study"``, ``case`` the scene);
   ``counts``; ``passed``; ``failed_jobs``: the jobs that failed on their input, once each.
 """
@@ -48,18 +52,19 @@ def summary(plan, analyses: list[SceneAnalysis], machine: dict, seconds: float) 
     return {
         "schema": SCHEMA, "kind": "study",
         "arguments": {"scenes": s.scenes, "integrators": s.integrators, "spp": s.spp,
+                      "paths": s.paths,
                       "budgets": s.budgets, "seeds": s.seeds,
                       "reference": _spec_text(ref), "width": s.width, "height": s.height,
                       "max_depth": s.max_depth, "alpha": s.alpha},
         "machine": machine, "seconds": seconds,
         "reference": {"spec": _spec_text(ref),
-                      "scenes": {a.plan.scene: a.reference_info for a in analyses}},
+                      "scenes": {a.plan.label: a.reference_info for a in analyses}},
         "runs": [r for a in analyses for r in a.runs],
-        "convergence": {a.plan.scene: a.convergence for a in analyses},
+        "convergence": {a.plan.label: a.convergence for a in analyses},
         "verdicts": [v.to_dict() for v in verdicts],
         "counts": counts, "passed": counts["fail"] == 0,
         "failed_jobs": [e for a in analyses for e in a.errors],
-        "warnings": {a.plan.scene: a.plan.warnings for a in analyses if a.plan.warnings},
+        "warnings": {a.plan.label: a.plan.warnings for a in analyses if a.plan.warnings},
     }
 
 
@@ -156,7 +161,7 @@ def write_html(out: Path, summary_: dict, analyses: list[SceneAnalysis]) -> None
 
 def _scene_html(a: SceneAnalysis, imgs: Images) -> str:
     sp, info = a.plan, a.reference_info
-    h = [f"<h2>{esc(sp.scene)}</h2><p>Reference: {esc(info.get('description', ''))}. "
+    h = [f"<h2>{esc(sp.label)}</h2><p>Reference: {esc(info.get('description', ''))}. "
          f"Why: {esc(info['why'])}.</p>"]
     if sp.warnings:
         h.append("<p>Conversion for Mitsuba: " + esc("; ".join(sp.warnings)) + "</p>")

@@ -49,10 +49,18 @@ def study_from_args(args) -> Study:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise SceneError(f"--{name.replace('_', '-')} {v}: expected a positive integer")
+    paths = list(dict.fromkeys(args.paths or ()))
+    for expr in paths:
+        from rtref.lpe import compile_lpe
+
+        try:
+            compile_lpe(expr)
+        except SceneError as e:  # it says where the expression is wrong
+            raise SceneError(f"--paths: {e}") from None
     return Study([str(s) for s in args.scenes],
                  parse_integrators(args.integrators) if args.integrators else None,
                  spp, budgets, args.seeds, parse_reference(args.reference, args.reference_var),
-                 args.width, args.height, args.max_depth)
+                 args.width, args.height, args.max_depth, paths=paths)
 
 
 def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None) -> int:
