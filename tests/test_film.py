@@ -126,3 +126,20 @@ def test_layouts_without_differences_keep_the_sample_variance(aa, plots, spp, pl
     var = np.asarray(film.variance)
     assert np.all(np.isfinite(var)) and np.all(var > 0)
     assert film.variance_dof == (1 if plan else spp - 1)
+
+
+def test_a_renders_timing_includes_its_preparation(monkeypatch):
+    """A photon map is part of a render's cost: the time :meth:`prepare` takes is in the
+    film's wall and execution time (equal-time comparisons charge it). Fails if the
+    preparation were timed apart or not at all (the film's passes take milliseconds)."""
+    import time
+    from pathlib import Path
+
+    import rtref
+    from rtref.integrators.path import Path as PathIntegrator
+    from rtref.rendering.render import render_result
+
+    scene = rtref.load(Path(__file__).parent.parent / "scenes" / "4-diffuse.xml")
+    monkeypatch.setattr(PathIntegrator, "prepare", lambda self, dev: time.sleep(0.3))
+    t = render_result(scene, integrator="path", spp=1, width=8, height=6).film.timing
+    assert t.wall >= 0.3 and t.execute >= 0.3 - t.compile

@@ -24,7 +24,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 from rtref.rendering.adaptive import render_adaptive
-from rtref.rendering.driver import CameraSamples
+from rtref.rendering.driver import CameraSamples, Timing, timed
 from rtref.rendering.film import FilmResult, render_film
 
 
@@ -85,10 +85,16 @@ class Integrator:
 
     def render(self, scene, progress=None) -> FilmResult:
         """The image: the camera samples through :meth:`sample` (or adaptive
-        antialiasing's rays)."""
-        self.prepare(scene)
+        antialiasing's rays). Its timing includes :meth:`prepare`: a photon map is part
+        of what a render costs, and equal-time comparisons charge it."""
+        before = Timing()
+        with timed(before):
+            self.prepare(scene)
         if self.options.aa == "adaptive":
-            return render_adaptive(scene, self.sample, self.options, progress,
+            film = render_adaptive(scene, self.sample, self.options, progress,
                                    deterministic=self.deterministic)
-        return render_film(scene, self.sample, CameraSamples.of(scene, self.options, self.spp),
-                           progress)
+        else:
+            film = render_film(scene, self.sample,
+                               CameraSamples.of(scene, self.options, self.spp), progress)
+        film.timing.add(before)
+        return film

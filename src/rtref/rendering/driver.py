@@ -143,6 +143,13 @@ class Timing:
     def samples_per_second(self) -> float:
         return self.samples / self.execute if self.execute > 0 else float("nan")
 
+    def add(self, other: Timing) -> None:
+        """Count ``other`` (an earlier part of the same render) in this one."""
+        self.wall += other.wall
+        self.compile += other.compile
+        self.execute += other.execute
+        self.kernels += other.kernels
+
 
 @contextmanager
 def timed(timing: Timing):
