@@ -115,3 +115,22 @@ def test_closed_forms_are_consistent():
     assert m == pytest.approx(np.ones_like(m), rel=1e-12)
     m, _ = CASES["emitting-shell"].exact("path", 8, 6)
     assert m[0, 0] == pytest.approx(np.array([0.5, 0.4, 0.7]) / (1 - np.array([0.6, 0.5, 0.3])))
+
+
+def test_a_second_run_finds_every_render_in_its_job_store(reduced):
+    """The suite's renders are jobs: run again into the same folder, the report renders
+    nothing and says the same (every verdict, p-value and statistic). Fails if a render
+    bypassed the store, or a stored result came back different from the render."""
+    out, first = reduced
+    assert first["jobs"]["rendered"] > 0
+    assert first["jobs"]["stored"] == first["jobs"]["rendered"]
+    again = report.run(out, QUICK, sections=["closed_forms", "energy"],
+                       selection={"closed_forms": PASSING,
+                                  "integrators": ("path", "whitted")})
+    assert again["jobs"] == {"rendered": 0, "stored": first["jobs"]["stored"]}
+
+    def verdicts(s):
+        return [{k: v for k, v in x.items() if k != "measured"} | {
+            "measured": {k: v for k, v in x["measured"].items() if "second" not in k}}
+            for x in s["verdicts"]]
+    assert verdicts(again) == verdicts(first)

@@ -155,7 +155,7 @@ def _scene(plan: Plan, sp: ScenePlan, store: JobStore) -> SceneAnalysis:
         rec = {"scene": sp.scene, **({"paths": sp.paths} if sp.paths else {}),
                "integrator": job.integrator, "seed": job.seed,
                "seconds": r.seconds, "compile_seconds": r.compile_seconds,
-               "spp": int(r.spp) if job.spp is not None else None,
+               "spp": job.spp,
                "budget": job.seconds, "rendered_spp": int(r.spp), "job": job.key()}
         if job.spp is None:
             del rec["spp"]

@@ -36,34 +36,36 @@ PROBE_SEED = 900_001  # probes draw seeds no job uses
 
 @functools.cache
 def _machine() -> dict:
-    from rtref.validation.run import machine_info
+    from rtref.core.machine import machine_info
 
     return machine_info()
 
 
 @functools.cache
-def load_scene(path: str):
+def load_scene(path: str, source: str | None = None):
+    """The scene of a job: its file, or ``source`` (XML text) for a scene without one."""
     import rtref
 
-    return rtref.load(path)
+    return rtref.load(path) if source is None else rtref.loads(source)
 
 
 def execute(job: Job) -> JobResult:
-    """Render ``job``; a job that fails on its own input (a :class:`rtref.SceneError`)
-    returns a result with ``error`` set rather than raising, so that it is reported
-    once and not retried."""
+    """Render ``job``; the result's ``spp`` is what the renderer traced (a deterministic
+    integrator traces each fixed ray position once). A job that fails on its own input
+    (a :class:`rtref.SceneError`) returns a result with ``error`` set rather than
+    raising, so that it is reported once and not retried."""
     from rtref.scene.errors import SceneError
 
     try:
-        scene = load_scene(job.scene)
+        scene = load_scene(job.scene, job.source)
         render = _mitsuba if job.renderer == "mitsuba" else _rtref
         spp = job.spp if job.spp is not None else planned_spp(
             lambda n, seed: render(scene, job, n, seed)[3], job.seconds, job.seed)
-        mean, var, dof, timing = render(scene, job, spp, job.seed)
+        mean, var, dof, timing, rendered = render(scene, job, spp, job.seed)
     except SceneError as e:
         return JobResult(np.zeros((0, 0, 3)), None, 0, 0.0, 0.0, machine=_machine(),
                          error=str(e))
-    return JobResult(mean, var, spp, timing.execute, timing.compile, dof, _machine())
+    return JobResult(mean, var, rendered, timing.execute, timing.compile, dof, _machine())
 
 
 def planned_spp(run, seconds: float, seed: int) -> int:
@@ -103,11 +105,18 @@ def _rtref(scene, job: Job, spp: int, seed: int):
     # SPPM's film reports no variance of its own (it is not an average of samples).
     if not np.any(var) and job.integrator == "sppm":
         var = None
-    return mean, var, (film.variance_dof if var is not None else None), film.timing
+    # A deterministic integrator traces each fixed ray position once (film.spp).
+    return (mean, var, (film.variance_dof if var is not None else None), film.timing,
+            int(film.spp))
+
+
+# Mitsuba integrators that take max_depth and rr_depth (the others get their type alone).
+_DEPTH_PLUGINS = ("path", "ptracer", "volpath", "volpathmis", "prb", "prb_basic", "prbvolpath")
 
 
 def mitsuba_tree(scene, integrator: str, options: dict, spp: int) -> dict:
-    """The converted scene dict with Mitsuba's ``integrator`` (a plugin name)."""
+    """The converted scene dict with Mitsuba's ``integrator`` (a plugin name), the
+    converter's own settings kept (``max_depth``, ``rr_depth``, emitters visible)."""
     from rtref.convert import convert
 
     md = int(options.get("max_depth", 8))
@@ -117,10 +126,9 @@ def mitsuba_tree(scene, integrator: str, options: dict, spp: int) -> dict:
                     width=int(options["width"]), height=int(options["height"]), spp=spp,
                     max_depth=md, plugins=True)
     tree = c.to_dict()
-    rr = int(tree["integrator"].get("rr_depth", 5))
-    tree["integrator"] = {"type": integrator, "max_depth": md, "rr_depth": rr}
-    if integrator == "ptracer":
-        tree["integrator"]["hide_emitters"] = False
+    base = tree["integrator"]
+    tree["integrator"] = ({**base, "type": integrator} if integrator in _DEPTH_PLUGINS
+                          else {"type": integrator})
     return tree
 
 
@@ -143,7 +151,7 @@ def _mitsuba(scene, job: Job, spp: int, seed: int):
     with timed(timing):
         image = np.asarray(mi.render(ms, integrator=integrator, spp=spp, seed=seed),
                            dtype=np.float32)
-    return image, None, None, timing
+    return image, None, None, timing, spp
 
 
 def _sphere_scene(tree: dict, fraction: float):

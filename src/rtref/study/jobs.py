@@ -50,6 +50,9 @@ class Job:
     seed: int = 0
     version: str = ""
     role: str = field(default="test", compare=False)
+    # The XML text of a scene that has no file (``scene`` then names it); its digest is
+    # ``scene_digest``, so the text itself is not part of the key.
+    source: str | None = field(default=None, compare=False, repr=False)
 
     @property
     def renderer(self) -> str:
@@ -97,8 +100,7 @@ class JobStore:
     """The finished jobs under ``folder`` (``DIR/jobs``)."""
 
     def __init__(self, folder) -> None:
-        self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
+        self.folder = Path(folder)  # made by the first put
 
     def path(self, job: Job) -> Path:
         return self.folder / job.key()
@@ -108,6 +110,8 @@ class JobStore:
 
     def entries(self) -> list[str]:
         """Names of the finished jobs (work in progress excluded)."""
+        if not self.folder.is_dir():
+            return []
         return sorted(p.name for p in self.folder.iterdir()
                       if not p.name.startswith(".") and not p.name.endswith(".tmp"))
 
@@ -133,6 +137,7 @@ class JobStore:
         """Store ``result`` as ``job``'s entry, atomically; an entry that already exists
         (another worker finished the same job) is kept, not duplicated."""
         target = self.path(job)
+        self.folder.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=self.folder))
         try:
             if result.error is None:

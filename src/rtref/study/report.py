@@ -7,7 +7,7 @@ or removed one raises it):
 
 - ``kind``: ``"study"``; ``arguments``: the command's scenes, integrators, budgets,
   seeds and reference as given; ``machine``: the machine and versions
-  (:func:`rtref.validation.run.machine_info`); ``seconds``: the run's wall time;
+  (:func:`rtref.core.machine.machine_info`); ``seconds``: the run's wall time;
 - ``reference``: ``{"spec": the --reference as given or "auto", "scenes": {scene:
   {"kind", "why", "description", "spp", "replicas", "seconds", "jobs"}}}`` (scenes keyed
   as in ``convergence``);

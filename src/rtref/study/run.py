@@ -92,11 +92,11 @@ def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None) -> in
 
 def main(args, execute=None) -> int:
     """Entry point (module docstring); ``execute`` replaces the job runner (tests)."""
+    from rtref.core.machine import machine_info
     from rtref.study.analysis import analyse
     from rtref.study.changes import changes, load_baseline
     from rtref.study.plan import plan as make_plan
     from rtref.study.report import summary
-    from rtref.validation.run import machine_info
 
     study = study_from_args(args)
     out = Path(args.output)

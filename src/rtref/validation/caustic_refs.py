@@ -250,10 +250,17 @@ def _converted(scene, width, height, spp, max_depth) -> dict:
     return c.to_dict()
 
 
-def ptracer_reference(scene, width, height, spp, replicas, max_depth) -> Estimate:
-    """Mitsuba's ``ptracer`` on the converted scene (emitters visible, as in ``path``)."""
+def ptracer_reference(scene, width, height, spp, replicas, max_depth,
+                      render=None) -> Estimate:
+    """Mitsuba's ``ptracer`` on the converted scene (emitters visible, as in ``path``).
+    ``render(integrator, options, spp, seeds)``: the renders as jobs
+    (:meth:`rtref.validation.context.Context.mitsuba_renders`), None to render here."""
     import mitsuba as mi
 
+    opts = {"width": width, "height": height, "max_depth": max_depth}
+    jobs = render("ptracer", opts, spp, range(replicas)) if render else None
+    if jobs is not None:
+        return Estimate.from_renders(jobs)
     tree = _converted(scene, width, height, spp, max_depth)
     tree["integrator"] = {"type": "ptracer", "max_depth": int(max_depth),
                           "rr_depth": int(tree["integrator"]["rr_depth"]),
@@ -262,10 +269,11 @@ def ptracer_reference(scene, width, height, spp, replicas, max_depth) -> Estimat
 
 
 def sphere_renders(scene, width, height, spp, replicas, max_depth,
-                   fractions=RADIUS_FRACTIONS, seed0: int = 0) -> dict:
+                   fractions=RADIUS_FRACTIONS, seed0: int = 0, render=None) -> dict:
     """Replicas of :class:`~rtref.validation.sphere_path.SpherePath` per radius
     fraction: ``{"radii": [[a per light] per fraction], "renders": [[image] per
-    fraction], "seconds": [...], "clearance": [d per light]}``."""
+    fraction], "seconds": [...], "clearance": [d per light]}``; ``render`` as for
+    :func:`ptracer_reference` (the job's ``light_spheres`` option is the fraction)."""
     import mitsuba as mi
 
     from rtref.validation.sphere_path import SpherePath, sphere_emitters, substitute_point_lights
@@ -280,6 +288,15 @@ def sphere_renders(scene, width, height, spp, replicas, max_depth,
     out = {"radii": [], "renders": [], "seconds": [], "clearance": clearance}
     for f in fractions:
         radii = [f * d for d in clearance]
+        opts = {"width": width, "height": height, "max_depth": max_depth,
+                "light_spheres": f}
+        t0 = time.perf_counter()
+        jobs = render("path", opts, spp, range(seed0, seed0 + replicas)) if render else None
+        if jobs is not None:
+            out["renders"].append(jobs)
+            out["seconds"].append(time.perf_counter() - t0)
+            out["radii"].append(radii)
+            continue
         sub, keys = substitute_point_lights(tree, radii)
         ms = mi.load_dict(sub)
         integ = SpherePath(props)
@@ -338,10 +355,10 @@ def region_bias(test: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> float:
 
 
 def full_reference(scene, width, height, spp, replicas, max_depth, alpha,
-                   path_ref: Estimate | None = None) -> tuple[Estimate, dict]:
+                   path_ref: Estimate | None = None, render=None) -> tuple[Estimate, dict]:
     """The chosen reference and what it is: ``{"kind", "why", "description",
     "seconds", ...}``; ``path_ref`` (Mitsuba ``path``) is returned as it is where it has
-    every path class."""
+    every path class; ``render``: the renders as jobs (:func:`ptracer_reference`)."""
     import mitsuba as mi
 
     tree = _converted(scene, width, height, spp, max_depth)
@@ -353,10 +370,10 @@ def full_reference(scene, width, height, spp, replicas, max_depth, alpha,
         est = path_ref
         info["description"] = f"Mitsuba path, {replicas} x {spp} spp"
     elif kind == "ptracer":
-        est = ptracer_reference(scene, width, height, spp, replicas, max_depth)
+        est = ptracer_reference(scene, width, height, spp, replicas, max_depth, render)
         info["description"] = f"Mitsuba ptracer, {replicas} x {spp} spp"
     else:
-        rs = sphere_renders(scene, width, height, spp, replicas, max_depth)
+        rs = sphere_renders(scene, width, height, spp, replicas, max_depth, render=render)
         est, more = sphere_limit(rs, alpha)
         info.update(more, clearance=rs["clearance"], seconds_per_radius=rs["seconds"])
         info["description"] = (f"Mitsuba path, point lights as spheres of radius "

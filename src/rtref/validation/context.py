@@ -116,8 +116,16 @@ class Context:
     """The state a suite run shares: budget, output folder, caches and the log."""
 
     def __init__(self, budget: Budget, out: Path, log=None,
-                 selection: dict | None = None) -> None:
+                 selection: dict | None = None, jobs: Path | None = None) -> None:
         self.budget = budget
+        # The renders' job store (rtref.study.jobs): a scene from a file or XML text is
+        # rendered as a job, stored as it finishes and found there by a later run.
+        self.store = None
+        if jobs is not None:
+            from rtref.study.jobs import JobStore
+
+            self.store = JobStore(jobs)
+        self.jobs_run = 0  # rendered by this run (the others were found in the store)
         self.selection = selection or {}  # section key -> the cases it runs (tests)
         self.out = Path(out)
         (self.out / "img").mkdir(parents=True, exist_ok=True)
@@ -132,11 +140,65 @@ class Context:
               flush=True)
 
     # ---- Renders ----
+    def job(self, job):
+        """``job``'s result (:class:`rtref.study.jobs.JobResult`): from the store where it
+        finished before, else rendered (:func:`rtref.study.execute.execute`) and stored."""
+        from rtref.study.execute import execute
+
+        if self.store is not None:
+            done = self.store.get(job)
+            if done is not None:
+                return done
+        result = execute(job)
+        self.jobs_run += 1
+        if result.error is not None:
+            from rtref.scene.errors import SceneError
+
+            raise SceneError(result.error)
+        if self.store is not None:
+            self.store.put(job, result)
+        return result
+
+    def _job_of(self, scene, integrator: str, spp: int, seed: int, options: dict):
+        """The job rendering ``scene`` (None where it came from neither a file nor XML
+        text, or changed since: :func:`rtref.validation.scenes.source_of`)."""
+        from rtref.validation.sources import source_of
+
+        src = source_of(scene)
+        if src is None:
+            return None
+        import hashlib
+
+        from rtref.study.jobs import Job, scene_digest
+        from rtref.study.plan import mitsuba_version, version
+
+        path, text = src
+        digest = (scene_digest(path) if path is not None
+                  else hashlib.sha256(text.encode()).hexdigest()[:20])
+        ver = mitsuba_version() if integrator.startswith("mitsuba:") else version()
+        return Job(path if path is not None else f"<xml {digest}>", digest, integrator,
+                   tuple(sorted(options.items())), spp, None, seed, ver, source=text)
+
     def rtref(self, scene, **options) -> tuple[Estimate, dict]:
         """An rtref render as an :class:`Estimate` (film mean, variance of the mean,
-        n = spp) and its timing: ``wall``, ``compile`` and ``execute`` seconds."""
+        n = spp) and its timing: ``wall``, ``compile`` and ``execute`` seconds. A scene
+        from a file or XML text is rendered as a job (:meth:`job`)."""
+        from rtref.rendering.options import resolve_options
         from rtref.rendering.render import render_result
 
+        given = {k: v for k, v in options.items() if v is not None}
+        o = resolve_options(scene, **given)
+        rest = {k: v for k, v in given.items() if k not in ("integrator", "spp", "seed")}
+        job = self._job_of(scene, o.integrator, o.spp, o.seed, rest)
+        if job is not None:
+            r = self.job(job)
+            var = (np.zeros_like(r.mean, dtype=np.float64) if r.variance is None
+                   else np.asarray(r.variance, dtype=np.float64))
+            dof = max(float(r.dof) if r.dof is not None else r.spp - 1.0, 1.0)
+            timing = {"wall": r.seconds + r.compile_seconds, "compile": r.compile_seconds,
+                      "execute": max(r.seconds, 1e-9)}
+            return Estimate(np.asarray(r.mean, dtype=np.float64), var, max(int(r.spp), 2),
+                            dof=dof), timing
         t0 = time.perf_counter()
         r = render_result(scene, **options)
         mean = np.asarray(r.film.image, dtype=np.float64)
@@ -190,14 +252,29 @@ class Context:
             self.cache[ck] = None
             self.cache[key + ":why"] = c.warnings
             return None
-        ms = mi.load_dict(c.to_dict())
         t0 = time.perf_counter()
-        reps = [np.asarray(mi.render(ms, spp=spp, seed=s), dtype=np.float64)
-                for s in range(replicas)]
+        reps = self.mitsuba_renders(scene, "path", {"width": width, "height": height,
+                                                    "max_depth": max_depth}, spp,
+                                    range(replicas))
+        if reps is None:
+            ms = mi.load_dict(c.to_dict())
+            reps = [np.asarray(mi.render(ms, spp=spp, seed=s), dtype=np.float64)
+                    for s in range(replicas)]
         self.timings[f"mitsuba {key}"] = time.perf_counter() - t0
         est = Estimate.from_renders(reps)
         self.cache[ck] = est
         return est
+
+    def mitsuba_renders(self, scene, integrator: str, options: dict, spp: int,
+                        seeds) -> list[np.ndarray] | None:
+        """Mitsuba's ``integrator`` on the converted scene at ``spp``, one render per
+        seed, as jobs (:func:`rtref.study.execute.mitsuba_tree`; ``options``: width,
+        height, max_depth, and ``light_spheres`` for point lights as spheres); None for
+        a scene that cannot be a job."""
+        jobs = [self._job_of(scene, f"mitsuba:{integrator}", spp, s, options) for s in seeds]
+        if not jobs or jobs[0] is None:
+            return None
+        return [np.asarray(self.job(j).mean, dtype=np.float64) for j in jobs]
 
     def compare(self, test: Estimate, ref: Estimate, **kw) -> Comparison:
         return compare(test, ref, alpha=self.budget.alpha, **kw)

@@ -7,6 +7,14 @@ machine, the run time). It is written into a temporary folder beside ``DIR`` and
 renamed into place at the end, so a failed or interrupted run leaves no half report
 (an existing ``DIR`` is replaced only by a complete new one).
 
+Renders are jobs (:mod:`rtref.study.jobs`), as in ``rtref validate SCENE...``: every
+render of a scene from a file or from XML text is stored under ``DIR/jobs/`` as it
+finishes (:meth:`rtref.validation.context.Context.job`), so an interrupted run keeps
+them, the next run renders only what is missing, and a run of the same renderer
+version finds them all (the report's ``jobs`` count says how many it rendered).
+Scenes changed in memory (calibration's scaled lights and colours) are rendered
+directly.
+
 Exit status: 0 when no verdict is ``fail``; 3 when some verdict is ``fail`` (as for
 ``rtref compare``'s "different"); 2 for bad arguments; an internal error propagates
 (the CLI's status 1). ``biased`` (a photon mapper measurably off the reference: its
@@ -23,18 +31,17 @@ from __future__ import annotations
 import importlib
 import json
 import os
-import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from rtref.core.machine import machine_info
 from rtref.validation.context import FULL, QUICK, Budget, Context, SectionResult, esc, fmt
 from rtref.validation.stated_power import power_cell
 
-__all__ = ["SECTIONS", "machine_info", "main", "run"]
+__all__ = ["SECTIONS", "main", "run"]
 
 
 def _lazy(target: str):
@@ -60,50 +67,6 @@ SECTIONS = [
 ]
 
 
-def machine_info() -> dict:
-    """CPU, cores, memory, OS and the versions of Python, Dr.Jit, Mitsuba and rtref,
-    and the git commit of the checkout (if it is one)."""
-    import drjit
-
-    import rtref
-
-    info = {"python": sys.version.split()[0], "platform": platform.platform(),
-            "machine": platform.machine(), "cores": os.cpu_count(),
-            "drjit": drjit.__version__, "rtref": getattr(rtref, "__version__", "?")}
-    try:
-        import mitsuba
-
-        info["mitsuba"] = mitsuba.__version__
-    except ImportError:  # pragma: no cover - a dependency
-        info["mitsuba"] = "not installed"
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    info["cpu"] = cpu or "unknown"
-    try:
-        pages = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-        info["memory_gib"] = round(pages / 2**30, 1)
-    except (ValueError, OSError, AttributeError):
-        pass
-    root = Path(__file__).resolve().parents[3]
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
-                             capture_output=True, text=True, timeout=10)
-        if out.returncode == 0:
-            info["git_commit"] = out.stdout.strip()
-            dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain"],
-                                   capture_output=True, text=True, timeout=10)
-            info["git_dirty"] = bool(dirty.stdout.strip())
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return info
-
-
 def run(output, budget: Budget = QUICK, sections: list[str] | None = None,
         selection: dict | None = None, log=None) -> dict:
     """Run the suite and write the report to ``output`` (atomically); returns the
@@ -114,7 +77,7 @@ def run(output, budget: Budget = QUICK, sections: list[str] | None = None,
     tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
     tmp.chmod(0o755)  # mkdtemp's 0700 would hide the report from other users
     try:
-        summary = _run_into(tmp, budget, sections, selection, log)
+        summary = _run_into(tmp, budget, sections, selection, log, output / "jobs")
         _replace(tmp, output)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -122,8 +85,8 @@ def run(output, budget: Budget = QUICK, sections: list[str] | None = None,
     return summary
 
 
-def _run_into(out: Path, budget: Budget, keys, selection, log) -> dict:
-    ctx = Context(budget, out, log, selection)
+def _run_into(out: Path, budget: Budget, keys, selection, log, jobs: Path) -> dict:
+    ctx = Context(budget, out, log, selection, jobs)
     machine = machine_info()  # the commit at the start: the checkout may move during a run
     t0 = time.perf_counter()
     results: list[SectionResult] = []
@@ -142,6 +105,8 @@ def _run_into(out: Path, budget: Budget, keys, selection, log) -> dict:
         "suite": budget.name, "budget": budget.__dict__, "machine": machine,
         "seconds": {"total": time.perf_counter() - t0, **seconds},
         "counts": counts, "passed": counts["fail"] == 0,
+        "jobs": {"rendered": ctx.jobs_run,
+                 "stored": len(ctx.store.entries()) if ctx.store is not None else 0},
         "verdicts": [v.to_dict() for v in verdicts],
         "sections": {r.key: r.summary for r in results},
     }
@@ -161,13 +126,16 @@ def _json_default(x):
 
 
 def _replace(tmp: Path, output: Path) -> None:
-    """Move the finished report into place; an old report is removed only after."""
+    """Move the finished report into place, its job store kept; an old report is
+    removed only after."""
     old = None
     if output.exists():
         old = output.with_name(f".{output.name}.old.{os.getpid()}")
         os.replace(output, old)
     os.replace(tmp, output)
     if old is not None:
+        if (old / "jobs").is_dir() and not (output / "jobs").exists():
+            os.replace(old / "jobs", output / "jobs")
         shutil.rmtree(old, ignore_errors=True)
 
 

@@ -1,6 +1,9 @@
 """The suite's scenes: the project's ``scenes/`` by name, scenes from XML text, and the
 Mitsuba reference of a project scene at the suite's budget.
 
+Each scene loaded here remembers where it came from (:mod:`rtref.validation.sources`),
+so that its renders can be jobs.
+
 The reference is shared through ``ctx.cache[("matrix-ref", name)] = (scene, reference,
 max_depth)``: the cross-renderer matrix stores the one it renders there (with every
 light path class of the scene), and a section that needs a scene's reference when the
@@ -12,6 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rtref.validation.context import Context
+from rtref.validation.sources import remember
 
 __all__ = ["SCENES", "load_scene", "loads_scene", "scene_reference"]
 
@@ -22,14 +26,15 @@ def load_scene(name: str):
     """The project's scene ``scenes/<name>.xml``."""
     import rtref
 
-    return rtref.load(SCENES / f"{name}.xml")
+    path = SCENES / f"{name}.xml"
+    return remember(rtref.load(path), str(path), None)
 
 
 def loads_scene(xml: str):
     """A scene from XML text (:func:`rtref.loads`)."""
     import rtref
 
-    return rtref.loads(xml)
+    return remember(rtref.loads(xml), None, xml)
 
 
 def scene_reference(ctx: Context, name: str):

@@ -108,7 +108,8 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
         path = ctx.mitsuba(scene, name, b.width, b.height, b.ref_spp, reps, max_depth)
         ref, info = cr.full_reference(scene, b.width, b.height, b.ref_spp,
                                    b.caustic_replicas if kind != "path" else reps,
-                                   max_depth, b.alpha, path_ref=path)
+                                   max_depth, b.alpha, path_ref=path,
+                                   render=lambda *a: ctx.mitsuba_renders(scene, *a))
         region = weights = None
         if info["kind"] != "path":
             region, weights = _caustic_pixels(ctx, scene, path, max_depth)
