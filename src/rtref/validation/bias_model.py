@@ -2,24 +2,51 @@
 is its error falling with the budget as its bias model says?
 
 A biased estimator cannot be tested for equality with a reference at one budget; what
-it claims is a bias that falls with the budget in a known way. Both estimators follow a
-power law in the budget ``n`` (photons for ``photon``, passes for ``sppm``)::
+it claims is a bias that falls with the budget in a known way. Both estimators' bias is
+a series in the radius ``r`` of their density estimate's disc, which falls as a power
+of the budget ``n`` (photons for ``photon``, passes for ``sppm``)::
 
-    E[I(n)] = L + c n^-beta
+    E[I(n)] = L + c_1 n^-beta_1 + c_2 n^-beta_2      (MODELS: (beta_1, beta_2))
 
-- photon mapping, k nearest photons: the bias is O(r^2) (the curvature of the
-  radiance over the disc, Jensen 2001, 7.2) with ``r^2 ~ k / (N density)`` on a
-  surface, so ``beta = 1``;
+- ``O(r^2)`` inside a surface, where the radiance is smooth across the disc (its
+  curvature, Jensen 2001, 7.2);
+- ``O(r)`` over a tile that an edge crosses: where the disc reaches past the edge of
+  its surface onto a perpendicular one (the corners of a room, a box on the floor) or
+  is cut off by it, its area ``pi r^2`` is not the surface's area inside it (at the
+  edge itself half of it, -50 %), and the pixels within ``r`` of the edge, a share
+  ``O(r)`` of the tile, carry that; so do the pixels within ``r`` of a caustic's or
+  shadow's edge, where a k-nearest disc is not symmetric about the query. The
+  one-term model ``c r^2`` missed this: on the Cornell box of meshes (32 x 24 px,
+  6 seeds) photon mapping's image bias was -1.28 %, -0.63 %, -0.24 % at 5 x 10^4,
+  2 x 10^5 and 8 x 10^5 photons (ratios 0.49, 0.38 per factor 4, where ``r^2``
+  gives 0.25 and ``r`` 0.5), -3.7 %, -2.0 %, -0.3 % in the tile of the floor's
+  corners, and the extrapolated limit missed the reference (p = 0.005).
+
+The rates of ``r``:
+
+- photon mapping, k nearest photons: ``r^2 ~ k / (N density)`` on a surface, and the
+  maximum search distance shrinks as the k-nearest disc does
+  (:func:`rtref.photon.estimate.search_radius`), so ``r ~ N^-1/2``:
+  ``beta = (1/2, 1)``;
 - SPPM: the radius shrinks as ``r_(i+1)^2 = r_i^2 (i + a) / (i + 1)`` (Knaus and
   Zwicker 2011; rtref's ``GAMMA = a = 2/3``), so ``r_i^2 ~ i^-(1-a)`` and the bias,
-  an average of O(r_i^2) terms, falls as ``P^-(1-a)``: ``beta = 1/3``.
+  an average over the passes of ``O(r_i)`` and ``O(r_i^2)`` terms, falls as
+  ``P^-(1-a)/2`` and ``P^-(1-a)``: ``beta = (1/6, 1/3)``.
 
-Renders at budgets ``n_0, 4 n_0, ...`` (each the mean of independent seeds) determine
-``L`` and ``c`` per tile by least squares in the model (two budgets: Richardson's
-``L = (I_1 - q I_0) / (1 - q)``, ``q = 4^-beta``). The verdict is built from two tests
-on tile means of the channel sum (tiles of 8, 16, ... px and the whole image,
-:func:`rtref.validation.stats.tile_sizes`), each a Welch t test, Sidak within a tile
-size and Bonferroni across sizes, false-positive rate ``alpha``:
+Renders at budgets ``n_0, 4 n_0, 16 n_0`` (each the mean of independent seeds; one
+more budget than the model has terms) determine ``L`` and the ``c_i`` per tile by
+least squares in the model, here exactly (the polynomial through the three points in
+``x = (n / n_0)^-beta_1``, extrapolated to ``x = 0``: for photon mapping
+``L = I_0 / 3 - 2 I_1 + 8 I_2 / 3``; the one-term model's two budgets give
+Richardson's ``L = (I_1 - q I_0) / (1 - q)``, ``q = 4^-beta``). The second term costs
+power: for renders equally noisy at every budget, the limit's standard deviation is
+3.3 renders' (the one-term model's 1.4) for photon mapping and 24 renders' (3.2) for
+SPPM, whose rates are slow; the renders at the larger budgets are less noisy over a
+tile (the disc, the correlation length, shrinks), which the stated power includes.
+
+The verdict is built from two tests on tile means of the channel sum (tiles of 8,
+16, ... px and the whole image, :func:`rtref.validation.stats.tile_sizes`), each a
+Welch t test, Sidak within a tile size and Bonferroni across sizes, false-positive rate ``alpha``:
 
 (a) consistency: the extrapolated limit ``L`` equals the reference. An error that does
     not fall with the budget (missing or wrong transport, a constant gain) shifts
@@ -31,7 +58,7 @@ size and Bonferroni across sizes, false-positive rate ``alpha``:
     whether the render is *further* from the reference than its own budgets explain.
 
 The model is a claim about the estimator, and the test is of the claim: where the
-bias does not fall as the model says (a k-nearest estimate capped at its maximum
+bias does not fall as the model says (a k-nearest estimate capped at a fixed maximum
 radius, whose blur does not shrink until the photons are dense enough; a constant
 factor such as k / (k - 1)), the extrapolated limit misses the reference and (a)
 fails given enough power. That is a finding about the estimator, not noise.
@@ -85,25 +112,34 @@ from rtref.validation.stats import (
     tile_sizes,
 )
 
-__all__ = ["BLOCK", "FACTOR", "POWER", "RATES", "BiasTest", "bias_test", "model_weights",
-           "power_check"]
+__all__ = ["BLOCK", "FACTOR", "MODELS", "POWER", "RATES", "BiasTest", "bias_test",
+           "model_weights", "power_check"]
 
 SPPM_GAMMA = 2.0 / 3.0  # rtref.integrators.sppm.GAMMA: the radius-reduction parameter
-RATES = {"photon": 1.0, "sppm": 1.0 - SPPM_GAMMA}  # beta in bias ~ n^-beta
+# beta of the O(r^2) term alone, bias ~ n^-beta (inside a surface)
+RATES = {"photon": 1.0, "sppm": 1.0 - SPPM_GAMMA}
+# The bias model's exponents: the O(r) term of edges, then the O(r^2) term
+MODELS = {k: (b / 2, b) for k, b in RATES.items()}
 FACTOR = 4  # budget ratio between renders
 BLOCK = 8  # the smallest tile side [px]
 
 
-def model_weights(budgets, beta: float) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares weights of the model ``I_j = L + b (n_j / n_0)^-beta``.
+def model_weights(budgets, beta) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares weights of the model ``I_j = L + sum_i b_i (n_j / n_0)^-beta_i``
+    (``beta`` one exponent or a sequence of them: :data:`MODELS`).
 
     Returns ``(w_L, w_b)`` with ``L = sum w_L[j] I_j`` and ``b = sum w_b[j] I_j`` (the
-    bias at the first budget ``n_0``). Two budgets give Richardson extrapolation.
+    bias at the first budget ``n_0``, all terms). Two budgets and one exponent give
+    Richardson extrapolation.
     """
     n = np.asarray(budgets, dtype=np.float64)
-    X = np.stack([np.ones_like(n), (n / n[0]) ** -beta], axis=1)
+    betas = np.atleast_1d(np.asarray(beta, dtype=np.float64))
+    if n.ndim != 1 or len(n) <= len(betas) or np.any(n <= 0) or np.any(np.diff(n) <= 0):
+        raise ValueError(f"model_weights: a model of {len(betas)} term(s) needs at least "
+                         f"{len(betas) + 1} increasing positive budgets, not {list(n)}")
+    X = np.stack([np.ones_like(n)] + [(n / n[0]) ** -b for b in betas], axis=1)
     P = np.linalg.pinv(X)
-    return P[0], P[1]
+    return P[0], P[1:].sum(axis=0)
 
 
 # ---- Tile statistics ----
@@ -233,9 +269,10 @@ def bias_test(stacks: list[np.ndarray], budgets, beta: float, ref: Estimate,
         Per budget, the renders ``(R, H, W, 3)`` of seeds that are the same at every
         budget (paired; R >= 2). Renders of different seeds must be independent.
     budgets : sequence of float
-        The budgets ``n_j`` (photons, passes), increasing.
-    beta : float
-        The bias exponent (:data:`RATES`).
+        The budgets ``n_j`` (photons, passes), increasing: one more than ``beta`` has
+        exponents (or more).
+    beta : float or sequence of float
+        The bias model's exponents (:data:`MODELS`; one: :data:`RATES`).
     ref : Estimate
         The reference (Mitsuba's mean and variance of the mean, or a closed form).
     groups : dict of str to numpy.ndarray, optional

@@ -11,12 +11,12 @@ import time
 
 import numpy as np
 
-from rtref.validation.bias_model import FACTOR, RATES, BiasTest, bias_test, power_check
+from rtref.validation.bias_model import FACTOR, MODELS, BiasTest, bias_test, power_check
 from rtref.validation.context import Context, Verdict, esc, fmt
 from rtref.validation.stats import Estimate
 
 __all__ = ["biased_renders", "biased_verdict", "case_inputs", "injected_gain", "judge",
-           "verdict_and_estimate"]
+           "levels_of", "verdict_and_estimate"]
 
 
 def budget_key(integrator: str) -> str:
@@ -37,13 +37,19 @@ def biased_renders(ctx: Context, scene, name: str, options: dict, seeds: int,
     return ctx.cache[key]
 
 
+def levels_of(integrator: str) -> int:
+    """Budgets the verdict renders: one more than the bias model has terms."""
+    return len(MODELS[integrator]) + 1
+
+
 def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimate,
-                   base_options: dict, levels: int = 2,
+                   base_options: dict, levels: int | None = None,
                    groups: dict | None = None) -> tuple[Verdict, str]:
     """The verdict of ``integrator`` (photon or sppm) on ``scene`` against ``ref``.
 
     ``base_options`` are the report's render options (its budget); the renders at
-    ``FACTOR``, ``FACTOR^2``, ... times it (``levels`` budgets in all) are made here,
+    ``FACTOR``, ``FACTOR^2``, ... times it (``levels`` budgets in all, by default
+    :func:`levels_of`) are made here,
     ``ctx.budget.biased_replicas`` seeds each, and cached. Status: ``fail`` if (a) or
     (b) rejects; else ``pass`` if the report's render agrees with the reference
     (:func:`rtref.validation.stats.compare`), else ``biased``. ``groups``: weighted
@@ -51,7 +57,7 @@ def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimat
     """
     key = budget_key(integrator)
     n0 = int(base_options[key])
-    budgets = [n0 * FACTOR**j for j in range(levels)]
+    budgets = [n0 * FACTOR**j for j in range(levels or levels_of(integrator))]
     R = ctx.budget.biased_replicas
     seed = int(base_options.get("seed", 1))
     stacks = []
@@ -84,7 +90,7 @@ def injected_gain(ctx: Context, name: str, integ: str, ref: Estimate, opts: dict
     :func:`biased_verdict` cached (nothing is rendered)."""
     key = budget_key(integ)
     n0, R, seed = int(opts[key]), ctx.budget.biased_replicas, int(opts.get("seed", 1))
-    budgets = [n0 * FACTOR**j for j in range(2)]
+    budgets = [n0 * FACTOR**j for j in range(levels_of(integ))]
     stacks = [ctx.cache[("biased-renders", name, tuple(sorted({**opts, key: n}.items())),
                          R, seed)] + gain for n in budgets]
     v, _ = judge(name, integ, budgets, stacks, ref, ctx.budget.alpha, groups)
@@ -99,7 +105,8 @@ def judge(name: str, integrator: str, budgets, stacks: list[np.ndarray], ref: Es
 
     key = budget_key(integrator)
     R = len(stacks[0])
-    bt = bias_test(stacks, budgets, RATES[integrator], ref, alpha, groups=groups)
+    model = MODELS[integrator]
+    bt = bias_test(stacks, budgets, model, ref, alpha, groups=groups)
     cmp = compare(Estimate.from_renders(stacks[0]), ref, alpha=alpha, metrics=False)
     if not bt.consistent:
         status, why = "fail", "the extrapolated limit differs from the reference"
@@ -110,21 +117,25 @@ def judge(name: str, integrator: str, budgets, stacks: list[np.ndarray], ref: Es
         why = ""
     inj = {w: power_check(bt, bt.power[w], w) for w in ("tile", "image", *(groups or {}))}
     measured = {
-        "budgets": budgets, "budget_key": key, "seeds": R, "beta": RATES[integrator],
+        "budgets": budgets, "budget_key": key, "seeds": R, "beta": list(model),
         "p_consistency": bt.p_consistency, "p_bound": bt.p_bound,
         "p_same_as_reference": cmp.p_value,
         "bias_at_budget": bt.measured_bias,
         "bias_bound": {**bt.bound, "source": (
-            f"model bias ~ n^-{RATES[integrator]:.3g}: (I(n0) - I({FACTOR} n0)) / "
-            f"(1 - {FACTOR}^-beta) per tile, plus its one-sided critical value")},
+            f"model bias ~ {_terms(model)}, fitted per tile to the renders at "
+            f"{len(budgets)} budgets, plus its one-sided critical value")},
         "power_80": bt.power, "power_80_check_by_injection": inj,
         "kappa": {f.size: f.kappa for f in bt.families},
         "kappa_own": {f.size: f.kappa_own for f in bt.families},
     }
     v = Verdict("biased", name, integrator, status,
-                f"{integrator}'s error falls as n^-{RATES[integrator]:.3g} to the reference",
+                f"{integrator}'s error falls as {_terms(model)} to the reference",
                 min(bt.p_consistency, bt.p_bound), alpha, measured, why)
     return v, _html(v, bt)
+
+
+def _terms(model) -> str:
+    return " + ".join(f"c{i + 1} n^-{b:.3g}" for i, b in enumerate(model))
 
 
 def _html(v: Verdict, bt: BiasTest) -> str:
