@@ -30,10 +30,7 @@ without bias; there is no throughput cutoff.
 The estimates are biased (blurred) by the search radius and k where the photon density
 is not uniform across the disc (edges, corners; rtref.photon.estimate: for uniform
 density they are exact); that bias falls as the photon count grows (at fixed k the disc
-shrinks, and the maximum search distance ``radius`` is that at 10^5 photons, shrinking
-as ``N^-1/2`` with the photons ``N`` emitted into a map:
-:func:`rtref.photon.estimate.search_radius`), the noise does not. ``sppm`` is the
-variant whose noise falls too.
+shrinks), the noise does not. ``sppm`` is the consistent variant.
 
 Where a gather ray lands on a surface whose smooth part is Lambert's alone (and not
 bumped), the map is read through irradiance precomputed at a quarter of its photons
@@ -66,7 +63,7 @@ from rtref.integrators.nee import direct_light
 from rtref.lpe import D_, G_, S_
 from rtref.lpe.filter import PathFilter, end_sample, hash_uniform
 from rtref.materials.bsdf import SurfaceBSDF
-from rtref.photon.estimate import PhotonMap, search_radius
+from rtref.photon.estimate import PhotonMap
 from rtref.photon.irradiance import PhotonIrradiance, lambert_only
 from rtref.photon.trace import (
     CAUSTIC,
@@ -95,7 +92,6 @@ class PhotonMaps:
             empty = empty_photons()
             self.caustic = self.global_ = PhotonMap(empty, ())
             self.irradiance = None
-            self.caustic_radius = self.global_radius = opts.radius
             return
         photons, self.stats = trace_photons(dev, opts.photons, seed, depth, paths)
         caustic = photons
@@ -105,10 +101,6 @@ class PhotonMaps:
             caustic, _ = trace_photons(dev, opts.caustic_photons, seed + 0x5EED, depth,
                                        paths)
         self.caustic = PhotonMap(caustic, (CAUSTIC,))
-        # Each map's maximum search distance shrinks with its own emitted photons, as
-        # its k-nearest discs do (rtref.photon.estimate): the estimate stays consistent.
-        self.caustic_radius = search_radius(opts.radius, opts.caustic_photons or opts.photons)
-        self.global_radius = search_radius(opts.radius, opts.photons)
         # Read directly, the global map must leave out what other terms compute; through
         # final gathering it is read one bounce later and holds every photon.
         kinds = (DIRECT, CAUSTIC, INDIRECT) if opts.final_gather else (INDIRECT,)
@@ -118,7 +110,7 @@ class PhotonMaps:
         # split the photons per eye state).
         self.irradiance = None
         if opts.final_gather and paths is None and self.global_.size >= 2:
-            self.irradiance = PhotonIrradiance(self.global_, opts.k, self.global_radius,
+            self.irradiance = PhotonIrradiance(self.global_, opts.k, opts.radius,
                                                opts.photon_filter == "cone", opts.max_depth)
 
 
@@ -143,7 +135,7 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
              active: Bool, paths: PathFilter | None = None) -> Color3f:
     fx, sh = scene.effects, scene.shading
     bsdf = SurfaceBSDF(fx)
-    k, max_depth = opts.k, opts.max_depth
+    k, radius, max_depth = opts.k, opts.radius, opts.max_depth
     pf = paths or PathFilter(None)
     emission = pf.needs("L")
     direct = pf.needs("DL", "GL")
@@ -164,15 +156,13 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
             # photon segments that fit: the eye side has s.depth + 1 of them
             room = max_depth - (s.depth + 1)
             if caustics:
-                Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k,
-                                            maps.caustic_radius, here,
+                Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
                                             opts.photon_filter == "cone", classes, room)
             if opts.final_gather:
                 Ls += _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, here, pf,
                               s.q, indirect, s.depth + 1)
             elif indirect:
-                Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k,
-                                            maps.global_radius, here,
+                Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
                                             opts.photon_filter == "cone", classes, room)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
@@ -262,11 +252,11 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
                 lambert = smooth & lambert_only(bsdf, my)
                 for mat, _, _ in sh.bumps:
                     lambert &= y.material != UInt32(mat)
-                Ly += table.radiance(my, y.n, y.p, wy, maps.global_radius, room, lambert)
+                Ly += table.radiance(my, y.n, y.p, wy, opts.radius, room, lambert)
                 full = smooth & ~lambert
             if table is None or bsdf.phong or bsdf.schlick or sh.bumps:
                 Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, opts.k,
-                                            maps.global_radius, full, opts.photon_filter == "cone",
+                                            opts.radius, full, opts.photon_filter == "cone",
                                             _classes(pf, g.q), room)
             g.L += dr.select(here, g.beta * Ly, 0.0)
         # ---- The delta part goes on, as in the eye pass ----

@@ -3,8 +3,7 @@
     L_r(x, wo) ~= sum over the photons p inside the disc of f(x, wo, wi_p) Phi_p / (pi r^2)
 
 Which photons, which disc
-    The ``k`` nearest photons within the maximum search distance ``R`` are found
-    (``R`` shrinks with the photon count, below). Where
+    The ``k`` nearest photons within the maximum search distance ``R`` are found. Where
     all ``k`` were found, the ``k``-th one only sets the radius ``r = r_k`` and the
     ``k - 1`` inside it are summed; where fewer than ``k`` lie within ``R``, the disc is
     the fixed one of radius ``R`` and every photon found counts.
@@ -27,24 +26,6 @@ Which photons, which disc
     density is not uniform across the disc (blur: edges of caustics and shadows, corners),
     and photons of another surface inside the disc (culled by their normal, below). Both
     fall as photons grow (the disc shrinks); ``k`` sets the noise, ~1/sqrt(k - 1).
-
-The maximum search distance shrinks as the photons grow
-    A fixed ``R`` makes the estimate inconsistent: where fewer than ``k`` photons lie
-    within ``R`` the disc is the fixed one, whose blur does not fall with the photon
-    count until the photons are dense enough (light of a bright caustic spread beside
-    it at every count, measured +12 % and +14 % at 10^5 and 4 x 10^5 photons on
-    1-transmission's floor). The k-nearest disc itself has ``pi r_k^2 ~ k / (N
-    lambda_1)`` (``lambda_1`` the density per emitted photon), i.e. ``r_k ~ N^-1/2``:
-    the density estimate is consistent as ``r -> 0`` with the count (Jensen 2001,
-    7.2; Silverman 1986, 5.2.2, for k-nearest estimates with a bounded kernel width).
-    The cap follows the same law: ``R_N = radius sqrt(N_ref / N)`` for ``N`` photons
-    emitted into the map (:func:`search_radius`, ``N_ref`` =
-    :data:`REFERENCE_PHOTONS`, the default photon count), so the cap's disc holds the
-    same expected number of photons at every count, and which of the two discs bounds
-    an estimate at a point does not depend on ``N``: the estimate at ``4 N`` photons is
-    that at ``N`` with every disc halved. Its bias is then a series in ``r ~ N^-1/2``:
-    ``O(r^2)`` inside a surface, ``O(r)`` where the disc crosses an edge of it or of
-    the light (:mod:`rtref.validation.bias_model`).
 
 Cone filter (Jensen 2001, 7.2.2)
     Each photon is weighted by ``w = 1 - d / (c r)`` and the sum divided by ``(1 - 2 /
@@ -75,18 +56,6 @@ from rtref.photon.knn import knn_found
 from rtref.photon.trace import NORMAL_COS, Photons
 
 CONE_K = 1.1  # Jensen's filter constant, >= 1
-REFERENCE_PHOTONS = 100_000  # emitted photons at which the cap is ``radius`` itself
-
-
-def search_radius(radius: float, photons: int) -> float:
-    """The maximum search distance for a map of ``photons`` emitted photons:
-    ``radius sqrt(REFERENCE_PHOTONS / photons)`` (module docstring)."""
-    if not radius > 0 or not photons >= 1:
-        raise ValueError(f"search_radius: needs radius > 0 and photons >= 1, not "
-                         f"{radius!r} and {photons!r}")
-    if photons == REFERENCE_PHOTONS:
-        return float(radius)
-    return float(radius) * (REFERENCE_PHOTONS / photons) ** 0.5
 
 
 class PhotonMap:
