@@ -2,9 +2,10 @@
 
 Two claims of the bias model (rtref.validation.bias_model, rtref.photon.estimate):
 
-- the disc of the maximum search distance shrinks as ``N^-1/2``, so the light it blurs
-  past an edge of the photons falls with the count; with a fixed cap (``radius`` at
-  every count) it stays;
+- with a maximum search distance that shrinks as ``N^-1/2`` (as the verdict's budgets
+  shrink it, :func:`rtref.validation.biased.budget_options`) the light the capped disc
+  blurs past an edge of the photons falls with the count; with a fixed cap (``radius``
+  at every count) it stays;
 - where a k-nearest disc crosses an edge onto a perpendicular wall, the bias over a
   band along the edge is ``O(r)``: it halves when the photons grow fourfold (an
   ``O(r^2)`` bias would fall to a quarter).
@@ -21,11 +22,16 @@ import numpy as np
 from helpers import lit_floor
 from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32
 from rtref.materials.bsdf import SurfaceBSDF
-from rtref.photon.estimate import PhotonMap, search_radius
+from rtref.photon.estimate import PhotonMap
 from rtref.photon.trace import DIRECT, Photons
 
 K = 50
-RADIUS = 0.1  # the option's value (at 10^5 photons)
+RADIUS = 0.1  # the maximum search distance at 10^5 photons
+
+
+def shrinking(radius: float, n: int) -> float:
+    """``radius`` at 10^5 photons, shrunk as ``n^-1/2``."""
+    return radius * (100_000 / n) ** 0.5
 
 
 def photons(points: np.ndarray, normals: np.ndarray, power: float) -> Photons:
@@ -63,7 +69,7 @@ def half_plane_leak(N: int, seed: int, scaled: bool) -> float:
     x = (np.arange(100) + 0.5) / 100
     y = np.linspace(-1, 1, 41)
     q = np.stack(np.meshgrid(x, y), -1).reshape(-1, 2)
-    R = search_radius(RADIUS, N) if scaled else RADIUS
+    R = shrinking(RADIUS, N) if scaled else RADIUS
     return float(estimate(pm, q, R).mean() / (FLOOR_RHO / np.pi))  # x-extent is 1
 
 
@@ -73,6 +79,11 @@ def test_the_capped_blur_falls_with_the_photon_count():
     edge, integrated across it, is 0.020 and 0.021 with a fixed cap (measured: ratio
     1.04), and halves with the scaled one (0.083, 0.041: 0.50, as r ~ N^-1/2). What would make
     it fail: a maximum search distance that does not shrink with the photon count."""
+    from rtref.validation.biased import budget_options
+
+    # The verdict's budgets shrink it so: half the distance at four times the photons.
+    opts = budget_options("photon", {"photons": 5000}, 20000, shrinking(RADIUS, 5000))
+    assert abs(opts["radius"] - shrinking(RADIUS, 20000)) < 1e-12
     scaled = [np.mean([half_plane_leak(n, s, True) for s in range(2)]) for n in (5000, 20000)]
     fixed = [np.mean([half_plane_leak(n, s, False) for s in range(2)]) for n in (5000, 20000)]
     print(f"leak scaled {scaled}, ratio {scaled[1] / scaled[0]:.3f}; "
@@ -100,7 +111,7 @@ def corner_band_bias(N: int, seed: int) -> float:
     x = (np.arange(50) + 0.5) / 200
     y = np.linspace(-2, 2, 161)
     q = np.stack(np.meshgrid(x, y), -1).reshape(-1, 2)
-    return float(estimate(pm, q, search_radius(RADIUS, 2 * N)).mean() / (FLOOR_RHO / np.pi)
+    return float(estimate(pm, q, shrinking(RADIUS, 2 * N)).mean() / (FLOOR_RHO / np.pi)
                  - count)
 
 

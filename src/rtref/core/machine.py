@@ -3,13 +3,14 @@ state so that figures can be compared with what produced them."""
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["machine_info"]
+__all__ = ["machine_info", "this_machine"]
 
 
 def machine_info() -> dict:
@@ -54,3 +55,10 @@ def machine_info() -> dict:
     except (OSError, subprocess.SubprocessError):
         pass
     return info
+
+
+@functools.cache
+def this_machine() -> dict:
+    """:func:`machine_info` once per process (a job record states it; the commit is the
+    one at the process's start, as the checkout may move during a long run)."""
+    return machine_info()

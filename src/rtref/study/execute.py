@@ -26,19 +26,13 @@ import warnings
 
 import numpy as np
 
+from rtref.core.machine import this_machine
 from rtref.study.jobs import Job, JobResult
 
 __all__ = ["execute", "mitsuba_tree", "planned_spp"]
 
 PROBE_MAX = 2**20  # the largest probe, spp
 PROBE_SEED = 900_001  # probes draw seeds no job uses
-
-
-@functools.cache
-def _machine() -> dict:
-    from rtref.core.machine import machine_info
-
-    return machine_info()
 
 
 @functools.cache
@@ -63,9 +57,9 @@ def execute(job: Job) -> JobResult:
             lambda n, seed: render(scene, job, n, seed)[3], job.seconds, job.seed)
         mean, var, dof, timing, rendered = render(scene, job, spp, job.seed)
     except SceneError as e:
-        return JobResult(np.zeros((0, 0, 3)), None, 0, 0.0, 0.0, machine=_machine(),
+        return JobResult(np.zeros((0, 0, 3)), None, 0, 0.0, 0.0, machine=this_machine(),
                          error=str(e))
-    return JobResult(mean, var, rendered, timing.execute, timing.compile, dof, _machine())
+    return JobResult(mean, var, rendered, timing.execute, timing.compile, dof, this_machine())
 
 
 def planned_spp(run, seconds: float, seed: int) -> int:
@@ -148,9 +142,19 @@ def _mitsuba(scene, job: Job, spp: int, seed: int):
     else:
         ms = mi.load_dict(tree)
     timing = Timing()
-    with timed(timing):
-        image = np.asarray(mi.render(ms, integrator=integrator, spp=spp, seed=seed),
-                           dtype=np.float32)
+    used = integrator if integrator is not None else ms.integrator()
+    try:
+        with timed(timing):
+            image = np.asarray(mi.render(ms, integrator=integrator, spp=spp, seed=seed),
+                               dtype=np.float32)
+    except RuntimeError:
+        if used.should_stop():  # Ctrl-C: Mitsuba's handler cancelled the render
+            raise KeyboardInterrupt from None
+        raise
+    if used.should_stop():
+        # Mitsuba's own Ctrl-C handler cancels a render, which may then return the part
+        # it had: never a finished job.
+        raise KeyboardInterrupt
     return image, None, None, timing, spp
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Job", "JobResult", "JobStore", "scene_digest"]
+__all__ = ["Job", "JobResult", "JobStore", "mitsuba_version", "scene_digest", "version"]
 
 # The job record's layout; a store written by another layout is read as empty (its jobs
 # are rendered again), never misread.
@@ -159,6 +159,25 @@ class JobStore:
                     raise
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def version() -> str:
+    """rtref's version and, in a checkout, its commit (a changed renderer is a new job)."""
+    import rtref
+    from rtref.core.machine import this_machine
+
+    m = this_machine()
+    commit = m.get("git_commit")
+    v = f"rtref {rtref.__version__}"
+    if commit:
+        v += f" {commit[:12]}" + ("-dirty" if m.get("git_dirty") else "")
+    return v
+
+
+def mitsuba_version() -> str:
+    import mitsuba
+
+    return f"mitsuba {mitsuba.__version__}"
 
 
 def scene_digest(path) -> str:

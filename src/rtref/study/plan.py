@@ -25,9 +25,10 @@ Per scene: the reference's jobs, every integrator at every budget and seed (the
   (Mitsuba cannot restrict its paths). An integrator that does not estimate the class
   fails its job with the reason, reported once.
 - **Bias renders**: photon mapping and SPPM are consistent but biased, and their verdict
-  is the two-budget test (:mod:`rtref.validation.bias_model`): the same seeds at a budget
-  ``n`` and at ``4 n`` (photons for ``photon``, at the smallest spp budget; passes for
-  ``sppm``, from the smallest budget). It needs two seeds or more.
+  is the suite's multi-budget test (:mod:`rtref.validation.bias_model`): the same seeds
+  at budgets ``n``, ``4 n``, ``16 n`` (photons for ``photon``, at the smallest spp budget,
+  the maximum search distance halved at each step; passes for ``sppm``, from the
+  smallest budget). It needs two seeds or more.
 
 Seeds: run ``i`` of ``--seeds N`` uses seed ``i``; references use seeds from
 :data:`REFERENCE_SEED` on, so that no reference shares random numbers with a run of the
@@ -41,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rtref.scene.errors import SceneError
-from rtref.study.jobs import Job, scene_digest
+from rtref.study.jobs import Job, mitsuba_version, scene_digest, version
 
 __all__ = ["REF_REPLICAS", "Plan", "ReferenceSpec", "ScenePlan", "Study",
            "default_reference_spp", "parse_budgets", "parse_reference", "plan"]
@@ -207,25 +208,6 @@ def default_reference_spp(study: Study) -> int:
     return 4096
 
 
-def version() -> str:
-    """rtref's version and, in a checkout, its commit (a changed renderer is a new job)."""
-    import rtref
-    from rtref.study.execute import _machine
-
-    m = _machine()
-    commit = m.get("git_commit")
-    v = f"rtref {rtref.__version__}"
-    if commit:
-        v += f" {commit[:12]}" + ("-dirty" if m.get("git_dirty") else "")
-    return v
-
-
-def mitsuba_version() -> str:
-    import mitsuba
-
-    return f"mitsuba {mitsuba.__version__}"
-
-
 def plan(study: Study) -> Plan:
     """The jobs of ``study`` (module docstring)."""
     from rtref.study.execute import load_scene
@@ -331,13 +313,18 @@ def _scene_plan(study: Study, path: str, scene, paths: str | None = None) -> Sce
     for i in integrators:
         if i not in BIASED:
             continue
-        if i == "photon":
-            budgets_b = [o.photons, BIAS_FACTOR * o.photons]
-            jobs = [[job(i, spp=low, seed=s, **({"photons": n} if n != o.photons else {}))
-                     for n in budgets_b] for s in range(study.seeds)]
-        else:
-            budgets_b = [low, BIAS_FACTOR * low]
-            jobs = [[job(i, spp=n, seed=s) for n in budgets_b] for s in range(study.seeds)]
+        from rtref.validation.biased import budget_options, levels_of
+
+        # The verdict's budgets, as the suite's: n0 and 4, 16, ... times it, the maximum
+        # search distance shrinking with the photons (budget_options).
+        key = "photons" if i == "photon" else "spp"
+        n0 = o.photons if i == "photon" else low
+        base = {key: n0}
+        budgets_b = [n0 * BIAS_FACTOR**j for j in range(levels_of(i))]
+        extra = [{k: v for k, v in budget_options(i, base, n, o.radius).items()
+                  if (k, v) != (key, n0) and k != "spp"} for n in budgets_b]
+        jobs = [[job(i, spp=(n if i == "sppm" else low), seed=s, **x)
+                 for n, x in zip(budgets_b, extra, strict=True)] for s in range(study.seeds)]
         sp.bias[i] = (budgets_b, jobs)
     return sp
 

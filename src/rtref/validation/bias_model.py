@@ -25,8 +25,9 @@ of the budget ``n`` (photons for ``photon``, passes for ``sppm``)::
 The rates of ``r``:
 
 - photon mapping, k nearest photons: ``r^2 ~ k / (N density)`` on a surface, and the
-  maximum search distance shrinks as the k-nearest disc does
-  (:func:`rtref.photon.estimate.search_radius`), so ``r ~ N^-1/2``:
+  verdict's renders shrink the maximum search distance as the k-nearest disc shrinks
+  (:func:`rtref.validation.biased.budget_options`; with a fixed one the estimator is not
+  consistent where fewer than k photons lie within it), so ``r ~ N^-1/2``:
   ``beta = (1/2, 1)``;
 - SPPM: the radius shrinks as ``r_(i+1)^2 = r_i^2 (i + a) / (i + 1)`` (Knaus and
   Zwicker 2011; rtref's ``GAMMA = a = 2/3``), so ``r_i^2 ~ i^-(1-a)`` and the bias,

@@ -15,7 +15,8 @@ from rtref.validation.bias_model import FACTOR, MODELS, BiasTest, bias_test, pow
 from rtref.validation.context import Context, Verdict, esc, fmt
 from rtref.validation.stats import Estimate
 
-__all__ = ["biased_renders", "biased_verdict", "case_inputs", "injected_gain", "judge",
+__all__ = ["biased_renders", "biased_verdict", "budget_options", "case_inputs",
+           "injected_gain", "judge",
            "levels_of", "verdict_and_estimate"]
 
 
@@ -37,6 +38,23 @@ def biased_renders(ctx: Context, scene, name: str, options: dict, seeds: int,
     return ctx.cache[key]
 
 
+def budget_options(integrator: str, base: dict, n: int, radius: float) -> dict:
+    """The render options at budget ``n`` of a verdict whose report budget is ``base``'s.
+
+    Photon mapping's maximum search distance ``radius`` (``base``'s, or the scene's)
+    shrinks as ``n^-1/2`` from the report's budget on: a fixed cap's disc keeps its blur
+    at every photon count, so the estimator with a fixed ``radius`` is not consistent
+    where fewer than k photons lie within it, while the sequence the verdict renders,
+    whose cap shrinks as the k-nearest disc does, is; at the report's budget the render
+    is the one the user asked for."""
+    key = budget_key(integrator)
+    n0 = int(base[key])
+    out = {**base, key: n}
+    if integrator == "photon" and n != n0:
+        out["radius"] = radius * math.sqrt(n0 / n)
+    return out
+
+
 def levels_of(integrator: str) -> int:
     """Budgets the verdict renders: one more than the bias model has terms."""
     return len(MODELS[integrator]) + 1
@@ -55,16 +73,22 @@ def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimat
     (:func:`rtref.validation.stats.compare`), else ``biased``. ``groups``: weighted
     pixel groups tested beside the tiles (:func:`bias_test`; a caustic's pixels).
     """
+    from rtref.rendering.options import resolve_options
+
     key = budget_key(integrator)
     n0 = int(base_options[key])
     budgets = [n0 * FACTOR**j for j in range(levels or levels_of(integrator))]
     R = ctx.budget.biased_replicas
     seed = int(base_options.get("seed", 1))
+    radius = base_options.get("radius") or resolve_options(scene).radius
+    ctx.cache[("biased-radius", name)] = radius
     stacks = []
     for n in budgets:
         ctx.log(f"biased {name} / {integrator} {key}={n} ({R} seeds)")
         # The same seeds at every budget, as rtref_estimate's (the renders pair up).
-        stacks.append(biased_renders(ctx, scene, name, {**base_options, key: n}, R, seed))
+        stacks.append(biased_renders(ctx, scene, name,
+                                     budget_options(integrator, base_options, n, radius),
+                                     R, seed))
     return judge(name, integrator, budgets, stacks, ref, ctx.budget.alpha, groups)
 
 
@@ -91,8 +115,9 @@ def injected_gain(ctx: Context, name: str, integ: str, ref: Estimate, opts: dict
     key = budget_key(integ)
     n0, R, seed = int(opts[key]), ctx.budget.biased_replicas, int(opts.get("seed", 1))
     budgets = [n0 * FACTOR**j for j in range(levels_of(integ))]
-    stacks = [ctx.cache[("biased-renders", name, tuple(sorted({**opts, key: n}.items())),
-                         R, seed)] + gain for n in budgets]
+    radius = ctx.cache[("biased-radius", name)]
+    stacks = [ctx.cache[("biased-renders", name, tuple(sorted(
+        budget_options(integ, opts, n, radius).items())), R, seed)] + gain for n in budgets]
     v, _ = judge(name, integ, budgets, stacks, ref, ctx.budget.alpha, groups)
     return {"status": v.status, "p": v.p_value, "why": v.note}
 

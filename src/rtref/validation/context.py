@@ -169,8 +169,7 @@ class Context:
             return None
         import hashlib
 
-        from rtref.study.jobs import Job, scene_digest
-        from rtref.study.plan import mitsuba_version, version
+        from rtref.study.jobs import Job, mitsuba_version, scene_digest, version
 
         path, text = src
         digest = (scene_digest(path) if path is not None
