@@ -175,7 +175,7 @@ class Context:
         digest = (scene_digest(path) if path is not None
                   else hashlib.sha256(text.encode()).hexdigest()[:20])
         ver = mitsuba_version() if integrator.startswith("mitsuba:") else version()
-        return Job(path if path is not None else f"<xml {digest}>", digest, integrator,
+        return Job(path if path is not None else f"xml-{digest}", digest, integrator,
                    tuple(sorted(options.items())), spp, None, seed, ver, source=text)
 
     def rtref(self, scene, **options) -> tuple[Estimate, dict]:

@@ -51,7 +51,7 @@ from rtref.validation.context import (
     status_for,
 )
 from rtref.validation.options import render_options
-from rtref.validation.scenes import SCENES
+from rtref.validation.scenes import SCENES, load_scene
 from rtref.validation.stated_power import state_power
 from rtref.validation.verdict_table import TABLE_HEAD, verdict_row
 
@@ -70,7 +70,6 @@ def matrix_scenes(quick: bool, only=None) -> tuple[list[tuple[str, object]],
     """``(exact, skipped)``: scenes that convert exactly as (name, scene), and the
     others as (name, reason); ``only``: the scene names to consider (default: the
     suite's)."""
-    import rtref
     from rtref.convert import convert
 
     exact, skipped = [], []
@@ -79,7 +78,7 @@ def matrix_scenes(quick: bool, only=None) -> tuple[list[tuple[str, object]],
         if (only is not None and name not in only) or (
                 only is None and quick and name not in QUICK_SCENES):
             continue
-        scene = rtref.load(path)
+        scene = load_scene(name)  # remembered: its renders are jobs
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             c = convert(scene, integrator="path", aa="stochastic", plugins=True)
