@@ -316,13 +316,17 @@ class BVH:
         self.node_count = len(host.nodes)
         self.nodes = from_numpy(Float32, host.nodes.view(np.float32))
         self.order = from_numpy(UInt32, host.order)
+        # The group's own copy of its primitives in leaf order, where it keeps one.
+        self.leaves = None
 
     @classmethod
     def build(cls, lo: np.ndarray, hi: np.ndarray) -> BVH:
         return cls(build_host(lo, hi))
 
     def device_bytes(self) -> int:
-        return 4 * (dr.width(self.nodes) + dr.width(self.order))
+        leaves = 0 if self.leaves is None else dr.width(self.leaves) * dr.itemsize_v(
+            self.leaves)
+        return 4 * (dr.width(self.nodes) + dr.width(self.order)) + leaves
 
     # ---- Traversal ----
     def _box(self, node: UInt32, ray: Ray, inv_d: Array3f, t_best: Float):
@@ -337,45 +341,88 @@ class BVH:
         miss = dr.reinterpret_array(UInt32, a.w)
         return hit, info >> _COUNT_BITS, info & ((1 << _COUNT_BITS) - 1), miss
 
+    def _walk(self, ray: Ray, inv_d: Array3f, t_best: Float, cursor: _Cursor) -> _Cursor:
+        """One box test for the lanes with no leaf slot pending: a hit inner node is
+        entered, a hit leaf's slots become pending (its miss link is the next node), a
+        missed box is skipped."""
+        def box(cursor, t_best):
+            hit, first, count, miss = self._box(cursor.node, ray, inv_d, t_best)
+            leaf = hit & (count > 0)
+            return _Cursor(dr.select(hit & (count == 0), cursor.node + 1, miss),
+                           dr.select(leaf, first, cursor.slot),
+                           dr.select(leaf, first + count, cursor.end))
+
+        at_node = (cursor.slot == cursor.end) & (cursor.node != END)
+        return dr.if_stmt((cursor, t_best), at_node, box, lambda cursor, t_best: cursor,
+                          arg_labels=("cursor", "t_best"), label="rtref.bvh_box")
+
     def closest(self, ray: Ray, active: Bool, best, t_of, consider, label: str):
-        """Closest hit for the lanes in ``active``: ``consider(best, prim, active)``
-        tests primitive ``prim`` (a per-lane index) and returns the updated ``best``;
-        ``t_of(best)`` is its distance, which culls farther boxes."""
+        """Closest hit for the lanes in ``active``: ``consider(best, slot, active)``
+        tests the primitive in leaf slot ``slot`` (a per-lane index; its primitive is
+        :meth:`prim`) and returns the updated ``best``; ``t_of(best)`` is its distance,
+        which culls farther boxes.
+
+        Each iteration is one box test (lanes between leaves) and one primitive test
+        (lanes inside a leaf), each skipped when no lane of the SIMD packet needs it:
+        a leaf of ``k`` primitives costs ``k`` iterations, an inner node one, instead of
+        every node paying for ``LEAF_MAX`` masked primitive tests."""
         inv_d = _inverse(ray.d)
 
-        def body(node, best):
-            hit, first, count, miss = self._box(node, ray, inv_d, t_of(best))
-            leaf = hit & (count > 0)
-            for j in range(LEAF_MAX):
-                m = leaf & (count > j)
-                prim = dr.gather(UInt32, self.order, first + j, m)
-                best = consider(best, prim, m)
-            return dr.select(hit & (count == 0), node + 1, miss), best
+        def body(cursor, best):
+            cursor = self._walk(ray, inv_d, t_of(best), cursor)
+            pending = cursor.slot < cursor.end
+            best = dr.if_stmt((best, cursor.slot), pending,
+                              lambda best, slot: consider(best, slot, pending),
+                              lambda best, slot: best, arg_labels=("best", "slot"),
+                              label=f"{label}_prim")
+            cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
+            return cursor, best
 
-        start = dr.select(active, UInt32(0), UInt32(END))
-        _, best = dr.while_loop((start, best), lambda node, best: node != END, body,
-                                labels=("node", "best"), label=label)
+        _, best = dr.while_loop((_Cursor.start(active), best),
+                                lambda cursor, best: cursor.busy(), body,
+                                labels=("cursor", "best"), label=label)
         return best
 
     def any_hit(self, ray: Ray, active: Bool, test, label: str) -> Bool:
-        """Whether ``test(prim, active)`` is true for any primitive whose box the ray
+        """Whether ``test(slot, active)`` is true for any leaf slot whose box the ray
         (``(0, ray.tmax)``) meets; stops a lane at its first."""
         inv_d = _inverse(ray.d)
 
-        def body(node, found):
-            hit, first, count, miss = self._box(node, ray, inv_d, ray.tmax)
-            leaf = hit & (count > 0)
-            for j in range(LEAF_MAX):
-                m = leaf & (count > j)
-                prim = dr.gather(UInt32, self.order, first + j, m)
-                found |= m & test(prim, m)
-            return dr.select(hit & (count == 0), node + 1, miss), found
+        def body(cursor, found):
+            cursor = self._walk(ray, inv_d, ray.tmax, cursor)
+            pending = cursor.slot < cursor.end
+            found = dr.if_stmt((found, cursor.slot), pending,
+                               lambda found, slot: found | (pending & test(slot, pending)),
+                               lambda found, slot: found, arg_labels=("found", "slot"),
+                               label=f"{label}_prim")
+            cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
+            return cursor, found
 
-        _, found = dr.while_loop(
-            (dr.select(active, UInt32(0), UInt32(END)), Bool(False)),
-            lambda node, found: (node != END) & ~found, body,
-            labels=("node", "found"), label=label)
+        _, found = dr.while_loop((_Cursor.start(active), Bool(False)),
+                                 lambda cursor, found: cursor.busy() & ~found, body,
+                                 labels=("cursor", "found"), label=label)
         return found & active
+
+    def prim(self, slot: UInt32, active: Bool) -> UInt32:
+        """The primitive in leaf slot ``slot``."""
+        return dr.gather(UInt32, self.order, slot, active)
+
+
+@dataclass
+class _Cursor:
+    """Where a lane's traversal stands: the next node to test, and the leaf slots
+    ``[slot, end)`` still to test before it."""
+
+    node: UInt32
+    slot: UInt32
+    end: UInt32
+
+    @staticmethod
+    def start(active: Bool) -> _Cursor:
+        return _Cursor(dr.select(active, UInt32(0), UInt32(END)), UInt32(0), UInt32(0))
+
+    def busy(self) -> Bool:
+        return (self.node != END) | (self.slot < self.end)
 
 
 # (1 + 2 gamma_3), gamma_n = n u / (1 - n u) with u the unit roundoff: the far distance's

@@ -95,6 +95,9 @@ class SceneGeometry:
         self.bvh: list[BVH | None] = [
             BVH.build(*g.bounds(n)) if n > UNROLL_LIMIT and g.bounds is not None else None
             for g, n in zip(self.groups, self.free, strict=True)]
+        for g, bvh in zip(self.groups, self.bvh, strict=True):
+            if bvh is not None and hasattr(g, "leaf_data"):
+                bvh.leaves = g.leaf_data(bvh.host.order)
         for k, g in enumerate(self.groups):
             unrolled = range(self.free[k]) if self.free[k] <= UNROLL_LIMIT else range(0)
             leaves = [i for s in self.solids for kk, i in s.leaves if kk == k]
@@ -125,12 +128,27 @@ class SceneGeometry:
 
     def _traverse(self, g: ShapeGroup, k: int, ray: Ray, active: Bool, frame,
                   best: _Best) -> _Best:
-        def consider(best, prim, m):
-            t, face, found = _interval(g, prim, ray, frame).first_hit(best.t)
-            return _closer(best, found & m, t, k, prim, face, UInt32(AS_IS))
+        bvh = self.bvh[k]
+        interval = self._slot_interval(g, bvh, ray, frame)
 
-        return self.bvh[k].closest(ray, active, best, lambda b: b.t, consider,
-                                   label=f"rtref.bvh_{g.kind}s")
+        # ``best.prim`` holds the leaf slot during the traversal, the primitive after.
+        def consider(best, slot, m):
+            t, face, found = interval(slot, m).first_hit(best.t)
+            return _closer(best, found & m, t, k, slot, face, UInt32(AS_IS))
+
+        best = bvh.closest(ray, active, best, lambda b: b.t, consider,
+                           label=f"rtref.bvh_{g.kind}s")
+        mine = active & (best.kind == k) & (best.t < ray.tmax)
+        best.prim = dr.select(mine, bvh.prim(best.prim, mine), best.prim)
+        return best
+
+    @staticmethod
+    def _slot_interval(g: ShapeGroup, bvh: BVH, ray: Ray, frame):
+        """``interval(slot, active)``: the interval of the primitive in a leaf slot, from
+        the group's leaf-ordered copy where it has one, else through the slot's index."""
+        if bvh.leaves is not None:
+            return lambda slot, m: g.leaf_interval(bvh.leaves, slot, frame, m)
+        return lambda slot, m: _interval(g, bvh.prim(slot, m), ray, frame)
 
     @staticmethod
     def _loop(g: ShapeGroup, k: int, n: int, ray: Ray, best: _Best) -> _Best:
@@ -194,8 +212,10 @@ class SceneGeometry:
                 for i in range(n):
                     hit |= _interval(g, i, ray, frame).first_hit(ray.tmax)[2]
             elif self.bvh[k] is not None:
-                def test(prim, m, g=g, frame=frame):
-                    return _interval(g, prim, ray, frame).first_hit(ray.tmax)[2]
+                interval = self._slot_interval(g, self.bvh[k], ray, frame)
+
+                def test(slot, m, interval=interval):
+                    return interval(slot, m).first_hit(ray.tmax)[2]
 
                 hit |= self.bvh[k].any_hit(ray, active & ~hit, test,
                                            label=f"rtref.bvh_any_{g.kind}")

@@ -37,6 +37,7 @@ from rtref.core.backend import (
     PRECISION,
     Array2f,
     Array3f,
+    Array4f,
     Bool,
     Float,
     Float64,
@@ -133,6 +134,9 @@ def watertight(p0: Array3f, p1: Array3f, p2: Array3f, f: RayFrame) -> tuple[Floa
     return t, inside & (det != 0) & dr.isfinite(t)
 
 
+LEAF_STRIDE = 12  # values a triangle in leaf order: three 4-wide packets
+
+
 class TriangleGroup(ShapeGroup):
     """Triangles, counter-clockwise seen from their front (out of a closed mesh).
 
@@ -205,6 +209,35 @@ class TriangleGroup(ShapeGroup):
         """A triangle is not a solid: the degenerate interval ``[t, t]`` at its hit."""
         f = frame if frame is not None else ray_frame(ray)
         t, found = watertight(self.value("p0", i), self.value("p1", i), self.value("p2", i), f)
+        return Interval(dr.select(found, t, INF), dr.select(found, t, -INF),
+                        UInt32(0), UInt32(0))
+
+    # ---- Leaf-ordered vertices (for the BVH) ----
+    def leaf_data(self, order: np.ndarray) -> Float:
+        """The vertices of triangles ``order`` (a BVH's leaf slots), 12 values a slot:
+        ``p0``, ``p1``, ``p2`` and 3 unused, so that a slot's triangle is three 4-wide
+        packet gathers from one address instead of a gather of its index and nine
+        scalar gathers. Copied on the device (gradients reach ``p0``, ``p1``, ``p2``)."""
+        n = len(order)
+        idx = from_numpy(UInt32, np.asarray(order, np.uint32))
+        base = dr.arange(UInt32, n) * LEAF_STRIDE
+        out = dr.zeros(Float, LEAF_STRIDE * n)
+        for k, q in enumerate((self.p0, self.p1, self.p2)):
+            v = dr.gather(Array3f, q, idx)
+            for c in range(3):
+                dr.scatter(out, v[c], base + (3 * k + c))
+        dr.eval(out)
+        return out
+
+    def leaf_interval(self, leaves: Float, slot: UInt32, frame: RayFrame,
+                      active: Bool) -> Interval:
+        """:meth:`interval` of the triangle in leaf slot ``slot`` of ``leaves``
+        (:meth:`leaf_data`): the same vertices, so bit for bit the same result."""
+        a = dr.gather(Array4f, leaves, 3 * slot, active)
+        b = dr.gather(Array4f, leaves, 3 * slot + 1, active)
+        c = dr.gather(Array4f, leaves, 3 * slot + 2, active)
+        t, found = watertight(Array3f(a.x, a.y, a.z), Array3f(a.w, b.x, b.y),
+                              Array3f(b.z, b.w, c.x), frame)
         return Interval(dr.select(found, t, INF), dr.select(found, t, -INF),
                         UInt32(0), UInt32(0))
 
