@@ -97,8 +97,11 @@ def _exact_sign(p: Float, q: Float, r: Float, s: Float, rounded: Float) -> Float
     else:
         exact = Float64(p) * Float64(q) - Float64(r) * Float64(s)
     exact_sign = dr.select(exact > 0, 1.0, dr.select(exact < 0, -1.0, 0.0))
-    rounded_sign = dr.select(rounded > 0, 1.0, dr.select(rounded < 0, -1.0, 0.0))
-    return dr.select(rounded == 0, Float(exact_sign), rounded_sign)
+    return dr.select(rounded == 0, Float(exact_sign), _sign(rounded))
+
+
+def _sign(x: Float) -> Float:
+    return Float(dr.select(x > 0, 1.0, dr.select(x < 0, -1.0, 0.0)))
 
 
 def _owns(ex: Float, ey: Float) -> Bool:
@@ -117,9 +120,18 @@ def watertight(p0: Array3f, p1: Array3f, p2: Array3f, f: RayFrame) -> tuple[Floa
     U = Cx * By - Cy * Bx
     V = Ax * Cy - Ay * Cx
     W = Bx * Ay - By * Ax
-    sU = _exact_sign(Cx, By, Cy, Bx, U)
-    sV = _exact_sign(Ax, Cy, Ay, Cx, V)
-    sW = _exact_sign(Bx, Ay, By, Ax, W)
+    # The exact signs cost more than the rest of the test (float64 products in float32)
+    # and matter only where an edge function rounds to 0: a branch that the lanes of a
+    # SIMD packet skip together when none has a 0 (the same signs either way).
+    def exact(*args):
+        return tuple(_exact_sign(*args[5 * e:5 * e + 5]) for e in range(3))
+
+    def rounded(*args):
+        return tuple(_sign(args[5 * e + 4]) for e in range(3))
+
+    sU, sV, sW = dr.if_stmt((Cx, By, Cy, Bx, U, Ax, Cy, Ay, Cx, V, Bx, Ay, By, Ax, W),
+                            (U == 0) | (V == 0) | (W == 0), exact, rounded,
+                            label="rtref.exact_sign")
     pos = (sU > 0) | (sV > 0) | (sW > 0)
     neg = (sU < 0) | (sV < 0) | (sW < 0)
     # ---- Inside: one sign, zeros decided by their edge (U: C->B, V: A->C, W: B->A) ----
