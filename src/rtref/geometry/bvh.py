@@ -41,6 +41,7 @@ from rtref.geometry.ray import Ray
 
 BINS = 16
 SAH_MIN = 64  # nodes of more primitives are split by the SAH, smaller ones at the middle
+SAH_SAMPLE = 4096  # nodes of at least twice this many bin a sample of about this many
 LEAF_MAX = 4  # primitives per leaf; the traversal tests this many, masked
 END = 0xFFFFFFFF  # the miss link past the last node
 _COUNT_BITS = 4
@@ -235,7 +236,18 @@ def _sah(c, box, count, c_lo, c_ext, max_bins):
     goes left if its bin is at most the split)."""
     A = len(count)
     bins = max_bins
+    per_node = count
     base = np.repeat(np.arange(A) * bins, count)
+    # A big node's bins are filled from an even sample of its primitives (every
+    # ``stride``-th of its run): the plane is chosen among the same candidates from
+    # nearly the same counts and bounds, at a fraction of the cost of the top levels.
+    stride = np.maximum(count // SAH_SAMPLE, 1)
+    keep = slice(None)
+    if stride.max() > 1:
+        rank = np.arange(len(base)) - np.repeat(np.cumsum(count) - count, count)
+        keep = np.flatnonzero(rank % np.repeat(stride, count) == 0)
+        box = [x[keep] for x in box]
+        count = (count + stride - 1) // stride
     cost_best = np.full(A, np.inf)
     axis_best = np.zeros(A, np.int64)
     split_best = np.zeros(A, np.int64)
@@ -243,12 +255,12 @@ def _sah(c, box, count, c_lo, c_ext, max_bins):
     for axis in range(3):
         lo, ext = c_lo[:, axis], c_ext[:, axis]
         scale = np.where(ext > 0, bins / np.where(ext > 0, ext, 1), 0).astype(np.float32)
-        t = c[axis] - np.repeat(lo, count)
-        t *= np.repeat(scale, count)
+        t = c[axis] - np.repeat(lo, per_node)
+        t *= np.repeat(scale, per_node)
         b = t.astype(np.intp)
         np.minimum(b, bins - 1, out=b)
         b_axes.append(b)
-        key = b + base
+        key = (b + base)[keep]
         cnt = np.bincount(key, minlength=A * bins).reshape(A, bins)
         blo = np.empty((A, bins, 3), np.float32)
         bhi = np.empty((A, bins, 3), np.float32)
@@ -275,11 +287,11 @@ def _sah(c, box, count, c_lo, c_ext, max_bins):
         cost_best = np.where(better, cj, cost_best)
         axis_best = np.where(better, axis, axis_best)
         split_best = np.where(better, j, split_best)
-    ax = np.repeat(axis_best, count)
+    ax = np.repeat(axis_best, per_node)
     bin_p = b_axes[0]
     for a in (1, 2):
         np.copyto(bin_p, b_axes[a], where=ax == a)
-    return cost_best, bin_p, np.repeat(split_best, count)
+    return cost_best, bin_p, np.repeat(split_best, per_node)
 
 
 def _layout(lo, hi, left, right, first, count, levels, order) -> HostBVH:
