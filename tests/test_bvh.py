@@ -76,6 +76,11 @@ def test_bvh_closest_and_any_hit_equal_brute_force(seed):
     assert np.array_equal(np.asarray(a.material)[valid_b], np.asarray(b.material)[valid_b])
     occ_a, occ_b = np.asarray(fast.occluded(ray, active)), np.asarray(slow.occluded(ray, active))
     assert 200 < occ_b.sum() and np.array_equal(occ_a, occ_b)
+    # One ``active`` value for every ray (a width of 1).
+    a, b = fast.intersect(ray, Bool(True)), slow.intersect(ray, Bool(True))
+    assert np.array_equal(np.asarray(a.t), np.asarray(b.t))
+    assert np.array_equal(np.asarray(fast.occluded(ray, Bool(True))),
+                          np.asarray(slow.occluded(ray, Bool(True))))
 
 
 @pytest.mark.parametrize("n", [1, 5, 300, 5000])

@@ -390,7 +390,7 @@ class BVH:
             cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
             return cursor, best
 
-        _, best = dr.while_loop((_Cursor.start(active), best),
+        _, best = dr.while_loop((_Cursor.start(active, ray), best),
                                 lambda cursor, best: cursor.busy(), body,
                                 labels=("cursor", "best"), label=label)
         return best
@@ -410,7 +410,7 @@ class BVH:
             cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
             return cursor, found
 
-        _, found = dr.while_loop((_Cursor.start(active), Bool(False)),
+        _, found = dr.while_loop((_Cursor.start(active, ray), Bool(False)),
                                  lambda cursor, found: cursor.busy() & ~found, body,
                                  labels=("cursor", "found"), label=label)
         return found & active
@@ -430,8 +430,11 @@ class _Cursor:
     end: UInt32
 
     @staticmethod
-    def start(active: Bool) -> _Cursor:
-        return _Cursor(dr.select(active, UInt32(0), UInt32(END)), UInt32(0), UInt32(0))
+    def start(active: Bool, ray: Ray) -> _Cursor:
+        # As wide as the rays: a loop's branches take their width from their condition,
+        # which depends on the cursor alone (``active`` may be one value for all).
+        zero = dr.zeros(UInt32, dr.width(ray))
+        return _Cursor(dr.select(active, zero, UInt32(END)), zero, UInt32(zero))
 
     def busy(self) -> Bool:
         return (self.node != END) | (self.slot < self.end)
