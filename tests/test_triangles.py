@@ -119,3 +119,53 @@ def test_surface_normals_uv_derivatives():
     b = np.array([1 - 0.25 - 0.2, 0.25, 0.2])
     want = b @ ns
     assert np.allclose(np.asarray(sg.ns).ravel(), want / np.linalg.norm(want), atol=1e-6)
+
+
+def _exact_inside(a, b, c) -> bool:
+    """Whether the origin lies strictly inside the 2D triangle ``a b c`` (rationals)."""
+    from fractions import Fraction as Q
+
+    def edge(p, q):  # twice the signed area of (origin, p, q)
+        return Q(p[0]) * Q(q[1]) - Q(p[1]) * Q(q[0])
+
+    s = [edge(b, c), edge(c, a), edge(a, b)]
+    return all(x > 0 for x in s) or all(x < 0 for x in s)
+
+
+def _rounds_to_zero(rng) -> tuple[tuple, tuple]:
+    """Float32 points ``B``, ``C`` about (1, 0) and (-1, 0) whose line passes beside the
+    origin so closely that ``Cx By - Cy Bx`` rounds to 0 in float32 but is not 0."""
+    f32 = np.float32
+    while True:
+        bx, cx = f32(1 + rng.uniform(0, 0.5)), f32(-1 - rng.uniform(0, 0.5))
+        by = f32(rng.uniform(1e-3, 1e-2))
+        target = float(cx) * float(by) / float(bx)
+        for cy in (f32(target), np.nextafter(f32(target), f32(0)),
+                   np.nextafter(f32(target), f32(-1))):
+            exact = float(cx) * float(by) - float(cy) * float(bx)  # exact: 48-bit products
+            if f32(float(cx) * float(by)) == f32(float(cy) * float(bx)) and exact != 0:
+                return (float(bx), float(by)), (float(cx), float(cy))
+
+
+def test_edge_function_rounding_to_zero_takes_the_exact_side():
+    """A ray beside the shared edge ``B C`` of two triangles, so close that the edge
+    function rounds to exactly 0 in float32 although it is not 0: the triangle that
+    exactly contains the ray is hit, the other one not (rational arithmetic decides; 20
+    edges, each in both orientations, by a half turn about the ray, so that the edge's
+    direction points both ways). Fails if the exact sign is skipped where it is needed
+    (the tie-break rule would then pick a side by the edge's direction alone, wrong for
+    one of the two orientations)."""
+    rng = np.random.default_rng(5)
+    ray = Ray(Array3f(0.0, 0.0, -1.0), Array3f(0.0, 0.0, 1.0), Float(np.inf))
+    for _ in range(20):
+        B, C = _rounds_to_zero(rng)
+        for sign in (1.0, -1.0):
+            b, c = (sign * B[0], sign * B[1]), (sign * C[0], sign * C[1])
+            tris = [((0.0, sign * 10.0), b, c), ((0.0, sign * -10.0), c, b)]
+            want = [_exact_inside(*t) for t in tris]
+            assert sum(want) == 1
+            for tri, w in zip(tris, want, strict=True):
+                t, hit = watertight(*(Array3f(x, y, 0.0) for x, y in tri), ray_frame(ray))
+                assert bool(hit[0]) == w, (tri, w)
+                if w:
+                    assert float(t[0]) == 1.0

@@ -10,9 +10,18 @@ Layout: the nodes in depth-first order, eight 32-bit words each, gathered as two
 packets: ``(lo.xyz, miss)`` and ``(hi.xyz, first * 16 + count)``. ``count`` 0 is an
 inner node, whose first child is the next node. ``miss`` is the node after its subtree.
 
+Build cost: nodes of at least ``2 SAH_SAMPLE`` primitives fill their bins from an even
+sample of them (the top levels, which hold every primitive, cost a fraction).
+
 Traversal is stackless (Smits, "Efficiency issues for ray tracing", 1998: a threaded
-tree): the loop state is the node index and the best hit; a box that is hit is entered
-(next node), one that is missed is skipped (its ``miss``). No per-lane stack, which
+tree): the loop state is the node index, the leaf slots still to test and the best hit;
+a box that is hit is entered (next node), one that is missed is skipped (its ``miss``).
+An iteration is one box test or one leaf slot's primitive test per lane, each in a
+branch that a SIMD packet skips when none of its lanes needs it. A leaf slot indexes
+the group's leaf-ordered copy where it keeps one (triangles), else ``order``. Visiting
+the nearer child first (miss links per ray octant, 64-byte nodes) was measured 10-20 %
+slower on the displaced sphere seen along +x, 37 % faster seen along -x (closest hits,
+10^6 triangles), and over the memory goal. No per-lane stack, which
 Dr.Jit's LLVM backend has mishandled in loops (masked writes to local memory), and the
 loop body is the same for every tree: the kernel depends on the scene's structure only.
 Bounds are float32, rounded outwards, in both precisions; the slab test widens its far
@@ -42,7 +51,7 @@ from rtref.geometry.ray import Ray
 BINS = 16
 SAH_MIN = 64  # nodes of more primitives are split by the SAH, smaller ones at the middle
 SAH_SAMPLE = 4096  # nodes of at least twice this many bin a sample of about this many
-LEAF_MAX = 4  # primitives per leaf; the traversal tests this many, masked
+LEAF_MAX = 4  # primitives per leaf
 END = 0xFFFFFFFF  # the miss link past the last node
 _COUNT_BITS = 4
 
@@ -124,8 +133,7 @@ def build_host(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX,
         first.append(act_start)
         size.append(act_count)
         seg_begin = np.cumsum(act_count) - act_count
-        # The traversal tests LEAF_MAX primitives per leaf whatever its count, so a node
-        # that fits is always a leaf.
+        # A node that fits is always a leaf (the SAH is not asked whether to split it).
         n_inner = int(np.count_nonzero(act_count > leaf_max))
         m = int(act_count[:n_inner].sum())
         if n_inner < A:  # ---- Leaves: their primitives are final ----
