@@ -10,9 +10,18 @@ Layout: the nodes in depth-first order, eight 32-bit words each, gathered as two
 packets: ``(lo.xyz, miss)`` and ``(hi.xyz, first * 16 + count)``. ``count`` 0 is an
 inner node, whose first child is the next node. ``miss`` is the node after its subtree.
 
+Build cost: nodes of at least ``2 SAH_SAMPLE`` primitives fill their bins from an even
+sample of them (the top levels, which hold every primitive, cost a fraction).
+
 Traversal is stackless (Smits, "Efficiency issues for ray tracing", 1998: a threaded
-tree): the loop state is the node index and the best hit; a box that is hit is entered
-(next node), one that is missed is skipped (its ``miss``). No per-lane stack, which
+tree): the loop state is the node index, the leaf slots still to test and the best hit;
+a box that is hit is entered (next node), one that is missed is skipped (its ``miss``).
+An iteration is one box test or one leaf slot's primitive test per lane, each in a
+branch that a SIMD packet skips when none of its lanes needs it. A leaf slot indexes
+the group's leaf-ordered copy where it keeps one (triangles), else ``order``. Visiting
+the nearer child first (miss links per ray octant, 64-byte nodes) was measured 10-20 %
+slower on the displaced sphere seen along +x, 37 % faster seen along -x (closest hits,
+10^6 triangles), and over the memory goal. No per-lane stack, which
 Dr.Jit's LLVM backend has mishandled in loops (masked writes to local memory), and the
 loop body is the same for every tree: the kernel depends on the scene's structure only.
 Bounds are float32, rounded outwards, in both precisions; the slab test widens its far
@@ -41,7 +50,8 @@ from rtref.geometry.ray import Ray
 
 BINS = 16
 SAH_MIN = 64  # nodes of more primitives are split by the SAH, smaller ones at the middle
-LEAF_MAX = 4  # primitives per leaf; the traversal tests this many, masked
+SAH_SAMPLE = 4096  # nodes of at least twice this many bin a sample of about this many
+LEAF_MAX = 4  # primitives per leaf
 END = 0xFFFFFFFF  # the miss link past the last node
 _COUNT_BITS = 4
 
@@ -123,8 +133,7 @@ def build_host(lo: np.ndarray, hi: np.ndarray, leaf_max: int = LEAF_MAX,
         first.append(act_start)
         size.append(act_count)
         seg_begin = np.cumsum(act_count) - act_count
-        # The traversal tests LEAF_MAX primitives per leaf whatever its count, so a node
-        # that fits is always a leaf.
+        # A node that fits is always a leaf (the SAH is not asked whether to split it).
         n_inner = int(np.count_nonzero(act_count > leaf_max))
         m = int(act_count[:n_inner].sum())
         if n_inner < A:  # ---- Leaves: their primitives are final ----
@@ -235,7 +244,18 @@ def _sah(c, box, count, c_lo, c_ext, max_bins):
     goes left if its bin is at most the split)."""
     A = len(count)
     bins = max_bins
+    per_node = count
     base = np.repeat(np.arange(A) * bins, count)
+    # A big node's bins are filled from an even sample of its primitives (every
+    # ``stride``-th of its run): the plane is chosen among the same candidates from
+    # nearly the same counts and bounds, at a fraction of the cost of the top levels.
+    stride = np.maximum(count // SAH_SAMPLE, 1)
+    keep = slice(None)
+    if stride.max() > 1:
+        rank = np.arange(len(base)) - np.repeat(np.cumsum(count) - count, count)
+        keep = np.flatnonzero(rank % np.repeat(stride, count) == 0)
+        box = [x[keep] for x in box]
+        count = (count + stride - 1) // stride
     cost_best = np.full(A, np.inf)
     axis_best = np.zeros(A, np.int64)
     split_best = np.zeros(A, np.int64)
@@ -243,12 +263,12 @@ def _sah(c, box, count, c_lo, c_ext, max_bins):
     for axis in range(3):
         lo, ext = c_lo[:, axis], c_ext[:, axis]
         scale = np.where(ext > 0, bins / np.where(ext > 0, ext, 1), 0).astype(np.float32)
-        t = c[axis] - np.repeat(lo, count)
-        t *= np.repeat(scale, count)
+        t = c[axis] - np.repeat(lo, per_node)
+        t *= np.repeat(scale, per_node)
         b = t.astype(np.intp)
         np.minimum(b, bins - 1, out=b)
         b_axes.append(b)
-        key = b + base
+        key = (b + base)[keep]
         cnt = np.bincount(key, minlength=A * bins).reshape(A, bins)
         blo = np.empty((A, bins, 3), np.float32)
         bhi = np.empty((A, bins, 3), np.float32)
@@ -275,11 +295,11 @@ def _sah(c, box, count, c_lo, c_ext, max_bins):
         cost_best = np.where(better, cj, cost_best)
         axis_best = np.where(better, axis, axis_best)
         split_best = np.where(better, j, split_best)
-    ax = np.repeat(axis_best, count)
+    ax = np.repeat(axis_best, per_node)
     bin_p = b_axes[0]
     for a in (1, 2):
         np.copyto(bin_p, b_axes[a], where=ax == a)
-    return cost_best, bin_p, np.repeat(split_best, count)
+    return cost_best, bin_p, np.repeat(split_best, per_node)
 
 
 def _layout(lo, hi, left, right, first, count, levels, order) -> HostBVH:
@@ -316,13 +336,17 @@ class BVH:
         self.node_count = len(host.nodes)
         self.nodes = from_numpy(Float32, host.nodes.view(np.float32))
         self.order = from_numpy(UInt32, host.order)
+        # The group's own copy of its primitives in leaf order, where it keeps one.
+        self.leaves = None
 
     @classmethod
     def build(cls, lo: np.ndarray, hi: np.ndarray) -> BVH:
         return cls(build_host(lo, hi))
 
     def device_bytes(self) -> int:
-        return 4 * (dr.width(self.nodes) + dr.width(self.order))
+        leaves = 0 if self.leaves is None else dr.width(self.leaves) * dr.itemsize_v(
+            self.leaves)
+        return 4 * (dr.width(self.nodes) + dr.width(self.order)) + leaves
 
     # ---- Traversal ----
     def _box(self, node: UInt32, ray: Ray, inv_d: Array3f, t_best: Float):
@@ -337,45 +361,91 @@ class BVH:
         miss = dr.reinterpret_array(UInt32, a.w)
         return hit, info >> _COUNT_BITS, info & ((1 << _COUNT_BITS) - 1), miss
 
+    def _walk(self, ray: Ray, inv_d: Array3f, t_best: Float, cursor: _Cursor) -> _Cursor:
+        """One box test for the lanes with no leaf slot pending: a hit inner node is
+        entered, a hit leaf's slots become pending (its miss link is the next node), a
+        missed box is skipped."""
+        def box(cursor, t_best):
+            hit, first, count, miss = self._box(cursor.node, ray, inv_d, t_best)
+            leaf = hit & (count > 0)
+            return _Cursor(dr.select(hit & (count == 0), cursor.node + 1, miss),
+                           dr.select(leaf, first, cursor.slot),
+                           dr.select(leaf, first + count, cursor.end))
+
+        at_node = (cursor.slot == cursor.end) & (cursor.node != END)
+        return dr.if_stmt((cursor, t_best), at_node, box, lambda cursor, t_best: cursor,
+                          arg_labels=("cursor", "t_best"), label="rtref.bvh_box")
+
     def closest(self, ray: Ray, active: Bool, best, t_of, consider, label: str):
-        """Closest hit for the lanes in ``active``: ``consider(best, prim, active)``
-        tests primitive ``prim`` (a per-lane index) and returns the updated ``best``;
-        ``t_of(best)`` is its distance, which culls farther boxes."""
+        """Closest hit for the lanes in ``active``: ``consider(best, slot, active)``
+        tests the primitive in leaf slot ``slot`` (a per-lane index; its primitive is
+        :meth:`prim`) and returns the updated ``best``; ``t_of(best)`` is its distance,
+        which culls farther boxes.
+
+        Each iteration is one box test (lanes between leaves) and one primitive test
+        (lanes inside a leaf), each skipped when no lane of the SIMD packet needs it:
+        a leaf of ``k`` primitives costs ``k`` iterations, an inner node one, instead of
+        every node paying for ``LEAF_MAX`` masked primitive tests."""
         inv_d = _inverse(ray.d)
 
-        def body(node, best):
-            hit, first, count, miss = self._box(node, ray, inv_d, t_of(best))
-            leaf = hit & (count > 0)
-            for j in range(LEAF_MAX):
-                m = leaf & (count > j)
-                prim = dr.gather(UInt32, self.order, first + j, m)
-                best = consider(best, prim, m)
-            return dr.select(hit & (count == 0), node + 1, miss), best
+        def body(cursor, best):
+            cursor = self._walk(ray, inv_d, t_of(best), cursor)
+            pending = cursor.slot < cursor.end
+            best = dr.if_stmt((best, cursor.slot), pending,
+                              lambda best, slot: consider(best, slot, pending),
+                              lambda best, slot: best, arg_labels=("best", "slot"),
+                              label=f"{label}_prim")
+            cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
+            return cursor, best
 
-        start = dr.select(active, UInt32(0), UInt32(END))
-        _, best = dr.while_loop((start, best), lambda node, best: node != END, body,
-                                labels=("node", "best"), label=label)
+        _, best = dr.while_loop((_Cursor.start(active, ray), best),
+                                lambda cursor, best: cursor.busy(), body,
+                                labels=("cursor", "best"), label=label)
         return best
 
     def any_hit(self, ray: Ray, active: Bool, test, label: str) -> Bool:
-        """Whether ``test(prim, active)`` is true for any primitive whose box the ray
+        """Whether ``test(slot, active)`` is true for any leaf slot whose box the ray
         (``(0, ray.tmax)``) meets; stops a lane at its first."""
         inv_d = _inverse(ray.d)
 
-        def body(node, found):
-            hit, first, count, miss = self._box(node, ray, inv_d, ray.tmax)
-            leaf = hit & (count > 0)
-            for j in range(LEAF_MAX):
-                m = leaf & (count > j)
-                prim = dr.gather(UInt32, self.order, first + j, m)
-                found |= m & test(prim, m)
-            return dr.select(hit & (count == 0), node + 1, miss), found
+        def body(cursor, found):
+            cursor = self._walk(ray, inv_d, ray.tmax, cursor)
+            pending = cursor.slot < cursor.end
+            found = dr.if_stmt((found, cursor.slot), pending,
+                               lambda found, slot: found | (pending & test(slot, pending)),
+                               lambda found, slot: found, arg_labels=("found", "slot"),
+                               label=f"{label}_prim")
+            cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
+            return cursor, found
 
-        _, found = dr.while_loop(
-            (dr.select(active, UInt32(0), UInt32(END)), Bool(False)),
-            lambda node, found: (node != END) & ~found, body,
-            labels=("node", "found"), label=label)
+        _, found = dr.while_loop((_Cursor.start(active, ray), Bool(False)),
+                                 lambda cursor, found: cursor.busy() & ~found, body,
+                                 labels=("cursor", "found"), label=label)
         return found & active
+
+    def prim(self, slot: UInt32, active: Bool) -> UInt32:
+        """The primitive in leaf slot ``slot``."""
+        return dr.gather(UInt32, self.order, slot, active)
+
+
+@dataclass
+class _Cursor:
+    """Where a lane's traversal stands: the next node to test, and the leaf slots
+    ``[slot, end)`` still to test before it."""
+
+    node: UInt32
+    slot: UInt32
+    end: UInt32
+
+    @staticmethod
+    def start(active: Bool, ray: Ray) -> _Cursor:
+        # As wide as the rays: a loop's branches take their width from their condition,
+        # which depends on the cursor alone (``active`` may be one value for all).
+        zero = dr.zeros(UInt32, dr.width(ray))
+        return _Cursor(dr.select(active, zero, UInt32(END)), zero, UInt32(zero))
+
+    def busy(self) -> Bool:
+        return (self.node != END) | (self.slot < self.end)
 
 
 # (1 + 2 gamma_3), gamma_n = n u / (1 - n u) with u the unit roundoff: the far distance's

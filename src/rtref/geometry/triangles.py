@@ -37,6 +37,7 @@ from rtref.core.backend import (
     PRECISION,
     Array2f,
     Array3f,
+    Array4f,
     Bool,
     Float,
     Float64,
@@ -96,8 +97,11 @@ def _exact_sign(p: Float, q: Float, r: Float, s: Float, rounded: Float) -> Float
     else:
         exact = Float64(p) * Float64(q) - Float64(r) * Float64(s)
     exact_sign = dr.select(exact > 0, 1.0, dr.select(exact < 0, -1.0, 0.0))
-    rounded_sign = dr.select(rounded > 0, 1.0, dr.select(rounded < 0, -1.0, 0.0))
-    return dr.select(rounded == 0, Float(exact_sign), rounded_sign)
+    return dr.select(rounded == 0, Float(exact_sign), _sign(rounded))
+
+
+def _sign(x: Float) -> Float:
+    return Float(dr.select(x > 0, 1.0, dr.select(x < 0, -1.0, 0.0)))
 
 
 def _owns(ex: Float, ey: Float) -> Bool:
@@ -116,9 +120,18 @@ def watertight(p0: Array3f, p1: Array3f, p2: Array3f, f: RayFrame) -> tuple[Floa
     U = Cx * By - Cy * Bx
     V = Ax * Cy - Ay * Cx
     W = Bx * Ay - By * Ax
-    sU = _exact_sign(Cx, By, Cy, Bx, U)
-    sV = _exact_sign(Ax, Cy, Ay, Cx, V)
-    sW = _exact_sign(Bx, Ay, By, Ax, W)
+    # The exact signs cost more than the rest of the test (float64 products in float32)
+    # and matter only where an edge function rounds to 0: a branch that the lanes of a
+    # SIMD packet skip together when none has a 0 (the same signs either way).
+    def exact(*args):
+        return tuple(_exact_sign(*args[5 * e:5 * e + 5]) for e in range(3))
+
+    def rounded(*args):
+        return tuple(_sign(args[5 * e + 4]) for e in range(3))
+
+    sU, sV, sW = dr.if_stmt((Cx, By, Cy, Bx, U, Ax, Cy, Ay, Cx, V, Bx, Ay, By, Ax, W),
+                            (U == 0) | (V == 0) | (W == 0), exact, rounded,
+                            label="rtref.exact_sign")
     pos = (sU > 0) | (sV > 0) | (sW > 0)
     neg = (sU < 0) | (sV < 0) | (sW < 0)
     # ---- Inside: one sign, zeros decided by their edge (U: C->B, V: A->C, W: B->A) ----
@@ -131,6 +144,9 @@ def watertight(p0: Array3f, p1: Array3f, p2: Array3f, f: RayFrame) -> tuple[Floa
     T = f.S.z * (U * Az + V * Bz + W * Cz)
     t = T / det
     return t, inside & (det != 0) & dr.isfinite(t)
+
+
+LEAF_STRIDE = 12  # values a triangle in leaf order: three 4-wide packets
 
 
 class TriangleGroup(ShapeGroup):
@@ -205,6 +221,35 @@ class TriangleGroup(ShapeGroup):
         """A triangle is not a solid: the degenerate interval ``[t, t]`` at its hit."""
         f = frame if frame is not None else ray_frame(ray)
         t, found = watertight(self.value("p0", i), self.value("p1", i), self.value("p2", i), f)
+        return Interval(dr.select(found, t, INF), dr.select(found, t, -INF),
+                        UInt32(0), UInt32(0))
+
+    # ---- Leaf-ordered vertices (for the BVH) ----
+    def leaf_data(self, order: np.ndarray) -> Float:
+        """The vertices of triangles ``order`` (a BVH's leaf slots), 12 values a slot:
+        ``p0``, ``p1``, ``p2`` and 3 unused, so that a slot's triangle is three 4-wide
+        packet gathers from one address instead of a gather of its index and nine
+        scalar gathers. Copied on the device (gradients reach ``p0``, ``p1``, ``p2``)."""
+        n = len(order)
+        idx = from_numpy(UInt32, np.asarray(order, np.uint32))
+        base = dr.arange(UInt32, n) * LEAF_STRIDE
+        out = dr.zeros(Float, LEAF_STRIDE * n)
+        for k, q in enumerate((self.p0, self.p1, self.p2)):
+            v = dr.gather(Array3f, q, idx)
+            for c in range(3):
+                dr.scatter(out, v[c], base + (3 * k + c))
+        dr.eval(out)
+        return out
+
+    def leaf_interval(self, leaves: Float, slot: UInt32, frame: RayFrame,
+                      active: Bool) -> Interval:
+        """:meth:`interval` of the triangle in leaf slot ``slot`` of ``leaves``
+        (:meth:`leaf_data`): the same vertices, so bit for bit the same result."""
+        a = dr.gather(Array4f, leaves, 3 * slot, active)
+        b = dr.gather(Array4f, leaves, 3 * slot + 1, active)
+        c = dr.gather(Array4f, leaves, 3 * slot + 2, active)
+        t, found = watertight(Array3f(a.x, a.y, a.z), Array3f(a.w, b.x, b.y),
+                              Array3f(b.z, b.w, c.x), frame)
         return Interval(dr.select(found, t, INF), dr.select(found, t, -INF),
                         UInt32(0), UInt32(0))
 
