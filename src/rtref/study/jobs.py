@@ -16,6 +16,7 @@ exists is a finished job (POSIX ``rename`` of a directory is atomic).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -161,17 +162,20 @@ class JobStore:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+@functools.cache
 def version() -> str:
-    """rtref's version and, in a checkout, its commit (a changed renderer is a new job)."""
+    """rtref's version and a digest of its source (every ``.py`` file of the package): a
+    changed renderer is a new job, an edited document is not, and two different
+    uncommitted states of the code never share results (a commit and a "dirty" flag
+    would not tell them apart)."""
     import rtref
-    from rtref.core.machine import this_machine
 
-    m = this_machine()
-    commit = m.get("git_commit")
-    v = f"rtref {rtref.__version__}"
-    if commit:
-        v += f" {commit[:12]}" + ("-dirty" if m.get("git_dirty") else "")
-    return v
+    root = Path(rtref.__file__).parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return f"rtref {rtref.__version__} src {h.hexdigest()[:16]}"
 
 
 def mitsuba_version() -> str:
