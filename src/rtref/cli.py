@@ -92,6 +92,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--allow-outside-paths", action="store_true",
                    help="let the scene read image files outside its folder")
     r.add_argument("--show", action="store_true", help="display the image when done")
+    r.add_argument("--chunks", type=_positive_int, metavar="K",
+                   help="split the render into K jobs with independent seeds and merge "
+                        "their means and variances (default: one render)")
+    r.add_argument("--cluster", metavar="WHERE",
+                   help="where the chunks run: local (default), ray (RAY_ADDRESS or a "
+                        "local Ray instance) or ray://HOST:PORT")
     bar = r.add_mutually_exclusive_group()
     bar.add_argument("--quiet", action="store_true", help="no progress bar")
     bar.add_argument("--progress", action="store_true",
@@ -147,7 +153,8 @@ def _add_validate(sub) -> None:
                    help="a previous report (folder or summary.json): write what changed "
                    "beyond noise to DIR/changes.json")
     v.add_argument("--cluster", default="local", metavar="WHERE",
-                   help="where the jobs run: local (default)")
+                   help="where the jobs run: local (default), ray (RAY_ADDRESS or a local "
+                   "Ray instance) or ray://HOST:PORT")
     v.add_argument("--width", type=int, help="image width (default: the scene's)")
     v.add_argument("--height", type=int, help="image height (default: the scene's)")
     v.add_argument("--max-depth", type=int, help="longest path (default: the scene's)")
@@ -191,14 +198,24 @@ def _compare(args) -> int:
         raise UsageError(str(e)) from None
 
 
+def _check_cluster(spec: str) -> None:
+    from rtref.study.cluster import ClusterError, check_spec
+
+    try:
+        check_spec(spec)
+    except ClusterError as e:
+        raise UsageError(str(e)) from None
+
+
 def _validate(args) -> int:
-    if args.cluster != "local":
-        raise UsageError(f"--cluster {args.cluster}: only local is available in this "
-                         "version")
+    _check_cluster(args.cluster)
     if args.scenes:
         from rtref.study.run import main as study
 
         return study(args)
+    if args.cluster != "local":
+        raise UsageError("--cluster runs the jobs of a comparison on scene files: give "
+                         "SCENE... (the built-in suite runs in this process)")
     given = [f for f in ("integrators", "spp", "budgets", "reference", "reference_var",
                          "paths", "baseline", "width", "height", "max_depth")
              if getattr(args, f) is not None] + (["seeds"] if args.seeds != 1 else [])
@@ -274,6 +291,8 @@ def _render(args) -> int:
         targets.append(args.variance)
     check_targets(*targets)  # before the render, which may take hours
     options = {o.name: getattr(args, o.name) for o in OPTIONS if o.cli}
+    if args.chunks is not None or args.cluster is not None:
+        return _render_chunks(args, scene, options, output, targets)
 
     from rtref.core.progress import Progress
     from rtref.rendering.render import render_result
@@ -310,6 +329,55 @@ def _render(args) -> int:
         from rtref.io.show import show
 
         show(film.image, exposure=exposure, title=str(output))
+    return 0
+
+
+def _render_chunks(args, scene, options: dict, output: Path, targets: list[Path]) -> int:
+    """``--chunks K`` / ``--cluster``: the render as K jobs, merged
+    (:mod:`rtref.rendering.chunks`)."""
+    import rtref
+    from rtref.core.progress import Progress
+    from rtref.rendering.chunks import chunk_sizes, render_chunks
+    from rtref.study.cluster import ClusterError, executor
+
+    where = args.cluster or "local"
+    _check_cluster(where)
+    k = args.chunks or 1
+    opts = resolve_options(scene, **options)
+    try:
+        chunk_sizes(opts.spp, k)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    show_bar = not args.quiet and (args.progress or sys.stderr.isatty())
+    given = {**options, "allow_outside_paths": args.allow_outside_paths or None}
+    try:
+        with executor(where) as ex, Progress(total=opts.spp, enabled=show_bar) as bar:
+            r = render_chunks(str(args.scene), k, given, ex, progress=bar.update)
+    except ClusterError as e:
+        raise UsageError(str(e)) from None
+    first = r.chunks[0]
+    for w in dict.fromkeys(w for c in r.chunks for w in c.warnings):
+        print(f"rtref: warning: {w}", file=sys.stderr)
+    if opts.integrator == "auto":
+        print(f"rtref: auto chose {first.integrator}: {first.reason}", file=sys.stderr)
+    print(f"rtref: integrator {first.integrator}"
+          f"{' (auto)' if opts.integrator == 'auto' else ''}; effects: {first.effects}",
+          file=sys.stderr)
+    exposure = 0.0 if args.exposure is None else args.exposure
+    with atomic_paths(*targets) as temps:
+        rtref.write(temps[0], r.mean, exposure=exposure)
+        if args.variance is not None:
+            from rtref.io import VARIANCE_DOF, write_exr
+
+            write_exr(temps[1], r.variance, {VARIANCE_DOF: r.dof})
+    print(f"rtref: {opts.width}x{opts.height}, {r.spp} spp ({opts.aa}) in {k} chunks on "
+          f"{where}: wall time {r.wall:.3f} s (chunks: kernel compilation "
+          f"{r.compile_seconds:.3f} s, execution {r.seconds:.3f} s)", file=sys.stderr)
+    print(f"rtref: wrote {output.resolve()}", file=sys.stderr)
+    if args.show:
+        from rtref.io.show import show
+
+        show(r.mean, exposure=exposure, title=str(output))
     return 0
 
 

@@ -23,7 +23,9 @@ or removed one raises it):
   budget the seeds' mean time and errors, each error's log-log slope against time and
   the time to reach relMSE 1e-2 and 1e-3;
 - ``verdicts``: as the suite's (``section`` ``"study"``, ``case`` the scene);
-  ``counts``; ``passed``; ``failed_jobs``: the jobs that failed on their input, once each.
+  ``counts``; ``passed``; ``failed_jobs``: the jobs that failed on their input, once each;
+- ``scale`` (:func:`scale_model`): the jobs' measured durations, the measured per-job
+  overhead of each executor that ran them, and the modelled wall time on 1 to 64 workers.
 """
 
 from __future__ import annotations
@@ -38,12 +40,13 @@ from rtref.study.analysis import METRICS, SceneAnalysis
 from rtref.validation.context import esc, fmt
 from rtref.validation.stated_power import power_cell
 
-__all__ = ["SCHEMA", "summary", "write_html"]
+__all__ = ["SCHEMA", "scale_model", "summary", "write_html"]
 
 SCHEMA = "rtref-study/1"
 
 
-def summary(plan, analyses: list[SceneAnalysis], machine: dict, seconds: float) -> dict:
+def summary(plan, analyses: list[SceneAnalysis], machine: dict, seconds: float,
+            scale: dict | None = None) -> dict:
     s = plan.study
     verdicts = [v for a in analyses for v in a.verdicts]
     counts = {k: sum(v.status == k for v in verdicts) for k in ("pass", "fail", "biased",
@@ -65,7 +68,73 @@ def summary(plan, analyses: list[SceneAnalysis], machine: dict, seconds: float) 
         "counts": counts, "passed": counts["fail"] == 0,
         "failed_jobs": [e for a in analyses for e in a.errors],
         "warnings": {a.plan.label: a.plan.warnings for a in analyses if a.plan.warnings},
+        **({"scale": scale} if scale is not None else {}),
     }
+
+
+# ---- Scale model ----
+WORKERS = (1, 2, 4, 8, 16, 32, 64)
+
+
+def scale_model(times: list[dict], workers=WORKERS) -> dict:
+    """The run's wall time on ``workers`` workers, modelled from its jobs' measured
+    times (``times``: :func:`rtref.study.cluster.job_times`, in the order the jobs are
+    sent).
+
+    A job's duration is its execution time plus the executor's per-job overhead: the
+    median over the jobs it ran of the driver's round trip less the render's execution
+    and compilation (scene loading, the device scene's build, transfers, storing); the
+    Ray executor's where it ran any, else this process's. The jobs are list-scheduled as
+    the executor sends them: in order, each to the worker that is free first. Every
+    worker first compiles the kernels once, at most the run's whole compile time (an
+    upper bound: a worker compiles only the kernels of the jobs it gets), so the model
+    gives ``compile + makespan`` and the bound ``max(sum / W, longest)`` without
+    compilation.
+    """
+    import heapq
+
+    overhead: dict = {}
+    for name in sorted({t["executor"] for t in times if t.get("executor")}):
+        extra = [t["job_wall_seconds"] - t["seconds"] - t["compile_seconds"] for t in times
+                 if t.get("executor") == name and t.get("job_wall_seconds") is not None]
+        if extra:
+            run = [t["seconds"] for t in times if t.get("executor") == name]
+            overhead[name] = {"seconds": float(np.median(extra)), "jobs": len(extra),
+                              "of_median_job": float(np.median(extra) / max(np.median(run),
+                                                                            1e-9))}
+    used = overhead.get("ray", overhead.get("local", {"seconds": 0.0}))["seconds"]
+    d = [t["seconds"] + used for t in times]
+    compile_s = float(sum(t["compile_seconds"] for t in times))
+    rows = []
+    for w in workers:
+        free = [0.0] * w
+        for x in d:
+            heapq.heapreplace(free, free[0] + x)
+        makespan = max(free) if d else 0.0
+        rows.append({"workers": w, "wall_seconds": compile_s + makespan,
+                     "bound_seconds": max(sum(d) / w, max(d, default=0.0)),
+                     "speedup": (compile_s + sum(d)) / max(compile_s + makespan, 1e-9)})
+    return {"jobs": len(times), "job_seconds": [t["seconds"] for t in times],
+            "overhead": overhead, "overhead_used_seconds": used,
+            "compile_seconds": compile_s, "serial_seconds": compile_s + sum(d),
+            "model": rows}
+
+
+def _scale_html(scale: dict) -> str:
+    if not scale.get("jobs"):
+        return ""
+    o = "; ".join(f"{esc(k)} {fmt(v['seconds'])} s per job ({100 * v['of_median_job']:.1f} "
+                  f"% of the median job, {v['jobs']} jobs)" for k, v in scale["overhead"].items())
+    rows = "".join(f"<tr><td>{r['workers']}</td><td>{fmt(r['wall_seconds'])}</td>"
+                   f"<td>{fmt(r['bound_seconds'])}</td><td>{r['speedup']:.2f}</td></tr>"
+                   for r in scale["model"])
+    return (f"<h2>Scale model</h2><p>{scale['jobs']} jobs, {fmt(scale['serial_seconds'])} s "
+            f"in one worker (compilation {fmt(scale['compile_seconds'])} s). Measured "
+            f"overhead: {o or 'not measured in this run'}. Modelled wall time: the jobs "
+            "list-scheduled in order on W workers, each compiling the kernels once "
+            "(src/rtref/study/report.py, scale_model).</p><table><tr><th>workers</th>"
+            "<th>wall, s</th><th>bound without compilation, s</th><th>speed-up</th></tr>"
+            + rows + "</table>")
 
 
 def _spec_text(ref) -> str:
@@ -156,6 +225,7 @@ def write_html(out: Path, summary_: dict, analyses: list[SceneAnalysis]) -> None
              f"{esc(summary_['machine'].get('mitsuba'))}.</p>"]
     for a in analyses:
         parts.append(_scene_html(a, imgs))
+    parts.append(_scale_html(summary_.get("scale", {})))
     (out / "index.html").write_text("".join(parts))
 
 

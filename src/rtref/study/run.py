@@ -7,6 +7,9 @@ analyses them (:mod:`rtref.study.analysis`) and writes the report
 with ``--baseline``, ``DIR/changes.json`` (:mod:`rtref.study.changes`). The report's
 files are written beside ``DIR``'s and moved in at the end, summary last.
 
+``--cluster ray`` or ``ray://HOST:PORT`` renders the jobs on Ray actors
+(:mod:`rtref.study.cluster`); each result is stored as it arrives, as in this process.
+
 Ctrl-C stops after the job in progress is abandoned (its work-in-progress folder is
 removed): every finished job stays, no new one starts, no report is written, and the
 exit status is 130. Exit status otherwise: 0 when every verdict holds and (with
@@ -63,12 +66,18 @@ def study_from_args(args) -> Study:
                  args.width, args.height, args.max_depth, paths=paths)
 
 
-def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None) -> int:
+def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None,
+             executor=None) -> int:
     """Render every job of ``jobs`` not yet in ``store``, storing each as it finishes;
     returns how many were rendered. A KeyboardInterrupt propagates after the job in
-    progress is dropped."""
+    progress is dropped. ``executor``: where the jobs run (:mod:`rtref.study.cluster`,
+    entered by the caller); default this process."""
     from tqdm import tqdm
 
+    from rtref.study.cluster import LocalExecutor
+
+    if executor is None:
+        executor = LocalExecutor()
     if execute is None:
         from rtref.study.execute import execute
     log = sys.stderr if log is None else log
@@ -80,10 +89,10 @@ def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None) -> in
     bar = tqdm(total=len(todo), unit="job", file=log, disable=not progress or not todo,
                dynamic_ncols=True)
     try:
-        for job in todo:
+        for job, result in executor.map(todo, execute):
+            store.put(job, result)
             bar.set_description(f"{Path(job.scene).stem} {job.integrator} {job.budget} "
                                 f"s{job.seed}")
-            store.put(job, execute(job))
             bar.update(1)
     finally:
         bar.close()
@@ -94,8 +103,10 @@ def main(args, execute=None) -> int:
     """Entry point (module docstring); ``execute`` replaces the job runner (tests)."""
     from rtref.study.analysis import analyse
     from rtref.study.changes import changes, load_baseline
+    from rtref.study.cluster import executor as make_executor
+    from rtref.study.cluster import job_times
     from rtref.study.plan import plan as make_plan
-    from rtref.study.report import summary
+    from rtref.study.report import scale_model, summary
     from rtref.validation.run import machine_info
 
     study = study_from_args(args)
@@ -105,13 +116,15 @@ def main(args, execute=None) -> int:
     plan = make_plan(study)
     store = JobStore(out / "jobs")
     try:
-        run_jobs(plan.jobs(), store, execute)
+        with make_executor(getattr(args, "cluster", "local")) as where:
+            run_jobs(plan.jobs(), store, execute, executor=where)
     except KeyboardInterrupt:
         print(f"rtref validate: interrupted; {len(store.entries())} finished jobs kept in "
               f"{store.folder}; run the same command again to go on", file=sys.stderr)
         return 130
     analyses = analyse(plan, store)
-    s = summary(plan, analyses, machine_info(), time.perf_counter() - t0)
+    s = summary(plan, analyses, machine_info(), time.perf_counter() - t0,
+                scale=scale_model(job_times(store, plan.jobs())))
     found = changes(baseline, s) if baseline is not None else None
     _write(out, s, analyses, found)
     c = s["counts"]
