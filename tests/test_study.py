@@ -166,7 +166,7 @@ def test_summary_baseline_and_a_changed_renderer(scene, tmp_path, capsys):
     (["--reference", "mitsuba:path"], "expected mitsuba:NAME@SPP"),
     (["--seeds", "0"], "expected a positive integer"),
     (["--baseline", "nowhere"], "cannot read"),
-    (["--cluster", "ray://x:1"], "only local"),
+    (["--cluster", "slurm"], "expected local, ray"),
 ])
 def test_bad_arguments_exit_2_and_write_nothing(scene, tmp_path, capsys, argv, message):
     out = tmp_path / "out"

@@ -210,9 +210,13 @@ def _check_cluster(spec: str) -> None:
 def _validate(args) -> int:
     _check_cluster(args.cluster)
     if args.scenes:
+        from rtref.study.cluster import ClusterError
         from rtref.study.run import main as study
 
-        return study(args)
+        try:
+            return study(args)
+        except ClusterError as e:  # Ray missing or unreachable: the finished jobs stay
+            raise UsageError(str(e)) from None
     if args.cluster != "local":
         raise UsageError("--cluster runs the jobs of a comparison on scene files: give "
                          "SCENE... (the built-in suite runs in this process)")

@@ -35,6 +35,7 @@ import sys
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
+from dataclasses import replace
 
 from rtref.study.jobs import Job, JobResult
 
@@ -216,7 +217,9 @@ class RayExecutor:
             while pending or flying:
                 while pending and idle:
                     job, actor = pending.popleft(), idle.popleft()
-                    flying[actor.run.remote(execute, job)] = (job, actor, time.perf_counter())
+                    # The path as the driver sees it: a worker's working folder may differ.
+                    sent = replace(job, scene=os.path.abspath(job.scene))
+                    flying[actor.run.remote(execute, sent)] = (job, actor, time.perf_counter())
                 done, _ = ray.wait(list(flying), num_returns=1)
                 ref = done[0]
                 job, actor, sent = flying.pop(ref)
@@ -247,8 +250,11 @@ class RayExecutor:
                 yielded.add(key)
                 yield job, _stamped(result, "ray", time.perf_counter() - sent, where)
         finally:
-            for ref in flying:
-                ray.cancel(ref, force=True)
+            for ref in flying:  # the actors are killed on exit; this stops their work
+                try:
+                    ray.cancel(ref)
+                except Exception:  # already finished, or its actor gone
+                    pass
 
 
 def job_times(store, jobs: Iterable[Job]) -> list[dict]:
