@@ -105,8 +105,8 @@ def _load(path: str, allow_outside_paths: bool):
 def run_chunk(job: Job) -> ChunkResult:
     """Render one chunk in this process (any executor's runner). ``allow_outside_paths``
     among the job's options is the loader's, not the render's."""
-    from rtref.rendering.render import render_result
     from rtref.core.machine import this_machine
+    from rtref.rendering.render import render_result
 
     opts = dict(job.options)
     outside = bool(opts.pop("allow_outside_paths", False))
