@@ -33,6 +33,7 @@ HARD_DEPENDENCIES = {
     "tqdm": "tqdm>=4.66",
     "matplotlib": "matplotlib>=3.8",
     "trimesh": "trimesh>=4.5,<6",
+    "ray": "ray[client]>=2.9 (the cluster extra, which the test extra includes)",
 }
 
 INSTALL = "pip install -e '.[test]' (from the repository root; see pyproject.toml)"

@@ -17,17 +17,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import ray  # the test extra installs it: missing, the tests fail rather than skip
 
 from rtref.cli import main
 from rtref.rendering.chunks import chunk_jobs, chunk_seed, chunk_sizes, merge, render_chunks
+from rtref.study.cluster import LocalExecutor, RayExecutor
 from rtref.study.execute import execute
 from rtref.study.jobs import Job, JobResult, JobStore, scene_digest
 from rtref.study.report import scale_model
 from rtref.study.run import run_jobs
-
-ray = pytest.importorskip("ray")
-
-from rtref.study.cluster import LocalExecutor, RayExecutor  # noqa: E402
 
 ROOT = Path(__file__).parent.parent
 SCENE = """<scene>
@@ -291,7 +289,7 @@ def test_the_command_line_starts_its_own_ray_and_matches_local(scene, tmp_path):
 @pytest.mark.parametrize("argv, message", [
     (["validate", "{scene}", "--cluster", "slurm"], "expected local, ray"),
     (["validate", "{scene}", "--cluster", "ray://nohost"], "ray://HOST:PORT"),
-    (["validate", "--quick", "--cluster", "ray"], "give SCENE"),
+    (["validate", "--quick", "--cluster", "slurm"], "expected local, ray"),
     (["render", "{scene}", "--spp", "4", "--chunks", "5"], "--chunks 5: expected 1 to spp"),
     (["render", "{scene}", "--chunks", "2", "--cluster", "x"], "expected local, ray"),
 ])
@@ -327,3 +325,24 @@ def test_local_executor_runs_in_order(scene):
     assert [j.key() for j, _ in got] == [j.key() for j in jobs]
     assert all(r.machine["executor"] == "local" for _, r in got)
     assert [j.seed for j in chunk_jobs(str(scene), {}, "path", 8, 0, 1)] == [0]
+
+
+def test_the_built_in_suite_on_ray_gives_the_local_verdicts(cluster, tmp_path):
+    """``rtref validate --cluster ray``: the suite's renders run as jobs on the cluster's
+    workers and the report says the same (every verdict and p-value) as a local run.
+    Fails if a job ran in the driver (no worker recorded) or a worker's render differed."""
+    from rtref.validation import run as report
+    from rtref.validation.context import QUICK
+
+    args = dict(sections=["closed_forms"], selection={
+        "closed_forms": ("point-over-plane", "mirror-image"),
+        "integrators": ("path", "whitted")})
+    local = report.run(tmp_path / "local", QUICK, **args)
+    on_ray = report.run(tmp_path / "ray", QUICK, cluster="ray", **args)
+    assert on_ray["jobs"]["cluster"] == "ray" and on_ray["jobs"]["rendered"] > 0
+    assert [(v["case"], v["integrator"], v["status"], v["p_value"])
+            for v in on_ray["verdicts"]] == [
+        (v["case"], v["integrator"], v["status"], v["p_value"]) for v in local["verdicts"]]
+    jobs = list((tmp_path / "ray" / "jobs").iterdir())
+    assert jobs and all(json.loads((j / "job.json").read_text())["machine"]["executor"]
+                        == "ray" for j in jobs)

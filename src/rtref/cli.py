@@ -217,9 +217,6 @@ def _validate(args) -> int:
             return study(args)
         except ClusterError as e:  # Ray missing or unreachable: the finished jobs stay
             raise UsageError(str(e)) from None
-    if args.cluster != "local":
-        raise UsageError("--cluster runs the jobs of a comparison on scene files: give "
-                         "SCENE... (the built-in suite runs in this process)")
     given = [f for f in ("integrators", "spp", "budgets", "reference", "reference_var",
                          "paths", "baseline", "width", "height", "max_depth")
              if getattr(args, f) is not None] + (["seeds"] if args.seeds != 1 else [])
@@ -231,7 +228,12 @@ def _validate(args) -> int:
         from rtref.validation import run as report
     except ImportError as e:
         raise RuntimeError(f"the validation suite is not available ({e})") from None
-    status = report.main(args)
+    from rtref.study.cluster import ClusterError
+
+    try:
+        status = report.main(args)
+    except ClusterError as e:  # Ray missing or unreachable: the finished jobs stay
+        raise UsageError(str(e)) from None
     return 0 if status is None else int(status)
 
 

@@ -116,7 +116,8 @@ class Context:
     """The state a suite run shares: budget, output folder, caches and the log."""
 
     def __init__(self, budget: Budget, out: Path, log=None,
-                 selection: dict | None = None, jobs: Path | None = None) -> None:
+                 selection: dict | None = None, jobs: Path | None = None,
+                 executor=None) -> None:
         self.budget = budget
         # The renders' job store (rtref.study.jobs): a scene from a file or XML text is
         # rendered as a job, stored as it finishes and found there by a later run.
@@ -126,6 +127,7 @@ class Context:
 
             self.store = JobStore(jobs)
         self.jobs_run = 0  # rendered by this run (the others were found in the store)
+        self.executor = executor  # where jobs run (rtref.study.cluster); None: here
         self.selection = selection or {}  # section key -> the cases it runs (tests)
         self.out = Path(out)
         (self.out / "img").mkdir(parents=True, exist_ok=True)
@@ -149,7 +151,10 @@ class Context:
             done = self.store.get(job)
             if done is not None:
                 return done
-        result = execute(job)
+        if self.executor is not None:
+            ((_, result),) = self.executor.map([job], execute)
+        else:
+            result = execute(job)
         self.jobs_run += 1
         if result.error is not None:
             from rtref.scene.errors import SceneError

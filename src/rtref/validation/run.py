@@ -68,16 +68,22 @@ SECTIONS = [
 
 
 def run(output, budget: Budget = QUICK, sections: list[str] | None = None,
-        selection: dict | None = None, log=None) -> dict:
+        selection: dict | None = None, log=None, cluster: str = "local") -> dict:
     """Run the suite and write the report to ``output`` (atomically); returns the
     summary. ``sections``: keys of :data:`SECTIONS` to run (default all);
-    ``selection``: narrower case lists per section (tests use it)."""
+    ``selection``: narrower case lists per section (tests use it); ``cluster``: where
+    the renders that are jobs run (:func:`rtref.study.cluster.executor`; the sections
+    ask for one render at a time, so a cluster runs them where it has room, one by
+    one)."""
+    from rtref.study.cluster import executor
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{output.name}.", dir=output.parent))
     tmp.chmod(0o755)  # mkdtemp's 0700 would hide the report from other users
     try:
-        summary = _run_into(tmp, budget, sections, selection, log, output / "jobs")
+        with executor(cluster) as ex:
+            summary = _run_into(tmp, budget, sections, selection, log, output / "jobs",
+                                None if cluster == "local" else ex)
         _replace(tmp, output)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -85,8 +91,9 @@ def run(output, budget: Budget = QUICK, sections: list[str] | None = None,
     return summary
 
 
-def _run_into(out: Path, budget: Budget, keys, selection, log, jobs: Path) -> dict:
-    ctx = Context(budget, out, log, selection, jobs)
+def _run_into(out: Path, budget: Budget, keys, selection, log, jobs: Path,
+              ex=None) -> dict:
+    ctx = Context(budget, out, log, selection, jobs, ex)
     machine = machine_info()  # the commit at the start: the checkout may move during a run
     t0 = time.perf_counter()
     results: list[SectionResult] = []
@@ -105,7 +112,7 @@ def _run_into(out: Path, budget: Budget, keys, selection, log, jobs: Path) -> di
         "suite": budget.name, "budget": budget.__dict__, "machine": machine,
         "seconds": {"total": time.perf_counter() - t0, **seconds},
         "counts": counts, "passed": counts["fail"] == 0,
-        "jobs": {"rendered": ctx.jobs_run,
+        "jobs": {"rendered": ctx.jobs_run, "cluster": "local" if ex is None else ex.name,
                  "stored": len(ctx.store.entries()) if ctx.store is not None else 0},
         "verdicts": [v.to_dict() for v in verdicts],
         "sections": {r.key: r.summary for r in results},
@@ -196,7 +203,7 @@ def main(args) -> int:
     quick = bool(getattr(args, "quick", False))
     output = getattr(args, "output", None) or "validation-report"
     budget = QUICK if quick else FULL
-    summary = run(output, budget)
+    summary = run(output, budget, cluster=getattr(args, "cluster", "local") or "local")
     c = summary["counts"]
     print(f"rtref validate ({budget.name}): {c['pass']} pass, {c['fail']} fail, "
           f"{c['biased']} biased, {c['skip']} skipped in "
