@@ -13,10 +13,13 @@ before drjit or mitsuba.
 
 from __future__ import annotations
 
+import os
 from typing import TYPE_CHECKING, Any
 
 from rtref.core import llvm as _llvm
-from rtref.scene import SceneError, SceneWarning, load, loads
+from rtref.scene import SceneError, SceneWarning
+from rtref.scene import load as _load_rtref
+from rtref.scene import loads as _loads_rtref
 
 # Choose a working libLLVM now, cheaply, so that importing drjit or mitsuba after rtref
 # is safe too.
@@ -27,6 +30,38 @@ __version__ = "0.1.0"
 if TYPE_CHECKING:  # pragma: no cover
     from rtref.core.backend import TensorXf
     from rtref.scene.description import Scene
+
+
+def load(path: str | os.PathLike[str], *, allow_outside_paths: bool = False) -> Scene:
+    """Read the scene file at ``path``: rtref's format (:func:`rtref.scene.load`), or a
+    Mitsuba 3 scene (``<scene version="3...">``, :mod:`rtref.scene.mitsuba_reader`).
+
+    ``allow_outside_paths`` accepts file paths that are absolute or leave the scene's
+    folder (refused by default). Raises :class:`SceneError` for bad input.
+    """
+    from pathlib import Path
+
+    from rtref.scene import mitsuba_reader
+
+    try:
+        with open(path, "rb") as f:
+            head = f.read(1 << 16)
+    except OSError:
+        head = b""  # the rtref reader reports the unreadable file
+    if mitsuba_reader.is_mitsuba(head):
+        return mitsuba_reader.load(Path(path), allow_outside_paths=allow_outside_paths)
+    return _load_rtref(path, allow_outside_paths=allow_outside_paths)
+
+
+def loads(text: str | bytes, base_dir: str | os.PathLike[str] | None = None, *,
+          source_name: str = "<string>", allow_outside_paths: bool = False) -> Scene:
+    """A scene from XML text, either format (as :func:`load`); file paths resolve
+    against ``base_dir`` (default: the current directory)."""
+    from rtref.scene import mitsuba_reader
+
+    read = mitsuba_reader.loads if mitsuba_reader.is_mitsuba(text) else _loads_rtref
+    return read(text, base_dir, source_name=source_name,
+                allow_outside_paths=allow_outside_paths)
 
 
 def render(scene: Scene, precision: str | None = None, **options: Any) -> TensorXf:

@@ -1,0 +1,306 @@
+"""Read a Mitsuba 3 scene file (``<scene version="3...">``) into a :class:`Scene`.
+
+Mitsuba's own parser (``mitsuba.parser``) reads the file, so ``<include>``, ``<default>``,
+``$param``, ``<ref>`` and versioned plugin names behave exactly as in Mitsuba. Two
+passes follow:
+
+1. The parsed nodes: every plugin rtref has no equivalent for is collected with its
+   ``file:line:column`` and the load fails with one :class:`SceneError` listing them
+   all; every file a node names (``filename``) is checked against the scene's folder.
+2. The instantiated objects (Mitsuba's defaults applied): values are read through
+   ``mitsuba.traverse`` and the objects' accessors, mapped to the description, checked
+   as rtref's own format checks them; what has no exact equivalent is again collected
+   into one error, what is close but not equal warns (:class:`SceneWarning`).
+
+What maps, and how exactly:
+
+=======================  ====================================================  ===========
+Mitsuba                  rtref                                                 exact?
+=======================  ====================================================  ===========
+``sphere``               ``Sphere`` (centre, radius, rotation of ``to_world``) yes
+``rectangle``, ``cube``  a flat ``Mesh`` of Mitsuba's triangles (world space)  yes
+``obj``/``ply``/         a ``Mesh``: Mitsuba's world-space positions, faces,   yes
+``serialized``           vertex normals (flat if ``face_normals``), UVs
+``diffuse`` (rgb)        k_d = 1, C = reflectance                              yes *
+``conductor``            mirror k_r = 1 if ``material`` none, reflectance 1    yes *
+``dielectric``           k_t = 1, eta = int_ior / ext_ior                      yes
+``twosided``             the opaque lobes (rtref's are two-sided)              yes
+``blendbsdf``            the weighted mixture of the two children              yes **
+``area``                 ``emission`` (rtref emits from the front too)         yes
+``point``                ``Light``, ``intensity`` = max channel                yes
+``constant``             ``Background`` colour                                 yes
+``perspective``          ``Camera`` (rotation, horizontal fov)                 yes ***
+``hdrfilm``              width, height (no crop)                               yes
+``rfilter``              rtref's box filter (stochastic antialiasing)          box: yes
+``sample_count``         spp                                                   yes
+``path``/``volpath``     ``path``, ``max_depth`` (-1: 1024, Russian roulette)  yes
+=======================  ====================================================  ===========
+
+\\* Mitsuba's diffuse and conductor are black seen from the back, rtref's opaque lobes
+are two-sided: equal on closed shapes seen from outside and under ``twosided``; other
+shapes warn. \\** Mitsuba 3.8 - 3.9.1's ``blendbsdf`` weights a delta lobe's sample with
+the smooth lobes' value (:mod:`rtref.convert.materials`), so a mirror or glass mixed with
+a non-white diffuse part warns: rtref renders the mixture, Mitsuba a tinted one.
+\\*** ``near_clip`` larger than Mitsuba's default 0.01 warns (rtref has none).
+Everything else (other shapes, BSDFs, textures, emitters, films, integrators, media,
+instancing, film crops, non-uniform sphere scales, mirroring transforms) is refused.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import re
+import xml.parsers.expat
+from pathlib import Path
+
+import numpy as np
+
+from rtref.scene.description import (
+    Location,
+    Scene,
+    Transform,
+)
+from rtref.scene.errors import SceneError
+
+__all__ = ["INFINITE_DEPTH", "is_mitsuba", "load", "loads"]
+
+VARIANT = "llvm_ad_rgb"
+INFINITE_DEPTH = 1024  # Mitsuba's max_depth -1: longer paths survive roulette with p < 1e-22
+DEFAULT_NEAR_CLIP = 0.01
+_ID = "_rtref_node_"  # ids given to the parsed nodes, so objects find their element
+
+# Plugins by object type that pass 1 accepts; their values are checked in pass 2.
+_SUPPORTED = {
+    "Scene": {"scene"},
+    "Shape": {"sphere", "rectangle", "cube", "obj", "ply", "serialized"},
+    "BSDF": {"diffuse", "conductor", "dielectric", "twosided", "blendbsdf"},
+    "Texture": {"uniform", "srgb", "d65"},
+    "Emitter": {"point", "area", "constant"},
+    "Sensor": {"perspective"},
+    "Film": {"hdrfilm"},
+    "ReconstructionFilter": None,  # any: box is exact, others warn
+    "Sampler": None,  # any: the sample count is what matters
+    "Integrator": {"path", "volpath"},
+}
+# rtref local -> Mitsuba camera local: forward +x -> +z, left +y -> +x, up +z -> +y.
+_CAMERA_AXES = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
+
+class _Root(Exception):
+    pass
+
+
+def is_mitsuba(data: str | bytes) -> bool:
+    """Whether the document's root element is ``<scene version="...">`` (rtref's own
+    ``<scene>`` takes no attributes, Mitsuba's requires ``version``)."""
+    found: list[dict] = []
+
+    def start(tag, attrs):
+        found.append({"tag": tag, **attrs})
+        raise _Root
+
+    p = xml.parsers.expat.ParserCreate()
+    p.StartElementHandler = start
+    with contextlib.suppress(_Root, xml.parsers.expat.ExpatError):
+        p.Parse(data, True)
+    return bool(found) and found[0]["tag"] == "scene" and "version" in found[0]
+
+
+def load(path: str | os.PathLike[str], *, allow_outside_paths: bool = False) -> Scene:
+    """Read the Mitsuba 3 scene file at ``path`` (module docstring); file paths in it
+    resolve against its folder and may not leave it unless ``allow_outside_paths``."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"{path}: cannot read the scene file (no such file)")
+    return _read(lambda mi, c: mi.parser.parse_file(c, str(path)), path.absolute().parent,
+                 path, str(path), allow_outside_paths)
+
+
+def loads(text: str | bytes, base_dir: str | os.PathLike[str] | None = None, *,
+          source_name: str = "<string>", allow_outside_paths: bool = False) -> Scene:
+    """Read a Mitsuba 3 scene from ``text``; file paths resolve against ``base_dir``
+    (default: the current directory)."""
+    text = text.decode() if isinstance(text, bytes) else text
+    base = (Path(base_dir) if base_dir is not None else Path.cwd()).absolute()
+    return _read(lambda mi, c: mi.parser.parse_string(c, text), base, None, source_name,
+                 allow_outside_paths)
+
+
+def _read(parse, base: Path, source: Path | None, name: str, allow: bool) -> Scene:
+    mi = _mitsuba()
+    with _variant(mi), _resolver(mi, base):
+        config = mi.parser.ParserConfig(VARIANT)
+        config.merge_meshes = False  # one rtref object per Mitsuba shape
+        config.merge_equivalent = False
+        try:
+            state = parse(mi, config)
+            mi.parser.transform_all(config, state)
+        except RuntimeError as e:
+            raise SceneError(_message(e, name)) from None
+        nodes = _Nodes(mi, state, base, name, allow, source is not None)
+        nodes.check()
+        for i, node in enumerate(state.nodes):  # (a slice of the list would copy)
+            if i > 0:
+                node.props.set_id(f"{_ID}{i}")
+        try:
+            ms = mi.parser.instantiate(config, state)
+        except RuntimeError as e:
+            raise SceneError(_message(e, name)) from None
+        from rtref.scene.mitsuba_objects import SceneMapper
+
+        scene = SceneMapper(mi, ms, nodes).scene()
+    scene.source, scene.base_dir = source, base
+    return scene
+
+
+def _mitsuba():
+    import mitsuba as mi
+
+    if mi.variant() is None:
+        mi.set_variant(VARIANT)
+    return mi
+
+
+@contextlib.contextmanager
+def _variant(mi):
+    if mi.variant() == VARIANT:
+        yield
+    else:
+        with mi.variant_context(VARIANT):
+            yield
+
+
+@contextlib.contextmanager
+def _resolver(mi, base: Path):
+    old = mi.file_resolver()
+    new = mi.FileResolver(old)
+    new.prepend(str(base))
+    mi.Thread.thread().set_file_resolver(new)
+    try:
+        yield
+    finally:
+        mi.Thread.thread().set_file_resolver(old)
+
+
+def _message(e: RuntimeError, name: str) -> str:
+    msg = re.sub(r"^\[[^\]]*\]\s*", "", str(e).strip())
+    return msg if name in msg else f"{name}: {msg}"
+
+
+class _Nodes:
+    """The parsed nodes, as they were before instantiation (which consumes them): each
+    one's kind, plugin, location, nested nodes and plain properties; and pass 1."""
+
+    def __init__(self, mi, state, base: Path, name: str, allow: bool, from_file: bool):
+        self.mi, self.state, self.base, self.name, self.allow = mi, state, base, name, allow
+        self.from_file = from_file
+        T = mi.Properties.Type
+        plain = {T.Bool, T.Integer, T.Float, T.String}
+        self.kinds, self.plugins, self.children, self.props, self.locations = [], [], [], [], []
+        for node in state.nodes:
+            props = node.props
+            self.kinds.append(str(node.type).split(".")[-1])
+            self.plugins.append(props.plugin_name())
+            self.children.append([props[k].index() for k in props.keys()
+                                  if props.type(k) == T.ResolvedReference])
+            values = {k: props[k] for k in props.keys() if props.type(k) in plain}
+            values.update({k: np.array(props[k].matrix, dtype=np.float64)
+                           for k in props.keys() if props.type(k) == T.Transform})
+            self.props.append(values)
+            self.locations.append(self._location(node))
+
+    def _location(self, node) -> Location:
+        text = self.mi.parser.file_location(self.state, node)
+        m = re.match(r"(.*) \(line (\d+), col (\d+)\)$", text)
+        if m is None:
+            return Location(self.name)
+        file = m.group(1) if self.from_file else self.name
+        return Location(file, int(m.group(2)), int(m.group(3)))
+
+    def location(self, index: int | None) -> Location:
+        return self.locations[index] if index is not None else Location(self.name)
+
+    def index(self, obj) -> int | None:
+        """The node an instantiated object came from (None: a Mitsuba default)."""
+        i = obj.id()
+        return int(i[len(_ID):]) if i.startswith(_ID) else None
+
+    def tag(self, index: int) -> str:
+        kind = {"ReconstructionFilter": "rfilter"}.get(self.kinds[index],
+                                                       self.kinds[index].lower())
+        return f'<{kind} type="{self.plugins[index]}">'
+
+    def where(self, index: int | None, what: str) -> str:
+        if index is None:
+            return what
+        return f"{self.location(index)}: {self.tag(index)}: {what}"
+
+    def check(self) -> None:
+        """Pass 1: one error for every unsupported plugin and every refused path."""
+        problems = []
+        for i, (kind, plugin, props) in enumerate(
+                zip(self.kinds, self.plugins, self.props, strict=True)):
+            allowed = _SUPPORTED.get(kind, set())
+            if allowed is not None and plugin not in allowed:
+                problems.append(self.where(i, "not supported (rtref has no equivalent)"))
+            if "filename" in props:
+                problems += self.check_path(i, str(props["filename"]))
+        for f in self.state.files[1:] if self.from_file else []:
+            if not self.inside(Path(str(f))):
+                problems.append(f"{self.name}: <include> '{f}' leaves the scene's folder "
+                                f"{self.base} (refused unless allow_outside_paths=True)")
+        fail(self.name, problems)
+
+    def check_path(self, i: int, raw: str) -> list[str]:
+        node = self.state.nodes[i]
+        folder = (Path(str(self.state.files[node.file_index])).absolute().parent
+                  if self.from_file else self.base)
+        rel = Path(os.path.normpath(raw))
+        if self.allow or (not rel.is_absolute() and self.inside(folder / rel)):
+            return []
+        return [self.where(i, f"'filename': found '{raw}', expected a relative path inside "
+                              f"the scene's folder {self.base} (paths that are absolute or "
+                              "leave it through '..' are refused unless "
+                              "allow_outside_paths=True)")]
+
+    def inside(self, path: Path) -> bool:
+        full = Path(os.path.normpath(path.absolute()))
+        return self.allow or full == self.base or self.base in full.parents
+
+
+def fail(name: str, problems: list[str]) -> None:
+    if problems:
+        lines = "\n  ".join(problems)
+        raise SceneError(f"{name}: this Mitsuba scene uses what rtref cannot render "
+                         f"({len(problems)}):\n  {lines}")
+
+
+def rotation_turns(R: np.ndarray) -> tuple[float, float, float]:
+    """``(x, y, z)`` in fractions of a turn with ``R = Rz(z) Ry(y) Rx(x)`` (scene
+    format), for a proper rotation ``R``."""
+    cb = math.hypot(R[0, 0], R[1, 0])
+    b = math.atan2(-R[2, 0], cb)
+    if cb > 1e-9:
+        a, c = math.atan2(R[1, 0], R[0, 0]), math.atan2(R[2, 1], R[2, 2])
+    else:  # gimbal lock: only a - c (or a + c) is defined; put it all in z
+        a, c = math.atan2(-R[0, 1], R[1, 1]), 0.0
+    turns = (c / (2.0 * math.pi), b / (2.0 * math.pi), a / (2.0 * math.pi))
+    back = Transform(rotate=turns).rotation_matrix()
+    if not np.allclose(back, R, atol=1e-6):
+        raise AssertionError(f"rotation decomposition failed for {R}")
+    return turns
+
+
+def similarity(M: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """``(R, s)`` with ``M = s R``, R a proper rotation, s > 0; None where ``M`` (3x3)
+    is no such uniform scaled rotation."""
+    if not np.linalg.det(M) > 0.0:
+        return None
+    s = float(np.linalg.norm(M, axis=0).mean())
+    R = M / s
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-5):
+        return None
+    return R, s
+

@@ -1,0 +1,162 @@
+"""Mitsuba 3 scene files read by rtref (:mod:`rtref.scene.mitsuba_reader`).
+
+The agreement tests render the same file twice, rtref's path tracer on what the reader
+made of it and Mitsuba's ``path`` on the original, and compare them with
+:func:`rtref.validation.stats.compare` (rtref: the film's variance; Mitsuba: the spread
+of ``REPLICAS`` renders with different seeds). A wrong camera rotation, field of view,
+colour, index of refraction, emitter side or light position fails them (the injected
+errors are listed in the report of each change). The error tests check the single
+located error that lists every unsupported plugin, and the refusal of outside paths.
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rtref
+from rtref.scene import SceneError, SceneWarning
+from rtref.scene.description import Transform
+from rtref.scene.mitsuba_reader import rotation_turns
+from rtref.validation.rejection import render_estimate
+from rtref.validation.stats import Estimate, compare
+
+SCENES = Path(__file__).resolve().parent.parent / "scenes" / "mitsuba"
+REPLICAS = 16
+ALPHA = 1e-3
+
+
+def mitsuba_estimate(path: Path, spp: int) -> Estimate:
+    """Mitsuba's render of the original file: REPLICAS seeds of ``spp`` samples each."""
+    import mitsuba as mi
+
+    ms = mi.load_file(str(path))
+    imgs = np.stack([np.asarray(mi.render(ms, spp=spp, seed=s), np.float64)
+                     for s in range(REPLICAS)])
+    return Estimate(imgs.mean(0), imgs.var(0, ddof=1) / REPLICAS, REPLICAS)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["cornell", "spheres", "mesh"])
+def test_path_agrees_with_mitsuba_on_the_same_file(name):
+    path = SCENES / f"{name}.xml"
+    scene = rtref.load(path)
+    test = render_estimate(scene, seed=1, integrator="path", spp=256)
+    ref = mitsuba_estimate(path, 32)
+    c = compare(test, ref, alpha=ALPHA)
+    assert c.verdict == "same", (name, c.p_value, c.metrics)
+
+
+def test_scene_settings_are_the_files():
+    scene = rtref.load(SCENES / "cornell.xml")
+    r = scene.render
+    assert (r.width, r.height, r.spp, r.max_depth, r.integrator) == (32, 32, 16, 5, "path")
+    assert len(scene.objects) == 8 and scene.source == SCENES / "cornell.xml"
+    emit = [o for o in scene.objects if o.surface.emission is not None]
+    assert len(emit) == 1 and emit[0].surface.emission == (12.0, 11.0, 9.0)
+
+
+def test_camera_follows_mitsubas_axes_and_fov_axis():
+    # Mitsuba's camera looks along its +z with +y up and +x to the left; rtref's along
+    # +x with +z up and +y to the left. A camera at (1, 2, 3) looking at the origin
+    # with +y up: rtref's forward, left and up axes are the world images of +x, +y, +z.
+    xml = """<scene version="3.0.0"><sensor type="perspective">
+        <float name="fov" value="30"/><string name="fov_axis" value="y"/>
+        <transform name="to_world"><lookat origin="1, 2, 3" target="0, 0, 0" up="0, 1, 0"/>
+        </transform><film type="hdrfilm"><integer name="width" value="40"/>
+        <integer name="height" value="20"/><rfilter type="box"/></film></sensor>
+        <emitter type="constant"/></scene>"""
+    cam = rtref.loads(xml).camera
+    R = cam.transform.rotation_matrix()
+    o = np.array([1.0, 2.0, 3.0])
+    forward = -o / np.linalg.norm(o)
+    left = np.cross([0.0, 1.0, 0.0], forward)
+    left /= np.linalg.norm(left)
+    np.testing.assert_allclose(R[:, 0], forward, atol=1e-6)
+    np.testing.assert_allclose(R[:, 1], left, atol=1e-6)
+    np.testing.assert_allclose(R[:, 2], np.cross(forward, left), atol=1e-6)
+    np.testing.assert_allclose(cam.transform.position, o, atol=1e-6)
+    # fov_axis y: tan(x/2) = tan(y/2) * W / H.
+    expected = 2 * math.degrees(math.atan(math.tan(math.radians(15)) * 40 / 20))
+    assert cam.fov == pytest.approx(expected, rel=1e-6)
+
+
+@pytest.mark.parametrize("turns", [(0.1, 0.2, 0.3), (0.0, 0.25, 0.4), (0.3, -0.25, 0.1),
+                                   (-0.45, 0.05, -0.2)])
+def test_rotation_decomposition_rebuilds_the_matrix(turns):
+    R = Transform(rotate=turns).rotation_matrix()
+    np.testing.assert_allclose(Transform(rotate=rotation_turns(R)).rotation_matrix(), R,
+                               atol=1e-12)
+
+
+UNSUPPORTED = """\
+<scene version="3.0.0">
+    <shape type="cylinder"/>
+    <shape type="sphere">
+        <bsdf type="roughplastic"/>
+    </shape>
+    <emitter type="spot"/>
+    <shape type="sphere"><bsdf type="diffuse">
+        <texture type="checkerboard" name="reflectance"/></bsdf></shape>
+</scene>
+"""
+
+
+def test_one_error_lists_every_unsupported_plugin_with_its_line():
+    with pytest.raises(SceneError) as e:
+        rtref.loads(UNSUPPORTED, source_name="bad.xml")
+    msg = str(e.value)
+    for line, tag in [(2, '<shape type="cylinder">'), (4, '<bsdf type="roughplastic">'),
+                      (6, '<emitter type="spot">'), (8, '<texture type="checkerboard">')]:
+        assert f"bad.xml:{line}:" in msg and tag in msg, (line, tag, msg)
+    assert "(4)" in msg
+
+
+SENSOR = """<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/>
+    <integer name="height" value="6"/></film></sensor>"""
+
+
+def test_values_without_an_equivalent_are_refused_together():
+    xml = """<scene version="3.0.0">
+        <shape type="sphere"><bsdf type="conductor"><string name="material" value="Au"/>
+        </bsdf></shape>
+        <shape type="sphere"><transform name="to_world"><scale x="1" y="2" z="1"/>
+        </transform></shape>""" + SENSOR + "</scene>"
+    with pytest.raises(SceneError) as e:
+        rtref.loads(xml, source_name="v.xml")
+    msg = str(e.value)
+    assert "v.xml:2:" in msg and "mirror" in msg and "v.xml:4:" in msg and "(2)" in msg
+
+
+def test_outside_paths_are_refused_unless_allowed(tmp_path):
+    inner = tmp_path / "scene"
+    inner.mkdir()
+    (tmp_path / "box.obj").write_text((SCENES / "box.obj").read_text())
+    xml = textwrap.dedent("""\
+        <scene version="3.0.0">
+            <shape type="obj"><string name="filename" value="../box.obj"/></shape>
+            <emitter type="constant"/>
+        """) + SENSOR + "</scene>"
+    (inner / "s.xml").write_text(xml)
+    with pytest.raises(SceneError, match=r"s\.xml:2:.*'\.\./box\.obj'.*allow_outside_paths"):
+        rtref.load(inner / "s.xml")
+    scene = rtref.load(inner / "s.xml", allow_outside_paths=True)
+    assert scene.objects[0].triangle_count == 12
+
+
+def test_open_one_sided_shape_and_gaussian_filter_warn():
+    xml = """<scene version="3.0.0"><shape type="rectangle"/>
+        <emitter type="constant"/>""" + SENSOR + "</scene>"
+    with pytest.warns(SceneWarning) as w:
+        rtref.loads(xml, source_name="w.xml")
+    text = " ".join(str(x.message) for x in w)
+    assert "black seen from the back" in text and "GaussianFilter" in text
+
+
+def test_a_scene_without_a_sensor_is_refused():
+    with pytest.raises(SceneError, match="no <sensor>"):
+        rtref.loads('<scene version="3.0.0"><emitter type="constant"/></scene>')
