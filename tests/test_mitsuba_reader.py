@@ -160,3 +160,27 @@ def test_open_one_sided_shape_and_gaussian_filter_warn():
 def test_a_scene_without_a_sensor_is_refused():
     with pytest.raises(SceneError, match="no <sensor>"):
         rtref.loads('<scene version="3.0.0"><emitter type="constant"/></scene>')
+
+
+def test_study_plans_a_mitsuba_file_and_renders_the_original_with_mitsuba():
+    # The mitsuba: job renders the file itself: the same image as Mitsuba's own load
+    # of it with the same seed, which the converted rtref description would not give
+    # bit for bit (its rectangles become triangle meshes in another order).
+    import mitsuba as mi
+
+    from rtref.study.execute import execute
+    from rtref.study.plan import Study, plan
+
+    path = str(SCENES / "spheres.xml")
+    p = plan(Study(scenes=[path], integrators=["path", "mitsuba:path"], spp=[4]))
+    jobs = [j for s in p.scenes for j in s.reference + s.runs
+            if j.integrator == "mitsuba:path"]
+    assert jobs, p
+    job = jobs[0]
+    result = execute(job)
+    assert result.error is None, result.error
+    o = dict(job.options)
+    ms = mi.load_file(path)
+    assert (o["width"], o["height"]) == (48, 32)
+    want = np.asarray(mi.render(ms, spp=job.spp, seed=job.seed), np.float32)
+    np.testing.assert_array_equal(np.asarray(result.mean), want)

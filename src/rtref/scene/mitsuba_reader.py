@@ -64,7 +64,7 @@ from rtref.scene.description import (
 )
 from rtref.scene.errors import SceneError
 
-__all__ = ["INFINITE_DEPTH", "is_mitsuba", "load", "loads"]
+__all__ = ["INFINITE_DEPTH", "is_mitsuba", "load", "loads", "mitsuba_scene"]
 
 VARIANT = "llvm_ad_rgb"
 INFINITE_DEPTH = 1024  # Mitsuba's max_depth -1: longer paths survive roulette with p < 1e-22
@@ -126,6 +126,31 @@ def loads(text: str | bytes, base_dir: str | os.PathLike[str] | None = None, *,
     base = (Path(base_dir) if base_dir is not None else Path.cwd()).absolute()
     return _read(lambda mi, c: mi.parser.parse_string(c, text), base, None, source_name,
                  allow_outside_paths)
+
+
+def mitsuba_scene(path: str | os.PathLike[str], integrator: str, width: int, height: int,
+                  max_depth: int, depth: bool = True):
+    """Mitsuba's own scene of the file at ``path`` with the film resized to ``width`` x
+    ``height``, and Mitsuba's ``integrator`` plugin (with ``max_depth`` where ``depth``):
+    returns ``(mitsuba.Scene, mitsuba.Integrator)`` in the current variant."""
+    mi = _mitsuba()
+    path = Path(path)
+    config = mi.parser.ParserConfig(mi.variant())
+    with _resolver(mi, path.absolute().parent):
+        try:
+            state = mi.parser.parse_file(config, str(path))
+            mi.parser.transform_all(config, state)
+        except RuntimeError as e:
+            raise SceneError(_message(e, str(path))) from None
+        films = [n for n in state.nodes if str(n.type).endswith(".Film")]
+        if not films:
+            raise SceneError(f"{path}: no <film> to render at {width} x {height} (Mitsuba's "
+                             "default film is 768 x 576)")
+        for n in films:
+            n.props["width"], n.props["height"] = int(width), int(height)
+        ms = mi.parser.instantiate(config, state)
+    tree = {"type": integrator, **({"max_depth": int(max_depth)} if depth else {})}
+    return ms, mi.load_dict(tree)
 
 
 def _read(parse, base: Path, source: Path | None, name: str, allow: bool) -> Scene:

@@ -135,12 +135,19 @@ def _mitsuba(scene, job: Job, spp: int, seed: int):
         mi.set_variant("llvm_ad_rgb")
     opts = dict(job.options)
     name = job.integrator.split(":", 1)[1]
-    tree = mitsuba_tree(scene, name, opts, spp)
     integrator = None
-    if "light_spheres" in opts:  # point lights as small emitting spheres (caustic_refs)
+    if job.source is None and _is_mitsuba_file(job.scene):
+        # A Mitsuba file renders as written, at the job's size and depth.
+        from rtref.scene.mitsuba_reader import mitsuba_scene
+
+        ms, integrator = mitsuba_scene(job.scene, name, int(opts["width"]),
+                                       int(opts["height"]), int(opts.get("max_depth", 8)),
+                                       name in _DEPTH_PLUGINS)
+    elif "light_spheres" in opts:  # point lights as small emitting spheres (caustic_refs)
+        tree = mitsuba_tree(scene, name, opts, spp)
         ms, integrator = _sphere_scene(tree, float(opts["light_spheres"]))
     else:
-        ms = mi.load_dict(tree)
+        ms = mi.load_dict(mitsuba_tree(scene, name, opts, spp))
     timing = Timing()
     used = integrator if integrator is not None else ms.integrator()
     try:
@@ -156,6 +163,16 @@ def _mitsuba(scene, job: Job, spp: int, seed: int):
         # it had: never a finished job.
         raise KeyboardInterrupt
     return image, None, None, timing, spp
+
+
+def _is_mitsuba_file(path: str) -> bool:
+    from rtref.scene.mitsuba_reader import is_mitsuba
+
+    try:
+        with open(path, "rb") as f:
+            return is_mitsuba(f.read(1 << 16))
+    except OSError:
+        return False
 
 
 def _sphere_scene(tree: dict, fraction: float):

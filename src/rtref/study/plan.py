@@ -216,18 +216,10 @@ def plan(study: Study) -> Plan:
     for path in study.scenes:
         if not Path(path).is_file():
             raise SceneError(f"{path}: no such scene file")
-        _refuse_mitsuba_file(path)
         scene = load_scene(path)
         scenes.append(_scene_plan(study, path, scene))
         scenes += [_scene_plan(study, path, scene, expr) for expr in study.paths]
     return Plan(study, scenes)
-
-
-def _refuse_mitsuba_file(path: str) -> None:
-    head = Path(path).read_text(errors="replace")[:4096]
-    if re.search(r"<scene\s[^>]*version\s*=", head):
-        raise SceneError(f"{path}: a Mitsuba 3 scene file; rtref reads its own scene "
-                         "format only so far (Mitsuba files are not supported yet)")
 
 
 def _scene_plan(study: Study, path: str, scene, paths: str | None = None) -> ScenePlan:
