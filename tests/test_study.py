@@ -179,7 +179,7 @@ def test_bad_scenes_exit_2(tmp_path, capsys):
     mi_file = tmp_path / "m.xml"
     mi_file.write_text('<scene version="3.0.0"><integrator type="path"/></scene>')
     assert main(["validate", str(mi_file), "-o", str(tmp_path / "o")]) == 2
-    assert "Mitsuba 3 scene file" in capsys.readouterr().err
+    assert "no <sensor>" in capsys.readouterr().err  # read, and refused for what it lacks
     assert main(["validate", str(tmp_path / "none.xml"), "-o", str(tmp_path / "o")]) == 2
     assert "no such scene file" in capsys.readouterr().err
     # Study options without a scene are not silently ignored by the built-in suite.

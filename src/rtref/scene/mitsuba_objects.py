@@ -9,6 +9,7 @@ how is in :mod:`rtref.scene.mitsuba_reader`.
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,18 +28,16 @@ from rtref.scene.description import (
     Surface,
     Transform,
 )
+from rtref.scene.errors import SceneError
 from rtref.scene.meshes import mesh_from_arrays
-from rtref.scene.mitsuba_reader import (
-    _CAMERA_AXES,
-    DEFAULT_NEAR_CLIP,
-    INFINITE_DEPTH,
-    fail,
-    rotation_turns,
-    similarity,
-)
 from rtref.scene.xml_reader import SceneWarning, _warn_if_dark
 
-__all__ = ["SceneMapper"]
+__all__ = ["INFINITE_DEPTH", "SceneMapper", "fail", "rotation_turns", "similarity"]
+
+INFINITE_DEPTH = 1024  # Mitsuba's max_depth -1: longer paths survive roulette with p < 1e-22
+DEFAULT_NEAR_CLIP = 0.01
+# rtref local -> Mitsuba camera local: forward +x -> +z, left +y -> +x, up +z -> +y.
+_CAMERA_AXES = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 
 
 @dataclass
@@ -340,3 +339,39 @@ def _closed(P: np.ndarray, F: np.ndarray) -> bool:
     key = e[:, 0] * (len(P) + 1) + e[:, 1]
     rev = e[:, 1] * (len(P) + 1) + e[:, 0]
     return len(np.unique(key)) == len(key) and bool(np.all(np.isin(rev, key)))
+
+
+def fail(name: str, problems: list[str]) -> None:
+    if problems:
+        lines = "\n  ".join(problems)
+        raise SceneError(f"{name}: this Mitsuba scene uses what rtref cannot render "
+                         f"({len(problems)}):\n  {lines}")
+
+
+def rotation_turns(R: np.ndarray) -> tuple[float, float, float]:
+    """``(x, y, z)`` in fractions of a turn with ``R = Rz(z) Ry(y) Rx(x)`` (scene
+    format), for a proper rotation ``R``."""
+    cb = math.hypot(R[0, 0], R[1, 0])
+    b = math.atan2(-R[2, 0], cb)
+    if cb > 1e-9:
+        a, c = math.atan2(R[1, 0], R[0, 0]), math.atan2(R[2, 1], R[2, 2])
+    else:  # gimbal lock: only a - c (or a + c) is defined; put it all in z
+        a, c = math.atan2(-R[0, 1], R[1, 1]), 0.0
+    turns = (c / (2.0 * math.pi), b / (2.0 * math.pi), a / (2.0 * math.pi))
+    back = Transform(rotate=turns).rotation_matrix()
+    if not np.allclose(back, R, atol=1e-6):
+        raise AssertionError(f"rotation decomposition failed for {R}")
+    return turns
+
+
+def similarity(M: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """``(R, s)`` with ``M = s R``, R a proper rotation, s > 0; None where ``M`` (3x3)
+    is no such uniform scaled rotation."""
+    if not np.linalg.det(M) > 0.0:
+        return None
+    s = float(np.linalg.norm(M, axis=0).mean())
+    R = M / s
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-5):
+        return None
+    return R, s
+

@@ -49,7 +49,6 @@ instancing, film crops, non-uniform sphere scales, mirroring transforms) is refu
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import re
 import xml.parsers.expat
@@ -60,15 +59,13 @@ import numpy as np
 from rtref.scene.description import (
     Location,
     Scene,
-    Transform,
 )
 from rtref.scene.errors import SceneError
+from rtref.scene.mitsuba_objects import INFINITE_DEPTH, SceneMapper, fail, rotation_turns
 
-__all__ = ["INFINITE_DEPTH", "is_mitsuba", "load", "loads", "mitsuba_scene"]
+__all__ = ["INFINITE_DEPTH", "is_mitsuba", "load", "loads", "mitsuba_scene", "rotation_turns"]
 
 VARIANT = "llvm_ad_rgb"
-INFINITE_DEPTH = 1024  # Mitsuba's max_depth -1: longer paths survive roulette with p < 1e-22
-DEFAULT_NEAR_CLIP = 0.01
 _ID = "_rtref_node_"  # ids given to the parsed nodes, so objects find their element
 
 # Plugins by object type that pass 1 accepts; their values are checked in pass 2.
@@ -84,8 +81,6 @@ _SUPPORTED = {
     "Sampler": None,  # any: the sample count is what matters
     "Integrator": {"path", "volpath"},
 }
-# rtref local -> Mitsuba camera local: forward +x -> +z, left +y -> +x, up +z -> +y.
-_CAMERA_AXES = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 
 
 class _Root(Exception):
@@ -173,8 +168,6 @@ def _read(parse, base: Path, source: Path | None, name: str, allow: bool) -> Sce
             ms = mi.parser.instantiate(config, state)
         except RuntimeError as e:
             raise SceneError(_message(e, name)) from None
-        from rtref.scene.mitsuba_objects import SceneMapper
-
         scene = SceneMapper(mi, ms, nodes).scene()
     scene.source, scene.base_dir = source, base
     return scene
@@ -293,39 +286,3 @@ class _Nodes:
     def inside(self, path: Path) -> bool:
         full = Path(os.path.normpath(path.absolute()))
         return self.allow or full == self.base or self.base in full.parents
-
-
-def fail(name: str, problems: list[str]) -> None:
-    if problems:
-        lines = "\n  ".join(problems)
-        raise SceneError(f"{name}: this Mitsuba scene uses what rtref cannot render "
-                         f"({len(problems)}):\n  {lines}")
-
-
-def rotation_turns(R: np.ndarray) -> tuple[float, float, float]:
-    """``(x, y, z)`` in fractions of a turn with ``R = Rz(z) Ry(y) Rx(x)`` (scene
-    format), for a proper rotation ``R``."""
-    cb = math.hypot(R[0, 0], R[1, 0])
-    b = math.atan2(-R[2, 0], cb)
-    if cb > 1e-9:
-        a, c = math.atan2(R[1, 0], R[0, 0]), math.atan2(R[2, 1], R[2, 2])
-    else:  # gimbal lock: only a - c (or a + c) is defined; put it all in z
-        a, c = math.atan2(-R[0, 1], R[1, 1]), 0.0
-    turns = (c / (2.0 * math.pi), b / (2.0 * math.pi), a / (2.0 * math.pi))
-    back = Transform(rotate=turns).rotation_matrix()
-    if not np.allclose(back, R, atol=1e-6):
-        raise AssertionError(f"rotation decomposition failed for {R}")
-    return turns
-
-
-def similarity(M: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """``(R, s)`` with ``M = s R``, R a proper rotation, s > 0; None where ``M`` (3x3)
-    is no such uniform scaled rotation."""
-    if not np.linalg.det(M) > 0.0:
-        return None
-    s = float(np.linalg.norm(M, axis=0).mean())
-    R = M / s
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-5):
-        return None
-    return R, s
-
