@@ -127,7 +127,7 @@ def test_a_second_run_finds_every_render_in_its_job_store(reduced):
     again = report.run(out, QUICK, sections=["closed_forms", "energy"],
                        selection={"closed_forms": PASSING,
                                   "integrators": ("path", "whitted")})
-    assert again["jobs"] == {"rendered": 0, "stored": first["jobs"]["stored"]}
+    assert again["jobs"] == {"rendered": 0, "cluster": "local", "stored": first["jobs"]["stored"]}
 
     def verdicts(s):
         return [{k: v for k, v in x.items() if k != "measured"} | {
