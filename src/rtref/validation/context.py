@@ -142,12 +142,14 @@ class Context:
               flush=True)
 
     # ---- Renders ----
-    def job(self, job):
+    def job(self, job, keep: bool = True):
         """``job``'s result (:class:`rtref.study.jobs.JobResult`): from the store where it
-        finished before, else rendered (:func:`rtref.study.execute.execute`) and stored."""
+        finished before, else rendered (:func:`rtref.study.execute.execute`) and stored;
+        ``keep=False``: rendered and not stored (many cheap renders, whose store would
+        cost more disk than time)."""
         from rtref.study.execute import execute
 
-        if self.store is not None:
+        if self.store is not None and keep:
             done = self.store.get(job)
             if done is not None:
                 return done
@@ -160,7 +162,7 @@ class Context:
             from rtref.scene.errors import SceneError
 
             raise SceneError(result.error)
-        if self.store is not None:
+        if self.store is not None and keep:
             self.store.put(job, result)
         return result
 
@@ -183,10 +185,10 @@ class Context:
         return Job(path if path is not None else f"xml-{digest}", digest, integrator,
                    tuple(sorted(options.items())), spp, None, seed, ver, source=text)
 
-    def rtref(self, scene, **options) -> tuple[Estimate, dict]:
+    def rtref(self, scene, keep: bool = True, **options) -> tuple[Estimate, dict]:
         """An rtref render as an :class:`Estimate` (film mean, variance of the mean,
         n = spp) and its timing: ``wall``, ``compile`` and ``execute`` seconds. A scene
-        from a file or XML text is rendered as a job (:meth:`job`)."""
+        from a file or XML text is rendered as a job (:meth:`job`; ``keep`` as there)."""
         from rtref.rendering.options import resolve_options
         from rtref.rendering.render import render_result
 
@@ -195,7 +197,7 @@ class Context:
         rest = {k: v for k, v in given.items() if k not in ("integrator", "spp", "seed")}
         job = self._job_of(scene, o.integrator, o.spp, o.seed, rest)
         if job is not None:
-            r = self.job(job)
+            r = self.job(job, keep)
             var = (np.zeros_like(r.mean, dtype=np.float64) if r.variance is None
                    else np.asarray(r.variance, dtype=np.float64))
             dof = max(float(r.dof) if r.dof is not None else r.spp - 1.0, 1.0)

@@ -262,8 +262,9 @@ def scaled_lights(scene, factor: float):
 
 def _render(ctx: Context, scene, seed: int, spp: int = SPP, aa: str = "stochastic",
             size: tuple[int, int] = (W, H)):
-    return ctx.rtref(scene, integrator="path", spp=spp, width=size[0], height=size[1],
-                     seed=seed, aa=aa)[0]
+    # Hundreds of cheap seed renders: rendering them again costs less than storing them.
+    return ctx.rtref(scene, keep=False, integrator="path", spp=spp, width=size[0],
+                     height=size[1], seed=seed, aa=aa)[0]
 
 
 def false_positives(ctx: Context) -> tuple[list[Verdict], dict, str]:
