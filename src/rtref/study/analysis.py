@@ -16,7 +16,7 @@ Verdicts, one per (scene, integrator), at the largest budget:
   so there it is the spread of the seeds' renders, and the verdict needs ``--seeds 2``
   or more (else ``skip``, saying so). The
   verdict states its power (the image-wide error it finds at 80 %).
-- photon mapping and SPPM: the two-budget test (:func:`rtref.validation.biased.judge`).
+- photon mapping and SPPM: the multi-budget test (:func:`rtref.validation.biased.judge`).
 - a job that failed on its own input: ``fail`` for an integrator the user named,
   ``skip`` with the error for one of the default list (it may not apply to the scene).
 """
@@ -248,7 +248,7 @@ def _biased_verdict(plan: Plan, sp: ScenePlan, store: JobStore, integ: str,
         return Verdict("study", sp.label, integ, "skip",
                        f"{integ}'s error falls as its bias model says", None,
                        plan.study.alpha, {"budgets": budgets},
-                       "the two-budget test needs --seeds 2 or more (its noise is "
+                       "the multi-budget test needs --seeds 2 or more (its noise is "
                        "estimated over seeds)")
     stacks = []
     for level in range(len(budgets)):

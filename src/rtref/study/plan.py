@@ -49,7 +49,7 @@ __all__ = ["REF_REPLICAS", "Plan", "ReferenceSpec", "ScenePlan", "Study",
 
 REF_REPLICAS = 16
 REFERENCE_SEED = 1_000_000
-BIAS_FACTOR = 4  # the two-budget test's ratio (rtref.validation.bias_model.FACTOR)
+BIAS_FACTOR = 4  # the multi-budget test's ratio (rtref.validation.bias_model.FACTOR)
 PATH_TRACERS = ("path", "mitsuba:path")
 BIASED = ("photon", "sppm")
 

@@ -1,4 +1,4 @@
-"""The two-budget test of a consistent but biased estimator (photon mapping, SPPM):
+"""The multi-budget test of a consistent but biased estimator (photon mapping, SPPM):
 is its error falling with the budget as its bias model says?
 
 A biased estimator cannot be tested for equality with a reference at one budget; what

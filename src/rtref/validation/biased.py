@@ -1,5 +1,5 @@
 """Verdicts for the consistent but biased estimators, photon mapping and SPPM: the
-renders at two budgets that the suite's sections make and judge with the two-budget test
+renders at several budgets that the suite's sections make and judge with the multi-budget test
 of :mod:`rtref.validation.bias_model` (where the test, its bias models and its power are
 described), and the report's rows of it.
 """
@@ -95,7 +95,7 @@ def biased_verdict(ctx: Context, scene, name: str, integrator: str, ref: Estimat
 def verdict_and_estimate(ctx: Context, scene, name: str, integ: str, ref: Estimate,
                          opts: dict, groups: dict | None = None):
     """``(estimate, timing, (verdict, html))`` for photon mapping or SPPM: the
-    two-budget verdict (:func:`biased_verdict`) and, from its renders at the report's
+    multi-budget verdict (:func:`biased_verdict`) and, from its renders at the report's
     budget (cached, not rendered twice), the estimate a section compares and shows."""
     t0 = time.perf_counter()
     judged = biased_verdict(ctx, scene, name, integ, ref, opts, groups=groups)

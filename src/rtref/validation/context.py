@@ -34,7 +34,7 @@ __all__ = ["BIASED", "Budget", "Context", "SectionResult", "Verdict"]
 # Consistent, biased estimators: their verdicts may say "biased" (with the bias measured).
 BIASED = tuple(n for n in registry.NAMES if not registry.get(n).unbiased)
 # The energy section's bound on a biased estimator's share of the emitted power (the
-# matrix and the closed forms use the two-budget test of rtref.validation.bias_model).
+# matrix and the closed forms use the multi-budget test of rtref.validation.bias_model).
 BIAS_LIMIT = 0.05
 
 

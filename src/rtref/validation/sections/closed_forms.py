@@ -63,7 +63,7 @@ def closed_forms(ctx: Context) -> SectionResult:
             ref = refs.reference_estimate(exact, unc, allowance)
             judged = None
             if integ in BIASED:
-                # The two-budget verdict (rtref.validation.biased); its renders at the
+                # The multi-budget verdict (rtref.validation.biased); its renders at the
                 # report's budget are this row's estimate. Its tile model reads the
                 # reference's uncertainty from the variance, as it always has.
                 from rtref.validation.biased import verdict_and_estimate
@@ -88,7 +88,7 @@ def closed_forms(ctx: Context) -> SectionResult:
             else:
                 bv, _ = judged
                 v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
-                v.claim = f"{claim} (the limit of {integ}'s bias model over two budgets)"
+                v.claim = f"{claim} (the limit of {integ}'s bias model over its budgets)"
                 v.measured.update(p_same_as_reference=cmp.p_value, **{
                     k: bv.measured[k] for k in ("budgets", "seeds", "p_consistency",
                                                 "p_bound", "bias_at_budget", "bias_bound",

@@ -14,7 +14,7 @@ Cross-renderer matrix
     rtref's ``photon`` and ``sppm`` (independent renders, biased: their bias is measured
     and stated, over the image and over the caustic region;
     :func:`rtref.validation.biased.biased_verdict`). On scenes with point-light
-    caustics the two-budget test also judges the caustic's pixels as two groups, one
+    caustics the multi-budget test also judges the caustic's pixels as two groups, one
     weighting them alike and one by the caustic's share of their light (chosen from
     renders of their own, :func:`_caustic_pixels`), and each verdict is judged again with 5 %
     (``CAUSTIC_GAIN``) more light in the caustic region, and with 5 % more caustic light
@@ -282,9 +282,11 @@ def cross_renderer(ctx: Context) -> SectionResult:
 
 
 BIASED_TEST = (
-    "Each biased estimator is rendered at the report's budget and at 4 times it (photons, "
-    "or SPPM passes), the same seeds at both. Its bias model (photon mapping: ~ 1/N; "
-    "SPPM: ~ P^-1/3) extrapolates the two to the infinite budget per tile (8, 16, ... px "
+    "Each biased estimator is rendered at the report's budget and at 4 and 16 times it "
+    "(photons, photon mapping's maximum search distance halved at each step; or SPPM "
+    "passes), the same seeds at every budget. Its bias model (photon mapping: c1 N^-1/2 "
+    "+ c2 N^-1, the first term from discs at edges; SPPM: c1 P^-1/6 + c2 P^-1/3) "
+    "extrapolates them to the infinite budget per tile (8, 16, ... px "
     "and the whole image); fail if that limit differs from the reference (a, Welch t, "
     "Sidak within a tile size, Bonferroni across sizes, alpha per verdict) or if the "
     "bias at the report's budget exceeds what the budgets' difference predicts (b). "
