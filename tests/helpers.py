@@ -80,3 +80,20 @@ def floor_points(q: np.ndarray) -> Array3f:
 def floor_radiance(q: np.ndarray) -> np.ndarray:
     """The floor's reflected radiance ``rho / pi E`` at points ``(x, y)``."""
     return FLOOR_RHO / np.pi * FLOOR_I * FLOOR_H / (FLOOR_H**2 + (q**2).sum(1)) ** 1.5
+
+
+# A comparison small and quick enough for tests (rtref validate SCENE...): a diffuse
+# sphere on a plane under a point light, 16 x 12, and two integrators at two budgets and
+# two seeds against a 256-spp Mitsuba reference.
+STUDY_SCENE = """<scene>
+  <camera fov="45"><position x="0" y="0" z="0"/></camera>
+  <light int="40"><position x="2" y="3" z="3"/></light>
+  <sphere radius="1.5"><surface specularamount="0"><color r="1" g="0.5" b="0"/></surface>
+    <position x="6" y="0" z="0"/></sphere>
+  <plane><surface specularamount="0"><color r="0.5" g="0.5" b="0.5"/></surface>
+    <position x="0" y="0" z="-1.5"/></plane>
+  <render width="16" height="12" max_depth="3"/>
+</scene>
+"""
+STUDY_ARGS = ["--integrators", "path,mitsuba:path", "--spp", "2,8", "--seeds", "2",
+              "--reference", "mitsuba:path@256"]

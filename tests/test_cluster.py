@@ -19,6 +19,8 @@ import numpy as np
 import pytest
 import ray  # the test extra installs it: missing, the tests fail rather than skip
 
+from helpers import STUDY_ARGS as ARGS
+from helpers import STUDY_SCENE as SCENE
 from rtref.cli import main
 from rtref.rendering.chunks import chunk_jobs, chunk_seed, chunk_sizes, merge, render_chunks
 from rtref.study.cluster import LocalExecutor, RayExecutor
@@ -28,18 +30,6 @@ from rtref.study.report import scale_model
 from rtref.study.run import run_jobs
 
 ROOT = Path(__file__).parent.parent
-SCENE = """<scene>
-  <camera fov="45"><position x="0" y="0" z="0"/></camera>
-  <light int="40"><position x="2" y="3" z="3"/></light>
-  <sphere radius="1.5"><surface specularamount="0"><color r="1" g="0.5" b="0"/></surface>
-    <position x="6" y="0" z="0"/></sphere>
-  <plane><surface specularamount="0"><color r="0.5" g="0.5" b="0.5"/></surface>
-    <position x="0" y="0" z="-1.5"/></plane>
-  <render width="16" height="12" max_depth="3"/>
-</scene>
-"""
-ARGS = ["--integrators", "path,mitsuba:path", "--spp", "2,8", "--seeds", "2",
-        "--reference", "mitsuba:path@256"]
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import STUDY_ARGS as ARGS
+from helpers import STUDY_SCENE as SCENE
 from rtref.cli import build_parser, main
 from rtref.study import changes as ch
 from rtref.study.execute import execute, planned_spp
@@ -21,19 +23,6 @@ from rtref.study.jobs import Job, JobResult, JobStore
 from rtref.study.run import main as study_main
 
 ROOT = Path(__file__).parent.parent
-SCENE = """<scene>
-  <camera fov="45"><position x="0" y="0" z="0"/></camera>
-  <light int="40"><position x="2" y="3" z="3"/></light>
-  <sphere radius="1.5"><surface specularamount="0"><color r="1" g="0.5" b="0"/></surface>
-    <position x="6" y="0" z="0"/></sphere>
-  <plane><surface specularamount="0"><color r="0.5" g="0.5" b="0.5"/></surface>
-    <position x="0" y="0" z="-1.5"/></plane>
-  <render width="16" height="12" max_depth="3"/>
-</scene>
-"""
-# Small and quick: two integrators, two budgets, two seeds, a 256-spp Mitsuba reference.
-ARGS = ["--integrators", "path,mitsuba:path", "--spp", "2,8", "--seeds", "2",
-        "--reference", "mitsuba:path@256"]
 
 
 @pytest.fixture

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from rtref.study.analysis import METRICS, SceneAnalysis
-from rtref.validation.context import esc, fmt
+from rtref.validation.context import esc, fmt, json_default
 from rtref.validation.stated_power import power_cell
 
 __all__ = ["SCHEMA", "scale_model", "summary", "write_html"]
@@ -147,15 +147,7 @@ def _spec_text(ref) -> str:
 
 
 def dumps(summary_: dict) -> str:
-    return json.dumps(summary_, indent=1, default=_json_default)
-
-
-def _json_default(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    return str(x)
+    return json.dumps(summary_, indent=1, default=json_default)
 
 
 # ---- HTML ----

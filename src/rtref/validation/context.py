@@ -87,6 +87,16 @@ def _jsonable(v):
     return v
 
 
+def json_default(x):
+    """``json.dumps``' ``default`` for a report's summary: NumPy arrays and scalars as
+    lists and numbers, anything else as its text."""
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return x.item()
+    return str(x)
+
+
 @dataclass
 class SectionResult:
     """A section's HTML fragment, JSON summary and verdicts."""

@@ -38,7 +38,16 @@ import time
 from pathlib import Path
 
 from rtref.core.machine import machine_info
-from rtref.validation.context import FULL, QUICK, Budget, Context, SectionResult, esc, fmt
+from rtref.validation.context import (
+    FULL,
+    QUICK,
+    Budget,
+    Context,
+    SectionResult,
+    esc,
+    fmt,
+    json_default,
+)
 from rtref.validation.stated_power import power_cell
 
 __all__ = ["SECTIONS", "main", "run"]
@@ -117,19 +126,9 @@ def _run_into(out: Path, budget: Budget, keys, selection, log, jobs: Path,
         "verdicts": [v.to_dict() for v in verdicts],
         "sections": {r.key: r.summary for r in results},
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=json_default))
     (out / "index.html").write_text(_page(summary, results))
     return summary
-
-
-def _json_default(x):
-    import numpy as np
-
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    return str(x)
 
 
 def _replace(tmp: Path, output: Path) -> None:
