@@ -10,6 +10,7 @@ a hash the first did not.
 """
 
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,3 +180,16 @@ def test_every_pass_runs_one_kernel(integrator):
     big = max(e["operation_count"] for e in entries)
     passes = [e["hash"] for e in entries if e["operation_count"] > big // 2]
     assert len(passes) == 8 and len(set(passes[1:])) == 1, passes
+
+
+@pytest.mark.parametrize("integrator", ["path", "whitted", "photon"])
+def test_a_second_render_of_a_mesh_compiles_nothing(integrator):
+    """The same through the BVH (the Cornell box of meshes: more triangles than the
+    unrolled loop takes): another seed, sample and photon count reuse every kernel."""
+    import rtref
+
+    scene = rtref.load(Path(__file__).parent.parent / "scenes/meshes/cornell-mesh.xml")
+    opts = dict(integrator=integrator)
+    a = _kernel_hashes(scene, seed=0, spp=4, photons=3000, **opts)
+    b = _kernel_hashes(scene, seed=5, spp=8, photons=4100, **opts)
+    assert b <= a, f"{len(b - a)} of {len(b)} kernels are new"

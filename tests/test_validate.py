@@ -134,3 +134,29 @@ def test_a_second_run_finds_every_render_in_its_job_store(reduced):
             "measured": {k: v for k, v in x["measured"].items() if "second" not in k}}
             for x in s["verdicts"]]
     assert verdicts(again) == verdicts(first)
+
+
+def test_a_scene_changed_after_loading_is_not_a_job(tmp_path):
+    """A job names its scene by file or text, so a scene changed in memory must not be
+    one: its render would be looked up under the file's unchanged image. Fails if the
+    fingerprint check were dropped (the brighter scene's render would come back from
+    the store as the original's)."""
+    from rtref.validation.context import Context
+    from rtref.validation.scenes import load_scene
+    from rtref.validation.sections.calibration import scaled_lights
+    from rtref.validation.sources import source_of
+
+    ctx = Context(QUICK, tmp_path / "out", jobs=tmp_path / "jobs")
+    scene = load_scene("4-diffuse")
+    assert source_of(scene) is not None
+    opts = dict(integrator="whitted", aa="none", width=8, height=6)
+    before, _ = ctx.rtref(scene, **opts)
+    assert ctx.jobs_run == 1
+    for light in scene.lights:  # changed in place, as a careless section might
+        light.intensity *= 2
+    assert source_of(scene) is None
+    after, _ = ctx.rtref(scene, **opts)
+    assert ctx.jobs_run == 1 and len(ctx.store.entries()) == 1
+    assert np.allclose(after.mean, 2 * before.mean)
+    copy = scaled_lights(load_scene("4-diffuse"), 2.0)
+    assert source_of(copy) is None
