@@ -63,10 +63,21 @@ def _rtref(scene, opts: dict, repeats: int) -> dict:
     k = next(k for k, g in enumerate(dev.geometry.groups) if g.kind == "triangle")
     g, bvh = dev.geometry.groups[k], dev.geometry.bvh[k]
     nbytes = g.device_bytes() + (bvh.device_bytes() if bvh is not None else 0)
+    # The BVH's own build (the goal's figure), apart from the rest of the device build:
+    # the shortest of two, as other work on the machine only ever adds time.
+    from rtref.geometry.bvh_build import build_host
+
+    lo, hi = g.bounds(g.count)
+    bvh_s = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        build_host(lo, hi)
+        bvh_s.append(time.perf_counter() - t0)
     compile_s = render_result(scene, seed=0, **opts).film.timing.compile
     size = {k: v for k, v in opts.items() if k not in ("width", "height")}
     ns = 1e9 * time_per_sample(scene, opts["width"], opts["height"], repeats, **size)
-    return {"build": build_s, "bytes": nbytes / g.count, "compile": compile_s, "ns": ns}
+    return {"build": build_s, "bvh": min(bvh_s), "bytes": nbytes / g.count,
+            "compile": compile_s, "ns": ns}
 
 
 def _mitsuba(scene, opts: dict, repeats: int) -> dict:
@@ -110,7 +121,8 @@ def main(argv=None) -> None:
             r = _rtref(scene, opts, args.repeats)
             m = _mitsuba(scene, opts, args.repeats)
             rows.append((len(f), load_s, r, m))
-            print(f"{len(f):>9} triangles: load {load_s:.2f} s, build {r['build']:.2f} s, "
+            print(f"{len(f):>9} triangles: load {load_s:.2f} s, build {r['build']:.2f} s "
+                  f"(BVH {r['bvh']:.2f} s), "
                   f"{r['bytes']:.0f} B/triangle, compile {r['compile']:.2f} s; rtref "
                   f"{r['ns']:.0f} ns/sample, Mitsuba {m['ns']:.0f}, ratio "
                   f"{r['ns'] / m['ns']:.2f}", flush=True)

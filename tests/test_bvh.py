@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rtref.core.backend import Array3f, Bool, Float, Matrix3f, UInt32, dr, from_numpy
-from rtref.geometry.bvh import LEAF_MAX, build_host
+from rtref.geometry.bvh_build import LEAF_MAX, build_host
 from rtref.geometry.ray import Ray
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import SphereGroup
