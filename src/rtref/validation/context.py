@@ -138,6 +138,7 @@ class Context:
             self.store = JobStore(jobs)
         self.jobs_run = 0  # rendered by this run (the others were found in the store)
         self.executor = executor  # where jobs run (rtref.study.cluster); None: here
+        self._digests: dict[str, str] = {}  # scene file or text -> its digest
         self.selection = selection or {}  # section key -> the cases it runs (tests)
         self.out = Path(out)
         (self.out / "img").mkdir(parents=True, exist_ok=True)
@@ -189,8 +190,11 @@ class Context:
         from rtref.study.jobs import Job, mitsuba_version, scene_digest, version
 
         path, text = src
-        digest = (scene_digest(path) if path is not None
-                  else hashlib.sha256(text.encode()).hexdigest()[:20])
+        key = path if path is not None else text
+        if key not in self._digests:  # a scene's files are read once per run, not per render
+            self._digests[key] = (scene_digest(path) if path is not None
+                                  else hashlib.sha256(text.encode()).hexdigest()[:20])
+        digest = self._digests[key]
         ver = mitsuba_version() if integrator.startswith("mitsuba:") else version()
         return Job(path if path is not None else f"xml-{digest}", digest, integrator,
                    tuple(sorted(options.items())), spp, None, seed, ver, source=text)
