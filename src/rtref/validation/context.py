@@ -179,7 +179,7 @@ class Context:
 
     def _job_of(self, scene, integrator: str, spp: int, seed: int, options: dict):
         """The job rendering ``scene`` (None where it came from neither a file nor XML
-        text, or changed since: :func:`rtref.validation.scenes.source_of`)."""
+        text, or changed since: :func:`rtref.validation.sources.source_of`)."""
         from rtref.validation.sources import source_of
 
         src = source_of(scene)
@@ -219,14 +219,12 @@ class Context:
                       "execute": max(r.seconds, 1e-9)}
             return Estimate(np.asarray(r.mean, dtype=np.float64), var, max(int(r.spp), 2),
                             dof=dof), timing
-        t0 = time.perf_counter()
         r = render_result(scene, **options)
         mean = np.asarray(r.film.image, dtype=np.float64)
         var = np.asarray(r.film.variance, dtype=np.float64)
-        wall = time.perf_counter() - t0
-        tm = r.film.timing
-        timing = {"wall": wall, "compile": float(tm.compile),
-                  "execute": float(max(wall - tm.compile, 1e-9))}
+        tm = r.film.timing  # timed as a job is (rtref.study.execute)
+        timing = {"wall": float(tm.wall), "compile": float(tm.compile),
+                  "execute": float(max(tm.execute, 1e-9))}
         dof = max(r.film.variance_dof, 1.0)
         return Estimate(mean, var, max(int(r.film.spp), 2), dof=dof), timing
 
