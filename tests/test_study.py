@@ -300,3 +300,20 @@ def test_a_bad_light_path_expression_is_refused(scene, tmp_path, capsys):
     assert main(["validate", str(scene), "--paths", "L (D E", "-o", str(tmp_path / "o")]) == 2
     assert "--paths: light path expression 'L (D E'" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_killed_writers_work_in_progress_is_swept(tmp_path):
+    """A process killed while storing a job leaves ``.KEY.PID.XXXX``; the next run's
+    store removes it, and leaves a live writer's alone. Fails if a dead writer's
+    folder stayed, or a live one's were removed."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    store = JobStore(tmp_path / "jobs")
+    store.put(_job(), _result())
+    stale = store.folder / f".{_job(seed=1).key()}.{dead.pid}.abcd1234"
+    live = store.folder / f".{_job(seed=2).key()}.{os.getpid()}.efgh5678"
+    stale.mkdir()
+    live.mkdir()
+    assert store.sweep() == 1
+    assert not stale.exists() and live.exists()
+    assert store.entries() == [_job().key()]

@@ -11,7 +11,8 @@ A finished job is one folder under ``DIR/jobs/``: ``job.json`` (the job, timings
 machine) and ``image.npz`` (the mean, and where the renderer gives one the variance of
 each pixel's mean). It is written under a name beginning with ``.`` and renamed into
 place when complete, so a job interrupted half-way leaves no entry, and a folder that
-exists is a finished job (POSIX ``rename`` of a directory is atomic).
+exists is a finished job (POSIX ``rename`` of a directory is atomic). The work in progress
+of a process that was killed is removed by the next run (:meth:`JobStore.sweep`).
 """
 
 from __future__ import annotations
@@ -116,6 +117,26 @@ class JobStore:
         return sorted(p.name for p in self.folder.iterdir()
                       if not p.name.startswith(".") and not p.name.endswith(".tmp"))
 
+    def sweep(self) -> int:
+        """Remove the work in progress of writers that no longer run (a killed process
+        leaves its half-written entry, ``.KEY.PID.XXXX``); returns how many. A live
+        writer's, this process's included, is left alone."""
+        if not self.folder.is_dir():
+            return 0
+        gone = 0
+        for p in self.folder.iterdir():
+            parts = p.name.rsplit(".", 2)
+            if not p.name.startswith(".") or len(parts) != 3 or not parts[1].isdigit():
+                continue
+            try:
+                os.kill(int(parts[1]), 0)
+            except ProcessLookupError:
+                shutil.rmtree(p, ignore_errors=True)
+                gone += 1
+            except PermissionError:  # another user's live process
+                pass
+        return gone
+
     def get(self, job: Job) -> JobResult | None:
         """The stored result, or None where the job has not finished."""
         entry = self.path(job)
@@ -139,7 +160,7 @@ class JobStore:
         (another worker finished the same job) is kept, not duplicated."""
         target = self.path(job)
         self.folder.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=self.folder))
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.{os.getpid()}.", dir=self.folder))
         try:
             if result.error is None:
                 arrays = {"mean": np.asarray(result.mean, np.float32)}

@@ -83,6 +83,7 @@ def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None,
     log = sys.stderr if log is None else log
     if progress is None:
         progress = log.isatty()
+    store.sweep()
     todo = [j for j in jobs if not store.done(j)]
     print(f"rtref validate: {len(jobs)} jobs, {len(jobs) - len(todo)} finished before, "
           f"{len(todo)} to run", file=log, flush=True)

@@ -136,6 +136,7 @@ class Context:
             from rtref.study.jobs import JobStore
 
             self.store = JobStore(jobs)
+            self.store.sweep()
         self.jobs_run = 0  # rendered by this run (the others were found in the store)
         self.executor = executor  # where jobs run (rtref.study.cluster); None: here
         self._digests: dict[str, str] = {}  # scene file or text -> its digest
