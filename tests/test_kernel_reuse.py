@@ -92,18 +92,19 @@ def _caustic_scene():
 
 
 # Each integrator's options, and what changes between the two renders: the seed, the
-# samples per pixel (both runs several samples per pass) and the photon count.
+# samples per pixel (both runs several samples per pass), the photon count and the
+# photon mappers' (initial) radius.
 RUNS = {
     "whitted": ({}, {}),
     "path": ({}, {}),
-    "photon": ({"photons": 3000}, {"photons": 4100}),
+    "photon": ({"photons": 3000, "radius": 0.3}, {"photons": 4100, "radius": 0.2}),
     "photon-final-gather": ({"photons": 3000, "final_gather": 4},
                             {"photons": 4100, "final_gather": 4}),
     "photon-cone-caustic": ({"photons": 3000, "photon_filter": "cone",
                              "caustic_photons": 2000},
                             {"photons": 4100, "photon_filter": "cone",
                              "caustic_photons": 2500}),
-    "sppm": ({"photons": 3000}, {"photons": 4100}),
+    "sppm": ({"photons": 3000, "radius": 0.3}, {"photons": 4100, "radius": 0.2}),
 }
 
 

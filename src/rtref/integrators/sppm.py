@@ -103,13 +103,14 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
                       dr.zeros(UInt32, width), dr.zeros(UInt32, width),
                       dr.zeros(UInt32, width))
     m_vp = dev.materials.at(dr.zeros(UInt32, width), dr.zeros(Bool, width), fx)
+    depth_cap = dr.opaque(UInt32, max_depth)  # opaque: one kernel for every max_depth
 
     def body(s: CameraState, rng: PCG32):
         hit, wo, m = trace(dev, s.o, s.d, s.active)
         if emission:
             s.L = emitted(dev, hit, m, wo, s.beta, s.active & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)
-        here = s.active & hit.valid & (s.depth + 1 < max_depth)
+        here = s.active & hit.valid & (s.depth + 1 < depth_cap)
         c_s = bsdf.smooth_weight(m)
         share = 1.0 - c_s  # the delta lobes' weight
         # ---- The visible point, or a delta bounce ----
@@ -186,10 +187,12 @@ def _passes(dev, opts, samples: CameraSamples, corner: Array2f, bsdf: SurfaceBSD
     """The image after ``opts.spp`` passes (the module docstring's update)."""
     W, H = dev.camera.width, dev.camera.height
     n_pix = W * H
-    r = dr.full(Float, opts.radius, n_pix)
-    N = dr.zeros(Float, n_pix)
-    tau = dr.zeros(Color3f, n_pix)
-    Ld = dr.zeros(Color3f, n_pix)
+    # Evaluated from the start (opaque): as literals, the radius's value would select the
+    # first pass's kernels.
+    r = dr.opaque(Float, opts.radius, n_pix)
+    N = dr.opaque(Float, 0.0, n_pix)
+    tau = dr.opaque(Color3f, 0.0, n_pix)
+    Ld = dr.opaque(Color3f, 0.0, n_pix)
     for p in samples.passes([1] * opts.spp):
         it = p.index
         # ---- Camera pass: one sample per pixel ----

@@ -135,7 +135,7 @@ class ImageTexture:
         self._store(TensorXf(np.ascontiguousarray(np.flipud(data), dtype=NUMPY_FLOAT)))
         self.scale = Array2f(dr.opaque(Float, scale[0]), dr.opaque(Float, scale[1]))
         self.offset = Array2f(dr.opaque(Float, offset[0]), dr.opaque(Float, offset[1]))
-        self.resolution = Array2f(float(self.width_px), float(self.height_px))
+        self.resolution = dr.opaque(Array2f, (float(self.width_px), float(self.height_px)))
 
     def _store(self, tensor: TensorXf) -> None:
         self._tensor = tensor

@@ -17,11 +17,12 @@ from rtref.photon.trace import Photons
 _P1, _P2, _P3 = 73856093, 19349663, 83492791
 
 
-def _hash(cx, cy, cz, size: int) -> UInt32:
+def _hash(cx, cy, cz, size: UInt32) -> UInt32:
     # The same hash in 32-bit arithmetic on the device: products wrap modulo 2^32, which
-    # the host reproduces by masking (see _hash_np_u32).
+    # the host reproduces by masking (see _hash_np_u32). ``size`` is opaque: it follows
+    # the photon count.
     h = (UInt32(cx) * _P1) ^ (UInt32(cy) * _P2) ^ (UInt32(cz) * _P3)
-    return h % dr.opaque(UInt32, size)  # opaque: the size follows the photon count
+    return h % size
 
 
 def _hash_np_u32(c: np.ndarray, size: int) -> np.ndarray:
@@ -54,28 +55,44 @@ class HashGrid:
 
     def gather(self, x: Array3f, r: Float, visit, state, active: Bool):
         """Call ``state = visit(state, photon_index, mask)`` for every photon within ``r``
-        of ``x`` (r <= cell); returns the final state."""
+        of ``x`` (r <= cell); returns the final state.
+
+        The 27 cells are a symbolic loop (cell ``k`` is offset ``(k // 9, k // 3 % 3,
+        k % 3) - 1``), so ``visit`` is compiled once, not once per cell: unrolled, the
+        gather was most of SPPM's compile time. A slot is visited once: a cell whose
+        slot an earlier cell hashed to is skipped (else its photons would count twice)."""
         c = dr.floor(x / dr.opaque(Float, self.cell))  # opaque: it shrinks each pass
-        seen = []  # slots visited: two neighbour cells may hash to one slot
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for dz in (-1, 0, 1):
-                    h = _hash(Int32(c.x + dx), Int32(c.y + dy), Int32(c.z + dz), self.size)
-                    fresh = Bool(active)
-                    for h0 in seen:  # visit a slot once, else its photons count twice
-                        fresh &= h != h0
-                    seen.append(h)
-                    j = dr.gather(UInt32, self.start, h, fresh)
-                    end = dr.gather(UInt32, self.end, h, fresh)
-                    end = dr.select(fresh, end, j)
+        cx, cy, cz = Int32(c.x), Int32(c.y), Int32(c.z)
+        size = dr.opaque(UInt32, self.size)
 
-                    def body(j, state):
-                        p = dr.gather(Array3f, self.photons.position, j)
-                        near = dr.squared_norm(p - x) <= r * r
-                        return j + 1, visit(state, j, near)
+        def slot(k: UInt32) -> UInt32:
+            return _hash(cx + Int32(k // 9) - 1, cy + Int32(k // 3 % 3) - 1,
+                         cz + Int32(k % 3) - 1, size)
 
-                    j, state = dr.while_loop(
-                        (j, state), lambda j, state, end=end: active & (j < end), body,
-                        labels=("j", "state"), label="rtref.grid_cell")
+        def cell(k, state):
+            h = slot(k)
+
+            def earlier(i, dup):
+                return i + 1, dup | (slot(i) == h)
+
+            _, dup = dr.while_loop((dr.zeros(UInt32, dr.width(k)), Bool(False)),
+                                   lambda i, dup: (i < k) & ~dup, earlier,
+                                   labels=("i", "dup"), label="rtref.grid_seen")
+            fresh = active & ~dup
+            j = dr.gather(UInt32, self.start, h, fresh)
+            end = dr.select(fresh, dr.gather(UInt32, self.end, h, fresh), j)
+
+            def body(j, state):
+                p = dr.gather(Array3f, self.photons.position, j)
+                near = dr.squared_norm(p - x) <= r * r
+                return j + 1, visit(state, j, near)
+
+            j, state = dr.while_loop((j, state), lambda j, state: fresh & (j < end), body,
+                                     labels=("j", "state"), label="rtref.grid_cell")
+            return k + 1, state
+
+        width = max(dr.width(x), dr.width(active))
+        _, state = dr.while_loop((dr.zeros(UInt32, width), state),
+                                 lambda k, state: active & (k < 27), cell,
+                                 labels=("k", "state"), label="rtref.grid_cells")
         return state
-
