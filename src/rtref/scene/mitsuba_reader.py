@@ -12,38 +12,10 @@ passes follow:
    as rtref's own format checks them; what has no exact equivalent is again collected
    into one error, what is close but not equal warns (:class:`SceneWarning`).
 
-What maps, and how exactly:
-
-=======================  ====================================================  ===========
-Mitsuba                  rtref                                                 exact?
-=======================  ====================================================  ===========
-``sphere``               ``Sphere`` (centre, radius, rotation of ``to_world``) yes
-``rectangle``, ``cube``  a flat ``Mesh`` of Mitsuba's triangles (world space)  yes
-``obj``/``ply``/         a ``Mesh``: Mitsuba's world-space positions, faces,   yes
-``serialized``           vertex normals (flat if ``face_normals``), UVs
-``diffuse`` (rgb)        k_d = 1, C = reflectance                              yes *
-``conductor``            mirror k_r = 1 if ``material`` none, reflectance 1    yes *
-``dielectric``           k_t = 1, eta = int_ior / ext_ior                      yes
-``twosided``             the opaque lobes (rtref's are two-sided)              yes
-``blendbsdf``            the weighted mixture of the two children              yes **
-``area``                 ``emission`` (rtref emits from the front too)         yes
-``point``                ``Light``, ``intensity`` = max channel                yes
-``constant``             ``Background`` colour                                 yes
-``perspective``          ``Camera`` (rotation, horizontal fov)                 yes ***
-``hdrfilm``              width, height (no crop)                               yes
-``rfilter``              rtref's box filter (stochastic antialiasing)          box: yes
-``sample_count``         spp                                                   yes
-``path``/``volpath``     ``path``, ``max_depth`` (-1: 1024, Russian roulette)  yes
-=======================  ====================================================  ===========
-
-\\* Mitsuba's diffuse and conductor are black seen from the back, rtref's opaque lobes
-are two-sided: equal on closed shapes seen from outside and under ``twosided``; other
-shapes warn. \\** Mitsuba 3.8 - 3.9.1's ``blendbsdf`` weights a delta lobe's sample with
-the smooth lobes' value (:mod:`rtref.convert.materials`), so a mirror or glass mixed with
-a non-white diffuse part warns: rtref renders the mixture, Mitsuba a tinted one.
-\\*** ``near_clip`` larger than Mitsuba's default 0.01 warns (rtref has none).
-Everything else (other shapes, BSDFs, textures, emitters, films, integrators, media,
-instancing, film crops, non-uniform sphere scales, mirroring transforms) is refused.
+What maps, and how exactly, is the README's table "Mitsuba scene files" (one home);
+everything else (other shapes, BSDFs, textures, emitters, films, integrators, media,
+film crops, non-uniform sphere scales, mirroring transforms) is refused. Shapes map in
+:mod:`rtref.scene.mitsuba_shapes`, BSDFs and textures in :mod:`rtref.scene.mitsuba_bsdfs`.
 """
 
 from __future__ import annotations
@@ -71,9 +43,10 @@ _ID = "_rtref_node_"  # ids given to the parsed nodes, so objects find their ele
 # Plugins by object type that pass 1 accepts; their values are checked in pass 2.
 _SUPPORTED = {
     "Scene": {"scene"},
-    "Shape": {"sphere", "rectangle", "cube", "obj", "ply", "serialized"},
-    "BSDF": {"diffuse", "conductor", "dielectric", "twosided", "blendbsdf"},
-    "Texture": {"uniform", "srgb", "d65"},
+    "Shape": {"sphere", "rectangle", "cube", "obj", "ply", "serialized", "disk", "cylinder",
+              "shapegroup", "instance"},
+    "BSDF": {"diffuse", "conductor", "dielectric", "twosided", "blendbsdf", "bumpmap"},
+    "Texture": {"uniform", "srgb", "d65", "bitmap"},
     "Emitter": {"point", "area", "constant"},
     "Sensor": {"perspective"},
     "Film": {"hdrfilm"},
@@ -216,13 +189,13 @@ class _Nodes:
         self.from_file = from_file
         T = mi.Properties.Type
         plain = {T.Bool, T.Integer, T.Float, T.String}
-        self.kinds, self.plugins, self.children, self.props, self.locations = [], [], [], [], []
+        self.kinds, self.plugins, self.refs, self.props, self.locations = [], [], [], [], []
         for node in state.nodes:
             props = node.props
             self.kinds.append(str(node.type).split(".")[-1])
             self.plugins.append(props.plugin_name())
-            self.children.append([props[k].index() for k in props.keys()
-                                  if props.type(k) == T.ResolvedReference])
+            self.refs.append({k: props[k].index() for k in props.keys()
+                              if props.type(k) == T.ResolvedReference})
             values = {k: props[k] for k in props.keys() if props.type(k) in plain}
             values.update({k: np.array(props[k].matrix, dtype=np.float64)
                            for k in props.keys() if props.type(k) == T.Transform})
@@ -239,6 +212,15 @@ class _Nodes:
 
     def location(self, index: int | None) -> Location:
         return self.locations[index] if index is not None else Location(self.name)
+
+    def kids(self, index: int | None, kind: str) -> list[int]:
+        """The nodes of ``kind`` ("BSDF", "Texture", "Shape") nested in node ``index``."""
+        refs = self.refs[index].values() if index is not None else ()
+        return [j for j in refs if self.kinds[j] == kind]
+
+    def named(self, index: int | None, name: str) -> int | None:
+        """The node that node ``index``'s property ``name`` refers to, if any."""
+        return self.refs[index].get(name) if index is not None else None
 
     def index(self, obj) -> int | None:
         """The node an instantiated object came from (None: a Mitsuba default)."""

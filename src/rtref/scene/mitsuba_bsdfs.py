@@ -1,0 +1,198 @@
+"""Pass 2 of the Mitsuba reader, BSDFs and textures: a Mitsuba BSDF tree to rtref's
+surface mixture, ``bitmap`` textures to :class:`ImageMap`, ``bumpmap`` to :class:`BumpMap`.
+
+Texels come from the bitmap object itself (``mitsuba.traverse``: the data Mitsuba
+filters), decoded as Mitsuba decodes them at lookup: 8-bit data through the sRGB curve
+unless ``raw``, float data as stored. Mitsuba's ``to_uv`` acts on the shape's uv and puts
+``v = 0`` at the image's top row, rtref's ``t = 0`` at the bottom (rtref.materials.texture),
+so ``to_uv = [[sx, 0, ox], [0, e, f]]`` is rtref's ``scale = (sx, -e)``,
+``offset = (ox, 1 - f)``: the identity is ``scale (1, -1)``, ``offset (0, 1)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rtref.io.srgb import srgb_decode
+from rtref.scene.description import BumpMap, ImageMap, Surface
+from rtref.scene.mitsuba_values import arr, matrix, rgb
+
+__all__ = ["BsdfMapping", "Lobes"]
+
+
+@dataclass
+class Lobes:
+    """A BSDF as rtref's mixture: weights, ``kd C`` summed, and where sides differ."""
+
+    kd: float = 0.0
+    kd_color: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    kr: float = 0.0
+    kt: float = 0.0
+    ior: float | None = None
+    one_sided: bool = False  # an opaque lobe that Mitsuba shades from the front only
+    texture: ImageMap | None = None  # replaces C of the diffuse lobe (weight kd)
+
+    def scaled(self, w: float) -> Lobes:
+        return Lobes(w * self.kd, w * self.kd_color, w * self.kr, w * self.kt, self.ior,
+                     self.one_sided and w > 0, self.texture if w > 0 else None)
+
+
+class BsdfMapping:
+    """The BSDF half of :class:`rtref.scene.mitsuba_objects.SceneMapper`."""
+
+    def surface(self, bsdf) -> tuple[Surface, Lobes]:
+        i = self.nodes.index(bsdf)
+        params = self.mi.traverse(bsdf)
+        bump, prefix, top = None, "", i
+        if i is not None and self.nodes.plugins[i] == "bumpmap":
+            bump = self.bump(i, params)
+            kids = self.nodes.kids(i, "BSDF")
+            top, prefix = (kids[0] if kids else None), "nested_bsdf."
+        lobes = self.lobes(top, params, prefix, False) or Lobes(kd=1.0,
+                                                                 kd_color=np.full(3, 0.5))
+        color = lobes.kd_color / lobes.kd if lobes.kd > 0 and lobes.texture is None \
+            else np.full(3, 0.8)
+        s = Surface(color=tuple(float(c) for c in np.clip(color, 0.0, 1.0)), kr=lobes.kr,
+                    kt=lobes.kt, ior=lobes.ior if lobes.ior is not None else 1.5,
+                    texture=lobes.texture, bumpmap=bump, location=self.loc(i))
+        if (lobes.kr > 0 or lobes.kt > 0) and lobes.kd > 0 and (
+                np.any(color != 1.0) or lobes.texture is not None):
+            self.note(i, "a mirror or dielectric mixed with a non-white diffuse lobe: "
+                         "Mitsuba 3.8 - 3.9.1's blendbsdf weights the delta lobe's sample "
+                         "with the diffuse value, so Mitsuba's render is tinted; rtref "
+                         "renders the mixture")
+        return s, lobes
+
+    def lobes(self, i: int | None, params, prefix: str, twosided: bool) -> Lobes | None:
+        """The mixture of BSDF node ``i`` (None: Mitsuba's default diffuse), values read
+        from ``params`` (the top BSDF's traverse) under ``prefix``."""
+        plugin = self.nodes.plugins[i] if i is not None else "diffuse"
+
+        def value(key: str, default=None):
+            k = prefix + key
+            return arr(params[k]) if k in params.keys() else default
+
+        if plugin == "diffuse":
+            if prefix + "reflectance.data" in params.keys():
+                tex = self.bitmap(self.nodes.named(i, "reflectance"), params,
+                                  prefix + "reflectance.", ImageMap)
+                return None if tex is None else Lobes(kd=1.0, kd_color=np.ones(3),
+                                                      one_sided=not twosided, texture=tex)
+            c = rgb(value("reflectance.value"))
+            if c is None or c.size != 3 or not np.all(np.isfinite(c)) or np.any(c < 0) \
+                    or np.any(c > 1):
+                self.problem(i, f"'reflectance': found {c}, expected an RGB colour with "
+                                "each channel in [0, 1]")
+                return None
+            return Lobes(kd=1.0, kd_color=c, one_sided=not twosided and bool(np.any(c > 0)))
+        if plugin == "conductor":
+            eta, k, r = value("eta.value"), value("k.value"), value("specular_reflectance"
+                                                                    ".value")
+            if not (eta is not None and np.all(eta == 0) and k is not None and np.all(k == 1)
+                    and r is not None and np.all(r == 1)):
+                self.problem(i, "only material 'none' with specular_reflectance 1 (a perfect "
+                                "mirror) has an rtref equivalent")
+                return None
+            return Lobes(kr=1.0, one_sided=not twosided)
+        if plugin == "dielectric":
+            eta = value("eta")
+            bad = [key for key in ("specular_reflectance", "specular_transmittance")
+                   if (v := value(key + ".value")) is not None and np.any(v != 1)]
+            if bad or twosided or eta is None or not eta[0] > 0:
+                self.problem(i, f"{', '.join(bad) or 'twosided'}: rtref's dielectric is a "
+                                "plain interface (specular_reflectance and _transmittance "
+                                "1), never two-sided")
+                return None
+            return Lobes(kt=1.0, ior=float(eta[0]))
+        if plugin == "bumpmap":
+            self.problem(i, "a bumpmap inside another BSDF: rtref's bump map perturbs the "
+                            "whole surface (put the bumpmap outermost)")
+            return None
+        children = self.nodes.kids(i, "BSDF")
+        if plugin == "twosided":
+            if len(children) != 1:
+                self.problem(i, "two different BSDFs for the two sides: rtref's surfaces "
+                                "are the same on both")
+                return None
+            return self.lobes(children[0], params, prefix + "brdf_0.", True)
+        # blendbsdf: (1 - w) bsdf_0 + w bsdf_1
+        w = value("weight.value")
+        if w is None or w.size != 1 or not 0.0 <= w[0] <= 1.0:
+            self.problem(i, "'weight' must be a constant in [0, 1] (rtref's mixture "
+                            "weights are not textured)")
+            return None
+        a, b = (self.lobes(j, params, f"{prefix}bsdf_{n}.", twosided)
+                for n, j in enumerate(children))
+        if a is None or b is None:
+            return None
+        a, b = a.scaled(1.0 - w[0]), b.scaled(w[0])
+        if a.kt > 0 and b.kt > 0 and a.ior != b.ior:
+            self.problem(i, "two dielectrics of different eta: rtref's surface has one")
+            return None
+        if (a.texture is not None and b.kd > 0) or (b.texture is not None and a.kd > 0):
+            self.problem(i, "a textured diffuse lobe mixed with another diffuse lobe: "
+                            "rtref's surface has one diffuse colour (or texture)")
+            return None
+        return Lobes(a.kd + b.kd, a.kd_color + b.kd_color, a.kr + b.kr, a.kt + b.kt,
+                     a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
+                     a.texture or b.texture)
+
+    # ---- Textures ----
+
+    def bitmap(self, t: int | None, params, prefix: str, kind: type[ImageMap]):
+        """The ``bitmap`` node ``t`` as ``kind`` (ImageMap or BumpMap), or None after
+        recording why not."""
+        props = self.nodes.props[t] if t is not None else {}
+        problems = []
+        for key, want in (("filter_type", "bilinear"), ("wrap_mode", "repeat")):
+            if str(props.get(key, want)) != want:
+                problems.append(f"'{key}' {props[key]}: rtref's textures are {want}")
+        M = matrix(params[prefix + "to_uv"])
+        if M[0, 1] != 0.0 or M[1, 0] != 0.0 or M[0, 0] == 0.0 or M[1, 1] == 0.0:
+            problems.append(f"'to_uv' {M[:2].tolist()} rotates, shears or collapses the "
+                            "texture; rtref's is scaled and offset along u and v only")
+        data = np.array(params[prefix + "data"])
+        if data.ndim != 3 or data.shape[2] not in (1, 3):
+            problems.append(f"the image has shape {data.shape}, expected 1 (grey) or 3 "
+                            "(RGB) channels")
+        elif data.dtype == np.uint8:
+            data = data.astype(np.float64) / 255.0
+            data = (data if props.get("raw", False) else srgb_decode(data)).astype(np.float32)
+        elif data.dtype != np.float32:
+            problems.append(f"texels of type {data.dtype}: rtref reads 8-bit and float "
+                            "images only")
+        if not problems and not (np.all(np.isfinite(data)) and data.min() >= 0.0
+                                 and data.max() <= 1.0):
+            problems.append(f"texel values in [{data.min():g}, {data.max():g}], expected "
+                            "[0, 1] (a reflectance or a grey height)")
+        for p in problems:
+            self.problem(t, p)
+        if problems:
+            return None
+        return kind(file=Path(str(props.get("filename", "<bitmap>"))), pixels=data,
+                    scale=(float(M[0, 0]), float(-M[1, 1])),
+                    offset=(float(M[0, 2]), float(1.0 - M[1, 2])), location=self.loc(t))
+
+    def bump(self, i: int, params) -> BumpMap | None:
+        props = self.nodes.props[i]
+        if not props.get("flip_invalid_normals", True):
+            self.problem(i, "'flip_invalid_normals' false: rtref's bump map always "
+                            "mirrors a normal that faces away from the viewer")
+        if props.get("use_shadowing_function", True):
+            self.note(i, "'use_shadowing_function' true (Mitsuba's default): rtref's bump "
+                         "map has no shadowing term, so Mitsuba's render is darker toward "
+                         "the shadow terminator (measured on scenes/mitsuba/bumpmap-"
+                         "sphere.xml with it on: 1.3% less light in the mean; set it "
+                         "false for equality)")
+        kids = self.nodes.kids(i, "Texture")
+        t = kids[0] if len(kids) == 1 else None
+        if t is None or self.nodes.plugins[t] != "bitmap":
+            self.problem(i, "the height must be a bitmap texture")
+            return None
+        bump = self.bitmap(t, params, "nested_texture.", BumpMap)
+        if bump is not None:
+            bump.height = float(params["scale"])
+        return bump

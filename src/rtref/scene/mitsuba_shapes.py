@@ -1,0 +1,209 @@
+"""Pass 2 of the Mitsuba reader, shapes: spheres, meshes, disks, open cylinders and
+instances of shape groups, each as rtref objects in world space.
+
+An ``instance`` is flattened: each shape of its ``shapegroup`` is placed by
+``instance.to_world @ shape.to_world`` (Mitsuba applies the instance's matrix to the
+group's world-space geometry, normals by its inverse transpose), so a mesh's
+non-uniform or sheared placement is exact (rtref's meshes are in world space) and a
+sphere's is exact where the product is a uniformly scaled rotation.
+
+``disk`` and ``cylinder`` (Mitsuba's is an open tube; rtref's cylinder is a closed solid)
+become triangle meshes, approximate: a fan of :data:`DISK_SEGMENTS` triangles and a tube
+of :data:`TUBE_SEGMENTS` quads with smooth normals, both with the exact area (the
+polygon's radius is chosen so, as an emitter's power depends on it); the outline lies
+within :func:`outline_error` of the circle (1.3e-5 r for both).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from rtref.scene.description import Object, Sphere, Transform
+from rtref.scene.meshes import mesh_from_arrays
+from rtref.scene.mitsuba_values import (
+    arr,
+    matrix,
+    rotation_turns,
+    similarity,
+    transform_mesh,
+    vec,
+)
+
+__all__ = ["DISK_SEGMENTS", "TUBE_SEGMENTS", "ShapeMapping", "disk_local", "outline_error",
+           "tube_local"]
+
+DISK_SEGMENTS = 512
+TUBE_SEGMENTS = 512
+
+
+def _disk_radius(n: int) -> float:
+    """The circumradius of the n-gon whose area is pi (unit circle)."""
+    a = 2.0 * math.pi / n
+    return math.sqrt(a / math.sin(a))
+
+
+def _tube_radius(n: int) -> float:
+    """The circumradius of the n-gon whose perimeter is 2 pi (unit circle)."""
+    a = math.pi / n
+    return a / math.sin(a)
+
+
+def outline_error(rr: float, n: int) -> float:
+    """Largest distance between an n-gon of circumradius ``rr`` and the unit circle."""
+    return max(rr - 1.0, 1.0 - rr * math.cos(math.pi / n))
+
+
+def disk_local(n: int = DISK_SEGMENTS) -> tuple[np.ndarray, np.ndarray]:
+    """Mitsuba's unit disk (z = 0, front +z) as a fan: positions, faces."""
+    phi = 2.0 * math.pi * np.arange(n) / n
+    rr = _disk_radius(n)
+    P = np.vstack([[0.0, 0.0, 0.0],
+                   np.column_stack([rr * np.cos(phi), rr * np.sin(phi), np.zeros(n)])])
+    j = np.arange(n)
+    return P, np.column_stack([np.zeros(n, np.int64), 1 + j, 1 + (j + 1) % n])
+
+
+def tube_local(n: int = TUBE_SEGMENTS) -> tuple[np.ndarray, ...]:
+    """Mitsuba's cylinder (radius 1, z in [0, 1], open, front outward): positions,
+    faces, normals and its UVs ``(phi / 2 pi, z)``; the seam is doubled so that
+    ``u`` runs to 1."""
+    phi = 2.0 * math.pi * np.arange(n + 1) / n
+    rr = _tube_radius(n)
+    c, s = np.cos(phi), np.sin(phi)
+    P = np.vstack([np.column_stack([rr * c, rr * s, np.full(n + 1, z)]) for z in (0.0, 1.0)])
+    N = np.vstack([np.column_stack([c, s, np.zeros(n + 1)])] * 2)
+    UV = np.vstack([np.column_stack([phi / (2.0 * math.pi), np.full(n + 1, z)])
+                    for z in (0.0, 1.0)])
+    b = np.arange(n)
+    t = b + n + 1
+    F = np.vstack([np.column_stack([b, b + 1, t + 1]), np.column_stack([b, t + 1, t])])
+    return P, F, N, UV
+
+
+class _Children:
+    """A traversal callback that collects an object's child objects."""
+
+    def __init__(self, mi):
+        self.found: list = []
+        mi_cls = mi.TraversalCallback
+
+        class Callback(mi_cls):
+            def __init__(cb):
+                mi_cls.__init__(cb)
+
+            def put(cb, name, value, flags, cpptype=None):
+                if isinstance(value, mi.Object):
+                    self.found.append(value)
+
+        self.callback = Callback()
+
+
+def children(mi, obj) -> list:
+    c = _Children(mi)
+    obj.traverse(c.callback)
+    return c.found
+
+
+class ShapeMapping:
+    """The shape half of :class:`rtref.scene.mitsuba_objects.SceneMapper`."""
+
+    def objects(self) -> list[Object]:
+        self.groups = {self.nodes.index(o): o for o in children(self.mi, self.ms)
+                       if o.class_name() == "ShapeGroup"}
+        return [o for sh in self.ms.shapes() for o in self.placed(sh, np.eye(4))]
+
+    def placed(self, sh, M: np.ndarray) -> list[Object]:
+        if sh.class_name() != "Instance":
+            o = self.shape(sh, M)
+            return [] if o is None else [o]
+        i = self.nodes.index(sh)
+        M = M @ matrix(self.mi.traverse(sh)["to_world"])
+        groups = [self.groups.get(j) for j in self.nodes.kids(i, "Shape")]
+        if len(groups) != 1 or groups[0] is None:
+            self.problem(i, "an instance needs exactly one shapegroup")
+            return []
+        return [o for child in children(self.mi, groups[0]) if child.class_name() != "BSDF"
+                for o in self.placed(child, M)]
+
+    def shape(self, sh, M: np.ndarray) -> Object | None:
+        """Shape ``sh`` placed in the world by ``M`` (an enclosing instance's matrix)."""
+        i = self.nodes.index(sh)
+        props = self.nodes.props[i] if i is not None else {}
+        loc = self.loc(i)
+        kind = sh.class_name()
+        if props.get("flip_normals", False):
+            self.problem(i, "'flip_normals' true is not supported")
+        surface, lobes = self.surface(sh.bsdf())
+        emitter = sh.emitter()
+        if emitter is not None:
+            surface.emission = self.color(emitter, "radiance", 1e30)
+        W = M @ matrix(self.mi.traverse(sh)["to_world"]) if kind in (
+            "Sphere", "Disk", "Cylinder") else M
+        if kind == "Sphere":
+            placed = similarity(W[:3, :3])
+            if placed is None:
+                self.problem(i, "'to_world' scales a sphere non-uniformly or mirrors it; "
+                                "rtref's sphere is round and placed by a rotation")
+                return None
+            R, r = placed
+            return Sphere(radius=r, surface=surface, location=loc,
+                          transform=Transform(position=vec(W[:3, 3]), rotate=rotation_turns(R)))
+        mirrored = np.linalg.det(W[:3, :3]) < 0 or (
+            "to_world" in props and np.linalg.det(props["to_world"][:3, :3]) < 0)
+        if mirrored:
+            self.problem(i, "'to_world' mirrors the shape (negative determinant): "
+                            "Mitsuba's normals then disagree with its winding")
+            return None
+        if kind == "Disk":
+            if surface.texture is not None or surface.bumpmap is not None:
+                self.problem(i, "a texture or bump map on a disk: Mitsuba's disk has polar "
+                                "UVs, which rtref's meshes cannot interpolate")
+                return None
+            P, F = disk_local()
+            N = UV = None
+            gap = outline_error(_disk_radius(DISK_SEGMENTS), DISK_SEGMENTS)
+            self.note(i, f"a disk becomes a fan of {DISK_SEGMENTS} triangles of the same "
+                         f"area, its rim within {gap:.1e} of the radius")
+        elif kind == "Cylinder":
+            P, F, N, UV = tube_local()
+            gap = outline_error(_tube_radius(TUBE_SEGMENTS), TUBE_SEGMENTS)
+            self.note(i, f"an open cylinder becomes a tube of {2 * TUBE_SEGMENTS} "
+                         "triangles with smooth normals and the same area, within "
+                         f"{gap:.1e} of the radius")
+        else:
+            P = arr(sh.vertex_positions_buffer()).reshape(-1, 3)
+            F = np.array(sh.faces_buffer(), dtype=np.int64).reshape(-1, 3)
+            N = (arr(sh.vertex_normals_buffer()).reshape(-1, 3) if sh.has_vertex_normals()
+                 else None)
+            UV = (arr(sh.vertex_texcoords_buffer()).reshape(-1, 2)
+                  if sh.has_vertex_texcoords() else None)
+        if not np.array_equal(W, np.eye(4)):
+            P, N = transform_mesh(W, P, N)
+        if UV is None and (surface.texture is not None or surface.bumpmap is not None):
+            self.problem(i, "a texture or bump map on a mesh without UVs")
+            return None
+        name = str(props.get("filename", f"<{kind}>"))
+        obj = mesh_from_arrays(P, F, N, UV, smooth=N is not None, file=Path(name),
+                               surface=surface, location=loc)
+        if lobes.one_sided and not _closed(P, F):
+            self.note(i, "Mitsuba's diffuse and conductor are black seen from the back, "
+                         "rtref's opaque lobes are two-sided: the renders differ where the "
+                         "back of this open shape is seen (wrap the BSDF in twosided)")
+        return obj
+
+
+def _closed(P: np.ndarray, F: np.ndarray) -> bool:
+    """Whether the triangles (positions welded) form closed, consistently wound surfaces:
+    each directed edge once, and its reverse once."""
+    _, weld = np.unique(P, axis=0, return_inverse=True)
+    f = weld.ravel()[F]
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    if np.any(e[:, 0] == e[:, 1]):
+        return False
+    key = e[:, 0] * (len(P) + 1) + e[:, 1]
+    rev = e[:, 1] * (len(P) + 1) + e[:, 0]
+    return len(np.unique(key)) == len(key) and bool(np.all(np.isin(rev, key)))
+
