@@ -185,8 +185,8 @@ class BsdfMapping:
             self.note(i, "'use_shadowing_function' true (Mitsuba's default): rtref's bump "
                          "map has no shadowing term, so Mitsuba's render is darker toward "
                          "the shadow terminator (measured on scenes/mitsuba/bumpmap-"
-                         "sphere.xml with it on: 1.3% less light in the mean; set it "
-                         "false for equality)")
+                         "sphere.xml with it on: 1.9% less light over the image, about "
+                         "half in pixels at the terminator; set it false for equality)")
         kids = self.nodes.kids(i, "Texture")
         t = kids[0] if len(kids) == 1 else None
         if t is None or self.nodes.plugins[t] != "bitmap":

@@ -112,7 +112,7 @@ class ShapeMapping:
 
     def objects(self) -> list[Object]:
         self.groups = {self.nodes.index(o): o for o in children(self.mi, self.ms)
-                       if o.class_name() == "ShapeGroup"}
+                       if o.class_name().startswith("ShapeGroup")}
         return [o for sh in self.ms.shapes() for o in self.placed(sh, np.eye(4))]
 
     def placed(self, sh, M: np.ndarray) -> list[Object]:
