@@ -56,7 +56,7 @@ def load_quiet(path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["instance-groups", "cylinder-tube", "disk-light",
-                                  "bitmap-textures", "bumpmap-sphere"])
+                                  "bitmap-textures", "bumpmap-sphere", "bumpmap-rectangle"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
     path = SCENES / f"{name}.xml"
     scene = load_quiet(path)
