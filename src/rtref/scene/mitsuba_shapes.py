@@ -125,7 +125,7 @@ class ShapeMapping:
         if len(groups) != 1 or groups[0] is None:
             self.problem(i, "an instance needs exactly one shapegroup")
             return []
-        return [o for child in children(self.mi, groups[0]) if child.class_name() != "BSDF"
+        return [o for child in children(self.mi, groups[0]) if isinstance(child, self.mi.Shape)
                 for o in self.placed(child, M)]
 
     def shape(self, sh, M: np.ndarray) -> Object | None:
