@@ -168,19 +168,33 @@ def test_the_sppm_camera_pass_does_not_grow_with_max_depth():
 
 @pytest.mark.parametrize("integrator", ["path", "photon"])
 def test_every_pass_runs_one_kernel(integrator):
-    """The film's passes after the first run one kernel for the camera rays (the merges
-    of the passes' sums are kernels of their own; the first pass's kernel has the same
-    operations in another order, and is compiled once more). What would make it fail:
-    the pass fused with a merge that differs between the second, middle and last pass
-    (it was: four large kernels, each compiled, 15 s of cold compilation for photon
-    mapping on the Cornell box instead of 5)."""
+    """The film's passes run one kernel for the camera rays (the merges of the passes'
+    sums are kernels of their own). What would make it fail: the pass fused with a merge
+    that differs between the second, middle and last pass (it was: four large kernels,
+    each compiled, 15 s of cold compilation for photon mapping on the Cornell box instead
+    of 5), or the first pass traced on fresh variable indices, without its rehearsal
+    (rtref.rendering.driver.rehearse): the same operations in another order, compiled
+    once more."""
     entries = []
     with recorded_kernels(entries):
         render_result(_caustic_scene(), width=8, height=6, spp=8, photons=2000,
                       integrator=integrator)
     big = max(e["operation_count"] for e in entries)
     passes = [e["hash"] for e in entries if e["operation_count"] > big // 2]
-    assert len(passes) == 8 and len(set(passes[1:])) == 1, passes
+    assert len(passes) == 8 and len(set(passes)) == 1, passes
+
+
+def test_every_sppm_pass_runs_one_camera_kernel():
+    """SPPM's own pass loop: the camera pass (its largest kernel) is one kernel in every
+    pass. What would make it fail: the first pass without its rehearsal (see above), or
+    a value of the first pass (the initial radius, zero statistics) as a literal."""
+    entries = []
+    with recorded_kernels(entries):
+        render_result(_caustic_scene(), width=8, height=6, spp=6, photons=2000,
+                      integrator="sppm")
+    big = max(e["operation_count"] for e in entries)
+    passes = [e["hash"] for e in entries if e["operation_count"] == big]
+    assert len(passes) == 6 and len(set(passes)) == 1, passes
 
 
 @pytest.mark.parametrize("integrator", ["path", "whitted", "photon"])

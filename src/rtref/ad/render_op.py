@@ -118,7 +118,7 @@ class Job:
         def adjoint_sample(scene_dev, ray, rng, active):
             return integ.sample_adjoint(scene_dev, ray, rng, active, dL)
 
-        film = render_film(dev, adjoint_sample, samples)
+        film = render_film(dev, adjoint_sample, samples, pure=False)
         dr.eval([dr.grad(v) for v in values])
         return film
 

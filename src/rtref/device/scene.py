@@ -111,7 +111,9 @@ def _shading(surfaces: list[Surface]) -> Shading:
                 textures.append((k, tex))
             else:
                 bumps.append((k, tex, dr.opaque(Float, image_map.height)))
-    return Shading(textures, bumps)
+    # Whether a weight is zero, as the scene's effects ask (rtref.device.effects).
+    smooth = tuple(k for k, _, _ in bumps if surfaces[k].kr + surfaces[k].kt < 1)
+    return Shading(textures, bumps, smooth)
 
 
 def _by_kind(flat: Flat) -> list[tuple[str, list[Placed], int]]:

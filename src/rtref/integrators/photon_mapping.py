@@ -250,11 +250,11 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
                 # no smooth lobe (a mirror) reflects none of the map.
                 smooth = here & (bsdf.smooth_weight(my) > 0)
                 lambert = smooth & lambert_only(bsdf, my)
-                for mat, _, _ in sh.bumps:
+                for mat in sh.smooth_bumps:
                     lambert &= y.material != UInt32(mat)
                 Ly += table.radiance(my, y.n, y.p, wy, opts.radius, room, lambert)
                 full = smooth & ~lambert
-            if table is None or bsdf.phong or bsdf.schlick or sh.bumps:
+            if table is None or bsdf.phong or bsdf.schlick or sh.smooth_bumps:
                 Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, opts.k,
                                             opts.radius, full, opts.photon_filter == "cone",
                                             _classes(pf, g.q), room)

@@ -52,7 +52,7 @@ from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material
 from rtref.photon.grid import HashGrid
 from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
-from rtref.rendering.driver import CameraSamples, Timing, pass_seed, timed
+from rtref.rendering.driver import CameraSamples, Timing, pass_seed, rehearse, timed
 from rtref.rendering.film import FilmResult
 
 GAMMA = 2.0 / 3.0
@@ -193,12 +193,17 @@ def _passes(dev, opts, samples: CameraSamples, corner: Array2f, bsdf: SurfaceBSD
     N = dr.opaque(Float, 0.0, n_pix)
     tau = dr.opaque(Color3f, 0.0, n_pix)
     Ld = dr.opaque(Color3f, 0.0, n_pix)
+
+    def camera(it: int):
+        rng = samples.streams(it)
+        ray = samples.ray(corner, dr.opaque(UInt32, it), rng)
+        return rng, camera_pass(dev, ray, rng, opts.max_depth, pf)
+
+    rehearse(lambda: camera(0))
     for p in samples.passes([1] * opts.spp):
         it = p.index
         # ---- Camera pass: one sample per pixel ----
-        rng = samples.streams(it)
-        ray = samples.ray(corner, dr.opaque(UInt32, it), rng)
-        L, vp, m = camera_pass(dev, ray, rng, opts.max_depth, pf)
+        _, (L, vp, m) = camera(it)
         Ld += L
         dr.eval(Ld, vp, m, r)
         # ---- Photon pass: every photon hit but the first (direct light) ----

@@ -19,12 +19,16 @@ from rtref.materials.texture import ImageTexture
 
 class Shading:
     """The textures ``[(material, texture)]`` and bump maps ``[(material, texture,
-    height)]`` of a scene."""
+    height)]`` of a scene; ``smooth_bumps``: the bump-mapped materials that have a smooth
+    lobe (a bumped mirror has none: nothing reads the photon maps there)."""
 
     def __init__(self, textures: list[tuple[int, ImageTexture]],
-                 bumps: list[tuple[int, ImageTexture, object]]):
+                 bumps: list[tuple[int, ImageTexture, object]],
+                 smooth_bumps: tuple[int, ...] | None = None):
         self.textures = textures
         self.bumps = bumps
+        self.smooth_bumps = tuple(m for m, _, _ in bumps) if smooth_bumps is None else \
+            tuple(smooth_bumps)
 
     @property
     def need_uv(self) -> bool:

@@ -162,6 +162,7 @@ class PhotonIrradiance:
             r2) else float(radius)
         left = accumulate(me, dr.opaque(Float, first))
         rest = dr.gather(UInt32, me, dr.compress(left))
+        dr.eval(rest)  # an array like ``me``: both steps run one kernel
         if dr.width(rest):
             accumulate(rest, dr.opaque(Float, radius))
         dr.eval(E)

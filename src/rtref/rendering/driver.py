@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -127,6 +127,18 @@ class CameraSamples:
             xy = Array2f(*(from_numpy(Float, chunk[:, a]) for a in range(2)))
             yield (slice(start, start + len(chunk)), self.camera.ray(xy),
                    self.streams(first_pass + i, len(chunk)))
+
+
+def rehearse(trace: Callable[[], object]) -> None:
+    """Trace a pass and drop it, so that the first pass runs the kernel of every later one.
+
+    The first pass traced in a process compiles to a kernel with the same operations as
+    the later passes' in another order (Dr.Jit reuses the indices of freed variables,
+    and a kernel's order follows them), so the largest kernel of a render was compiled
+    twice. Traced once and dropped first (milliseconds; no kernel runs), the first pass
+    finds the indices as the later ones do. Only for a ``trace`` without side effects:
+    a scatter it traced would still run."""
+    trace()
 
 
 @dataclass

@@ -41,7 +41,7 @@ import numpy as np
 from rtref.core.backend import PCG32, Bool, Color3f, Float, TensorXf, UInt32, dr
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import Ray
-from rtref.rendering.driver import CameraSamples, Pass, Timing, timed
+from rtref.rendering.driver import CameraSamples, Pass, Timing, rehearse, timed
 
 # radiance(scene, rays, sampler, active) -> Color3f
 Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
@@ -161,24 +161,30 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
 
 
 def render_film(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
-                progress=None) -> FilmResult:
-    """Average ``samples.spp`` camera samples per pixel through ``radiance``."""
+                progress=None, pure: bool = True) -> FilmResult:
+    """Average ``samples.spp`` camera samples per pixel through ``radiance``. ``pure``:
+    tracing ``radiance`` has no side effects, so the first pass may be rehearsed
+    (:func:`rtref.rendering.driver.rehearse`); an adjoint pass that scatters gradients
+    as it is traced is not (the rehearsal's scatters would run)."""
     W, H = scene.camera.width, scene.camera.height
     spp = samples.spp
     diff = Differences.of(samples.aa, samples.plots, samples.rays, spp)
     timing = Timing()
     with timed(timing):
-        image, variance, dof = _accumulate(scene, radiance, samples, diff, progress)
+        image, variance, dof = _accumulate(scene, radiance, samples, diff, progress, pure)
     timing.samples = W * H * spp
     return FilmResult(image, variance, spp, timing, dof)
 
 
 def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differences | None,
-                progress) -> tuple[TensorXf, TensorXf, float | None]:
+                progress, pure: bool) -> tuple[TensorXf, TensorXf, float | None]:
     W, H, spp = scene.camera.width, scene.camera.height, samples.spp
     sum1 = m2 = d2 = None
     last = (dr.opaque(Color3f, 0.0, W * H), dr.opaque(Color3f, 0.0, W * H))
     done = 0
+    if pure:
+        rehearse(lambda: _trace_pass(scene, radiance, samples, next(samples.passes()),
+                                     diff, last))
     for p in samples.passes():
         k = p.count
         s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, samples, p, diff, last)
