@@ -118,6 +118,18 @@ def test_a_second_render_compiles_nothing(case):
     assert b <= a, f"{len(b - a)} of {len(b)} kernels are new"
 
 
+@pytest.mark.parametrize("integrator", ["path", "photon"])
+def test_two_samples_then_five_compile_nothing(integrator):
+    """The film merges every pass in one kernel, the first and the last too. What would
+    make it fail: the last pass's merge fused with the image (a render of two passes
+    never runs the merge kernel that one of five does)."""
+    scene = _caustic_scene()
+    photons = {"photons": 3000} if integrator == "photon" else {}
+    a = _kernel_hashes(scene, integrator=integrator, seed=0, spp=2, **photons)
+    b = _kernel_hashes(scene, integrator=integrator, seed=1, spp=5, **photons)
+    assert b <= a, f"{len(b - a)} of {len(b)} kernels are new"
+
+
 def test_numpy_buffers_reach_kernels_aligned():
     # Dr.Jit maps a NumPy buffer as it is and compiles its alignment into the kernel;
     # views at each 4-byte offset of a 64-byte line run one kernel once from_numpy copies them.

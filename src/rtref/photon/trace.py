@@ -358,8 +358,9 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
             break
         if dr.width(idx) == 1 and dr.width(alive) > 1:
             # Dr.Jit compiles a width-1 array as a scalar, a new kernel for the same
-            # scene: one dead lane (power 0, never stored) keeps the wavefront wider.
-            idx = UInt32(idx[0], dr.compress(~alive)[0])
+            # scene: one dead lane (power 0, never stored) keeps the wavefront wider,
+            # found on the host (a kernel for it would run only in such renders).
+            idx = UInt32(idx[0], int(np.flatnonzero(~alive.numpy())[0]))
         o, d = dr.gather(Array3f, nxt.o, idx), dr.gather(Array3f, nxt.d, idx)
         power = dr.gather(Color3f, new, idx)
         specular_only = dr.gather(Bool, specular_only, idx)

@@ -179,8 +179,9 @@ def render_film(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
 def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differences | None,
                 progress, pure: bool) -> tuple[TensorXf, TensorXf, float | None]:
     W, H, spp = scene.camera.width, scene.camera.height, samples.spp
-    sum1 = m2 = d2 = None
-    last = (dr.opaque(Color3f, 0.0, W * H), dr.opaque(Color3f, 0.0, W * H))
+    # Five arrays, not one: a variable passed twice would make the first pass's kernels
+    # differ from the later ones'.
+    sum1, m2, d2, *last = (dr.opaque(Color3f, 0.0, W * H) for _ in range(5))
     done = 0
     if pure:
         rehearse(lambda: _trace_pass(scene, radiance, samples, next(samples.passes()),
@@ -193,24 +194,22 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
         # each merging differently), and an eye pass of photon mapping compiles in
         # seconds.
         dr.eval(s1, m2_k, d2_k, *last)
-        if sum1 is None:
-            sum1, m2, d2 = s1, m2_k, d2_k
-        else:
-            # Chan et al.'s pairwise update: the passes' deviations about their own means,
-            # plus what the difference of the means contributes.
-            # The counts are opaque: as literals they would compile a kernel per pass.
-            inv_k, inv_done, w = (dr.opaque(Float, v)
-                                  for v in (1 / k, 1 / done, done * k / (done + k)))
-            delta = s1 * inv_k - sum1 * inv_done
-            m2 = m2 + m2_k + delta * delta * w
-            sum1 = sum1 + s1
-            d2 = d2 + d2_k
+        # Chan et al.'s pairwise update: the passes' deviations about their own means,
+        # plus what the difference of the means contributes. Every pass merges, the first
+        # into zeros (weight 0), and is evaluated: one merge kernel for every pass and
+        # sample count. The counts are opaque: as literals they would compile a kernel
+        # per pass.
+        inv_k, inv_done, w = (dr.opaque(Float, v)
+                              for v in (1 / k, 1 / done if done else 0.0, done * k / (done + k)))
+        delta = s1 * inv_k - sum1 * inv_done
+        m2 = m2 + m2_k + delta * delta * w
+        sum1 = sum1 + s1
+        d2 = d2 + d2_k
         done += k
-        if done < spp:
-            dr.eval(sum1, m2, d2)
-            if progress is not None:
-                dr.sync_thread()  # the bar reports finished work, not queued kernels
-                progress(k)
+        dr.eval(sum1, m2, d2)
+        if done < spp and progress is not None:
+            dr.sync_thread()  # the bar reports finished work, not queued kernels
+            progress(k)
     shape = (H, W, 3)
     mean = sum1 * dr.opaque(Float, 1 / spp)
     image = TensorXf(dr.ravel(mean), shape)
