@@ -55,7 +55,8 @@ from rtref.validation.scenes import SCENES, load_scene
 from rtref.validation.stated_power import state_power
 from rtref.validation.verdict_table import TABLE_HEAD, verdict_row
 
-__all__ = ["cross_renderer", "matrix_reference", "matrix_scenes"]
+__all__ = ["cross_renderer", "matrix_reference", "matrix_scenes", "reference_region",
+           "scene_verdicts"]
 
 QUICK_SCENES = ("4-diffuse", "cornell-diffuse", "2-mirror", "meshes/cornell-mesh")
 CAUSTIC_GAIN = 0.05  # the caustic error each photon/SPPM verdict is shown to catch
@@ -109,17 +110,8 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
                                    b.caustic_replicas if kind != "path" else reps,
                                    max_depth, b.alpha, path_ref=path,
                                    render=lambda *a: ctx.mitsuba_renders(scene, *a))
-        region = weights = None
-        if info["kind"] != "path":
-            region, weights = _caustic_pixels(ctx, scene, path, max_depth)
-        if region is not None:
-            info.update(region_pixels=int(region.sum()),
-                        region_noise=cr.region_noise(ref, region),
-                        path_region_noise=cr.region_noise(path, region),
-                        path_region_deficit=-cr.region_bias(path.mean, ref.mean, region))
-        info["image_noise"] = float(np.sqrt(np.sum(ref.var)) / np.sum(ref.mean))
-        info = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
-                for k, v in info.items()}
+        region, weights, info = reference_region(ctx, scene, ref, path, info, max_depth,
+                                                 b.width, b.height)
         ctx.timings[f"reference {name}"] = info["seconds"]
         ctx.cache[key] = (ref, path, region, weights, info)
         ctx.cache[("matrix-ref", name)] = (scene, ref, max_depth)
@@ -127,10 +119,29 @@ def matrix_reference(ctx: Context, name: str, scene, max_depth: int):
     return ctx.cache[key]
 
 
+def reference_region(ctx: Context, scene, ref, path, info: dict, max_depth: int,
+                     width: int, height: int):
+    """``(region, weights, info)``: the caustic region and its weights
+    (:func:`_caustic_pixels`; None where the reference is Mitsuba's ``path``) and
+    ``info`` with the region's and the image's noise added (not finite: None)."""
+    region = weights = None
+    if info["kind"] != "path":
+        region, weights = _caustic_pixels(ctx, scene, path, max_depth, width, height)
+    if region is not None:
+        info.update(region_pixels=int(region.sum()),
+                    region_noise=cr.region_noise(ref, region),
+                    path_region_noise=cr.region_noise(path, region),
+                    path_region_deficit=-cr.region_bias(path.mean, ref.mean, region))
+    info["image_noise"] = float(np.sqrt(np.sum(ref.var)) / np.sum(ref.mean))
+    info = {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+            for k, v in info.items()}
+    return region, weights, info
+
+
 SELECTION_SEED = 500_001  # the caustic pixels' renders: seeds no verdict uses
 
 
-def _caustic_pixels(ctx: Context, scene, path, max_depth: int):
+def _caustic_pixels(ctx: Context, scene, path, max_depth: int, width: int, height: int):
     """The caustic region and its weights, from rtref photon renders at seeds of their
     own against Mitsuba's ``path`` (:func:`rtref.validation.caustic_refs.caustic_region`):
     chosen from the reference or the renders judged, the pixels would select their
@@ -141,9 +152,8 @@ def _caustic_pixels(ctx: Context, scene, path, max_depth: int):
     proportional to the caustic's light weights each pixel by the caustic's share of
     its light (over 3 x 3 pixels; weights by the caustic's light would rest the group
     on its few brightest pixels). The share is returned as the weights."""
-    b = ctx.budget
     sel, _ = ctx.rtref_estimate(scene, **render_options(
-        ctx, "photon", {"max_depth": max_depth}, b.width, b.height, SELECTION_SEED))
+        ctx, "photon", {"max_depth": max_depth}, width, height, SELECTION_SEED))
     region = cr.caustic_region(sel, path)
     caustic = cr.box3(np.sum(sel.mean - path.mean, axis=-1))
     total = cr.box3(np.sum(sel.mean, axis=-1))
@@ -162,7 +172,6 @@ def _sees_specular(scene, b, max_depth, sees) -> bool:
 
 def cross_renderer(ctx: Context) -> SectionResult:
     from rtref.rendering.options import resolve_options
-    from rtref.validation.metrics import z_map_image
 
     b = ctx.budget
     exact, skipped = matrix_scenes(b.name == "quick", ctx.selection.get("matrix"))
@@ -172,82 +181,14 @@ def cross_renderer(ctx: Context) -> SectionResult:
     for name, scene in exact:
         max_depth = resolve_options(scene).max_depth
         ctx.log(f"matrix {name}: Mitsuba reference")
-        ref, path_ref, region, weights, info = matrix_reference(ctx, name, scene,
-                                                                max_depth)
-        groups = None if region is None or not region.any() else {
-            "region": region.astype(np.float64), **(
-                {"caustic": weights} if weights.any() else {})}
+        reference = matrix_reference(ctx, name, scene, max_depth)
+        info = reference[-1]
         refs[name] = {k: v for k, v in info.items() if k != "renders"}
-        ref_png = ctx.png(f"mx-{name}-mitsuba", ref.mean)
-        ref_name = "Mitsuba path" if info["kind"] == "path" else f"Mitsuba {info['kind']}"
-        for integ in integrators:
-            ctx.log(f"matrix {name} / {integ}")
-            opts = render_options(ctx, integ, {"max_depth": max_depth}, b.width, b.height)
-            if integ in BIASED:
-                est, timing, judged = verdict_and_estimate(ctx, scene, name, integ, ref, opts,
-                                                           groups)
-            else:
-                est, timing = ctx.rtref_estimate(scene, **opts)
-            against, against_name, ref_src, kind = ref, ref_name, ref_png, info["kind"]
-            if integ == "whitted":
-                against, _ = ctx.rtref(scene, **render_options(
-                    ctx, "path-whitted", {"max_depth": max_depth,
-                                          "spp": WHITTED_REF_FACTOR * b.spp},
-                    b.width, b.height, 2))
-                against_name, kind = "rtref path, subset whitted", "rtref path-whitted"
-                ref_src = ctx.png(f"mx-{name}-path-whitted", against.mean)
-            elif integ == "path" and info["kind"] != "path":
-                # rtref's path tracer misses point-light caustics as Mitsuba's does.
-                against, against_name, kind = path_ref, "Mitsuba path", "path"
-                ref_src = ctx.png(f"mx-{name}-mitsuba-path", path_ref.mean)
-            cmp = ctx.compare(est, against)
-            bias = relative_bias(est.mean, against.mean)
-            rb = None if region is None else cr.region_bias(est.mean, against.mean, region)
-            v = Verdict("matrix", name, integ, status_for(integ, cmp, bias),
-                        f"rtref {integ} = {against_name}", cmp.p_value, cmp.alpha, {
-                            "relative_bias": bias,
-                            "caustic_region_bias": rb,
-                            "reference": kind,
-                            "relmse": cmp.metrics.get("relmse"),
-                            "smape": cmp.metrics.get("smape"),
-                            "flip": cmp.metrics.get("flip"),
-                            "max_abs_z": float(np.max(np.abs(cmp.z))),
-                            "seconds": timing["wall"]})
-            if integ not in BIASED:
-                state_power(v, cmp.power)
-            else:
-                bv, frag = judged
-                v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
-                v.claim = (f"rtref {integ} converges to {against_name} (its error falls as "
-                           "the estimator's bias model says)")
-                v.measured.update(p_same_as_reference=cmp.p_value, **{
-                    k: bv.measured[k] for k in ("budgets", "seeds", "p_consistency",
-                                                "p_bound", "bias_at_budget", "bias_bound",
-                                                "power_80")})
-                if rb is not None and np.isfinite(rb):
-                    v.note = (v.note + "; " if v.note else "") + (
-                        f"{rb:+.2%} in the caustic region")
-                    # What the verdict guards against: the caustic region's light 5 %
-                    # too bright, and (stricter) 5 % more caustic light than the
-                    # reference's (its excess over Mitsuba path there).
-                    for what, gain in (
-                            ("region", ref.mean * region[..., None]),
-                            ("caustic", (ref.mean - path_ref.mean) * region[..., None])):
-                        inj = injected_gain(ctx, name, integ, ref, opts,
-                                            CAUSTIC_GAIN * gain, groups)
-                        v.measured[f"injected_{what}_gain"] = {"gain": CAUSTIC_GAIN, **inj}
-                        v.note += (f"; {CAUSTIC_GAIN:.0%} more light in the caustic region: "
-                                   if what == "region" else
-                                   f", {CAUSTIC_GAIN:.0%} more caustic light: ") + inj["status"]
-                biased_rows.append(frag)
-            if against is ref and info["kind"] != "path":
-                v.note = (v.note + "; " if v.note else "") + (
-                    f"reference: {info['description']} ({info['why']})")
-            tag = f"mx-{name}-{integ}"
-            images = [(ctx.png(tag, est.mean), "rtref"), (ref_src, against_name),
-                      (ctx.png_raw(tag + "-z", z_map_image(cmp.z)), "z")]
-            rows.append(verdict_row(v, images, histogram_svg(cmp.pixel_p)))
-            verdicts.append(v)
+        r, v, br = scene_verdicts(ctx, "matrix", name, scene, scene, max_depth,
+                                  (b.width, b.height), reference, integrators, "mx-")
+        rows += r
+        verdicts += v
+        biased_rows += br
     skip_rows = "".join(f"<tr><td>{esc(n)}</td><td>{esc(why)}</td></tr>" for n, why in skipped)
     ref_rows = "".join(
         f"<tr><td>{esc(n)}</td><td>{esc(i['kind'])}</td><td>{esc(i['description'])}</td>"
@@ -279,6 +220,95 @@ def cross_renderer(ctx: Context) -> SectionResult:
                           "skipped": {n: why for n, why in skipped},
                           "references": refs,
                           "verdicts": [v.to_dict() for v in verdicts]}, verdicts)
+
+
+def scene_verdicts(ctx: Context, section: str, name: str, scene, ref_scene, max_depth: int,
+                   size: tuple[int, int], reference, integrators, tag: str):
+    """``(rows, verdicts, biased_rows)``: each of ``integrators`` on ``scene`` against
+    ``reference`` (:func:`matrix_reference`'s ``(ref, path, region, weights, info)``),
+    as the matrix judges them (module docstring), at ``size`` (width, height);
+    ``ref_scene`` is the scene of Whitted's reference (rtref's path tracer on Whitted's
+    paths), ``section`` the verdicts' section and ``tag`` their images' prefix."""
+    from rtref.validation.metrics import z_map_image
+
+    b = ctx.budget
+    width, height = size
+    ref, path_ref, region, weights, info = reference
+    rows, verdicts, biased_rows = [], [], []
+    groups = None if region is None or not region.any() else {
+        "region": region.astype(np.float64), **(
+            {"caustic": weights} if weights.any() else {})}
+    ref_png = ctx.png(f"{tag}{name}-mitsuba", ref.mean)
+    ref_name = "Mitsuba path" if info["kind"] == "path" else f"Mitsuba {info['kind']}"
+    for integ in integrators:
+        ctx.log(f"{section} {name} / {integ}")
+        opts = render_options(ctx, integ, {"max_depth": max_depth}, width, height)
+        if integ in BIASED:
+            est, timing, judged = verdict_and_estimate(ctx, scene, name, integ, ref, opts,
+                                                       groups)
+        else:
+            est, timing = ctx.rtref_estimate(scene, **opts)
+        against, against_name, ref_src, kind = ref, ref_name, ref_png, info["kind"]
+        if integ == "whitted":
+            against, _ = ctx.rtref(ref_scene, **render_options(
+                ctx, "path-whitted", {"max_depth": max_depth,
+                                      "spp": WHITTED_REF_FACTOR * b.spp},
+                width, height, 2))
+            against_name, kind = "rtref path, subset whitted", "rtref path-whitted"
+            ref_src = ctx.png(f"{tag}{name}-path-whitted", against.mean)
+        elif integ == "path" and info["kind"] != "path":
+            # rtref's path tracer misses point-light caustics as Mitsuba's does.
+            against, against_name, kind = path_ref, "Mitsuba path", "path"
+            ref_src = ctx.png(f"{tag}{name}-mitsuba-path", path_ref.mean)
+        cmp = ctx.compare(est, against)
+        bias = relative_bias(est.mean, against.mean)
+        rb = None if region is None else cr.region_bias(est.mean, against.mean, region)
+        v = Verdict(section, name, integ, status_for(integ, cmp, bias),
+                    f"rtref {integ} = {against_name}", cmp.p_value, cmp.alpha, {
+                        "relative_bias": bias,
+                        "caustic_region_bias": rb,
+                        "reference": kind,
+                        "relmse": cmp.metrics.get("relmse"),
+                        "smape": cmp.metrics.get("smape"),
+                        "flip": cmp.metrics.get("flip"),
+                        "max_abs_z": float(np.max(np.abs(cmp.z))),
+                        "seconds": timing["wall"]})
+        if integ not in BIASED:
+            state_power(v, cmp.power)
+        else:
+            bv, frag = judged
+            v.status, v.p_value, v.note = bv.status, bv.p_value, bv.note
+            v.claim = (f"rtref {integ} converges to {against_name} (its error falls as "
+                       "the estimator's bias model says)")
+            v.measured.update(p_same_as_reference=cmp.p_value, **{
+                k: bv.measured[k] for k in ("budgets", "seeds", "p_consistency",
+                                            "p_bound", "bias_at_budget", "bias_bound",
+                                            "power_80")})
+            if rb is not None and np.isfinite(rb):
+                v.note = (v.note + "; " if v.note else "") + (
+                    f"{rb:+.2%} in the caustic region")
+                # What the verdict guards against: the caustic region's light 5 %
+                # too bright, and (stricter) 5 % more caustic light than the
+                # reference's (its excess over Mitsuba path there).
+                for what, gain in (
+                        ("region", ref.mean * region[..., None]),
+                        ("caustic", (ref.mean - path_ref.mean) * region[..., None])):
+                    inj = injected_gain(ctx, name, integ, ref, opts,
+                                        CAUSTIC_GAIN * gain, groups)
+                    v.measured[f"injected_{what}_gain"] = {"gain": CAUSTIC_GAIN, **inj}
+                    v.note += (f"; {CAUSTIC_GAIN:.0%} more light in the caustic region: "
+                               if what == "region" else
+                               f", {CAUSTIC_GAIN:.0%} more caustic light: ") + inj["status"]
+            biased_rows.append(frag)
+        if against is ref and info["kind"] != "path":
+            v.note = (v.note + "; " if v.note else "") + (
+                f"reference: {info['description']} ({info['why']})")
+        img = f"{tag}{name}-{integ}"
+        images = [(ctx.png(img, est.mean), "rtref"), (ref_src, against_name),
+                  (ctx.png_raw(img + "-z", z_map_image(cmp.z)), "z")]
+        rows.append(verdict_row(v, images, histogram_svg(cmp.pixel_p)))
+        verdicts.append(v)
+    return rows, verdicts, biased_rows
 
 
 BIASED_TEST = (
