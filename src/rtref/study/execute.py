@@ -136,16 +136,18 @@ def _mitsuba(scene, job: Job, spp: int, seed: int):
     opts = dict(job.options)
     name = job.integrator.split(":", 1)[1]
     integrator = None
-    if job.source is None and _is_mitsuba_file(job.scene):
+    if "light_spheres" in opts:  # point lights as small emitting spheres (caustic_refs)
+        # The lights are replaced in the converted tree, a Mitsuba file's too: as
+        # written, the file has no spheres.
+        tree = mitsuba_tree(scene, name, opts, spp)
+        ms, integrator = _sphere_scene(tree, float(opts["light_spheres"]))
+    elif job.source is None and _is_mitsuba_file(job.scene):
         # A Mitsuba file renders as written, at the job's size and depth.
         from rtref.scene.mitsuba_reader import mitsuba_scene
 
         ms, integrator = mitsuba_scene(job.scene, name, int(opts["width"]),
                                        int(opts["height"]), int(opts.get("max_depth", 8)),
                                        name in _DEPTH_PLUGINS)
-    elif "light_spheres" in opts:  # point lights as small emitting spheres (caustic_refs)
-        tree = mitsuba_tree(scene, name, opts, spp)
-        ms, integrator = _sphere_scene(tree, float(opts["light_spheres"]))
     else:
         ms = mi.load_dict(mitsuba_tree(scene, name, opts, spp))
     timing = Timing()

@@ -19,7 +19,13 @@ _SOURCES: dict[int, tuple] = {}
 
 
 def _fingerprint(scene) -> str:
-    return hashlib.sha256(repr(scene).encode()).hexdigest()
+    import numpy as np
+
+    # A scene's NumPy scalars print as their type's repr unless some import switches
+    # NumPy to its legacy printing (colour-science sets 1.13's), which would make every
+    # scene loaded before it look changed.
+    with np.printoptions(legacy=False):
+        return hashlib.sha256(repr(scene).encode()).hexdigest()
 
 
 def remember(scene, path: str | None, text: str | None):
