@@ -69,6 +69,7 @@ SECTIONS = [
     ("closed_forms", _lazy("rtref.validation.sections.closed_forms:closed_forms")),
     ("energy", _lazy("rtref.validation.sections.energy:energy")),
     ("matrix", _lazy("rtref.validation.sections.matrix:cross_renderer")),
+    ("imported", _lazy("rtref.validation.sections.imported:imported")),
     ("convergence", _lazy("rtref.validation.sections.convergence:convergence")),
     ("calibration", _lazy("rtref.validation.sections.calibration:calibration")),
     ("light_paths", _lazy("rtref.validation.sections.light_paths:light_paths")),
