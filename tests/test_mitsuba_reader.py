@@ -173,8 +173,9 @@ def test_study_plans_a_mitsuba_file_and_renders_the_original_with_mitsuba():
 
     path = str(SCENES / "spheres.xml")
     p = plan(Study(scenes=[path], integrators=["path", "mitsuba:path"], spp=[4]))
+    # (The caustic reference's point lights as spheres render the converted scene.)
     jobs = [j for s in p.scenes for j in s.reference + s.runs
-            if j.integrator == "mitsuba:path"]
+            if j.integrator == "mitsuba:path" and "light_spheres" not in dict(j.options)]
     assert jobs, p
     job = jobs[0]
     result = execute(job)
