@@ -136,3 +136,14 @@ def test_the_comparison_tells_a_changed_file():
     assert _differences(scene, other, "scene") == [
         f"scene.objects[0].surface.color: {scene.objects[0].surface.color!r} != "
         f"{s.color!r}"]
+
+
+def test_rtref_convert_writes_a_mitsuba_file_back(tmp_path, capsys):
+    """The command itself on a Mitsuba file (it read only rtref's format before: "found
+    child element <default>")."""
+    from rtref.cli import main
+
+    out = tmp_path / "cornell.xml"
+    assert main(["convert", str(SCENES / "cornell.xml"), "-o", str(out)]) == 0
+    assert "(exact;" in capsys.readouterr().err
+    assert _differences(_load(SCENES / "cornell.xml"), _load(out), "scene") == []
