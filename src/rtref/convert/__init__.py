@@ -31,6 +31,7 @@ Modules: ``plugins`` (the neutral tree), ``mitsuba`` (scene -> tree), ``shapes``
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import warnings as _warnings
 from pathlib import Path
@@ -80,13 +81,18 @@ def convert_file(scene_path, out_path, stderr=None, **options) -> Conversion:
     :func:`rtref.load`: a Mitsuba 3 file is written back as an equivalent one), convert,
     write, and print each warning to ``stderr`` as ``rtref: warning: ...`` (the
     rendering command's form)."""
-    from rtref import load
+    from rtref.scene import load, mitsuba_reader
 
     stderr = stderr if stderr is not None else sys.stderr
     allow = options.pop("allow_outside_paths", False)
+    head = b""  # an unreadable file: the rtref reader reports it
+    with contextlib.suppress(OSError), open(scene_path, "rb") as f:
+        head = f.read(1 << 16)
+    # (rtref.load dispatches alike; importing it here would make a loop of packages.)
+    read = mitsuba_reader.load if mitsuba_reader.is_mitsuba(head) else load
     with _warnings.catch_warnings(record=True) as caught:
         _warnings.simplefilter("always")
-        scene = load(scene_path, allow_outside_paths=allow)
+        scene = read(scene_path, allow_outside_paths=allow)
     for w in caught:
         print(f"rtref: warning: {w.message}", file=stderr)
     out = Path(out_path)
