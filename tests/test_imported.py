@@ -4,13 +4,13 @@
 The section renders each ``scenes/mitsuba/*.xml`` with Mitsuba from the file itself and
 with rtref from what its reader made of it. Here, at small budgets: its path verdict
 passes on the file as read and fails when rtref renders the file with one BSDF's
-reflectance 5 % higher (the reference stays Mitsuba's render of the original); the
-photon verdict on a scene with point-light caustics is judged against the point lights
-as small spheres, whose renders as jobs of the file are those of the converted
-description with its lights replaced (not the file as written, which has none); the
-film keeps the file's aspect ratio; a file rtref refuses is listed with the
-reader's reason; and a scene loaded before an import that switches NumPy's printing
-(colour-science) is still rendered as a job of its file.
+reflectance (the file's ``white``) 5 % higher (the reference stays Mitsuba's render of
+the original); the photon verdict on a scene with point-light caustics is judged
+against the point lights as small spheres, whose renders as jobs of the file are those
+of the converted description with its lights replaced (not the file as written, which
+has none); the film keeps the file's aspect ratio; a file rtref refuses is listed with
+the reader's reason; and a scene loaded before an import that switches NumPy's
+printing (colour-science) is still rendered as a job of its file.
 """
 
 from __future__ import annotations
@@ -38,12 +38,15 @@ def _section(tmp_path, name, integrators, budget=SMALL, change=None, ctx=None):
     return ctx, im.imported(ctx, change=change)
 
 
-def _brighter_floor(scene):
-    """The scene with its first object's (the floor's) reflectance 5 % higher; where
-    the reader shares that BSDF between shapes (a ``<ref>``), every user of it."""
+def _brighter_white(scene):
+    """The scene with the file's ``white`` BSDF (the floor's; the ceiling, the back wall and
+    the small cube refer to it too) 5 % more reflective."""
     s = copy.deepcopy(scene)
-    surface = s.objects[0].surface
-    surface.color = tuple(GAIN * c for c in surface.color)
+    white = s.objects[0].surface.color
+    users = [o for o in s.objects if o.surface.color == white]
+    assert len(users) == 4, len(users)  # the <ref id="white"/>s of cornell.xml
+    for o in users:
+        o.surface.color = tuple(GAIN * c for c in white)
     return s
 
 
@@ -54,10 +57,11 @@ def test_path_verdict_passes_on_the_file_and_fails_with_a_changed_reflectance(tm
     assert v.status == "pass", (v.p_value, v.measured["relative_bias"])
     assert res.summary["sizes"]["mitsuba/cornell"] == [24, 24]
     # The same Mitsuba reference (cached in ctx), rtref on the changed scene.
-    _, bad = _section(tmp_path, "cornell", ["path"], change=_brighter_floor, ctx=ctx)
+    _, bad = _section(tmp_path, "cornell", ["path"], change=_brighter_white, ctx=ctx)
     (w,) = bad.verdicts
     assert w.status == "fail", (w.p_value, w.measured["relative_bias"])
-    assert w.measured["relative_bias"] > 0
+    # Far past the verdict's level (p = 3e-9 at this budget): not a lucky catch.
+    assert w.p_value < SMALL.alpha / 100 and w.measured["relative_bias"] > 0, w.p_value
 
 
 @pytest.mark.slow
