@@ -95,6 +95,13 @@ def test_written_file_renders_as_the_original_in_mitsuba(path, tmp_path):
     assert c.power["image"] < POWER_LIMIT, c.power
 
 
+def _grey(pixels: np.ndarray) -> np.ndarray:
+    from rtref.materials.texture import LUMINANCE
+
+    p = np.asarray(pixels, np.float64)
+    return p[..., 0] if p.shape[-1] == 1 else p[..., :3] @ np.asarray(LUMINANCE)
+
+
 def _differences(a, b, where: str) -> list[str]:
     """Where the two descriptions differ (floats to float32 precision)."""
     if dataclasses.is_dataclass(a) and dataclasses.is_dataclass(b):
@@ -111,6 +118,10 @@ def _differences(a, b, where: str) -> list[str]:
     if a is None or b is None or isinstance(a, (str, bool, Path)):
         return [] if a == b else [f"{where}: {a!r} != {b!r}"]
     x, y = np.asarray(a), np.asarray(b)
+    if where.endswith(".bumpmap.pixels"):
+        # A bump map is its grey value (rtref.materials.texture): RGB texels and their
+        # luminance, as the converter writes them, are the same height field.
+        x, y = _grey(x), _grey(y)
     if x.shape != y.shape:
         return [f"{where}: shape {x.shape} != {y.shape}"]
     if x.dtype.kind in "iub":
