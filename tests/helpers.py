@@ -97,3 +97,19 @@ STUDY_SCENE = """<scene>
 """
 STUDY_ARGS = ["--integrators", "path,mitsuba:path", "--spp", "2,8", "--seeds", "2",
               "--reference", "mitsuba:path@256"]
+
+
+MITSUBA_REPLICAS = 16  # Mitsuba renders (seeds) behind a file's reference estimate
+
+
+def mitsuba_file_estimate(path, spp: int, replicas: int = MITSUBA_REPLICAS):
+    """Mitsuba's render of a scene file as written: ``replicas`` seeds of ``spp`` samples,
+    as an Estimate (mean, variance of the mean, n = replicas)."""
+    import mitsuba as mi
+
+    from rtref.validation.stats import Estimate
+
+    ms = mi.load_file(str(path))
+    imgs = np.stack([np.asarray(mi.render(ms, spp=spp, seed=s), np.float64)
+                     for s in range(replicas)])
+    return Estimate(imgs.mean(0), imgs.var(0, ddof=1) / replicas, replicas)

@@ -3,7 +3,7 @@
 The agreement tests render the same file twice, rtref's path tracer on what the reader
 made of it and Mitsuba's ``path`` on the original, and compare them with
 :func:`rtref.validation.stats.compare` (rtref: the film's variance; Mitsuba: the spread
-of ``REPLICAS`` renders with different seeds). A wrong camera rotation, field of view,
+of 16 renders with different seeds). A wrong camera rotation, field of view,
 colour, index of refraction, emitter side or light position fails them (the injected
 errors are listed in the report of each change). The error tests check the single
 located error that lists every unsupported plugin, and the refusal of outside paths.
@@ -19,25 +19,16 @@ import numpy as np
 import pytest
 
 import rtref
+from helpers import mitsuba_file_estimate
 from rtref.scene import SceneError, SceneWarning
 from rtref.scene.description import Transform
 from rtref.scene.mitsuba_reader import rotation_turns
 from rtref.validation.rejection import render_estimate
-from rtref.validation.stats import Estimate, compare
+from rtref.validation.stats import compare
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes" / "mitsuba"
-REPLICAS = 16
 ALPHA = 1e-3
 
-
-def mitsuba_estimate(path: Path, spp: int) -> Estimate:
-    """Mitsuba's render of the original file: REPLICAS seeds of ``spp`` samples each."""
-    import mitsuba as mi
-
-    ms = mi.load_file(str(path))
-    imgs = np.stack([np.asarray(mi.render(ms, spp=spp, seed=s), np.float64)
-                     for s in range(REPLICAS)])
-    return Estimate(imgs.mean(0), imgs.var(0, ddof=1) / REPLICAS, REPLICAS)
 
 
 @pytest.mark.slow
@@ -46,7 +37,7 @@ def test_path_agrees_with_mitsuba_on_the_same_file(name):
     path = SCENES / f"{name}.xml"
     scene = rtref.load(path)
     test = render_estimate(scene, seed=1, integrator="path", spp=256)
-    ref = mitsuba_estimate(path, 32)
+    ref = mitsuba_file_estimate(path, 32)
     c = compare(test, ref, alpha=ALPHA)
     assert c.verdict == "same", (name, c.p_value, c.metrics)
 

@@ -4,7 +4,7 @@ maps (:mod:`rtref.scene.mitsuba_shapes`, :mod:`rtref.scene.mitsuba_bsdfs`).
 The agreement tests render each ``scenes/mitsuba/<plugin>-*.xml`` with rtref's path
 tracer from what the reader made of it and with Mitsuba's ``path`` from the file itself,
 and compare them pixel by pixel (:func:`rtref.validation.stats.compare`, rtref: the
-film's variance; Mitsuba: the spread of ``REPLICAS`` seeds). Each fails when its mapping
+film's variance; Mitsuba: the spread of 16 seeds). Each fails when its mapping
 is wrong: a texture's v not flipped, an instance's matrix dropped, a bump scale halved
 (errors injected in the reader while writing them). The other tests compare the
 geometry with numpy's own product of the transforms, the polygons' areas with the
@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 import rtref
+from helpers import mitsuba_file_estimate
 from rtref.scene import SceneError, SceneWarning
 from rtref.scene.description import Mesh, Sphere
 from rtref.scene.mitsuba_shapes import (
@@ -31,21 +32,11 @@ from rtref.scene.mitsuba_shapes import (
     tube_local,
 )
 from rtref.validation.rejection import render_estimate
-from rtref.validation.stats import Estimate, compare
+from rtref.validation.stats import compare
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes" / "mitsuba"
-REPLICAS = 16
 ALPHA = 1e-3
 
-
-def mitsuba_estimate(path: Path, spp: int) -> Estimate:
-    """Mitsuba's render of the original file: REPLICAS seeds of ``spp`` samples each."""
-    import mitsuba as mi
-
-    ms = mi.load_file(str(path))
-    imgs = np.stack([np.asarray(mi.render(ms, spp=spp, seed=s), np.float64)
-                     for s in range(REPLICAS)])
-    return Estimate(imgs.mean(0), imgs.var(0, ddof=1) / REPLICAS, REPLICAS)
 
 
 def load_quiet(path):
@@ -61,7 +52,7 @@ def test_path_agrees_with_mitsuba_on_the_same_file(name):
     path = SCENES / f"{name}.xml"
     scene = load_quiet(path)
     test = render_estimate(scene, seed=1, integrator="path", spp=256)
-    ref = mitsuba_estimate(path, 32)
+    ref = mitsuba_file_estimate(path, 32)
     c = compare(test, ref, alpha=ALPHA)
     assert c.verdict == "same", (name, c.p_value, c.metrics)
 
