@@ -81,3 +81,23 @@ def test_the_cells_are_one_symbolic_loop():
     grid = HashGrid(_photons(rng.uniform(-1, 1, (200, 3))), 0.3)
     _, _, calls = _query(grid, _vec(rng.uniform(-1, 1, (16, 3))), Float(0.3))
     assert calls <= 2, f"visit traced {calls} times (unrolled cells trace it 27 times)"
+
+
+def test_a_grid_of_one_photon_or_none_finds_exactly_those():
+    """Padded to two photons (no kernel of width one): the dummies are never found.
+    What would make it fail: a dummy within reach of a query, or counted."""
+    rng = np.random.default_rng(6)
+    q = rng.uniform(-0.2, 0.2, (32, 3))
+    one = HashGrid(_photons(np.zeros((1, 3))), 0.5)
+    count, total, _ = _query(one, _vec(q), Float(0.5))
+    inside = (q ** 2).sum(1) <= 0.25
+    assert inside.all() and np.array_equal(count, inside.astype(np.uint32))
+    assert np.all(total == 0)  # the one photon is photon 0 in the grid's order
+    none = HashGrid(_photons(np.zeros((0, 3))), 0.5)
+    count, _, _ = _query(none, _vec(q), Float(0.5))
+    assert count.sum() == 0 and len(none.photons) == 2
+    # A mask that keeps one photon of three.
+    kept = HashGrid(_photons(np.array([[9.0, 9, 9], [0, 0, 0], [9, 9, 9]])), 0.5,
+                    Bool(from_numpy(UInt32, np.array([0, 1, 0], np.uint32)) != 0))
+    count, _, _ = _query(kept, _vec(q), Float(0.5))
+    assert np.array_equal(count, inside.astype(np.uint32))

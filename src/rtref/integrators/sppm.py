@@ -214,10 +214,9 @@ def _passes(dev, opts, samples: CameraSamples, corner: Array2f, bsdf: SurfaceBSD
         if need_photons:
             photons, _ = trace_photons(dev, opts.photons, pass_seed(opts.seed + 7919, it),
                                        max(opts.max_depth - 1, 1), pf)
-            photons = photons.select(photons.kind != UInt32(DIRECT)) if len(photons) \
-                else photons
-        if need_photons and len(photons) and m is not None:
-            grid = HashGrid(photons, float(dr.max(r)[0]))
+        if need_photons and m is not None:  # the grid pads a pass of (almost) no photons
+            keep = photons.kind != UInt32(DIRECT) if len(photons) else None
+            grid = HashGrid(photons, float(dr.max(r)[0]), keep)
             max_depth = dr.opaque(UInt32, opts.max_depth)
 
             def visit(state, j, near, vp=vp, m=m, grid=grid, max_depth=max_depth):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.core.backend import Array3f, Bool, Float, Int32, UInt32, dr, from_numpy
+from rtref.core.backend import Array3f, Bool, Color3f, Float, Int32, UInt32, dr, from_numpy
 from rtref.photon.trace import Photons
 
 _P1, _P2, _P3 = 73856093, 19349663, 83492791
@@ -32,25 +32,65 @@ def _hash_np_u32(c: np.ndarray, size: int) -> np.ndarray:
     return (h % size).astype(np.uint32)
 
 
-class HashGrid:
-    """Photons sorted into hashed cells of side ``cell``."""
+# Dr.Jit compiles arrays of width 0 and 1 apart from wider ones (a scalar), so a pass
+# that keeps almost no photons would run kernels of its own: the grid holds at least
+# two, padded with photons that no query reaches.
+MIN_PHOTONS = 2
 
-    def __init__(self, photons: Photons, cell: float):
+
+def _host_columns(photons: Photons, sel: np.ndarray, cell: float) -> dict[str, np.ndarray]:
+    """The photons ``sel`` as NumPy columns, and dummies up to ``MIN_PHOTONS``: far from
+    every query (a million cells away, beyond any ``r <= cell``), of no power and more
+    segments than any path."""
+    pad = max(MIN_PHOTONS - len(sel), 0)
+    far = 1e6 * cell
+    dummies = {"position": (far, far, far), "power": (0.0, 0.0, 0.0), "wi": (0.0, 0.0, 1.0),
+               "normal": (0.0, 0.0, 1.0), "kind": 0, "state": 0, "segments": 0xFFFF}
+    out = {}
+    for name, fill in dummies.items():
+        v = getattr(photons, name)
+        if isinstance(fill, tuple):
+            kept = np.stack([np.asarray(v[c]) for c in range(3)], 1)[sel] if len(sel) else \
+                np.zeros((0, 3))
+            out[name] = np.concatenate([kept, np.tile(fill, (pad, 1))])
+        else:
+            kept = np.asarray(v)[sel] if len(sel) else np.zeros(0, np.uint32)
+            out[name] = np.concatenate([kept, np.full(pad, fill)]).astype(np.uint32)
+    return out
+
+
+class HashGrid:
+    """Photons sorted into hashed cells of side ``cell``; ``keep``: the photons to hold
+    (a mask; default all). Built on the host (the photons go there for the sort anyway),
+    so no kernel depends on how many are kept."""
+
+    def __init__(self, photons: Photons, cell: float, keep: Bool | None = None):
         self.cell = float(cell)
-        n = len(photons)
-        self.size = max(1, 2 * n)
-        pos = np.stack([np.asarray(photons.position[i]) for i in range(3)], 1)
-        cells = np.floor(pos / self.cell).astype(np.int64)
+        n_all = len(photons)
+        sel = np.arange(n_all) if keep is None or not n_all else np.flatnonzero(
+            np.asarray(keep))
+        col = _host_columns(photons, sel, cell)
+        n = len(col["kind"])
+        self.size = 2 * n
+        cells = np.floor(col["position"] / self.cell).astype(np.int64)
         h = _hash_np_u32(cells, self.size)
         order = np.argsort(h, kind="stable")
         hs = h[order]
         slots = np.arange(self.size, dtype=np.uint32)
         self.start = from_numpy(UInt32, np.searchsorted(hs, slots, side="left"))
         self.end = from_numpy(UInt32, np.searchsorted(hs, slots, side="right"))
-        idx = from_numpy(UInt32, order)
-        self.photons = Photons(*(dr.gather(type(v), v, idx) for v in (
-            photons.position, photons.power, photons.wi, photons.normal, photons.kind,
-            photons.state, photons.segments)))
+
+        def device(name, kind):
+            a = col[name][order]
+            if a.ndim == 2:
+                return kind(*(from_numpy(Float, np.ascontiguousarray(a[:, c]))
+                              for c in range(3)))
+            return from_numpy(UInt32, np.ascontiguousarray(a))
+
+        self.photons = Photons(device("position", Array3f), device("power", Color3f),
+                               device("wi", Array3f), device("normal", Array3f),
+                               device("kind", UInt32), device("state", UInt32),
+                               device("segments", UInt32))
         dr.eval(self.photons, self.start, self.end)
 
     def gather(self, x: Array3f, r: Float, visit, state, active: Bool):
