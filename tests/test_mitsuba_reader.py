@@ -122,14 +122,15 @@ SENSOR = """<sensor type="perspective"><film type="hdrfilm"><integer name="width
 
 def test_values_without_an_equivalent_are_refused_together():
     xml = """<scene version="3.0.0">
-        <shape type="sphere"><bsdf type="conductor"><string name="material" value="Au"/>
-        </bsdf></shape>
+        <shape type="sphere"><bsdf type="conductor"><float name="specular_reflectance"
+        value="2"/></bsdf></shape>
         <shape type="sphere"><transform name="to_world"><scale x="1" y="2" z="1"/>
         </transform></shape>""" + SENSOR + "</scene>"
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, source_name="v.xml")
     msg = str(e.value)
-    assert "v.xml:2:" in msg and "mirror" in msg and "v.xml:4:" in msg and "(2)" in msg
+    assert "v.xml:2:" in msg and "'specular_reflectance': found" in msg
+    assert "v.xml:4:" in msg and "(2)" in msg
 
 
 def test_outside_paths_are_refused_unless_allowed(tmp_path):

@@ -29,6 +29,13 @@ diffuse k_d C/pi  ``diffuse``, ``reflectance`` = C              yes
 texture           ``bitmap``, ``raw``, ``to_uv`` (texture.py)   yes (same texels, same
                                                                 bilinear, repeat)
 mirror            ``conductor``, ``material = "none"``          yes (reflectance 1)
+conductor         ``conductor``, ``eta``, ``k``,                yes
+(Surface field)   ``specular_reflectance`` (RGB)
+plastic k_p       ``plastic``, ``diffuse_reflectance``,         yes
+                  ``specular_reflectance``, ``int_ior`` = eta,
+                  ``ext_ior`` = 1, ``nonlinear``
+thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
+                  ``ext_ior`` = 1
 dielectric        ``dielectric``, ``int_ior`` = refraction,     yes
                   ``ext_ior`` = the background's refraction
 two-sided opaque  ``twosided`` around the opaque lobes          yes
@@ -180,6 +187,15 @@ def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: s
     C = _mean_colour(s) if s.model != "schlick" else np.ones(3)
     q = 1.0 / (4.0 * math.pi * phong_alpha(s.exponent) ** 2)  # Beckmann peak, f = p
     S_f, S_p = kd * C / math.pi + ks * q, kd / math.pi + ks * q
+    p = s.plastic if s.kp > 0.0 else None
+    if p is not None:  # its smooth part, with Mitsuba's sampling share at normal incidence
+        from rtref.materials.mitsuba_lobes import plastic_diffuse
+
+        F0, w = ((p.eta - 1.0) / (p.eta + 1.0)) ** 2, p.sampling_weight
+        share = (1.0 - F0) * (1.0 - w) / (F0 * w + (1.0 - F0) * (1.0 - w))
+        S_f = S_f + s.kp * plastic_diffuse(p.diffuse, p.eta, p.nonlinear) * (
+            1.0 - F0) ** 2 / math.pi
+        S_p = S_p + s.kp * share / math.pi
     worst = []
     if kr > 0.0:
         worst.append(("mirror reflections", (kr + S_f) / (kr + S_p)))
@@ -187,6 +203,13 @@ def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: s
         eta = s.ior / background_ior
         P = kt * ((eta - 1.0) / (eta + 1.0)) ** 2
         worst.append(("dielectric reflections", (P + S_f) / (P + S_p)))
+    if p is not None:
+        P = s.kp * F0 * np.mean(p.specular)
+        worst.append(("plastic coat reflections", (P + S_f) / (P + S_p)))
+    if s.kh > 0.0:
+        R = ((s.thin_eta - 1.0) / (s.thin_eta + 1.0)) ** 2
+        P = s.kh * 2.0 * R / (1.0 + R)
+        worst.append(("thin dielectric reflections", (P + S_f) / (P + S_p)))
     if ks == 0.0 and all(np.all(np.abs(w - 1.0) < 1e-6) for _, w in worst):
         return  # a white diffuse lobe: f / p = 1 = the delta's weight at every angle
     text = ", ".join(f"{what} x{tuple(round(float(v), 3) for v in w)}" for what, w in worst)
@@ -226,17 +249,31 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
             opaque.append((ks, {"type": "roughconductor", "material": "none",
                                 "distribution": "beckmann", "alpha": a}, False))
     if kr > 0.0:
-        opaque.append((kr, {"type": "conductor", "material": "none"}, True))
+        c = s.conductor
+        opaque.append((kr, {"type": "conductor", "material": "none"} if c is None else {
+            "type": "conductor", "eta": rgb(c.eta), "k": rgb(c.k),
+            "specular_reflectance": rgb(c.specular)}, True))
+    if s.kp > 0.0 and s.plastic is not None:
+        p = s.plastic
+        # A delta and a smooth part: mixed with any other lobe, a blend mixes both kinds.
+        opaque.append((s.kp, {"type": "plastic", "diffuse_reflectance": rgb(p.diffuse),
+                              "specular_reflectance": rgb(p.specular),
+                              "int_ior": float(p.eta), "ext_ior": 1.0,
+                              "nonlinear": bool(p.nonlinear)}, "both"))
     parts: list[tuple[float, dict, bool]] = []
     biased = False
     if opaque:
         tree, biased = _blend(opaque, plugins)
-        all_delta = all(d for *_, d in opaque)
+        kinds = {d for *_, d in opaque}
+        all_delta = "both" if "both" in kinds else kinds == {True}
         parts.append((sum(w for w, *_ in opaque), {"type": "twosided", "bsdf": tree},
                       all_delta))
     if kt > 0.0:
         parts.append((kt, {"type": "dielectric", "int_ior": float(s.ior),
                            "ext_ior": float(background_ior)}, True))
+    if s.kh > 0.0:
+        parts.append((s.kh, {"type": "thindielectric", "int_ior": float(s.thin_eta),
+                             "ext_ior": 1.0}, True))
     if not parts:  # every weight zero cannot happen (k_d = 1 - the others); be safe
         parts.append((1.0, {"type": "twosided", "bsdf": {
             "type": "diffuse", "reflectance": rgb((0, 0, 0))}}, False))

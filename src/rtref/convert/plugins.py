@@ -122,6 +122,8 @@ CATEGORY = {
     "conductor": "bsdf",
     "roughconductor": "bsdf",
     "dielectric": "bsdf",
+    "plastic": "bsdf",
+    "thindielectric": "bsdf",
     "blendbsdf": "bsdf",
     "bumpmap": "bsdf",
     "rtref_blend": "bsdf",  # rtref.convert.mitsuba_plugins

@@ -30,11 +30,15 @@ class Effects:
     emitters: bool
     background: bool  # a non-black environment
     schlick: bool = False  # a diffuse lobe is Schlick's BRDF
+    # Mitsuba's lobes (rtref.materials.mitsuba_lobes)
+    conductor: bool = False  # a mirror lobe has a conductor's Fresnel reflectance
+    plastic: bool = False  # smooth plastic: a delta and a smooth part
+    thin: bool = False  # a thin dielectric sheet
 
     @property
     def specular(self) -> bool:
         """Whether any delta lobe asks the Whitted integrator to follow rays."""
-        return self.mirror or self.dielectric
+        return self.mirror or self.dielectric or self.plastic or self.thin
 
     def names(self) -> list[str]:
         out = [f"{'mesh triangles' if kind == 'mesh' else kind} x{n}"
@@ -44,7 +48,8 @@ class Effects:
             ("mirror", self.mirror), ("dielectric", self.dielectric),
             ("textures", self.textures), ("bump maps", self.bumpmaps), ("csg", self.csg),
             ("area lights", self.emitters), ("background", self.background),
-            ("schlick brdf", self.schlick)) if on]
+            ("schlick brdf", self.schlick), ("conductor", self.conductor),
+            ("plastic", self.plastic), ("thin dielectric", self.thin)) if on]
         if self.point_lights:
             out.append(f"point lights x{self.point_lights}")
         return out
@@ -66,6 +71,10 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
                     raise SceneError(f"a texture or bump map ({m.file}) on a mesh without "
                                      f"UVs ({p.obj.file}): expected a mesh file with "
                                      "per-vertex UVs", p.obj.location)
+        if p.surface.kt > 0 and p.surface.kh > 0:
+            raise SceneError(f"a surface with a dielectric (k_t {p.surface.kt:g}) and a thin "
+                             f"dielectric (k_h {p.surface.kh:g}): expected one of the two "
+                             "(rays pass through along one of them)", p.surface.location)
         n = p.obj.triangle_count if isinstance(p.obj, Mesh) else 1
         counts[p.kind] = counts.get(p.kind, 0) + n
     bg = scene.background.color
@@ -82,4 +91,7 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
         emitters=any(s.emission is not None and max(s.emission) > 0 for s in surfaces),
         background=max(bg) > 0,
         schlick=any(s.model == "schlick" and s.kd > 0 for s in surfaces),
+        conductor=any(s.conductor is not None and s.kr > 0 for s in surfaces),
+        plastic=any(s.plastic is not None and s.kp > 0 for s in surfaces),
+        thin=any(s.kh > 0 for s in surfaces),
     )

@@ -31,6 +31,7 @@ from rtref.geometry.sampling import area, triangle_areas
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.geometry.triangles import TriangleGroup
+from rtref.materials import mitsuba_lobes
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
@@ -70,6 +71,8 @@ def _material(surfaces: list[Surface], outside_ior: float) -> Material:
         emission=_array3(Color3f, [s.emission or (0, 0, 0) for s in surfaces]),
         schlick=f([1.0 if s.model == "schlick" else 0.0 for s in surfaces]),
         roughness=f([s.roughness for s in surfaces]),
+        **{name: _array3(Color3f, v) if isinstance(v[0], tuple) else f(v)
+           for name, v in mitsuba_lobes.rows(surfaces).items()},
     )
 
 

@@ -80,6 +80,8 @@ def event_value(bsdf: SurfaceBSDF, m, n: Array3f, wi: Array3f, wo: Array3f, u1: 
         refl = dr.dot(wo, n) * dr.dot(wi, n) > 0
         v = dr.select(refl, m.kt * F, m.kt * (1.0 - F) / (eta_it * eta_it))
         value = dr.select(pick, Color3f(v), value)
+    if bsdf.conductor or bsdf.plastic or bsdf.thin:
+        value = bsdf.delta_value(m, n, wi, wo, u1, delta, value)
     return value
 
 

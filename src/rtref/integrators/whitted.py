@@ -86,15 +86,23 @@ def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, ns: Arr
     fx = scene.effects
     d, n = br.d, ns
     w_r = m.kr if fx.mirror else Float(0.0)
+    w_h = None  # Mitsuba's thin dielectric: straight through (rtref.materials.mitsuba_lobes)
+    if fx.conductor or fx.plastic or fx.thin:
+        w_r, w_h = SurfaceBSDF(fx).specular_split(m, n, d, w_r)
     d_r = reflect(d, n)
     refl = Branch(offset_origin(hit.p, hit.n, d_r), d_r, br.beta * w_r, br.depth + 1, br.q)
     if not fx.dielectric:
+        if w_h is not None:
+            return refl, Branch(offset_origin(hit.p, hit.n, d), d, br.beta * w_h,
+                                br.depth + 1, br.q)
         return refl, None
     cos_i = -dr.dot(d, n)
     F, cos_t, eta_it = fresnel_dielectric(cos_i, m.eta)
     refl.beta = br.beta * (w_r + m.kt * F)
     d_t = refract(d, n, cos_i, cos_t, eta_it)
     scale = m.kt * (1.0 - F) / (eta_it * eta_it)
+    if w_h is not None:  # a surface has one of the two (rtref.device.effects)
+        d_t, scale = dr.select(m.kh > 0, d, d_t), scale + w_h
     trans = Branch(offset_origin(hit.p, hit.n, d_t), d_t, br.beta * scale, br.depth + 1,
                    br.q)
     return refl, trans

@@ -41,7 +41,7 @@ class VertexTypes:
     @classmethod
     def of(cls, effects) -> VertexTypes:
         t = ""
-        if effects.diffuse:
+        if effects.diffuse or getattr(effects, "plastic", False):
             t += "D"
         if effects.phong or effects.schlick:
             t += "G"

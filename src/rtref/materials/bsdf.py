@@ -22,7 +22,14 @@ Lobes (the sampling density of each, solid angle):
   (Lafortune & Willems 1994);
 - mirror and dielectric: deltas;
 - Schlick's BRDF in place of the diffuse lobe where a surface asks for it
-  (:mod:`rtref.materials.schlick`).
+  (:mod:`rtref.materials.schlick`);
+- Mitsuba's conductor (a tinted mirror), plastic (a delta and a cosine-sampled smooth
+  part, shares ``k_p w`` and ``k_p (1 - w)``) and thin dielectric (deltas):
+  :mod:`rtref.materials.mitsuba_lobes`.
+
+The ranges of ``u1``: the smooth lobes first (diffuse, Phong, the plastic's smooth part),
+so that ``[0, c_s)`` picks them (:meth:`SurfaceBSDF.smooth_weight`), then the mirror,
+the plastic's coat, the thin dielectric and the dielectric.
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, dr
 from rtref.geometry.sampling import from_frame, square_to_cosine_hemisphere, square_to_phong_lobe
-from rtref.materials import schlick
+from rtref.materials import mitsuba_lobes, schlick
 from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
 
 INV_PI = 1.0 / dr.pi
@@ -62,6 +69,9 @@ class SurfaceBSDF:
         self.mirror = effects.mirror
         self.dielectric = effects.dielectric
         self.schlick = getattr(effects, "schlick", False)
+        self.conductor = getattr(effects, "conductor", False)
+        self.plastic = getattr(effects, "plastic", False)
+        self.thin = getattr(effects, "thin", False)
         # Lobes whose sampling code is traced (rtref.lpe.filter prunes those no path
         # class needs). Their ranges on u1 stay, so the other lobes are picked as before.
         self.sample_smooth = True
@@ -69,15 +79,18 @@ class SurfaceBSDF:
 
     @property
     def smooth(self) -> bool:
-        return self.diffuse or self.phong
+        return self.diffuse or self.phong or self.plastic
 
     def smooth_weight(self, m: Material) -> Float:
-        """``k_d + k_s``: the share of the smooth lobes (of those the scene has)."""
+        """``k_d + k_s + k_p (1 - w)``: the share of the smooth lobes (of those the scene
+        has) in sampling."""
         c = Float(0.0)
         if self.diffuse:
             c += m.kd
         if self.phong:
             c += m.ks
+        if self.plastic:
+            c += m.kp * (1.0 - m.p_w)
         return c
 
     # ---- Smooth lobes: value and density ----
@@ -111,6 +124,13 @@ class SurfaceBSDF:
             v_s = Color3f(m.ks * (m.exponent + 2.0) * lobe * cos_o)
             value += v_s if lobes is None else dr.select(keep_g, v_s, 0.0)
             pdf += m.ks * (m.exponent + 1.0) * lobe
+        if self.plastic:
+            # The base seen through the coat: Lambert's lobe for light path expressions.
+            t = (1.0 - fresnel_dielectric(dr.dot(nf, wi), m.p_eta)[0]) * (
+                1.0 - fresnel_dielectric(cos_o, m.p_eta)[0])
+            v_p = m.p_diffuse * (m.kp * t * INV_PI * cos_o)
+            value += v_p if lobes is None else dr.select(keep_d, v_p, 0.0)
+            pdf += m.kp * (1.0 - m.p_w) * INV_PI * cos_o
         return dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
 
     def eval(self, m, n, wi, wo, active=True, lobes=None) -> Color3f:
@@ -119,6 +139,51 @@ class SurfaceBSDF:
     def pdf(self, m, n, wi, wo, active=True) -> Float:
         return self.eval_pdf(m, n, wi, wo, active)[1]
 
+    # ---- Delta lobes as deterministic branches (Whitted) ----
+    def specular_split(self, m: Material, n: Array3f, d: Array3f, w_r):
+        """The weights of the Mitsuba lobes' deltas for a ray of direction ``d`` hitting
+        normal ``n``: ``w_r`` (the mirror's ``k_r``) with the conductor's Fresnel and
+        the plastic's and the thin dielectric's reflections added (the mirror direction),
+        and the thin dielectric's straight-through weight ``k_h (1 - R')`` (None where
+        the scene has none)."""
+        cos = dr.abs(dr.dot(d, n))
+        if self.conductor:
+            w_r = w_r * m.tint * mitsuba_lobes.fresnel_conductor(cos, m.cond_eta, m.cond_k)
+        if self.plastic:
+            w_r = w_r + m.p_specular * (m.kp * fresnel_dielectric(cos, m.p_eta)[0])
+        w_t = None
+        if self.thin:
+            R = mitsuba_lobes.thin_reflectance(cos, m.h_eta)
+            w_r, w_t = w_r + m.kh * R, m.kh * (1.0 - R)
+        return w_r, w_t
+
+    def delta_value(self, m: Material, n: Array3f, wi: Array3f, wo: Array3f, u1: Float,
+                    delta: Bool, value: Color3f) -> Color3f:
+        """``value`` (path replay's event value, rtref.integrators.prb) where ``u1`` chose
+        one of the Mitsuba lobes' deltas: that event's value, its weight times its share
+        (the conductor's mirror ``k_r tint F``, the coat's ``k_p s F``, the thin
+        dielectric's ``k_h R'`` or ``k_h (1 - R')``)."""
+        nf = facing(n, wi)
+        cos = dr.dot(nf, wi)
+        c_s = self.smooth_weight(m)
+        c_r = c_s + (m.kr if self.mirror else 0.0)
+        if self.conductor:
+            pick = delta & (u1 >= c_s) & (u1 < c_r)
+            F = mitsuba_lobes.fresnel_conductor(cos, m.cond_eta, m.cond_k)
+            value = dr.select(pick, m.kr * m.tint * F, value)
+        c_c = c_r
+        if self.plastic:
+            c_c = c_r + m.kp * m.p_w
+            pick = delta & (u1 >= c_r) & (u1 < c_c)
+            F = fresnel_dielectric(cos, m.p_eta)[0]
+            value = dr.select(pick, m.p_specular * (m.kp * F), value)
+        if self.thin:
+            pick = delta & (u1 >= c_c) & (u1 < c_c + m.kh)
+            R = mitsuba_lobes.thin_reflectance(cos, m.h_eta)
+            refl = dr.dot(wo, nf) > 0
+            value = dr.select(pick, Color3f(m.kh * dr.select(refl, R, 1.0 - R)), value)
+        return value
+
     # ---- Sampling ----
     def sample(self, m: Material, n: Array3f, wi: Array3f, u1: Float, u2: Array2f,
                active: Bool = True) -> BSDFSample:
@@ -126,11 +191,17 @@ class SurfaceBSDF:
         nf = facing(n, wi)
         bs = BSDFSample(Array3f(0.0), Color3f(0.0), Float(0.0), Bool(False), Float(1.0),
                         Bool(False))
-        # Lobe boundaries on u1: [0, kd) diffuse, [kd, kd+ks) Phong, then mirror, then
-        # dielectric. Weights the scene lacks are zero, so their ranges are empty.
+        # Lobe boundaries on u1: [0, kd) diffuse, [kd, kd+ks) Phong, then the plastic's
+        # smooth part, mirror, the plastic's coat, thin dielectric, dielectric. Weights
+        # the scene lacks are zero, so their ranges are empty.
         c_d = m.kd if self.diffuse else Float(0.0)
         c_s = c_d + (m.ks if self.phong else 0.0)
+        c_g = c_s
+        if self.plastic:
+            c_s = c_s + m.kp * (1.0 - m.p_w)
         c_r = c_s + (m.kr if self.mirror else 0.0)
+        c_c = c_r + m.kp * m.p_w if self.plastic else c_r
+        c_h = c_c + m.kh if self.thin else c_c
         if self.smooth and self.sample_smooth:
             pick = active & (u1 < c_s) & (dr.dot(nf, wi) > 0)
             wo = Array3f(0.0)
@@ -144,6 +215,9 @@ class SurfaceBSDF:
             if self.phong:
                 wo_s = from_frame(reflect(-wi, nf), square_to_phong_lobe(u2, m.exponent))
                 wo = dr.select(u1 >= c_d, wo_s, wo) if self.diffuse else wo_s
+            if self.plastic:
+                wo_p = from_frame(nf, square_to_cosine_hemisphere(u2))
+                wo = dr.select(u1 >= c_g, wo_p, wo) if self.diffuse or self.phong else wo_p
             value, pdf = self.eval_pdf(m, n, wi, wo, pick)
             ok = pick & (pdf > 0)
             bs.wo = dr.select(ok, wo, bs.wo)
@@ -153,10 +227,32 @@ class SurfaceBSDF:
         if self.mirror and self.sample_delta:
             pick = active & (u1 >= c_s) & (u1 < c_r)
             bs.wo = dr.select(pick, reflect(-wi, nf), bs.wo)
+            w_r = Color3f(1.0)
+            if self.conductor:
+                w_r = m.tint * mitsuba_lobes.fresnel_conductor(dr.dot(nf, wi), m.cond_eta,
+                                                               m.cond_k)
+            bs.weight = dr.select(pick, w_r, bs.weight)
+            bs.delta |= pick
+            bs.valid |= pick
+        if self.plastic and self.sample_delta:
+            pick = active & (u1 >= c_r) & (u1 < c_c)
+            F = fresnel_dielectric(dr.dot(nf, wi), m.p_eta)[0]
+            bs.wo = dr.select(pick, reflect(-wi, nf), bs.wo)
+            bs.weight = dr.select(pick, m.p_specular * (F / dr.maximum(m.p_w, 1e-12)),
+                                  bs.weight)
+            bs.delta |= pick
+            bs.valid |= pick
+        if self.thin and self.sample_delta:
+            pick = active & (u1 >= c_c) & (u1 < c_h)
+            # Re-use u1 inside the lobe: reflect with probability R'.
+            u = (u1 - c_c) / dr.maximum(m.kh, 1e-12)
+            refl = u < mitsuba_lobes.thin_reflectance(dr.dot(nf, wi), m.h_eta)
+            bs.wo = dr.select(pick, dr.select(refl, reflect(-wi, nf), -wi), bs.wo)
             bs.weight = dr.select(pick, Color3f(1.0), bs.weight)
             bs.delta |= pick
             bs.valid |= pick
         if self.dielectric and self.sample_delta:
+            c_r = c_h  # the dielectric's range starts past the others
             pick = active & (u1 >= c_r) & (m.kt > 0)
             # Re-use u1 inside the lobe: reflect with probability F.
             u = (u1 - c_r) / dr.maximum(m.kt, 1e-12)

@@ -83,6 +83,8 @@ def lambert_only(bsdf, m) -> Bool:
         ok &= m.ks <= 0
     if bsdf.schlick:
         ok &= ~(m.schlick > 0)
+    if bsdf.plastic:
+        ok &= m.kp <= 0
     return ok
 
 

@@ -256,11 +256,12 @@ def albedo(bsdf: SurfaceBSDF, m, ns: Array3f, wi: Array3f, state, active: Bool) 
     """Directional albedo of the surface mixture for light arriving from ``wi``: the
     fraction of incident flux it scatters, ``k_d C + k_r + k_t`` (the Lambert lobe's
     albedo is ``C``, the mirror's 1, the dielectric's ``R + T = 1`` in flux). A Phong
-    lobe (cut by the horizon) or Schlick's BRDF has no closed form: then the whole
+    lobe (cut by the horizon), Schlick's BRDF or Mitsuba's lobes (Fresnel-weighted:
+    rtref.materials.mitsuba_lobes) have no closed form here: then the whole
     mixture's albedo is estimated by one BSDF sample drawn from numbers hashed off the
     generator's ``state`` (independent of the photon's own scattering, stream unchanged),
     in flux (``eta^2`` undoes the radiance scaling of refraction)."""
-    if bsdf.phong or bsdf.schlick:
+    if bsdf.phong or bsdf.schlick or bsdf.conductor or bsdf.plastic or bsdf.thin:
         from rtref.lpe.filter import hash_uniform
 
         u = [hash_uniform(state, 0x85EBCA6B + i) for i in range(3)]

@@ -85,6 +85,39 @@ class BumpMap(ImageMap):
 
 
 @dataclass
+class Conductor:
+    """Mitsuba's smooth ``conductor``: the mirror lobe reflects
+    ``specular * F_conductor(cos theta_i, eta + i k)`` per RGB channel (Mitsuba's
+    ``fresnel_conductor``; ``eta`` 0, ``k`` 1 is a perfect mirror)."""
+
+    eta: Vec3 = (0.0, 0.0, 0.0)
+    k: Vec3 = (1.0, 1.0, 1.0)
+    specular: Vec3 = (1.0, 1.0, 1.0)
+
+
+@dataclass
+class Plastic:
+    """Mitsuba's smooth ``plastic``: a dielectric coat of relative index ``eta``
+    (interior / exterior) over a diffuse base. Its lobe ``k_p`` is a delta reflection
+    ``specular F(cos theta_i)`` plus the base seen through the coat,
+    ``diffuse / (1 - Fdr) (1 - F_i) (1 - F_o) / (pi eta^2)`` with ``Fdr`` Mitsuba's
+    ``fresnel_diffuse_reflectance(1 / eta)``, times ``diffuse`` too where ``nonlinear``
+    (rtref.materials.mitsuba_lobes)."""
+
+    diffuse: Vec3 = (0.5, 0.5, 0.5)
+    specular: Vec3 = (1.0, 1.0, 1.0)
+    eta: float = 1.49 / 1.000277
+    nonlinear: bool = False
+
+    @property
+    def sampling_weight(self) -> float:
+        """Mitsuba's ``specular_sampling_weight``: the share of the coat's delta
+        reflection when the lobe is sampled (it changes no expected value)."""
+        s, d = float(np.mean(self.specular)), float(np.mean(self.diffuse))
+        return s / (s + d) if s + d > 0 else 0.5
+
+
+@dataclass
 class Surface:
     """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
 
@@ -103,6 +136,13 @@ class Surface:
     ``refractionamount``  ``kt``        ``kt``
     ``refraction``        ``ior``       ``eta`` = ior / ``<background refraction>``
     ====================  ============  ================================================
+
+    Mitsuba's smooth BSDFs that have no scene-format syntax (they come from Mitsuba
+    files and Python): ``conductor`` tints the mirror lobe with a conductor's Fresnel
+    reflectance; ``kp`` weighs a ``plastic`` lobe; ``kh`` a thin dielectric sheet of
+    relative index ``thin_eta``, which reflects ``R' = 2R / (1 + R)`` (R: Fresnel at
+    the sheet's angle; the slab's internal reflections summed) and passes ``1 - R'``
+    straight through. Then ``k_d = 1 - k_s - k_r - k_t - k_p - k_h``.
     """
 
     color: Vec3 = (0.8, 0.8, 0.8)
@@ -119,11 +159,16 @@ class Surface:
     bumpmap: BumpMap | None = None
     emission: Vec3 | None = None  # emitted radiance (area light), extension
     location: Location = field(default_factory=Location)
+    conductor: Conductor | None = None  # None: the mirror lobe is white and perfect
+    kp: float = 0.0  # k_p, Mitsuba's smooth plastic
+    plastic: Plastic | None = None
+    kh: float = 0.0  # k_h, Mitsuba's thin dielectric
+    thin_eta: float = 1.5
 
     @property
     def kd(self) -> float:
-        """k_d = 1 - k_s - k_r - k_t."""
-        return max(0.0, 1.0 - self.ks - self.kr - self.kt)
+        """k_d = 1 - k_s - k_r - k_t - k_p - k_h."""
+        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh)
 
 
 @dataclass

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from rtref.io.srgb import srgb_decode
-from rtref.scene.description import BumpMap, ImageMap, Surface
+from rtref.scene.description import BumpMap, Conductor, ImageMap, Plastic, Surface
 from rtref.scene.mitsuba_values import arr, matrix, rgb
 
 __all__ = ["BsdfMapping", "Lobes"]
@@ -34,10 +34,19 @@ class Lobes:
     ior: float | None = None
     one_sided: bool = False  # an opaque lobe that Mitsuba shades from the front only
     texture: ImageMap | None = None  # replaces C of the diffuse lobe (weight kd)
+    conductor: Conductor | None = None  # the mirror lobe's Fresnel and tint
+    kp: float = 0.0
+    plastic: Plastic | None = None
+    kh: float = 0.0
+    thin_eta: float | None = None
 
     def scaled(self, w: float) -> Lobes:
+        on = w > 0
         return Lobes(w * self.kd, w * self.kd_color, w * self.kr, w * self.kt, self.ior,
-                     self.one_sided and w > 0, self.texture if w > 0 else None)
+                     self.one_sided and on, self.texture if on else None,
+                     self.conductor if on else None, w * self.kp,
+                     self.plastic if on else None, w * self.kh,
+                     self.thin_eta if on else None)
 
 
 class BsdfMapping:
@@ -57,8 +66,10 @@ class BsdfMapping:
             else np.full(3, 0.8)
         s = Surface(color=tuple(float(c) for c in np.clip(color, 0.0, 1.0)), kr=lobes.kr,
                     kt=lobes.kt, ior=lobes.ior if lobes.ior is not None else 1.5,
-                    texture=lobes.texture, bumpmap=bump, location=self.loc(i))
-        if (lobes.kr > 0 or lobes.kt > 0) and lobes.kd > 0 and (
+                    texture=lobes.texture, bumpmap=bump, location=self.loc(i),
+                    conductor=lobes.conductor, kp=lobes.kp, plastic=lobes.plastic,
+                    kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5)
+        if (lobes.kr > 0 or lobes.kt > 0 or lobes.kp > 0 or lobes.kh > 0) and lobes.kd > 0 and (
                 np.any(color != 1.0) or lobes.texture is not None):
             self.note(i, "a mirror or dielectric mixed with a non-white diffuse lobe: "
                          "Mitsuba 3.8 - 3.9.1's blendbsdf weights the delta lobe's sample "
@@ -89,14 +100,51 @@ class BsdfMapping:
                 return None
             return Lobes(kd=1.0, kd_color=c, one_sided=not twosided and bool(np.any(c > 0)))
         if plugin == "conductor":
-            eta, k, r = value("eta.value"), value("k.value"), value("specular_reflectance"
-                                                                    ".value")
-            if not (eta is not None and np.all(eta == 0) and k is not None and np.all(k == 1)
-                    and r is not None and np.all(r == 1)):
-                self.problem(i, "only material 'none' with specular_reflectance 1 (a perfect "
-                                "mirror) has an rtref equivalent")
+            # eta and k as the instantiated object holds them (a named material's
+            # values in this RGB variant), not from a table of rtref's.
+            eta, k, r = (rgb(value(key + ".value")) for key in (
+                "eta", "k", "specular_reflectance"))
+            bad = [f"'{key}': found {v}, expected {want}" for key, v, want in (
+                ("eta", eta, "an RGB value >= 0"), ("k", k, "an RGB value >= 0"),
+                ("specular_reflectance", r, "an RGB colour in [0, 1]"))
+                if v is None or v.size != 3 or not np.all(np.isfinite(v)) or np.any(v < 0)
+                or (key == "specular_reflectance" and np.any(v > 1))]
+            if bad:
+                self.problem(i, "; ".join(bad) + " (constants: rtref's conductor is not "
+                                "textured)")
                 return None
-            return Lobes(kr=1.0, one_sided=not twosided)
+            if np.all(eta == 0) and np.all(k == 1) and np.all(r == 1):
+                return Lobes(kr=1.0, one_sided=not twosided)  # a perfect mirror
+            return Lobes(kr=1.0, one_sided=not twosided, conductor=Conductor(
+                tuple(map(float, eta)), tuple(map(float, k)), tuple(map(float, r))))
+        if plugin == "plastic":
+            eta = value("eta")
+            d = rgb(value("diffuse_reflectance.value"))
+            r = rgb(value("specular_reflectance.value", np.ones(1)))
+            bad = [f"'{key}': found {v}, expected an RGB colour in [0, 1] (a constant: "
+                   "rtref's plastic is not textured)" for key, v in (
+                       ("diffuse_reflectance", d), ("specular_reflectance", r))
+                   if v is None or v.size != 3 or not np.all(np.isfinite(v))
+                   or np.any(v < 0) or np.any(v > 1)]
+            if eta is None or not eta[0] > 0 or eta[0] == 1:
+                bad.append(f"'eta' {eta}: expected a relative index > 0 and not 1")
+            for b in bad:
+                self.problem(i, b)
+            if bad:
+                return None
+            nonlinear = bool(self.nodes.props[i].get("nonlinear", False))
+            return Lobes(kp=1.0, one_sided=not twosided, plastic=Plastic(
+                tuple(map(float, d)), tuple(map(float, r)), float(eta[0]), nonlinear))
+        if plugin == "thindielectric":
+            eta = value("eta")
+            tinted = [key for key in ("specular_reflectance", "specular_transmittance")
+                      if key in self.nodes.props[i]]
+            if tinted or eta is None or not eta[0] > 0:
+                self.problem(i, f"{', '.join(tinted) or f'eta {eta}'}: rtref's thin "
+                                "dielectric is untinted (specular_reflectance and "
+                                "_transmittance 1), of a relative index > 0")
+                return None
+            return Lobes(kh=1.0, thin_eta=float(eta[0]))
         if plugin == "dielectric":
             eta = value("eta")
             bad = [key for key in ("specular_reflectance", "specular_transmittance")
@@ -132,13 +180,29 @@ class BsdfMapping:
         if a.kt > 0 and b.kt > 0 and a.ior != b.ior:
             self.problem(i, "two dielectrics of different eta: rtref's surface has one")
             return None
+        for what, x, y in (("conductors", a.conductor if a.kr > 0 else None,
+                            b.conductor if b.kr > 0 else None),
+                           ("plastics", a.plastic, b.plastic),
+                           ("thin dielectrics", a.thin_eta, b.thin_eta)):
+            if x is not None and y is not None and x != y:
+                self.problem(i, f"two different {what}: rtref's surface has one")
+                return None
+        if (a.kr > 0 and b.kr > 0) and (a.conductor is None) != (b.conductor is None):
+            self.problem(i, "a perfect mirror mixed with a conductor: rtref's surface has "
+                            "one mirror lobe")
+            return None
+        if (a.kt > 0 or b.kt > 0) and (a.kh > 0 or b.kh > 0):
+            self.problem(i, "a dielectric mixed with a thin dielectric: rtref's surface "
+                            "transmits along one of them")
+            return None
         if (a.texture is not None and b.kd > 0) or (b.texture is not None and a.kd > 0):
             self.problem(i, "a textured diffuse lobe mixed with another diffuse lobe: "
                             "rtref's surface has one diffuse colour (or texture)")
             return None
         return Lobes(a.kd + b.kd, a.kd_color + b.kd_color, a.kr + b.kr, a.kt + b.kt,
                      a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
-                     a.texture or b.texture)
+                     a.texture or b.texture, a.conductor or b.conductor, a.kp + b.kp,
+                     a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta)
 
     # ---- Textures ----
 
