@@ -138,7 +138,7 @@ class BsdfMapping:
         if plugin == "thindielectric":
             eta = value("eta")
             tinted = [key for key in ("specular_reflectance", "specular_transmittance")
-                      if key in self.nodes.props[i]]
+                      if any(k.startswith(prefix + key) for k in params.keys())]
             if tinted or eta is None or not eta[0] > 0:
                 self.problem(i, f"{', '.join(tinted) or f'eta {eta}'}: rtref's thin "
                                 "dielectric is untinted (specular_reflectance and "
