@@ -115,3 +115,65 @@ def test_mitsuba_renders_the_converted_plastic_as_the_original(tmp_path):
     write_mitsuba_xml(rtref.load(path), out, spp=32)
     c = compare(mitsuba_estimate(out, 32), mitsuba_estimate(path, 32), alpha=ALPHA)
     assert c.verdict == "same", (c.p_value, c.metrics)
+
+
+@pytest.mark.slow
+@pytest.mark.statistical
+def test_photon_caustic_of_a_gold_mirror_is_the_tinted_mirror_image_term():
+    """The report's caustic scene (scenes/10-photon-caustic.xml) with its mirror made of
+    gold: ``LS+DE`` (photon mapping) on the floor equals the light's mirror image term
+    times ``F_c`` at the mirror point, per channel (photons carry the conductor's
+    reflectance). Points and tolerance as tests/test_lpe_render.py's mirror test (4 sigma
+    of the k-nearest estimate plus its bias). Fails where photons bounce off the
+    conductor as off a white mirror (the blue channel three times too bright)."""
+    import math
+
+    from tests.helpers import render_np
+    from tests.test_lpe_render import FLOOR_Z, LIGHT, MIRROR_Y, _hits_ball, mirror_term
+
+    from rtref.scene.description import Conductor, Surface
+    from test_bsdf_mitsuba_lobes import GOLD, np_fresnel_conductor
+
+    scene = rtref.load(SCENES.parent / "10-photon-caustic.xml")
+    mirror = next(o for o in scene.objects if o.name == "mirror")
+    mirror.surface = Surface(kr=1.0, conductor=Conductor(*GOLD))
+    W, H, k, radius = 48, 36, 100, 0.25
+    img = render_np(scene, integrator="photon", paths="LS+DE", width=W, height=H, spp=1,
+                    aa="none", photons=400_000, k=k, radius=radius, seed=11)
+    cam = scene.camera
+    R = cam.transform.rotation_matrix()
+    o = np.asarray(cam.transform.position, float)
+    scale = 2 * math.tan(math.radians(cam.fov) / 2) / W
+    ys, xs = np.mgrid[0:H, 0:W]
+    d = np.stack([np.ones_like(xs, float), (0.5 * W - (xs + 0.5)) * scale,
+                  (0.5 * H - (ys + 0.5)) * scale], -1) @ R.T
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    t = (FLOOR_Z - o[2]) / d[..., 2]
+    x = o + t[..., None] * d
+    front = (t > 0) & (x[..., 1] > MIRROR_Y + 0.05)
+    seen = front & ~_hits_ball(np.broadcast_to(o, x.shape).reshape(-1, 3),
+                               x.reshape(-1, 3)).reshape(H, W)
+    want, ok = mirror_term(x.reshape(-1, 3))
+    want, ok = want.reshape(H, W), ok.reshape(H, W)
+    # the conductor's reflectance where the path x -> light's image crosses the mirror
+    image = LIGHT + np.array([0, 2 * (MIRROR_Y - LIGHT[1]), 0])
+    v = image - x
+    cos = np.abs(v[..., 1]) / np.linalg.norm(v, axis=-1)
+    F = np_fresnel_conductor(cos.ravel(), *GOLD).reshape(H, W, 3)
+    ring = [np.array([math.cos(a), math.sin(a), 0.0]) * 1.5 * radius
+            for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
+    inner = ok.copy()
+    for off in ring:
+        inner &= mirror_term((x + off).reshape(-1, 3))[1].reshape(H, W)
+        inner &= (x + off)[..., 1] > MIRROR_Y
+    chosen = []
+    for iy, ix in np.argwhere(seen & inner):
+        if all(np.linalg.norm(x[iy, ix] - x[jy, jx]) >= 2 * radius for jy, jx in chosen):
+            chosen.append((iy, ix))
+    assert len(chosen) >= 10
+    got = np.array([img[iy, ix] for iy, ix in chosen])
+    ref = np.array([want[iy, ix] * F[iy, ix] for iy, ix in chosen])
+    ratio = got.mean(0) / ref.mean(0)
+    sigma = 1 / math.sqrt(k * len(chosen))
+    bias = 1 / (k - 1) + 0.005
+    assert np.all(np.abs(ratio - 1) <= 4 * sigma + bias), (ratio, sigma, len(chosen))
