@@ -30,17 +30,19 @@ class Material:
     emission: Color3f = field(default_factory=Color3f)  # emitted radiance
     schlick: Float = field(default_factory=Float)  # 1: the diffuse lobe is Schlick's BRDF
     roughness: Float = field(default_factory=Float)  # Schlick's r
-    # Mitsuba's lobes (rtref.materials.mitsuba_lobes)
-    tint: Color3f = field(default_factory=Color3f)  # conductor: specular_reflectance
-    cond_eta: Color3f = field(default_factory=Color3f)  # conductor: eta (real part)
-    cond_k: Color3f = field(default_factory=Color3f)  # conductor: k (imaginary part)
-    kp: Float = field(default_factory=Float)  # plastic weight
-    p_diffuse: Color3f = field(default_factory=Color3f)  # plastic: D, the base's constant
-    p_specular: Color3f = field(default_factory=Color3f)  # plastic: the coat's tint
-    p_eta: Float = field(default_factory=Float)  # plastic: the coat's relative index
-    p_w: Float = field(default_factory=Float)  # plastic: share of the coat in sampling
-    kh: Float = field(default_factory=Float)  # thin dielectric weight
-    h_eta: Float = field(default_factory=Float)  # thin dielectric: relative index
+    # Mitsuba's lobes (rtref.materials.mitsuba_lobes). None where the scene lacks the
+    # lobe: a gathered row is loop state (the photon integrators carry a material), so
+    # fields that are not there keep the kernels of scenes without them unchanged.
+    tint: Color3f | None = None  # conductor: specular_reflectance
+    cond_eta: Color3f | None = None  # conductor: eta (real part)
+    cond_k: Color3f | None = None  # conductor: k (imaginary part)
+    kp: Float | None = None  # plastic weight
+    p_diffuse: Color3f | None = None  # plastic: D, the base's constant
+    p_specular: Color3f | None = None  # plastic: the coat's tint
+    p_eta: Float | None = None  # plastic: the coat's relative index
+    p_w: Float | None = None  # plastic: share of the coat in sampling
+    kh: Float | None = None  # thin dielectric weight
+    h_eta: Float | None = None  # thin dielectric: relative index
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
@@ -62,9 +64,7 @@ class Materials:
         """The materials of the hits ``index``: only the fields of the lobes that
         ``effects`` (an :class:`rtref.device.effects.Effects`) has; the others stay zero."""
         m = Material(Color3f(0.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
-                     Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0),
-                     Color3f(1.0), Color3f(0.0), Color3f(1.0), Float(0.0), Color3f(0.0),
-                     Color3f(0.0), Float(1.5), Float(0.5), Float(0.0), Float(1.5))
+                     Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
         for lobe, names in LOBE_FIELDS.items():
             if getattr(effects, lobe, False):
                 for name in names:
