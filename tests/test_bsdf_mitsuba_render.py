@@ -177,3 +177,63 @@ def test_photon_caustic_of_a_gold_mirror_is_the_tinted_mirror_image_term():
     sigma = 1 / math.sqrt(k * len(chosen))
     bias = 1 / (k - 1) + 0.005
     assert np.all(np.abs(ratio - 1) <= 4 * sigma + bias), (ratio, sigma, len(chosen))
+
+
+def _mixed_scene():
+    """conductor-gold.xml with its mirror sphere made plastic and a thin sheet added."""
+    scene = rtref.load(SCENES / "conductor-gold.xml")
+    from rtref.scene.description import Plastic, Sphere, Surface, Transform
+
+    scene.objects[3].surface = Surface(kp=1.0, plastic=Plastic((0.2, 0.6, 0.3)))
+    scene.objects.append(Sphere(radius=0.3, transform=Transform((0.0, -0.7, 0.6)),
+                                surface=Surface(kh=1.0, thin_eta=1.4)))
+    return scene
+
+
+def test_the_primal_of_a_differentiable_render_is_the_plain_render():
+    """With a parameter's gradient on, the render (path replay) gives the plain image:
+    the parameters keep the plastic's and the thin sheet's weights (k_d would otherwise
+    be recomputed as 1 - k_s - k_r - k_t, adding a diffuse lobe to them)."""
+    import drjit as dr
+
+    scene = _mixed_scene()
+    kw = dict(integrator="path", spp=3, max_depth=5, width=20, height=12)
+    plain = np.asarray(rtref.render(scene, **kw))
+    params = rtref.traverse(scene)
+    key = next(k for k in params.keys() if k.endswith("surface.color"))
+    dr.enable_grad(params[key])
+    np.testing.assert_array_equal(np.asarray(rtref.render(scene, **kw)), plain)
+    dr.disable_grad(params[key])
+
+
+def test_forward_gradient_through_the_new_lobes_equals_central_differences():
+    """d(mean image)/d(floor colour) in forward mode against central differences (same
+    seed), the floor seen through the conductor, the coat and the thin sheet; in value,
+    the forward render is the plain image. Fails if applying the parameters changes the
+    new lobes' weights, or the replay's paths leave the primal's."""
+    import drjit as dr
+
+    from rtref.core.backend import Color3f
+
+    scene = _mixed_scene()
+    kw = dict(integrator="path", spp=4, max_depth=4, width=20, height=12, seed=2)
+    params = rtref.traverse(scene)
+    key = next(k for k in params.keys() if k.endswith("surface.color"))
+    base = np.asarray(dr.detach(params[key]), np.float64).ravel()
+    plain = np.asarray(rtref.render(scene, **kw), np.float64)
+    dr.enable_grad(params[key])
+    img = rtref.render(scene, **kw)
+    np.testing.assert_allclose(np.asarray(dr.detach(img), np.float64), plain, rtol=1e-4,
+                               atol=1e-5)
+    dr.set_grad(params[key], Color3f(1.0, 0.0, 0.0))
+    dr.forward_to(img)
+    g = float(np.asarray(dr.grad(img), np.float64)[..., 0].mean())
+    dr.disable_grad(params[key])
+    h, out = 0.01, []
+    for s in (h, -h):
+        params[key] = Color3f(float(base[0] + s), float(base[1]), float(base[2]))
+        params.update()
+        out.append(float(np.asarray(rtref.render(scene, **kw), np.float64)[..., 0].mean()))
+    params[key] = Color3f(*map(float, base))
+    params.update()
+    assert g == pytest.approx((out[0] - out[1]) / (2 * h), rel=1e-3)

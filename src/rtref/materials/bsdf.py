@@ -157,33 +157,6 @@ class SurfaceBSDF:
             w_r, w_t = w_r + m.kh * R, m.kh * (1.0 - R)
         return w_r, w_t
 
-    def delta_value(self, m: Material, n: Array3f, wi: Array3f, wo: Array3f, u1: Float,
-                    delta: Bool, value: Color3f) -> Color3f:
-        """``value`` (path replay's event value, rtref.integrators.prb) where ``u1`` chose
-        one of the Mitsuba lobes' deltas: that event's value, its weight times its share
-        (the conductor's mirror ``k_r tint F``, the coat's ``k_p s F``, the thin
-        dielectric's ``k_h R'`` or ``k_h (1 - R')``)."""
-        nf = facing(n, wi)
-        cos = dr.dot(nf, wi)
-        c_s = self.smooth_weight(m)
-        c_r = c_s + (m.kr if self.mirror else 0.0)
-        if self.conductor:
-            pick = delta & (u1 >= c_s) & (u1 < c_r)
-            F = mitsuba_lobes.fresnel_conductor(cos, m.cond_eta, m.cond_k)
-            value = dr.select(pick, m.kr * m.tint * F, value)
-        c_c = c_r
-        if self.plastic:
-            c_c = c_r + m.kp * m.p_w
-            pick = delta & (u1 >= c_r) & (u1 < c_c)
-            F = fresnel_dielectric(cos, m.p_eta)[0]
-            value = dr.select(pick, m.p_specular * (m.kp * F), value)
-        if self.thin:
-            pick = delta & (u1 >= c_c) & (u1 < c_c + m.kh)
-            R = mitsuba_lobes.thin_reflectance(cos, m.h_eta)
-            refl = dr.dot(wo, nf) > 0
-            value = dr.select(pick, Color3f(m.kh * dr.select(refl, R, 1.0 - R)), value)
-        return value
-
     # ---- Sampling ----
     def sample(self, m: Material, n: Array3f, wi: Array3f, u1: Float, u2: Array2f,
                active: Bool = True) -> BSDFSample:
