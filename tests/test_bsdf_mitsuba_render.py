@@ -194,7 +194,7 @@ def test_the_primal_of_a_differentiable_render_is_the_plain_render():
     """With a parameter's gradient on, the render (path replay) gives the plain image:
     the parameters keep the plastic's and the thin sheet's weights (k_d would otherwise
     be recomputed as 1 - k_s - k_r - k_t, adding a diffuse lobe to them)."""
-    import drjit as dr
+    from rtref.core.backend import dr
 
     scene = _mixed_scene()
     kw = dict(integrator="path", spp=3, max_depth=5, width=20, height=12)
@@ -211,9 +211,7 @@ def test_forward_gradient_through_the_new_lobes_equals_central_differences():
     seed), the floor seen through the conductor, the coat and the thin sheet; in value,
     the forward render is the plain image. Fails if applying the parameters changes the
     new lobes' weights, or the replay's paths leave the primal's."""
-    import drjit as dr
-
-    from rtref.core.backend import Color3f
+    from rtref.core.backend import Color3f, dr
 
     scene = _mixed_scene()
     kw = dict(integrator="path", spp=4, max_depth=4, width=20, height=12, seed=2)
@@ -237,3 +235,37 @@ def test_forward_gradient_through_the_new_lobes_equals_central_differences():
     params[key] = Color3f(*map(float, base))
     params.update()
     assert g == pytest.approx((out[0] - out[1]) / (2 * h), rel=1e-3)
+
+
+
+def test_path_replay_gives_the_coat_no_derivative_of_the_dielectric():
+    """Path replay's event value (rtref.integrators.prb) on a surface mixing plastic and a
+    dielectric: a coat event (u1 in the coat's range, before the dielectric's) carries no
+    derivative of k_t, a dielectric event does (k_t F). Fails if the replay takes the
+    coat's events for the dielectric's."""
+    from tests.helpers import scene_of
+
+    from rtref.core.backend import Array3f, Float, UInt32, dr
+    from rtref.device.scene import build
+    from rtref.integrators.prb import event_value
+    from rtref.materials.bsdf import SurfaceBSDF
+    from rtref.scene.description import Plastic, Sphere, Surface, Transform
+
+    surface = Surface(color=(0.5, 0.5, 0.5), kp=0.4, kt=0.4, ior=1.5,
+                      plastic=Plastic((0.2, 0.6, 0.3)))
+    dev = build(scene_of(Sphere(radius=1, transform=Transform((3, 0, 0)), surface=surface)),
+                4, 4)
+    bsdf = SurfaceBSDF(dev.effects)
+    m = dev.materials.at(UInt32(0), True, dev.effects)
+    dr.enable_grad(m.kt)
+    n, wi = Array3f(0, 0, 1), Array3f(0.6, 0, 0.8)
+    wo = Array3f(-0.6, 0, 0.8)
+    w = surface.plastic.sampling_weight
+    c_s = 0.2 + 0.4 * (1 - w)  # the smooth lobes' share
+    for u1, derivative in ((c_s + 0.2 * w, False), (0.95, True)):
+        v = event_value(bsdf, m, n, wi, wo, Float(u1), dr.full(dr.mask_t(Float), True, 1),
+                        dr.full(dr.mask_t(Float), True, 1))
+        dr.forward_from(m.kt)
+        d = float(np.asarray(dr.grad(v[0]))[0])
+        assert (d > 0) == derivative, (u1, d)
+        dr.clear_grad(v)

@@ -75,13 +75,13 @@ def event_value(bsdf: SurfaceBSDF, m, n: Array3f, wi: Array3f, wo: Array3f, u1: 
         value = dr.select(pick, Color3f(m.kr), value)
     if bsdf.dielectric:
         c_r = c_s + (m.kr if bsdf.mirror else 0.0)
+        if bsdf.plastic or bsdf.thin:  # their deltas lie between (rtref.materials.bsdf)
+            c_r = bsdf.dielectric_start(m)
         pick = delta & (u1 >= c_r)
         F, _, eta_it = fresnel_dielectric(dr.dot(wi, n), m.eta)
         refl = dr.dot(wo, n) * dr.dot(wi, n) > 0
         v = dr.select(refl, m.kt * F, m.kt * (1.0 - F) / (eta_it * eta_it))
         value = dr.select(pick, Color3f(v), value)
-    if bsdf.conductor or bsdf.plastic or bsdf.thin:
-        value = bsdf.delta_value(m, n, wi, wo, u1, delta, value)
     return value
 
 

@@ -157,6 +157,16 @@ class SurfaceBSDF:
             w_r, w_t = w_r + m.kh * R, m.kh * (1.0 - R)
         return w_r, w_t
 
+    def dielectric_start(self, m: Material) -> Float:
+        """Where the dielectric's range on ``u1`` begins: past the smooth lobes, the
+        mirror, the plastic's coat and the thin dielectric."""
+        c = self.smooth_weight(m) + (m.kr if self.mirror else 0.0)
+        if self.plastic:
+            c = c + m.kp * m.p_w
+        if self.thin:
+            c = c + m.kh
+        return c
+
     # ---- Sampling ----
     def sample(self, m: Material, n: Array3f, wi: Array3f, u1: Float, u2: Array2f,
                active: Bool = True) -> BSDFSample:
