@@ -115,7 +115,8 @@ def _shading(surfaces: list[Surface]) -> Shading:
             else:
                 bumps.append((k, tex, dr.opaque(Float, image_map.height)))
     # Whether a weight is zero, as the scene's effects ask (rtref.device.effects).
-    smooth = tuple(k for k, _, _ in bumps if surfaces[k].kr + surfaces[k].kt < 1)
+    smooth = tuple(k for k, _, _ in bumps
+                   if surfaces[k].kd + surfaces[k].ks + surfaces[k].kp > 0)
     return Shading(textures, bumps, smooth)
 
 
