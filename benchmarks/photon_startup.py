@@ -111,11 +111,12 @@ def run_row(scene: str, options: dict, cold: bool, warm_options: dict | None = N
             if out.returncode:
                 lines = out.stderr.strip().splitlines() or ["(no message)"]
                 raise RuntimeError(lines[-1])
-            # The last line of JSON (a scene's loader may print before it).
-            rows = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
-            if not rows:
+            # The result is the last JSON object printed (a scene's loader may print
+            # before it, on the same line).
+            at = out.stdout.rfind('{"wall"')
+            if at < 0:
                 raise RuntimeError(f"no result printed: {out.stdout.strip()[-200:]!r}")
-            return json.loads(rows[-1])
+            return json.loads(out.stdout[at:].splitlines()[0])
 
         warm = set() if cold else set(child(0, warm_options or options)["hashes"])
         row = child(1, options)
