@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 import rtref
+from helpers import mitsuba_file_estimate as mitsuba_estimate
 from rtref.scene import SceneError
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import compare
-from test_mitsuba_reader import ALPHA, SCENES, mitsuba_estimate
+from test_mitsuba_reader import ALPHA, SCENES
 
 FILES = ["conductor-gold", "plastic", "thindielectric"]
 SENSOR = """<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/>
