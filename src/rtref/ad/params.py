@@ -208,7 +208,6 @@ class SceneParameters(Mapping):
         """Replace the values of device scene ``dev`` by the parameters' (or by
         ``values``, one per key in order: the differentiable render's detached copies).
         The device arrays become functions of those values, so gradients reach them."""
-        from rtref.device.lights import PointLights
         from rtref.materials.surface import Material, Materials
 
         vals = dict(zip(self._entries, values if values is not None else self.leaves(),
@@ -256,7 +255,7 @@ class SceneParameters(Mapping):
                 intensity[i] = Color3f(light_I[i] * light_C[i])
         if intensity:
             packed = Color3f(*(_concat([c[k] for c in intensity]) for k in range(3)))
-            dev.lights = PointLights(dev.lights.position, packed, dev.lights.count)
+            dev.lights = dev.lights.with_intensity(packed)
 
 
 def _scatter(target, value, rows: list[int]):

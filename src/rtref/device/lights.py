@@ -1,21 +1,158 @@
-"""Point lights: radiant intensity ``I * color`` [W/sr], inverse-square falloff.
+"""Delta lights on the device: point, spot and directional (Mitsuba 3's ``point``,
+``spot`` and ``directional`` emitters).
 
-A surface at distance r whose normal is tilted by theta from the light receives
-irradiance ``E = I cos(theta) / r^2`` (scene format, "Frame and units").
+- point: radiant intensity ``I`` [W/sr] per channel; a surface at distance r whose
+  normal is tilted by theta from the light receives ``E = I cos(theta) / r^2`` (scene
+  format, "Frame and units");
+- spot: the same times the falloff ``s(theta')`` of the angle ``theta'`` between the
+  beam's axis and the direction toward the surface (:func:`spot_falloff`, Mitsuba's
+  ``spot.cpp``);
+- directional: irradiance ``E`` [W/m^2] per channel from an infinitely distant source,
+  arriving along ``axis``: ``E cos(theta)`` on a surface, no falloff with distance.
+
+The kind of each light is the scene's structure (each kind traces its own code); every
+value (positions, axes, angles, intensities) is an opaque device array, so scenes that
+differ in values share kernels, and a scene of point lights compiles what it always did.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
-from rtref.core.backend import Array3f, Color3f, UInt32, dr
+import numpy as np
+
+from rtref.core.backend import (
+    NUMPY_FLOAT,
+    Array2f,
+    Array3f,
+    Color3f,
+    Float,
+    UInt32,
+    dr,
+    from_numpy,
+)
+from rtref.scene.description import LIGHT_KINDS, Light
+from rtref.scene.errors import SceneError
+
+
+class Cone(NamedTuple):
+    """A spot's beam as its falloff reads it: ``cos(cutoff)``, ``cos(beam_width)``, the
+    cutoff in radians and ``1 / (cutoff - beam_width)`` [1/rad]."""
+
+    cos_cutoff: Float
+    cos_beam: Float
+    cutoff: Float
+    inv_width: Float
+
+
+class LightRow(NamedTuple):
+    """One light, broadcast: its kind, position (unused by a directional light), ``I``
+    or ``E`` per channel, unit axis (spot: the beam's; directional: where the light
+    travels; point: None) and the spot's :class:`Cone` (else None)."""
+
+    kind: str
+    position: Array3f
+    intensity: Color3f
+    axis: Array3f | None = None
+    cone: Cone | None = None
+
+
+def spot_falloff(cos_theta: Float, cone: Cone) -> Float:
+    """Mitsuba's spot falloff at ``cos_theta``, the cosine of the angle between the beam's
+    axis and the emitted direction: 1 where ``cos_theta >= cos(beam_width)``, else
+    ``(cutoff - acos(cos_theta)) / (cutoff - beam_width)`` (linear in the angle), and 0
+    unless ``cos_theta > cos(cutoff)``."""
+    beam = dr.select(cos_theta >= cone.cos_beam, 1.0,
+                     (cone.cutoff - dr.acos(cos_theta)) * cone.inv_width)
+    return dr.select(cos_theta > cone.cos_cutoff, beam, 0.0)
+
+
+def uniform_cone(u: Array2f, cos_cutoff: Float) -> Array3f:
+    """A direction uniform in the cone about +z within the angle whose cosine is
+    ``cos_cutoff`` (density ``1 / (2 pi (1 - cos_cutoff))``): ``cos theta`` uniform."""
+    cos_t = dr.fma(-u.x, 1.0 - cos_cutoff, 1.0)
+    sin_t = dr.safe_sqrt(1.0 - cos_t * cos_t)
+    s, c = dr.sincos(2.0 * dr.pi * u.y)
+    return Array3f(sin_t * c, sin_t * s, cos_t)
+
+
+def cone_solid_angle(cutoff_deg: float) -> float:
+    """Solid angle [sr] of the cone within ``cutoff_deg`` of an axis, ``2 pi (1 - cos c)``."""
+    return 2.0 * math.pi * (1.0 - math.cos(math.radians(cutoff_deg)))
+
+
+def spot_solid_angle(cutoff_deg: float, beam_deg: float) -> float:
+    """The falloff integrated over the sphere [sr], so that a spot's power is ``I`` times
+    it: ``2 pi int_0^c s(theta) sin(theta) dtheta = 2 pi (1 - (sin c - sin b) / (c - b))``
+    (integrating ``(c - theta) sin(theta)`` by parts), ``2 pi (1 - cos c)`` where the beam
+    fills the cone."""
+    c, b = math.radians(cutoff_deg), math.radians(beam_deg)
+    if c - b < 1e-6 * max(c, 1e-30):
+        return cone_solid_angle(cutoff_deg)
+    return 2.0 * math.pi * (1.0 - (math.sin(c) - math.sin(b)) / (c - b))
+
+
+def unit_direction(light: Light) -> np.ndarray:
+    """``light.direction`` normalised (float64)."""
+    d = np.asarray(light.direction, np.float64)
+    return d / np.linalg.norm(d)
+
+
+def check_light(light: Light) -> None:
+    """Refuse a light whose kind or fields have no meaning, with its location."""
+    what = f"light {light.name!r}" if light.name else "light"
+    loc = light.location if light.location.line else None
+    if light.kind not in LIGHT_KINDS:
+        raise SceneError(f"{what}: kind {light.kind!r}, expected one of "
+                         f"{', '.join(LIGHT_KINDS)}", loc)
+    if light.kind == "point":
+        return
+    d = np.asarray(light.direction, np.float64)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or not np.linalg.norm(d) > 0:
+        raise SceneError(f"{what}: {light.kind} light direction {light.direction}, "
+                         "expected three finite numbers, not all 0", loc)
+    if light.kind == "spot":
+        c, b = light.cutoff_angle, light.beam
+        if not (0.0 < c <= 180.0 and 0.0 <= b <= c):
+            raise SceneError(f"{what}: spot light cutoff_angle {c} and beam_width {b} "
+                             "degrees, expected 0 < cutoff_angle <= 180 and "
+                             "0 <= beam_width <= cutoff_angle", loc)
+
+
+def _floats(values) -> Float:
+    # Opaque, as the device scene's arrays are: a size-1 array would otherwise be a
+    # literal baked into the kernel.
+    x = from_numpy(Float, np.asarray(values, dtype=NUMPY_FLOAT))
+    dr.make_opaque(x)
+    return x
+
+
+def _array3(tp, rows):
+    a = np.asarray(rows, dtype=NUMPY_FLOAT).reshape(-1, 3)
+    return tp(*(_floats(a[:, c]) for c in range(3)))
 
 
 @dataclass
 class PointLights:
+    """Every delta light of a scene (the name is historical: point lights came first).
+
+    ``position`` and ``intensity`` (``I * color`` or, for a directional light, ``E *
+    color``) hold one row per light; ``kinds`` one of ``LIGHT_KINDS`` per light (empty:
+    all point lights); ``axis`` and ``cone`` (the :class:`Cone` fields as arrays) exist
+    only where a spot or directional light does, so a scene of point lights builds and
+    evaluates nothing more than it did; ``angles`` are each spot's angles in degrees.
+    """
+
     position: Array3f
-    intensity: Color3f  # I * color, per channel
+    intensity: Color3f  # I * color (E * color), per channel
     count: int
+    kinds: tuple[str, ...] = ()
+    axis: Array3f | None = None
+    cone: Cone | None = None
+    # host copies per light: a spot's (cutoff_angle, beam_width) in degrees, else None
+    angles: tuple = ()
     _rows: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -24,7 +161,50 @@ class PointLights:
         self._rows = [(dr.gather(Array3f, self.position, UInt32(i)),
                        dr.gather(Color3f, self.intensity, UInt32(i)))
                       for i in range(self.count)]
-        dr.eval(self._rows)
+        self._extra = {}
+        for i in range(self.count):
+            kind = self.kind(i)
+            if kind == "point":
+                continue
+            axis = dr.gather(Array3f, self.axis, UInt32(i))
+            cone = None if kind != "spot" else Cone(
+                *(dr.gather(Float, c, UInt32(i)) for c in self.cone))
+            self._extra[i] = (axis, cone)
+        dr.eval(self._rows, list(self._extra.values()))
+
+    def kind(self, i: int) -> str:
+        return self.kinds[i] if self.kinds else "point"
 
     def at(self, i: int) -> tuple[Array3f, Color3f]:
         return self._rows[i]
+
+    def row(self, i: int) -> LightRow:
+        """Light ``i`` with everything its kind needs."""
+        return LightRow(self.kind(i), *self._rows[i], *self._extra.get(i, (None, None)))
+
+    def with_intensity(self, intensity: Color3f) -> PointLights:
+        """The same lights with ``intensity`` (one row per light) in place of theirs."""
+        return replace(self, intensity=intensity, _rows=[])
+
+    @staticmethod
+    def build(lights: list[Light]) -> PointLights:
+        """The device lights of ``lights`` (each checked by :func:`check_light`)."""
+        for light in lights:
+            check_light(light)
+        position = _array3(Array3f, [light.position for light in lights] or [(0, 0, 0)])
+        intensity = _array3(Color3f, [tuple(light.intensity * c for c in light.color)
+                                      for light in lights] or [(0, 0, 0)])
+        kinds = tuple(light.kind for light in lights)
+        if all(k == "point" for k in kinds):
+            return PointLights(position, intensity, len(lights))
+        axis = _array3(Array3f, [unit_direction(light) if light.kind != "point"
+                                 else (0.0, 0.0, 1.0) for light in lights])
+        c = np.radians([light.cutoff_angle if light.kind == "spot" else 90.0
+                        for light in lights])
+        b = np.radians([light.beam if light.kind == "spot" else 45.0 for light in lights])
+        with np.errstate(divide="ignore"):
+            inv_width = 1.0 / (c - b)  # inf where the beam fills the cone: never read
+        cone = Cone(_floats(np.cos(c)), _floats(np.cos(b)), _floats(c), _floats(inv_width))
+        angles = tuple((light.cutoff_angle, light.beam) if light.kind == "spot" else None
+                       for light in lights)
+        return PointLights(position, intensity, len(lights), kinds, axis, cone, angles)

@@ -252,12 +252,7 @@ def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
     geometry, surfaces, free_prims, rows, where = _geometry(flat)
     outside = scene.background.ior
     materials = Materials(_material(surfaces or [Surface()], outside))
-    lit = [light for light in scene.lights]
-    lights = PointLights(
-        position=_array3(Array3f, [light.position for light in lit] or [(0, 0, 0)]),
-        intensity=_array3(Color3f, [tuple(light.intensity * c for c in light.color)
-                                    for light in lit] or [(0, 0, 0)]),
-        count=len(lit))
+    lights = PointLights.build(scene.lights)
     camera = Camera.from_description(scene.camera, width, height)
     emitters = _emitters(free_prims, len(surfaces), effects.background, rows, where)
     dev = DeviceScene(effects, geometry, materials, lights, camera,

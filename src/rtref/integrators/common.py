@@ -5,7 +5,8 @@ heuristic, and the three estimates a vertex contributes, in the manner of Mitsub
 
 - :func:`emitted`: light seen along a ray (the environment where it escapes, an emitting
   surface's front where it lands), weighted by MIS against next-event estimation;
-- :func:`point_lights`: next-event estimation to every point light (deltas: no MIS);
+- :func:`point_lights`: next-event estimation to every delta light, point, spot or
+  directional (no MIS);
 - :func:`emitter_nee`: next-event estimation of one emitter strategy, weighted by MIS
   against the BSDF.
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.device.lights import spot_falloff
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
 
 RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
@@ -123,10 +125,14 @@ def emitted(scene, hit, m, wi: Array3f, beta: Color3f, active: Bool, L: Color3f,
 
 def point_lights(scene, bsdf, hit, m, ns: Array3f, wi: Array3f, active: Bool, L: Color3f,
                  beta: Color3f | None = None, lobes=None) -> Color3f:
-    """``L`` plus the light of every point light a shadow ray reaches from ``hit``,
+    """``L`` plus the light of every delta light a shadow ray reaches from ``hit``,
     through the smooth lobes toward ``wi`` (shading normal ``ns``)::
 
-        L += sum_lights f(wi, wo) |cos theta_o| I / r^2
+        L += sum_lights f(wi, wo) |cos theta_o| I s(theta') / r^2
+
+    with ``s = 1`` for a point light and the spot's falloff for a spot
+    (:func:`rtref.device.lights.spot_falloff`); a directional light adds
+    ``f(wi, wo) |cos theta_o| E`` (:func:`_directional`).
 
     times the throughput ``beta`` where given. ``lobes``: the (D, G) masks of a light
     path expression. The two forms round differently: with a throughput the falloff is
@@ -136,9 +142,17 @@ def point_lights(scene, bsdf, hit, m, ns: Array3f, wi: Array3f, active: Bool, L:
     """
     sh = scene.shading
     for i in range(scene.lights.count):
-        pos, intensity = scene.lights.at(i)
+        light = scene.lights.row(i)
+        if light.kind == "directional":
+            L = _directional(scene, bsdf, hit, m, ns, wi, active, L, beta, lobes, light)
+            continue
+        pos, intensity = light.position, light.intensity
         shadow, dist = spawn_ray_to(hit.p, hit.n, pos)
         f = bsdf.eval(m, ns, wi, shadow.d, active, lobes)
+        if light.kind == "spot":
+            # Mitsuba's spot: I s(theta') / r^2, theta' between the axis and the
+            # direction from the light to the surface.
+            intensity = intensity * spot_falloff(-dr.dot(light.axis, shadow.d), light.cone)
         if beta is not None:
             f = f * dr.rcp(dist * dist)
         lit = active & (dr.max(dr.detach(f)) > 0) & sh.visible(hit, ns, shadow.d)
@@ -146,6 +160,19 @@ def point_lights(scene, bsdf, hit, m, ns: Array3f, wi: Array3f, active: Bool, L:
         value = f * intensity / (dist * dist) if beta is None else beta * f * intensity
         L = L + dr.select(lit, value, 0.0)
     return L
+
+
+def _directional(scene, bsdf, hit, m, ns, wi, active, L, beta, lobes, light) -> Color3f:
+    """``L`` plus the light of directional light ``light``: irradiance ``E`` arriving
+    along its axis, ``L += f(wi, wo) |cos theta_o| E`` with ``wo = -axis`` where a shadow
+    ray toward infinity escapes (Mitsuba's ``directional``: no falloff)."""
+    wo = -light.axis
+    shadow = spawn_ray(hit.p, hit.n, wo)
+    f = bsdf.eval(m, ns, wi, wo, active, lobes)
+    lit = active & (dr.max(dr.detach(f)) > 0) & scene.shading.visible(hit, ns, wo)
+    lit &= ~scene.geometry.occluded(shadow, lit)
+    value = f * light.intensity if beta is None else beta * f * light.intensity
+    return L + dr.select(lit, value, 0.0)
 
 
 def emitter_nee(scene, bsdf, hit, m, ns: Array3f, wi: Array3f, rng: PCG32, active: Bool,

@@ -4,6 +4,12 @@ lights, scattered by the surface mixture, stored where a surface has a smooth lo
 Emission, per RGB channel, with the photon count of each light proportional to its power:
 
 - point light: uniform directions, power ``4 pi I`` in all;
+- spot light: directions uniform in the cone within its cutoff, each photon's power
+  weighted by the falloff (:func:`rtref.device.lights.spot_falloff`), power ``I`` times
+  the falloff's solid angle (:func:`rtref.device.lights.spot_solid_angle`);
+- directional light (irradiance E): its direction, and an origin on the disc of radius R
+  across the scene's bounding sphere facing it, power ``pi R^2 E`` (Mitsuba's and pbrt's
+  ``directional``). Beyond that sphere (an infinite floor far away) none arrives;
 - emitting sphere or cylinder: a point by area and a cosine-weighted direction about the
   outward normal, power ``pi Le A``;
 - emitting CSG sphere or cylinder (a leaf of a CSG solid): a candidate point by area on
@@ -79,6 +85,12 @@ from rtref.core.backend import (
     dr,
 )
 from rtref.core.rng import lane_streams
+from rtref.device.lights import (
+    cone_solid_angle,
+    spot_falloff,
+    spot_solid_angle,
+    uniform_cone,
+)
 from rtref.geometry.ray import INF, Ray, spawn_ray
 from rtref.geometry.sampling import coordinate_system, from_frame, sample_area, uniform_sphere
 from rtref.geometry.sampling import square_to_cosine_hemisphere as cosine_dir
@@ -176,8 +188,17 @@ def check_emitters(dev) -> None:
 def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
     """Every light as (kind, index, power RGB [W]); a CSG emitter's is that of its whole
     leaf (an upper bound: only its candidates on the solid's boundary emit)."""
-    out = [("point", i, 4 * math.pi * np.asarray(I, float))
-           for i, I in enumerate(dev.light_intensities)]
+    out = []
+    for i, I in enumerate(dev.light_intensities):
+        row = dev.lights.row(i)
+        if row.kind == "point":
+            out.append(("point", i, 4 * math.pi * np.asarray(I, float)))
+        elif row.kind == "spot":
+            cone = dev.lights.angles[i]
+            out.append(("spot", i, spot_solid_angle(*cone) * np.asarray(I, float)))
+        else:
+            R = dev.bounds[1]
+            out.append(("directional", i, math.pi * R * R * np.asarray(I, float)))
     em = dev.emitters
     out += [("area", e, math.pi * np.asarray(Le, float) * A)
             for e, (A, Le) in enumerate(zip(em.areas, em.radiances, strict=True))]
@@ -210,6 +231,27 @@ def _emit(dev, lights, counts, rng: PCG32, n: int):
         if kind == "point":
             pos, _ = dev.lights.at(i)
             oo, dd = Array3f(pos), uniform_sphere(u1)
+        elif kind == "spot":
+            # Uniform in the cone within the cutoff (Mitsuba's spot sample_ray), each
+            # photon weighted by the falloff: phi / N s(theta) Omega_cone / Omega_spot,
+            # whose mean is phi / N.
+            light = dev.lights.row(i)
+            local = uniform_cone(u1, light.cone.cos_cutoff)
+            oo, dd = Array3f(light.position), from_frame(light.axis, local)
+            share = cone_solid_angle(dev.lights.angles[i][0]) / spot_solid_angle(
+                *dev.lights.angles[i])
+            p_each = p_each * (spot_falloff(local.z, light.cone) * dr.opaque(Float, share))
+        elif kind == "directional":
+            # A disc of the scene's bounding sphere's radius R across the light, before
+            # the sphere (Mitsuba's directional sample_ray): power E pi R^2.
+            light = dev.lights.row(i)
+            centre, R = dev.bounds
+            dd = light.axis
+            s, t = coordinate_system(dd)
+            R = dr.opaque(Float, R)
+            r, phi_ = dr.sqrt(u2.x) * R, 2 * dr.pi * u2.y
+            oo = dr.opaque(Array3f, centre.tolist()) - dd * R + s * (r * dr.cos(phi_)) + t * (
+                r * dr.sin(phi_))
         elif kind == "area":
             k, prim, _ = dev.emitters.area[i]
             oo, n_e = sample_area(dev.geometry.groups[k], prim, u1)

@@ -222,15 +222,44 @@ class CSG(Object):
     right_obj: Object | None = None
 
 
+LIGHT_KINDS = ("point", "spot", "directional")
+
+
 @dataclass
 class Light:
-    """A point light of radiant intensity ``intensity * color`` [W/sr per channel]."""
+    """A delta light, one of ``LIGHT_KINDS`` (Mitsuba 3's ``point``, ``spot`` and
+    ``directional`` emitters):
+
+    - ``point``: radiant intensity ``intensity * color`` [W/sr per channel] in every
+      direction from ``position``;
+    - ``spot``: the same from ``position`` toward ``direction`` (the beam's axis), times
+      Mitsuba's falloff ``s(theta)``: 1 within ``beam_width`` degrees of the axis, then
+      falling linearly in the angle, ``(cutoff - theta) / (cutoff - beam_width)``, to 0
+      at ``cutoff_angle`` degrees and beyond (:func:`rtref.device.lights.spot_falloff`);
+      ``beam_width`` None is 3/4 of ``cutoff_angle``, as in Mitsuba;
+    - ``directional``: an infinitely distant light, irradiance ``intensity * color``
+      [W/m^2 per channel] on a surface facing it, arriving along ``direction`` (where
+      the light travels; ``position`` is unused).
+
+    ``direction`` need not be unit length; :func:`rtref.device.lights.check_light`
+    says what is refused.
+    """
 
     intensity: float = 1.0
     color: Vec3 = (1.0, 1.0, 1.0)
     position: Vec3 = (0.0, 0.0, 0.0)
     name: str | None = None
     location: Location = field(default_factory=Location)
+    kind: str = "point"
+    direction: Vec3 = (0.0, 0.0, 1.0)
+    cutoff_angle: float = 20.0
+    beam_width: float | None = None
+
+    @property
+    def beam(self) -> float:
+        """The spot's full-intensity half-angle in degrees (Mitsuba's default: 3/4 of
+        the cutoff)."""
+        return self.cutoff_angle * 0.75 if self.beam_width is None else self.beam_width
 
 
 @dataclass

@@ -124,8 +124,8 @@ def flatten(scene: Scene) -> Flat:
 
 
 def bounds(scene: Scene, primitives: list[Placed]) -> tuple[np.ndarray, float]:
-    """``(centre, radius)``: a sphere around the camera, the point lights and the finite
-    ``primitives`` of ``scene`` (a plane is infinite and contributes its position only;
+    """``(centre, radius)``: a sphere around the camera, the point and spot lights and the
+    finite ``primitives`` of ``scene`` (a plane is infinite and contributes its position only;
     a cylinder, the sphere through its rims; a mesh, the corners of the box around its
     world vertices). The radius is at least 1e-3.
 
@@ -144,8 +144,10 @@ def bounds(scene: Scene, primitives: list[Placed]) -> tuple[np.ndarray, float]:
         pts.append(np.asarray(p.position, float))
         size = getattr(p.obj, "radius", 0.0)
         rad.append(float(np.hypot(size, getattr(p.obj, "height", 0.0) / 2)))
-    pts += [np.asarray(light.position, float) for light in scene.lights]
-    rad += [0.0] * len(scene.lights)
+    # A directional light is infinitely far: its position means nothing.
+    placed = [light for light in scene.lights if light.kind != "directional"]
+    pts += [np.asarray(light.position, float) for light in placed]
+    rad += [0.0] * len(placed)
     pts, rad = np.array(pts), np.array(rad)
     centre = (pts.min(0) + pts.max(0)) / 2
     radius = float(np.max(np.linalg.norm(pts - centre, axis=1) + rad))
