@@ -16,6 +16,7 @@ path, ``max_depth``    ``path``, same ``max_depth`` (same convention),     yes
                        ``rr_depth = 5``
 whitted/photon/sppm    ``path`` (the reference they approximate)           no: reported
 point light            ``point``, ``intensity = int * color``              yes
+spot, directional      ``spot``, ``directional`` (``convert.lights``)      yes
 background colour      ``constant`` emitter (none if black)                yes
 background refraction  every dielectric's ``ext_ior``                      yes
 emission               ``area`` emitter on the shape(s)                    yes
@@ -59,9 +60,10 @@ import numpy as np
 
 from rtref.convert import shapes as shape_mod
 from rtref.convert.csg_mesh import DEFAULT_TOLERANCE, csg_parts
+from rtref.convert.lights import light_emitter
 from rtref.convert.materials import Images, surface_bsdf
 from rtref.convert.notes import Notes
-from rtref.convert.plugins import MeshData, Point, Transform4, rgb
+from rtref.convert.plugins import MeshData, Transform4, rgb
 from rtref.device.effects import analyse
 from rtref.scene.description import CSG, Plane, Scene
 from rtref.scene.flatten import Flat, flatten
@@ -220,9 +222,7 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
         tree["environment"] = {"type": "constant", "radiance": rgb(bg.color)}
     used: set[str] = set(tree)
     for i, light in enumerate(scene.lights):
-        tree[_key("light", light.name, i, used)] = {
-            "type": "point", "position": Point(tuple(float(v) for v in light.position)),
-            "intensity": rgb([light.intensity * c for c in light.color])}
+        tree[_key("light", light.name, i, used)] = light_emitter(light)
 
     # ---- Free primitives ----
     for i, p in enumerate(free):

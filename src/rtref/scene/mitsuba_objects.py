@@ -158,7 +158,51 @@ class SceneMapper(ShapeMapping, BsdfMapping):
                                     color=vec(intensity / m) if m > 0 else (1.0, 1.0, 1.0),
                                     position=vec(position),
                                     location=self.loc(i)))
+            elif kind == "SpotLight":
+                lights.append(self.spot(e, i))
+            elif kind == "DirectionalEmitter":
+                lights.append(self.directional(e, i))
             elif kind == "ConstantBackgroundEmitter":
                 background = background + np.array(self.color(e, "radiance", 1e30))
         return lights, Background(color=vec(background), ior=1.0)
 
+    def spot(self, e, i: int) -> Light:
+        """Mitsuba's ``spot``: ``intensity`` from the translation of ``to_world`` toward its
+        +z, the falloff between ``beam_width`` and ``cutoff_angle`` (degrees). The falloff
+        reads the normalised local direction, so a uniformly scaled ``to_world`` is the
+        same light; a projected ``texture`` is refused."""
+        p = self.mi.traverse(e)
+        intensity = np.array(self.color(e, "intensity", 1e30))
+        m = float(intensity.max())
+        if "texture" in self.nodes.props[i]:
+            self.problem(i, "'texture': a projected texture; rtref's spot light has one "
+                            "intensity across its beam")
+        M = matrix(p["to_world"])
+        if similarity(M[:3, :3]) is None:
+            self.problem(i, "'to_world' shears, scales unevenly or mirrors the spot "
+                            "light; expected a rotation, a uniform scale and a translation")
+        axis = M[:3, 2] / np.linalg.norm(M[:3, 2])
+        cutoff, beam = float(arr(p["cutoff_angle"])[0]), float(arr(p["beam_width"])[0])
+        if not (0.0 < cutoff <= 180.0 and 0.0 <= beam <= cutoff):
+            self.problem(i, f"'cutoff_angle' {cutoff:g} and 'beam_width' {beam:g} degrees: "
+                            "expected 0 < cutoff_angle <= 180 and 0 <= beam_width <= "
+                            "cutoff_angle")
+        return Light(kind="spot", intensity=m,
+                     color=vec(intensity / m) if m > 0 else (1.0, 1.0, 1.0),
+                     position=vec(M[:3, 3]), direction=vec(axis), cutoff_angle=cutoff,
+                     beam_width=beam, location=self.loc(i))
+
+    def directional(self, e, i: int) -> Light:
+        """Mitsuba's ``directional``: ``irradiance`` arriving along ``to_world``'s +z (what
+        ``direction`` builds). Mitsuba uses that vector unnormalised as the direction
+        toward the light, so a ``to_world`` that scales it is refused."""
+        p = self.mi.traverse(e)
+        irradiance = np.array(self.color(e, "irradiance", 1e30))
+        m = float(irradiance.max())
+        d = matrix(p["to_world"])[:3, 2]
+        if abs(float(np.linalg.norm(d)) - 1.0) > 1e-5:
+            self.problem(i, f"'to_world' maps +z to a vector of length "
+                            f"{float(np.linalg.norm(d)):.6g}; expected a rotation (length 1)")
+        return Light(kind="directional", intensity=m,
+                     color=vec(irradiance / m) if m > 0 else (1.0, 1.0, 1.0),
+                     direction=vec(d / np.linalg.norm(d)), location=self.loc(i))

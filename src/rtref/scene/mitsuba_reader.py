@@ -47,7 +47,7 @@ _SUPPORTED = {
               "shapegroup", "instance"},
     "BSDF": {"diffuse", "conductor", "dielectric", "twosided", "blendbsdf", "bumpmap"},
     "Texture": {"uniform", "srgb", "d65", "bitmap"},
-    "Emitter": {"point", "area", "constant"},
+    "Emitter": {"point", "spot", "directional", "area", "constant"},
     "Sensor": {"perspective"},
     "Film": {"hdrfilm"},
     "ReconstructionFilter": None,  # any: box is exact, others warn

@@ -1,0 +1,47 @@
+"""rtref's delta lights as Mitsuba 3 emitters, each exact:
+
+===========  ======================================================================
+rtref        Mitsuba
+===========  ======================================================================
+point        ``point``, ``position``, ``intensity = int * color``
+spot         ``spot``, ``to_world`` with +z along the axis and the light's position,
+             ``intensity``, ``cutoff_angle``, ``beam_width`` (degrees)
+directional  ``directional``, ``to_world`` with +z along the direction the light
+             travels (a rotation), ``irradiance = int * color``
+===========  ======================================================================
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rtref.convert.plugins import Point, Transform4, rgb
+from rtref.device.lights import unit_direction
+from rtref.scene.description import Light
+
+__all__ = ["light_emitter"]
+
+
+def _frame(z: np.ndarray, position=(0.0, 0.0, 0.0)) -> Transform4:
+    """A rigid ``to_world`` mapping +z to the unit vector ``z`` and the origin to
+    ``position`` (the other two axes any orthonormal completion)."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, np.cross(z, x), z, position
+    return Transform4(m)
+
+
+def light_emitter(light: Light) -> dict:
+    """The Mitsuba emitter of ``light`` (the module's table)."""
+    value = rgb([light.intensity * c for c in light.color])
+    if light.kind == "spot":
+        return {"type": "spot", "intensity": value,
+                "to_world": _frame(unit_direction(light), light.position),
+                "cutoff_angle": float(light.cutoff_angle), "beam_width": float(light.beam)}
+    if light.kind == "directional":
+        return {"type": "directional", "irradiance": value,
+                "to_world": _frame(unit_direction(light))}
+    return {"type": "point", "position": Point(tuple(float(v) for v in light.position)),
+            "intensity": value}
