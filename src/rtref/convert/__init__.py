@@ -78,7 +78,7 @@ def write_mitsuba_xml(scene, out_path, **options) -> Conversion:
 def convert_file(scene_path, out_path, stderr=None, **options) -> Conversion:
     """What ``rtref convert SCENE -o OUT.xml`` does: load, convert, write, and print each
     warning to ``stderr`` as ``rtref: warning: ...`` (the rendering command's form)."""
-    from rtref.scene import load
+    from rtref import load  # either format, as every command reads
 
     stderr = stderr if stderr is not None else sys.stderr
     allow = options.pop("allow_outside_paths", False)

@@ -110,6 +110,8 @@ CATEGORY = {
     "path": "integrator",
     "direct": "integrator",
     "point": "emitter",
+    "spot": "emitter",
+    "directional": "emitter",
     "constant": "emitter",
     "area": "emitter",
     "sphere": "shape",

@@ -174,7 +174,7 @@ class SceneMapper(ShapeMapping, BsdfMapping):
         p = self.mi.traverse(e)
         intensity = np.array(self.color(e, "intensity", 1e30))
         m = float(intensity.max())
-        if "texture" in self.nodes.props[i]:
+        if "texture" in self.nodes.refs[i]:
             self.problem(i, "'texture': a projected texture; rtref's spot light has one "
                             "intensity across its beam")
         M = matrix(p["to_world"])
