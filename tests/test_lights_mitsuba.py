@@ -5,8 +5,8 @@ integrator, and written back by the converter.
   lookat's axis, the rotations' image of +z, Mitsuba's defaults).
 - rtref's ``path`` against Mitsuba's ``path`` on ``scenes/mitsuba/spot-light.xml`` and
   ``directional-light.xml`` (:func:`rtref.validation.stats.compare`, as
-  tests/test_mitsuba_reader.py does), and rtref's Whitted against Mitsuba's direct light
-  (``path`` with ``max_depth`` 2: the scenes are diffuse).
+  tests/test_mitsuba_reader.py does), and rtref's Whitted and its path tracer's ``LDE``
+  against Mitsuba's direct light (``path`` with ``max_depth`` 2: the scenes are diffuse).
 - Photon mapping and SPPM against rtref's path tracer on the same files, within bounds
   set from their measured bias (below).
 - The converter's emitters against the file's, parameter by parameter, after
@@ -129,10 +129,13 @@ def test_path_agrees_with_mitsuba_on_the_same_file(name):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", FILES)
-def test_whitted_agrees_with_mitsubas_direct_light(name):
+@pytest.mark.parametrize("integrator, kw", [("whitted", dict(spp=64, aa="stochastic")),
+                                            ("path", dict(spp=256, paths="LDE"))])
+def test_direct_light_agrees_with_mitsubas(name, integrator, kw):
+    """Whitted's image, and the path tracer's light path expression ``LDE`` (the delta
+    lights as ``L``), are Mitsuba's direct light on these diffuse scenes."""
     path = SCENES / f"{name}.xml"
-    test = render_estimate(rtref.load(path), seed=1, integrator="whitted", spp=64,
-                           aa="stochastic")
+    test = render_estimate(rtref.load(path), seed=1, integrator=integrator, **kw)
     c = compare(test, mitsuba_estimate(path, 16, max_depth=2), alpha=ALPHA)
     assert c.verdict == "same", (name, c.p_value, c.metrics)
 

@@ -1,7 +1,8 @@
 """The Whitted ray tracer of the report (4.1, 5.4), made physical.
 
-Direct light from every point light through the smooth lobes (diffuse and normalised
-Phong), with a shadow ray each; mirror and dielectric rays followed recursively, each
+Direct light from every delta light (point, spot, directional:
+:func:`rtref.integrators.common.point_lights`) through the smooth lobes (diffuse and
+normalised Phong), with a shadow ray each; mirror and dielectric rays followed recursively, each
 branch weighted by its lobe's weight (and Fresnel's split for the dielectric) until a
 branch's importance, the largest channel of the product of the weights along it, falls
 below ``IMPORTANCE_CUTOFF`` or the path reaches ``max_depth`` segments. Escaping camera,
