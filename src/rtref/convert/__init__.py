@@ -78,10 +78,18 @@ def write_mitsuba_xml(scene, out_path, **options) -> Conversion:
 def convert_file(scene_path, out_path, stderr=None, **options) -> Conversion:
     """What ``rtref convert SCENE -o OUT.xml`` does: load, convert, write, and print each
     warning to ``stderr`` as ``rtref: warning: ...`` (the rendering command's form)."""
-    from rtref import load  # either format, as every command reads
+    from rtref.scene import load, mitsuba_reader
 
     stderr = stderr if stderr is not None else sys.stderr
     allow = options.pop("allow_outside_paths", False)
+    # Either format, as rtref.load reads (which this package may not import: rtref
+    # imports it).
+    try:
+        head = Path(scene_path).read_bytes()[: 1 << 16]
+    except OSError:
+        head = b""  # the rtref reader reports the unreadable file
+    if mitsuba_reader.is_mitsuba(head):
+        load = mitsuba_reader.load
     with _warnings.catch_warnings(record=True) as caught:
         _warnings.simplefilter("always")
         scene = load(scene_path, allow_outside_paths=allow)
