@@ -75,6 +75,8 @@ def event_value(bsdf: SurfaceBSDF, m, n: Array3f, wi: Array3f, wo: Array3f, u1: 
         value = dr.select(pick, Color3f(m.kr), value)
     if bsdf.dielectric:
         c_r = c_s + (m.kr if bsdf.mirror else 0.0)
+        if bsdf.plastic or bsdf.thin:  # their deltas lie between (rtref.materials.bsdf)
+            c_r = bsdf.dielectric_start(m)
         pick = delta & (u1 >= c_r)
         F, _, eta_it = fresnel_dielectric(dr.dot(wi, n), m.eta)
         refl = dr.dot(wo, n) * dr.dot(wi, n) > 0

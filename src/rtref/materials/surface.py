@@ -30,13 +30,27 @@ class Material:
     emission: Color3f = field(default_factory=Color3f)  # emitted radiance
     schlick: Float = field(default_factory=Float)  # 1: the diffuse lobe is Schlick's BRDF
     roughness: Float = field(default_factory=Float)  # Schlick's r
+    # Mitsuba's lobes (rtref.materials.mitsuba_lobes). None where the scene lacks the
+    # lobe: a gathered row is loop state (the photon integrators carry a material), so
+    # fields that are not there keep the kernels of scenes without them unchanged.
+    tint: Color3f | None = None  # conductor: specular_reflectance
+    cond_eta: Color3f | None = None  # conductor: eta (real part)
+    cond_k: Color3f | None = None  # conductor: k (imaginary part)
+    kp: Float | None = None  # plastic weight
+    p_diffuse: Color3f | None = None  # plastic: D, the base's constant
+    p_specular: Color3f | None = None  # plastic: the coat's tint
+    p_eta: Float | None = None  # plastic: the coat's relative index
+    p_w: Float | None = None  # plastic: share of the coat in sampling
+    kh: Float | None = None  # thin dielectric weight
+    h_eta: Float | None = None  # thin dielectric: relative index
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
 LOBE_FIELDS = {
     "diffuse": ("color", "kd"), "phong": ("ks", "exponent"), "mirror": ("kr",),
     "dielectric": ("kt", "eta"), "emitters": ("emission",),
-    "schlick": ("schlick", "roughness"),
+    "schlick": ("schlick", "roughness"), "conductor": ("tint", "cond_eta", "cond_k"),
+    "plastic": ("kp", "p_diffuse", "p_specular", "p_eta", "p_w"), "thin": ("kh", "h_eta"),
 }
 
 
@@ -52,7 +66,7 @@ class Materials:
         m = Material(Color3f(0.0), Float(0.0), Float(0.0), Float(0.0), Float(0.0),
                      Float(0.0), Float(1.0), Color3f(0.0), Float(0.0), Float(1.0))
         for lobe, names in LOBE_FIELDS.items():
-            if getattr(effects, lobe):
+            if getattr(effects, lobe, False):
                 for name in names:
                     arr = getattr(self.rows, name)
                     setattr(m, name, dr.gather(type(arr), arr, index, active))

@@ -83,6 +83,8 @@ def lambert_only(bsdf, m) -> Bool:
         ok &= m.ks <= 0
     if bsdf.schlick:
         ok &= ~(m.schlick > 0)
+    if bsdf.plastic:
+        ok &= m.kp <= 0
     return ok
 
 
@@ -162,6 +164,7 @@ class PhotonIrradiance:
             r2) else float(radius)
         left = accumulate(me, dr.opaque(Float, first))
         rest = dr.gather(UInt32, me, dr.compress(left))
+        dr.eval(rest)  # an array like ``me``: both steps run one kernel
         if dr.width(rest):
             accumulate(rest, dr.opaque(Float, radius))
         dr.eval(E)

@@ -298,11 +298,12 @@ def albedo(bsdf: SurfaceBSDF, m, ns: Array3f, wi: Array3f, state, active: Bool) 
     """Directional albedo of the surface mixture for light arriving from ``wi``: the
     fraction of incident flux it scatters, ``k_d C + k_r + k_t`` (the Lambert lobe's
     albedo is ``C``, the mirror's 1, the dielectric's ``R + T = 1`` in flux). A Phong
-    lobe (cut by the horizon) or Schlick's BRDF has no closed form: then the whole
+    lobe (cut by the horizon), Schlick's BRDF or Mitsuba's lobes (Fresnel-weighted:
+    rtref.materials.mitsuba_lobes) have no closed form here: then the whole
     mixture's albedo is estimated by one BSDF sample drawn from numbers hashed off the
     generator's ``state`` (independent of the photon's own scattering, stream unchanged),
     in flux (``eta^2`` undoes the radiance scaling of refraction)."""
-    if bsdf.phong or bsdf.schlick:
+    if bsdf.phong or bsdf.schlick or bsdf.conductor or bsdf.plastic or bsdf.thin:
         from rtref.lpe.filter import hash_uniform
 
         u = [hash_uniform(state, 0x85EBCA6B + i) for i in range(3)]
@@ -400,8 +401,9 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
             break
         if dr.width(idx) == 1 and dr.width(alive) > 1:
             # Dr.Jit compiles a width-1 array as a scalar, a new kernel for the same
-            # scene: one dead lane (power 0, never stored) keeps the wavefront wider.
-            idx = UInt32(idx[0], dr.compress(~alive)[0])
+            # scene: one dead lane (power 0, never stored) keeps the wavefront wider,
+            # found on the host (a kernel for it would run only in such renders).
+            idx = UInt32(idx[0], int(np.flatnonzero(~alive.numpy())[0]))
         o, d = dr.gather(Array3f, nxt.o, idx), dr.gather(Array3f, nxt.d, idx)
         power = dr.gather(Color3f, new, idx)
         specular_only = dr.gather(Bool, specular_only, idx)
