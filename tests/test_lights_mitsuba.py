@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 import rtref
+from helpers import mitsuba_file_estimate
 from rtref.scene import SceneError
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import Estimate, compare
@@ -43,11 +44,12 @@ def mitsuba_estimate(path: Path, spp: int, max_depth: int | None = None) -> Esti
     (with ``max_depth``: its ``path`` integrator at that depth instead of the file's)."""
     import mitsuba as mi
 
+    if max_depth is None:
+        return mitsuba_file_estimate(path, spp, REPLICAS)
     ms = mi.load_file(str(path))
-    kw = {} if max_depth is None else {
-        "integrator": mi.load_dict({"type": "path", "max_depth": max_depth})}
-    imgs = np.stack([np.asarray(mi.render(ms, spp=spp, seed=s, **kw), np.float64)
-                     for s in range(REPLICAS)])
+    integrator = mi.load_dict({"type": "path", "max_depth": max_depth})
+    imgs = np.stack([np.asarray(mi.render(ms, spp=spp, seed=s, integrator=integrator),
+                                np.float64) for s in range(REPLICAS)])
     return Estimate(imgs.mean(0), imgs.var(0, ddof=1) / REPLICAS, REPLICAS)
 
 
