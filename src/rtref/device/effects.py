@@ -26,7 +26,7 @@ class Effects:
     textures: bool
     bumpmaps: bool
     csg: bool
-    point_lights: int
+    point_lights: int  # delta lights: point, spot and directional
     emitters: bool
     background: bool  # a non-black environment
     schlick: bool = False  # a diffuse lobe is Schlick's BRDF
@@ -51,7 +51,7 @@ class Effects:
             ("schlick brdf", self.schlick), ("conductor", self.conductor),
             ("plastic", self.plastic), ("thin dielectric", self.thin)) if on]
         if self.point_lights:
-            out.append(f"point lights x{self.point_lights}")
+            out.append(f"delta lights (point, spot, directional) x{self.point_lights}")
         return out
 
     def describe(self) -> str:
