@@ -183,10 +183,18 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
     # differ from the later ones'.
     sum1, m2, d2, *last = (dr.opaque(Color3f, 0.0, W * H) for _ in range(5))
     done = 0
-    if pure:
-        rehearse(lambda: _trace_pass(scene, radiance, samples, next(samples.passes()),
-                                     diff, last))
-    for p in samples.passes():
+    passes = list(samples.passes())
+    if len(passes) == 1:
+        # One pass (one sample per pixel, or aa=none): its kernel is compiled once
+        # either way, and it is the whole image; no rehearsal (its tracing would be a
+        # good share of a small render's time), no merge.
+        s1, m2, d2, *_ = _trace_pass(scene, radiance, samples, passes[0], diff, last)
+        dr.eval(s1, m2, d2)
+        sum1, done = s1, spp
+        passes = []
+    elif pure:
+        rehearse(lambda: _trace_pass(scene, radiance, samples, passes[0], diff, last))
+    for p in passes:
         k = p.count
         s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, samples, p, diff, last)
         # The pass is its own kernel, the same for every pass: fused with the merge
