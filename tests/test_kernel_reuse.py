@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from helpers import at, scene_of, surface
-from rtref.core.backend import dr
+from rtref.core.backend import Array3f, Color3f, Float, UInt32, dr
 from rtref.rendering.render import render_result
 from rtref.scene.description import Plane, Sphere
 
@@ -128,6 +128,31 @@ def test_two_samples_then_five_compile_nothing(integrator):
     a = _kernel_hashes(scene, integrator=integrator, seed=0, spp=2, **photons)
     b = _kernel_hashes(scene, integrator=integrator, seed=1, spp=5, **photons)
     assert b <= a, f"{len(b - a)} of {len(b)} kernels are new"
+
+
+def test_a_bounce_that_stores_one_photon_runs_the_usual_kernels():
+    """The photon tracer's bounces are joined, then the stored photons selected at once.
+    What would make it fail: a selection per bounce, whose one stored photon is
+    scattered by a kernel of width one (compiled apart, as a scalar)."""
+    from rtref.photon.trace import Photons, _concat
+
+    def wavefront(n, stored):
+        z = dr.zeros(Float, n) + dr.opaque(Float, 1.0)
+        v = Array3f(z, z, z)
+        u = dr.zeros(UInt32, n) + dr.opaque(UInt32, 1)
+        ph = Photons(v, Color3f(z, z, z), Array3f(z, z, z), Array3f(z, z, z), u, u, u)
+        keep = dr.arange(UInt32, n) < dr.opaque(UInt32, stored)
+        dr.eval(ph, keep)
+        return ph, keep
+
+    hashes = []
+    for stored in (3, 1):
+        parts = [wavefront(6, 4), wavefront(4, stored)]
+        with recorded_kernels() as h:
+            out = _concat(parts)
+        assert len(out) == 4 + stored
+        hashes.append(h)
+    assert hashes[1] <= hashes[0], f"{len(hashes[1] - hashes[0])} kernels are new"
 
 
 def test_numpy_buffers_reach_kernels_aligned():

@@ -395,7 +395,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         stats.escaped += _sum(power, ~hit.valid)
         stats.absorbed += _sum(lost, hit.valid)
         stats.residual_var += _sum(residual * residual)
-        stored.append(here.select(store))
+        stored.append((here, store))
         idx = dr.compress(alive)
         if dr.width(idx) == 0:
             break
@@ -430,18 +430,26 @@ def empty_photons() -> Photons:
     return Photons(Array3f(), Color3f(), Array3f(), Array3f(), UInt32(), UInt32(), UInt32())
 
 
-def _concat(parts: list[Photons]) -> Photons:
-    """One :class:`Photons` from the per-bounce parts, scattered into place on the device."""
-    parts = [p for p in parts if len(p) > 0]
-    total = sum(len(p) for p in parts)
+def _concat(parts: list[tuple[Photons, Bool]]) -> Photons:
+    """The stored photons of the per-bounce wavefronts ``(photons, store)``: the
+    wavefronts scattered into place on the device, then the stored ones selected at once.
+    (Selected per bounce, a bounce that stored one photon would scatter it in a kernel
+    of width one, compiled as a scalar: a kernel only some renders run. A wavefront is
+    never that narrow, see the dead lane above.)"""
+    parts = [(p, m) for p, m in parts if len(p) > 0]
+    total = sum(len(p) for p, _ in parts)
     out = Photons(dr.zeros(Array3f, total), dr.zeros(Color3f, total),
                   dr.zeros(Array3f, total), dr.zeros(Array3f, total),
                   dr.zeros(UInt32, total), dr.zeros(UInt32, total), dr.zeros(UInt32, total))
+    keep = dr.zeros(Bool, total)
     start = 0
-    for p in parts:
+    for p, m in parts:
         idx = dr.arange(UInt32, len(p)) + dr.opaque(UInt32, start)  # opaque: no kernel per offset
         for name in ("position", "power", "wi", "normal", "kind", "state", "segments"):
             dr.scatter(getattr(out, name), getattr(p, name), idx)
+        dr.scatter(keep, m, idx)
         start += len(p)
+    dr.eval(out, keep)
+    out = out.select(keep) if total else out
     dr.eval(out)
     return out
