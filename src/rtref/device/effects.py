@@ -34,6 +34,7 @@ class Effects:
     conductor: bool = False  # a mirror lobe has a conductor's Fresnel reflectance
     plastic: bool = False  # smooth plastic: a delta and a smooth part
     thin: bool = False  # a thin dielectric sheet
+    rough: bool = False  # a rough conductor (microfacets; smooth, glossy)
 
     @property
     def specular(self) -> bool:
@@ -49,7 +50,8 @@ class Effects:
             ("textures", self.textures), ("bump maps", self.bumpmaps), ("csg", self.csg),
             ("area lights", self.emitters), ("background", self.background),
             ("schlick brdf", self.schlick), ("conductor", self.conductor),
-            ("plastic", self.plastic), ("thin dielectric", self.thin)) if on]
+            ("plastic", self.plastic), ("thin dielectric", self.thin),
+            ("rough conductor", self.rough)) if on]
         if self.point_lights:
             out.append(f"point lights x{self.point_lights}")
         return out
@@ -94,4 +96,5 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
         conductor=any(s.conductor is not None and s.kr > 0 for s in surfaces),
         plastic=any(s.plastic is not None and s.kp > 0 for s in surfaces),
         thin=any(s.kh > 0 for s in surfaces),
+        rough=any(s.rough is not None and s.kg > 0 for s in surfaces),
     )

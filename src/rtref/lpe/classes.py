@@ -43,7 +43,7 @@ class VertexTypes:
         t = ""
         if effects.diffuse or getattr(effects, "plastic", False):
             t += "D"
-        if effects.phong or effects.schlick:
+        if effects.phong or effects.schlick or getattr(effects, "rough", False):
             t += "G"
         if effects.specular:
             t += "S"

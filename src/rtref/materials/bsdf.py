@@ -25,9 +25,12 @@ Lobes (the sampling density of each, solid angle):
   (:mod:`rtref.materials.schlick`);
 - Mitsuba's conductor (a tinted mirror), plastic (a delta and a cosine-sampled smooth
   part, shares ``k_p w`` and ``k_p (1 - w)``) and thin dielectric (deltas):
-  :mod:`rtref.materials.mitsuba_lobes`.
+  :mod:`rtref.materials.mitsuba_lobes`;
+- Mitsuba's rough conductor ``k_g`` (GGX or Beckmann microfacets, visible normals sampled):
+  :mod:`rtref.materials.microfacet`.
 
-The ranges of ``u1``: the smooth lobes first (diffuse, Phong, the plastic's smooth part),
+The ranges of ``u1``: the smooth lobes first (diffuse, Phong, the plastic's smooth part,
+the rough conductor),
 so that ``[0, c_s)`` picks them (:meth:`SurfaceBSDF.smooth_weight`), then the mirror,
 the plastic's coat, the thin dielectric and the dielectric.
 """
@@ -38,7 +41,7 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, dr
 from rtref.geometry.sampling import from_frame, square_to_cosine_hemisphere, square_to_phong_lobe
-from rtref.materials import mitsuba_lobes, schlick
+from rtref.materials import microfacet, mitsuba_lobes, schlick
 from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
 
 INV_PI = 1.0 / dr.pi
@@ -72,6 +75,7 @@ class SurfaceBSDF:
         self.conductor = getattr(effects, "conductor", False)
         self.plastic = getattr(effects, "plastic", False)
         self.thin = getattr(effects, "thin", False)
+        self.rough = getattr(effects, "rough", False)
         # Lobes whose sampling code is traced (rtref.lpe.filter prunes those no path
         # class needs). Their ranges on u1 stay, so the other lobes are picked as before.
         self.sample_smooth = True
@@ -79,10 +83,10 @@ class SurfaceBSDF:
 
     @property
     def smooth(self) -> bool:
-        return self.diffuse or self.phong or self.plastic
+        return self.diffuse or self.phong or self.plastic or self.rough
 
     def smooth_weight(self, m: Material) -> Float:
-        """``k_d + k_s + k_p (1 - w)``: the share of the smooth lobes (of those the scene
+        """``k_d + k_s + k_p (1 - w) + k_g``: the share of the smooth lobes (of those the scene
         has) in sampling."""
         c = Float(0.0)
         if self.diffuse:
@@ -91,6 +95,8 @@ class SurfaceBSDF:
             c += m.ks
         if self.plastic:
             c += m.kp * (1.0 - m.p_w)
+        if self.rough:
+            c += m.kg
         return c
 
     # ---- Smooth lobes: value and density ----
@@ -99,7 +105,8 @@ class SurfaceBSDF:
         """``f(wi, wo) |cos theta_o|`` of the smooth lobes, and their mixture density.
 
         ``lobes``: optional masks ``(D, G)`` (Bool or bool) keeping the value of the
-        Lambert lobe (``D``) and of the glossy ones (Phong, Schlick's: ``G``); the
+        Lambert lobe (``D``) and of the glossy ones (Phong, Schlick's, the rough
+        conductor: ``G``); the
         density is always the whole mixture's (light path expressions, rtref.lpe)."""
         keep_d, keep_g = (True, True) if lobes is None else lobes
         nf = facing(n, wi)
@@ -131,6 +138,12 @@ class SurfaceBSDF:
             v_p = m.p_diffuse * (m.kp * t * INV_PI * cos_o)
             value += v_p if lobes is None else dr.select(keep_d, v_p, 0.0)
             pdf += m.kp * (1.0 - m.p_w) * INV_PI * cos_o
+        if self.rough:
+            v_g, p_g = microfacet.eval_pdf(m.g_alpha, m.g_beckmann > 0, m.g_eta, m.g_k,
+                                           m.g_spec, nf, wi, wo)
+            v_g = v_g * m.kg
+            value += v_g if lobes is None else dr.select(keep_g, v_g, 0.0)
+            pdf += m.kg * p_g
         return dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
 
     def eval(self, m, n, wi, wo, active=True, lobes=None) -> Color3f:
@@ -175,13 +188,17 @@ class SurfaceBSDF:
         bs = BSDFSample(Array3f(0.0), Color3f(0.0), Float(0.0), Bool(False), Float(1.0),
                         Bool(False))
         # Lobe boundaries on u1: [0, kd) diffuse, [kd, kd+ks) Phong, then the plastic's
-        # smooth part, mirror, the plastic's coat, thin dielectric, dielectric. Weights
+        # smooth part, the rough conductor, mirror, the plastic's coat, thin dielectric,
+        # dielectric. Weights
         # the scene lacks are zero, so their ranges are empty.
         c_d = m.kd if self.diffuse else Float(0.0)
         c_s = c_d + (m.ks if self.phong else 0.0)
         c_g = c_s
         if self.plastic:
             c_s = c_s + m.kp * (1.0 - m.p_w)
+        c_q = c_s
+        if self.rough:
+            c_s = c_s + m.kg
         c_r = c_s + (m.kr if self.mirror else 0.0)
         c_c = c_r + m.kp * m.p_w if self.plastic else c_r
         c_h = c_c + m.kh if self.thin else c_c
@@ -201,6 +218,10 @@ class SurfaceBSDF:
             if self.plastic:
                 wo_p = from_frame(nf, square_to_cosine_hemisphere(u2))
                 wo = dr.select(u1 >= c_g, wo_p, wo) if self.diffuse or self.phong else wo_p
+            if self.rough:
+                wo_q = microfacet.sample(m.g_alpha, m.g_beckmann > 0, nf, wi, u2)
+                wo = dr.select(u1 >= c_q, wo_q, wo) if (
+                    self.diffuse or self.phong or self.plastic) else wo_q
             value, pdf = self.eval_pdf(m, n, wi, wo, pick)
             ok = pick & (pdf > 0)
             bs.wo = dr.select(ok, wo, bs.wo)

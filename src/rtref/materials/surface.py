@@ -43,6 +43,12 @@ class Material:
     p_w: Float | None = None  # plastic: share of the coat in sampling
     kh: Float | None = None  # thin dielectric weight
     h_eta: Float | None = None  # thin dielectric: relative index
+    kg: Float | None = None  # rough conductor weight (rtref.materials.microfacet)
+    g_alpha: Float | None = None  # rough conductor: alpha
+    g_beckmann: Float | None = None  # rough conductor: 1 Beckmann, 0 GGX
+    g_eta: Color3f | None = None  # rough conductor: eta (real part)
+    g_k: Color3f | None = None  # rough conductor: k (imaginary part)
+    g_spec: Color3f | None = None  # rough conductor: specular_reflectance
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
@@ -51,6 +57,7 @@ LOBE_FIELDS = {
     "dielectric": ("kt", "eta"), "emitters": ("emission",),
     "schlick": ("schlick", "roughness"), "conductor": ("tint", "cond_eta", "cond_k"),
     "plastic": ("kp", "p_diffuse", "p_specular", "p_eta", "p_w"), "thin": ("kh", "h_eta"),
+    "rough": ("kg", "g_alpha", "g_beckmann", "g_eta", "g_k", "g_spec"),
 }
 
 

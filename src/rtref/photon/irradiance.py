@@ -85,6 +85,8 @@ def lambert_only(bsdf, m) -> Bool:
         ok &= ~(m.schlick > 0)
     if bsdf.plastic:
         ok &= m.kp <= 0
+    if bsdf.rough:
+        ok &= m.kg <= 0
     return ok
 
 

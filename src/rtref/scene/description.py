@@ -118,6 +118,20 @@ class Plastic:
 
 
 @dataclass
+class RoughConductor:
+    """Mitsuba's ``roughconductor``, isotropic: microfacets of roughness ``alpha`` with
+    the ``distribution`` ``"ggx"`` or ``"beckmann"``, Smith's separable shadowing and
+    masking, and ``specular * F_conductor(wi.h, eta + i k)`` per RGB channel
+    (rtref.materials.microfacet). Its lobe ``k_g`` is smooth (glossy)."""
+
+    alpha: float = 0.1
+    distribution: str = "beckmann"
+    eta: Vec3 = (0.0, 0.0, 0.0)
+    k: Vec3 = (1.0, 1.0, 1.0)
+    specular: Vec3 = (1.0, 1.0, 1.0)
+
+
+@dataclass
 class Surface:
     """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
 
@@ -142,7 +156,8 @@ class Surface:
     reflectance; ``kp`` weighs a ``plastic`` lobe; ``kh`` a thin dielectric sheet of
     relative index ``thin_eta``, which reflects ``R' = 2R / (1 + R)`` (R: Fresnel at
     the sheet's angle; the slab's internal reflections summed) and passes ``1 - R'``
-    straight through. Then ``k_d = 1 - k_s - k_r - k_t - k_p - k_h``.
+    straight through; ``kg`` a ``roughconductor`` lobe (``rough``). Then
+    ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g``.
     """
 
     color: Vec3 = (0.8, 0.8, 0.8)
@@ -164,11 +179,13 @@ class Surface:
     plastic: Plastic | None = None
     kh: float = 0.0  # k_h, Mitsuba's thin dielectric
     thin_eta: float = 1.5
+    kg: float = 0.0  # k_g, Mitsuba's rough conductor
+    rough: RoughConductor | None = None
 
     @property
     def kd(self) -> float:
-        """k_d = 1 - k_s - k_r - k_t - k_p - k_h."""
-        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh)
+        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g."""
+        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh - self.kg)
 
 
 @dataclass

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from rtref.io.srgb import srgb_decode
-from rtref.scene.description import BumpMap, Conductor, ImageMap, Plastic, Surface
+from rtref.scene.description import BumpMap, Conductor, ImageMap, Plastic, RoughConductor, Surface
 from rtref.scene.mitsuba_values import arr, matrix, rgb
 
 __all__ = ["BsdfMapping", "Lobes"]
@@ -39,6 +39,8 @@ class Lobes:
     plastic: Plastic | None = None
     kh: float = 0.0
     thin_eta: float | None = None
+    kg: float = 0.0
+    rough: RoughConductor | None = None
 
     def scaled(self, w: float) -> Lobes:
         on = w > 0
@@ -46,7 +48,8 @@ class Lobes:
                      self.one_sided and on, self.texture if on else None,
                      self.conductor if on else None, w * self.kp,
                      self.plastic if on else None, w * self.kh,
-                     self.thin_eta if on else None)
+                     self.thin_eta if on else None, w * self.kg,
+                     self.rough if on else None)
 
 
 class BsdfMapping:
@@ -68,7 +71,8 @@ class BsdfMapping:
                     kt=lobes.kt, ior=lobes.ior if lobes.ior is not None else 1.5,
                     texture=lobes.texture, bumpmap=bump, location=self.loc(i),
                     conductor=lobes.conductor, kp=lobes.kp, plastic=lobes.plastic,
-                    kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5)
+                    kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5, kg=lobes.kg,
+                    rough=lobes.rough)
         if (lobes.kr > 0 or lobes.kt > 0 or lobes.kp > 0 or lobes.kh > 0) and lobes.kd > 0 and (
                 np.any(color != 1.0) or lobes.texture is not None):
             self.note(i, "a mirror or dielectric mixed with a non-white diffuse lobe: "
@@ -117,6 +121,8 @@ class BsdfMapping:
                 return Lobes(kr=1.0, one_sided=not twosided)  # a perfect mirror
             return Lobes(kr=1.0, one_sided=not twosided, conductor=Conductor(
                 tuple(map(float, eta)), tuple(map(float, k)), tuple(map(float, r))))
+        if plugin == "roughconductor":
+            return self.rough_conductor(i, value, params, prefix, twosided)
         if plugin == "plastic":
             eta = value("eta")
             d = rgb(value("diffuse_reflectance.value"))
@@ -183,7 +189,8 @@ class BsdfMapping:
         for what, x, y in (("conductors", a.conductor if a.kr > 0 else None,
                             b.conductor if b.kr > 0 else None),
                            ("plastics", a.plastic, b.plastic),
-                           ("thin dielectrics", a.thin_eta, b.thin_eta)):
+                           ("thin dielectrics", a.thin_eta, b.thin_eta),
+                           ("rough conductors", a.rough, b.rough)):
             if x is not None and y is not None and x != y:
                 self.problem(i, f"two different {what}: rtref's surface has one")
                 return None
@@ -202,7 +209,44 @@ class BsdfMapping:
         return Lobes(a.kd + b.kd, a.kd_color + b.kd_color, a.kr + b.kr, a.kt + b.kt,
                      a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
                      a.texture or b.texture, a.conductor or b.conductor, a.kp + b.kp,
-                     a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta)
+                     a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta,
+                     a.kg + b.kg, a.rough or b.rough)
+
+    def rough_conductor(self, i: int, value, params, prefix: str,
+                        twosided: bool) -> Lobes | None:
+        """``roughconductor`` as the lobe ``k_g`` (rtref.materials.microfacet):
+        isotropic, of constant alpha, eta, k and specular_reflectance."""
+        props = self.nodes.props[i]
+        bad = []
+        if any(prefix + key in params.keys() for key in ("alpha_u.value", "alpha_v.value")):
+            au, av = value("alpha_u.value"), value("alpha_v.value")
+            if au is None or av is None or au.size != 1 or av.size != 1 or au[0] != av[0]:
+                bad.append(f"'alpha_u' {au}, 'alpha_v' {av}: rtref's rough conductor is "
+                           "isotropic (expected one constant 'alpha')")
+            alpha = au
+        else:
+            alpha = value("alpha.value")
+        if not bad and (alpha is None or alpha.size != 1 or not np.isfinite(alpha[0])
+                        or not alpha[0] > 0):
+            bad.append(f"'alpha': found {alpha}, expected a constant > 0 (rtref's rough "
+                       "conductor is not textured)")
+        dist = str(props.get("distribution", "beckmann"))
+        if dist not in ("ggx", "beckmann"):
+            bad.append(f"'distribution' {dist}: expected 'ggx' or 'beckmann'")
+        eta, k, r = (rgb(value(key + ".value", np.ones(1) if key[0] == "s" else None))
+                     for key in ("eta", "k", "specular_reflectance"))
+        bad += [f"'{key}': found {v}, expected {want}" for key, v, want in (
+            ("eta", eta, "an RGB value >= 0"), ("k", k, "an RGB value >= 0"),
+            ("specular_reflectance", r, "an RGB colour in [0, 1]"))
+            if v is None or v.size != 3 or not np.all(np.isfinite(v)) or np.any(v < 0)
+            or (key == "specular_reflectance" and np.any(v > 1))]
+        if bad:
+            self.problem(i, "; ".join(bad) + " (constants: rtref's rough conductor is not "
+                            "textured)")
+            return None
+        return Lobes(kg=1.0, one_sided=not twosided, rough=RoughConductor(
+            float(alpha[0]), dist, tuple(map(float, eta)), tuple(map(float, k)),
+            tuple(map(float, r))))
 
     # ---- Textures ----
 
