@@ -36,6 +36,9 @@ plastic k_p       ``plastic``, ``diffuse_reflectance``,         yes
                   ``ext_ior`` = 1, ``nonlinear``
 thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
                   ``ext_ior`` = 1
+rough conductor   ``roughconductor``, ``distribution``,         yes
+k_g               ``alpha``, ``eta``, ``k``,
+                  ``specular_reflectance`` (RGB)
 dielectric        ``dielectric``, ``int_ior`` = refraction,     yes
                   ``ext_ior`` = the background's refraction
 two-sided opaque  ``twosided`` around the opaque lobes          yes
@@ -253,6 +256,11 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         opaque.append((kr, {"type": "conductor", "material": "none"} if c is None else {
             "type": "conductor", "eta": rgb(c.eta), "k": rgb(c.k),
             "specular_reflectance": rgb(c.specular)}, True))
+    if s.kg > 0.0 and s.rough is not None:
+        g = s.rough
+        opaque.append((s.kg, {"type": "roughconductor", "distribution": g.distribution,
+                              "alpha": float(g.alpha), "eta": rgb(g.eta), "k": rgb(g.k),
+                              "specular_reflectance": rgb(g.specular)}, False))
     if s.kp > 0.0 and s.plastic is not None:
         p = s.plastic
         # A delta and a smooth part: mixed with any other lobe, a blend mixes both kinds.

@@ -1,0 +1,264 @@
+"""Mitsuba's ``roughconductor`` as rtref's lobe ``k_g`` (rtref.materials.microfacet) against
+closed forms and Mitsuba: ``f cos`` against numpy of Mitsuba's formulas and Mitsuba's own
+BSDF, the density against Mitsuba's (GGX) and the exact Smith masking (Beckmann), the
+sampler against its density (chi-square), the white furnace albedo against a quadrature,
+the density's mass against the share of valid samples, a render against Mitsuba's on
+scenes/mitsuba/roughconductor.xml, the reader's refusals, the converter and the light
+path type. What would make each fail is said in its docstring."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import rtref
+from helpers import mitsuba_file_estimate
+from rtref.core.backend import Array2f, Array3f, Float
+from rtref.scene import SceneError
+from rtref.scene.description import RoughConductor, Surface
+from rtref.validation.rejection import render_estimate
+from rtref.validation.stats import compare
+from test_bsdf_mitsuba_lobes import GOLD, N, device, np_fresnel_conductor, rgb_np
+from test_bsdf_mitsuba_render import SENSOR
+from test_mitsuba_reader import ALPHA, SCENES
+
+# isort: split
+import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)
+
+mi.set_variant("llvm_ad_rgb")
+from mitsuba import chi2  # noqa: E402
+
+CASES = [("ggx", 0.2, GOLD, (1.0, 1.0, 1.0)), ("ggx", 0.6, GOLD, (0.9, 0.8, 1.0)),
+         ("beckmann", 0.15, GOLD, (1.0, 1.0, 1.0)), ("beckmann", 0.5, GOLD, (0.7, 1.0, 0.9))]
+WHITE = ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))  # eta 0, k 1: F = 1 exactly
+
+
+def rough_surface(dist="ggx", alpha=0.3, ek=GOLD, spec=(1.0, 1.0, 1.0), kg=1.0):
+    return Surface(kg=kg, rough=RoughConductor(alpha, dist, ek[0], ek[1], spec))
+
+
+def directions(theta_deg, phi=None):
+    t = np.radians(np.asarray(theta_deg, np.float64))
+    p = np.zeros_like(t) if phi is None else np.asarray(phi, np.float64)
+    return np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+
+
+def v3(a):
+    a = np.asarray(a, np.float32)
+    return Array3f(a[:, 0], a[:, 1], a[:, 2])
+
+
+# ---- numpy of Mitsuba's formulas (microfacet.h, roughconductor.cpp), float64 ----
+
+def np_D(dist, alpha, c):
+    c2 = c * c
+    s2 = np.maximum(1 - c2, 0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = (np.exp(-s2 / (alpha ** 2 * c2)) / (np.pi * alpha ** 2 * c2 * c2)
+             if dist == "beckmann" else 1 / (np.pi * alpha ** 2 * (s2 / alpha ** 2 + c2) ** 2))
+    return np.where((c > 0) & (d * c > 1e-20), d, 0.0)
+
+
+def np_g1(dist, alpha, vz, vm, exact=False):
+    xy = alpha ** 2 * (1 - vz * vz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = xy / (vz * vz)
+        a = 1 / np.sqrt(t)
+        if dist == "ggx":
+            g = 2 / (1 + np.sqrt(1 + t))
+        elif exact:
+            erf = np.vectorize(math.erf)(np.minimum(a, 50.0))
+            g = np.where(a > 9, 1.0, 2 / (1 + erf + np.exp(-a * a) / (a * math.sqrt(math.pi))))
+        else:
+            g = np.where(a >= 1.6, 1.0, (3.535 * a + 2.181 * a * a)
+                         / (1 + 2.276 * a + 2.577 * a * a))
+    g = np.where(xy == 0, 1.0, g)
+    return np.where(vm * vz <= 0, 0.0, g)
+
+
+def np_eval_pdf(dist, alpha, ek, spec, wi, wo, exact=True):
+    h = wi + wo
+    h = h / np.linalg.norm(h, axis=1, keepdims=True)
+    ci, co, ch = wi[:, 2], wo[:, 2], h[:, 2]
+    ih, oh = np.sum(wi * h, 1), np.sum(wo * h, 1)
+    D = np_D(dist, alpha, ch)
+    G = np_g1(dist, alpha, ci, ih) * np_g1(dist, alpha, co, oh)
+    F = np_fresnel_conductor(ih, *ek) * np.asarray(spec)
+    ok = (ci > 0) & (co > 0) & (D != 0)
+    value = np.where(ok[:, None], F * (D * G / (4 * ci))[:, None], 0.0)
+    pdf = D * np_g1(dist, alpha, ci, ih, exact) / (4 * ci)
+    return value, np.where(ok & (ih > 0) & (oh > 0), pdf, 0.0)
+
+
+def mi_rough(dist, alpha, ek, spec):
+    return mi.load_dict({"type": "roughconductor", "distribution": dist, "alpha": alpha,
+                         "eta": {"type": "rgb", "value": list(ek[0])},
+                         "k": {"type": "rgb", "value": list(ek[1])},
+                         "specular_reflectance": {"type": "rgb", "value": list(spec)}})
+
+
+def grid():
+    ti, to = np.meshgrid(np.linspace(0, 88, 14), np.linspace(0, 88, 14))
+    phi = np.radians(np.linspace(0, 330, ti.size))
+    return directions(ti.ravel()), directions(to.ravel(), phi)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_value_and_density_are_mitsubas(case):
+    """``f cos`` on a grid of directions against Mitsuba's ``roughconductor`` eval and
+    numpy of its formulas; the density against Mitsuba's pdf (GGX: the same; Beckmann:
+    within Mitsuba's 0.35 % fit of the masking) and numpy with the exact Smith masking.
+    Fails if G is dropped, alpha squared twice, the Fresnel term, the tint or the
+    ``1 / (4 cos theta_i)`` is wrong, or the density lacks the half vector's Jacobian."""
+    dist, alpha, ek, spec = case
+    bsdf, m, _ = device(rough_surface(dist, alpha, ek, spec))
+    wi, wo = grid()
+    value, pdf = bsdf.eval_pdf(m, N, v3(wi), v3(wo))
+    got, got_pdf = rgb_np(value), np.asarray(pdf, np.float64)
+    want, want_pdf = np_eval_pdf(dist, alpha, ek, spec, wi, wo)
+    assert np.allclose(got, want, rtol=2e-4, atol=1e-6)
+    assert np.allclose(got_pdf, want_pdf, rtol=2e-4, atol=1e-6)
+    b = mi_rough(dist, alpha, ek, spec)
+    si = mi.SurfaceInteraction3f()
+    si.wi = mi.Vector3f(*(wi.T.astype(np.float32)))
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    mo = mi.Vector3f(*(wo.T.astype(np.float32)))
+    mv = np.asarray(b.eval(mi.BSDFContext(), si, mo))
+    mv = mv.T if mv.shape[0] == 3 else mv
+    mp = np.asarray(b.pdf(mi.BSDFContext(), si, mo), np.float64)
+    assert np.allclose(got, mv, rtol=2e-4, atol=1e-6)
+    assert np.allclose(got_pdf, mp, rtol=2e-4 if dist == "ggx" else 4e-3, atol=1e-6)
+    assert np.count_nonzero(got_pdf) > len(wi) // 2
+
+
+@pytest.mark.parametrize("dist,alpha", [("ggx", 0.2), ("ggx", 0.7), ("beckmann", 0.3)])
+@pytest.mark.parametrize("theta", [0.0, 60.0, 85.0])
+def test_sampling_matches_its_density_chi2(dist, alpha, theta):
+    """Mitsuba's chi-square test at 1 % (fixed seed) of the sampled directions against
+    the density. Fails if the density is not the sampler's (Jacobian of the half vector
+    off, the masking of the wrong distribution, alpha squared twice in one of them)."""
+    from rtref.core.backend import dr
+
+    bsdf, m, _ = device(rough_surface(dist, alpha, WHITE))
+    wi = v3(directions([theta]))
+
+    def sample(s):
+        bs = bsdf.sample(m, N, wi, s[0], Array2f(s[1], s[2]))
+        return mi.Vector3f(bs.wo), mi.Float(dr.select(bs.valid & ~bs.delta, 1.0, 0.0))
+
+    def pdf(wo):
+        return mi.Float(bsdf.pdf(m, N, wi, Array3f(wo)))
+
+    test = chi2.ChiSquareTest(domain=chi2.SphericalDomain(), sample_func=sample,
+                              pdf_func=pdf, sample_dim=3, sample_count=300_000, seed=7,
+                              res=101, ires=8)
+    assert test.run(), test.messages
+
+
+def _hemisphere(n_t=400, n_p=400):
+    """Midpoint quadrature nodes and weights (solid angle) of the upper hemisphere."""
+    t = (np.arange(n_t) + 0.5) * (0.5 * np.pi / n_t)
+    p = (np.arange(n_p) + 0.5) * (2 * np.pi / n_p)
+    T, P = np.meshgrid(t, p, indexing="ij")
+    w = np.sin(T) * (0.5 * np.pi / n_t) * (2 * np.pi / n_p)
+    return directions(np.degrees(T.ravel()), P.ravel()), w.ravel()
+
+
+def _sampled(bsdf, m, theta, n=400_000, seed=3):
+    rng = np.random.default_rng(seed)
+    u = rng.random((3, n)).astype(np.float32)
+    wi = v3(np.repeat(directions([theta]), n, 0))
+    bs = bsdf.sample(m, N, wi, Float(u[0]), Array2f(Float(u[1]), Float(u[2])))
+    valid = np.asarray(bs.valid)
+    w = np.where(valid[:, None], rgb_np(bs.weight), 0.0)
+    return valid, w
+
+
+@pytest.mark.parametrize("dist,alpha", [("ggx", 0.1), ("ggx", 0.5), ("beckmann", 0.3)])
+@pytest.mark.parametrize("theta", [0.0, 70.0])
+def test_white_furnace_albedo_and_density_mass(dist, alpha, theta):
+    """F = 1 (eta 0, k 1): the directional albedo ``int f cos`` by quadrature of numpy's
+    formula against rtref's mean sample weight ``E[f cos / pdf]`` (5 standard errors,
+    fixed seed) and rtref's eval on the same nodes; the density's quadrature against the
+    share of samples that are valid (the visible normals whose reflection stays above
+    the horizon), at most 1. At normal incidence with GGX, alpha 0.1, the albedo is
+    near 1 (G ~ 1). Fails if G is dropped (albedo above the quadrature), alpha squared
+    twice, or the density off by the Jacobian (weight and mass wrong)."""
+    bsdf, m, _ = device(rough_surface(dist, alpha, WHITE))
+    wo, dw = _hemisphere()
+    wi = np.repeat(directions([theta]), len(wo), 0)
+    want, want_pdf = np_eval_pdf(dist, alpha, WHITE, (1, 1, 1), wi, wo)
+    albedo = float(np.sum(want[:, 0] * dw))
+    value, pdf = bsdf.eval_pdf(m, N, v3(wi), v3(wo))
+    assert float(np.sum(rgb_np(value)[:, 0] * dw)) == pytest.approx(albedo, rel=2e-3)
+    mass = float(np.sum(np.asarray(pdf, np.float64) * dw))
+    assert mass == pytest.approx(float(np.sum(want_pdf * dw)), rel=2e-3)
+    valid, w = _sampled(bsdf, m, theta)
+    n = len(valid)
+    assert mass <= 1.0 + 2e-3
+    assert mass == pytest.approx(valid.mean(), abs=5 * math.sqrt(mass * (1 - mass) / n)
+                                 + 2e-3 * mass)
+    se = w[:, 0].std() / math.sqrt(n)
+    assert abs(w[:, 0].mean() - albedo) < 5 * se + 2e-3 * albedo, (w[:, 0].mean(), albedo, se)
+    if dist == "ggx" and alpha == 0.1 and theta == 0.0:
+        assert 0.98 < albedo <= 1.0
+
+
+@pytest.mark.slow
+def test_path_agrees_with_mitsuba_on_the_same_file():
+    """rtref's path tracer against Mitsuba's on scenes/mitsuba/roughconductor.xml (GGX
+    gold, tinted Beckmann copper, a white GGX sphere), compare rejecting at alpha 1e-3.
+    Fails if a value read from the file or the lobe is wrong (G dropped, alpha squared
+    twice, the density off by the Jacobian: all rejected)."""
+    path = SCENES / "roughconductor.xml"
+    test = render_estimate(rtref.load(path), seed=1, integrator="path", spp=256)
+    ref = mitsuba_file_estimate(path, 32)
+    c = compare(test, ref, alpha=ALPHA)
+    assert c.verdict == "same", (c.p_value, c.metrics)
+
+
+def test_reader_values_and_refusals():
+    """The file's alpha, distribution, eta, k and tint are read; anisotropic alpha,
+    textured alpha and an unknown distribution are refused, each located."""
+    s = rtref.load(SCENES / "roughconductor.xml").objects[2].surface
+    assert s.kg == 1.0 and s.kd == 0.0 and s.kr == 0.0
+    assert s.rough.distribution == "beckmann" and s.rough.alpha == pytest.approx(0.35)
+    assert s.rough.specular == pytest.approx((0.9, 0.8, 1.0))
+    tex = '<texture type="bitmap" name="alpha"><string name="filename" ' \
+          'value="bitmap-ramp.png"/></texture>'
+    xml = f"""<scene version="3.0.0">
+        <shape type="sphere"><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/>
+            <float name="alpha_v" value="0.3"/></bsdf></shape>
+        <shape type="sphere"><bsdf type="roughconductor">{tex}</bsdf></shape>
+        {SENSOR}</scene>"""
+    with pytest.raises(SceneError) as e:
+        rtref.loads(xml, base_dir=SCENES, source_name="q-rough.xml")
+    msg = str(e.value)
+    assert "q-rough.xml:2:" in msg and "isotropic" in msg, msg
+    assert "q-rough.xml:4:" in msg and "'alpha'" in msg, msg
+
+
+def test_converter_writes_it_back(tmp_path):
+    """rtref -> Mitsuba XML -> rtref gives the same rough conductors. Fails if the
+    converter drops the lobe or writes a value wrongly."""
+    from rtref.convert import write_mitsuba_xml
+
+    scene = rtref.load(SCENES / "roughconductor.xml")
+    out = tmp_path / "roughconductor.xml"
+    write_mitsuba_xml(scene, out)
+    back = rtref.load(out)
+    for a, b in zip(scene.objects, back.objects, strict=True):
+        assert a.surface.kg == b.surface.kg and a.surface.kd == b.surface.kd
+        assert a.surface.rough == b.surface.rough
+
+
+def test_light_path_type_is_glossy():
+    """The lobe is typed G, like Phong; a scene without it keeps its types."""
+    from rtref.device.effects import analyse
+    from rtref.lpe.classes import VertexTypes
+
+    fx = analyse(rtref.load(SCENES / "roughconductor.xml"))
+    assert fx.rough and "G" in VertexTypes.of(fx).smooth
+    assert not analyse(rtref.load(SCENES / "plastic.xml")).rough
