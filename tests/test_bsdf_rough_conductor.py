@@ -20,7 +20,7 @@ from rtref.scene import SceneError
 from rtref.scene.description import RoughConductor, Surface
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import compare
-from test_bsdf_mitsuba_lobes import GOLD, N, device, np_fresnel_conductor, rgb_np
+from test_bsdf_mitsuba_lobes import GOLD, H, N, W, device, np_fresnel_conductor, pixel_rays, rgb_np
 from test_bsdf_mitsuba_render import SENSOR
 from test_mitsuba_reader import ALPHA, SCENES
 
@@ -262,3 +262,87 @@ def test_light_path_type_is_glossy():
     fx = analyse(rtref.load(SCENES / "roughconductor.xml"))
     assert fx.rough and "G" in VertexTypes.of(fx).smooth
     assert not analyse(rtref.load(SCENES / "plastic.xml")).rough
+
+
+# ---- Renders whose images are closed forms (a rough ball, the default camera) ----
+
+def ball_hits(centre=(3.0, 0.0, 0.0), radius=1.0):
+    """Per pixel of ``pixel_rays``: the hit point, the normal and ``wi`` (toward the
+    camera); NaN where the ray misses."""
+    d = pixel_rays()
+    c = np.asarray(centre)
+    b = d @ c
+    disc = b * b - (c @ c - radius * radius)
+    t = b - np.sqrt(np.where(disc > 0, disc, np.nan))
+    p = t[..., None] * d
+    return p, (p - c) / radius, -d
+
+
+def local(n, v):
+    """``v`` in a frame whose z axis is ``n`` (any tangent: the lobe is isotropic)."""
+    a = np.where(np.abs(n[..., :1]) > 0.5, [[0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0]])
+    s = np.cross(a, n)
+    s /= np.linalg.norm(s, axis=-1, keepdims=True)
+    t = np.cross(n, s)
+    return np.stack([(v * s).sum(-1), (v * t).sum(-1), (v * n).sum(-1)], -1)
+
+
+GOLD_GGX = ("ggx", 0.3, GOLD, (0.9, 0.8, 1.0))
+LIGHT = (20.0, (1.0, -2.0, 2.5))
+
+
+def test_rough_ball_under_a_point_light_whitted_is_the_closed_form():
+    """Whitted (point lights only, as for Phong): a pixel on the ball is
+    ``I / d^2 f cos`` toward the light by numpy of Mitsuba's formula (no shadow: the
+    light sees the lit side). Fails if Whitted skips the lobe or a factor is wrong."""
+    from helpers import at, render_np, scene_of
+    from rtref.scene.description import Sphere
+
+    dist, alpha, ek, spec = GOLD_GGX
+    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0),
+                        surface=rough_surface(dist, alpha, ek, spec)), lights=[LIGHT])
+    img = render_np(s, integrator="whitted", width=W, height=H, aa="none", max_depth=2)
+    p, n, wi = ball_hits()
+    hit = np.isfinite(p[..., 0])
+    to_l = np.asarray(LIGHT[1]) - p[hit]
+    d2 = (to_l * to_l).sum(-1)
+    wo = to_l / np.sqrt(d2)[:, None]
+    f, _ = np_eval_pdf(dist, alpha, ek, spec, local(n[hit], wi[hit]), local(n[hit], wo))
+    want = LIGHT[0] * f / d2[:, None]
+    lit = want[:, 0] > 1e-3
+    assert lit.sum() > 50
+    assert np.allclose(img[hit][lit], want[lit], rtol=1e-3, atol=1e-5)
+    assert np.allclose(img[~hit], 0.0)
+
+
+@pytest.mark.parametrize("integrator", ["path", "sppm", "photon"])
+def test_rough_ball_in_a_white_world_is_its_albedo(integrator):
+    """A white world seen off a convex ball: every pixel is the lobe's directional albedo
+    at its angle (a quadrature of numpy's formula). The path tracer (NEE of the world and
+    MIS with the lobe's density), SPPM and photon mapping (the smooth lobe gathered with
+    its value and density): means over the ball within 5 standard errors of the pixels'
+    spread. Fails if the
+    density used for MIS is not the sampler's or the lobe's value is wrong."""
+    from helpers import at, render_np, scene_of
+    from rtref.scene.description import Sphere
+
+    dist, alpha, ek, spec = GOLD_GGX
+    s = scene_of(Sphere(radius=1, transform=at(3, 0, 0),
+                        surface=rough_surface(dist, alpha, ek, spec)), background=(1, 1, 1))
+    extra = {"photons": 20000} if integrator in ("sppm", "photon") else {}
+    img = render_np(s, integrator=integrator, width=W, height=H, aa="none", spp=64,
+                    max_depth=3, seed=11, **extra)
+    p, n, wi = ball_hits()
+    c = (n * wi).sum(-1)
+    inner = np.isfinite(c) & (np.nan_to_num(c) > 0.1)
+    wo, dw = _hemisphere(200, 200)
+    cs = np.unique(np.round(c[inner], 6))
+    table = []
+    for ci in cs:
+        w_i = np.repeat([[math.sqrt(1 - ci * ci), 0.0, ci]], len(wo), 0)
+        f, _ = np_eval_pdf(dist, alpha, ek, spec, w_i, wo)
+        table.append((f * dw[:, None]).sum(0))
+    want = np.asarray(table)[np.searchsorted(cs, np.round(c[inner], 6))]
+    r = img[inner] - want
+    se = r.std(0) / math.sqrt(inner.sum())
+    assert np.all(np.abs(r.mean(0)) < 5 * se + 2e-3 * want.mean(0)), (r.mean(0), se)
