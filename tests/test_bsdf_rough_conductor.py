@@ -133,15 +133,18 @@ def test_value_and_density_are_mitsubas(case):
     assert np.count_nonzero(got_pdf) > len(wi) // 2
 
 
-@pytest.mark.parametrize("dist,alpha", [("ggx", 0.2), ("ggx", 0.7), ("beckmann", 0.3)])
+@pytest.mark.parametrize("dist,alpha,kg", [("ggx", 0.2, 1.0), ("ggx", 0.7, 1.0),
+                                           ("beckmann", 0.3, 1.0), ("ggx", 0.3, 0.6)])
 @pytest.mark.parametrize("theta", [0.0, 60.0, 85.0])
-def test_sampling_matches_its_density_chi2(dist, alpha, theta):
+def test_sampling_matches_its_density_chi2(dist, alpha, kg, theta):
     """Mitsuba's chi-square test at 1 % (fixed seed) of the sampled directions against
-    the density. Fails if the density is not the sampler's (Jacobian of the half vector
-    off, the masking of the wrong distribution, alpha squared twice in one of them)."""
+    the density, the lobe alone and mixed with a diffuse one (k_d 0.4). Fails if the
+    density is not the sampler's (Jacobian of the half vector off, the masking of the
+    wrong distribution, alpha squared twice in one of them) or the lobe's range on u1
+    does not match its weight in the density."""
     from rtref.core.backend import dr
 
-    bsdf, m, _ = device(rough_surface(dist, alpha, WHITE))
+    bsdf, m, _ = device(rough_surface(dist, alpha, WHITE, kg=kg))
     wi = v3(directions([theta]))
 
     def sample(s):
@@ -260,8 +263,14 @@ def test_light_path_type_is_glossy():
     from rtref.lpe.classes import VertexTypes
 
     fx = analyse(rtref.load(SCENES / "roughconductor.xml"))
-    assert fx.rough and "G" in VertexTypes.of(fx).smooth
+    assert fx.rough and "G" in VertexTypes.of(fx).smooth and "rough" in fx.describe()
     assert not analyse(rtref.load(SCENES / "plastic.xml")).rough
+    bsdf, m, _ = device(rough_surface(kg=0.6))
+    wi, wo = Array3f(0.3, 0, 0.9539392), Array3f(-0.2, 0.1, 0.9746794)
+    whole, diffuse = (rgb_np(bsdf.eval(m, N, wi, wo, lobes=k)) for k in (None, (True, False)))
+    glossy = rgb_np(bsdf.eval(m, N, wi, wo, lobes=(False, True)))
+    assert np.all(glossy > diffuse) and np.all(diffuse > 0)
+    assert np.allclose(diffuse + glossy, whole, rtol=1e-6)
 
 
 # ---- Renders whose images are closed forms (a rough ball, the default camera) ----
