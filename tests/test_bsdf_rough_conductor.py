@@ -355,3 +355,29 @@ def test_rough_ball_in_a_white_world_is_its_albedo(integrator):
     r = img[inner] - want
     se = r.std(0) / math.sqrt(inner.sum())
     assert np.all(np.abs(r.mean(0)) < 5 * se + 2e-3 * want.mean(0)), (r.mean(0), se)
+
+
+def test_converter_writes_a_mixture_back(tmp_path):
+    """A rough conductor blended with a diffuse lobe and a gold mirror: the same weights
+    and lobes after rtref -> Mitsuba XML -> rtref, and the converter reports Mitsuba's
+    blend bias of the mirror (a delta mixed with the smooth lobes)."""
+    from helpers import at, scene_of
+    from rtref.convert import ConversionWarning, write_mitsuba_xml
+    from rtref.scene.description import Conductor, Sphere
+    from rtref.scene.xml_reader import SceneWarning
+
+    rough = RoughConductor(0.25, "beckmann", GOLD[0], GOLD[1], (0.9, 0.8, 1.0))
+    s = Surface(color=(0.7, 0.5, 0.3), kg=0.5, rough=rough, kr=0.2,
+                conductor=Conductor(GOLD[0], GOLD[1]))
+    scene = scene_of(Sphere(radius=1, transform=at(3, 0, 0), surface=s),
+                     lights=[LIGHT], background=(0.2, 0.2, 0.2))
+    out = tmp_path / "mix.xml"
+    with pytest.warns(ConversionWarning, match="mirror reflections"):
+        write_mitsuba_xml(scene, out)
+    with pytest.warns(SceneWarning, match="non-white diffuse"):
+        b = rtref.load(out).objects[0].surface
+    assert b.kg == pytest.approx(0.5) and b.kr == pytest.approx(0.2)
+    assert b.kd == pytest.approx(0.3) and b.color == pytest.approx(s.color, rel=1e-6)
+    assert b.rough.distribution == "beckmann" and b.rough.alpha == pytest.approx(0.25)
+    assert b.rough.eta == pytest.approx(GOLD[0]) and b.rough.specular == pytest.approx(
+        (0.9, 0.8, 1.0))

@@ -199,6 +199,12 @@ def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: s
         S_f = S_f + s.kp * plastic_diffuse(p.diffuse, p.eta, p.nonlinear) * (
             1.0 - F0) ** 2 / math.pi
         S_p = S_p + s.kp * share / math.pi
+    g = s.rough if s.kg > 0.0 else None
+    if g is not None:  # the peak: D(n) = 1 / (pi alpha^2), G = 1, f = F(1) p
+        eta, k = np.asarray(g.eta, np.float64), np.asarray(g.k, np.float64)
+        F = np.asarray(g.specular) * ((eta - 1) ** 2 + k * k) / ((eta + 1) ** 2 + k * k)
+        q_g = s.kg / (4.0 * math.pi * max(g.alpha, 1e-4) ** 2)
+        S_f, S_p = S_f + q_g * F, S_p + q_g
     worst = []
     if kr > 0.0:
         worst.append(("mirror reflections", (kr + S_f) / (kr + S_p)))
@@ -213,7 +219,7 @@ def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: s
         R = ((s.thin_eta - 1.0) / (s.thin_eta + 1.0)) ** 2
         P = s.kh * 2.0 * R / (1.0 + R)
         worst.append(("thin dielectric reflections", (P + S_f) / (P + S_p)))
-    if ks == 0.0 and all(np.all(np.abs(w - 1.0) < 1e-6) for _, w in worst):
+    if ks == 0.0 and g is None and all(np.all(np.abs(w - 1.0) < 1e-6) for _, w in worst):
         return  # a white diffuse lobe: f / p = 1 = the delta's weight at every angle
     text = ", ".join(f"{what} x{tuple(round(float(v), 3) for v in w)}" for what, w in worst)
     notes.warn(f"{where}: mixes delta lobes with diffuse/glossy ones; Mitsuba 3.8 - 3.9.1's "
