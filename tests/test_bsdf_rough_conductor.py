@@ -381,3 +381,25 @@ def test_converter_writes_a_mixture_back(tmp_path):
     assert b.rough.distribution == "beckmann" and b.rough.alpha == pytest.approx(0.25)
     assert b.rough.eta == pytest.approx(GOLD[0]) and b.rough.specular == pytest.approx(
         (0.9, 0.8, 1.0))
+
+
+def test_the_primal_of_a_differentiable_render_is_the_plain_render():
+    """With a parameter's gradient on (the floor's colour), the path replay renders the
+    plain image of roughconductor.xml with one sphere a blend of its rough conductor
+    (0.7) and a mirror (0.3, a weight parameter): applying the parameters keeps k_g
+    (k_d would otherwise be recomputed as 1 - k_s - k_r - k_t, adding a diffuse lobe)."""
+    import drjit as dr
+
+    scene = rtref.load(SCENES / "roughconductor.xml")
+    s = scene.objects[1].surface
+    s.kg, s.kr = 0.7, 0.3
+    kw = dict(integrator="path", spp=3, max_depth=4, width=20, height=12)
+    plain = np.asarray(rtref.render(scene, **kw))
+    params = rtref.traverse(scene)
+    key = next(k for k in params.keys() if k.endswith("surface.color"))
+    dr.enable_grad(params[key])
+    try:
+        np.testing.assert_array_equal(np.asarray(rtref.render(scene, **kw)), plain)
+    finally:
+        dr.disable_grad(params[key])
+

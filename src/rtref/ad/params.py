@@ -248,8 +248,9 @@ class SceneParameters(Mapping):
             scale = dr.select(total > 1.0, dr.rcp(total), 1.0)
             for f, x in (("ks", ks), ("kr", kr), ("kt", kt)):
                 fields[f] = _scatter(fields[f], x * scale, list(rows_key))
-            # Mitsuba's lobes (k_p, k_h) are not parameters; their weights stay.
-            others = sum((dr.gather(Float, fields[f], idx) for f in ("kp", "kh")), Float(0.0))
+            # Mitsuba's lobes (k_p, k_h, k_g) are not parameters; their weights stay.
+            others = sum((dr.gather(Float, fields[f], idx) for f in ("kp", "kh", "kg")),
+                         Float(0.0))
             fields["kd"] = _scatter(fields["kd"], dr.maximum(1.0 - total * scale - others, 0.0),
                                     list(rows_key))
         dev.materials = Materials(Material(**fields))
