@@ -190,7 +190,7 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
         # good share of a small render's time), no merge.
         s1, m2, d2, *_ = _trace_pass(scene, radiance, samples, passes[0], diff, last)
         dr.eval(s1, m2, d2)
-        sum1, done = s1, spp
+        sum1, done, k = s1, spp, passes[0].count
         passes = []
     elif pure:
         rehearse(lambda: _trace_pass(scene, radiance, samples, passes[0], diff, last))
