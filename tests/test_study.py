@@ -43,8 +43,12 @@ def test_an_interrupted_run_resumes_without_redoing_finished_jobs(scene, tmp_pat
     entry's file would be rewritten), if an interrupted job leaves an entry, or if the
     resumed report differs from one run straight through."""
     out = tmp_path / "r"
+    # Enough work (four budgets, four seeds, 64 x 48) that the signals land mid-run: at
+    # 16 x 12 with two seeds, a warm run's jobs all finished between two looks at the
+    # store.
     cmd = [sys.executable, "-m", "rtref.cli", "validate", str(scene), *ARGS,
-           "--spp", "1,2,4,8", "-o", str(out)]
+           "--spp", "1,2,4,8", "--seeds", "4", "--width", "64", "--height", "48",
+           "-o", str(out)]
     jobs = out / "jobs"
 
     def start_and_stop(sig, after: int):
