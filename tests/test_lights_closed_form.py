@@ -30,7 +30,8 @@ from rtref.device.lights import cone_solid_angle, spot_solid_angle
 from rtref.device.scene import build
 from rtref.integrators.common import point_lights, trace
 from rtref.materials.bsdf import SurfaceBSDF
-from rtref.photon.trace import DIRECT, light_powers, trace_photons
+from rtref.photon.emission import light_powers
+from rtref.photon.trace import DIRECT, trace_photons
 from rtref.rendering.render import render_result
 from rtref.scene.description import Camera, Light, Plane, Transform
 from rtref.scene.errors import SceneError

@@ -16,7 +16,8 @@ import rtref
 from helpers import at, scene_of, surface
 from rtref.device.scene import build
 from rtref.lpe.classes import choose
-from rtref.photon.trace import EmittingPlaneError, trace_photons
+from rtref.photon.emission import EmittingPlaneError
+from rtref.photon.trace import trace_photons
 from rtref.rendering.render import render_result
 from rtref.scene.description import CSG, Camera, Cylinder, Plane, Sphere, Transform
 

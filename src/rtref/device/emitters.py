@@ -4,7 +4,7 @@ A surface with ``<emission>`` emits that radiance from its front side (the side 
 outward normal points to, as Mitsuba's ``area`` emitter). Free spheres and cylinders are
 sampled by area for next-event estimation; planes (infinite) and CSG parts are reached
 by BSDF sampling only (the photon tracer emits from emitting CSG spheres and cylinders
-too, :mod:`rtref.photon.trace`, and refuses emitting planes). The background is a
+too, :mod:`rtref.photon.emission`, and refuses emitting planes). The background is a
 uniform environment, sampled uniformly over the sphere of directions (as Mitsuba's
 ``constant`` emitter).
 

@@ -266,7 +266,7 @@ def check_text(text: str | bytes, must_render: bool, name: str = "<fuzz>") -> tu
         return "rendered", ""
     except SceneError as e:
         msg = str(e)
-        from rtref.photon.trace import EmittingPlaneError
+        from rtref.photon.emission import EmittingPlaneError
 
         # Photon mapping refuses emitting planes by design (located, like a scene error).
         if must_render and not isinstance(e, EmittingPlaneError):
