@@ -228,8 +228,13 @@ def test_plastic_sampling_matches_its_density_chi2(theta, kd):
     range on u1 or its density share ``k_p (1 - w)`` is wrong."""
     bsdf, m, _ = device(plastic_surface(kd=kd))
     t = math.radians(theta)
-    wi = Array3f(math.sin(t), 0, math.cos(t))
+    test = smooth_sampling_chi2(bsdf, m, Array3f(math.sin(t), 0, math.cos(t)))
+    assert test.run(), test.messages
 
+
+def smooth_sampling_chi2(bsdf, m, wi):
+    """Mitsuba's chi-square test (fixed seed) of ``bsdf``'s smooth samples from ``wi``
+    (about the normal ``N``) against its ``pdf``; call ``run()``."""
     def sample(s):
         bs = bsdf.sample(m, N, wi, s[0], Array2f(s[1], s[2]))
         return mi.Vector3f(bs.wo), mi.Float(dr.select(bs.valid & ~bs.delta, 1.0, 0.0))
@@ -237,10 +242,9 @@ def test_plastic_sampling_matches_its_density_chi2(theta, kd):
     def pdf(wo):
         return mi.Float(bsdf.pdf(m, N, wi, Array3f(wo)))
 
-    test = chi2.ChiSquareTest(domain=chi2.SphericalDomain(), sample_func=sample,
+    return chi2.ChiSquareTest(domain=chi2.SphericalDomain(), sample_func=sample,
                               pdf_func=pdf, sample_dim=3, sample_count=300_000, seed=7,
                               res=101, ires=8)
-    assert test.run(), test.messages
 
 
 def _albedo_rtref(surface, theta, n=400_000, seed=3):

@@ -20,7 +20,17 @@ from rtref.scene import SceneError
 from rtref.scene.description import RoughConductor, Surface
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import compare
-from test_bsdf_mitsuba_lobes import GOLD, H, N, W, device, np_fresnel_conductor, pixel_rays, rgb_np
+from test_bsdf_mitsuba_lobes import (
+    GOLD,
+    H,
+    N,
+    W,
+    device,
+    np_fresnel_conductor,
+    pixel_rays,
+    rgb_np,
+    smooth_sampling_chi2,
+)
 from test_bsdf_mitsuba_render import SENSOR
 from test_mitsuba_reader import ALPHA, SCENES
 
@@ -28,7 +38,6 @@ from test_mitsuba_reader import ALPHA, SCENES
 import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)
 
 mi.set_variant("llvm_ad_rgb")
-from mitsuba import chi2  # noqa: E402
 
 CASES = [("ggx", 0.2, GOLD, (1.0, 1.0, 1.0)), ("ggx", 0.6, GOLD, (0.9, 0.8, 1.0)),
          ("beckmann", 0.15, GOLD, (1.0, 1.0, 1.0)), ("beckmann", 0.5, GOLD, (0.7, 1.0, 0.9))]
@@ -142,21 +151,8 @@ def test_sampling_matches_its_density_chi2(dist, alpha, kg, theta):
     density is not the sampler's (Jacobian of the half vector off, the masking of the
     wrong distribution, alpha squared twice in one of them) or the lobe's range on u1
     does not match its weight in the density."""
-    from rtref.core.backend import dr
-
     bsdf, m, _ = device(rough_surface(dist, alpha, WHITE, kg=kg))
-    wi = v3(directions([theta]))
-
-    def sample(s):
-        bs = bsdf.sample(m, N, wi, s[0], Array2f(s[1], s[2]))
-        return mi.Vector3f(bs.wo), mi.Float(dr.select(bs.valid & ~bs.delta, 1.0, 0.0))
-
-    def pdf(wo):
-        return mi.Float(bsdf.pdf(m, N, wi, Array3f(wo)))
-
-    test = chi2.ChiSquareTest(domain=chi2.SphericalDomain(), sample_func=sample,
-                              pdf_func=pdf, sample_dim=3, sample_count=300_000, seed=7,
-                              res=101, ires=8)
+    test = smooth_sampling_chi2(bsdf, m, v3(directions([theta])))
     assert test.run(), test.messages
 
 

@@ -108,11 +108,7 @@ class BsdfMapping:
             # values in this RGB variant), not from a table of rtref's.
             eta, k, r = (rgb(value(key + ".value")) for key in (
                 "eta", "k", "specular_reflectance"))
-            bad = [f"'{key}': found {v}, expected {want}" for key, v, want in (
-                ("eta", eta, "an RGB value >= 0"), ("k", k, "an RGB value >= 0"),
-                ("specular_reflectance", r, "an RGB colour in [0, 1]"))
-                if v is None or v.size != 3 or not np.all(np.isfinite(v)) or np.any(v < 0)
-                or (key == "specular_reflectance" and np.any(v > 1))]
+            bad = _conductor_problems(eta, k, r)
             if bad:
                 self.problem(i, "; ".join(bad) + " (constants: rtref's conductor is not "
                                 "textured)")
@@ -235,11 +231,7 @@ class BsdfMapping:
             bad.append(f"'distribution' {dist}: expected 'ggx' or 'beckmann'")
         eta, k, r = (rgb(value(key + ".value", np.ones(1) if key[0] == "s" else None))
                      for key in ("eta", "k", "specular_reflectance"))
-        bad += [f"'{key}': found {v}, expected {want}" for key, v, want in (
-            ("eta", eta, "an RGB value >= 0"), ("k", k, "an RGB value >= 0"),
-            ("specular_reflectance", r, "an RGB colour in [0, 1]"))
-            if v is None or v.size != 3 or not np.all(np.isfinite(v)) or np.any(v < 0)
-            or (key == "specular_reflectance" and np.any(v > 1))]
+        bad += _conductor_problems(eta, k, r)
         if bad:
             self.problem(i, "; ".join(bad) + " (constants: rtref's rough conductor is not "
                             "textured)")
@@ -304,3 +296,13 @@ class BsdfMapping:
         if bump is not None:
             bump.height = float(params["scale"])
         return bump
+
+
+def _conductor_problems(eta, k, r) -> list[str]:
+    """What is wrong with a conductor's constant ``eta``, ``k`` and
+    ``specular_reflectance`` (RGB each; None where not a constant)."""
+    return [f"'{key}': found {v}, expected {want}" for key, v, want in (
+        ("eta", eta, "an RGB value >= 0"), ("k", k, "an RGB value >= 0"),
+        ("specular_reflectance", r, "an RGB colour in [0, 1]"))
+        if v is None or v.size != 3 or not np.all(np.isfinite(v)) or np.any(v < 0)
+        or (key == "specular_reflectance" and np.any(v > 1))]
