@@ -130,7 +130,7 @@ def test_photon_caustic_of_a_gold_mirror_is_the_tinted_mirror_image_term():
     import math
 
     from tests.helpers import render_np
-    from tests.test_lpe_render import FLOOR_Z, LIGHT, MIRROR_Y, _hits_ball, mirror_term
+    from tests.test_lpe_render import LIGHT, MIRROR_Y, caustic_points
 
     from rtref.scene.description import Conductor, Surface
     from test_bsdf_mitsuba_lobes import GOLD, np_fresnel_conductor
@@ -141,37 +141,12 @@ def test_photon_caustic_of_a_gold_mirror_is_the_tinted_mirror_image_term():
     W, H, k, radius = 48, 36, 100, 0.25
     img = render_np(scene, integrator="photon", paths="LS+DE", width=W, height=H, spp=1,
                     aa="none", photons=400_000, k=k, radius=radius, seed=11)
-    cam = scene.camera
-    R = cam.transform.rotation_matrix()
-    o = np.asarray(cam.transform.position, float)
-    scale = 2 * math.tan(math.radians(cam.fov) / 2) / W
-    ys, xs = np.mgrid[0:H, 0:W]
-    d = np.stack([np.ones_like(xs, float), (0.5 * W - (xs + 0.5)) * scale,
-                  (0.5 * H - (ys + 0.5)) * scale], -1) @ R.T
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    t = (FLOOR_Z - o[2]) / d[..., 2]
-    x = o + t[..., None] * d
-    front = (t > 0) & (x[..., 1] > MIRROR_Y + 0.05)
-    seen = front & ~_hits_ball(np.broadcast_to(o, x.shape).reshape(-1, 3),
-                               x.reshape(-1, 3)).reshape(H, W)
-    want, ok = mirror_term(x.reshape(-1, 3))
-    want, ok = want.reshape(H, W), ok.reshape(H, W)
+    x, want, chosen = caustic_points(scene, W, H, radius)
     # the conductor's reflectance where the path x -> light's image crosses the mirror
     image = LIGHT + np.array([0, 2 * (MIRROR_Y - LIGHT[1]), 0])
     v = image - x
     cos = np.abs(v[..., 1]) / np.linalg.norm(v, axis=-1)
     F = np_fresnel_conductor(cos.ravel(), *GOLD).reshape(H, W, 3)
-    ring = [np.array([math.cos(a), math.sin(a), 0.0]) * 1.5 * radius
-            for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
-    inner = ok.copy()
-    for off in ring:
-        inner &= mirror_term((x + off).reshape(-1, 3))[1].reshape(H, W)
-        inner &= (x + off)[..., 1] > MIRROR_Y
-    chosen = []
-    for iy, ix in np.argwhere(seen & inner):
-        if all(np.linalg.norm(x[iy, ix] - x[jy, jx]) >= 2 * radius for jy, jx in chosen):
-            chosen.append((iy, ix))
-    assert len(chosen) >= 10
     got = np.array([img[iy, ix] for iy, ix in chosen])
     ref = np.array([want[iy, ix] * F[iy, ix] for iy, ix in chosen])
     ratio = got.mean(0) / ref.mean(0)

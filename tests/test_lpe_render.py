@@ -160,23 +160,11 @@ def mirror_term(x):
     return np.where(ok, RHO / math.pi * INTENSITY * cos / d2, 0.0), ok
 
 
-@pytest.mark.slow
-@pytest.mark.statistical
-def test_caustic_is_the_mirror_image_term():
-    """``LS+DE`` (photon mapping) equals the analytic term on the floor, averaged over
-    pixels whose floor points are at least 2 r_max apart (disjoint photon discs, so the
-    estimates are independent), away from the term's edges.
-
-    Tolerance: each estimate has relative standard deviation 1/sqrt(k) (k photons,
-    Poisson), so the mean over n points has 1/sqrt(k n); the k-nearest estimator
-    ``k / (pi r_k^2)`` is biased up by k/(k-1) (Jensen 2001), and the disc's blur of a
-    smooth term is second order (< 0.5% here: d >= 3, r <= 0.25). 4 sigma plus those:
-    false-positive rate about 6e-5.
-    """
-    scene = rtref.load(SCENES / "10-photon-caustic.xml")
-    W, H, k, radius = 48, 36, 100, 0.25
-    img = render_np(scene, integrator="photon", paths="LS+DE", width=W, height=H, spp=1,
-                    aa="none", photons=400_000, k=k, radius=radius, seed=11)
+def caustic_points(scene, W: int, H: int, radius: float):
+    """Floor points ``x`` (H, W, 3) seen through the pixel centres (rtref.device.camera's
+    convention), the mirror image term there (``want``, 0 outside it), and pixels whose
+    points are at least ``2 radius`` apart (disjoint photon discs, independent
+    estimates), away from the term's edges and the ball's shadow (``chosen``)."""
     # Camera rays through the pixel centres (rtref.device.camera's convention), onto the floor.
     cam = scene.camera
     R = cam.transform.rotation_matrix()
@@ -206,6 +194,27 @@ def test_caustic_is_the_mirror_image_term():
         if all(np.linalg.norm(x[iy, ix] - x[jy, jx]) >= 2 * radius for jy, jx in chosen):
             chosen.append((iy, ix))
     assert len(chosen) >= 10
+    return x, want, chosen
+
+
+@pytest.mark.slow
+@pytest.mark.statistical
+def test_caustic_is_the_mirror_image_term():
+    """``LS+DE`` (photon mapping) equals the analytic term on the floor, averaged over
+    pixels whose floor points are at least 2 r_max apart (disjoint photon discs, so the
+    estimates are independent), away from the term's edges.
+
+    Tolerance: each estimate has relative standard deviation 1/sqrt(k) (k photons,
+    Poisson), so the mean over n points has 1/sqrt(k n); the k-nearest estimator
+    ``k / (pi r_k^2)`` is biased up by k/(k-1) (Jensen 2001), and the disc's blur of a
+    smooth term is second order (< 0.5% here: d >= 3, r <= 0.25). 4 sigma plus those:
+    false-positive rate about 6e-5.
+    """
+    scene = rtref.load(SCENES / "10-photon-caustic.xml")
+    W, H, k, radius = 48, 36, 100, 0.25
+    img = render_np(scene, integrator="photon", paths="LS+DE", width=W, height=H, spp=1,
+                    aa="none", photons=400_000, k=k, radius=radius, seed=11)
+    x, want, chosen = caustic_points(scene, W, H, radius)
     got = np.array([img[iy, ix].mean() for iy, ix in chosen])
     ref = np.array([want[iy, ix] for iy, ix in chosen])
     ratio = got.mean() / ref.mean()
