@@ -43,15 +43,16 @@ def test_an_interrupted_run_resumes_without_redoing_finished_jobs(scene, tmp_pat
     entry's file would be rewritten), if an interrupted job leaves an entry, or if the
     resumed report differs from one run straight through."""
     out = tmp_path / "r"
+    # Enough work (four budgets, four seeds, 64 x 48) that the signals land mid-run: at
+    # 16 x 12 with two seeds, a warm run's jobs all finished between two looks at the
+    # store.
     cmd = [sys.executable, "-m", "rtref.cli", "validate", str(scene), *ARGS,
-           "--spp", "1,2,4,8", "-o", str(out)]
+           "--spp", "1,2,4,8", "--seeds", "4", "--width", "64", "--height", "48",
+           "-o", str(out)]
     jobs = out / "jobs"
 
     def start_and_stop(sig, after: int):
-        # A pause after each stored job, so that the signal lands mid-run: a warm run's
-        # jobs could otherwise all finish between two looks at the store.
-        p = subprocess.Popen(cmd, env={**_env(), "RTREF_JOB_PAUSE": "0.2"},
-                             stderr=subprocess.PIPE, text=True)
+        p = subprocess.Popen(cmd, env=_env(), stderr=subprocess.PIPE, text=True)
         t0 = time.monotonic()
         while time.monotonic() - t0 < 300:
             if jobs.is_dir() and len(JobStore(jobs).entries()) >= after:

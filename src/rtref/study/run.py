@@ -90,13 +90,8 @@ def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None,
     bar = tqdm(total=len(todo), unit="job", file=log, disable=not progress or not todo,
                dynamic_ncols=True)
     try:
-        pause = float(os.environ.get("RTREF_JOB_PAUSE", "0"))
         for job, result in executor.map(todo, execute):
             store.put(job, result)
-            # Seconds to wait after each stored job: lets a test interrupt a run midway
-            # however fast its jobs are (unset: no wait).
-            if pause > 0:
-                time.sleep(pause)
             bar.set_description(f"{Path(job.scene).stem} {job.integrator} {job.budget} "
                                 f"s{job.seed}")
             bar.update(1)
