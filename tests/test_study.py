@@ -52,7 +52,11 @@ def test_an_interrupted_run_resumes_without_redoing_finished_jobs(scene, tmp_pat
     jobs = out / "jobs"
 
     def start_and_stop(sig, after: int):
-        p = subprocess.Popen(cmd, env=_env(), stderr=subprocess.PIPE, text=True)
+        # SIGINT at its default in the child: Python installs no Ctrl-C handler where it
+        # starts with SIGINT ignored, which a test run can inherit (it did, in a fresh
+        # clone's full suite: the run went on to the end).
+        p = subprocess.Popen(cmd, env=_env(), stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         t0 = time.monotonic()
         while time.monotonic() - t0 < 300:
             if jobs.is_dir() and len(JobStore(jobs).entries()) >= after:
