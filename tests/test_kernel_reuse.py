@@ -221,6 +221,22 @@ def test_every_pass_runs_one_kernel(integrator):
     assert len(passes) == 8 and len(set(passes)) == 1, passes
 
 
+def test_a_grey_scene_runs_one_pass_kernel():
+    """A scene whose estimate is grey (the white furnace under Whitted: one variable in
+    all three channels). What would make it fail: the passes' carried sums handed on as
+    they come out (the next pass then reads fewer arrays, and passes one, two and the
+    rest compiled three kernels, which a warm cache missed when only the sample count
+    changed)."""
+    entries = []
+    scene = scene_of(Sphere(radius=1.0, transform=at(3, 0, 0), surface=surface()),
+                     background=(1.0, 1.0, 1.0))
+    with recorded_kernels(entries):
+        render_result(scene, width=8, height=6, spp=4, integrator="whitted")
+    big = max(e["operation_count"] for e in entries)
+    passes = [e["hash"] for e in entries if e["operation_count"] > big // 2]
+    assert len(passes) == 4 and len(set(passes)) == 1, passes
+
+
 def test_every_sppm_pass_runs_one_camera_kernel():
     """SPPM's own pass loop: the camera pass (its largest kernel) is one kernel in every
     pass. What would make it fail: the first pass without its rehearsal (see above), or

@@ -157,7 +157,14 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
                             labels=("j", "rng", "s1", "mean", "m2", "p1", "p2", "d2"),
                             label="rtref.samples", max_iterations=k)
     _, _, s1, _, m2, p1, p2, d2 = out
-    return s1, m2, d2, p1, p2
+    return tuple(_distinct(c) for c in (s1, m2, d2, p1, p2))
+
+
+def _distinct(c: Color3f) -> Color3f:
+    """``c`` with a variable of its own per channel. A grey estimate (one variable in
+    all three channels) would reach the next kernel as fewer inputs than a coloured one,
+    and that kernel would differ between the passes that follow it."""
+    return c + dr.opaque(Color3f, 0.0)
 
 
 def render_film(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
