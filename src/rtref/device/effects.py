@@ -28,7 +28,7 @@ class Effects:
     csg: bool
     point_lights: int  # delta lights: point, spot and directional
     emitters: bool
-    background: bool  # a non-black environment
+    background: bool  # a non-black environment: a colour or a map
     schlick: bool = False  # a diffuse lobe is Schlick's BRDF
     # Mitsuba's lobes (rtref.materials.mitsuba_lobes)
     conductor: bool = False  # a mirror lobe has a conductor's Fresnel reflectance
@@ -79,7 +79,6 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
                              "(rays pass through along one of them)", p.surface.location)
         n = p.obj.triangle_count if isinstance(p.obj, Mesh) else 1
         counts[p.kind] = counts.get(p.kind, 0) + n
-    bg = scene.background.color
     return Effects(
         shapes=tuple(sorted(counts.items())),
         diffuse=any(s.kd > 0 for s in surfaces),
@@ -91,7 +90,7 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
         csg=any(isinstance(o, CSG) for o in scene.roots),
         point_lights=len(scene.lights),
         emitters=any(s.emission is not None and max(s.emission) > 0 for s in surfaces),
-        background=max(bg) > 0,
+        background=scene.background.emits,
         schlick=any(s.model == "schlick" and s.kd > 0 for s in surfaces),
         conductor=any(s.conductor is not None and s.kr > 0 for s in surfaces),
         plastic=any(s.plastic is not None and s.kp > 0 for s in surfaces),

@@ -6,7 +6,8 @@ sampled by area for next-event estimation; planes (infinite) and CSG parts are r
 by BSDF sampling only (the photon tracer emits from emitting CSG spheres and cylinders
 too, :mod:`rtref.photon.emission`, and refuses emitting planes). The background is a
 uniform environment, sampled uniformly over the sphere of directions (as Mitsuba's
-``constant`` emitter).
+``constant`` emitter), or an environment map, sampled by its luminance
+(:mod:`rtref.device.environment`, Mitsuba's ``envmap``).
 
 For multiple importance sampling the integrator needs, at any emitting hit, the density
 with which next-event estimation would have produced it: ``pdf_area[material]`` holds
@@ -60,6 +61,8 @@ class Emitters:
         # objects, for the photon tracer's refusal), whose area is infinite.
         self.csg_area = csg_area or []
         self.planes = planes or []
+        # The environment map (rtref.device.environment) where the environment is one.
+        self.envmap = None
 
     @property
     def strategies(self) -> int:
@@ -94,7 +97,12 @@ class Emitters:
             Le = dr.select(chosen, dr.gather(Color3f, scene.materials.rows.emission,
                                              UInt32(mat)), Le)
             pdf = dr.select(chosen, pe_pdf, pdf)
-        if self.environment:
+        if self.environment and self.envmap is not None:
+            d, _, pdf_d, Le_d = self.envmap.sample(u2, is_env)
+            p = dr.select(is_env, d, p)
+            Le = dr.select(is_env, Le_d, Le)
+            pdf = dr.select(is_env, pdf_d / n_s, pdf)
+        elif self.environment:
             d = uniform_sphere(u2)
             p = dr.select(is_env, d, p)  # a direction, for is_env lanes
             Le = dr.select(is_env, scene.background, Le)
@@ -134,6 +142,11 @@ class Emitters:
     def pdf_env(self) -> float:
         """Solid angle density of a direction under next-event estimation."""
         return INV_FOUR_PI / self.strategies if self.environment else 0.0
+
+    def pdf_env_map(self, d: Array3f, active) -> Float:
+        """Solid angle density of world direction ``d`` toward an environment map under
+        next-event estimation (its share of the strategies included)."""
+        return self.envmap.pdf(d, active) / self.strategies
 
 
 def sample_sphere_cone(ref: Array3f, c: Array3f, r: Float, u: Array2f):

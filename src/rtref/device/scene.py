@@ -25,6 +25,7 @@ from rtref.core.backend import (
 from rtref.device.camera import Camera
 from rtref.device.effects import Effects, analyse
 from rtref.device.emitters import Emitters
+from rtref.device.environment import EnvironmentMap, device_envmap
 from rtref.device.lights import PointLights
 from rtref.geometry.csg import CSGSolid
 from rtref.geometry.sampling import area, triangle_areas
@@ -92,6 +93,8 @@ class DeviceScene:
     # Per material row: the primitive, and the index of its CSG tree (None: free); what
     # rtref.ad.params needs to name a row's parameters.
     rows: list = field(default_factory=list)
+    # The environment map (rtref.device.environment), None for a uniform background.
+    envmap: EnvironmentMap | None = None
 
 
 def texture_of(image_map) -> ImageTexture:
@@ -260,11 +263,13 @@ def build(scene: Scene, width: int, height: int, params=None) -> DeviceScene:
     materials = Materials(_material(surfaces or [Surface()], outside))
     lights = PointLights.build(scene.lights)
     camera = Camera.from_description(scene.camera, width, height)
+    envmap = device_envmap(scene.background)
     emitters = _emitters(free_prims, len(surfaces), effects.background, rows, where)
+    emitters.envmap = envmap
     dev = DeviceScene(effects, geometry, materials, lights, camera,
                       Color3f(*scene.background.color), outside, _shading(surfaces),
                       emitters, flat.bounds, [tuple(light.intensity * c for c in light.color)
-                                         for light in scene.lights], rows)
+                                         for light in scene.lights], rows, envmap)
     if params is not None:
         params.apply(dev)
     return dev

@@ -3,8 +3,9 @@ direct light, Whitted): Russian roulette and the path state's update, the power
 heuristic, and the three estimates a vertex contributes, in the manner of Mitsuba's
 ``path`` plugin:
 
-- :func:`emitted`: light seen along a ray (the environment where it escapes, an emitting
-  surface's front where it lands), weighted by MIS against next-event estimation;
+- :func:`emitted`: light seen along a ray (the environment where it escapes, a colour or
+  a map, an emitting surface's front where it lands), weighted by MIS against next-event
+  estimation;
 - :func:`point_lights`: next-event estimation to every delta light, point, spot or
   directional (no MIS);
 - :func:`emitter_nee`: next-event estimation of one emitter strategy, weighted by MIS
@@ -106,7 +107,15 @@ def emitted(scene, hit, m, wi: Array3f, beta: Color3f, active: Bool, L: Color3f,
     weighted. ``m`` may be None where the scene has no emitting surface.
     """
     fx, em = scene.effects, scene.emitters
-    if fx.background:
+    if fx.background and em.envmap is not None:
+        # The map's radiance from the escaped ray's direction, -wi; its density under
+        # next-event estimation is that of the map's sampler.
+        escaped = active & ~hit.valid
+        Le = beta * em.envmap.eval(-wi, escaped)
+        if mis is not None:
+            Le = Le * mis.weight(dr.detach(em.pdf_env_map(-wi, escaped)))
+        L = L + dr.select(escaped, Le, 0.0)
+    elif fx.background:
         escaped = active & ~hit.valid
         Le = beta * scene.background
         if mis is not None and em.environment:

@@ -23,7 +23,13 @@ Emission, per RGB channel, with the photon count of each light proportional to i
   them (:func:`check_emitters`);
 - environment (uniform radiance Le): a direction, and an origin on the disc of radius R
   across the scene's bounding sphere facing it, power ``pi R^2 4 pi Le``. Beyond that
-  sphere (an infinite floor far away) no environment photon arrives.
+  sphere (an infinite floor far away) no environment photon arrives;
+- environment map: the same disc, the direction ``-w`` with ``w`` drawn from the map's
+  sampler (:mod:`rtref.device.environment`), each photon ``pi R^2 Le(w) / (pdf(w) N)``
+  (Mitsuba's envmap ``sample_ray``), power ``pi R^2 int Le dw`` in expectation; the
+  power that shares out the photons among the lights is that integral over the map's
+  cells (their corners' mean radiance times their solid angle), which sets how many
+  photons the map gets, not what they carry.
 """
 
 from __future__ import annotations
@@ -92,7 +98,10 @@ def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
             for e, (A, Le) in enumerate(zip(em.areas, em.radiances, strict=True))]
     out += [("csg", e, math.pi * np.asarray(Le, float) * A)
             for e, (_, _, _, A, Le) in enumerate(em.csg_area)]
-    if em.environment:
+    if em.environment and em.envmap is not None:
+        R = dev.bounds[1]
+        out.append(("env", 0, math.pi * R * R * np.asarray(em.envmap.integral, float)))
+    elif em.environment:
         bg = np.asarray([float(dev.background[c][0]) for c in range(3)])
         R = dev.bounds[1]
         out.append(("env", 0, math.pi * R * R * 4 * math.pi * bg))
@@ -153,7 +162,13 @@ def emit(dev, lights, counts, rng: PCG32, n: int):
             leaf_n, mat = dr.select(mine, n_e, leaf_n), dr.select(mine, UInt32(m), mat)
         else:
             centre, R = dev.bounds
-            dd = uniform_sphere(u1)
+            if dev.emitters.envmap is not None:
+                # Toward the scene from a direction w of the map: pi R^2 Le / (pdf N).
+                w, weight, _, _ = dev.emitters.envmap.sample(u1, mine)
+                dd = -w
+                p_each = weight * dr.opaque(Float, math.pi * R * R / (b - a))
+            else:
+                dd = uniform_sphere(u1)
             s, t = coordinate_system(dd)
             R = dr.opaque(Float, R)
             r, phi_ = dr.sqrt(u2.x) * R, 2 * dr.pi * u2.y

@@ -325,12 +325,41 @@ class Light:
 
 
 @dataclass
+class EnvironmentMap:
+    """Radiance arriving from every direction, from a latitude-longitude image (Mitsuba 3's
+    ``envmap``, :mod:`rtref.device.environment`).
+
+    ``pixels``: linear RGB radiance, float32, shape (H, W, 3), H >= 3 and W >= 2, every
+    value finite and >= 0; row 0 is the map's zenith (its local +y), row ``j`` lies at
+    ``theta = pi j / (H - 1)``, column ``i`` is centred at ``phi = 2 pi (i + 1/2) / W``
+    with ``phi = atan2(x, -z)``. ``scale`` multiplies the texels. ``rotation``: the 3x3
+    orthogonal matrix taking the map's frame to the world (``to_world``). ``file``: where
+    the texels were read (None: given in Python).
+    """
+
+    pixels: np.ndarray
+    scale: float = 1.0
+    rotation: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    file: Path | None = None
+    location: Location = field(default_factory=Location)
+
+
+@dataclass
 class Background:
-    """A uniform environment of radiance ``color``; ``ior`` fills the space between objects."""
+    """The environment: radiance ``color`` from every direction, or an ``envmap`` (then
+    ``color`` must be black); ``ior`` fills the space between objects."""
 
     color: Vec3 = (0.0, 0.0, 0.0)
     ior: float = 1.0
     location: Location = field(default_factory=Location)
+    envmap: EnvironmentMap | None = None
+
+    @property
+    def emits(self) -> bool:
+        """Whether any light arrives from the environment."""
+        m = self.envmap
+        return max(self.color) > 0 or (m is not None and m.scale > 0
+                                       and float(np.max(m.pixels)) > 0)
 
 
 @dataclass

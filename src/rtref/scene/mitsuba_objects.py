@@ -12,12 +12,14 @@ in :mod:`rtref.scene.mitsuba_bsdfs`; the table of what maps how is the README's
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 
 from rtref.scene.description import (
     Background,
     Camera,
+    EnvironmentMap,
     Light,
     Location,
     RenderSettings,
@@ -148,6 +150,7 @@ class SceneMapper(ShapeMapping, BsdfMapping):
 
     def emitters(self) -> tuple[list[Light], Background]:
         lights, background = [], np.zeros(3)
+        constants, maps = [], []
         for e in self.ms.emitters():
             kind, i = e.class_name(), self.nodes.index(e)
             if kind == "PointLight":
@@ -164,7 +167,42 @@ class SceneMapper(ShapeMapping, BsdfMapping):
                 lights.append(self.directional(e, i))
             elif kind == "ConstantBackgroundEmitter":
                 background = background + np.array(self.color(e, "radiance", 1e30))
-        return lights, Background(color=vec(background), ior=1.0)
+                constants.append(i)
+            elif kind == "EnvironmentMapEmitter":
+                maps.append(self.envmap(e, i))
+        if len(maps) > 1:
+            self.problem(None, f"{len(maps)} envmap emitters; rtref's environment is one map")
+        if maps and constants:
+            self.problem(constants[0], "a constant emitter beside an envmap; rtref's "
+                                       "environment is one colour or one map")
+        return lights, Background(color=vec(background), ior=1.0,
+                                  envmap=maps[0] if maps else None)
+
+    def envmap(self, e, i: int) -> EnvironmentMap:
+        """Mitsuba's ``envmap``: the texels as Mitsuba holds them (``data``, its halo
+        columns dropped: the file decoded as Mitsuba decodes it), ``scale`` and the
+        rotation of ``to_world`` (its translation moves nothing at infinity; a scale or
+        shear is refused)."""
+        p = self.mi.traverse(e)
+        data = np.asarray(p["data"], np.float32)
+        pixels = np.ascontiguousarray(data[:, 1:-1, :3])
+        scale = float(arr(p["scale"])[0])
+        M = matrix(p["to_world"])[:3, :3]
+        if np.abs(M.T @ M - np.eye(3)).max() > 1e-5:
+            self.problem(i, "'to_world' scales or shears the environment map; expected a "
+                            "rotation (and a translation, which moves nothing at infinity)")
+        if not np.all(np.isfinite(pixels)) or np.any(pixels < 0):
+            self.problem(i, "texels below 0 or not finite; expected radiance, each "
+                            "channel finite and >= 0")
+        if not (np.isfinite(scale) and scale >= 0):
+            self.problem(i, f"'scale' {scale:g}; expected a finite number >= 0")
+        filename = self.nodes.props[i].get("filename") if i is not None else None
+        file = None
+        if filename is not None:
+            file = Path(self.loc(i).file).absolute().parent / str(filename)
+        return EnvironmentMap(pixels=pixels, scale=scale,
+                              rotation=tuple(tuple(float(x) for x in r) for r in M),
+                              file=file, location=self.loc(i))
 
     def spot(self, e, i: int) -> Light:
         """Mitsuba's ``spot``: ``intensity`` from the translation of ``to_world`` toward its

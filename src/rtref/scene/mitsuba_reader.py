@@ -48,7 +48,7 @@ _SUPPORTED = {
     "BSDF": {"diffuse", "conductor", "dielectric", "twosided", "blendbsdf", "bumpmap",
              "plastic", "thindielectric", "roughconductor"},
     "Texture": {"uniform", "srgb", "d65", "bitmap"},
-    "Emitter": {"point", "spot", "directional", "area", "constant"},
+    "Emitter": {"point", "spot", "directional", "area", "constant", "envmap"},
     "Sensor": {"perspective"},
     "Film": {"hdrfilm"},
     "ReconstructionFilter": None,  # any: box is exact, others warn

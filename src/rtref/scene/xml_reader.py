@@ -402,6 +402,6 @@ def _warn_if_dark(scene: Scene, loc: Location) -> None:
     lights = any(l.intensity > 0 and max(l.color) > 0 for l in scene.lights)
     emitters = any(o.surface is not None and o.surface.emission is not None
                    and max(o.surface.emission) > 0 for o in scene.objects)
-    if not (lights or emitters or max(scene.background.color) > 0):
+    if not (lights or emitters or scene.background.emits):
         warnings.warn(f"{loc}: <scene> has no light, no emitting surface and a black "
                       "background; it renders black", SceneWarning, stacklevel=3)
