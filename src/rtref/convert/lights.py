@@ -8,6 +8,9 @@ spot         ``spot``, ``to_world`` with +z along the axis and the light's posit
              ``intensity``, ``cutoff_angle``, ``beam_width`` (degrees)
 directional  ``directional``, ``to_world`` with +z along the direction the light
              travels (a rotation), ``irradiance = int * color``
+envmap       ``envmap``, the texels written as a float32 EXR beside the output (the
+             texels Mitsuba decoded from the original file, so a PNG's sRGB is not
+             decoded twice), the same ``scale`` and the rotation as ``to_world``
 ===========  ======================================================================
 """
 
@@ -15,11 +18,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.convert.plugins import Point, Transform4, rgb
+from rtref.convert.plugins import ImageData, Point, Transform4, rgb
 from rtref.device.lights import unit_direction
-from rtref.scene.description import Light
+from rtref.scene.description import EnvironmentMap, Light
 
-__all__ = ["light_emitter"]
+__all__ = ["envmap_emitter", "light_emitter"]
 
 
 def _frame(z: np.ndarray, position=(0.0, 0.0, 0.0)) -> Transform4:
@@ -45,3 +48,13 @@ def light_emitter(light: Light) -> dict:
                 "to_world": _frame(unit_direction(light))}
     return {"type": "point", "position": Point(tuple(float(v) for v in light.position)),
             "intensity": value}
+
+
+def envmap_emitter(m: EnvironmentMap) -> dict:
+    """The Mitsuba ``envmap`` of environment map ``m`` (the module's table)."""
+    stem = m.file.stem if m.file is not None else "texels"
+    frame = np.eye(4)
+    frame[:3, :3] = np.asarray(m.rotation, np.float64)
+    return {"type": "envmap",
+            "bitmap": ImageData(f"envmap_{stem}", np.ascontiguousarray(m.pixels, np.float32)),
+            "scale": float(m.scale), "to_world": Transform4(frame)}

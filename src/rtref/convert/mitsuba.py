@@ -18,6 +18,7 @@ whitted/photon/sppm    ``path`` (the reference they approximate)           no: r
 point light            ``point``, ``intensity = int * color``              yes
 spot, directional      ``spot``, ``directional`` (``convert.lights``)      yes
 background colour      ``constant`` emitter (none if black)                yes
+environment map        ``envmap`` (``convert.lights``), texels as an EXR   yes
 background refraction  every dielectric's ``ext_ior``                      yes
 emission               ``area`` emitter on the shape(s)                    yes
 sphere, cylinder       ``sphere``; ``cylinder`` + two ``disk`` caps        yes; textured
@@ -60,7 +61,7 @@ import numpy as np
 
 from rtref.convert import shapes as shape_mod
 from rtref.convert.csg_mesh import DEFAULT_TOLERANCE, csg_parts
-from rtref.convert.lights import light_emitter
+from rtref.convert.lights import envmap_emitter, light_emitter
 from rtref.convert.materials import Images, surface_bsdf
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import MeshData, Transform4, rgb
@@ -220,6 +221,8 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
     }
     if max(bg.color) > 0.0:
         tree["environment"] = {"type": "constant", "radiance": rgb(bg.color)}
+    if bg.envmap is not None:
+        tree["environment"] = envmap_emitter(bg.envmap)
     used: set[str] = set(tree)
     for i, light in enumerate(scene.lights):
         tree[_key("light", light.name, i, used)] = light_emitter(light)

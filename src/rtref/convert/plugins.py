@@ -113,6 +113,7 @@ CATEGORY = {
     "spot": "emitter",
     "directional": "emitter",
     "constant": "emitter",
+    "envmap": "emitter",
     "area": "emitter",
     "sphere": "shape",
     "rectangle": "shape",

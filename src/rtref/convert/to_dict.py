@@ -68,6 +68,9 @@ def _value(mi, v, tensors: dict):
 def _plugin(mi, d: dict, tensors: dict):
     if d["type"] == "mesh":
         return _mesh(mi, d)
+    if d["type"] == "envmap":  # an envmap takes its texels as a Bitmap, not a tensor
+        return {k: mi.Bitmap(v.pixels) if isinstance(v, ImageData) else _value(mi, v, tensors)
+                for k, v in d.items()}
     return {k: _value(mi, v, tensors) for k, v in d.items()}
 
 
