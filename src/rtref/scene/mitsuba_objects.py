@@ -150,7 +150,7 @@ class SceneMapper(ShapeMapping, BsdfMapping):
 
     def emitters(self) -> tuple[list[Light], Background]:
         lights, background = [], np.zeros(3)
-        constants, maps = [], []
+        envmap = None
         for e in self.ms.emitters():
             kind, i = e.class_name(), self.nodes.index(e)
             if kind == "PointLight":
@@ -167,16 +167,10 @@ class SceneMapper(ShapeMapping, BsdfMapping):
                 lights.append(self.directional(e, i))
             elif kind == "ConstantBackgroundEmitter":
                 background = background + np.array(self.color(e, "radiance", 1e30))
-                constants.append(i)
-            elif kind == "EnvironmentMapEmitter":
-                maps.append(self.envmap(e, i))
-        if len(maps) > 1:
-            self.problem(None, f"{len(maps)} envmap emitters; rtref's environment is one map")
-        if maps and constants:
-            self.problem(constants[0], "a constant emitter beside an envmap; rtref's "
-                                       "environment is one colour or one map")
+            elif kind == "EnvironmentMapEmitter":  # one at most: Mitsuba refuses two
+                envmap = self.envmap(e, i)
         return lights, Background(color=vec(background), ior=1.0,
-                                  envmap=maps[0] if maps else None)
+                                  envmap=envmap)
 
     def envmap(self, e, i: int) -> EnvironmentMap:
         """Mitsuba's ``envmap``: the texels as Mitsuba holds them (``data``, its halo
