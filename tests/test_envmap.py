@@ -216,6 +216,26 @@ def test_sampler_chi_square():
     assert p > 1e-3, p
 
 
+def test_a_constant_map_is_sampled_uniformly_over_the_sphere():
+    """A constant map of 5 rows (cells 45 degrees tall): the density is 1 / 4 pi, and
+    ``cos theta`` and ``phi`` of the samples are uniform (Kolmogorov-Smirnov): the
+    direction within a cell is uniform in solid angle. Fails if a cell is filled
+    uniformly in theta."""
+    from scipy.stats import kstest
+
+    env = EnvironmentMap(np.full((5, 8, 3), 0.7, np.float32), 1.0, np.eye(3))
+    rng = np.random.default_rng(6)
+    n = 50_000
+    u = Array2f(Float(rng.random(n, np.float32)), Float(rng.random(n, np.float32)))
+    d, weight, pdf, _ = env.sample(u)
+    np.testing.assert_allclose(np.asarray(pdf), 1 / (4 * math.pi), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(weight), 0.7 * 4 * math.pi, rtol=1e-5)
+    v = np.asarray(d, np.float64).T
+    assert kstest(v[:, 1], "uniform", args=(-1, 2)).pvalue > 1e-3
+    phi = (np.arctan2(v[:, 0], -v[:, 2]) / (2 * math.pi)) % 1.0
+    assert kstest(phi, "uniform").pvalue > 1e-3
+
+
 def test_importance_sampling_favours_the_sun():
     """The sun (about 1e-3 of the sphere) gets most of the samples: without it, the
     sampler would be uniform."""
