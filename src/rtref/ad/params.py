@@ -131,7 +131,7 @@ class SceneParameters(Mapping):
             name = light.name or f"light_{i}"
             self._add(f"{name}.intensity", "float", "intensity", [i], light.intensity)
             self._add(f"{name}.color", "color", "light_color", [i], Color3f(*light.color))
-        if fx.background:
+        if fx.background and scene.background.envmap is None:  # a map: not differentiable
             self._add("background.color", "color", "background", [],
                       Color3f(*scene.background.color))
         self._shapes = {k: dr.shape(v.value) for k, v in self._entries.items()}
