@@ -149,6 +149,9 @@ class SceneMapper(ShapeMapping, BsdfMapping):
         return vec(c)
 
     def emitters(self) -> tuple[list[Light], Background]:
+        """``point``, ``spot`` and ``directional`` as lights; ``constant`` (summed) as the
+        background colour, ``envmap`` as its map (:meth:`envmap`); ``area`` emitters are
+        their shapes' emission."""
         lights, background = [], np.zeros(3)
         envmap = None
         for e in self.ms.emitters():
