@@ -57,8 +57,8 @@ INV_PI = 1.0 / math.pi
 IMPORTANCE = True
 
 
-def _opaque(values, dtype=NUMPY_FLOAT) -> Float:
-    x = from_numpy(Float if dtype is NUMPY_FLOAT else UInt32, np.asarray(values, dtype))
+def _opaque(values) -> Float:
+    x = from_numpy(Float, np.asarray(values, NUMPY_FLOAT))
     dr.make_opaque(x)
     return x
 
@@ -139,13 +139,12 @@ class EnvironmentMap:
         weights, omega = cell_weights(px, importance)
         rows = weights.sum(axis=1)
         total = rows.sum()
-        # Host copy: the map's radiant intensity per unit area, int L dOmega per channel
+        # Host copy: the radiance integrated over the sphere, int L dOmega per channel
         # (each cell's mean corner radiance times its solid angle), for the photon budget.
         rgb = np.asarray(px, np.float64)
         mean = (rgb[:-1] + rgb[1:]) / 2.0
         mean = (mean + np.roll(mean, -1, axis=1)) / 2.0
         self.integral = (mean * omega[..., None]).sum(axis=(0, 1)) * float(scale)
-        self.dark = not total > 0
         marginal = np.concatenate([[0.0], np.cumsum(rows)]) / (total if total > 0 else 1.0)
         marginal[-1] = 1.0
         cond = np.zeros((H - 1, W + 1))
