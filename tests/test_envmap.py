@@ -376,3 +376,30 @@ def test_a_colour_beside_a_map_is_refused():
     scene.background.color = (0.1, 0.1, 0.1)
     with pytest.raises(SceneError, match="a background colour .* and an environment map"):
         render_result(scene, spp=1, width=4, height=3)
+
+
+# ---- Kernels ----
+
+@pytest.mark.parametrize("integrator", ["path", "photon"])
+def test_a_map_of_other_values_runs_the_same_kernels(integrator):
+    """Texels, scale and rotation are data: a second scene whose map differs in all three
+    (the same resolution) runs only kernels the first compiled. Fails if any of them
+    reaches a kernel as a literal."""
+    import copy
+
+    from rtref.rendering.render import render_result
+    from test_kernel_reuse import recorded_kernels
+
+    a = _load("envmap-sky.xml")
+    b = copy.deepcopy(a)
+    m = b.background.envmap
+    m.pixels = np.ascontiguousarray(m.pixels[:, ::-1] * 1.7)
+    m.scale = 1.3
+    c, s = math.cos(0.4), math.sin(0.4)
+    m.rotation = ((1, 0, 0), (0, c, -s), (0, s, c))
+    options = dict(width=16, height=12, spp=2, integrator=integrator, photons=2000)
+    with recorded_kernels() as first:
+        render_result(a, **options)
+    with recorded_kernels() as second:
+        render_result(b, **options)
+    assert second <= first, len(second - first)
