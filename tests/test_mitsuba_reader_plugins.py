@@ -218,14 +218,14 @@ def test_plugins_without_an_equivalent_are_listed_in_one_error():
         <shape type="sphere"><bsdf type="normalmap"><texture type="bitmap"
             name="normalmap"><string name="filename" value="bitmap-ramp.png"/></texture>
             <bsdf type="diffuse"/></bsdf></shape>
-        <shape type="sphere"><bsdf type="diffuse"><texture type="checkerboard"
+        <shape type="sphere"><bsdf type="diffuse"><texture type="mesh_attribute"
             name="reflectance"/></bsdf></shape>
     </scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="p.xml")
     msg = str(e.value)
     for line, tag in [(2, "roughdielectric"), (3, "mask"), (4, "normalmap"),
-                      (7, "checkerboard")]:
+                      (7, "mesh_attribute")]:
         assert f'p.xml:{line}:' in msg and f'type="{tag}">: not supported' in msg, tag
     assert "(4)" in msg
 
@@ -237,7 +237,7 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
         <shape type="sphere"><bsdf type="diffuse">{tex}
             <string name="wrap_mode" value="mirror"/></texture></bsdf></shape>
         <shape type="sphere"><bsdf type="diffuse">{tex}
-            <string name="filter_type" value="nearest"/></texture></bsdf></shape>
+            <string name="wrap_mode" value="clamp"/></texture></bsdf></shape>
         <shape type="sphere"><bsdf type="diffuse">{tex}<transform name="to_uv">
             <rotate z="1" angle="30"/></transform></texture></bsdf></shape>
         <shape type="disk"><bsdf type="diffuse">{tex}</texture></bsdf></shape>
@@ -253,7 +253,7 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q.xml")
     msg = str(e.value)
-    for line, what in [(2, "'wrap_mode' mirror"), (4, "'filter_type' nearest"),
+    for line, what in [(2, "'wrap_mode' mirror"), (4, "'wrap_mode' clamp"),
                        (6, "rotates, shears"), (8, "disk: Mitsuba's disk has polar"),
                        (9, "textured diffuse lobe mixed"), (11, "bumpmap inside another"),
                        (14, "film crop")]:

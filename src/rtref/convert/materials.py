@@ -27,7 +27,7 @@ rtref             Mitsuba                                       exact?
 ================  ============================================  ======================
 diffuse k_d C/pi  ``diffuse``, ``reflectance`` = C              yes
 texture           ``bitmap``, ``raw``, ``to_uv`` (texture.py)   yes (same texels, same
-                                                                bilinear, repeat)
+                  ``filter_type`` bilinear or nearest           bilinear, repeat)
 mirror            ``conductor``, ``material = "none"``          yes (reflectance 1)
 conductor         ``conductor``, ``eta``, ``k``,                yes
 (Surface field)   ``specular_reflectance`` (RGB)
@@ -152,7 +152,8 @@ def bitmap(image_map: ImageMap, images: Images, uv_map: np.ndarray | None,
            grey: bool = False) -> dict:
     # accel = false: exact float bilinear weights on CUDA too, as rtref (texture.py).
     return {"type": "bitmap", "data": images.get(image_map, grey), "raw": True,
-            "filter_type": "bilinear", "wrap_mode": "repeat", "accel": False,
+            "filter_type": getattr(image_map, "filter", "bilinear"), "wrap_mode": "repeat",
+            "accel": False,
             "to_uv": Transform3(texture_to_uv(image_map, uv_map))}
 
 

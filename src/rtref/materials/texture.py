@@ -8,6 +8,15 @@ An :class:`ImageTexture` is the device-side form of an :class:`~rtref.scene.Imag
 * repeat wrapping in both directions, bilinear interpolation between texel centres;
 * ``t = 0`` at the image's *bottom* row (the pixel array has row 0 at the top).
 
+With ``filter="nearest"`` (not in the scene format; Mitsuba's ``bitmap`` with
+``filter_type="nearest"`` and its ``checkerboard``) a lookup returns texel
+``(floor(s W) mod W, floor(t H) mod H)`` (column, row from the bottom), the texel whose
+square contains the point, as Mitsuba's ``dr::Texture`` does (``floor2int(uv * res)``,
+wrapped); its grey gradient is zero, as Mitsuba's ``eval_1_grad`` returns for it. In
+Mitsuba's ``v = 1 - t`` a texel covers ``[k, k + 1)`` of ``v H`` and here ``(k, k + 1]``:
+the two differ on texel edges only, a set of zero area where the two renderers' hit
+points already differ by rounding.
+
 Texel centres. Texel ``(i, j)`` (row ``i`` from the top of an ``H x W`` image, column
 ``j`` from the left) is centred at::
 
@@ -101,6 +110,8 @@ class ImageTexture:
     grey : bool
         A bump map: store the luminance ``g`` only. :meth:`lookup` then returns
         ``(g, g, g)``.
+    filter : str
+        ``"bilinear"`` or ``"nearest"`` (module docstring).
 
     Notes
     -----
@@ -120,7 +131,11 @@ class ImageTexture:
     """
 
     def __init__(self, pixels: np.ndarray, scale: tuple[float, float] = (1.0, 1.0),
-                 offset: tuple[float, float] = (0.0, 0.0), grey: bool = False):
+                 offset: tuple[float, float] = (0.0, 0.0), grey: bool = False,
+                 filter: str = "bilinear"):
+        if filter not in ("bilinear", "nearest"):
+            raise ValueError(f"texture filter {filter!r}, expected 'bilinear' or 'nearest'")
+        self.nearest = filter == "nearest"
         rgb = as_rgb(pixels)
         self.height_px, self.width_px = rgb.shape[:2]
         self.is_grey = grey
@@ -145,7 +160,8 @@ class ImageTexture:
     def from_map(cls, image_map: ImageMap) -> ImageTexture:
         """The texture of a ``<texture>`` (RGB) or a ``<bumpmap>`` (grey, see module)."""
         return cls(image_map.pixels, image_map.scale, image_map.offset,
-                   grey=isinstance(image_map, BumpMap))
+                   grey=isinstance(image_map, BumpMap),
+                   filter=getattr(image_map, "filter", "bilinear"))
 
     # ---- Values ----
 
@@ -193,9 +209,19 @@ class ImageTexture:
 
         return (texel(x0, y0), texel(x1, y0), texel(x0, y1), texel(x1, y1)), w0, w1
 
+    def _nearest(self, uv: Array2f, active: Bool | bool) -> list[Float]:
+        """The C channel values of the texel containing ``uv`` (repeat wrapping)."""
+        W, H, C = self.width_px, self.height_px, self.channels
+        f = dr.floor(self.st(uv) * self.resolution)
+        i = (_wrap(f.y, H) * W + _wrap(f.x, W)) * C
+        return [dr.gather(Float, self._tensor.array, i + c, active) for c in range(C)]
+
     def lookup(self, uv: Array2f, active: Bool | bool = True) -> Color3f:
-        """Linear RGB at surface coordinates ``uv``: bilinear between texel centres,
-        repeated; zero where ``active`` is false."""
+        """Linear RGB at surface coordinates ``uv``: bilinear between texel centres (or
+        the nearest texel), repeated; zero where ``active`` is false."""
+        if self.nearest:
+            c = self._nearest(uv, active)
+            return Color3f(c[0], c[0], c[0]) if self.channels == 1 else Color3f(*c)
         (f00, f10, f01, f11), w0, w1 = self._fetch(uv, active)
         # per channel: rows t0 and t1 interpolated along s, then the two along t
         c = [dr.fma(w0.y, dr.fma(w0.x, v00, w1.x * v10), w1.y * dr.fma(w0.x, v01, w1.x * v11))
@@ -227,6 +253,8 @@ class ImageTexture:
         ``t``; exactly on a texel edge it is the one-sided derivative of the cell above.
         Units: grey value per unit of u (resp. v).
         """
+        if self.nearest:  # piecewise constant: zero inside texels, as Mitsuba's
+            return Array2f(0.0, 0.0)
         texels, w0, w1 = self._fetch(uv, active)
         if self.is_grey:
             f00, f10, f01, f11 = (c[0] for c in texels)

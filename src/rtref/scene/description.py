@@ -68,6 +68,10 @@ class ImageMap:
     ``pixels`` is linear RGB, float32, shape (H, W, 3), row 0 the image's *top* row
     (t = 0 is the bottom row, so lookups flip). Loaded when the scene is read, so that a
     missing or broken file is reported with the element's location.
+
+    ``filter``: ``"bilinear"`` (the scene format's) or ``"nearest"`` (the texel that
+    contains the point; what Mitsuba's ``bitmap`` with ``filter_type="nearest"`` and its
+    ``checkerboard`` read into; rtref's own XML has no attribute for it).
     """
 
     file: Path
@@ -75,6 +79,7 @@ class ImageMap:
     scale: tuple[float, float] = (1.0, 1.0)
     offset: tuple[float, float] = (0.0, 0.0)
     location: Location = field(default_factory=Location)
+    filter: str = "bilinear"
 
 
 @dataclass

@@ -1,5 +1,6 @@
 """Pass 2 of the Mitsuba reader, BSDFs and textures: a Mitsuba BSDF tree to rtref's
-surface mixture, ``bitmap`` textures to :class:`ImageMap`, ``bumpmap`` to :class:`BumpMap`.
+surface mixture, ``bitmap`` textures to :class:`ImageMap` (bilinear or nearest),
+``checkerboard`` to a 2 x 2 nearest :class:`ImageMap`, ``bumpmap`` to :class:`BumpMap`.
 
 Texels come from the bitmap object itself (``mitsuba.traverse``: the data Mitsuba
 filters), decoded as Mitsuba decodes them at lookup: 8-bit data through the sRGB curve
@@ -91,7 +92,7 @@ class BsdfMapping:
             return arr(params[k]) if k in params.keys() else default
 
         if plugin == "diffuse":
-            if prefix + "reflectance.data" in params.keys():
+            if self.is_image(self.nodes.named(i, "reflectance")):
                 tex = self.bitmap(self.nodes.named(i, "reflectance"), params,
                                   prefix + "reflectance.", ImageMap)
                 return None if tex is None else Lobes(kd=1.0, kd_color=np.ones(3),
@@ -242,14 +243,22 @@ class BsdfMapping:
 
     # ---- Textures ----
 
+    def is_image(self, t: int | None) -> bool:
+        """Whether texture node ``t`` becomes an image (a ``bitmap`` or ``checkerboard``)."""
+        return t is not None and self.nodes.plugins[t] in ("bitmap", "checkerboard")
+
     def bitmap(self, t: int | None, params, prefix: str, kind: type[ImageMap]):
-        """The ``bitmap`` node ``t`` as ``kind`` (ImageMap or BumpMap), or None after
-        recording why not."""
+        """The ``bitmap`` (or ``checkerboard``) node ``t`` as ``kind`` (ImageMap or
+        BumpMap), or None after recording why not."""
+        if t is not None and self.nodes.plugins[t] == "checkerboard":
+            return self.checkerboard(t, params, prefix, kind)
         props = self.nodes.props[t] if t is not None else {}
         problems = []
-        for key, want in (("filter_type", "bilinear"), ("wrap_mode", "repeat")):
-            if str(props.get(key, want)) != want:
-                problems.append(f"'{key}' {props[key]}: rtref's textures are {want}")
+        filter_type = str(props.get("filter_type", "bilinear"))
+        if filter_type not in ("bilinear", "nearest"):
+            problems.append(f"'filter_type' {filter_type}: expected bilinear or nearest")
+        if str(props.get("wrap_mode", "repeat")) != "repeat":
+            problems.append(f"'wrap_mode' {props['wrap_mode']}: rtref's textures are repeat")
         M = matrix(params[prefix + "to_uv"])
         if M[0, 1] != 0.0 or M[1, 0] != 0.0 or M[0, 0] == 0.0 or M[1, 1] == 0.0:
             problems.append(f"'to_uv' {M[:2].tolist()} rotates, shears or collapses the "
@@ -272,9 +281,47 @@ class BsdfMapping:
             self.problem(t, p)
         if problems:
             return None
-        return kind(file=Path(str(props.get("filename", "<bitmap>"))), pixels=data,
-                    scale=(float(M[0, 0]), float(-M[1, 1])),
-                    offset=(float(M[0, 2]), float(1.0 - M[1, 2])), location=self.loc(t))
+        return self._placed(kind, Path(str(props.get("filename", "<bitmap>"))), data, M, t,
+                            filter_type)
+
+    def _placed(self, kind, file: Path, data: np.ndarray, M: np.ndarray, t: int | None,
+                filter_type: str):
+        # Mitsuba's to_uv [[sx, 0, ox], [0, e, f]] with v = 0 at the top row (module).
+        return kind(file=file, pixels=data, scale=(float(M[0, 0]), float(-M[1, 1])),
+                    offset=(float(M[0, 2]), float(1.0 - M[1, 2])), location=self.loc(t),
+                    filter=filter_type)
+
+    def checkerboard(self, t: int, params, prefix: str, kind: type[ImageMap]):
+        """``checkerboard`` as a 2 x 2 image of nearest texels under the same ``to_uv``:
+        Mitsuba's ``color0`` where ``frac(u) > 1/2`` equals ``frac(v) > 1/2``, else
+        ``color1`` (``src/textures/checkerboard.cpp``, ``eval``), the texels of a 2 x 2
+        ``bitmap`` read ``floor(2 frac)`` along each axis. The two differ on the cell
+        edges only (Mitsuba's cell of ``frac = 1/2`` is the lower one, a floor's the
+        upper), a set of zero area. Not as a bump height: Mitsuba's ``eval_1`` swaps
+        the two colours and its gradient is not defined."""
+        if kind is not ImageMap:
+            self.problem(t, "a checkerboard as a bump height: Mitsuba's checkerboard has "
+                            "no gradient (eval_1_grad) and its eval_1 swaps color0 and "
+                            "color1 (use a bitmap)")
+            return None
+        c0, c1 = (rgb(arr(params[k]) if (k := f"{prefix}color{n}.value") in params.keys()
+                      else None) for n in (0, 1))
+        problems = [f"'color{n}': found {'a texture' if c is None else c}, expected a "
+                    "constant RGB colour with each channel in [0, 1] (rtref's checkerboard "
+                    "is a 2 x 2 image)"
+                    for n, c in enumerate((c0, c1))
+                    if c is None or c.size != 3 or not np.all(np.isfinite(c))
+                    or np.any(c < 0) or np.any(c > 1)]
+        M = matrix(params[prefix + "to_uv"])
+        if M[0, 1] != 0.0 or M[1, 0] != 0.0 or M[0, 0] == 0.0 or M[1, 1] == 0.0:
+            problems.append(f"'to_uv' {M[:2].tolist()} rotates, shears or collapses the "
+                            "texture; rtref's is scaled and offset along u and v only")
+        for p in problems:
+            self.problem(t, p)
+        if problems:
+            return None
+        data = np.array([[c0, c1], [c1, c0]], dtype=np.float32)  # row 0: v in [0, 1/2)
+        return self._placed(kind, Path("checkerboard"), data, M, t, "nearest")
 
     def bump(self, i: int, params) -> BumpMap | None:
         props = self.nodes.props[i]
@@ -289,7 +336,7 @@ class BsdfMapping:
                          "half in pixels at the terminator; set it false for equality)")
         kids = self.nodes.kids(i, "Texture")
         t = kids[0] if len(kids) == 1 else None
-        if t is None or self.nodes.plugins[t] != "bitmap":
+        if t is None or self.nodes.plugins[t] not in ("bitmap", "checkerboard"):
             self.problem(i, "the height must be a bitmap texture")
             return None
         bump = self.bitmap(t, params, "nested_texture.", BumpMap)

@@ -47,7 +47,7 @@ _SUPPORTED = {
               "shapegroup", "instance"},
     "BSDF": {"diffuse", "conductor", "dielectric", "twosided", "blendbsdf", "bumpmap",
              "plastic", "thindielectric", "roughconductor"},
-    "Texture": {"uniform", "srgb", "d65", "bitmap"},
+    "Texture": {"uniform", "srgb", "d65", "bitmap", "checkerboard"},
     "Emitter": {"point", "spot", "directional", "area", "constant"},
     "Sensor": {"perspective"},
     "Film": {"hdrfilm"},
