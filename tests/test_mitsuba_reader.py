@@ -92,7 +92,7 @@ UNSUPPORTED = """\
     </shape>
     <emitter type="envmap"/>
     <shape type="sphere"><bsdf type="diffuse">
-        <texture type="checkerboard" name="reflectance"/></bsdf></shape>
+        <texture type="mesh_attribute" name="reflectance"/></bsdf></shape>
 </scene>
 """
 
@@ -102,7 +102,7 @@ def test_one_error_lists_every_unsupported_plugin_with_its_line():
         rtref.loads(UNSUPPORTED, source_name="bad.xml")
     msg = str(e.value)
     for line, tag in [(2, '<shape type="ellipsoids">'), (4, '<bsdf type="roughplastic">'),
-                      (6, '<emitter type="envmap">'), (8, '<texture type="checkerboard">')]:
+                      (6, '<emitter type="envmap">'), (8, '<texture type="mesh_attribute">')]:
         assert f"bad.xml:{line}:" in msg and tag in msg, (line, tag, msg)
     assert "(4)" in msg
 

@@ -118,11 +118,43 @@ def test_a_checkerboard_is_refused_as_a_bump_height_or_with_textured_colours():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["checkerboard-floor"])
+@pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
-    """Fails for a checkerboard's colours swapped (relmse 0.29) or bilinear
-    (relmse 0.04), injected in the reader."""
+    """Fails for a checkerboard's colours swapped (relmse 0.29) or bilinear (0.04); a
+    mask's opacity swapped with 1 - opacity (0.05) or rtref's max_depth one more or
+    one less than the file's (0.04, 0.05: Mitsuba's null interactions are bounces)."""
     path = SCENES / f"{name}.xml"
     test = render_estimate(load_quiet(path), seed=1, integrator="path", spp=256)
     c = compare(test, mitsuba_file_estimate(path, 32), alpha=ALPHA)
     assert c.verdict == "same", (name, c.p_value, c.metrics)
+
+
+# ---- mask ----
+
+
+def test_a_mask_is_its_bsdf_times_opacity_plus_a_thin_dielectric_of_index_one():
+    """Opacity a: the nested lobes scaled by a, k_h = 1 - a at relative index 1 (which
+    reflects nothing). Fails for the weights swapped."""
+    s = read("""<shape type="sphere"><bsdf type="mask"><float name="opacity" value="0.3"/>
+        <bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="0.5,
+        0.25, 0.1"/></bsdf></bsdf></bsdf></shape>""").objects[0].surface
+    assert s.kh == pytest.approx(0.7) and s.thin_eta == 1.0
+    assert s.kd == pytest.approx(0.3) and s.color == pytest.approx((0.5, 0.25, 0.1))
+
+
+def test_a_mask_is_refused_where_it_would_not_be_exact():
+    """Textured opacity; a one-sided nested BSDF (the mask shows its black back); a
+    nested dielectric; Mitsuba's volpath, whose null interactions are no bounces."""
+    diffuse = '<bsdf type="diffuse"/>'
+    two = f'<bsdf type="twosided">{diffuse}</bsdf>'
+    msg = refused(f"""<shape type="sphere"><bsdf type="mask"><texture type="bitmap"
+        name="opacity"><string name="filename" value="bitmap-ramp.png"/></texture>{two}
+        </bsdf></shape>
+        <shape type="sphere"><bsdf type="mask">{diffuse}</bsdf></shape>
+        <shape type="sphere"><bsdf type="mask"><bsdf type="dielectric"/></bsdf></shape>""")
+    for line, what in [(3, "'opacity' must be a constant"), (6, "one-sided BSDF"),
+                       (7, "around a dielectric")]:
+        assert f"r.xml:{line}:" in msg and what in msg, (line, what, msg)
+    msg = refused(f"""<integrator type="volpath"/><shape type="sphere"><bsdf type="mask">
+        {two}</bsdf></shape>""")
+    assert "r.xml:3:" in msg and "VolumetricPathIntegrator" in msg, msg

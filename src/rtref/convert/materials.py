@@ -35,7 +35,8 @@ plastic k_p       ``plastic``, ``diffuse_reflectance``,         yes
                   ``specular_reflectance``, ``int_ior`` = eta,
                   ``ext_ior`` = 1, ``nonlinear``
 thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
-                  ``ext_ior`` = 1
+                  ``ext_ior`` = 1; of thin_eta 1: ``mask`` of
+                  ``opacity`` 1 - k_h around the rest
 rough conductor   ``roughconductor``, ``distribution``,         yes
 k_g               ``alpha``, ``eta``, ``k``,
                   ``specular_reflectance`` (RGB)
@@ -216,7 +217,7 @@ def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: s
     if p is not None:
         P = s.kp * F0 * np.mean(p.specular)
         worst.append(("plastic coat reflections", (P + S_f) / (P + S_p)))
-    if s.kh > 0.0:
+    if s.kh > 0.0 and s.thin_eta != 1.0:  # index 1: a mask, no blend
         R = ((s.thin_eta - 1.0) / (s.thin_eta + 1.0)) ** 2
         P = s.kh * 2.0 * R / (1.0 + R)
         worst.append(("thin dielectric reflections", (P + S_f) / (P + S_p)))
@@ -286,7 +287,11 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if kt > 0.0:
         parts.append((kt, {"type": "dielectric", "int_ior": float(s.ior),
                            "ext_ior": float(background_ior)}, True))
-    if s.kh > 0.0:
+    # A thin dielectric of index 1 reflects nothing: Mitsuba's mask (written by ``path``,
+    # whose null interactions are delta bounces, as rtref's thin one) is that exactly,
+    # where a blendbsdf with a smooth lobe is not (its delta weighting, above).
+    see_through = s.kh if s.kh > 0.0 and s.thin_eta == 1.0 else 0.0
+    if s.kh > 0.0 and not see_through:
         parts.append((s.kh, {"type": "thindielectric", "int_ior": float(s.thin_eta),
                              "ext_ior": 1.0}, True))
     if not parts:  # every weight zero cannot happen (k_d = 1 - the others); be safe
@@ -297,6 +302,8 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     bsdf, outer_biased = _blend(parts, plugins)
     if biased or outer_biased:
         _delta_weight_note(s, background_ior, notes, where)
+    if see_through:
+        bsdf = {"type": "mask", "opacity": float(1.0 - see_through), "bsdf": bsdf}
     if s.bumpmap is not None:
         bsdf = _bump(s.bumpmap, bsdf, images, uv_map)
     return bsdf

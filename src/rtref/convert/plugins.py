@@ -128,6 +128,8 @@ CATEGORY = {
     "thindielectric": "bsdf",
     "blendbsdf": "bsdf",
     "bumpmap": "bsdf",
+    "mask": "bsdf",
+    "normalmap": "bsdf",
     "rtref_blend": "bsdf",  # rtref.convert.mitsuba_plugins
     "rtref_phong": "bsdf",
     "bitmap": "texture",

@@ -120,6 +120,8 @@ class BsdfMapping:
                 tuple(map(float, eta)), tuple(map(float, k)), tuple(map(float, r))))
         if plugin == "roughconductor":
             return self.rough_conductor(i, value, params, prefix, twosided)
+        if plugin == "mask":
+            return self.mask(i, value, params, prefix, twosided)
         if plugin == "plastic":
             eta = value("eta")
             d = rgb(value("diffuse_reflectance.value"))
@@ -240,6 +242,51 @@ class BsdfMapping:
         return Lobes(kg=1.0, one_sided=not twosided, rough=RoughConductor(
             float(alpha[0]), dist, tuple(map(float, eta)), tuple(map(float, k)),
             tuple(map(float, r))))
+
+    def mask(self, i: int, value, params, prefix: str, twosided: bool) -> Lobes | None:
+        """``mask`` of constant ``opacity`` a: ``a`` times the nested BSDF plus ``1 - a``
+        times a thin dielectric of relative index 1 (reflectance 0 at every angle: the
+        ray goes straight on). Mitsuba samples the nested BSDF with probability ``a`` and
+        else a null interaction of weight 1 (``src/bsdfs/mask.cpp``); its ``path``
+        counts that as a bounce toward ``max_depth`` (the depth grows at every valid
+        hit), treats it as a delta sample (``BSDFFlags::Delta`` includes ``Null``: no
+        MIS weight when the ray then hits an emitter) and its shadow rays stop at the
+        mask, all as rtref's path tracer does at a thin dielectric. ``volpath`` does
+        neither (null hits are free and its shadow rays pass masks): refused there. So is
+        a one-sided nested BSDF: the mask shows the back of the shape."""
+        a = value("opacity.value")
+        kids = self.nodes.kids(i, "BSDF")
+        if a is None or a.size != 1 or not np.isfinite(a[0]):
+            self.problem(i, "'opacity' must be a constant (rtref's mixture weights are not "
+                            "textured)")
+            return None
+        integrator = self.ms.integrator()
+        if integrator is not None and integrator.class_name() != "PathIntegrator":
+            self.problem(i, f"a mask under Mitsuba's {integrator.class_name()}, which passes "
+                            "masks without a bounce and lets shadow rays through them; "
+                            "rtref's mask is that of Mitsuba's 'path'")
+            return None
+        a = float(np.clip(a[0], 0.0, 1.0))  # Mitsuba clips the opacity to [0, 1]
+        inner = self.lobes(kids[0] if kids else None, params, prefix + "nested_bsdf.",
+                           twosided)
+        if inner is None:
+            return None
+        if inner.kt > 0:
+            self.problem(i, "a mask around a dielectric: rtref's surface transmits along "
+                            "one of them")
+            return None
+        if inner.one_sided:
+            self.problem(i, "a mask around a one-sided BSDF: Mitsuba's is black from the "
+                            "back, which the mask shows (through it, the far side of the "
+                            "shape); rtref's opaque lobes are two-sided (wrap the BSDF in "
+                            "twosided)")
+            return None
+        if inner.kh > 0 and inner.thin_eta != 1.0:
+            self.problem(i, "a mask around a thin dielectric: rtref's surface has one")
+            return None
+        out = inner.scaled(a)
+        out.kh, out.thin_eta = out.kh + (1.0 - a), 1.0
+        return out
 
     # ---- Textures ----
 
