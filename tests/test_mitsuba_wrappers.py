@@ -18,9 +18,13 @@ import numpy as np
 import pytest
 
 import rtref
-from helpers import mitsuba_file_estimate, np2, v2
+from helpers import mitsuba_file_estimate, np2, v2, v3
+from rtref.core.backend import Float
+from rtref.geometry.shapes import _sphere_uv
+from rtref.materials.bump import normal_map_normal, sphere_dpdu_dpdv
 from rtref.materials.texture import ImageTexture
 from rtref.scene import SceneError, SceneWarning
+from rtref.scene.description import Transform
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import compare
 
@@ -118,7 +122,7 @@ def test_a_checkerboard_is_refused_as_a_bump_height_or_with_textured_colours():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity"])
+@pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity", "normalmap-sphere"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
     """Fails for a checkerboard's colours swapped (relmse 0.29) or bilinear (0.04); a
     mask's opacity swapped with 1 - opacity (0.05) or rtref's max_depth one more or
@@ -158,3 +162,80 @@ def test_a_mask_is_refused_where_it_would_not_be_exact():
     msg = refused(f"""<integrator type="volpath"/><shape type="sphere"><bsdf type="mask">
         {two}</bsdf></shape>""")
     assert "r.xml:3:" in msg and "VolumetricPathIntegrator" in msg, msg
+
+
+# ---- normalmap ----
+
+
+def test_normal_map_normal_agrees_with_mitsubas_normalmap_on_a_sphere(mi):
+    """Rays hit a rotated Mitsuba sphere, many at grazing angles (the flip of invalid
+    normals); ``normalmap`` around a perfect mirror reflects about Mitsuba's shading
+    normal, ``normalize(wo + wr)``. rtref's normal at the same points, from its own UV,
+    normal and dp/du of the sphere, must match to float32 rounding. Fails for ``t = s x
+    n`` (the other handedness), x and y swapped, the flip left out, or the texture's
+    v not flipped."""
+    rng = np.random.default_rng(RNG_SEED)
+    nm = read("""<shape type="sphere"><bsdf type="normalmap"><texture type="bitmap"
+        name="normalmap"><string name="filename" value="normalmap-waves.png"/><boolean
+        name="raw" value="true"/><transform name="to_uv"><scale x="3" y="2"/><translate
+        x="0.1" y="0.6"/></transform></texture><bsdf type="diffuse"/></bsdf></shape>"""
+               ).objects[0].surface.bumpmap
+    tex = ImageTexture.from_map(nm)
+    r, R = 1.3, Transform(rotate=(0.1, -0.07, 0.3)).rotation_matrix()
+    pos = np.array([0.5, -1, 2])
+    M = np.eye(4)
+    M[:3, :3], M[:3, 3] = R * r, pos
+    scene = mi.load_dict({"type": "scene", "s": {
+        "type": "sphere", "to_world": mi.ScalarTransform4f(M.astype(np.float32))}})
+    bsdf = mi.load_dict({
+        "type": "normalmap", "use_shadowing_function": False,
+        "normalmap": {"type": "bitmap", "filename": str(SCENES / "normalmap-waves.png"),
+                      "raw": True, "to_uv": mi.ScalarTransform3f(
+                          np.array([[3, 0, 0.1], [0, 2, 0.6], [0, 0, 1]], np.float32))},
+        "bsdf": {"type": "conductor", "material": "none"}})
+    n_rays = 4000
+    d_out = rng.normal(size=(n_rays, 3))
+    d_out /= np.linalg.norm(d_out, axis=1, keepdims=True)
+    side = np.cross(d_out, rng.normal(size=(n_rays, 3)))
+    c = rng.uniform(0.005, 0.5, (n_rays, 1))  # n . wo at the hit
+    target = side / np.linalg.norm(side, axis=1, keepdims=True) * r * np.sqrt(1 - c * c)
+    o, d = (target + 8 * d_out) @ R.T + pos, -(d_out @ R.T)
+    si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*o.T), mi.Vector3f(*d.T)))
+    bs, weight = bsdf.sample(mi.BSDFContext(), si, 0.5, mi.Point2f(0.5, 0.5))
+    wr = np2(si.to_world(bs.wo))
+    ns_m = (wr - d) / np.linalg.norm(wr - d, axis=1, keepdims=True)
+    p_l = (np2(si.p) - pos) @ R
+    uv = np2(_sphere_uv(v3(p_l), Float(r)))
+    du_l, _ = sphere_dpdu_dpdv(v3(p_l), r)
+    n, du, wo = v3(p_l / r @ R.T), v3(np2(du_l) @ R.T), v3(-d)
+    ns = np2(normal_map_normal(tex, v2(uv), n, du, wo))
+    unflipped = np2(normal_map_normal(tex, v2(uv), n, du, v3(np2(n))))
+    hit = np.asarray(si.is_valid()) & (np.asarray(weight)[0] > 0)
+    st = uv * np2(tex.scale)[0] + np2(tex.offset)[0]
+    px = st * [tex.width_px, tex.height_px] - 0.5
+    ok = (hit & np.all(np.abs(px - np.round(px)) > 1e-3, axis=1)
+          & (np.abs(p_l[:, 2] / r) < 0.98) & (np.abs(np.sum(np2(n) * wr, 1)) > 1e-3))
+    assert ok.sum() > 0.5 * n_rays
+    flipped = np.any(ns != unflipped, axis=1)
+    assert (flipped & ok).sum() > 20  # the flip_invalid_normals branch is exercised
+    assert np.median(np.linalg.norm(ns - np2(n), axis=1)[ok]) > 0.1  # the map matters
+    assert np.linalg.norm(ns - ns_m, axis=1)[ok].max() < 2e-4
+
+
+def test_a_normal_map_is_refused_where_it_would_not_be_exact():
+    """Normals on or below the surface (blue <= 1/2), a cylinder (rtref's tube of facets
+    has other tangents), inside another BSDF, a non-bitmap texture."""
+    bitmap = '<texture type="bitmap" name="normalmap"><string name="filename" ' \
+             'value="{}"/></texture>'
+    msg = refused(f"""<shape type="sphere"><bsdf type="normalmap">{bitmap.format(
+        "bitmap-ramp.png")}<bsdf type="diffuse"/></bsdf></shape>
+        <shape type="cylinder"><bsdf type="normalmap">{bitmap.format("normalmap-waves.png")}
+        <bsdf type="diffuse"/></bsdf></shape>
+        <shape type="sphere"><bsdf type="twosided"><bsdf type="normalmap">{bitmap.format(
+        "normalmap-waves.png")}<bsdf type="diffuse"/></bsdf></bsdf></shape>
+        <shape type="sphere"><bsdf type="normalmap"><texture type="checkerboard"
+        name="normalmap"/><bsdf type="diffuse"/></bsdf></shape>""")
+    for line, what in [(3, "texels of blue <= 0.5"), (4, "a normal map on a cylinder"),
+                       (6, "a normalmap inside another BSDF"),
+                       (7, "the normals must be a bitmap")]:
+        assert f"r.xml:{line}:" in msg and what in msg, (line, what, msg)

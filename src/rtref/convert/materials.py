@@ -2,7 +2,8 @@
 
 ``f = k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)`` (scene format) becomes::
 
-    bumpmap(                                  only with a <bumpmap>
+    bumpmap(                                  only with a <bumpmap> (normalmap
+                                              with a Mitsuba file's normal map)
       blendbsdf(weight = k_t,                 only if 0 < k_t < 1
         twosided(blend of the opaque lobes),  k_d diffuse, k_s Phong, k_r mirror
         dielectric))
@@ -46,6 +47,8 @@ two-sided opaque  ``twosided`` around the opaque lobes          yes
 bump map          ``bumpmap``, ``scale`` = height, nested       yes (bump.py), on an
                   1-channel ``bitmap`` of the luminance,        analytic shape; on a
                   ``use_shadowing_function = false``            mesh dp/du is per face
+normal map        ``normalmap``, nested RGB ``bitmap``,         yes (bump.py), on the
+(Mitsuba reader)  ``use_shadowing_function = false``            shapes the reader takes
 mixture           nested ``blendbsdf``                          yes, unless delta and
                                                                 smooth lobes mix (above)
 Phong_n           ``roughconductor``, ``material = "none"``,    no (below); exact as
@@ -90,7 +93,7 @@ import numpy as np
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import ImageData, Transform3, rgb
 from rtref.materials.texture import LUMINANCE
-from rtref.scene.description import BumpMap, ImageMap, Surface
+from rtref.scene.description import BumpMap, ImageMap, NormalMap, Surface
 
 __all__ = ["Images", "phong_alpha", "schlick_eta", "surface_bsdf", "texture_to_uv"]
 
@@ -304,7 +307,10 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         _delta_weight_note(s, background_ior, notes, where)
     if see_through:
         bsdf = {"type": "mask", "opacity": float(1.0 - see_through), "bsdf": bsdf}
-    if s.bumpmap is not None:
+    if isinstance(s.bumpmap, NormalMap):
+        bsdf = {"type": "normalmap", "use_shadowing_function": False,
+                "normalmap": bitmap(s.bumpmap, images, uv_map), "bsdf": bsdf}
+    elif s.bumpmap is not None:
         bsdf = _bump(s.bumpmap, bsdf, images, uv_map)
     return bsdf
 

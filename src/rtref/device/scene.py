@@ -35,7 +35,7 @@ from rtref.materials import microfacet, mitsuba_lobes
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
-from rtref.scene.description import Scene, Surface
+from rtref.scene.description import NormalMap, Scene, Surface
 from rtref.scene.errors import SceneError
 from rtref.scene.flatten import Flat, Placed, flatten
 
@@ -112,6 +112,8 @@ def _shading(surfaces: list[Surface]) -> Shading:
             tex = texture_of(image_map)
             if image_map is surface.texture:
                 textures.append((k, tex))
+            elif isinstance(image_map, NormalMap):  # a normal map: no height
+                bumps.append((k, tex, None))
             else:
                 bumps.append((k, tex, dr.opaque(Float, image_map.height)))
     # Whether a weight is zero, as the scene's effects ask (rtref.device.effects).

@@ -55,8 +55,8 @@ from rtref.geometry.derivatives import (  # noqa: F401 - re-exported
 from rtref.materials.texture import ImageTexture
 
 __all__ = [
-    "bump_normal", "cylinder_dpdu_dpdv", "light_mask", "plane_dpdu_dpdv",
-    "shading_normal", "shadow_terminator", "sphere_dpdu_dpdv",
+    "bump_normal", "cylinder_dpdu_dpdv", "light_mask", "normal_map_normal",
+    "plane_dpdu_dpdv", "shading_normal", "shadow_terminator", "sphere_dpdu_dpdv",
 ]
 
 TWO_PI = 2.0 * dr.pi
@@ -112,6 +112,39 @@ def shading_normal(texture: ImageTexture, height: Float | float, uv: Array2f, n:
     """
     grad = texture.grey_grad(uv, active) * height
     return dr.select(active, bump_normal(n, dp_du, dp_dv, grad, wo), n)
+
+
+def normal_map_normal(texture: ImageTexture, uv: Array2f, n: Array3f, dp_du: Array3f,
+                      wo: Array3f, active: Bool | bool = True) -> Array3f:
+    """The shading normal of Mitsuba 3's ``normalmap`` (``src/bsdfs/normalmap.cpp``,
+    ``NormalMap::frame``, v3.9.1).
+
+    ``(x, y, z) = 2 rgb - 1`` of the texture at ``uv`` (not normalised first) are
+    coordinates in the hit's shading frame ``(s, t, n)``: ``n`` the shading normal
+    (geometric, or a mesh's interpolated one: Mitsuba's ``si.sh_frame.n``),
+    ``s = normalize(dp_du - n (n . dp_du))`` (where ``dp_du = 0``, the first axis of
+    the Duff et al. basis of ``n``, as Mitsuba's ``coordinate_system``), ``t = n x s``
+    (``Interaction::initialize_sh_frame``). Where the viewer direction ``wo`` and
+    ``x s + y t + z n`` are on different sides of the plane of ``n``
+    (``cos_theta(wi) * dot(wi, n') <= 0``), Mitsuba's ``flip_invalid_normals`` (its
+    default) takes ``(-x, -y, z)``; the result is normalised. A texel with ``z <= 0``
+    (blue <= 1/2) would put the normal below the surface, where the flip no longer puts
+    ``wo`` on its side: the reader refuses such images. Inactive lanes get ``n``.
+    """
+    c = texture.lookup(uv, active)
+    x, y, z = (dr.fma(c[k], 2.0, -1.0) for k in range(3))
+    s = dr.fma(n, -dr.dot(n, dp_du), dp_du)
+    len2 = dr.squared_norm(s)
+    sgn = dr.copysign(1.0, n.z)
+    a = -1.0 / (sgn + n.z)
+    b = n.x * n.y * a
+    basis = Array3f(1.0 + sgn * n.x * n.x * a, sgn * b, -sgn * n.x)
+    s = dr.select(len2 > 0, s * dr.rsqrt(len2), basis)
+    t = dr.cross(n, s)
+    tangential = dr.fma(s, x, t * y)
+    flip = dr.dot(n, wo) * (dr.dot(tangential, wo) + z * dr.dot(n, wo)) <= 0
+    ns = dr.normalize(dr.fma(n, z, dr.select(flip, -tangential, tangential)))
+    return dr.select(active, ns, n)
 
 
 def light_mask(n: Array3f, ns: Array3f, wi: Array3f) -> Bool:

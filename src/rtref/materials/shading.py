@@ -12,7 +12,7 @@ solid), and the integrators turn it toward the viewer where a lobe is two-sided.
 from __future__ import annotations
 
 from rtref.core.backend import Array3f, Bool, UInt32, dr
-from rtref.materials.bump import light_mask, shading_normal
+from rtref.materials.bump import light_mask, normal_map_normal, shading_normal
 from rtref.materials.surface import Material
 from rtref.materials.texture import ImageTexture
 
@@ -20,13 +20,15 @@ from rtref.materials.texture import ImageTexture
 class Shading:
     """The textures ``[(material, texture)]`` and bump maps ``[(material, texture,
     height)]`` of a scene; ``smooth_bumps``: the bump-mapped materials that have a smooth
-    lobe (a bumped mirror has none: nothing reads the photon maps there)."""
+    lobe (a bumped mirror has none: nothing reads the photon maps there). A normal map
+    is a bump map of height None (:func:`normal_map_normal`)."""
 
     def __init__(self, textures: list[tuple[int, ImageTexture]],
                  bumps: list[tuple[int, ImageTexture, object]],
                  smooth_bumps: tuple[int, ...] | None = None):
         self.textures = textures
         self.bumps = bumps
+        self.normal_maps = tuple(m for m, _, h in bumps if h is None)
         self.smooth_bumps = tuple(m for m, _, _ in bumps) if smooth_bumps is None else \
             tuple(smooth_bumps)
 
@@ -59,8 +61,11 @@ class Shading:
                     color = textures[mat].lookup(hit.uv, here)
                 if mat in bumps:
                     tex, height = bumps[mat]
-                    ns = shading_normal(tex, height, hit.uv, hit.ns, hit.dp_du, hit.dp_dv,
-                                        wo, here)
+                    if height is None:
+                        ns = normal_map_normal(tex, hit.uv, hit.ns, hit.dp_du, wo, here)
+                    else:
+                        ns = shading_normal(tex, height, hit.uv, hit.ns, hit.dp_du,
+                                            hit.dp_dv, wo, here)
                 return color, ns
 
             m.color, ns = dr.if_stmt((m.color, ns), here, look_up, lambda *s: s,
@@ -73,4 +78,10 @@ class Shading:
         (Mitsuba's ``bumpmap`` masks the rest)."""
         if not self.bumps:
             return Bool(True)
-        return light_mask(hit.n, ns, wi)
+        if not self.normal_maps:
+            return light_mask(hit.n, ns, wi)
+        # Mitsuba's normalmap masks against the hit's shading normal (si.sh_frame.n)
+        mapped = Bool(False)
+        for mat in self.normal_maps:
+            mapped |= hit.material == UInt32(mat)
+        return light_mask(dr.select(mapped, hit.ns, hit.n), ns, wi)

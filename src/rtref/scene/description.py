@@ -90,6 +90,14 @@ class BumpMap(ImageMap):
 
 
 @dataclass
+class NormalMap(ImageMap):
+    """Shading normals from an RGB image, Mitsuba's ``normalmap``: ``2 rgb - 1`` in the
+    hit's shading frame (:func:`rtref.materials.bump.normal_map_normal`). Not in the
+    scene format (the Mitsuba reader makes it); kept in :attr:`Surface.bumpmap`, the one
+    perturbation of the shading normal a surface has."""
+
+
+@dataclass
 class Conductor:
     """Mitsuba's smooth ``conductor``: the mirror lobe reflects
     ``specular * F_conductor(cos theta_i, eta + i k)`` per RGB channel (Mitsuba's
@@ -176,7 +184,7 @@ class Surface:
     model: str = "mixture"
     roughness: float = 0.5
     texture: ImageMap | None = None
-    bumpmap: BumpMap | None = None
+    bumpmap: BumpMap | NormalMap | None = None
     emission: Vec3 | None = None  # emitted radiance (area light), extension
     location: Location = field(default_factory=Location)
     conductor: Conductor | None = None  # None: the mirror lobe is white and perfect

@@ -1,6 +1,7 @@
 """Pass 2 of the Mitsuba reader, BSDFs and textures: a Mitsuba BSDF tree to rtref's
 surface mixture, ``bitmap`` textures to :class:`ImageMap` (bilinear or nearest),
-``checkerboard`` to a 2 x 2 nearest :class:`ImageMap`, ``bumpmap`` to :class:`BumpMap`.
+``checkerboard`` to a 2 x 2 nearest :class:`ImageMap`, ``bumpmap`` to :class:`BumpMap`,
+``normalmap`` to :class:`NormalMap`, ``mask`` to a thin dielectric of index 1 in the mix.
 
 Texels come from the bitmap object itself (``mitsuba.traverse``: the data Mitsuba
 filters), decoded as Mitsuba decodes them at lookup: 8-bit data through the sRGB curve
@@ -18,7 +19,15 @@ from pathlib import Path
 import numpy as np
 
 from rtref.io.srgb import srgb_decode
-from rtref.scene.description import BumpMap, Conductor, ImageMap, Plastic, RoughConductor, Surface
+from rtref.scene.description import (
+    BumpMap,
+    Conductor,
+    ImageMap,
+    NormalMap,
+    Plastic,
+    RoughConductor,
+    Surface,
+)
 from rtref.scene.mitsuba_values import arr, matrix, rgb
 
 __all__ = ["BsdfMapping", "Lobes"]
@@ -60,8 +69,9 @@ class BsdfMapping:
         i = self.nodes.index(bsdf)
         params = self.mi.traverse(bsdf)
         bump, prefix, top = None, "", i
-        if i is not None and self.nodes.plugins[i] == "bumpmap":
-            bump = self.bump(i, params)
+        if i is not None and self.nodes.plugins[i] in ("bumpmap", "normalmap"):
+            bump = (self.bump if self.nodes.plugins[i] == "bumpmap" else self.normal_map)(
+                i, params)
             kids = self.nodes.kids(i, "BSDF")
             top, prefix = (kids[0] if kids else None), "nested_bsdf."
         lobes = self.lobes(top, params, prefix, False) or Lobes(kd=1.0,
@@ -160,9 +170,9 @@ class BsdfMapping:
                                 "1), never two-sided")
                 return None
             return Lobes(kt=1.0, ior=float(eta[0]))
-        if plugin == "bumpmap":
-            self.problem(i, "a bumpmap inside another BSDF: rtref's bump map perturbs the "
-                            "whole surface (put the bumpmap outermost)")
+        if plugin in ("bumpmap", "normalmap"):
+            self.problem(i, f"a {plugin} inside another BSDF: rtref's {plugin} perturbs the "
+                            f"whole surface (put the {plugin} outermost)")
             return None
         children = self.nodes.kids(i, "BSDF")
         if plugin == "twosided":
@@ -390,6 +400,36 @@ class BsdfMapping:
         if bump is not None:
             bump.height = float(params["scale"])
         return bump
+
+
+    def normal_map(self, i: int, params) -> NormalMap | None:
+        """``normalmap``: its bitmap as a :class:`NormalMap` (rtref.materials.bump,
+        ``normal_map_normal``), refused where its normals can point below the surface."""
+        props = self.nodes.props[i]
+        if not props.get("flip_invalid_normals", True):
+            self.problem(i, "'flip_invalid_normals' false: rtref's normal map always "
+                            "mirrors a normal that faces away from the viewer")
+        if props.get("use_shadowing_function", True):
+            self.note(i, "'use_shadowing_function' true (Mitsuba's default): rtref's normal "
+                         "map has no shadowing term, so Mitsuba's render is darker toward "
+                         "the shadow terminator (measured on scenes/mitsuba/normalmap-"
+                         "sphere.xml with it on: 5.1% less light over the image; set it "
+                         "false for equality)")
+        t = self.nodes.named(i, "normalmap")
+        if t is None or self.nodes.plugins[t] != "bitmap":
+            self.problem(i, "the normals must be a bitmap texture")
+            return None
+        nm = self.bitmap(t, params, "normalmap.", NormalMap)
+        if nm is not None and nm.pixels.shape[2] == 3 and np.any(nm.pixels[..., 2] <= 0.5):
+            self.problem(t, f"{int(np.sum(nm.pixels[..., 2] <= 0.5))} texels of blue <= 0.5: "
+                            "normals on or below the surface, which Mitsuba's flip of "
+                            "invalid normals does not turn toward the viewer (expected "
+                            "blue > 0.5 everywhere)")
+            return None
+        if nm is not None and nm.pixels.shape[2] != 3:
+            self.problem(t, "a grey normal map: expected RGB normals")
+            return None
+        return nm
 
 
 def _conductor_problems(eta, k, r) -> list[str]:

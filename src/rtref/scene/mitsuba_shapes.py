@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtref.scene.description import Object, Sphere, Transform
+from rtref.scene.description import NormalMap, Object, Sphere, Transform
 from rtref.scene.meshes import mesh_from_arrays
 from rtref.scene.mitsuba_values import (
     arr,
@@ -168,6 +168,10 @@ class ShapeMapping:
             self.note(i, f"a disk becomes a fan of {DISK_SEGMENTS} triangles of the same "
                          f"area, its rim within {gap:.1e} of the radius")
         elif kind == "Cylinder":
+            if isinstance(surface.bumpmap, NormalMap):  # facets' dp/du, not the tube's
+                self.problem(i, "a normal map on a cylinder: rtref's tube of facets has "
+                                "other tangents than Mitsuba's cylinder")
+                return None
             P, F, N, UV = tube_local()
             gap = outline_error(_tube_radius(TUBE_SEGMENTS), TUBE_SEGMENTS)
             self.note(i, f"an open cylinder becomes a tube of {2 * TUBE_SEGMENTS} "
