@@ -247,8 +247,8 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
             <texture type="bitmap"><string name="filename" value="bumpmap-noise.png"/>
             </texture><bsdf type="diffuse"/></bsdf></bsdf></shape>
         <sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/>
-            <integer name="height" value="6"/><integer name="crop_width" value="4"/>
-            </film></sensor><emitter type="constant"/>
+            <integer name="height" value="6"/></film><float name="principal_point_offset_x"
+            value="0.1"/></sensor><emitter type="constant"/>
     </scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q.xml")
@@ -256,6 +256,6 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
     for line, what in [(2, "'wrap_mode' mirror"), (4, "'wrap_mode' clamp"),
                        (6, "rotates, shears"), (8, "disk: Mitsuba's disk has polar"),
                        (9, "textured diffuse lobe mixed"), (11, "bumpmap inside another"),
-                       (14, "film crop")]:
+                       (14, "principal_point_offset_x")]:
         assert f"q.xml:{line}:" in msg and what in msg, (line, what, msg)
     assert "(7)" in msg, msg

@@ -11,6 +11,7 @@ error it catches; each was injected in the reader or the texture while writing i
 
 from __future__ import annotations
 
+import gc
 import warnings
 from pathlib import Path
 
@@ -58,9 +59,17 @@ def read(shapes: str, name: str = "w.xml"):
 
 
 def refused(shapes: str) -> str:
-    with pytest.raises(SceneError) as e:
+    """The reader's error for the shapes. The refused scene's Mitsuba objects live on
+    in the error's traceback; freed here, as a later Mitsuba render traces every live
+    BSDF (a normalmap of a checkerboard cannot be traced)."""
+    try:
         read(shapes, "r.xml")
-    return str(e.value)
+    except SceneError as e:
+        msg = str(e)
+    else:
+        pytest.fail("not refused")
+    gc.collect()
+    return msg
 
 
 # ---- checkerboard and nearest bitmaps ----
@@ -122,7 +131,8 @@ def test_a_checkerboard_is_refused_as_a_bump_height_or_with_textured_colours():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity", "normalmap-sphere"])
+@pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity", "normalmap-sphere",
+                                  "film-crop"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
     """Fails for a checkerboard's colours swapped (relmse 0.29) or bilinear (0.04); a
     mask's opacity swapped with 1 - opacity (0.05) or rtref's max_depth one more or
@@ -239,3 +249,75 @@ def test_a_normal_map_is_refused_where_it_would_not_be_exact():
                        (6, "a normalmap inside another BSDF"),
                        (7, "the normals must be a bitmap")]:
         assert f"r.xml:{line}:" in msg and what in msg, (line, what, msg)
+
+
+# ---- Film crops ----
+
+
+def _rays(cam, width, height, film):
+    from rtref.device.camera import Camera as DeviceCamera
+
+    r = DeviceCamera.from_description(cam, width, height).ray(v2(film))
+    return np2(r.d)
+
+
+def test_a_crop_pixel_is_the_full_films_pixel_shifted_by_the_offset():
+    """The reader's FilmCrop: the film is the crop's size, the fov the full film's; the
+    ray through position (x, y) of the crop is the full film's ray through (x + 32,
+    y + 16); at twice the size the same window is sampled twice as finely (the
+    override semantics of FilmCrop). Fails for the offset's sign, the fov applied to
+    the crop's width, or the crop dropped."""
+    import dataclasses
+
+    scene = load_quiet(SCENES / "film-crop.xml")
+    cam = scene.camera
+    assert (scene.render.width, scene.render.height) == (48, 32)
+    assert (cam.crop.full_width, cam.crop.full_height, cam.crop.x, cam.crop.y) == (
+        96, 64, 32, 16)
+    film = np.random.default_rng(RNG_SEED).uniform(0, 1, (500, 2)) * [48, 32]
+    full = dataclasses.replace(cam, crop=None)
+    np.testing.assert_allclose(_rays(cam, 48, 32, film),
+                               _rays(full, 96, 64, film + [32, 16]), atol=1e-6)
+    np.testing.assert_allclose(_rays(cam, 96, 64, 2 * film), _rays(cam, 48, 32, film),
+                               atol=1e-6)
+
+
+@pytest.mark.slow
+def test_mitsubas_crop_at_another_size_scales_the_film_and_window_together():
+    """The validation and the converter's round trip render Mitsuba's file at other
+    sizes: the crop is scaled with the film (exact here, all multiples of 16), so
+    Mitsuba's 24 x 16 render agrees with rtref's window at 24 x 16; a size that would
+    need fractional pixels (here: another aspect ratio) is refused. Fails for the
+    window not scaled with the film."""
+    import mitsuba as mi
+
+    from rtref.scene.mitsuba_reader import mitsuba_scene
+    from rtref.validation.stats import Estimate
+
+    path = SCENES / "film-crop.xml"
+    ms, integ = mitsuba_scene(path, "path", 24, 16, 4)
+    assert tuple(ms.sensors()[0].film().size()) == (48, 32)
+    assert tuple(ms.sensors()[0].film().crop_offset()) == (16, 8)
+    ref = Estimate.from_renders([np.asarray(mi.render(ms, integrator=integ, spp=32,
+                                                      seed=s), np.float64) for s in range(16)])
+    test = render_estimate(load_quiet(path), seed=1, integrator="path", spp=256,
+                           width=24, height=16)
+    c = compare(test, ref, alpha=ALPHA)
+    assert c.verdict == "same", (c.p_value, c.metrics)
+    with pytest.raises(SceneError, match="cannot be rendered at 24 x 20 exactly"):
+        mitsuba_scene(path, "path", 24, 20, 4)  # another aspect ratio
+
+
+def test_the_converter_writes_the_crop_scaled_and_says_where_it_rounds():
+    """The window at 30 x 20 is the file's scaled by 5/8 (exact); 24 x 20 is no scale
+    of the film, and the converter says so."""
+    from rtref.convert import convert
+
+    scene = load_quiet(SCENES / "film-crop.xml")
+    c = convert(scene, width=30, height=20)
+    film = c.to_dict()["sensor"]["film"]
+    assert c.exact and [film[k] for k in ("width", "height", "crop_offset_x",
+                                          "crop_offset_y", "crop_width", "crop_height")] \
+        == [60, 40, 20, 10, 30, 20]
+    c = convert(scene, width=24, height=20)
+    assert any("not a whole scale of the film" in w for w in c.warnings)

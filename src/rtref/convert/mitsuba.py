@@ -8,6 +8,8 @@ rtref                  Mitsuba                                             exact
 =====================  ==================================================  =============
 camera                 ``perspective``, ``fov_axis = "x"``, ``to_world``   yes
                        ``[R e_y, R e_z, R e_x | position]``
+film crop (Mitsuba     ``hdrfilm`` ``crop_*``, film and window scaled to    yes where the
+reader's FilmCrop)     the image's size (:func:`_crop`)                    scale is whole
 image, pixel filter    ``hdrfilm`` (rgb, float32), ``box`` rfilter         yes
 ``aa = stochastic``    ``independent`` sampler, ``sample_count = spp``     yes (same mean)
 ``aa`` none/super/     the same (Mitsuba integrates over the pixel)        no: reported
@@ -55,6 +57,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import numpy as np
 
@@ -138,6 +141,24 @@ def _surface_where(surface, obj) -> str:
     return f"{_where(obj)} (default surface)"
 
 
+def _crop(c, width: int, height: int, notes: Notes) -> dict:
+    """``hdrfilm`` properties of a FilmCrop rendered at ``width x height``: film and
+    window scaled by ``k = width / c.width`` (FilmCrop's meaning at another size). Exact
+    where ``k`` makes every size and offset whole; otherwise they are rounded and the
+    window moves by up to half a pixel, which is reported."""
+    k = Fraction(width, c.width)
+    values = [c.full_width * k, c.full_height * k, c.x * k, c.y * k]
+    exact = Fraction(height, c.height) == k and all(v.denominator == 1 for v in values)
+    if not exact:
+        notes.warn(f"film crop of {c.width} x {c.height} at ({c.x}, {c.y}) of "
+                   f"{c.full_width} x {c.full_height} at {width} x {height}: not a whole "
+                   "scale of the film; sizes and offsets rounded to whole pixels (the "
+                   "window moves by up to half a pixel)")
+    W, H, x, y = (max(int(round(v)), 1) for v in values)
+    return {"width": max(W, width + x), "height": max(H, height + y), "crop_offset_x": x,
+            "crop_offset_y": y, "crop_width": width, "crop_height": height}
+
+
 def _integrator(scene: Scene, flat: Flat, opts, notes: Notes) -> tuple[dict, str]:
     from rtref.rendering.render import choose_integrator
 
@@ -218,6 +239,9 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
                         "seed": int(opts.seed)},
         },
     }
+    if cam.crop is not None:
+        tree["sensor"]["film"].update(_crop(cam.crop, int(opts.width), int(opts.height),
+                                            notes))
     if max(bg.color) > 0.0:
         tree["environment"] = {"type": "constant", "radiance": rgb(bg.color)}
     used: set[str] = set(tree)

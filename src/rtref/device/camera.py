@@ -4,7 +4,9 @@ The camera looks along its local +x with +z up and +y to the image's left; the i
 plane lies at distance 1, ``2 tan(fov/2)`` wide and ``width * H / W`` high; pixel (0, 0)
 is the top-left (the report's 4.2.2 and 11.6.3-4). A film position ``(x, y)`` in pixel
 units maps to the local direction ``(1, (W/2 - x) s, (H/2 - y) s)`` with
-``s = 2 tan(fov/2) / W``.
+``s = 2 tan(fov/2) / W``. A film crop (the Mitsuba reader's) shows a window of a larger
+film: the direction is ``(1, c_x + (W/2 - x) p, c_y + (H/2 - y) p)`` with the window's
+centre ``c`` on the image plane and its pitch ``p`` (``FilmCrop``).
 
 Antialiasing (the report's chapter 9) decides the film positions of a pixel's camera
 rays; :func:`sample_offsets` gives the offset inside the pixel of ray ``j`` of ``spp``.
@@ -28,20 +30,34 @@ class Camera:
     scale: Float  # 2 tan(fov/2) / W: image-plane units per pixel
     width: int
     height: int
+    # A film crop (rtref.scene.description.FilmCrop): the image-plane point at the
+    # image's centre, which is 0 without one.
+    centre: Array2f | None = None
 
     @classmethod
     def from_description(cls, cam: CameraDescription, width: int, height: int) -> Camera:
         R = cam.transform.rotation_matrix().astype(NUMPY_FLOAT)
-        scale = 2.0 * math.tan(math.radians(cam.fov) / 2.0) / width
+        tan = math.tan(math.radians(cam.fov) / 2.0)
+        scale, centre = 2.0 * tan / width, None
+        c = cam.crop
+        if c is not None:
+            # Full-film pitch s; the window [x, x + w) of the full film at the image's size.
+            s = 2.0 * tan / c.full_width
+            scale = s * c.width / width
+            centre = dr.opaque(Array2f, ((0.5 * c.full_width - c.x - 0.5 * c.width) * s,
+                                         (0.5 * c.full_height - c.y - 0.5 * c.height) * s))
         # Opaque, so that moving the camera reuses the compiled kernel.
         rotation, position = Matrix3f(R), Array3f(*cam.transform.position)
         dr.make_opaque(rotation, position)
-        return cls(rotation, position, dr.opaque(Float, scale), width, height)
+        return cls(rotation, position, dr.opaque(Float, scale), width, height, centre)
 
     def ray(self, film: Array2f) -> Ray:
         """The camera ray through film position ``film`` (pixels, from the top-left)."""
-        d = Array3f(1.0, (0.5 * self.width - film.x) * self.scale,
-                    (0.5 * self.height - film.y) * self.scale)
+        x = (0.5 * self.width - film.x) * self.scale
+        y = (0.5 * self.height - film.y) * self.scale
+        if self.centre is not None:
+            x, y = x + self.centre.x, y + self.centre.y
+        d = Array3f(1.0, x, y)
         return Ray(Array3f(self.position), dr.normalize(self.rotation @ d), Float(INF))
 
 

@@ -347,12 +347,34 @@ class Background:
 
 
 @dataclass
+class FilmCrop:
+    """A window of a larger film (Mitsuba's ``hdrfilm`` crop): the image shows pixels
+    ``[x, x + width) x [y, y + height)`` (from the top-left) of a ``full_width x
+    full_height`` film, the one the camera's ``fov`` spans. Rendered at the crop's own
+    size, pixel ``(i, j)`` is the full film's ``(i + x, j + y)``. At another
+    resolution ``w x h`` (options override the size) the window keeps its horizontal
+    extent, is sampled ``w`` pixels wide, and its vertical extent is ``h`` pixels of
+    that pitch about the window's centre: the way a whole film keeps its horizontal
+    field of view at another size. Not in the scene format (the Mitsuba reader makes it).
+    """
+
+    full_width: int
+    full_height: int
+    x: int
+    y: int
+    width: int
+    height: int
+
+
+@dataclass
 class Camera:
-    """A pinhole looking along its local +x, +z up, ``fov`` horizontal degrees."""
+    """A pinhole looking along its local +x, +z up, ``fov`` horizontal degrees;
+    ``crop``: the image is a window of a larger film (None: the whole film)."""
 
     fov: float = 45.0
     transform: Transform = field(default_factory=Transform)
     location: Location = field(default_factory=Location)
+    crop: FilmCrop | None = None
 
 
 @dataclass

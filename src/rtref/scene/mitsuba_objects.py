@@ -18,6 +18,7 @@ import numpy as np
 from rtref.scene.description import (
     Background,
     Camera,
+    FilmCrop,
     Light,
     Location,
     RenderSettings,
@@ -86,7 +87,7 @@ class SceneMapper(ShapeMapping, BsdfMapping):
             self.problem(i, f"'max_depth': found {depth}, expected -1 or >= 1")
         sensor = self.ms.sensors()[0]
         film = sensor.film()
-        width, height = (int(v) for v in film.size())
+        width, height = (int(v) for v in film.crop_size())  # the image: a crop's size
         return RenderSettings(width=width, height=height,
                               spp=int(sensor.sampler().sample_count()), integrator="path",
                               max_depth=depth, location=self.loc(i))
@@ -113,18 +114,22 @@ class SceneMapper(ShapeMapping, BsdfMapping):
             self.problem(i, f"horizontal field of view {fov} degrees, expected in (0, 180)")
         if float(arr(p["near_clip"])[0]) > DEFAULT_NEAR_CLIP * (1 + 1e-6):
             self.note(i, "'near_clip' is ignored: rtref has no near clipping plane")
-        self.film(sensor.film())
+        crop = self.film(sensor.film())
         R = rigid[0] @ _CAMERA_AXES
         return Camera(fov=fov, transform=Transform(position=vec(M[:3, 3]),
                                                    rotate=rotation_turns(R)),
-                      location=self.loc(i))
+                      location=self.loc(i), crop=crop)
 
-    def film(self, film) -> None:
+    def film(self, film) -> FilmCrop | None:
+        """The film's crop window (``crop_offset_x/y``, ``crop_width/height``), None for
+        the whole film. Mitsuba renders the window's pixels of the full film, whose
+        width the field of view spans (``perspective_projection``), as rtref's camera
+        does with a :class:`FilmCrop`; a box filter keeps each sample in its pixel, so
+        the window's edge pixels equal the full film's."""
         i = self.nodes.index(film)
-        if (list(film.crop_size()) != list(film.size())
-                or any(int(v) for v in film.crop_offset())):
-            self.problem(i, "a film crop (crop_offset_x/y, crop_width/height): rtref "
-                            "renders the whole image")
+        (W, H), (w, h), (x, y) = (tuple(int(v) for v in t) for t in (
+            film.size(), film.crop_size(), film.crop_offset()))
+        crop = None if (w, h, x, y) == (W, H, 0, 0) else FilmCrop(W, H, x, y, w, h)
         rf = film.rfilter()
         if not (rf.class_name() == "BoxFilter" and abs(rf.radius() - 0.5) < 1e-6):
             j = self.nodes.index(rf)
@@ -132,6 +137,7 @@ class SceneMapper(ShapeMapping, BsdfMapping):
                       f"reconstruction filter {rf.class_name()} (radius {rf.radius():g}) "
                       "differs from rtref's box filter over one pixel: edges are less "
                       "blurred in rtref's image (use <rfilter type=\"box\"/> for equality)")
+        return crop
 
     # ---- Emitters ----
 

@@ -14,8 +14,10 @@ passes follow:
 
 What maps, and how exactly, is the README's table "Mitsuba scene files" (one home);
 everything else (other shapes, BSDFs, textures, emitters, films, integrators, media,
-film crops, non-uniform sphere scales, mirroring transforms) is refused. Shapes map in
-:mod:`rtref.scene.mitsuba_shapes`, BSDFs and textures in :mod:`rtref.scene.mitsuba_bsdfs`.
+non-uniform sphere scales, mirroring transforms) is refused. A film crop is a window of
+the full film (:class:`rtref.scene.description.FilmCrop`; the image has the crop's
+size). Shapes map in :mod:`rtref.scene.mitsuba_shapes`, BSDFs and textures (and
+``mask``, ``normalmap``, ``checkerboard``) in :mod:`rtref.scene.mitsuba_bsdfs`.
 """
 
 from __future__ import annotations
@@ -117,10 +119,34 @@ def mitsuba_scene(path: str | os.PathLike[str], integrator: str, width: int, hei
             raise SceneError(f"{path}: no <film> to render at {width} x {height} (Mitsuba's "
                              "default film is 768 x 576)")
         for n in films:
-            n.props["width"], n.props["height"] = int(width), int(height)
+            _resize_film(n.props, int(width), int(height), str(path))
         ms = mi.parser.instantiate(config, state)
     tree = {"type": integrator, **({"max_depth": int(max_depth)} if depth else {})}
     return ms, mi.load_dict(tree)
+
+
+def _resize_film(props, width: int, height: int, where: str) -> None:
+    """Film properties for an image of ``width x height``. A cropped film is scaled as
+    a whole, window included (rtref.scene.description.FilmCrop at another size), which
+    must keep every size and offset a whole number of pixels."""
+    from fractions import Fraction
+
+    W, H = int(props.get("width", 768)), int(props.get("height", 576))
+    crop = [int(props.get(k, d)) for k, d in (("crop_width", W), ("crop_height", H),
+                                              ("crop_offset_x", 0), ("crop_offset_y", 0))]
+    if crop == [W, H, 0, 0]:
+        props["width"], props["height"] = width, height
+        return
+    k = Fraction(width, crop[0])
+    scaled = [v * k for v in (W, H, *crop)]
+    if Fraction(height, crop[1]) != k or any(v.denominator != 1 for v in scaled):
+        raise SceneError(f"{where}: a film crop of {crop[0]} x {crop[1]} at ({crop[2]}, "
+                         f"{crop[3]}) of {W} x {H} cannot be rendered at {width} x {height} "
+                         "exactly: expected the crop's size times k, with k times the "
+                         "film's size and the offsets whole numbers")
+    for key, v in zip(("width", "height", "crop_width", "crop_height", "crop_offset_x",
+                       "crop_offset_y"), scaled, strict=True):
+        props[key] = int(v)
 
 
 def _read(parse, base: Path, source: Path | None, name: str, allow: bool) -> Scene:
