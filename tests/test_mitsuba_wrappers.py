@@ -132,11 +132,14 @@ def test_a_checkerboard_is_refused_as_a_bump_height_or_with_textured_colours():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity", "normalmap-sphere",
+                                  "normalmap-mesh",
                                   "film-crop"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
     """Fails for a checkerboard's colours swapped (relmse 0.29) or bilinear (0.04); a
     mask's opacity swapped with 1 - opacity (0.05) or rtref's max_depth one more or
-    one less than the file's (0.04, 0.05: Mitsuba's null interactions are bounces)."""
+    one less than the file's (0.04, 0.05: Mitsuba's null interactions are bounces); a
+    normal map's t = s x n (0.15) or x and y swapped (0.04), or on the smooth mesh its
+    frame about the face normal (p 2e-5); a crop's offset negated or dropped."""
     path = SCENES / f"{name}.xml"
     test = render_estimate(load_quiet(path), seed=1, integrator="path", spp=256)
     c = compare(test, mitsuba_file_estimate(path, 32), alpha=ALPHA)
