@@ -214,18 +214,18 @@ def test_a_bumpmap_height_is_mitsubas_scale_and_its_shadowing_term_warns():
 def test_plugins_without_an_equivalent_are_listed_in_one_error():
     xml = """<scene version="3.0.0">
         <shape type="sphere"><bsdf type="roughdielectric"/></shape>
-        <shape type="sphere"><bsdf type="mask"><bsdf type="diffuse"/></bsdf></shape>
-        <shape type="sphere"><bsdf type="normalmap"><texture type="bitmap"
-            name="normalmap"><string name="filename" value="bitmap-ramp.png"/></texture>
-            <bsdf type="diffuse"/></bsdf></shape>
-        <shape type="sphere"><bsdf type="diffuse"><texture type="checkerboard"
+        <shape type="sphere"><bsdf type="hair"/></shape>
+        <shape type="sphere"><bsdf type="polarizer"><texture type="bitmap"
+            name="theta"><string name="filename" value="bitmap-ramp.png"/></texture>
+            </bsdf></shape>
+        <shape type="sphere"><bsdf type="diffuse"><texture type="mesh_attribute"
             name="reflectance"/></bsdf></shape>
     </scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="p.xml")
     msg = str(e.value)
-    for line, tag in [(2, "roughdielectric"), (3, "mask"), (4, "normalmap"),
-                      (7, "checkerboard")]:
+    for line, tag in [(2, "roughdielectric"), (3, "hair"), (4, "polarizer"),
+                      (7, "mesh_attribute")]:
         assert f'p.xml:{line}:' in msg and f'type="{tag}">: not supported' in msg, tag
     assert "(4)" in msg
 
@@ -237,7 +237,7 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
         <shape type="sphere"><bsdf type="diffuse">{tex}
             <string name="wrap_mode" value="mirror"/></texture></bsdf></shape>
         <shape type="sphere"><bsdf type="diffuse">{tex}
-            <string name="filter_type" value="nearest"/></texture></bsdf></shape>
+            <string name="wrap_mode" value="clamp"/></texture></bsdf></shape>
         <shape type="sphere"><bsdf type="diffuse">{tex}<transform name="to_uv">
             <rotate z="1" angle="30"/></transform></texture></bsdf></shape>
         <shape type="disk"><bsdf type="diffuse">{tex}</texture></bsdf></shape>
@@ -247,15 +247,15 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
             <texture type="bitmap"><string name="filename" value="bumpmap-noise.png"/>
             </texture><bsdf type="diffuse"/></bsdf></bsdf></shape>
         <sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/>
-            <integer name="height" value="6"/><integer name="crop_width" value="4"/>
-            </film></sensor><emitter type="constant"/>
+            <integer name="height" value="6"/></film><float name="principal_point_offset_x"
+            value="0.1"/></sensor><emitter type="constant"/>
     </scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q.xml")
     msg = str(e.value)
-    for line, what in [(2, "'wrap_mode' mirror"), (4, "'filter_type' nearest"),
+    for line, what in [(2, "'wrap_mode' mirror"), (4, "'wrap_mode' clamp"),
                        (6, "rotates, shears"), (8, "disk: Mitsuba's disk has polar"),
                        (9, "textured diffuse lobe mixed"), (11, "bumpmap inside another"),
-                       (14, "film crop")]:
+                       (14, "principal_point_offset_x")]:
         assert f"q.xml:{line}:" in msg and what in msg, (line, what, msg)
     assert "(7)" in msg, msg

@@ -2,7 +2,8 @@
 
 ``f = k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)`` (scene format) becomes::
 
-    bumpmap(                                  only with a <bumpmap>
+    bumpmap(                                  only with a <bumpmap> (normalmap
+                                              with a Mitsuba file's normal map)
       blendbsdf(weight = k_t,                 only if 0 < k_t < 1
         twosided(blend of the opaque lobes),  k_d diffuse, k_s Phong, k_r mirror
         dielectric))
@@ -27,7 +28,7 @@ rtref             Mitsuba                                       exact?
 ================  ============================================  ======================
 diffuse k_d C/pi  ``diffuse``, ``reflectance`` = C              yes
 texture           ``bitmap``, ``raw``, ``to_uv`` (texture.py)   yes (same texels, same
-                                                                bilinear, repeat)
+                  ``filter_type`` bilinear or nearest           bilinear, repeat)
 mirror            ``conductor``, ``material = "none"``          yes (reflectance 1)
 conductor         ``conductor``, ``eta``, ``k``,                yes
 (Surface field)   ``specular_reflectance`` (RGB)
@@ -35,7 +36,8 @@ plastic k_p       ``plastic``, ``diffuse_reflectance``,         yes
                   ``specular_reflectance``, ``int_ior`` = eta,
                   ``ext_ior`` = 1, ``nonlinear``
 thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
-                  ``ext_ior`` = 1
+                  ``ext_ior`` = 1; of thin_eta 1: ``mask`` of
+                  ``opacity`` 1 - k_h around the rest
 rough conductor   ``roughconductor``, ``distribution``,         yes
 k_g               ``alpha``, ``eta``, ``k``,
                   ``specular_reflectance`` (RGB)
@@ -45,6 +47,8 @@ two-sided opaque  ``twosided`` around the opaque lobes          yes
 bump map          ``bumpmap``, ``scale`` = height, nested       yes (bump.py), on an
                   1-channel ``bitmap`` of the luminance,        analytic shape; on a
                   ``use_shadowing_function = false``            mesh dp/du is per face
+normal map        ``normalmap``, nested RGB ``bitmap``,         yes (bump.py), on the
+(Mitsuba reader)  ``use_shadowing_function = false``            shapes the reader takes
 mixture           nested ``blendbsdf``                          yes, unless delta and
                                                                 smooth lobes mix (above)
 Phong_n           ``roughconductor``, ``material = "none"``,    no (below); exact as
@@ -89,7 +93,7 @@ import numpy as np
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import ImageData, Transform3, rgb
 from rtref.materials.texture import LUMINANCE
-from rtref.scene.description import BumpMap, ImageMap, Surface
+from rtref.scene.description import BumpMap, ImageMap, NormalMap, Surface
 
 __all__ = ["Images", "phong_alpha", "schlick_eta", "surface_bsdf", "texture_to_uv"]
 
@@ -152,7 +156,8 @@ def bitmap(image_map: ImageMap, images: Images, uv_map: np.ndarray | None,
            grey: bool = False) -> dict:
     # accel = false: exact float bilinear weights on CUDA too, as rtref (texture.py).
     return {"type": "bitmap", "data": images.get(image_map, grey), "raw": True,
-            "filter_type": "bilinear", "wrap_mode": "repeat", "accel": False,
+            "filter_type": getattr(image_map, "filter", "bilinear"), "wrap_mode": "repeat",
+            "accel": False,
             "to_uv": Transform3(texture_to_uv(image_map, uv_map))}
 
 
@@ -215,7 +220,7 @@ def _delta_weight_note(s: Surface, background_ior: float, notes: Notes, where: s
     if p is not None:
         P = s.kp * F0 * np.mean(p.specular)
         worst.append(("plastic coat reflections", (P + S_f) / (P + S_p)))
-    if s.kh > 0.0:
+    if s.kh > 0.0 and s.thin_eta != 1.0:  # index 1: a mask, no blend
         R = ((s.thin_eta - 1.0) / (s.thin_eta + 1.0)) ** 2
         P = s.kh * 2.0 * R / (1.0 + R)
         worst.append(("thin dielectric reflections", (P + S_f) / (P + S_p)))
@@ -285,7 +290,11 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if kt > 0.0:
         parts.append((kt, {"type": "dielectric", "int_ior": float(s.ior),
                            "ext_ior": float(background_ior)}, True))
-    if s.kh > 0.0:
+    # A thin dielectric of index 1 reflects nothing: Mitsuba's mask (written by ``path``,
+    # whose null interactions are delta bounces, as rtref's thin one) is that exactly,
+    # where a blendbsdf with a smooth lobe is not (its delta weighting, above).
+    see_through = s.kh if s.kh > 0.0 and s.thin_eta == 1.0 else 0.0
+    if s.kh > 0.0 and not see_through:
         parts.append((s.kh, {"type": "thindielectric", "int_ior": float(s.thin_eta),
                              "ext_ior": 1.0}, True))
     if not parts:  # every weight zero cannot happen (k_d = 1 - the others); be safe
@@ -296,7 +305,12 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     bsdf, outer_biased = _blend(parts, plugins)
     if biased or outer_biased:
         _delta_weight_note(s, background_ior, notes, where)
-    if s.bumpmap is not None:
+    if see_through:
+        bsdf = {"type": "mask", "opacity": float(1.0 - see_through), "bsdf": bsdf}
+    if isinstance(s.bumpmap, NormalMap):
+        bsdf = {"type": "normalmap", "use_shadowing_function": False,
+                "normalmap": bitmap(s.bumpmap, images, uv_map), "bsdf": bsdf}
+    elif s.bumpmap is not None:
         bsdf = _bump(s.bumpmap, bsdf, images, uv_map)
     return bsdf
 

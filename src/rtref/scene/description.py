@@ -68,6 +68,10 @@ class ImageMap:
     ``pixels`` is linear RGB, float32, shape (H, W, 3), row 0 the image's *top* row
     (t = 0 is the bottom row, so lookups flip). Loaded when the scene is read, so that a
     missing or broken file is reported with the element's location.
+
+    ``filter``: ``"bilinear"`` (the scene format's) or ``"nearest"`` (the texel that
+    contains the point; what Mitsuba's ``bitmap`` with ``filter_type="nearest"`` and its
+    ``checkerboard`` read into; rtref's own XML has no attribute for it).
     """
 
     file: Path
@@ -75,6 +79,7 @@ class ImageMap:
     scale: tuple[float, float] = (1.0, 1.0)
     offset: tuple[float, float] = (0.0, 0.0)
     location: Location = field(default_factory=Location)
+    filter: str = "bilinear"
 
 
 @dataclass
@@ -82,6 +87,14 @@ class BumpMap(ImageMap):
     """A grey-scale height field: height ``h = height * g`` along the normal, g in [0, 1]."""
 
     height: float = 1.0
+
+
+@dataclass
+class NormalMap(ImageMap):
+    """Shading normals from an RGB image, Mitsuba's ``normalmap``: ``2 rgb - 1`` in the
+    hit's shading frame (:func:`rtref.materials.bump.normal_map_normal`). Not in the
+    scene format (the Mitsuba reader makes it); kept in :attr:`Surface.bumpmap`, the one
+    perturbation of the shading normal a surface has."""
 
 
 @dataclass
@@ -171,7 +184,7 @@ class Surface:
     model: str = "mixture"
     roughness: float = 0.5
     texture: ImageMap | None = None
-    bumpmap: BumpMap | None = None
+    bumpmap: BumpMap | NormalMap | None = None
     emission: Vec3 | None = None  # emitted radiance (area light), extension
     location: Location = field(default_factory=Location)
     conductor: Conductor | None = None  # None: the mirror lobe is white and perfect
@@ -363,12 +376,34 @@ class Background:
 
 
 @dataclass
+class FilmCrop:
+    """A window of a larger film (Mitsuba's ``hdrfilm`` crop): the image shows pixels
+    ``[x, x + width) x [y, y + height)`` (from the top-left) of a ``full_width x
+    full_height`` film, the one the camera's ``fov`` spans. Rendered at the crop's own
+    size, pixel ``(i, j)`` is the full film's ``(i + x, j + y)``. At another
+    resolution ``w x h`` (options override the size) the window keeps its horizontal
+    extent, is sampled ``w`` pixels wide, and its vertical extent is ``h`` pixels of
+    that pitch about the window's centre: the way a whole film keeps its horizontal
+    field of view at another size. Not in the scene format (the Mitsuba reader makes it).
+    """
+
+    full_width: int
+    full_height: int
+    x: int
+    y: int
+    width: int
+    height: int
+
+
+@dataclass
 class Camera:
-    """A pinhole looking along its local +x, +z up, ``fov`` horizontal degrees."""
+    """A pinhole looking along its local +x, +z up, ``fov`` horizontal degrees;
+    ``crop``: the image is a window of a larger film (None: the whole film)."""
 
     fov: float = 45.0
     transform: Transform = field(default_factory=Transform)
     location: Location = field(default_factory=Location)
+    crop: FilmCrop | None = None
 
 
 @dataclass

@@ -1,5 +1,7 @@
 """Pass 2 of the Mitsuba reader, BSDFs and textures: a Mitsuba BSDF tree to rtref's
-surface mixture, ``bitmap`` textures to :class:`ImageMap`, ``bumpmap`` to :class:`BumpMap`.
+surface mixture, ``bitmap`` textures to :class:`ImageMap` (bilinear or nearest),
+``checkerboard`` to a 2 x 2 nearest :class:`ImageMap`, ``bumpmap`` to :class:`BumpMap`,
+``normalmap`` to :class:`NormalMap`, ``mask`` to a thin dielectric of index 1 in the mix.
 
 Texels come from the bitmap object itself (``mitsuba.traverse``: the data Mitsuba
 filters), decoded as Mitsuba decodes them at lookup: 8-bit data through the sRGB curve
@@ -17,7 +19,15 @@ from pathlib import Path
 import numpy as np
 
 from rtref.io.srgb import srgb_decode
-from rtref.scene.description import BumpMap, Conductor, ImageMap, Plastic, RoughConductor, Surface
+from rtref.scene.description import (
+    BumpMap,
+    Conductor,
+    ImageMap,
+    NormalMap,
+    Plastic,
+    RoughConductor,
+    Surface,
+)
 from rtref.scene.mitsuba_values import arr, matrix, rgb
 
 __all__ = ["BsdfMapping", "Lobes"]
@@ -59,8 +69,9 @@ class BsdfMapping:
         i = self.nodes.index(bsdf)
         params = self.mi.traverse(bsdf)
         bump, prefix, top = None, "", i
-        if i is not None and self.nodes.plugins[i] == "bumpmap":
-            bump = self.bump(i, params)
+        if i is not None and self.nodes.plugins[i] in ("bumpmap", "normalmap"):
+            bump = (self.bump if self.nodes.plugins[i] == "bumpmap" else self.normal_map)(
+                i, params)
             kids = self.nodes.kids(i, "BSDF")
             top, prefix = (kids[0] if kids else None), "nested_bsdf."
         lobes = self.lobes(top, params, prefix, False) or Lobes(kd=1.0,
@@ -91,7 +102,7 @@ class BsdfMapping:
             return arr(params[k]) if k in params.keys() else default
 
         if plugin == "diffuse":
-            if prefix + "reflectance.data" in params.keys():
+            if self.is_image(self.nodes.named(i, "reflectance")):
                 tex = self.bitmap(self.nodes.named(i, "reflectance"), params,
                                   prefix + "reflectance.", ImageMap)
                 return None if tex is None else Lobes(kd=1.0, kd_color=np.ones(3),
@@ -119,6 +130,8 @@ class BsdfMapping:
                 tuple(map(float, eta)), tuple(map(float, k)), tuple(map(float, r))))
         if plugin == "roughconductor":
             return self.rough_conductor(i, value, params, prefix, twosided)
+        if plugin == "mask":
+            return self.mask(i, value, params, prefix, twosided)
         if plugin == "plastic":
             eta = value("eta")
             d = rgb(value("diffuse_reflectance.value"))
@@ -157,9 +170,9 @@ class BsdfMapping:
                                 "1), never two-sided")
                 return None
             return Lobes(kt=1.0, ior=float(eta[0]))
-        if plugin == "bumpmap":
-            self.problem(i, "a bumpmap inside another BSDF: rtref's bump map perturbs the "
-                            "whole surface (put the bumpmap outermost)")
+        if plugin in ("bumpmap", "normalmap"):
+            self.problem(i, f"a {plugin} inside another BSDF: rtref's {plugin} perturbs the "
+                            f"whole surface (put the {plugin} outermost)")
             return None
         children = self.nodes.kids(i, "BSDF")
         if plugin == "twosided":
@@ -240,16 +253,69 @@ class BsdfMapping:
             float(alpha[0]), dist, tuple(map(float, eta)), tuple(map(float, k)),
             tuple(map(float, r))))
 
+    def mask(self, i: int, value, params, prefix: str, twosided: bool) -> Lobes | None:
+        """``mask`` of constant ``opacity`` a: ``a`` times the nested BSDF plus ``1 - a``
+        times a thin dielectric of relative index 1 (reflectance 0 at every angle: the
+        ray goes straight on). Mitsuba samples the nested BSDF with probability ``a`` and
+        else a null interaction of weight 1 (``src/bsdfs/mask.cpp``); its ``path``
+        counts that as a bounce toward ``max_depth`` (the depth grows at every valid
+        hit), treats it as a delta sample (``BSDFFlags::Delta`` includes ``Null``: no
+        MIS weight when the ray then hits an emitter) and its shadow rays stop at the
+        mask, all as rtref's path tracer does at a thin dielectric. ``volpath`` does
+        neither (null hits are free and its shadow rays pass masks): refused there. So is
+        a one-sided nested BSDF: the mask shows the back of the shape."""
+        a = value("opacity.value")
+        kids = self.nodes.kids(i, "BSDF")
+        if a is None or a.size != 1 or not np.isfinite(a[0]):
+            self.problem(i, "'opacity' must be a constant (rtref's mixture weights are not "
+                            "textured)")
+            return None
+        integrator = self.ms.integrator()
+        if integrator is not None and integrator.class_name() != "PathIntegrator":
+            self.problem(i, f"a mask under Mitsuba's {integrator.class_name()}, which passes "
+                            "masks without a bounce and lets shadow rays through them; "
+                            "rtref's mask is that of Mitsuba's 'path'")
+            return None
+        a = float(np.clip(a[0], 0.0, 1.0))  # Mitsuba clips the opacity to [0, 1]
+        inner = self.lobes(kids[0] if kids else None, params, prefix + "nested_bsdf.",
+                           twosided)
+        if inner is None:
+            return None
+        if inner.kt > 0:
+            self.problem(i, "a mask around a dielectric: rtref's surface transmits along "
+                            "one of them")
+            return None
+        if inner.one_sided:
+            self.problem(i, "a mask around a one-sided BSDF: Mitsuba's is black from the "
+                            "back, which the mask shows (through it, the far side of the "
+                            "shape); rtref's opaque lobes are two-sided (wrap the BSDF in "
+                            "twosided)")
+            return None
+        if inner.kh > 0 and inner.thin_eta != 1.0:
+            self.problem(i, "a mask around a thin dielectric: rtref's surface has one")
+            return None
+        out = inner.scaled(a)
+        out.kh, out.thin_eta = out.kh + (1.0 - a), 1.0
+        return out
+
     # ---- Textures ----
 
+    def is_image(self, t: int | None) -> bool:
+        """Whether texture node ``t`` becomes an image (a ``bitmap`` or ``checkerboard``)."""
+        return t is not None and self.nodes.plugins[t] in ("bitmap", "checkerboard")
+
     def bitmap(self, t: int | None, params, prefix: str, kind: type[ImageMap]):
-        """The ``bitmap`` node ``t`` as ``kind`` (ImageMap or BumpMap), or None after
-        recording why not."""
+        """The ``bitmap`` (or ``checkerboard``) node ``t`` as ``kind`` (ImageMap or
+        BumpMap), or None after recording why not."""
+        if t is not None and self.nodes.plugins[t] == "checkerboard":
+            return self.checkerboard(t, params, prefix, kind)
         props = self.nodes.props[t] if t is not None else {}
         problems = []
-        for key, want in (("filter_type", "bilinear"), ("wrap_mode", "repeat")):
-            if str(props.get(key, want)) != want:
-                problems.append(f"'{key}' {props[key]}: rtref's textures are {want}")
+        filter_type = str(props.get("filter_type", "bilinear"))
+        if filter_type not in ("bilinear", "nearest"):
+            problems.append(f"'filter_type' {filter_type}: expected bilinear or nearest")
+        if str(props.get("wrap_mode", "repeat")) != "repeat":
+            problems.append(f"'wrap_mode' {props['wrap_mode']}: rtref's textures are repeat")
         M = matrix(params[prefix + "to_uv"])
         if M[0, 1] != 0.0 or M[1, 0] != 0.0 or M[0, 0] == 0.0 or M[1, 1] == 0.0:
             problems.append(f"'to_uv' {M[:2].tolist()} rotates, shears or collapses the "
@@ -272,9 +338,47 @@ class BsdfMapping:
             self.problem(t, p)
         if problems:
             return None
-        return kind(file=Path(str(props.get("filename", "<bitmap>"))), pixels=data,
-                    scale=(float(M[0, 0]), float(-M[1, 1])),
-                    offset=(float(M[0, 2]), float(1.0 - M[1, 2])), location=self.loc(t))
+        return self._placed(kind, Path(str(props.get("filename", "<bitmap>"))), data, M, t,
+                            filter_type)
+
+    def _placed(self, kind, file: Path, data: np.ndarray, M: np.ndarray, t: int | None,
+                filter_type: str):
+        # Mitsuba's to_uv [[sx, 0, ox], [0, e, f]] with v = 0 at the top row (module).
+        return kind(file=file, pixels=data, scale=(float(M[0, 0]), float(-M[1, 1])),
+                    offset=(float(M[0, 2]), float(1.0 - M[1, 2])), location=self.loc(t),
+                    filter=filter_type)
+
+    def checkerboard(self, t: int, params, prefix: str, kind: type[ImageMap]):
+        """``checkerboard`` as a 2 x 2 image of nearest texels under the same ``to_uv``:
+        Mitsuba's ``color0`` where ``frac(u) > 1/2`` equals ``frac(v) > 1/2``, else
+        ``color1`` (``src/textures/checkerboard.cpp``, ``eval``), the texels of a 2 x 2
+        ``bitmap`` read ``floor(2 frac)`` along each axis. The two differ on the cell
+        edges only (Mitsuba's cell of ``frac = 1/2`` is the lower one, a floor's the
+        upper), a set of zero area. Not as a bump height: Mitsuba's ``eval_1`` swaps
+        the two colours and its gradient is not defined."""
+        if kind is not ImageMap:
+            self.problem(t, "a checkerboard as a bump height: Mitsuba's checkerboard has "
+                            "no gradient (eval_1_grad) and its eval_1 swaps color0 and "
+                            "color1 (use a bitmap)")
+            return None
+        c0, c1 = (rgb(arr(params[k]) if (k := f"{prefix}color{n}.value") in params.keys()
+                      else None) for n in (0, 1))
+        problems = [f"'color{n}': found {'a texture' if c is None else c}, expected a "
+                    "constant RGB colour with each channel in [0, 1] (rtref's checkerboard "
+                    "is a 2 x 2 image)"
+                    for n, c in enumerate((c0, c1))
+                    if c is None or c.size != 3 or not np.all(np.isfinite(c))
+                    or np.any(c < 0) or np.any(c > 1)]
+        M = matrix(params[prefix + "to_uv"])
+        if M[0, 1] != 0.0 or M[1, 0] != 0.0 or M[0, 0] == 0.0 or M[1, 1] == 0.0:
+            problems.append(f"'to_uv' {M[:2].tolist()} rotates, shears or collapses the "
+                            "texture; rtref's is scaled and offset along u and v only")
+        for p in problems:
+            self.problem(t, p)
+        if problems:
+            return None
+        data = np.array([[c0, c1], [c1, c0]], dtype=np.float32)  # row 0: v in [0, 1/2)
+        return self._placed(kind, Path("checkerboard"), data, M, t, "nearest")
 
     def bump(self, i: int, params) -> BumpMap | None:
         props = self.nodes.props[i]
@@ -289,13 +393,43 @@ class BsdfMapping:
                          "half in pixels at the terminator; set it false for equality)")
         kids = self.nodes.kids(i, "Texture")
         t = kids[0] if len(kids) == 1 else None
-        if t is None or self.nodes.plugins[t] != "bitmap":
+        if t is None or self.nodes.plugins[t] not in ("bitmap", "checkerboard"):
             self.problem(i, "the height must be a bitmap texture")
             return None
         bump = self.bitmap(t, params, "nested_texture.", BumpMap)
         if bump is not None:
             bump.height = float(params["scale"])
         return bump
+
+
+    def normal_map(self, i: int, params) -> NormalMap | None:
+        """``normalmap``: its bitmap as a :class:`NormalMap` (rtref.materials.bump,
+        ``normal_map_normal``), refused where its normals can point below the surface."""
+        props = self.nodes.props[i]
+        if not props.get("flip_invalid_normals", True):
+            self.problem(i, "'flip_invalid_normals' false: rtref's normal map always "
+                            "mirrors a normal that faces away from the viewer")
+        if props.get("use_shadowing_function", True):
+            self.note(i, "'use_shadowing_function' true (Mitsuba's default): rtref's normal "
+                         "map has no shadowing term, so Mitsuba's render is darker toward "
+                         "the shadow terminator (measured on scenes/mitsuba/normalmap-"
+                         "sphere.xml with it on: 5.1% less light over the image; set it "
+                         "false for equality)")
+        t = self.nodes.named(i, "normalmap")
+        if t is None or self.nodes.plugins[t] != "bitmap":
+            self.problem(i, "the normals must be a bitmap texture")
+            return None
+        nm = self.bitmap(t, params, "normalmap.", NormalMap)
+        if nm is not None and nm.pixels.shape[2] == 3 and np.any(nm.pixels[..., 2] <= 0.5):
+            self.problem(t, f"{int(np.sum(nm.pixels[..., 2] <= 0.5))} texels of blue <= 0.5: "
+                            "normals on or below the surface, which Mitsuba's flip of "
+                            "invalid normals does not turn toward the viewer (expected "
+                            "blue > 0.5 everywhere)")
+            return None
+        if nm is not None and nm.pixels.shape[2] != 3:
+            self.problem(t, "a grey normal map: expected RGB normals")
+            return None
+        return nm
 
 
 def _conductor_problems(eta, k, r) -> list[str]:
