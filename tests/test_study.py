@@ -185,6 +185,31 @@ def test_bad_scenes_exit_2(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+def test_a_mitsuba_scene_reads_a_shared_folder_only_when_allowed(tmp_path, capsys):
+    """Mitsuba scenes often read a ``../common`` folder. What would make it fail: the flag
+    not reaching the plan's load (exit 2 with it too), or not reaching the jobs, which load
+    the scene again (every job an error)."""
+    inner = tmp_path / "scene"
+    inner.mkdir()
+    (tmp_path / "box.obj").write_text((ROOT / "scenes" / "mitsuba" / "box.obj").read_text())
+    (inner / "s.xml").write_text("""<scene version="3.0.0">
+        <shape type="obj"><string name="filename" value="../box.obj"/></shape>
+        <emitter type="constant"/>
+        <sensor type="perspective"><transform name="to_world"><lookat origin="0, 0, 4"
+        target="0, 0, 0" up="0, 1, 0"/></transform><film type="hdrfilm">
+        <integer name="width" value="6"/><integer name="height" value="4"/></film></sensor>
+        </scene>""")
+    argv = ["validate", str(inner / "s.xml"), "--integrators", "path,mitsuba:path",
+            "--spp", "2", "-o"]
+    assert main([*argv, str(tmp_path / "refused")]) == 2
+    assert "allow_outside_paths" in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()
+    assert main([*argv, str(tmp_path / "o"), "--allow-outside-paths"]) in (0, 3)
+    runs = json.loads((tmp_path / "o" / "summary.json").read_text())["runs"]
+    assert {r["integrator"] for r in runs} == {"path", "mitsuba:path"}
+    assert all(r.get("relmse") is not None for r in runs), runs
+
+
 def _job(**kw):
     return Job(**{"scene": "s.xml", "scene_digest": "d", "integrator": "path",
                   "options": (("width", 4),), "spp": 2, **kw})

@@ -158,6 +158,8 @@ def _add_validate(sub) -> None:
     v.add_argument("--width", type=int, help="image width (default: the scene's)")
     v.add_argument("--height", type=int, help="image height (default: the scene's)")
     v.add_argument("--max-depth", type=int, help="longest path (default: the scene's)")
+    v.add_argument("--allow-outside-paths", action="store_true",
+                   help="let the scenes read files outside their folders")
 
 
 def _add_compare(sub) -> None:

@@ -36,11 +36,13 @@ PROBE_SEED = 900_001  # probes draw seeds no job uses
 
 
 @functools.cache
-def load_scene(path: str, source: str | None = None):
+def load_scene(path: str, source: str | None = None, allow_outside_paths: bool = False):
     """The scene of a job: its file, or ``source`` (XML text) for a scene without one."""
     import rtref
 
-    return rtref.load(path) if source is None else rtref.loads(source)
+    if source is not None:
+        return rtref.loads(source)
+    return rtref.load(path, allow_outside_paths=allow_outside_paths)
 
 
 def execute(job: Job) -> JobResult:
@@ -51,7 +53,8 @@ def execute(job: Job) -> JobResult:
     from rtref.scene.errors import SceneError
 
     try:
-        scene = load_scene(job.scene, job.source)
+        scene = load_scene(job.scene, job.source,
+                           bool(dict(job.options).get("allow_outside_paths", False)))
         render = _mitsuba if job.renderer == "mitsuba" else _rtref
         spp = job.spp if job.spp is not None else planned_spp(
             lambda n, seed: render(scene, job, n, seed)[3], job.seconds, job.seed)
@@ -92,6 +95,7 @@ def _rtref(scene, job: Job, spp: int, seed: int):
     from rtref.rendering.render import render_result
 
     opts = dict(job.options)
+    opts.pop("allow_outside_paths", None)  # how the scene was loaded
     r = render_result(scene, integrator=job.integrator, spp=spp, seed=seed, **opts)
     film = r.film
     mean = np.asarray(film.image, dtype=np.float32)

@@ -81,6 +81,8 @@ class Study:
     max_depth: int | None = None
     alpha: float = 0.01
     paths: list[str] = field(default_factory=list)  # light path classes compared apart
+    # Read files outside a scene's folder (Mitsuba scenes often share a ../common one).
+    allow_outside_paths: bool = False
 
 
 @dataclass
@@ -216,7 +218,7 @@ def plan(study: Study) -> Plan:
     for path in study.scenes:
         if not Path(path).is_file():
             raise SceneError(f"{path}: no such scene file")
-        scene = load_scene(path)
+        scene = load_scene(path, None, study.allow_outside_paths)
         scenes.append(_scene_plan(study, path, scene))
         scenes += [_scene_plan(study, path, scene, expr) for expr in study.paths]
     return Plan(study, scenes)
@@ -233,12 +235,15 @@ def _scene_plan(study: Study, path: str, scene, paths: str | None = None) -> Sce
             **({"paths": paths} if paths else {})}
     digest = scene_digest(path)
     rt, mv = version(), None
+    # In every job's options, so that its worker loads the scene as the plan did.
+    outside = {"allow_outside_paths": True} if study.allow_outside_paths else {}
 
     def job(integrator, spp=None, seconds=None, seed=0, role="test", **extra):
         nonlocal mv
         if integrator.startswith("mitsuba:"):
             mv = mv or mitsuba_version()
-        return Job(path, digest, integrator, tuple(sorted({**opts, **extra}.items())),
+        return Job(path, digest, integrator,
+                   tuple(sorted({**opts, **extra, **outside}.items())),
                    spp, seconds, seed, mv if integrator.startswith("mitsuba:") else rt,
                    role)
 

@@ -63,7 +63,8 @@ def study_from_args(args) -> Study:
     return Study([str(s) for s in args.scenes],
                  parse_integrators(args.integrators) if args.integrators else None,
                  spp, budgets, args.seeds, parse_reference(args.reference, args.reference_var),
-                 args.width, args.height, args.max_depth, paths=paths)
+                 args.width, args.height, args.max_depth, paths=paths,
+                 allow_outside_paths=args.allow_outside_paths)
 
 
 def run_jobs(jobs, store: JobStore, execute=None, log=None, progress=None,
