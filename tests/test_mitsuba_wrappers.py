@@ -11,7 +11,6 @@ error it catches; each was injected in the reader or the texture while writing i
 
 from __future__ import annotations
 
-import gc
 import warnings
 from pathlib import Path
 
@@ -59,17 +58,26 @@ def read(shapes: str, name: str = "w.xml"):
 
 
 def refused(shapes: str) -> str:
-    """The reader's error for the shapes. The refused scene's Mitsuba objects live on
-    in the error's traceback; freed here, as a later Mitsuba render traces every live
-    BSDF (a normalmap of a checkerboard cannot be traced)."""
-    try:
+    """The reader's error for the shapes."""
+    with pytest.raises(SceneError) as e:
         read(shapes, "r.xml")
-    except SceneError as e:
-        msg = str(e)
-    else:
-        pytest.fail("not refused")
-    gc.collect()
-    return msg
+    return str(e.value)
+
+
+def test_a_refused_scene_leaves_no_mitsuba_objects_behind(mi):
+    """A later Mitsuba render in the process traces every live BSDF, and a normal map of
+    a checkerboard cannot be traced. What would make it fail: the refusal raised from a
+    frame that holds the instantiated scene (the error's traceback keeps it alive) or
+    its reference cycles left to a later collection."""
+    with pytest.raises(SceneError) as e:
+        read('<shape type="sphere"><bsdf type="normalmap"><texture type="checkerboard" '
+             'name="normalmap"/><bsdf type="diffuse"/></bsdf></shape>', "r.xml")
+    assert "normalmap" in str(e.value)
+    ms = mi.load_dict({"type": "scene", "s": {"type": "sphere"}, "e": {"type": "constant"},
+                       "c": {"type": "perspective",
+                             "film": {"type": "hdrfilm", "width": 4, "height": 4}}})
+    assert np.asarray(mi.render(ms, integrator=mi.load_dict({"type": "path"}),
+                                spp=1)).shape == (4, 4, 3)
 
 
 # ---- checkerboard and nearest bitmaps ----

@@ -23,6 +23,7 @@ size). Shapes map in :mod:`rtref.scene.mitsuba_shapes`, BSDFs and textures (and
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import re
 import xml.parsers.expat
@@ -150,6 +151,20 @@ def _resize_film(props, width: int, height: int, where: str) -> None:
 
 
 def _read(parse, base: Path, source: Path | None, name: str, allow: bool) -> Scene:
+    scene, error = _mapped(parse, base, name, allow, source is not None)
+    # The instantiated Mitsuba objects are gone once _mapped returns (and its reference
+    # cycles collected): alive, every later Mitsuba render in the process would trace them
+    # too, and some (a normal map of a checkerboard) cannot be traced. So a refusal is
+    # raised here, where no frame of its traceback holds them.
+    gc.collect()
+    if error is not None:
+        raise SceneError(error)
+    scene.source, scene.base_dir = source, base
+    return scene
+
+
+def _mapped(parse, base: Path, name: str, allow: bool, has_file: bool):
+    """``(scene, None)``, or ``(None, why)`` where the mapping refused the scene."""
     mi = _mitsuba()
     with _variant(mi), _resolver(mi, base):
         config = mi.parser.ParserConfig(VARIANT)
@@ -160,7 +175,7 @@ def _read(parse, base: Path, source: Path | None, name: str, allow: bool) -> Sce
             mi.parser.transform_all(config, state)
         except RuntimeError as e:
             raise SceneError(_message(e, name)) from None
-        nodes = _Nodes(mi, state, base, name, allow, source is not None)
+        nodes = _Nodes(mi, state, base, name, allow, has_file)
         nodes.check()
         for i, node in enumerate(state.nodes):  # (a slice of the list would copy)
             if i > 0:
@@ -169,9 +184,10 @@ def _read(parse, base: Path, source: Path | None, name: str, allow: bool) -> Sce
             ms = mi.parser.instantiate(config, state)
         except RuntimeError as e:
             raise SceneError(_message(e, name)) from None
-        scene = SceneMapper(mi, ms, nodes).scene()
-    scene.source, scene.base_dir = source, base
-    return scene
+        try:
+            return SceneMapper(mi, ms, nodes).scene(), None
+        except SceneError as e:
+            return None, str(e)
 
 
 def _mitsuba():
