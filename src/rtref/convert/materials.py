@@ -39,6 +39,9 @@ thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
 rough conductor   ``roughconductor``, ``distribution``,         yes
 k_g               ``alpha``, ``eta``, ``k``,
                   ``specular_reflectance`` (RGB)
+rough dielectric  ``roughdielectric``, ``distribution``,        yes (one-sided, outside
+k_q               ``alpha``, ``int_ior`` = eta, ``ext_ior`` =   the twosided opaque
+                  1, ``sample_visible``                         lobes)
 dielectric        ``dielectric``, ``int_ior`` = refraction,     yes
                   ``ext_ior`` = the background's refraction
 two-sided opaque  ``twosided`` around the opaque lobes          yes
@@ -285,6 +288,12 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if kt > 0.0:
         parts.append((kt, {"type": "dielectric", "int_ior": float(s.ior),
                            "ext_ior": float(background_ior)}, True))
+    if s.kq > 0.0 and s.rough_dielectric is not None:
+        q = s.rough_dielectric
+        parts.append((s.kq, {"type": "roughdielectric", "distribution": q.distribution,
+                             "alpha": float(q.alpha), "int_ior": float(q.eta),
+                             "ext_ior": 1.0, "sample_visible": bool(q.sample_visible)},
+                      False))
     if s.kh > 0.0:
         parts.append((s.kh, {"type": "thindielectric", "int_ior": float(s.thin_eta),
                              "ext_ior": 1.0}, True))

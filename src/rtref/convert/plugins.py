@@ -123,6 +123,7 @@ CATEGORY = {
     "diffuse": "bsdf",
     "conductor": "bsdf",
     "roughconductor": "bsdf",
+    "roughdielectric": "bsdf",
     "dielectric": "bsdf",
     "plastic": "bsdf",
     "thindielectric": "bsdf",

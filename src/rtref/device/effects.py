@@ -35,6 +35,7 @@ class Effects:
     plastic: bool = False  # smooth plastic: a delta and a smooth part
     thin: bool = False  # a thin dielectric sheet
     rough: bool = False  # a rough conductor (microfacets; smooth, glossy)
+    rough_dielectric: bool = False  # a rough dielectric (smooth, glossy; transmits)
 
     @property
     def specular(self) -> bool:
@@ -51,7 +52,8 @@ class Effects:
             ("area lights", self.emitters), ("background", self.background),
             ("schlick brdf", self.schlick), ("conductor", self.conductor),
             ("plastic", self.plastic), ("thin dielectric", self.thin),
-            ("rough conductor", self.rough)) if on]
+            ("rough conductor", self.rough), ("rough dielectric", self.rough_dielectric))
+            if on]
         if self.point_lights:
             out.append(f"delta lights (point, spot, directional) x{self.point_lights}")
         return out
@@ -77,6 +79,13 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
             raise SceneError(f"a surface with a dielectric (k_t {p.surface.kt:g}) and a thin "
                              f"dielectric (k_h {p.surface.kh:g}): expected one of the two "
                              "(rays pass through along one of them)", p.surface.location)
+        s = p.surface
+        if s.kq > 0 and (s.ks > 0 or s.kg > 0 or (s.model == "schlick" and s.kd > 0)):
+            # Their samplers reach below the surface, where rtref's mixture counts no
+            # density for them; the rough dielectric's transmission has value there.
+            raise SceneError(f"a rough dielectric (k_q {s.kq:g}) mixed with a Phong lobe, "
+                             "Schlick's BRDF or a rough conductor: expected it alone or "
+                             "with diffuse, plastic, mirror or conductor lobes", s.location)
         n = p.obj.triangle_count if isinstance(p.obj, Mesh) else 1
         counts[p.kind] = counts.get(p.kind, 0) + n
     bg = scene.background.color
@@ -97,4 +106,5 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
         plastic=any(s.plastic is not None and s.kp > 0 for s in surfaces),
         thin=any(s.kh > 0 for s in surfaces),
         rough=any(s.rough is not None and s.kg > 0 for s in surfaces),
+        rough_dielectric=any(s.rough_dielectric is not None and s.kq > 0 for s in surfaces),
     )

@@ -31,7 +31,7 @@ from rtref.geometry.sampling import area, triangle_areas
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.geometry.triangles import TriangleGroup
-from rtref.materials import microfacet, mitsuba_lobes
+from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
@@ -72,7 +72,8 @@ def _material(surfaces: list[Surface], outside_ior: float) -> Material:
         schlick=f([1.0 if s.model == "schlick" else 0.0 for s in surfaces]),
         roughness=f([s.roughness for s in surfaces]),
         **{name: _array3(Color3f, v) if isinstance(v[0], tuple) else f(v)
-           for name, v in (mitsuba_lobes.rows(surfaces) | microfacet.rows(surfaces)).items()},
+           for name, v in (mitsuba_lobes.rows(surfaces) | microfacet.rows(surfaces)
+                           | rough_dielectric.rows(surfaces)).items()},
     )
 
 
@@ -116,7 +117,8 @@ def _shading(surfaces: list[Surface]) -> Shading:
                 bumps.append((k, tex, dr.opaque(Float, image_map.height)))
     # Whether a weight is zero, as the scene's effects ask (rtref.device.effects).
     smooth = tuple(k for k, _, _ in bumps
-                   if surfaces[k].kd + surfaces[k].ks + surfaces[k].kp + surfaces[k].kg > 0)
+                   if surfaces[k].kd + surfaces[k].ks + surfaces[k].kp + surfaces[k].kg
+                   + surfaces[k].kq > 0)
     return Shading(textures, bumps, smooth)
 
 

@@ -43,7 +43,8 @@ class VertexTypes:
         t = ""
         if effects.diffuse or getattr(effects, "plastic", False):
             t += "D"
-        if effects.phong or effects.schlick or getattr(effects, "rough", False):
+        if effects.phong or effects.schlick or getattr(effects, "rough", False) or getattr(
+                effects, "rough_dielectric", False):
             t += "G"
         if effects.specular:
             t += "S"

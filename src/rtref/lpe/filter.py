@@ -102,7 +102,8 @@ class PathFilter:
         self.on = lpe is not None
         self.prune = prune
         fx = effects
-        self.glossy_lobes = bool(fx and (fx.phong or fx.schlick or getattr(fx, "rough", False)))
+        self.glossy_lobes = bool(fx and (fx.phong or fx.schlick or getattr(fx, "rough", False)
+                                         or getattr(fx, "rough_dielectric", False)))
         if not self.on:
             return
         self.rev, self.fwd = lpe.reverse, lpe.forward

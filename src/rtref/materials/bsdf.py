@@ -27,10 +27,15 @@ Lobes (the sampling density of each, solid angle):
   part, shares ``k_p w`` and ``k_p (1 - w)``) and thin dielectric (deltas):
   :mod:`rtref.materials.mitsuba_lobes`;
 - Mitsuba's rough conductor ``k_g`` (GGX or Beckmann microfacets, visible normals sampled):
-  :mod:`rtref.materials.microfacet`.
+  :mod:`rtref.materials.microfacet`;
+- Mitsuba's rough dielectric ``k_q`` (microfacets that reflect and refract; one-sided,
+  like the smooth dielectric): :mod:`rtref.materials.rough_dielectric`. It is smooth, so
+  it is in the one-sample mixture; the other lobes' samplers never reach the side it
+  transmits to (a scene mixing it with Phong, Schlick's BRDF or the rough conductor,
+  whose samplers do, is refused: rtref.device.effects).
 
 The ranges of ``u1``: the smooth lobes first (diffuse, Phong, the plastic's smooth part,
-the rough conductor),
+the rough conductor, the rough dielectric),
 so that ``[0, c_s)`` picks them (:meth:`SurfaceBSDF.smooth_weight`), then the mirror,
 the plastic's coat, the thin dielectric and the dielectric.
 """
@@ -41,7 +46,7 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, dr
 from rtref.geometry.sampling import from_frame, square_to_cosine_hemisphere, square_to_phong_lobe
-from rtref.materials import microfacet, mitsuba_lobes, schlick
+from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, schlick
 from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
 
 INV_PI = 1.0 / dr.pi
@@ -76,6 +81,7 @@ class SurfaceBSDF:
         self.plastic = getattr(effects, "plastic", False)
         self.thin = getattr(effects, "thin", False)
         self.rough = getattr(effects, "rough", False)
+        self.rough_dielectric = getattr(effects, "rough_dielectric", False)
         # Lobes whose sampling code is traced (rtref.lpe.filter prunes those no path
         # class needs). Their ranges on u1 stay, so the other lobes are picked as before.
         self.sample_smooth = True
@@ -83,7 +89,7 @@ class SurfaceBSDF:
 
     @property
     def smooth(self) -> bool:
-        return self.diffuse or self.phong or self.plastic or self.rough
+        return self.diffuse or self.phong or self.plastic or self.rough or self.rough_dielectric
 
     def smooth_weight(self, m: Material) -> Float:
         """``k_d + k_s + k_p (1 - w) + k_g``: the share of the smooth lobes (of those the scene
@@ -97,6 +103,8 @@ class SurfaceBSDF:
             c += m.kp * (1.0 - m.p_w)
         if self.rough:
             c += m.kg
+        if self.rough_dielectric:
+            c += m.kq
         return c
 
     # ---- Smooth lobes: value and density ----
@@ -144,7 +152,15 @@ class SurfaceBSDF:
             v_g = v_g * m.kg
             value += v_g if lobes is None else dr.select(keep_g, v_g, 0.0)
             pdf += m.kg * p_g
-        return dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
+        value, pdf = dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
+        if self.rough_dielectric:
+            v_q, p_q = rough_dielectric.eval_pdf(m.q_alpha, m.q_beckmann > 0,
+                                                 m.q_visible > 0, m.q_eta, n, wi, wo)
+            v_q = Color3f(v_q * m.kq)
+            value += dr.select(active, v_q if lobes is None else dr.select(keep_g, v_q, 0.0),
+                               0.0)
+            pdf += dr.select(active, m.kq * p_q, 0.0)
+        return value, pdf
 
     def eval(self, m, n, wi, wo, active=True, lobes=None) -> Color3f:
         return self.eval_pdf(m, n, wi, wo, active, lobes)[0]
@@ -199,6 +215,9 @@ class SurfaceBSDF:
         c_q = c_s
         if self.rough:
             c_s = c_s + m.kg
+        c_k = c_s
+        if self.rough_dielectric:
+            c_s = c_s + m.kq
         c_r = c_s + (m.kr if self.mirror else 0.0)
         c_c = c_r + m.kp * m.p_w if self.plastic else c_r
         c_h = c_c + m.kh if self.thin else c_c
@@ -222,12 +241,25 @@ class SurfaceBSDF:
                 wo_q = microfacet.sample(m.g_alpha, m.g_beckmann > 0, nf, wi, u2)
                 wo = dr.select(u1 >= c_q, wo_q, wo) if (
                     self.diffuse or self.phong or self.plastic) else wo_q
+            if self.rough_dielectric:
+                # Re-use u1 inside the lobe to choose reflection or refraction.
+                u = (u1 - c_k) / dr.maximum(m.kq, 1e-12)
+                wo_k, good = rough_dielectric.sample(m.q_alpha, m.q_beckmann > 0,
+                                                     m.q_visible > 0, m.q_eta, n, wi, u, u2)
+                pick &= (u1 < c_k) | good
+                wo = dr.select(u1 >= c_k, wo_k, wo) if (
+                    self.diffuse or self.phong or self.plastic or self.rough) else wo_k
             value, pdf = self.eval_pdf(m, n, wi, wo, pick)
             ok = pick & (pdf > 0)
             bs.wo = dr.select(ok, wo, bs.wo)
             bs.pdf = dr.select(ok, pdf, 0.0)
             bs.weight = dr.select(ok, value / pdf, bs.weight)
             bs.valid |= ok
+            if self.rough_dielectric:
+                ci = dr.dot(n, wi)
+                crossed = ok & (ci * dr.dot(n, wo) < 0)
+                bs.eta = dr.select(crossed, dr.select(ci > 0, m.q_eta, dr.rcp(m.q_eta)),
+                                   bs.eta)
         if self.mirror and self.sample_delta:
             pick = active & (u1 >= c_s) & (u1 < c_r)
             bs.wo = dr.select(pick, reflect(-wi, nf), bs.wo)

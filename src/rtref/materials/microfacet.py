@@ -122,7 +122,14 @@ def _visible_11(beckmann: Bool, cos_i: Float, u: Array2f) -> Array2f:
 
 def sample(alpha, beckmann, nf: Array3f, wi: Array3f, u: Array2f) -> Array3f:
     """A direction ``wo``: ``wi`` reflected about a visible normal (module docstring)."""
-    alpha = dr.maximum(alpha, ALPHA_MIN)
+    mw = visible_normal(dr.maximum(alpha, ALPHA_MIN), beckmann, nf, wi, u)
+    return dr.fma(mw, 2.0 * dr.dot(wi, mw), -wi)
+
+
+def visible_normal(alpha, beckmann, nf: Array3f, wi: Array3f, u: Array2f) -> Array3f:
+    """A microfacet normal (world space, about ``nf``) drawn from the normals visible from
+    ``wi`` (above ``nf``) by Mitsuba's stretch / ``sample_visible_11`` / unstretch;
+    ``alpha`` already clamped."""
     s, t = coordinate_system(nf)
     w = Array3f(dr.dot(wi, s), dr.dot(wi, t), dr.dot(wi, nf))
     wp = dr.normalize(Array3f(alpha * w.x, alpha * w.y, w.z))
@@ -133,8 +140,7 @@ def sample(alpha, beckmann, nf: Array3f, wi: Array3f, u: Array2f) -> Array3f:
     sx = dr.fma(cos_p, sl.x, -sin_p * sl.y) * alpha
     sy = dr.fma(sin_p, sl.x, cos_p * sl.y) * alpha
     m = dr.normalize(Array3f(-sx, -sy, 1.0))
-    mw = dr.fma(s, m.x, dr.fma(t, m.y, nf * m.z))
-    return dr.fma(mw, 2.0 * dr.dot(wi, mw), -wi)
+    return dr.fma(s, m.x, dr.fma(t, m.y, nf * m.z))
 
 
 def rows(surfaces) -> dict[str, list]:

@@ -49,6 +49,11 @@ class Material:
     g_eta: Color3f | None = None  # rough conductor: eta (real part)
     g_k: Color3f | None = None  # rough conductor: k (imaginary part)
     g_spec: Color3f | None = None  # rough conductor: specular_reflectance
+    kq: Float | None = None  # rough dielectric weight (rtref.materials.rough_dielectric)
+    q_alpha: Float | None = None  # rough dielectric: alpha
+    q_beckmann: Float | None = None  # rough dielectric: 1 Beckmann, 0 GGX
+    q_visible: Float | None = None  # rough dielectric: 1 visible normals sampled
+    q_eta: Float | None = None  # rough dielectric: interior / exterior index
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
@@ -58,6 +63,7 @@ LOBE_FIELDS = {
     "schlick": ("schlick", "roughness"), "conductor": ("tint", "cond_eta", "cond_k"),
     "plastic": ("kp", "p_diffuse", "p_specular", "p_eta", "p_w"), "thin": ("kh", "h_eta"),
     "rough": ("kg", "g_alpha", "g_beckmann", "g_eta", "g_k", "g_spec"),
+    "rough_dielectric": ("kq", "q_alpha", "q_beckmann", "q_visible", "q_eta"),
 }
 
 

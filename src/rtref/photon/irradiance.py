@@ -87,6 +87,8 @@ def lambert_only(bsdf, m) -> Bool:
         ok &= m.kp <= 0
     if bsdf.rough:
         ok &= m.kg <= 0
+    if bsdf.rough_dielectric:
+        ok &= m.kq <= 0
     return ok
 
 

@@ -137,12 +137,13 @@ def albedo(bsdf: SurfaceBSDF, m, ns: Array3f, wi: Array3f, state, active: Bool) 
     generator's ``state`` (independent of the photon's own scattering, stream unchanged),
     in flux (``eta^2`` undoes the radiance scaling of refraction)."""
     if (bsdf.phong or bsdf.schlick or bsdf.conductor or bsdf.plastic or bsdf.thin
-            or bsdf.rough):
+            or bsdf.rough or bsdf.rough_dielectric):
         from rtref.lpe.filter import hash_uniform
 
         u = [hash_uniform(state, 0x85EBCA6B + i) for i in range(3)]
         bs = bsdf.sample(m, ns, wi, u[0], Array2f(u[1], u[2]), active)
-        w = bs.weight * (bs.eta * bs.eta) if bsdf.dielectric else bs.weight
+        w = bs.weight * (bs.eta * bs.eta) if bsdf.dielectric or bsdf.rough_dielectric \
+            else bs.weight
         return dr.select(active & bs.valid, w, 0.0)
     a = Color3f(0.0)
     if bsdf.diffuse:
@@ -202,7 +203,8 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         # (eta_i / eta_t)^2 (what bs.weight holds, for camera paths) but not flux, so the
         # adjoint BSDF undoes that factor (Veach 1997, 5.2; Mitsuba's dielectric in
         # TransportMode::Importance). bs.eta is eta_t / eta_i where refracted, else 1.
-        weight = bs.weight * (bs.eta * bs.eta) if fx.dielectric else bs.weight
+        weight = bs.weight * (bs.eta * bs.eta) if fx.dielectric or bsdf.rough_dielectric \
+            else bs.weight
         if pf.on:
             glossy, weight = pf.choose_smooth(bsdf, m, ns, wi, bs.wo, bs.weight, bs.pdf,
                                               hash_uniform(rng.state, dr.opaque(

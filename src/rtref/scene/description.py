@@ -132,6 +132,20 @@ class RoughConductor:
 
 
 @dataclass
+class RoughDielectric:
+    """Mitsuba's ``roughdielectric``, isotropic: an interface of relative index ``eta``
+    (``int_ior / ext_ior``) with microfacets of roughness ``alpha`` (``"ggx"`` or
+    ``"beckmann"``) that reflect and refract (Walter et al. 2007), its normals sampled
+    visible or not (``sample_visible``; rtref.materials.rough_dielectric). Its lobe
+    ``k_q`` is smooth (glossy) and one-sided (the side decides the indices)."""
+
+    alpha: float = 0.1
+    distribution: str = "beckmann"
+    eta: float = 1.5046 / 1.000277  # Mitsuba's defaults: bk7 in air
+    sample_visible: bool = True
+
+
+@dataclass
 class Surface:
     """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
 
@@ -156,8 +170,9 @@ class Surface:
     reflectance; ``kp`` weighs a ``plastic`` lobe; ``kh`` a thin dielectric sheet of
     relative index ``thin_eta``, which reflects ``R' = 2R / (1 + R)`` (R: Fresnel at
     the sheet's angle; the slab's internal reflections summed) and passes ``1 - R'``
-    straight through; ``kg`` a ``roughconductor`` lobe (``rough``). Then
-    ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g``.
+    straight through; ``kg`` a ``roughconductor`` lobe (``rough``); ``kq`` a
+    ``roughdielectric`` lobe (``rough_dielectric``). Then
+    ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q``.
     """
 
     color: Vec3 = (0.8, 0.8, 0.8)
@@ -181,11 +196,14 @@ class Surface:
     thin_eta: float = 1.5
     kg: float = 0.0  # k_g, Mitsuba's rough conductor
     rough: RoughConductor | None = None
+    kq: float = 0.0  # k_q, Mitsuba's rough dielectric
+    rough_dielectric: RoughDielectric | None = None
 
     @property
     def kd(self) -> float:
-        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g."""
-        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh - self.kg)
+        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q."""
+        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh - self.kg
+                   - self.kq)
 
 
 @dataclass

@@ -17,7 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from rtref.io.srgb import srgb_decode
-from rtref.scene.description import BumpMap, Conductor, ImageMap, Plastic, RoughConductor, Surface
+from rtref.scene.description import (
+    BumpMap,
+    Conductor,
+    ImageMap,
+    Plastic,
+    RoughConductor,
+    RoughDielectric,
+    Surface,
+)
 from rtref.scene.mitsuba_values import arr, matrix, rgb
 
 __all__ = ["BsdfMapping", "Lobes"]
@@ -41,6 +49,8 @@ class Lobes:
     thin_eta: float | None = None
     kg: float = 0.0
     rough: RoughConductor | None = None
+    kq: float = 0.0
+    rough_dielectric: RoughDielectric | None = None
 
     def scaled(self, w: float) -> Lobes:
         on = w > 0
@@ -49,7 +59,8 @@ class Lobes:
                      self.conductor if on else None, w * self.kp,
                      self.plastic if on else None, w * self.kh,
                      self.thin_eta if on else None, w * self.kg,
-                     self.rough if on else None)
+                     self.rough if on else None, w * self.kq,
+                     self.rough_dielectric if on else None)
 
 
 class BsdfMapping:
@@ -72,7 +83,7 @@ class BsdfMapping:
                     texture=lobes.texture, bumpmap=bump, location=self.loc(i),
                     conductor=lobes.conductor, kp=lobes.kp, plastic=lobes.plastic,
                     kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5, kg=lobes.kg,
-                    rough=lobes.rough)
+                    rough=lobes.rough, kq=lobes.kq, rough_dielectric=lobes.rough_dielectric)
         if (lobes.kr > 0 or lobes.kt > 0 or lobes.kp > 0 or lobes.kh > 0) and lobes.kd > 0 and (
                 np.any(color != 1.0) or lobes.texture is not None):
             self.note(i, "a mirror or dielectric mixed with a non-white diffuse lobe: "
@@ -119,6 +130,8 @@ class BsdfMapping:
                 tuple(map(float, eta)), tuple(map(float, k)), tuple(map(float, r))))
         if plugin == "roughconductor":
             return self.rough_conductor(i, value, params, prefix, twosided)
+        if plugin == "roughdielectric":
+            return self.rough_dielectric(i, value, params, prefix, twosided)
         if plugin == "plastic":
             eta = value("eta")
             d = rgb(value("diffuse_reflectance.value"))
@@ -186,7 +199,8 @@ class BsdfMapping:
                             b.conductor if b.kr > 0 else None),
                            ("plastics", a.plastic, b.plastic),
                            ("thin dielectrics", a.thin_eta, b.thin_eta),
-                           ("rough conductors", a.rough, b.rough)):
+                           ("rough conductors", a.rough, b.rough),
+                           ("rough dielectrics", a.rough_dielectric, b.rough_dielectric)):
             if x is not None and y is not None and x != y:
                 self.problem(i, f"two different {what}: rtref's surface has one")
                 return None
@@ -206,29 +220,55 @@ class BsdfMapping:
                      a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
                      a.texture or b.texture, a.conductor or b.conductor, a.kp + b.kp,
                      a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta,
-                     a.kg + b.kg, a.rough or b.rough)
+                     a.kg + b.kg, a.rough or b.rough, a.kq + b.kq,
+                     a.rough_dielectric or b.rough_dielectric)
 
-    def rough_conductor(self, i: int, value, params, prefix: str,
-                        twosided: bool) -> Lobes | None:
-        """``roughconductor`` as the lobe ``k_g`` (rtref.materials.microfacet):
-        isotropic, of constant alpha, eta, k and specular_reflectance."""
+    def _microfacets(self, i: int, value, params, prefix: str, what: str):
+        """The isotropic constant alpha and the distribution of a rough BSDF node, and
+        what is wrong with them (``what`` names the rtref lobe in the messages)."""
         props = self.nodes.props[i]
         bad = []
         if any(prefix + key in params.keys() for key in ("alpha_u.value", "alpha_v.value")):
             au, av = value("alpha_u.value"), value("alpha_v.value")
             if au is None or av is None or au.size != 1 or av.size != 1 or au[0] != av[0]:
-                bad.append(f"'alpha_u' {au}, 'alpha_v' {av}: rtref's rough conductor is "
+                bad.append(f"'alpha_u' {au}, 'alpha_v' {av}: rtref's {what} is "
                            "isotropic (expected one constant 'alpha')")
             alpha = au
         else:
             alpha = value("alpha.value")
         if not bad and (alpha is None or alpha.size != 1 or not np.isfinite(alpha[0])
                         or not alpha[0] > 0):
-            bad.append(f"'alpha': found {alpha}, expected a constant > 0 (rtref's rough "
-                       "conductor is not textured)")
+            bad.append(f"'alpha': found {alpha}, expected a constant > 0 (rtref's {what} "
+                       "is not textured)")
         dist = str(props.get("distribution", "beckmann"))
         if dist not in ("ggx", "beckmann"):
             bad.append(f"'distribution' {dist}: expected 'ggx' or 'beckmann'")
+        return (float(alpha[0]) if not bad else None), dist, bad
+
+    def rough_dielectric(self, i: int, value, params, prefix: str,
+                         twosided: bool) -> Lobes | None:
+        """``roughdielectric`` as the lobe ``k_q`` (rtref.materials.rough_dielectric):
+        isotropic, of constant alpha, untinted (Mitsuba's ``twosided`` refuses it)."""
+        alpha, dist, bad = self._microfacets(i, value, params, prefix, "rough dielectric")
+        eta = value("eta")
+        bad += [f"'{key}': rtref's rough dielectric is untinted (expected 1)"
+                for key in ("specular_reflectance", "specular_transmittance")
+                if any(k.startswith(prefix + key) for k in params.keys())
+                and not np.all(value(key + ".value", np.zeros(1)) == 1)]
+        if eta is None or eta.size != 1 or not eta[0] > 0 or eta[0] == 1:
+            bad.append(f"'int_ior' / 'ext_ior' {eta}: expected a relative index > 0, not 1")
+        if bad:
+            self.problem(i, "; ".join(bad))
+            return None
+        visible = bool(self.nodes.props[i].get("sample_visible", True))
+        return Lobes(kq=1.0, rough_dielectric=RoughDielectric(alpha, dist, float(eta[0]),
+                                                              visible))
+
+    def rough_conductor(self, i: int, value, params, prefix: str,
+                        twosided: bool) -> Lobes | None:
+        """``roughconductor`` as the lobe ``k_g`` (rtref.materials.microfacet):
+        isotropic, of constant alpha, eta, k and specular_reflectance."""
+        alpha, dist, bad = self._microfacets(i, value, params, prefix, "rough conductor")
         eta, k, r = (rgb(value(key + ".value", np.ones(1) if key[0] == "s" else None))
                      for key in ("eta", "k", "specular_reflectance"))
         bad += _conductor_problems(eta, k, r)
@@ -237,7 +277,7 @@ class BsdfMapping:
                             "textured)")
             return None
         return Lobes(kg=1.0, one_sided=not twosided, rough=RoughConductor(
-            float(alpha[0]), dist, tuple(map(float, eta)), tuple(map(float, k)),
+            alpha, dist, tuple(map(float, eta)), tuple(map(float, k)),
             tuple(map(float, r))))
 
     # ---- Textures ----

@@ -46,7 +46,7 @@ _SUPPORTED = {
     "Shape": {"sphere", "rectangle", "cube", "obj", "ply", "serialized", "disk", "cylinder",
               "shapegroup", "instance"},
     "BSDF": {"diffuse", "conductor", "dielectric", "twosided", "blendbsdf", "bumpmap",
-             "plastic", "thindielectric", "roughconductor"},
+             "plastic", "thindielectric", "roughconductor", "roughdielectric"},
     "Texture": {"uniform", "srgb", "d65", "bitmap"},
     "Emitter": {"point", "spot", "directional", "area", "constant"},
     "Sensor": {"perspective"},
