@@ -256,3 +256,53 @@ def test_light_path_type_is_glossy():
         assert np.all(glossy > 0)
         assert np.allclose(diffuse + glossy, whole, rtol=1e-6)
     assert np.all(diffuse == 0)  # no diffuse value through the surface
+
+
+def furnace_sphere(kq=0.5, alpha=0.5):
+    """A white environment around a sphere, half white diffuse, half GGX rough glass."""
+    scene = rtref.loads(
+        '<scene><camera fov="30"><position x="-5" y="0" z="0"/></camera>'
+        '<background><color r="1" g="1" b="1"/></background><sphere radius="1">'
+        '<surface><color r="1" g="1" b="1"/></surface></sphere></scene>')
+    scene.objects[0].surface.kq = kq
+    scene.objects[0].surface.rough_dielectric = RoughDielectric(alpha, "ggx", 1.5)
+    return scene
+
+
+@pytest.mark.parametrize("kq", [0.5, 1.0])
+def test_photon_bookkeeping_holds_through_it(kq):
+    """Photons are stored on the lobe (smooth, as on the rough conductor) and carry flux:
+    ``emitted = absorbed + escaped + truncated`` within the roulette's noise (z < 4) on
+    the rough glass sphere (every photon meets it) and on the scene file, the absorbed
+    share summed from the lobe's albedo in flux. Fails if the albedo keeps the radiance
+    scale of a crossing (z 5.2 and 10.2 on the sphere, measured)."""
+    from rtref.device.scene import build
+    from rtref.photon.trace import trace_photons
+
+    for scene, n in ((furnace_sphere(kq), 100_000), (rtref.load(FILE), 20_000)):
+        photons, st = trace_photons(build(scene, 8, 8), n, seed=3)
+        assert np.all(np.abs(st.z()) < 4.0), st.z()
+        assert st.stored == len(photons) > 0
+
+
+@pytest.mark.parametrize("integrator,extra", [
+    ("photon", dict(spp=16, photons=400_000)), ("sppm", dict(spp=16, photons=100_000)),
+    ("photon", dict(spp=4, photons=100_000, final_gather=8))])
+def test_photon_estimates_agree_with_the_path_tracer_inside_it(integrator, extra):
+    """A white environment seen through a sphere that is half white diffuse, half GGX
+    rough glass (alpha 0.5): the photon estimates against the path tracer's image over
+    the sphere (its inside lit through the lobe only, photons stored on both of its
+    sides). Seeds 2-4 measured within 4 % (the estimates' noise: a narrower lobe, alpha
+    0.1, spreads them by +-30 % at this budget); photons that keep the radiance
+    compression of a crossing make the light inside 1/eta^2 too weak, 19 % low here (run
+    with that error: 0.81, 0.82 of the path tracer's). Final gathering is within 1 %;
+    reading Lambert's irradiance table where gather rays land on the lobe gives 0.80.
+    8 % separates them."""
+    from rtref.rendering.render import render_result
+
+    scene = furnace_sphere()
+    kw = dict(width=32, height=24, max_depth=64)
+    ref = render_result(scene, integrator="path", spp=256, seed=1, **kw).film.image
+    img = render_result(scene, integrator=integrator, seed=2, **kw, **extra).film.image
+    a, b = (float(np.asarray(x)[8:16, 12:20].mean()) for x in (img, ref))
+    assert a == pytest.approx(b, rel=0.08), (a, b, a / b)

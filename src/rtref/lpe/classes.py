@@ -2,7 +2,8 @@
 whether an integrator can compute it, and which integrator ``auto`` picks.
 
 A scene's paths are ``L [types]* E`` over the vertex types its surfaces have (``D``
-Lambert, ``G`` Phong or Schlick, ``S`` mirror or dielectric). What each integrator
+Lambert, ``G`` Phong, Schlick or a rough conductor or dielectric, ``S`` mirror or
+dielectric). What each integrator
 estimates (``max_depth`` aside):
 
 - ``path``: from emitting surfaces and the environment every path; from point lights

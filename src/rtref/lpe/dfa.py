@@ -2,8 +2,9 @@
 minimal DFAs.
 
 Vertex types, the alphabet: ``L`` a light (point light, emitting surface, environment),
-``D`` a diffuse (Lambert) vertex, ``G`` a glossy one (normalised Phong, Schlick's BRDF),
-``S`` a specular one (mirror, dielectric), ``E`` the eye. ``G`` is its own type: ``D``
+``D`` a diffuse (Lambert) vertex, ``G`` a glossy one (normalised Phong, Schlick's BRDF,
+Mitsuba's rough conductor and rough dielectric, reflected or transmitted), ``S`` a
+specular one (mirror, dielectric), ``E`` the eye. ``G`` is its own type: ``D``
 does not match a glossy vertex (write ``[DG]`` for "any smooth vertex"). A path is written
 from the light to the eye, ``L ... E``, and an expression must match the whole path.
 

@@ -10,7 +10,8 @@ lane (the sampled lobe's type) selects between such chains. A photon's state mee
 path's in :func:`rtref.lpe.join_table`, a small device array read by gather.
 
 Vertex types at a surface (see :mod:`rtref.lpe`): the delta lobes (mirror, dielectric)
-are ``S``; the Lambert lobe is ``D``; normalised Phong and Schlick's BRDF are ``G``. Where
+are ``S``; the Lambert lobe is ``D``; normalised Phong, Schlick's BRDF and Mitsuba's rough
+conductor and rough dielectric (its transmission too) are ``G``. Where
 a light is connected to a vertex (next-event estimation, photon estimates) the smooth
 lobes' values are split exactly by type (:meth:`SurfaceBSDF.eval_pdf`'s ``lobes``), the
 densities (hence MIS weights) stay those of the whole mixture. Where a smooth direction
