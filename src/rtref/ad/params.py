@@ -247,8 +247,10 @@ class SceneParameters(Mapping):
             scale = dr.select(total > 1.0, dr.rcp(total), 1.0)
             for f, x in (("ks", ks), ("kr", kr), ("kt", kt)):
                 fields[f] = _scatter(fields[f], x * scale, list(rows_key))
-            # Mitsuba's lobes (k_p, k_h, k_g, k_q) are not parameters; their weights stay.
-            others = sum((dr.gather(Float, fields[f], idx) for f in ("kp", "kh", "kg", "kq")),
+            # Mitsuba's lobes (k_p, k_h, k_g, k_q, k_c) are not parameters; their weights
+            # stay.
+            others = sum((dr.gather(Float, fields[f], idx)
+                          for f in ("kp", "kh", "kg", "kq", "kc")),
                          Float(0.0))
             fields["kd"] = _scatter(fields["kd"], dr.maximum(1.0 - total * scale - others, 0.0),
                                     list(rows_key))

@@ -39,6 +39,10 @@ thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
 rough conductor   ``roughconductor``, ``distribution``,         yes
 k_g               ``alpha``, ``eta``, ``k``,
                   ``specular_reflectance`` (RGB)
+rough plastic     ``roughplastic``, ``distribution``,           yes (the same tables)
+k_c               ``alpha``, ``diffuse_reflectance``,
+                  ``specular_reflectance``, ``int_ior`` = eta,
+                  ``ext_ior`` = 1, ``nonlinear``, ``sample_visible``
 rough dielectric  ``roughdielectric``, ``distribution``,        yes (one-sided, outside
 k_q               ``alpha``, ``int_ior`` = eta, ``ext_ior`` =   the twosided opaque
                   1, ``sample_visible``                         lobes)
@@ -270,6 +274,14 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         opaque.append((s.kg, {"type": "roughconductor", "distribution": g.distribution,
                               "alpha": float(g.alpha), "eta": rgb(g.eta), "k": rgb(g.k),
                               "specular_reflectance": rgb(g.specular)}, False))
+    if s.kc > 0.0 and s.rough_plastic is not None:
+        c = s.rough_plastic
+        opaque.append((s.kc, {"type": "roughplastic", "distribution": c.distribution,
+                              "alpha": float(c.alpha), "diffuse_reflectance": rgb(c.diffuse),
+                              "specular_reflectance": rgb(c.specular),
+                              "int_ior": float(c.eta), "ext_ior": 1.0,
+                              "nonlinear": bool(c.nonlinear),
+                              "sample_visible": bool(c.sample_visible)}, False))
     if s.kp > 0.0 and s.plastic is not None:
         p = s.plastic
         # A delta and a smooth part: mixed with any other lobe, a blend mixes both kinds.

@@ -124,6 +124,7 @@ CATEGORY = {
     "conductor": "bsdf",
     "roughconductor": "bsdf",
     "roughdielectric": "bsdf",
+    "roughplastic": "bsdf",
     "dielectric": "bsdf",
     "plastic": "bsdf",
     "thindielectric": "bsdf",

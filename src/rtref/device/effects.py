@@ -36,6 +36,7 @@ class Effects:
     thin: bool = False  # a thin dielectric sheet
     rough: bool = False  # a rough conductor (microfacets; smooth, glossy)
     rough_dielectric: bool = False  # a rough dielectric (smooth, glossy; transmits)
+    rough_plastic: bool = False  # a rough plastic (smooth: a glossy coat, a diffuse base)
 
     @property
     def specular(self) -> bool:
@@ -52,8 +53,8 @@ class Effects:
             ("area lights", self.emitters), ("background", self.background),
             ("schlick brdf", self.schlick), ("conductor", self.conductor),
             ("plastic", self.plastic), ("thin dielectric", self.thin),
-            ("rough conductor", self.rough), ("rough dielectric", self.rough_dielectric))
-            if on]
+            ("rough conductor", self.rough), ("rough dielectric", self.rough_dielectric),
+            ("rough plastic", self.rough_plastic)) if on]
         if self.point_lights:
             out.append(f"delta lights (point, spot, directional) x{self.point_lights}")
         return out
@@ -80,12 +81,14 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
                              f"dielectric (k_h {p.surface.kh:g}): expected one of the two "
                              "(rays pass through along one of them)", p.surface.location)
         s = p.surface
-        if s.kq > 0 and (s.ks > 0 or s.kg > 0 or (s.model == "schlick" and s.kd > 0)):
+        if s.kq > 0 and (s.ks > 0 or s.kg > 0 or s.kc > 0 or (s.model == "schlick"
+                                                              and s.kd > 0)):
             # Their samplers reach below the surface, where rtref's mixture counts no
             # density for them; the rough dielectric's transmission has value there.
             raise SceneError(f"a rough dielectric (k_q {s.kq:g}) mixed with a Phong lobe, "
-                             "Schlick's BRDF or a rough conductor: expected it alone or "
-                             "with diffuse, plastic, mirror or conductor lobes", s.location)
+                             "Schlick's BRDF, a rough conductor or a rough plastic: expected "
+                             "it alone or with diffuse, plastic, mirror or conductor lobes",
+                             s.location)
         n = p.obj.triangle_count if isinstance(p.obj, Mesh) else 1
         counts[p.kind] = counts.get(p.kind, 0) + n
     bg = scene.background.color
@@ -107,4 +110,5 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
         thin=any(s.kh > 0 for s in surfaces),
         rough=any(s.rough is not None and s.kg > 0 for s in surfaces),
         rough_dielectric=any(s.rough_dielectric is not None and s.kq > 0 for s in surfaces),
+        rough_plastic=any(s.rough_plastic is not None and s.kc > 0 for s in surfaces),
     )

@@ -31,7 +31,7 @@ from rtref.geometry.sampling import area, triangle_areas
 from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.geometry.triangles import TriangleGroup
-from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric
+from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, rough_plastic
 from rtref.materials.shading import Shading
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
@@ -60,6 +60,7 @@ def _matrices(rows: list[np.ndarray]) -> Matrix3f:
 
 def _material(surfaces: list[Surface], outside_ior: float) -> Material:
     f = _floats
+    c_rows, c_table = rough_plastic.rows(surfaces)
     return Material(
         color=_array3(Color3f, [s.color for s in surfaces]),
         kd=f([s.kd for s in surfaces]),
@@ -73,7 +74,8 @@ def _material(surfaces: list[Surface], outside_ior: float) -> Material:
         roughness=f([s.roughness for s in surfaces]),
         **{name: _array3(Color3f, v) if isinstance(v[0], tuple) else f(v)
            for name, v in (mitsuba_lobes.rows(surfaces) | microfacet.rows(surfaces)
-                           | rough_dielectric.rows(surfaces)).items()},
+                           | rough_dielectric.rows(surfaces) | c_rows).items()},
+        c_table=c_table,
     )
 
 
@@ -118,7 +120,7 @@ def _shading(surfaces: list[Surface]) -> Shading:
     # Whether a weight is zero, as the scene's effects ask (rtref.device.effects).
     smooth = tuple(k for k, _, _ in bumps
                    if surfaces[k].kd + surfaces[k].ks + surfaces[k].kp + surfaces[k].kg
-                   + surfaces[k].kq > 0)
+                   + surfaces[k].kq + surfaces[k].kc > 0)
     return Shading(textures, bumps, smooth)
 
 

@@ -255,7 +255,7 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
                 Ly += table.radiance(my, y.n, y.p, wy, opts.radius, room, lambert)
                 full = smooth & ~lambert
             if table is None or bsdf.phong or bsdf.schlick or bsdf.rough or \
-                    bsdf.rough_dielectric or sh.smooth_bumps:
+                    bsdf.rough_dielectric or bsdf.rough_plastic or sh.smooth_bumps:
                 Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, opts.k,
                                             opts.radius, full, opts.photon_filter == "cone",
                                             _classes(pf, g.q), room)

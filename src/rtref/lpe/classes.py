@@ -42,10 +42,11 @@ class VertexTypes:
     @classmethod
     def of(cls, effects) -> VertexTypes:
         t = ""
-        if effects.diffuse or getattr(effects, "plastic", False):
+        if effects.diffuse or getattr(effects, "plastic", False) or getattr(
+                effects, "rough_plastic", False):
             t += "D"
-        if effects.phong or effects.schlick or getattr(effects, "rough", False) or getattr(
-                effects, "rough_dielectric", False):
+        if effects.phong or effects.schlick or any(getattr(effects, k, False) for k in (
+                "rough", "rough_dielectric", "rough_plastic")):
             t += "G"
         if effects.specular:
             t += "S"

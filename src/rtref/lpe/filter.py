@@ -103,8 +103,9 @@ class PathFilter:
         self.on = lpe is not None
         self.prune = prune
         fx = effects
-        self.glossy_lobes = bool(fx and (fx.phong or fx.schlick or getattr(fx, "rough", False)
-                                         or getattr(fx, "rough_dielectric", False)))
+        self.glossy_lobes = bool(fx and (fx.phong or fx.schlick or any(getattr(fx, k, False)
+                                         for k in ("rough", "rough_dielectric",
+                                                   "rough_plastic"))))
         if not self.on:
             return
         self.rev, self.fwd = lpe.reverse, lpe.forward

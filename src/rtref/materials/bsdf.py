@@ -32,10 +32,12 @@ Lobes (the sampling density of each, solid angle):
   like the smooth dielectric): :mod:`rtref.materials.rough_dielectric`. It is smooth, so
   it is in the one-sample mixture; the other lobes' samplers never reach the side it
   transmits to (a scene mixing it with Phong, Schlick's BRDF or the rough conductor,
-  whose samplers do, is refused: rtref.device.effects).
+  whose samplers do, is refused: rtref.device.effects);
+- Mitsuba's rough plastic ``k_c`` (a rough dielectric coat over a diffuse base, its
+  transmittance tabulated as Mitsuba does): :mod:`rtref.materials.rough_plastic`.
 
 The ranges of ``u1``: the smooth lobes first (diffuse, Phong, the plastic's smooth part,
-the rough conductor, the rough dielectric),
+the rough conductor, the rough plastic, the rough dielectric),
 so that ``[0, c_s)`` picks them (:meth:`SurfaceBSDF.smooth_weight`), then the mirror,
 the plastic's coat, the thin dielectric and the dielectric.
 """
@@ -46,7 +48,7 @@ from dataclasses import dataclass, field
 
 from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, dr
 from rtref.geometry.sampling import from_frame, square_to_cosine_hemisphere, square_to_phong_lobe
-from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, schlick
+from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, rough_plastic, schlick
 from rtref.materials.surface import Material, facing, fresnel_dielectric, reflect, refract
 
 INV_PI = 1.0 / dr.pi
@@ -82,6 +84,7 @@ class SurfaceBSDF:
         self.thin = getattr(effects, "thin", False)
         self.rough = getattr(effects, "rough", False)
         self.rough_dielectric = getattr(effects, "rough_dielectric", False)
+        self.rough_plastic = getattr(effects, "rough_plastic", False)
         # Lobes whose sampling code is traced (rtref.lpe.filter prunes those no path
         # class needs). Their ranges on u1 stay, so the other lobes are picked as before.
         self.sample_smooth = True
@@ -89,7 +92,8 @@ class SurfaceBSDF:
 
     @property
     def smooth(self) -> bool:
-        return self.diffuse or self.phong or self.plastic or self.rough or self.rough_dielectric
+        return (self.diffuse or self.phong or self.plastic or self.rough
+                or self.rough_dielectric or self.rough_plastic)
 
     def smooth_weight(self, m: Material) -> Float:
         """``k_d + k_s + k_p (1 - w) + k_g``: the share of the smooth lobes (of those the scene
@@ -103,6 +107,8 @@ class SurfaceBSDF:
             c += m.kp * (1.0 - m.p_w)
         if self.rough:
             c += m.kg
+        if self.rough_plastic:
+            c += m.kc
         if self.rough_dielectric:
             c += m.kq
         return c
@@ -152,6 +158,10 @@ class SurfaceBSDF:
             v_g = v_g * m.kg
             value += v_g if lobes is None else dr.select(keep_g, v_g, 0.0)
             pdf += m.kg * p_g
+        if self.rough_plastic:
+            v_c, p_c = rough_plastic.eval_pdf(m, nf, wi, wo, keep_d, keep_g)
+            value += v_c * m.kc
+            pdf += m.kc * p_c
         value, pdf = dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
         if self.rough_dielectric:
             v_q, p_q = rough_dielectric.eval_pdf(m.q_alpha, m.q_beckmann > 0,
@@ -215,6 +225,9 @@ class SurfaceBSDF:
         c_q = c_s
         if self.rough:
             c_s = c_s + m.kg
+        c_p = c_s
+        if self.rough_plastic:
+            c_s = c_s + m.kc
         c_k = c_s
         if self.rough_dielectric:
             c_s = c_s + m.kq
@@ -241,6 +254,12 @@ class SurfaceBSDF:
                 wo_q = microfacet.sample(m.g_alpha, m.g_beckmann > 0, nf, wi, u2)
                 wo = dr.select(u1 >= c_q, wo_q, wo) if (
                     self.diffuse or self.phong or self.plastic) else wo_q
+            if self.rough_plastic:
+                # Re-use u1 inside the lobe to choose the coat or the base.
+                u = (u1 - c_p) / dr.maximum(m.kc, 1e-12)
+                wo_c = rough_plastic.sample(m, nf, wi, u, u2)
+                wo = dr.select(u1 >= c_p, wo_c, wo) if (
+                    self.diffuse or self.phong or self.plastic or self.rough) else wo_c
             if self.rough_dielectric:
                 # Re-use u1 inside the lobe to choose reflection or refraction.
                 u = (u1 - c_k) / dr.maximum(m.kq, 1e-12)
@@ -248,7 +267,8 @@ class SurfaceBSDF:
                                                      m.q_visible > 0, m.q_eta, n, wi, u, u2)
                 pick &= (u1 < c_k) | good
                 wo = dr.select(u1 >= c_k, wo_k, wo) if (
-                    self.diffuse or self.phong or self.plastic or self.rough) else wo_k
+                    self.diffuse or self.phong or self.plastic or self.rough
+                    or self.rough_plastic) else wo_k
             value, pdf = self.eval_pdf(m, n, wi, wo, pick)
             ok = pick & (pdf > 0)
             bs.wo = dr.select(ok, wo, bs.wo)

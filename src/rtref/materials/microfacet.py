@@ -91,13 +91,32 @@ def eval_pdf(alpha, beckmann, eta: Color3f, k: Color3f, spec: Color3f, nf: Array
     return dr.select(ok, value, 0.0), dr.select(pdf_ok, pdf, 0.0)
 
 
-def _visible_11(beckmann: Bool, cos_i: Float, u: Array2f) -> Array2f:
+def concentric_disk(u: Array2f) -> Array2f:
+    """Shirley and Chiu's concentric map of the square to the unit disk, Mitsuba's
+    ``square_to_uniform_disk_concentric`` (with Cline's less branching form)."""
+    x, y = dr.fma(2.0, u.x, -1.0), dr.fma(2.0, u.y, -1.0)
+    q13 = dr.abs(x) < dr.abs(y)
+    r, rp = dr.select(q13, y, x), dr.select(q13, x, y)
+    phi = 0.25 * dr.pi * rp / r
+    phi = dr.select(q13, 0.5 * dr.pi - phi, phi)
+    phi = dr.select((x == 0) & (y == 0), 0.0, phi)
+    s, c = dr.sincos(phi)
+    return Array2f(r * c, r * s)
+
+
+def _visible_11(beckmann: Bool, cos_i: Float, u: Array2f, concentric: bool = False) -> Array2f:
     """Mitsuba's ``sample_visible_11``: a slope of the visible normals of the ``alpha = 1``
-    distribution seen from ``cos_i``."""
+    distribution seen from ``cos_i``. GGX maps ``u`` to the disk in polar form, or by
+    Mitsuba's own concentric map where ``concentric`` (the same distribution; a
+    quadrature over ``u`` needs Mitsuba's map to give Mitsuba's sums)."""
     # GGX: a projection direction, the sample re-scaled (Heitz and d'Eon 2014).
-    r = dr.safe_sqrt(u.x)
-    s_, c_ = dr.sincos(2.0 * dr.pi * u.y)
-    px, py = r * c_, r * s_
+    if concentric:
+        p = concentric_disk(u)
+        px, py = p.x, p.y
+    else:
+        r = dr.safe_sqrt(u.x)
+        s_, c_ = dr.sincos(2.0 * dr.pi * u.y)
+        px, py = r * c_, r * s_
     s = 0.5 * (1.0 + cos_i)
     py = dr.lerp(dr.safe_sqrt(1.0 - px * px), py, s)
     pz = dr.safe_sqrt(1.0 - px * px - py * py)
@@ -126,17 +145,18 @@ def sample(alpha, beckmann, nf: Array3f, wi: Array3f, u: Array2f) -> Array3f:
     return dr.fma(mw, 2.0 * dr.dot(wi, mw), -wi)
 
 
-def visible_normal(alpha, beckmann, nf: Array3f, wi: Array3f, u: Array2f) -> Array3f:
+def visible_normal(alpha, beckmann, nf: Array3f, wi: Array3f, u: Array2f,
+                   concentric: bool = False) -> Array3f:
     """A microfacet normal (world space, about ``nf``) drawn from the normals visible from
     ``wi`` (above ``nf``) by Mitsuba's stretch / ``sample_visible_11`` / unstretch;
-    ``alpha`` already clamped."""
+    ``alpha`` already clamped (``concentric``: :func:`_visible_11`)."""
     s, t = coordinate_system(nf)
     w = Array3f(dr.dot(wi, s), dr.dot(wi, t), dr.dot(wi, nf))
     wp = dr.normalize(Array3f(alpha * w.x, alpha * w.y, w.z))
     rxy = dr.sqrt(wp.x * wp.x + wp.y * wp.y)
     cos_p = dr.select(rxy > 0, wp.x / dr.maximum(rxy, 1e-30), 1.0)
     sin_p = dr.select(rxy > 0, wp.y / dr.maximum(rxy, 1e-30), 0.0)
-    sl = _visible_11(beckmann, wp.z, u)
+    sl = _visible_11(beckmann, wp.z, u, concentric)
     sx = dr.fma(cos_p, sl.x, -sin_p * sl.y) * alpha
     sy = dr.fma(sin_p, sl.x, cos_p * sl.y) * alpha
     m = dr.normalize(Array3f(-sx, -sy, 1.0))

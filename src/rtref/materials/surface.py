@@ -54,6 +54,16 @@ class Material:
     q_beckmann: Float | None = None  # rough dielectric: 1 Beckmann, 0 GGX
     q_visible: Float | None = None  # rough dielectric: 1 visible normals sampled
     q_eta: Float | None = None  # rough dielectric: interior / exterior index
+    kc: Float | None = None  # rough plastic weight (rtref.materials.rough_plastic)
+    c_alpha: Float | None = None  # rough plastic: alpha
+    c_beckmann: Float | None = None  # rough plastic: 1 Beckmann, 0 GGX
+    c_visible: Float | None = None  # rough plastic: 1 visible normals sampled
+    c_eta: Float | None = None  # rough plastic: the coat's relative index
+    c_diffuse: Color3f | None = None  # rough plastic: K, the base's constant
+    c_spec: Color3f | None = None  # rough plastic: the coat's tint
+    c_w: Float | None = None  # rough plastic: specular_sampling_weight
+    c_base: Float | None = None  # rough plastic: the row's start in the table
+    c_table: object | None = None  # rough plastic: every row's table (not gathered)
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
@@ -64,6 +74,8 @@ LOBE_FIELDS = {
     "plastic": ("kp", "p_diffuse", "p_specular", "p_eta", "p_w"), "thin": ("kh", "h_eta"),
     "rough": ("kg", "g_alpha", "g_beckmann", "g_eta", "g_k", "g_spec"),
     "rough_dielectric": ("kq", "q_alpha", "q_beckmann", "q_visible", "q_eta"),
+    "rough_plastic": ("kc", "c_alpha", "c_beckmann", "c_visible", "c_eta", "c_diffuse",
+                      "c_spec", "c_w", "c_base", "c_table"),
 }
 
 
@@ -82,7 +94,9 @@ class Materials:
             if getattr(effects, lobe, False):
                 for name in names:
                     arr = getattr(self.rows, name)
-                    setattr(m, name, dr.gather(type(arr), arr, index, active))
+                    # A table object is shared by every row: it is read, not gathered.
+                    setattr(m, name, arr if not dr.is_array_v(arr) else
+                            dr.gather(type(arr), arr, index, active))
         return m
 
 

@@ -89,6 +89,8 @@ def lambert_only(bsdf, m) -> Bool:
         ok &= m.kg <= 0
     if bsdf.rough_dielectric:
         ok &= m.kq <= 0
+    if bsdf.rough_plastic:
+        ok &= m.kc <= 0
     return ok
 
 

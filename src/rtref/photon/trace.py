@@ -137,7 +137,7 @@ def albedo(bsdf: SurfaceBSDF, m, ns: Array3f, wi: Array3f, state, active: Bool) 
     generator's ``state`` (independent of the photon's own scattering, stream unchanged),
     in flux (``eta^2`` undoes the radiance scaling of refraction)."""
     if (bsdf.phong or bsdf.schlick or bsdf.conductor or bsdf.plastic or bsdf.thin
-            or bsdf.rough or bsdf.rough_dielectric):
+            or bsdf.rough or bsdf.rough_dielectric or bsdf.rough_plastic):
         from rtref.lpe.filter import hash_uniform
 
         u = [hash_uniform(state, 0x85EBCA6B + i) for i in range(3)]

@@ -146,6 +146,30 @@ class RoughDielectric:
 
 
 @dataclass
+class RoughPlastic:
+    """Mitsuba's ``roughplastic``, isotropic: a rough dielectric coat of relative index
+    ``eta`` (microfacets of roughness ``alpha``, ``"ggx"`` or ``"beckmann"``) over a
+    diffuse base, the coat's transmittance and internal reflectance precomputed as
+    Mitsuba does (rtref.materials.rough_plastic). Its lobe ``k_c`` is smooth: the coat
+    glossy, the base diffuse."""
+
+    diffuse: Vec3 = (0.5, 0.5, 0.5)
+    specular: Vec3 = (1.0, 1.0, 1.0)
+    eta: float = 1.49 / 1.000277  # Mitsuba's defaults: polypropylene in air
+    nonlinear: bool = False
+    alpha: float = 0.1
+    distribution: str = "beckmann"
+    sample_visible: bool = True
+
+    @property
+    def sampling_weight(self) -> float:
+        """Mitsuba's ``specular_sampling_weight``: the coat's share in sampling, before
+        its scaling by the coat's reflectance."""
+        s, d = float(np.mean(self.specular)), float(np.mean(self.diffuse))
+        return s / (s + d) if s + d > 0 else 0.5
+
+
+@dataclass
 class Surface:
     """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
 
@@ -171,8 +195,8 @@ class Surface:
     relative index ``thin_eta``, which reflects ``R' = 2R / (1 + R)`` (R: Fresnel at
     the sheet's angle; the slab's internal reflections summed) and passes ``1 - R'``
     straight through; ``kg`` a ``roughconductor`` lobe (``rough``); ``kq`` a
-    ``roughdielectric`` lobe (``rough_dielectric``). Then
-    ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q``.
+    ``roughdielectric`` lobe (``rough_dielectric``); ``kc`` a ``roughplastic`` lobe
+    (``rough_plastic``). Then ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q - k_c``.
     """
 
     color: Vec3 = (0.8, 0.8, 0.8)
@@ -198,12 +222,14 @@ class Surface:
     rough: RoughConductor | None = None
     kq: float = 0.0  # k_q, Mitsuba's rough dielectric
     rough_dielectric: RoughDielectric | None = None
+    kc: float = 0.0  # k_c, Mitsuba's rough plastic
+    rough_plastic: RoughPlastic | None = None
 
     @property
     def kd(self) -> float:
-        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q."""
+        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q - k_c."""
         return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh - self.kg
-                   - self.kq)
+                   - self.kq - self.kc)
 
 
 @dataclass

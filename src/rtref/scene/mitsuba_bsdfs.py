@@ -24,6 +24,7 @@ from rtref.scene.description import (
     Plastic,
     RoughConductor,
     RoughDielectric,
+    RoughPlastic,
     Surface,
 )
 from rtref.scene.mitsuba_values import arr, matrix, rgb
@@ -51,6 +52,8 @@ class Lobes:
     rough: RoughConductor | None = None
     kq: float = 0.0
     rough_dielectric: RoughDielectric | None = None
+    kc: float = 0.0
+    rough_plastic: RoughPlastic | None = None
 
     def scaled(self, w: float) -> Lobes:
         on = w > 0
@@ -60,7 +63,8 @@ class Lobes:
                      self.plastic if on else None, w * self.kh,
                      self.thin_eta if on else None, w * self.kg,
                      self.rough if on else None, w * self.kq,
-                     self.rough_dielectric if on else None)
+                     self.rough_dielectric if on else None, w * self.kc,
+                     self.rough_plastic if on else None)
 
 
 class BsdfMapping:
@@ -83,7 +87,8 @@ class BsdfMapping:
                     texture=lobes.texture, bumpmap=bump, location=self.loc(i),
                     conductor=lobes.conductor, kp=lobes.kp, plastic=lobes.plastic,
                     kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5, kg=lobes.kg,
-                    rough=lobes.rough, kq=lobes.kq, rough_dielectric=lobes.rough_dielectric)
+                    rough=lobes.rough, kq=lobes.kq, rough_dielectric=lobes.rough_dielectric,
+                    kc=lobes.kc, rough_plastic=lobes.rough_plastic)
         if (lobes.kr > 0 or lobes.kt > 0 or lobes.kp > 0 or lobes.kh > 0) and lobes.kd > 0 and (
                 np.any(color != 1.0) or lobes.texture is not None):
             self.note(i, "a mirror or dielectric mixed with a non-white diffuse lobe: "
@@ -132,6 +137,8 @@ class BsdfMapping:
             return self.rough_conductor(i, value, params, prefix, twosided)
         if plugin == "roughdielectric":
             return self.rough_dielectric(i, value, params, prefix, twosided)
+        if plugin == "roughplastic":
+            return self.rough_plastic(i, value, params, prefix, twosided)
         if plugin == "plastic":
             eta = value("eta")
             d = rgb(value("diffuse_reflectance.value"))
@@ -200,7 +207,8 @@ class BsdfMapping:
                            ("plastics", a.plastic, b.plastic),
                            ("thin dielectrics", a.thin_eta, b.thin_eta),
                            ("rough conductors", a.rough, b.rough),
-                           ("rough dielectrics", a.rough_dielectric, b.rough_dielectric)):
+                           ("rough dielectrics", a.rough_dielectric, b.rough_dielectric),
+                           ("rough plastics", a.rough_plastic, b.rough_plastic)):
             if x is not None and y is not None and x != y:
                 self.problem(i, f"two different {what}: rtref's surface has one")
                 return None
@@ -221,7 +229,8 @@ class BsdfMapping:
                      a.texture or b.texture, a.conductor or b.conductor, a.kp + b.kp,
                      a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta,
                      a.kg + b.kg, a.rough or b.rough, a.kq + b.kq,
-                     a.rough_dielectric or b.rough_dielectric)
+                     a.rough_dielectric or b.rough_dielectric, a.kc + b.kc,
+                     a.rough_plastic or b.rough_plastic)
 
     def _microfacets(self, i: int, value, params, prefix: str, what: str):
         """The isotropic constant alpha and the distribution of a rough BSDF node, and
@@ -263,6 +272,33 @@ class BsdfMapping:
         visible = bool(self.nodes.props[i].get("sample_visible", True))
         return Lobes(kq=1.0, rough_dielectric=RoughDielectric(alpha, dist, float(eta[0]),
                                                               visible))
+
+    def rough_plastic(self, i: int, value, params, prefix: str,
+                      twosided: bool) -> Lobes | None:
+        """``roughplastic`` as the lobe ``k_c`` (rtref.materials.rough_plastic), of
+        constant diffuse_reflectance and specular_reflectance (Mitsuba's alpha is a
+        constant, isotropic: it refuses the rest itself)."""
+        props = self.nodes.props[i]
+        alpha, eta, bad = value("alpha"), value("eta"), []
+        dist = str(props.get("distribution", "beckmann"))
+        if dist not in ("ggx", "beckmann"):
+            bad.append(f"'distribution' {dist}: expected 'ggx' or 'beckmann'")
+        d = rgb(value("diffuse_reflectance.value"))
+        r = rgb(value("specular_reflectance.value", np.ones(1)))
+        bad += [f"'{key}': found {v}, expected an RGB colour in [0, 1] (a constant: "
+                "rtref's rough plastic is not textured)" for key, v in (
+                    ("diffuse_reflectance", d), ("specular_reflectance", r))
+                if v is None or v.size != 3 or not np.all(np.isfinite(v))
+                or np.any(v < 0) or np.any(v > 1)]
+        if eta is None or eta.size != 1 or not eta[0] > 0 or eta[0] == 1:
+            bad.append(f"'eta' {eta}: expected a relative index > 0 and not 1")
+        if bad:
+            self.problem(i, "; ".join(bad))
+            return None
+        return Lobes(kc=1.0, one_sided=not twosided, rough_plastic=RoughPlastic(
+            tuple(map(float, d)), tuple(map(float, r)), float(eta[0]),
+            bool(props.get("nonlinear", False)), float(alpha[0]), dist,
+            bool(props.get("sample_visible", True))))
 
     def rough_conductor(self, i: int, value, params, prefix: str,
                         twosided: bool) -> Lobes | None:
