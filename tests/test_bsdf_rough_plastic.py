@@ -212,3 +212,50 @@ def test_every_row_reads_inside_the_table():
     assert size == 2 * rough_plastic.RES
     assert all(0 <= b and b + rough_plastic.RES <= size for b in out["c_base"])
     assert out["c_base"][1] != out["c_base"][3]
+
+
+def test_photon_bookkeeping_holds_through_it():
+    """``emitted = absorbed + escaped + truncated`` within the roulette's noise (z < 4) on
+    the scene file: photons are stored on the lobe (as on the rough conductor) and its
+    albedo is estimated by a sample of it. Taking the closed form (k_d C, which leaves
+    the lobe out) gives z -3.8 at 20 000 photons, -12 at these 200 000 (measured)."""
+    from rtref.device.scene import build
+    from rtref.photon.trace import trace_photons
+
+    photons, st = trace_photons(build(rtref.load(FILE), 8, 8), 200_000, seed=3)
+    assert np.all(np.abs(st.z()) < 4.0), st.z()
+    assert st.stored == len(photons) > 0
+
+
+def shell():
+    """A point light inside a closed rough plastic shell (radius 4) around a diffuse
+    sphere, the camera inside: most light reaches the camera off the lobe."""
+    scene = rtref.loads(
+        '<scene><camera fov="60"><position x="0" y="0" z="0"/></camera>'
+        '<light int="20"><position x="0" y="0" z="1.5"/></light>'
+        '<sphere radius="4"><surface><color r="1" g="1" b="1"/></surface></sphere>'
+        '<sphere radius="1"><position x="3" y="0" z="0"/><surface><color r="0.8" g="0.8" '
+        'b="0.8"/></surface></sphere></scene>')
+    scene.objects[0].surface.kc = 1.0
+    scene.objects[0].surface.rough_plastic = RoughPlastic((0.7, 0.6, 0.5), (1, 1, 1), 1.5,
+                                                          False, 0.3, "ggx", True)
+    return scene
+
+
+@pytest.mark.parametrize("integrator,extra", [
+    ("photon", dict(spp=4, photons=100_000)), ("sppm", dict(spp=8, photons=30_000)),
+    ("photon", dict(spp=4, photons=100_000, final_gather=8))])
+def test_photon_estimates_agree_with_the_path_tracer(integrator, extra):
+    """The shell's image mean from the photon estimates (SPPM carries the visible point's
+    material, its table included) against the path tracer's: measured 0.987 - 1.006
+    (seeds 2 - 4), final gathering 1.003 and 0.999; reading Lambert's irradiance table
+    where gather rays land on the lobe (leaving out the coat and its transmittance)
+    gives 0.62."""
+    from rtref.rendering.render import render_result
+
+    scene = shell()
+    kw = dict(width=32, height=24, max_depth=16)
+    ref = np.asarray(render_result(scene, integrator="path", spp=64, seed=1, **kw).film.image)
+    img = np.asarray(render_result(scene, integrator=integrator, seed=2, **kw, **extra)
+                     .film.image)
+    assert img.mean() == pytest.approx(ref.mean(), rel=0.05), img.mean() / ref.mean()
