@@ -188,8 +188,10 @@ def test_path_agrees_with_mitsuba_on_the_same_file():
 
 def test_reader_values_and_refusals():
     """The file's alpha, distribution, indices and sample_visible are read, and the blend
-    weighs the lobe; anisotropic alpha, a textured alpha, a tint and a mix with a rough
-    conductor are refused, each located."""
+    weighs the lobe; anisotropic alpha, a textured alpha, a tint, a mix with a diffuse
+    lobe Mitsuba shades from the front only (light through the dielectric sees its back:
+    rtref's render was brighter there by 2-4 standard errors per pixel at 2048 spp) and
+    a mix with a rough conductor are refused, each located."""
     objs = rtref.load(FILE).objects
     s, w, b = objs[2].surface, objs[3].surface, objs[4].surface
     assert s.kq == 1.0 and s.kd == 0.0 and s.rough_dielectric == RoughDielectric(
@@ -206,6 +208,8 @@ def test_reader_values_and_refusals():
         <shape type="sphere"><bsdf type="roughdielectric">{tex}</bsdf></shape>
         <shape type="sphere"><bsdf type="roughdielectric">
             <rgb name="specular_transmittance" value="0.5, 1, 1"/></bsdf></shape>
+        <shape type="sphere"><bsdf type="blendbsdf"><float name="weight" value="0.5"/>
+            <bsdf type="diffuse"/><bsdf type="roughdielectric"/></bsdf></shape>
         {SENSOR}</scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q-rough.xml")
@@ -213,9 +217,11 @@ def test_reader_values_and_refusals():
     assert "q-rough.xml:2:" in msg and "isotropic" in msg, msg
     assert "q-rough.xml:4:" in msg and "'alpha'" in msg, msg
     assert "q-rough.xml:5:" in msg and "specular_transmittance" in msg, msg
+    assert "q-rough.xml:7:" in msg and "'twosided'" in msg, msg
     mixed = f"""<scene version="3.0.0"><shape type="sphere"><bsdf type="blendbsdf">
         <float name="weight" value="0.5"/>
-        <bsdf type="roughconductor"/><bsdf type="roughdielectric"/></bsdf></shape>
+        <bsdf type="twosided"><bsdf type="roughconductor"/></bsdf>
+        <bsdf type="roughdielectric"/></bsdf></shape>
         {SENSOR}</scene>"""
     with pytest.raises(SceneError, match="rough dielectric .* mixed with"):
         rtref.render(rtref.loads(mixed, source_name="q-mix.xml"), width=4, height=4, spp=1)

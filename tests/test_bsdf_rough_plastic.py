@@ -259,3 +259,22 @@ def test_photon_estimates_agree_with_the_path_tracer(integrator, extra):
     img = np.asarray(render_result(scene, integrator=integrator, seed=2, **kw, **extra)
                      .film.image)
     assert img.mean() == pytest.approx(ref.mean(), rel=0.05), img.mean() / ref.mean()
+
+
+def test_the_primal_of_a_differentiable_render_is_the_plain_render():
+    """With a parameter's gradient on (the floor's colour), the path replay renders the
+    plain image of the scene file with one sphere a blend of its rough plastic (0.7)
+    and a mirror (0.3, a weight parameter): applying the parameters keeps k_c (k_d would
+    otherwise be recomputed as 1 - k_s - k_r - k_t, adding a diffuse lobe)."""
+    scene = rtref.load(FILE)
+    s = scene.objects[1].surface
+    s.kc, s.kr = 0.7, 0.3
+    kw = dict(integrator="path", spp=3, max_depth=4, width=20, height=12)
+    plain = np.asarray(rtref.render(scene, **kw))
+    params = rtref.traverse(scene)
+    key = next(k for k in params.keys() if k.endswith("surface.color"))
+    dr.enable_grad(params[key])
+    try:
+        np.testing.assert_array_equal(np.asarray(rtref.render(scene, **kw)), plain)
+    finally:
+        dr.disable_grad(params[key])

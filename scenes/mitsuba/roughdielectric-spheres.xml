@@ -1,6 +1,6 @@
 <!-- Mitsuba's rough dielectrics: a GGX glass sphere (alpha 0.2, int_ior 1.5, visible
      normals sampled), a Beckmann one (alpha 0.35, water in air, sample_visible false)
-     and a blend of a red diffuse lobe (0.4) and a GGX one (alpha 0.4, bk7), on a
+     and a blend of a two-sided red diffuse lobe (0.4) and a GGX one (alpha 0.4, bk7), on a
      diffuse floor before a blue wall, under a point light and a dim environment. -->
 <scene version="3.0.0">
     <integrator type="path"><integer name="max_depth" value="8"/></integrator>
@@ -36,7 +36,7 @@
     <shape type="sphere">
         <point name="center" x="0.6" y="-0.75" z="0.9"/><float name="radius" value="0.25"/>
         <bsdf type="blendbsdf"><float name="weight" value="0.6"/>
-            <bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.3, 0.2"/></bsdf>
+            <bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.3, 0.2"/></bsdf></bsdf>
             <bsdf type="roughdielectric"><string name="distribution" value="ggx"/>
                 <float name="alpha" value="0.4"/></bsdf></bsdf>
     </shape>

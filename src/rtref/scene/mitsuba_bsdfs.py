@@ -216,6 +216,12 @@ class BsdfMapping:
             self.problem(i, "a perfect mirror mixed with a conductor: rtref's surface has "
                             "one mirror lobe")
             return None
+        if (a.kq > 0 and b.one_sided) or (b.kq > 0 and a.one_sided):
+            self.problem(i, "a rough dielectric mixed with an opaque lobe that Mitsuba "
+                            "shades from the front only: light through the dielectric sees "
+                            "its back, black in Mitsuba, lit in rtref (put the opaque lobe "
+                            "in a 'twosided')")
+            return None
         if (a.kt > 0 or b.kt > 0) and (a.kh > 0 or b.kh > 0):
             self.problem(i, "a dielectric mixed with a thin dielectric: rtref's surface "
                             "transmits along one of them")
