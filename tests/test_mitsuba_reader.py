@@ -88,7 +88,7 @@ UNSUPPORTED = """\
 <scene version="3.0.0">
     <shape type="ellipsoids"/>
     <shape type="sphere">
-        <bsdf type="roughplastic"/>
+        <bsdf type="principled"/>
     </shape>
     <emitter type="envmap"/>
     <shape type="sphere"><bsdf type="diffuse">
@@ -101,7 +101,7 @@ def test_one_error_lists_every_unsupported_plugin_with_its_line():
     with pytest.raises(SceneError) as e:
         rtref.loads(UNSUPPORTED, source_name="bad.xml")
     msg = str(e.value)
-    for line, tag in [(2, '<shape type="ellipsoids">'), (4, '<bsdf type="roughplastic">'),
+    for line, tag in [(2, '<shape type="ellipsoids">'), (4, '<bsdf type="principled">'),
                       (6, '<emitter type="envmap">'), (8, '<texture type="checkerboard">')]:
         assert f"bad.xml:{line}:" in msg and tag in msg, (line, tag, msg)
     assert "(4)" in msg

@@ -213,7 +213,7 @@ def test_a_bumpmap_height_is_mitsubas_scale_and_its_shadowing_term_warns():
 
 def test_plugins_without_an_equivalent_are_listed_in_one_error():
     xml = """<scene version="3.0.0">
-        <shape type="sphere"><bsdf type="roughdielectric"/></shape>
+        <shape type="sphere"><bsdf type="principled"/></shape>
         <shape type="sphere"><bsdf type="mask"><bsdf type="diffuse"/></bsdf></shape>
         <shape type="sphere"><bsdf type="normalmap"><texture type="bitmap"
             name="normalmap"><string name="filename" value="bitmap-ramp.png"/></texture>
@@ -224,7 +224,7 @@ def test_plugins_without_an_equivalent_are_listed_in_one_error():
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="p.xml")
     msg = str(e.value)
-    for line, tag in [(2, "roughdielectric"), (3, "mask"), (4, "normalmap"),
+    for line, tag in [(2, "principled"), (3, "mask"), (4, "normalmap"),
                       (7, "checkerboard")]:
         assert f'p.xml:{line}:' in msg and f'type="{tag}">: not supported' in msg, tag
     assert "(4)" in msg
