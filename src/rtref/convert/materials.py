@@ -41,6 +41,13 @@ thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
 rough conductor   ``roughconductor``, ``distribution``,         yes
 k_g               ``alpha``, ``eta``, ``k``,
                   ``specular_reflectance`` (RGB)
+rough plastic     ``roughplastic``, ``distribution``,           yes (the same tables)
+k_c               ``alpha``, ``diffuse_reflectance``,
+                  ``specular_reflectance``, ``int_ior`` = eta,
+                  ``ext_ior`` = 1, ``nonlinear``, ``sample_visible``
+rough dielectric  ``roughdielectric``, ``distribution``,        yes (one-sided, outside
+k_q               ``alpha``, ``int_ior`` = eta, ``ext_ior`` =   the twosided opaque
+                  1, ``sample_visible``                         lobes)
 dielectric        ``dielectric``, ``int_ior`` = refraction,     yes
                   ``ext_ior`` = the background's refraction
 two-sided opaque  ``twosided`` around the opaque lobes          yes
@@ -272,6 +279,14 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         opaque.append((s.kg, {"type": "roughconductor", "distribution": g.distribution,
                               "alpha": float(g.alpha), "eta": rgb(g.eta), "k": rgb(g.k),
                               "specular_reflectance": rgb(g.specular)}, False))
+    if s.kc > 0.0 and s.rough_plastic is not None:
+        c = s.rough_plastic
+        opaque.append((s.kc, {"type": "roughplastic", "distribution": c.distribution,
+                              "alpha": float(c.alpha), "diffuse_reflectance": rgb(c.diffuse),
+                              "specular_reflectance": rgb(c.specular),
+                              "int_ior": float(c.eta), "ext_ior": 1.0,
+                              "nonlinear": bool(c.nonlinear),
+                              "sample_visible": bool(c.sample_visible)}, False))
     if s.kp > 0.0 and s.plastic is not None:
         p = s.plastic
         # A delta and a smooth part: mixed with any other lobe, a blend mixes both kinds.
@@ -290,6 +305,12 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if kt > 0.0:
         parts.append((kt, {"type": "dielectric", "int_ior": float(s.ior),
                            "ext_ior": float(background_ior)}, True))
+    if s.kq > 0.0 and s.rough_dielectric is not None:
+        q = s.rough_dielectric
+        parts.append((s.kq, {"type": "roughdielectric", "distribution": q.distribution,
+                             "alpha": float(q.alpha), "int_ior": float(q.eta),
+                             "ext_ior": 1.0, "sample_visible": bool(q.sample_visible)},
+                      False))
     # A thin dielectric of index 1 reflects nothing: Mitsuba's mask (written by ``path``,
     # whose null interactions are delta bounces, as rtref's thin one) is that exactly,
     # where a blendbsdf with a smooth lobe is not (its delta weighting, above).

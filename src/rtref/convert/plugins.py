@@ -124,6 +124,8 @@ CATEGORY = {
     "diffuse": "bsdf",
     "conductor": "bsdf",
     "roughconductor": "bsdf",
+    "roughdielectric": "bsdf",
+    "roughplastic": "bsdf",
     "dielectric": "bsdf",
     "plastic": "bsdf",
     "thindielectric": "bsdf",

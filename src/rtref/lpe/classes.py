@@ -2,7 +2,8 @@
 whether an integrator can compute it, and which integrator ``auto`` picks.
 
 A scene's paths are ``L [types]* E`` over the vertex types its surfaces have (``D``
-Lambert, ``G`` Phong or Schlick, ``S`` mirror or dielectric). What each integrator
+Lambert, ``G`` Phong, Schlick or a rough conductor or dielectric, ``S`` mirror or
+dielectric). What each integrator
 estimates (``max_depth`` aside):
 
 - ``path``: from emitting surfaces and the environment every path; from point lights
@@ -41,9 +42,11 @@ class VertexTypes:
     @classmethod
     def of(cls, effects) -> VertexTypes:
         t = ""
-        if effects.diffuse or getattr(effects, "plastic", False):
+        if effects.diffuse or getattr(effects, "plastic", False) or getattr(
+                effects, "rough_plastic", False):
             t += "D"
-        if effects.phong or effects.schlick or getattr(effects, "rough", False):
+        if effects.phong or effects.schlick or any(getattr(effects, k, False) for k in (
+                "rough", "rough_dielectric", "rough_plastic")):
             t += "G"
         if effects.specular:
             t += "S"

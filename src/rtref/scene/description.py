@@ -145,6 +145,44 @@ class RoughConductor:
 
 
 @dataclass
+class RoughDielectric:
+    """Mitsuba's ``roughdielectric``, isotropic: an interface of relative index ``eta``
+    (``int_ior / ext_ior``) with microfacets of roughness ``alpha`` (``"ggx"`` or
+    ``"beckmann"``) that reflect and refract (Walter et al. 2007), its normals sampled
+    visible or not (``sample_visible``; rtref.materials.rough_dielectric). Its lobe
+    ``k_q`` is smooth (glossy) and one-sided (the side decides the indices)."""
+
+    alpha: float = 0.1
+    distribution: str = "beckmann"
+    eta: float = 1.5046 / 1.000277  # Mitsuba's defaults: bk7 in air
+    sample_visible: bool = True
+
+
+@dataclass
+class RoughPlastic:
+    """Mitsuba's ``roughplastic``, isotropic: a rough dielectric coat of relative index
+    ``eta`` (microfacets of roughness ``alpha``, ``"ggx"`` or ``"beckmann"``) over a
+    diffuse base, the coat's transmittance and internal reflectance precomputed as
+    Mitsuba does (rtref.materials.rough_plastic). Its lobe ``k_c`` is smooth: the coat
+    glossy, the base diffuse."""
+
+    diffuse: Vec3 = (0.5, 0.5, 0.5)
+    specular: Vec3 = (1.0, 1.0, 1.0)
+    eta: float = 1.49 / 1.000277  # Mitsuba's defaults: polypropylene in air
+    nonlinear: bool = False
+    alpha: float = 0.1
+    distribution: str = "beckmann"
+    sample_visible: bool = True
+
+    @property
+    def sampling_weight(self) -> float:
+        """Mitsuba's ``specular_sampling_weight``: the coat's share in sampling, before
+        its scaling by the coat's reflectance."""
+        s, d = float(np.mean(self.specular)), float(np.mean(self.diffuse))
+        return s / (s + d) if s + d > 0 else 0.5
+
+
+@dataclass
 class Surface:
     """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
 
@@ -169,8 +207,9 @@ class Surface:
     reflectance; ``kp`` weighs a ``plastic`` lobe; ``kh`` a thin dielectric sheet of
     relative index ``thin_eta``, which reflects ``R' = 2R / (1 + R)`` (R: Fresnel at
     the sheet's angle; the slab's internal reflections summed) and passes ``1 - R'``
-    straight through; ``kg`` a ``roughconductor`` lobe (``rough``). Then
-    ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g``.
+    straight through; ``kg`` a ``roughconductor`` lobe (``rough``); ``kq`` a
+    ``roughdielectric`` lobe (``rough_dielectric``); ``kc`` a ``roughplastic`` lobe
+    (``rough_plastic``). Then ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q - k_c``.
     """
 
     color: Vec3 = (0.8, 0.8, 0.8)
@@ -194,11 +233,16 @@ class Surface:
     thin_eta: float = 1.5
     kg: float = 0.0  # k_g, Mitsuba's rough conductor
     rough: RoughConductor | None = None
+    kq: float = 0.0  # k_q, Mitsuba's rough dielectric
+    rough_dielectric: RoughDielectric | None = None
+    kc: float = 0.0  # k_c, Mitsuba's rough plastic
+    rough_plastic: RoughPlastic | None = None
 
     @property
     def kd(self) -> float:
-        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g."""
-        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh - self.kg)
+        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q - k_c."""
+        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh - self.kg
+                   - self.kq - self.kc)
 
 
 @dataclass
