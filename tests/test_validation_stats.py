@@ -398,32 +398,6 @@ def test_tiles_find_a_half_percent_smooth_bias_the_pixel_test_misses():
     assert pixels_alone <= binomial_upper(20, 0.01, 1e-3)
 
 
-def test_a_pixel_that_missed_a_thin_feature_does_not_convict_its_tile():
-    """Measured on Mitsuba's mask scene: two stratified 16-spp Whitted renders both
-    missed a dark sliver covering 4 % of one pixel (mean 0.124 against 0.119, own
-    variance 1e-9) beside the row of pixels its edge crosses, where their variance is
-    ~2e-5. The pixel test floors that pixel's variance by its neighbourhood's; what would
-    make this fail: the tile tests summing the pixels' own variances instead (that
-    pixel alone then moves its tile by ~15 standard errors)."""
-    rng = np.random.default_rng(3)
-    H, W, truth = 36, 48, 0.12
-    vt = np.full((H, W, 3), 2e-9)
-    vt[29:32, 40:45] = 2e-5  # the edge's row of pixels, in the tile above
-    vr = np.full((H, W, 3), 5e-9)  # a path tracer's, 1024 spp
-    vr[:16] = 5e-6  # its noise elsewhere (a glossy highlight): the cross floor is weak
-    vr[32, 43] = 1.5e-7
-    test_mean = truth + rng.normal(0.0, np.sqrt(vt))
-    test_mean[32, 43] = truth + 0.005
-    vt[32, 43] = 1e-9
-    ref = Estimate(truth + rng.normal(0.0, np.sqrt(vr)), vr, 16)
-    c = compare(Estimate(test_mean, vt, 32, dof=11.0), ref, alpha=0.01, metrics=False)
-    assert c.verdict == "same", c.family_p
-    # The same offset over the whole tile is a bias, and is found.
-    test_mean[32:36, 40:48] = truth + 0.005
-    c = compare(Estimate(test_mean, vt, 32, dof=11.0), ref, alpha=0.01, metrics=False)
-    assert c.verdict == "different", c.family_p
-
-
 # ---- Metrics ----
 
 

@@ -168,21 +168,18 @@ def shrink(d: np.ndarray, bound: np.ndarray | float) -> np.ndarray:
     return np.sign(d) * np.maximum(np.abs(d) - bound, 0.0)
 
 
-def _tile_test(d, B, va, dof_a, vb, dof_b, k: int, rho: np.ndarray | None):
+def _tile_test(d, B, va, vb, test: Estimate, ref: Estimate, k: int,
+               rho: np.ndarray | None):
     """Welch test of each tile's mean difference: ``(p, z, V, nu)`` of shape
     (H/k, W/k, 3), with ``V`` the difference's variance and ``nu`` its dof.
 
-    The variances are the tiles' sums of the pixels' variances under their
-    neighbourhood floors (``va``, ``vb``; ``dof_a``, ``dof_b`` the renders'): a pixel whose
-    samples all missed a thin feature has a near-zero variance and a mean off by the
-    feature, and that one pixel moves the tile's mean (two 16-spp Whitted renders,
-    stratified, both missed a 4 % dark sliver of a pixel: tile p 1e-8 against a path
-    tracer of the same expectation). The cross floor applies to the sums (a tile's
-    total is known far better than one pixel's, so the floor costs little power there,
-    yet it still catches a tile whose rare paths one render missed altogether). The
-    bound ``B`` is a bias's, not noise: the tile mean's bound is the mean of its pixels'
-    bounds, which shrinks the tile's mean difference first.
+    The variances are the tiles' sums of the pixels' own ones; the cross floor applies
+    to those sums (a tile's total is known far better than one pixel's, so the floor
+    costs little power there, yet it still catches a tile whose rare paths one render
+    missed altogether). The bound ``B`` is a bias's, not noise: the tile mean's bound is
+    the mean of its pixels' bounds, which shrinks the tile's mean difference first.
     """
+    dof_a, dof_b = test.dof, ref.dof
     ones = np.ones(d.shape[:2] + (1,))
     count = _tile_sum(ones, k)
     D = shrink(_tile_sum(d, k) / count, _tile_sum(B, k) / count)
@@ -295,10 +292,10 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Per pixel and channel, then Sidak over the 3 channels for the (H, W) map.
     res_a, res_b = resolution(test), resolution(ref)
     va0, vb0 = np.maximum(test.var, res_a), np.maximum(ref.var, res_b)
-    la, ldof_a = local_floor(va0, test.dof, local)
-    lb, ldof_b = local_floor(vb0, ref.dof, local)
+    va, dof_a = local_floor(va0, test.dof, local)
+    vb, dof_b = local_floor(vb0, ref.dof, local)
     rho = cross_ratio(test, ref, cross)
-    va, dof_a, vb, dof_b = cross_floor(la, ldof_a, lb, ldof_b, rho)
+    va, dof_a, vb, dof_b = cross_floor(va, dof_a, vb, dof_b, rho)
     # Where every sample of both renders was the same, both claim certainty: only the
     # float32 resolution applies, no floor from noisier neighbours (module docstring).
     # A closed form (n = inf) has no samples: against it, a render's zero variance is
@@ -309,11 +306,6 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     va, vb = np.where(certain, res_a, va), np.where(certain, res_b, vb)
     dof_a = np.where(certain, test.dof, dof_a)
     dof_b = np.where(certain, ref.dof, dof_b)
-    # The tiles' pixels: neighbourhood floors, not yet the cross one (the tile sums get
-    # their own), with the pixels' own dof (overlapping neighbourhoods share their
-    # estimates, so their pooled dof would count the same estimates many times over a
-    # tile); certain pixels keep their resolution.
-    la, lb = np.where(certain, res_a, la), np.where(certain, res_b, lb)
     p3, z3 = welch(shrink(d, B), va, vb, dof_a, dof_b)
     pixel_p = sidak(p3.min(axis=-1), 3)
     pick = np.argmax(np.abs(z3), axis=-1)[..., None]
@@ -323,7 +315,7 @@ def compare(test: Estimate, ref: Estimate, alpha: float = 0.01, block: int = 8, 
     # Tiles of every size; the smallest ones give the block map.
     block_p = None
     for k in tile_sizes(test.shape, block):
-        pt, _, V, nu = _tile_test(d, B, la, test.dof, lb, ref.dof, k, rho)
+        pt, _, V, nu = _tile_test(d, B, va0, vb0, test, ref, k, rho)
         if block_p is None:
             block_p = sidak(pt.min(axis=-1), 3)
         family_p[f"tiles {k}"] = float(sidak(pt.min(), pt.size))

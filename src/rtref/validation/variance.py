@@ -33,8 +33,6 @@ only noise. Two floors bound each side's variance from evidence independent of i
   off): rare paths cover several pixels, so a pixel that missed one sees its
   neighbours' spikes. It matters where the estimators differ (a brute-force path
   tracer against one with next-event estimation), which the cross floor cannot see.
-  The tile tests sum these floored variances too: one pixel that missed what its
-  neighbours show would otherwise move its tile's mean alone.
 
 Wherever a floor replaces a variance its degrees of freedom go with it (the other
 render's ``n - 1``; Satterthwaite's pooled value for a neighbourhood), so a floor does
