@@ -177,3 +177,22 @@ def test_study_plans_a_mitsuba_file_and_renders_the_original_with_mitsuba():
     assert (o["width"], o["height"]) == (48, 32)
     want = np.asarray(mi.render(ms, spp=job.spp, seed=job.seed), np.float32)
     np.testing.assert_array_equal(np.asarray(result.mean), want)
+
+
+@pytest.mark.parametrize("rfilter", ["", '<rfilter type="gaussian"/>',
+                                     '<rfilter type="tent"><float name="radius" value="2"/>'
+                                     '</rfilter>'])
+def test_mitsubas_render_of_a_file_uses_a_box_filter(tmp_path, rfilter):
+    """Mitsuba renders a file for the validation with rtref's box filter (the statistics
+    need pixels that share no sample; hdrfilm's default is a Gaussian). What would make
+    it fail: the file's filter, or the default one, kept."""
+    from rtref.scene.mitsuba_reader import mitsuba_scene
+
+    path = tmp_path / "f.xml"
+    path.write_text(f"""<scene version="3.0.0"><shape type="sphere"/>
+        <sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/>
+        <integer name="height" value="6"/>{rfilter}</film></sensor></scene>""")
+    ms, _ = mitsuba_scene(path, "path", 4, 3, 2)
+    film = ms.sensors()[0].film()
+    assert str(film.rfilter()).startswith("BoxFilter"), film.rfilter()
+    assert tuple(film.size()) == (4, 3)

@@ -104,8 +104,13 @@ def loads(text: str | bytes, base_dir: str | os.PathLike[str] | None = None, *,
 def mitsuba_scene(path: str | os.PathLike[str], integrator: str, width: int, height: int,
                   max_depth: int, depth: bool = True):
     """Mitsuba's own scene of the file at ``path`` with the film resized to ``width`` x
-    ``height``, and Mitsuba's ``integrator`` plugin (with ``max_depth`` where ``depth``):
-    returns ``(mitsuba.Scene, mitsuba.Integrator)`` in the current variant."""
+    ``height`` and its reconstruction filter a box, and Mitsuba's ``integrator`` plugin
+    (with ``max_depth`` where ``depth``): returns ``(mitsuba.Scene, mitsuba.Integrator)``
+    in the current variant. The box is rtref's own filter (the reader maps any other to
+    it, with a warning), and the validation's statistics need pixels that share no
+    sample; Mitsuba's default, a Gaussian of radius 2, correlates neighbours, and tile
+    variances summed from the pixels' were then too small (Mitsuba's ``path`` against
+    itself failed at p 8e-4 on its own documentation's ``matpreview`` scenes)."""
     mi = _mitsuba()
     path = Path(path)
     config = mi.parser.ParserConfig(mi.variant())
@@ -121,6 +126,12 @@ def mitsuba_scene(path: str | os.PathLike[str], integrator: str, width: int, hei
                              "default film is 768 x 576)")
         for n in films:
             _resize_film(n.props, int(width), int(height), str(path))
+        filters = [n for n in state.nodes if str(n.type).endswith(".ReconstructionFilter")]
+        for n in filters:
+            n.props = mi.Properties("box")
+        if not filters:  # hdrfilm's default is Gaussian
+            for n in films:
+                n.props["rfilter"] = mi.load_dict({"type": "box"})
         ms = mi.parser.instantiate(config, state)
     tree = {"type": integrator, **({"max_depth": int(max_depth)} if depth else {})}
     return ms, mi.load_dict(tree)

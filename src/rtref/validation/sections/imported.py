@@ -4,7 +4,8 @@ Imported Mitsuba scenes
     Every ``scenes/mitsuba/*.xml`` that rtref reads (:mod:`rtref.scene.mitsuba_reader`;
     the others, such as a file of materials that another includes, are listed with the
     reader's error). Mitsuba renders the original file (no converter of ours in between:
-    :func:`rtref.study.execute.execute`'s Mitsuba file jobs), with ``path`` at the file's
+    :func:`rtref.study.execute.execute`'s Mitsuba file jobs; its film's filter a box,
+    :func:`rtref.scene.mitsuba_reader.mitsuba_scene`), with ``path`` at the file's
     own ``max_depth``, ``ref_replicas`` independent renders of ``ref_spp`` samples; rtref
     renders what its reader made of the same file, at the budget's spp. The film is the
     file's, scaled to fit the budget's size with the file's aspect ratio kept
