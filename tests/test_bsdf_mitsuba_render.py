@@ -69,7 +69,7 @@ def test_values_without_an_equivalent_are_refused_together():
     xml = f"""<scene version="3.0.0">
         <shape type="sphere"><bsdf type="conductor">{tex.format("specular_reflectance")}
         </bsdf></shape>
-        <shape type="sphere"><bsdf type="plastic">{tex.format("diffuse_reflectance")}
+        <shape type="sphere"><bsdf type="plastic">{tex.format("specular_reflectance")}
         </bsdf></shape>
         <shape type="sphere"><bsdf type="thindielectric"><rgb name="specular_transmittance"
             value="0.5"/></bsdf></shape>
@@ -82,7 +82,7 @@ def test_values_without_an_equivalent_are_refused_together():
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q.xml")
     msg = str(e.value)
-    for line, what in [(2, "'specular_reflectance'"), (4, "'diffuse_reflectance'"),
+    for line, what in [(2, "'specular_reflectance'"), (4, "'specular_reflectance'"),
                        (6, "specular_transmittance"), (8, "two different conductors"),
                        (11, "a dielectric mixed with a thin dielectric")]:
         assert f"q.xml:{line}:" in msg and what in msg, (line, what, msg)

@@ -151,8 +151,8 @@ def test_path_agrees_with_mitsuba_on_the_same_file():
 
 def test_reader_values_and_refusals():
     """The file's alpha, distribution, index, colours, nonlinear and sample_visible are
-    read, the blend weighs the lobe; a textured diffuse_reflectance and an unknown
-    distribution are refused, each located."""
+    read, the blend weighs the lobe; a textured specular_reflectance is refused,
+    located."""
     objs = rtref.load(FILE).objects
     s, g, b = (objs[k].surface for k in (1, 2, 3))
     assert s.kc == 1.0 and s.kd == 0.0 and s.rough_plastic.distribution == "ggx"
@@ -160,7 +160,7 @@ def test_reader_values_and_refusals():
     assert g.rough_plastic.nonlinear and not g.rough_plastic.sample_visible
     assert g.rough_plastic.specular == pytest.approx((0.9, 0.9, 0.6))
     assert g.rough_plastic.alpha == pytest.approx(0.4) and b.kc == pytest.approx(0.7)
-    tex = '<texture type="bitmap" name="diffuse_reflectance"><string name="filename" ' \
+    tex = '<texture type="bitmap" name="specular_reflectance"><string name="filename" ' \
           'value="bitmap-ramp.png"/></texture>'
     xml = f"""<scene version="3.0.0">
         <shape type="sphere"><bsdf type="roughplastic">{tex}</bsdf></shape>
@@ -168,7 +168,7 @@ def test_reader_values_and_refusals():
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q-rp.xml")
     msg = str(e.value)
-    assert "q-rp.xml:2:" in msg and "diffuse_reflectance" in msg, msg
+    assert "q-rp.xml:2:" in msg and "'specular_reflectance'" in msg, msg
 
 
 def test_converter_writes_it_back(tmp_path):

@@ -33,7 +33,7 @@ from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.geometry.triangles import TriangleGroup
 from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, rough_plastic
-from rtref.materials.shading import Shading
+from rtref.materials.shading import Shading, textured_bases
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
 from rtref.scene.description import NormalMap, Scene, Surface
@@ -126,7 +126,7 @@ def _shading(surfaces: list[Surface]) -> Shading:
     smooth = tuple(k for k, _, _ in bumps
                    if surfaces[k].kd + surfaces[k].ks + surfaces[k].kp + surfaces[k].kg
                    + surfaces[k].kq + surfaces[k].kc > 0)
-    return Shading(textures, bumps, smooth)
+    return Shading(textures, bumps, smooth, textured_bases(surfaces))
 
 
 def _by_kind(flat: Flat) -> list[tuple[str, list[Placed], int]]:

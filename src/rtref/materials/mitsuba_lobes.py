@@ -10,7 +10,9 @@ mixture (the formulas of Mitsuba 3's ``fresnel.h``, ``conductor.cpp``, ``plastic
   Fresnel) and a smooth lobe ``D (1 - F_i) (1 - F_o) cos theta_o / pi``, where the
   constant ``D = diffuse / (1 - Fdr) / eta^2`` (``1 - diffuse Fdr`` where ``nonlinear``)
   is computed here once per material (:func:`plastic_diffuse`), ``Fdr`` Mitsuba's fit
-  of the diffuse Fresnel reflectance of the interior side. rtref samples the lobe's
+  of the diffuse Fresnel reflectance of the interior side; for a textured ``diffuse``
+  (known at the hit only) the shading step computes ``D`` per hit from the texture's
+  value, as Mitsuba does (:func:`diffuse_terms`). rtref samples the lobe's
   delta part with Mitsuba's ``specular_sampling_weight`` ``w`` as a fixed share of
   ``k_p`` (Mitsuba scales it by ``F_i`` per direction, which only lowers the variance):
   the mixture's smooth lobes must keep a share that does not depend on the direction.
@@ -76,6 +78,19 @@ def plastic_diffuse(diffuse, eta: float, nonlinear: bool) -> np.ndarray:
     return d / (1.0 - (d * fdr if nonlinear else fdr)) / (eta * eta)
 
 
+def diffuse_terms(fdr: float, eta: float, nonlinear: bool) -> tuple[float, float, float]:
+    """``(a, b, c)`` of ``D = d c / (1 - (a d + b))`` for a base colour ``d`` known at the
+    hit only (a textured base, rtref.materials.shading): ``a = Fdr`` and ``b = 0`` where
+    ``nonlinear``, else ``a = 0`` and ``b = Fdr``; ``c = 1 / eta^2``. ``Fdr`` is the
+    internal reflectance (a rough plastic's too)."""
+    return (fdr, 0.0, 1.0 / (eta * eta)) if nonlinear else (0.0, fdr, 1.0 / (eta * eta))
+
+
+def plastic_terms(p) -> tuple[float, float, float]:
+    """:func:`diffuse_terms` of a smooth plastic (rtref.scene.description.Plastic)."""
+    return diffuse_terms(fresnel_diffuse_reflectance(1.0 / p.eta), p.eta, p.nonlinear)
+
+
 def rows(surfaces) -> dict[str, list]:
     """The device rows of the Mitsuba lobes for ``surfaces`` (rtref.scene.description):
     ``name -> one value (float or RGB triple) per surface``."""
@@ -89,8 +104,10 @@ def rows(surfaces) -> dict[str, list]:
         out["cond_k"].append(tuple(c.k) if c else PERFECT_MIRROR["cond_k"])
         on = p is not None and s.kp > 0
         out["kp"].append(s.kp if on else 0.0)
+        # A textured base is set at each hit (rtref.materials.shading); zero here, so
+        # that a path that skipped the shading step would show black.
         out["p_diffuse"].append(tuple(plastic_diffuse(p.diffuse, p.eta, p.nonlinear))
-                                if on else (0.0, 0.0, 0.0))
+                                if on and not p.textured else (0.0, 0.0, 0.0))
         out["p_specular"].append(tuple(p.specular) if on else (0.0, 0.0, 0.0))
         out["p_eta"].append(p.eta if on else 1.5)
         out["p_w"].append(p.sampling_weight if on else 0.5)

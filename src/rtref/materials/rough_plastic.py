@@ -29,6 +29,8 @@ visible normals (the rough conductor's rule).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from rtref.core.backend import Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
@@ -40,6 +42,7 @@ from rtref.materials.microfacet import (
     smith_g1_exact,
     visible_normal,
 )
+from rtref.materials.mitsuba_lobes import diffuse_terms
 from rtref.materials.rough_dielectric import _walter_normal
 from rtref.materials.surface import fresnel_dielectric, refract
 
@@ -99,6 +102,7 @@ def _quadrature(alpha: float, beckmann: bool, eta: float, transmit: bool) -> np.
     return np.cumsum(vals, axis=1, dtype=np.float32)[:, -1].astype(np.float64)
 
 
+@functools.lru_cache(maxsize=64)
 def tables(alpha: float, beckmann: bool, eta: float) -> tuple[np.ndarray, float]:
     """The external transmittance table ``t`` (``RES`` values) and the internal
     reflectance ``R`` of a coat (module docstring)."""
@@ -153,6 +157,13 @@ def sample(m, nf: Array3f, wi: Array3f, u1: Float, u2: Array2f) -> Array3f:
 
 # ---- Host side: per-material rows ----
 
+def rough_plastic_terms(c) -> tuple[float, float, float]:
+    """``(a, b, c)`` of ``K = d c / (1 - (a d + b))`` for a textured base
+    (rtref.materials.mitsuba_lobes.diffuse_terms), ``R`` in the place of ``Fdr``."""
+    r = tables(float(c.alpha), c.distribution == "beckmann", float(c.eta))[1]
+    return diffuse_terms(r, float(c.eta), c.nonlinear)
+
+
 def rows(surfaces) -> tuple[dict[str, list], Table]:
     """The device rows of the rough plastic for ``surfaces`` (rtref.scene.description):
     ``name -> one value (float or RGB triple) per surface``, and the table of the rows
@@ -182,6 +193,7 @@ def rows(surfaces) -> tuple[dict[str, list], Table]:
         t, r = cache[key]
         d = np.asarray(c.diffuse, np.float64)
         k = d / (1.0 - (d * r if c.nonlinear else r)) / (c.eta * c.eta)
-        out["c_diffuse"].append(tuple(map(float, k)))
+        # a textured base is set at each hit, as a plastic's (mitsuba_lobes.rows)
+        out["c_diffuse"].append((0.0, 0.0, 0.0) if c.textured else tuple(map(float, k)))
         table.append(t)
     return out, Table(np.concatenate(table) if table else np.zeros(RES))

@@ -7,12 +7,21 @@ those lanes fetch texels, and only SIMD packets with such a lane run the branch)
 shading normal starts as the hit's (the geometric normal, or a smooth mesh's normal
 interpolated from its vertices), keeps the orientation of the geometric one (out of the
 solid), and the integrators turn it toward the viewer where a lobe is two-sided.
+
+A plastic's texture is its base colour ``d`` (Mitsuba's ``diffuse_reflectance``): the
+lobe's constant (``p_diffuse`` ``D``, a rough plastic's ``c_diffuse`` ``K``) becomes
+``d c / (1 - (a d + b))`` at the hit (rtref.materials.mitsuba_lobes.diffuse_terms),
+Mitsuba's per-hit ``nonlinear`` and internal scattering term; ``C`` stays as it is.
+Everything after shading (both lobes' values, sampling, the photon maps' material)
+reads that row.
 """
 
 from __future__ import annotations
 
-from rtref.core.backend import Array3f, Bool, UInt32, dr
+from rtref.core.backend import Array3f, Bool, Float, UInt32, dr
 from rtref.materials.bump import light_mask, normal_map_normal, shading_normal
+from rtref.materials.mitsuba_lobes import plastic_terms
+from rtref.materials.rough_plastic import rough_plastic_terms
 from rtref.materials.surface import Material
 from rtref.materials.texture import ImageTexture
 
@@ -21,12 +30,16 @@ class Shading:
     """The textures ``[(material, texture)]`` and bump maps ``[(material, texture,
     height)]`` of a scene; ``smooth_bumps``: the bump-mapped materials that have a smooth
     lobe (a bumped mirror has none: nothing reads the photon maps there). A normal map
-    is a bump map of height None (:func:`normal_map_normal`)."""
+    is a bump map of height None (:func:`normal_map_normal`). ``bases``: the textured
+    materials whose texture is a plastic's base, ``{material: (field, a, b, c)}``
+    (:func:`textured_bases`; the others' texture is ``C``)."""
 
     def __init__(self, textures: list[tuple[int, ImageTexture]],
                  bumps: list[tuple[int, ImageTexture, object]],
-                 smooth_bumps: tuple[int, ...] | None = None):
+                 smooth_bumps: tuple[int, ...] | None = None,
+                 bases: dict[int, tuple] | None = None):
         self.textures = textures
+        self.bases = dict(bases or {})
         self.bumps = bumps
         self.normal_maps = tuple(m for m, _, h in bumps if h is None)
         self.smooth_bumps = tuple(m for m, _, _ in bumps) if smooth_bumps is None else \
@@ -55,10 +68,16 @@ class Shading:
         textures, bumps = dict(self.textures), {mat: (t, h) for mat, t, h in self.bumps}
         for mat in sorted(textures.keys() | bumps.keys()):
             here = active & (hit.material == UInt32(mat))
+            base = self.bases.get(mat)
 
-            def look_up(color, ns, mat=mat, here=here):
+            def look_up(color, ns, *k, mat=mat, here=here, base=base):
                 if mat in textures:
-                    color = textures[mat].lookup(hit.uv, here)
+                    d = textures[mat].lookup(hit.uv, here)
+                    if base is None:
+                        color = d
+                    else:
+                        _, a, b, c = base
+                        k = (d * c / (1.0 - dr.fma(a, d, b)),)
                 if mat in bumps:
                     tex, height = bumps[mat]
                     if height is None:
@@ -66,10 +85,15 @@ class Shading:
                     else:
                         ns = shading_normal(tex, height, hit.uv, hit.ns, hit.dp_du,
                                             hit.dp_dv, wo, here)
-                return color, ns
+                return (color, ns, *k)
 
-            m.color, ns = dr.if_stmt((m.color, ns), here, look_up, lambda *s: s,
-                                     label="rtref.textures")
+            # A plastic's constant is state only where its texture sets it: the kernels
+            # of other scenes stay as they were.
+            state = (m.color, ns) + ((getattr(m, base[0]),) if base is not None else ())
+            out = dr.if_stmt(state, here, look_up, lambda *s: s, label="rtref.textures")
+            m.color, ns = out[0], out[1]
+            if base is not None:
+                setattr(m, base[0], out[2])
         return m, ns
 
     def visible(self, hit, ns: Array3f, wi: Array3f) -> Bool:
@@ -85,3 +109,22 @@ class Shading:
         for mat in self.normal_maps:
             mapped |= hit.material == UInt32(mat)
         return light_mask(dr.select(mapped, hit.ns, hit.n), ns, wi)
+
+
+def textured_bases(surfaces) -> dict[int, tuple]:
+    """``{material: (field, a, b, c)}`` for the surfaces (rtref.scene.description, material
+    index = surface index) whose texture is a plastic's or a rough plastic's base: the
+    row field it sets and :func:`rtref.materials.mitsuba_lobes.diffuse_terms`, the terms
+    opaque (they reach the kernel as values, not literals)."""
+    out = {}
+    for k, s in enumerate(surfaces):
+        if s.texture is None:
+            continue
+        if s.kp > 0 and s.plastic is not None and s.plastic.textured:
+            name, terms = "p_diffuse", plastic_terms(s.plastic)
+        elif s.kc > 0 and s.rough_plastic is not None and s.rough_plastic.textured:
+            name, terms = "c_diffuse", rough_plastic_terms(s.rough_plastic)
+        else:
+            continue
+        out[k] = (name, *(dr.opaque(Float, t) for t in terms))
+    return out

@@ -121,6 +121,9 @@ class Plastic:
     specular: Vec3 = (1.0, 1.0, 1.0)
     eta: float = 1.49 / 1.000277
     nonlinear: bool = False
+    # The surface's texture is ``diffuse`` at each hit (``diffuse`` then holds the
+    # texels' mean, which sets the sampling share only).
+    textured: bool = False
 
     @property
     def sampling_weight(self) -> float:
@@ -173,6 +176,7 @@ class RoughPlastic:
     alpha: float = 0.1
     distribution: str = "beckmann"
     sample_visible: bool = True
+    textured: bool = False  # as Plastic's
 
     @property
     def sampling_weight(self) -> float:

@@ -147,13 +147,7 @@ class BsdfMapping:
             return self.mask(i, value, params, prefix, twosided)
         if plugin == "plastic":
             eta = value("eta")
-            d = rgb(value("diffuse_reflectance.value"))
-            r = rgb(value("specular_reflectance.value", np.ones(1)))
-            bad = [f"'{key}': found {v}, expected an RGB colour in [0, 1] (a constant: "
-                   "rtref's plastic is not textured)" for key, v in (
-                       ("diffuse_reflectance", d), ("specular_reflectance", r))
-                   if v is None or v.size != 3 or not np.all(np.isfinite(v))
-                   or np.any(v < 0) or np.any(v > 1)]
+            d, r, tex, bad = self._base(i, value, params, prefix, "plastic")
             if eta is None or not eta[0] > 0 or eta[0] == 1:
                 bad.append(f"'eta' {eta}: expected a relative index > 0 and not 1")
             for b in bad:
@@ -161,8 +155,8 @@ class BsdfMapping:
             if bad:
                 return None
             nonlinear = bool(self.nodes.props[i].get("nonlinear", False))
-            return Lobes(kp=1.0, one_sided=not twosided, plastic=Plastic(
-                tuple(map(float, d)), tuple(map(float, r)), float(eta[0]), nonlinear))
+            return Lobes(kp=1.0, one_sided=not twosided, texture=tex, plastic=Plastic(
+                d, r, float(eta[0]), nonlinear, textured=tex is not None))
         if plugin == "thindielectric":
             eta = value("eta")
             tinted = [key for key in ("specular_reflectance", "specular_transmittance")
@@ -233,8 +227,12 @@ class BsdfMapping:
                             "transmits along one of them")
             return None
         if (a.texture is not None and b.kd > 0) or (b.texture is not None and a.kd > 0):
-            self.problem(i, "a textured diffuse lobe mixed with another diffuse lobe: "
-                            "rtref's surface has one diffuse colour (or texture)")
+            self.problem(i, "a textured diffuse lobe mixed with another diffuse lobe (a "
+                            "textured plastic's base is one): rtref's surface has one "
+                            "diffuse colour (or texture)")
+            return None
+        if a.texture is not None and b.texture is not None:
+            self.problem(i, "two textured lobes: rtref's surface has one texture")
             return None
         return Lobes(a.kd + b.kd, a.kd_color + b.kd_color, a.kr + b.kr, a.kt + b.kt,
                      a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
@@ -295,22 +293,40 @@ class BsdfMapping:
         dist = str(props.get("distribution", "beckmann"))
         if dist not in ("ggx", "beckmann"):
             bad.append(f"'distribution' {dist}: expected 'ggx' or 'beckmann'")
-        d = rgb(value("diffuse_reflectance.value"))
-        r = rgb(value("specular_reflectance.value", np.ones(1)))
-        bad += [f"'{key}': found {v}, expected an RGB colour in [0, 1] (a constant: "
-                "rtref's rough plastic is not textured)" for key, v in (
-                    ("diffuse_reflectance", d), ("specular_reflectance", r))
-                if v is None or v.size != 3 or not np.all(np.isfinite(v))
-                or np.any(v < 0) or np.any(v > 1)]
+        d, r, tex, more = self._base(i, value, params, prefix, "rough plastic")
+        bad += more
         if eta is None or eta.size != 1 or not eta[0] > 0 or eta[0] == 1:
             bad.append(f"'eta' {eta}: expected a relative index > 0 and not 1")
         if bad:
             self.problem(i, "; ".join(bad))
             return None
-        return Lobes(kc=1.0, one_sided=not twosided, rough_plastic=RoughPlastic(
-            tuple(map(float, d)), tuple(map(float, r)), float(eta[0]),
-            bool(props.get("nonlinear", False)), float(alpha[0]), dist,
-            bool(props.get("sample_visible", True))))
+        return Lobes(kc=1.0, one_sided=not twosided, texture=tex, rough_plastic=RoughPlastic(
+            d, r, float(eta[0]), bool(props.get("nonlinear", False)), float(alpha[0]), dist,
+            bool(props.get("sample_visible", True)), textured=tex is not None))
+
+    def _base(self, i: int, value, params, prefix: str, what: str):
+        """A plastic's ``diffuse_reflectance`` (a constant, or a bitmap or checkerboard
+        texture with the texels' mean, which sets Mitsuba's sampling share only), its
+        ``specular_reflectance``, the texture or None, and what is wrong with them."""
+        tex, d = None, rgb(value("diffuse_reflectance.value"))
+        t = self.nodes.named(i, "diffuse_reflectance")
+        if self.is_image(t):
+            tex = self.bitmap(t, params, prefix + "diffuse_reflectance.", ImageMap)
+            if tex is None:  # its problems are recorded
+                return None, None, None, ["'diffuse_reflectance': an unusable texture"]
+            d = np.asarray(tex.pixels, np.float64).reshape(-1, 3).mean(axis=0)
+        # absent: Mitsuba's 1; a texture has parameters but no single value
+        textured = any(k.startswith(prefix + "specular_reflectance.") for k in params.keys())
+        r = rgb(value("specular_reflectance.value", None if textured else np.ones(1)))
+        bad = [f"'{key}': found {v}, expected an RGB colour in [0, 1] (or, for "
+               f"diffuse_reflectance, a bitmap or checkerboard: rtref's {what}'s "
+               "coat is not textured)" for key, v in (
+                   ("diffuse_reflectance", d), ("specular_reflectance", r))
+               if v is None or v.size != 3 or not np.all(np.isfinite(v))
+               or np.any(v < 0) or np.any(v > 1)]
+        if bad:
+            return None, None, tex, bad
+        return tuple(map(float, d)), tuple(map(float, r)), tex, bad
 
     def rough_conductor(self, i: int, value, params, prefix: str,
                         twosided: bool) -> Lobes | None:
