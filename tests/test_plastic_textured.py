@@ -164,3 +164,23 @@ def test_two_textured_lobes_are_refused():
 def test_textured_bases_are_opaque_terms_of_the_textured_plastics_only():
     scene = rtref.load(SCENES / "plastic.xml")
     assert shading.textured_bases([o.surface for o in scene.objects]) == {}
+
+
+def test_the_converter_writes_the_textured_bases_back(tmp_path):
+    """rtref -> Mitsuba XML -> rtref: the same plastics, textured, with the same texels
+    and placement. Fails if the converter writes the texels' mean instead."""
+    from rtref.convert import write_mitsuba_xml
+
+    scene = rtref.load(FILE)
+    out = tmp_path / "plastic-textured.xml"
+    write_mitsuba_xml(scene, out)
+    back = rtref.load(out)
+    for a, b in zip(scene.objects, back.objects, strict=True):
+        s, t = a.surface, b.surface
+        assert (s.kp, s.kc, s.plastic, s.rough_plastic) == (t.kp, t.kc, t.plastic,
+                                                            t.rough_plastic)
+        assert (s.texture is None) == (t.texture is None)
+        if s.texture is not None:
+            np.testing.assert_allclose(t.texture.pixels, s.texture.pixels, atol=1e-6)
+            assert t.texture.scale == pytest.approx(s.texture.scale)
+            assert t.texture.offset == pytest.approx(s.texture.offset)

@@ -249,9 +249,16 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     delta and smooth lobes exact. Approximations go to ``notes``."""
     kd, ks, kr, kt = s.kd, s.ks, s.kr, s.kt
     opaque: list[tuple[float, dict, bool]] = []
+
+    def base(p) -> dict:  # a plastic's base: the surface's texture where it is textured
+        return bitmap(s.texture, images, uv_map) if p.textured else rgb(p.diffuse)
+
+    # the texture is C unless a plastic's base takes it (rtref.materials.shading)
+    plastic_texture = any(x is not None and k > 0 and x.textured for k, x in (
+        (s.kp, s.plastic), (s.kc, s.rough_plastic)))
     if kd > 0.0:
-        colour = (bitmap(s.texture, images, uv_map) if s.texture is not None
-                  else rgb(s.color))
+        colour = (bitmap(s.texture, images, uv_map)
+                  if s.texture is not None and not plastic_texture else rgb(s.color))
         if s.model == "schlick":
             opaque.append((kd, _schlick(s, colour, notes, where), False))
         else:
@@ -282,7 +289,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kc > 0.0 and s.rough_plastic is not None:
         c = s.rough_plastic
         opaque.append((s.kc, {"type": "roughplastic", "distribution": c.distribution,
-                              "alpha": float(c.alpha), "diffuse_reflectance": rgb(c.diffuse),
+                              "alpha": float(c.alpha), "diffuse_reflectance": base(c),
                               "specular_reflectance": rgb(c.specular),
                               "int_ior": float(c.eta), "ext_ior": 1.0,
                               "nonlinear": bool(c.nonlinear),
@@ -290,7 +297,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kp > 0.0 and s.plastic is not None:
         p = s.plastic
         # A delta and a smooth part: mixed with any other lobe, a blend mixes both kinds.
-        opaque.append((s.kp, {"type": "plastic", "diffuse_reflectance": rgb(p.diffuse),
+        opaque.append((s.kp, {"type": "plastic", "diffuse_reflectance": base(p),
                               "specular_reflectance": rgb(p.specular),
                               "int_ior": float(p.eta), "ext_ior": 1.0,
                               "nonlinear": bool(p.nonlinear)}, "both"))
