@@ -350,3 +350,19 @@ def test_a_killed_writers_work_in_progress_is_swept(tmp_path):
     assert store.sweep() == 1
     assert not stale.exists() and live.exists()
     assert store.entries() == [_job().key()]
+
+
+def test_a_scene_digest_skips_quoted_values_that_cannot_be_file_names(tmp_path):
+    """A Mitsuba file's sampled spectrum is a quoted list with dots in it, longer than a
+    file name may be. What would make it fail: the digest asking the file system about
+    it (OSError: file name too long, and `rtref validate` stops)."""
+    from rtref.study.jobs import scene_digest
+
+    curve = ", ".join(f"{400 + 4 * i}:0.{i:03d}" for i in range(80))
+    (tmp_path / "tex.png").write_bytes(b"one")
+    p = tmp_path / "s.xml"
+    p.write_text(f'<scene version="3.0.0"><spectrum name="r" value="{curve}"/>'
+                 '<string name="filename" value="tex.png"/></scene>')
+    a = scene_digest(p)
+    (tmp_path / "tex.png").write_bytes(b"two")
+    assert scene_digest(p) != a  # the named file still counts

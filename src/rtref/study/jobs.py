@@ -216,7 +216,11 @@ def scene_digest(path) -> str:
     decoded = text.decode("utf-8", "replace")
     for attr in sorted(set(_quoted(decoded))):
         candidate = (base / attr)
-        if candidate.is_file() and candidate.resolve() != path.resolve():
+        try:
+            named = candidate.is_file() and candidate.resolve() != path.resolve()
+        except OSError:  # not a name at all (a sampled spectrum's "400:0.04, ..." list)
+            continue
+        if named:
             h.update(attr.encode())
             h.update(hashlib.sha256(candidate.read_bytes()).digest())
     return h.hexdigest()[:20]
