@@ -4,9 +4,9 @@ Values come from the objects (Mitsuba's defaults applied) through ``mitsuba.trav
 and the accessors (``world_transform``, ``film().size()``, mesh buffers); the parsed
 nodes supply the structure of nested BSDFs and instances, a few properties that objects
 do not expose (``max_depth``, ``flip_normals``, a bitmap's ``wrap_mode``) and every
-element's location. Shapes are in :mod:`rtref.scene.mitsuba_shapes`, BSDFs and textures
-in :mod:`rtref.scene.mitsuba_bsdfs`; the table of what maps how is the README's
-"Mitsuba scene files".
+element's location. Shapes are in :mod:`rtref.scene.mitsuba_shapes`, BSDFs in
+:mod:`rtref.scene.mitsuba_bsdfs`, textures in :mod:`rtref.scene.mitsuba_textures`; the
+table of what maps how is the README's "Mitsuba scene files".
 """
 
 from __future__ import annotations

@@ -16,8 +16,9 @@ What maps, and how exactly, is the README's table "Mitsuba scene files" (one hom
 everything else (other shapes, BSDFs, textures, emitters, films, integrators, media,
 non-uniform sphere scales, mirroring transforms) is refused. A film crop is a window of
 the full film (:class:`rtref.scene.description.FilmCrop`; the image has the crop's
-size). Shapes map in :mod:`rtref.scene.mitsuba_shapes`, BSDFs and textures (and
-``mask``, ``normalmap``, ``checkerboard``) in :mod:`rtref.scene.mitsuba_bsdfs`.
+size). Shapes map in :mod:`rtref.scene.mitsuba_shapes`, BSDFs (and ``mask``) in
+:mod:`rtref.scene.mitsuba_bsdfs`, textures, bump and normal maps in
+:mod:`rtref.scene.mitsuba_textures`.
 """
 
 from __future__ import annotations
