@@ -113,3 +113,23 @@ def mitsuba_file_estimate(path, spp: int, replicas: int = MITSUBA_REPLICAS):
     imgs = np.stack([np.asarray(mi.render(ms, spp=spp, seed=s), np.float64)
                      for s in range(replicas)])
     return Estimate(imgs.mean(0), imgs.var(0, ddof=1) / replicas, replicas)
+
+
+def assert_primal_is_plain(scene, **options) -> None:
+    """With a gradient on (the first ``surface.color`` parameter), the path replay
+    renders exactly the plain image of ``scene``: applying the parameters keeps every
+    lobe's weight (k_d would otherwise be recomputed from the weights it knows, adding a
+    diffuse lobe)."""
+    import rtref
+    from rtref.core.backend import dr
+
+    kw = {"integrator": "path", "spp": 3, "max_depth": 4, "width": 20, "height": 12,
+          **options}
+    plain = np.asarray(rtref.render(scene, **kw))
+    params = rtref.traverse(scene)
+    key = next(k for k in params.keys() if k.endswith("surface.color"))
+    dr.enable_grad(params[key])
+    try:
+        np.testing.assert_array_equal(np.asarray(rtref.render(scene, **kw)), plain)
+    finally:
+        dr.disable_grad(params[key])

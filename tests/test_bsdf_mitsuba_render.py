@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import rtref
+from helpers import assert_primal_is_plain
 from helpers import mitsuba_file_estimate as mitsuba_estimate
 from rtref.scene import SceneError
 from rtref.validation.rejection import render_estimate
@@ -170,16 +171,7 @@ def test_the_primal_of_a_differentiable_render_is_the_plain_render():
     """With a parameter's gradient on, the render (path replay) gives the plain image:
     the parameters keep the plastic's and the thin sheet's weights (k_d would otherwise
     be recomputed as 1 - k_s - k_r - k_t, adding a diffuse lobe to them)."""
-    from rtref.core.backend import dr
-
-    scene = _mixed_scene()
-    kw = dict(integrator="path", spp=3, max_depth=5, width=20, height=12)
-    plain = np.asarray(rtref.render(scene, **kw))
-    params = rtref.traverse(scene)
-    key = next(k for k in params.keys() if k.endswith("surface.color"))
-    dr.enable_grad(params[key])
-    np.testing.assert_array_equal(np.asarray(rtref.render(scene, **kw)), plain)
-    dr.disable_grad(params[key])
+    assert_primal_is_plain(_mixed_scene(), max_depth=5)
 
 
 def test_forward_gradient_through_the_new_lobes_equals_central_differences():

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import rtref
-from helpers import mitsuba_file_estimate
+from helpers import assert_primal_is_plain, mitsuba_file_estimate
 from rtref.core.backend import Array2f, Array3f, Float, dr
 from rtref.scene import SceneError
 from rtref.scene.description import RoughDielectric, Surface
@@ -319,17 +319,7 @@ def test_the_primal_of_a_differentiable_render_is_the_plain_render():
     plain image of the scene file with one sphere a blend of its rough dielectric (0.7)
     and a mirror (0.3, a weight parameter): applying the parameters keeps k_q (k_d would
     otherwise be recomputed as 1 - k_s - k_r - k_t, adding a diffuse lobe)."""
-    import drjit as dr
-
     scene = rtref.load(FILE)
     s = scene.objects[2].surface
     s.kq, s.kr = 0.7, 0.3
-    kw = dict(integrator="path", spp=3, max_depth=4, width=20, height=12)
-    plain = np.asarray(rtref.render(scene, **kw))
-    params = rtref.traverse(scene)
-    key = next(k for k in params.keys() if k.endswith("surface.color"))
-    dr.enable_grad(params[key])
-    try:
-        np.testing.assert_array_equal(np.asarray(rtref.render(scene, **kw)), plain)
-    finally:
-        dr.disable_grad(params[key])
+    assert_primal_is_plain(scene)

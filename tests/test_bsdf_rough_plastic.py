@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rtref
-from helpers import mitsuba_file_estimate
+from helpers import assert_primal_is_plain, mitsuba_file_estimate
 from rtref.core.backend import Array2f, Array3f, dr
 from rtref.materials import rough_plastic
 from rtref.scene import SceneError
@@ -269,12 +269,4 @@ def test_the_primal_of_a_differentiable_render_is_the_plain_render():
     scene = rtref.load(FILE)
     s = scene.objects[1].surface
     s.kc, s.kr = 0.7, 0.3
-    kw = dict(integrator="path", spp=3, max_depth=4, width=20, height=12)
-    plain = np.asarray(rtref.render(scene, **kw))
-    params = rtref.traverse(scene)
-    key = next(k for k in params.keys() if k.endswith("surface.color"))
-    dr.enable_grad(params[key])
-    try:
-        np.testing.assert_array_equal(np.asarray(rtref.render(scene, **kw)), plain)
-    finally:
-        dr.disable_grad(params[key])
+    assert_primal_is_plain(scene)

@@ -128,7 +128,6 @@ class TextureMapping:
             bump.height = float(params["scale"])
         return bump
 
-
     def normal_map(self, i: int, params) -> NormalMap | None:
         """``normalmap``: its bitmap as a :class:`NormalMap` (rtref.materials.bump,
         ``normal_map_normal``), refused where its normals can point below the surface."""
