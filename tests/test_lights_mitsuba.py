@@ -97,7 +97,8 @@ HEAD = """<scene version="3.0.0"><sensor type="perspective"><film type="hdrfilm"
 
 def test_what_has_no_equivalent_is_refused_together():
     xml = HEAD + """
-    <emitter type="spot"><texture type="bitmap" name="texture">
+    <emitter type="spot"><float name="cutoff_angle" value="95"/>
+        <texture type="bitmap" name="texture">
         <string name="filename" value="ramp.png"/></texture></emitter>
     <emitter type="spot"><transform name="to_world"><scale x="1" y="2" z="1"/></transform>
     </emitter>
@@ -113,8 +114,8 @@ def test_what_has_no_equivalent_is_refused_together():
         with pytest.raises(SceneError) as e:
             rtref.load(Path(d) / "s.xml")
     msg = str(e.value)
-    for line, what in [(4, "projected texture"), (6, "scales unevenly"),
-                       (8, "expected a rotation (length 1)")]:
+    for line, what in [(4, "expected below 90"), (7, "scales unevenly"),
+                       (9, "expected a rotation (length 1)")]:
         assert f"s.xml:{line}:" in msg and what in msg, (line, what, msg)
 
 

@@ -5,7 +5,9 @@ rtref        Mitsuba
 ===========  ======================================================================
 point        ``point``, ``position``, ``intensity = int * color``
 spot         ``spot``, ``to_world`` with +z along the axis and the light's position,
-             ``intensity``, ``cutoff_angle``, ``beam_width`` (degrees)
+             ``intensity``, ``cutoff_angle``, ``beam_width`` (degrees); a projected
+             texture as its ``bitmap`` (the texels written as a float32 EXR, ``raw``,
+             the same ``to_uv`` as a surface's) under the light's own rotation
 directional  ``directional``, ``to_world`` with +z along the direction the light
              travels (a rotation), ``irradiance = int * color``
 envmap       ``envmap``, the texels written as a float32 EXR beside the output (the
@@ -16,10 +18,14 @@ envmap       ``envmap``, the texels written as a float32 EXR beside the output (
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 
+from rtref.convert.materials import Images, bitmap
 from rtref.convert.plugins import ImageData, Point, Transform4, rgb
 from rtref.device.lights import unit_direction
+from rtref.materials.texture import as_rgb
 from rtref.scene.description import EnvironmentMap, Light
 
 __all__ = ["envmap_emitter", "light_emitter"]
@@ -40,14 +46,30 @@ def light_emitter(light: Light) -> dict:
     """The Mitsuba emitter of ``light`` (the module's table)."""
     value = rgb([light.intensity * c for c in light.color])
     if light.kind == "spot":
-        return {"type": "spot", "intensity": value,
-                "to_world": _frame(unit_direction(light), light.position),
-                "cutoff_angle": float(light.cutoff_angle), "beam_width": float(light.beam)}
+        out = {"type": "spot", "intensity": value,
+               "to_world": _frame(unit_direction(light), light.position),
+               "cutoff_angle": float(light.cutoff_angle), "beam_width": float(light.beam)}
+        if light.texture is not None:
+            # The image turns with the spot's own x and y axes, so its frame is kept.
+            m = np.eye(4)
+            m[:3, :3], m[:3, 3] = np.asarray(light.rotation, np.float64), light.position
+            out["to_world"] = Transform4(m)
+            out["texture"] = _spot_bitmap(light)
+        return out
     if light.kind == "directional":
         return {"type": "directional", "irradiance": value,
                 "to_world": _frame(unit_direction(light))}
     return {"type": "point", "position": Point(tuple(float(v) for v in light.position)),
             "intensity": value}
+
+
+def _spot_bitmap(light: Light) -> dict:
+    px = np.ascontiguousarray(as_rgb(light.texture.pixels), np.float32)
+    # Named by content: another spot's image of the same file name is another file.
+    name = f"spot_{light.texture.file.stem}_{hashlib.sha1(px.tobytes()).hexdigest()[:8]}"
+    out = bitmap(light.texture, Images(), None)
+    out["data"] = ImageData(name, px)
+    return out
 
 
 def envmap_emitter(m: EnvironmentMap) -> dict:

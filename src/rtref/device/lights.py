@@ -7,6 +7,8 @@
 - spot: the same times the falloff ``s(theta')`` of the angle ``theta'`` between the
   beam's axis and the direction toward the surface (:func:`spot_falloff`, Mitsuba's
   ``spot.cpp``);
+- textured spot (Mitsuba's spot ``texture``): the spot's value times the image's colour
+  where the direction falls in the beam's projection (:func:`spot_emission`);
 - directional: irradiance ``E`` [W/m^2] per channel from an infinitely distant source,
   arriving along ``axis``: ``E cos(theta)`` on a surface, no falloff with distance.
 
@@ -33,6 +35,7 @@ from rtref.core.backend import (
     dr,
     from_numpy,
 )
+from rtref.materials.texture import ImageTexture, as_rgb
 from rtref.scene.description import LIGHT_KINDS, Light
 from rtref.scene.errors import SceneError
 
@@ -57,6 +60,41 @@ class LightRow(NamedTuple):
     intensity: Color3f
     axis: Array3f | None = None
     cone: Cone | None = None
+    texture: SpotTexture | None = None
+
+
+class SpotTexture(NamedTuple):
+    """A spot's projected image: the image, the world axes ``x`` and ``y`` of the spot's
+    frame and ``1 / tan(cutoff)``, each opaque (a value of the scene, not of its
+    kernels)."""
+
+    image: ImageTexture
+    x: Array3f
+    y: Array3f
+    inv_uv_factor: Float
+
+
+def spot_uv(tex: SpotTexture, x: Float, y: Float, z: Float) -> Array2f:
+    """Mitsuba's spot ``direction_to_uv`` of the direction ``(x, y, z)`` in the spot's frame
+    (any length): ``1/2 + 1/2 (x, y) / (z tan(cutoff))``, so that the cone of the cutoff
+    is the disc inscribed in the unit square."""
+    k = 0.5 * tex.inv_uv_factor / z
+    return Array2f(dr.fma(x, k, 0.5), dr.fma(y, k, 0.5))
+
+
+def spot_emission(light: LightRow, to_light: Array3f) -> Float | Color3f:
+    """What a spot's intensity is multiplied by toward a surface, ``to_light`` the unit
+    direction from the surface to the light: the falloff :func:`spot_falloff` of the
+    angle off the axis, times the projected image's colour at :func:`spot_uv` for a
+    textured spot (Mitsuba's spot ``eval_direction``: the texture is read only where
+    the falloff is positive)."""
+    s = spot_falloff(-dr.dot(light.axis, to_light), light.cone)
+    if light.texture is None:
+        return s
+    tex = light.texture
+    uv = spot_uv(tex, -dr.dot(tex.x, to_light), -dr.dot(tex.y, to_light),
+                 -dr.dot(light.axis, to_light))
+    return s * tex.image.lookup(uv, s > 0)
 
 
 def spot_falloff(cos_theta: Float, cone: Cone) -> Float:
@@ -107,6 +145,9 @@ def check_light(light: Light) -> None:
     if light.kind not in LIGHT_KINDS:
         raise SceneError(f"{what}: kind {light.kind!r}, expected one of "
                          f"{', '.join(LIGHT_KINDS)}", loc)
+    if light.texture is not None and light.kind != "spot":
+        raise SceneError(f"{what}: a {light.kind} light with a texture; only a spot "
+                         "light projects one", loc)
     if light.kind == "point":
         return
     d = np.asarray(light.direction, np.float64)
@@ -119,6 +160,24 @@ def check_light(light: Light) -> None:
             raise SceneError(f"{what}: spot light cutoff_angle {c} and beam_width {b} "
                              "degrees, expected 0 < cutoff_angle <= 180 and "
                              "0 <= beam_width <= cutoff_angle", loc)
+        if light.texture is not None:
+            _check_frame(light, what, loc)
+
+
+def _check_frame(light: Light, what: str, loc) -> None:
+    """A textured spot needs its frame: a proper rotation whose z column is the axis, and
+    a cutoff below 90 degrees (the projection divides by the cosine)."""
+    R = np.asarray(light.rotation if light.rotation is not None else np.nan, np.float64)
+    ok = R.shape == (3, 3) and bool(np.all(np.isfinite(R)))
+    ok = ok and np.allclose(R.T @ R, np.eye(3), atol=1e-5) and np.linalg.det(R) > 0
+    if not (ok and np.allclose(R[:, 2], unit_direction(light), atol=1e-5)):
+        raise SceneError(f"{what}: a textured spot light's rotation {light.rotation}, "
+                         "expected a 3x3 proper rotation whose third column is the unit "
+                         f"direction {tuple(unit_direction(light))}", loc)
+    if not light.cutoff_angle < 90.0:
+        raise SceneError(f"{what}: a textured spot light with cutoff_angle "
+                         f"{light.cutoff_angle} degrees, expected below 90 (the image is "
+                         "projected on a plane across the beam)", loc)
 
 
 def _floats(values) -> Float:
@@ -143,6 +202,8 @@ class PointLights:
     all point lights); ``axis`` and ``cone`` (the :class:`Cone` fields as arrays) exist
     only where a spot or directional light does, so a scene of point lights builds and
     evaluates nothing more than it did; ``angles`` are each spot's angles in degrees.
+    ``textures``: each light's :class:`SpotTexture` or None (empty: none has one), and
+    ``texture_means`` the mean RGB of each one's texels (host; None without).
     """
 
     position: Array3f
@@ -153,6 +214,8 @@ class PointLights:
     cone: Cone | None = None
     # host copies per light: a spot's (cutoff_angle, beam_width) in degrees, else None
     angles: tuple = ()
+    textures: tuple = ()
+    texture_means: tuple = ()
     _rows: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -169,8 +232,9 @@ class PointLights:
             axis = dr.gather(Array3f, self.axis, UInt32(i))
             cone = None if kind != "spot" else Cone(
                 *(dr.gather(Float, c, UInt32(i)) for c in self.cone))
-            self._extra[i] = (axis, cone)
-        dr.eval(self._rows, list(self._extra.values()))
+            texture = self.textures[i] if self.textures else None
+            self._extra[i] = (axis, cone, texture)
+        dr.eval(self._rows, [e[:2] for e in self._extra.values()])
 
     def kind(self, i: int) -> str:
         return self.kinds[i] if self.kinds else "point"
@@ -180,7 +244,7 @@ class PointLights:
 
     def row(self, i: int) -> LightRow:
         """Light ``i`` with everything its kind needs."""
-        return LightRow(self.kind(i), *self._rows[i], *self._extra.get(i, (None, None)))
+        return LightRow(self.kind(i), *self._rows[i], *self._extra.get(i, (None, None, None)))
 
     def with_intensity(self, intensity: Color3f) -> PointLights:
         """The same lights with ``intensity`` (one row per light) in place of theirs."""
@@ -207,4 +271,29 @@ class PointLights:
         cone = Cone(_floats(np.cos(c)), _floats(np.cos(b)), _floats(c), _floats(inv_width))
         angles = tuple((light.cutoff_angle, light.beam) if light.kind == "spot" else None
                        for light in lights)
-        return PointLights(position, intensity, len(lights), kinds, axis, cone, angles)
+        textures, means = (), ()
+        if any(light.texture is not None for light in lights):
+            textures = tuple(_spot_texture(light) for light in lights)
+            means = tuple(None if light.texture is None else
+                          _mean_rgb(light.texture.pixels) for light in lights)
+        return PointLights(position, intensity, len(lights), kinds, axis, cone, angles,
+                           textures, means)
+
+
+def _spot_texture(light: Light) -> SpotTexture | None:
+    if light.texture is None:
+        return None
+    R = np.asarray(light.rotation, np.float64)
+    try:
+        image = ImageTexture.from_map(light.texture)
+    except ValueError as e:
+        what = f"light {light.name!r}" if light.name else "light"
+        raise SceneError(f"{what}: projected image {light.texture.file}: {e}",
+                         light.location if light.location.line else None) from None
+    return SpotTexture(image, _array3(Array3f, R[:, 0]),
+                       _array3(Array3f, R[:, 1]),
+                       _floats([1.0 / math.tan(math.radians(light.cutoff_angle))]))
+
+
+def _mean_rgb(pixels: np.ndarray) -> np.ndarray:
+    return as_rgb(pixels).astype(np.float64).mean(axis=(0, 1))

@@ -24,7 +24,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from rtref.core.backend import PCG32, Array2f, Array3f, Bool, Color3f, Float, UInt32, dr
-from rtref.device.lights import spot_falloff
+from rtref.device.lights import spot_emission
 from rtref.geometry.ray import INF, Ray, spawn_ray, spawn_ray_to
 
 RR_DEPTH = 5  # as Mitsuba's path integrator's rr_depth
@@ -140,7 +140,7 @@ def point_lights(scene, bsdf, hit, m, ns: Array3f, wi: Array3f, active: Bool, L:
         L += sum_lights f(wi, wo) |cos theta_o| I s(theta') / r^2
 
     with ``s = 1`` for a point light and the spot's falloff for a spot
-    (:func:`rtref.device.lights.spot_falloff`); a directional light adds
+    (:func:`rtref.device.lights.spot_emission`); a directional light adds
     ``f(wi, wo) |cos theta_o| E`` (:func:`_directional`).
 
     times the throughput ``beta`` where given. ``lobes``: the (D, G) masks of a light
@@ -160,8 +160,8 @@ def point_lights(scene, bsdf, hit, m, ns: Array3f, wi: Array3f, active: Bool, L:
         f = bsdf.eval(m, ns, wi, shadow.d, active, lobes)
         if light.kind == "spot":
             # Mitsuba's spot: I s(theta') / r^2, theta' between the axis and the
-            # direction from the light to the surface.
-            intensity = intensity * spot_falloff(-dr.dot(light.axis, shadow.d), light.cone)
+            # direction from the light to the surface (times its projected image).
+            intensity = intensity * spot_emission(light, shadow.d)
         if beta is not None:
             f = f * dr.rcp(dist * dist)
         lit = active & (dr.max(dr.detach(f)) > 0) & sh.visible(hit, ns, shadow.d)

@@ -5,7 +5,11 @@ Emission, per RGB channel, with the photon count of each light proportional to i
 - point light: uniform directions, power ``4 pi I`` in all;
 - spot light: directions uniform in the cone within its cutoff, each photon's power
   weighted by the falloff (:func:`rtref.device.lights.spot_falloff`), power ``I`` times
-  the falloff's solid angle (:func:`rtref.device.lights.spot_solid_angle`);
+  the falloff's solid angle (:func:`rtref.device.lights.spot_solid_angle`); a textured
+  spot's photons also carry the image's colour where they leave (Mitsuba's spot
+  ``sample_ray``: ``I s(theta) T(uv) / pdf``, the cone in the spot's own frame), and
+  its power for sharing out photons is that times the image's mean texel (the share
+  sets how many photons it gets, not what they carry);
 - directional light (irradiance E): its direction, and an origin on the disc of radius R
   across the scene's bounding sphere facing it, power ``pi R^2 E`` (Mitsuba's and pbrt's
   ``directional``). Beyond that sphere (an infinite floor far away) none arrives;
@@ -43,6 +47,7 @@ from rtref.device.lights import (
     cone_solid_angle,
     spot_falloff,
     spot_solid_angle,
+    spot_uv,
     uniform_cone,
 )
 from rtref.geometry.ray import Ray, spawn_ray
@@ -89,7 +94,10 @@ def light_powers(dev) -> list[tuple[str, int, np.ndarray]]:
             out.append(("point", i, 4 * math.pi * np.asarray(I, float)))
         elif row.kind == "spot":
             cone = dev.lights.angles[i]
-            out.append(("spot", i, spot_solid_angle(*cone) * np.asarray(I, float)))
+            p = spot_solid_angle(*cone) * np.asarray(I, float)
+            if dev.lights.texture_means and dev.lights.texture_means[i] is not None:
+                p = p * dev.lights.texture_means[i]
+            out.append(("spot", i, p))
         else:
             R = dev.bounds[1]
             out.append(("directional", i, math.pi * R * R * np.asarray(I, float)))
@@ -135,9 +143,19 @@ def emit(dev, lights, counts, rng: PCG32, n: int):
             light = dev.lights.row(i)
             local = uniform_cone(u1, light.cone.cos_cutoff)
             oo, dd = Array3f(light.position), from_frame(light.axis, local)
-            share = cone_solid_angle(dev.lights.angles[i][0]) / spot_solid_angle(
-                *dev.lights.angles[i])
-            p_each = p_each * (spot_falloff(local.z, light.cone) * dr.opaque(Float, share))
+            tex = light.texture
+            if tex is None:
+                share = cone_solid_angle(dev.lights.angles[i][0]) / spot_solid_angle(
+                    *dev.lights.angles[i])
+                p_each = p_each * (spot_falloff(local.z, light.cone)
+                                   * dr.opaque(Float, share))
+            else:
+                # The image is fixed to the spot's frame: I s T(uv) Omega_cone / N.
+                dd = tex.x * local.x + tex.y * local.y + light.axis * local.z
+                s = spot_falloff(local.z, light.cone)
+                omega = dr.opaque(Float, cone_solid_angle(dev.lights.angles[i][0]) / (b - a))
+                p_each = light.intensity * tex.image.lookup(
+                    spot_uv(tex, local.x, local.y, local.z), s > 0) * (s * omega)
         elif kind == "directional":
             # A disc of the scene's bounding sphere's radius R across the light, before
             # the sphere (Mitsuba's directional sample_ray): power E pi R^2.

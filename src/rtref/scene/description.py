@@ -291,6 +291,13 @@ class Light:
 
     ``direction`` need not be unit length; :func:`rtref.device.lights.check_light`
     says what is refused.
+
+    A spot may project an image (Mitsuba's spot ``texture``): ``texture`` multiplies its
+    intensity by the image's colour at ``uv = 1/2 + (x, y) / (2 z tan(cutoff_angle))``
+    (lookup coordinates of :class:`ImageMap`'s ``(s, t) = uv * scale + offset``), where
+    ``(x, y, z)`` is the emitted direction in the spot's frame: ``rotation``, the 3x3
+    proper rotation whose columns are that frame's x, y and z axes in the world (z along
+    ``direction``; None: no texture, any frame about the axis).
     """
 
     intensity: float = 1.0
@@ -302,6 +309,8 @@ class Light:
     direction: Vec3 = (0.0, 0.0, 1.0)
     cutoff_angle: float = 20.0
     beam_width: float | None = None
+    texture: ImageMap | None = None
+    rotation: tuple | None = None
 
     @property
     def beam(self) -> float:

@@ -21,6 +21,7 @@ from rtref.scene.description import (
     Camera,
     EnvironmentMap,
     FilmCrop,
+    ImageMap,
     Light,
     Location,
     RenderSettings,
@@ -211,27 +212,42 @@ class SceneMapper(ShapeMapping, BsdfMapping):
         """Mitsuba's ``spot``: ``intensity`` from the translation of ``to_world`` toward its
         +z, the falloff between ``beam_width`` and ``cutoff_angle`` (degrees). The falloff
         reads the normalised local direction, so a uniformly scaled ``to_world`` is the
-        same light; a projected ``texture`` is refused."""
+        same light. A projected ``texture`` (a ``bitmap`` or ``checkerboard``, read as a
+        surface's is) keeps the rotation of ``to_world``, whose x and y axes orient the
+        image (``direction_to_uv`` reads ratios of local coordinates: a uniform scale
+        changes nothing)."""
         p = self.mi.traverse(e)
         intensity = np.array(self.color(e, "intensity", 1e30))
         m = float(intensity.max())
-        if "texture" in self.nodes.refs[i]:
-            self.problem(i, "'texture': a projected texture; rtref's spot light has one "
-                            "intensity across its beam")
         M = matrix(p["to_world"])
-        if similarity(M[:3, :3]) is None:
+        rigid = similarity(M[:3, :3])
+        if rigid is None:
             self.problem(i, "'to_world' shears, scales unevenly or mirrors the spot "
                             "light; expected a rotation, a uniform scale and a translation")
+        texture, rotation = None, None
+        if "texture" in self.nodes.refs[i]:
+            t = self.nodes.named(i, "texture")
+            if not self.is_image(t):
+                self.problem(t if t is not None else i, "a spot's 'texture' must be a "
+                             "bitmap or a checkerboard")
+            else:
+                texture = self.bitmap(t, p, "texture.", ImageMap)
+            if rigid is not None:
+                rotation = tuple(tuple(float(x) for x in r) for r in rigid[0])
         axis = M[:3, 2] / np.linalg.norm(M[:3, 2])
         cutoff, beam = float(arr(p["cutoff_angle"])[0]), float(arr(p["beam_width"])[0])
         if not (0.0 < cutoff <= 180.0 and 0.0 <= beam <= cutoff):
             self.problem(i, f"'cutoff_angle' {cutoff:g} and 'beam_width' {beam:g} degrees: "
                             "expected 0 < cutoff_angle <= 180 and 0 <= beam_width <= "
                             "cutoff_angle")
+        if texture is not None and not cutoff < 90.0:
+            self.problem(i, f"'cutoff_angle' {cutoff:g} degrees with a 'texture': expected "
+                            "below 90 (the image is projected on a plane across the beam)")
         return Light(kind="spot", intensity=m,
                      color=vec(intensity / m) if m > 0 else (1.0, 1.0, 1.0),
                      position=vec(M[:3, 3]), direction=vec(axis), cutoff_angle=cutoff,
-                     beam_width=beam, location=self.loc(i))
+                     beam_width=beam, texture=texture, rotation=rotation,
+                     location=self.loc(i))
 
     def directional(self, e, i: int) -> Light:
         """Mitsuba's ``directional``: ``irradiance`` arriving along ``to_world``'s +z (what
