@@ -265,8 +265,17 @@ def test_spot_texture_values_reach_kernels_as_data():
         light.intensity *= k
         return s
 
+    import gc
+
+    from rtref.core.backend import dr
+
     seen = []
     for k in (1.0, 2.0):
+        # Work left pending by earlier tests (Mitsuba's objects among it) would otherwise
+        # run inside the block and count as this scene's.
+        gc.collect()
+        dr.eval()
+        dr.sync_thread()
         with recorded_kernels() as hashes:
             for integrator, kw in (("path", {}), ("photon", dict(photons=20_000))):
                 render_result(scene(k), integrator=integrator, width=16, height=12, spp=2,
