@@ -118,9 +118,10 @@ def _differences(a, b, where: str) -> list[str]:
     if a is None or b is None or isinstance(a, (str, bool, Path)):
         return [] if a == b else [f"{where}: {a!r} != {b!r}"]
     x, y = np.asarray(a), np.asarray(b)
-    if where.endswith(".bumpmap.pixels"):
-        # A bump map is its grey value (rtref.materials.texture): RGB texels and their
-        # luminance, as the converter writes them, are the same height field.
+    if where.endswith((".bumpmap.pixels", ".mix.weight.pixels", ".map.pixels")):
+        # A bump map, a textured weight or parameter is its grey value
+        # (rtref.materials.texture): RGB texels and their luminance, as the converter
+        # writes them, are the same values.
         x, y = _grey(x), _grey(y)
     if x.shape != y.shape:
         return [f"{where}: shape {x.shape} != {y.shape}"]

@@ -121,3 +121,22 @@ def test_a_scene_is_still_its_files_job_after_numpy_prints_legacy():
         assert source_of(scene) is not None
     finally:
         np.set_printoptions(**old)
+
+
+def test_a_textured_files_light_spheres_scene_loads():
+    """The light-spheres job loads the converted dict twice (once to measure each
+    light's clearance); Mitsuba moves a bitmap's tensor out of the dict it loads, so
+    the second load of a textured scene failed ("Bitmap raw tensor has dimension 0")
+    unless each load gets its own handles."""
+    import warnings
+
+    import rtref
+    from rtref.convert import convert
+    from rtref.study.execute import _sphere_scene
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = rtref.load(im.MITSUBA_SCENES / "textured-weights.xml")
+    tree = convert(scene).to_dict()
+    ms, _ = _sphere_scene(tree, 0.05)
+    assert any(s.is_emitter() for s in ms.shapes())

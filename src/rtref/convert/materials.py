@@ -94,6 +94,7 @@ colour cannot become an index of refraction: it goes to ``specular_reflectance``
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -247,8 +248,15 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     (u, v) as a 3x3 affine matrix (None: the same). ``plugins``: use ``rtref_phong`` and
     ``rtref_blend`` (rtref.convert.mitsuba_plugins), which make Phong and mixtures of
     delta and smooth lobes exact. Approximations go to ``notes``."""
+    if s.mix is not None:
+        return _bump_of(s, _mix(s, background_ior, notes, where, images, uv_map, plugins),
+                        images, uv_map)
     kd, ks, kr, kt = s.kd, s.ks, s.kr, s.kt
     opaque: list[tuple[float, dict, bool]] = []
+
+    def alpha(lobe: str, value: float):  # a textured alpha is its grey bitmap
+        maps = [p.map for p in s.param_maps if (p.lobe, p.name) == (lobe, "alpha")]
+        return bitmap(maps[0], images, uv_map, grey=True) if maps else float(value)
 
     def base(p) -> dict:  # a plastic's base: the surface's texture where it is textured
         return bitmap(s.texture, images, uv_map) if p.textured else rgb(p.diffuse)
@@ -284,7 +292,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kg > 0.0 and s.rough is not None:
         g = s.rough
         opaque.append((s.kg, {"type": "roughconductor", "distribution": g.distribution,
-                              "alpha": float(g.alpha), "eta": rgb(g.eta), "k": rgb(g.k),
+                              "alpha": alpha("rough", g.alpha), "eta": rgb(g.eta), "k": rgb(g.k),
                               "specular_reflectance": rgb(g.specular)}, False))
     if s.kc > 0.0 and s.rough_plastic is not None:
         c = s.rough_plastic
@@ -315,7 +323,8 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kq > 0.0 and s.rough_dielectric is not None:
         q = s.rough_dielectric
         parts.append((s.kq, {"type": "roughdielectric", "distribution": q.distribution,
-                             "alpha": float(q.alpha), "int_ior": float(q.eta),
+                             "alpha": alpha("rough_dielectric", q.alpha),
+                             "int_ior": float(q.eta),
                              "ext_ior": 1.0, "sample_visible": bool(q.sample_visible)},
                       False))
     # A thin dielectric of index 1 reflects nothing: Mitsuba's mask (written by ``path``,
@@ -335,12 +344,35 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         _delta_weight_note(s, background_ior, notes, where)
     if see_through:
         bsdf = {"type": "mask", "opacity": float(1.0 - see_through), "bsdf": bsdf}
+    return _bump_of(s, bsdf, images, uv_map)
+
+
+def _bump_of(s: Surface, bsdf: dict, images: Images, uv_map) -> dict:
+    """``bsdf`` inside the surface's bump or normal map, if it has one."""
     if isinstance(s.bumpmap, NormalMap):
-        bsdf = {"type": "normalmap", "use_shadowing_function": False,
+        return {"type": "normalmap", "use_shadowing_function": False,
                 "normalmap": bitmap(s.bumpmap, images, uv_map), "bsdf": bsdf}
-    elif s.bumpmap is not None:
-        bsdf = _bump(s.bumpmap, bsdf, images, uv_map)
+    if s.bumpmap is not None:
+        return _bump(s.bumpmap, bsdf, images, uv_map)
     return bsdf
+
+
+def _mix(s: Surface, background_ior: float, notes: Notes, where: str, images: Images,
+         uv_map, plugins: bool) -> dict:
+    """A textured mixture weight (rtref.scene.textured.TexturedMix): ``blendbsdf`` of its
+    two ends with the weight's grey ``bitmap``, or ``mask`` where the first end is
+    straight through (a thin dielectric of index 1 only). A blendbsdf whose ends mix
+    delta and smooth lobes has Mitsuba's bias (module docstring), reported as for a
+    constant weight (``rtref_blend`` takes constant weights only)."""
+    weight = bitmap(s.mix.weight, images, uv_map, grey=True)
+    at0, at1 = s.mix.at0, s.mix.at1
+    b0, b1 = (surface_bsdf(replace(e, bumpmap=None), background_ior, notes, where, images,
+                           uv_map, plugins) for e in (at0, at1))
+    if at0.kh == 1.0 and at0.thin_eta == 1.0:
+        return {"type": "mask", "opacity": weight, "bsdf": b1}
+    if s.kr > 0.0 or s.kt > 0.0 or s.kp > 0.0 or (s.kh > 0.0 and s.thin_eta != 1.0):
+        _delta_weight_note(s, background_ior, notes, where)
+    return {"type": "blendbsdf", "weight": weight, "bsdf_0": b0, "bsdf_1": b1}
 
 
 def _bump(bump: BumpMap, nested: dict, images: Images, uv_map) -> dict:

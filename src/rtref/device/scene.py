@@ -33,7 +33,7 @@ from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.geometry.triangles import TriangleGroup
 from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, rough_plastic
-from rtref.materials.shading import Shading, textured_bases
+from rtref.materials.shading import PARAM_FIELDS, Shading, textured_bases, textured_mix
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
 from rtref.scene.description import NormalMap, Scene, Surface
@@ -122,11 +122,17 @@ def _shading(surfaces: list[Surface]) -> Shading:
                 bumps.append((k, tex, None))
             else:
                 bumps.append((k, tex, dr.opaque(Float, image_map.height)))
+    bases = textured_bases(surfaces)
     # Whether a weight is zero, as the scene's effects ask (rtref.device.effects).
     smooth = tuple(k for k, _, _ in bumps
                    if surfaces[k].kd + surfaces[k].ks + surfaces[k].kp + surfaces[k].kg
                    + surfaces[k].kq + surfaces[k].kc > 0)
-    return Shading(textures, bumps, smooth, textured_bases(surfaces))
+    mixes = {k: textured_mix(s.mix, texture_of(s.mix.weight), s.texture is not None
+                             and k not in bases)
+             for k, s in enumerate(surfaces) if s.mix is not None}
+    params = {k: [(texture_of(p.map), PARAM_FIELDS[p.lobe, p.name]) for p in s.param_maps]
+              for k, s in enumerate(surfaces) if s.param_maps}
+    return Shading(textures, bumps, smooth, bases, mixes, params)
 
 
 def _by_kind(flat: Flat) -> list[tuple[str, list[Placed], int]]:

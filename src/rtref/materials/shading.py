@@ -18,7 +18,7 @@ reads that row.
 
 from __future__ import annotations
 
-from rtref.core.backend import Array3f, Bool, Float, UInt32, dr
+from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
 from rtref.materials.bump import light_mask, normal_map_normal, shading_normal
 from rtref.materials.mitsuba_lobes import plastic_terms
 from rtref.materials.rough_plastic import rough_plastic_terms
@@ -37,9 +37,13 @@ class Shading:
     def __init__(self, textures: list[tuple[int, ImageTexture]],
                  bumps: list[tuple[int, ImageTexture, object]],
                  smooth_bumps: tuple[int, ...] | None = None,
-                 bases: dict[int, tuple] | None = None):
+                 bases: dict[int, tuple] | None = None,
+                 mixes: dict[int, tuple] | None = None,
+                 params: dict[int, list[tuple[ImageTexture, str]]] | None = None):
         self.textures = textures
         self.bases = dict(bases or {})
+        self.mixes = dict(mixes or {})
+        self.params = dict(params or {})
         self.bumps = bumps
         self.normal_maps = tuple(m for m, _, h in bumps if h is None)
         self.smooth_bumps = tuple(m for m, _, _ in bumps) if smooth_bumps is None else \
@@ -47,7 +51,7 @@ class Shading:
 
     @property
     def need_uv(self) -> bool:
-        return bool(self.textures or self.bumps)
+        return bool(self.textures or self.bumps or self.mixes or self.params)
 
     @property
     def need_dp(self) -> bool:
@@ -66,18 +70,32 @@ class Shading:
         # material's texture and bump map together: two cost 10-20% more.
         ns = hit.ns  # the geometric normal, or a mesh's interpolated one
         textures, bumps = dict(self.textures), {mat: (t, h) for mat, t, h in self.bumps}
-        for mat in sorted(textures.keys() | bumps.keys()):
+        for mat in sorted(textures.keys() | bumps.keys() | self.mixes.keys()
+                          | self.params.keys()):
             here = active & (hit.material == UInt32(mat))
             base = self.bases.get(mat)
+            mix = self.mixes.get(mat)
+            # The fields the branch sets beside the colour. A plastic's constant, a
+            # mixture's weights, a textured parameter are state only where a texture
+            # sets them: the kernels of other scenes stay as they were.
+            fields = ([base[0]] if base is not None else []) + (
+                [f for f in mix[1] if getattr(m, f) is not None] if mix else []) + [
+                f for _, f in self.params.get(mat, ())]
 
-            def look_up(color, ns, *k, mat=mat, here=here, base=base):
+            def look_up(color, ns, *values, mat=mat, here=here, base=base, mix=mix,
+                        fields=fields):
+                values = dict(zip(fields, values, strict=True))
                 if mat in textures:
                     d = textures[mat].lookup(hit.uv, here)
                     if base is None:
                         color = d
                     else:
                         _, a, b, c = base
-                        k = (d * c / (1.0 - dr.fma(a, d, b)),)
+                        values[base[0]] = d * c / (1.0 - dr.fma(a, d, b))
+                if mix is not None:
+                    color = _mixed(mix, hit.uv, here, values, color)
+                for tex, f in self.params.get(mat, ()):
+                    values[f] = tex.grey(hit.uv, here)
                 if mat in bumps:
                     tex, height = bumps[mat]
                     if height is None:
@@ -85,15 +103,13 @@ class Shading:
                     else:
                         ns = shading_normal(tex, height, hit.uv, hit.ns, hit.dp_du,
                                             hit.dp_dv, wo, here)
-                return (color, ns, *k)
+                return (color, ns, *(values[f] for f in fields))
 
-            # A plastic's constant is state only where its texture sets it: the kernels
-            # of other scenes stay as they were.
-            state = (m.color, ns) + ((getattr(m, base[0]),) if base is not None else ())
+            state = (m.color, ns, *(getattr(m, f) for f in fields))
             out = dr.if_stmt(state, here, look_up, lambda *s: s, label="rtref.textures")
             m.color, ns = out[0], out[1]
-            if base is not None:
-                setattr(m, base[0], out[2])
+            for f, v in zip(fields, out[2:], strict=True):
+                setattr(m, f, v)
         return m, ns
 
     def visible(self, hit, ns: Array3f, wi: Array3f) -> Bool:
@@ -128,3 +144,42 @@ def textured_bases(surfaces) -> dict[int, tuple]:
             continue
         out[k] = (name, *(dr.opaque(Float, t) for t in terms))
     return out
+
+
+# The lobe weights of the surface mixture (rtref.materials.surface.Material).
+WEIGHTS = ("kd", "ks", "kr", "kt", "kp", "kh", "kg", "kq", "kc")
+# The row a textured lobe parameter sets (rtref.scene.textured.ParamMap).
+PARAM_FIELDS = {("rough", "alpha"): "g_alpha", ("rough_dielectric", "alpha"): "q_alpha"}
+
+
+def textured_mix(mix, texture: ImageTexture, colour_textured: bool) -> tuple:
+    """The device form of a :class:`rtref.scene.textured.TexturedMix`: ``(texture,
+    {weight: (k0, k1)}, (c0, c1) or None)``, the weights of either end that are not
+    zero, and the diffuse lobe's ``k_d C`` at each end unless a texture sets C;
+    values opaque (they reach the kernel as values, not literals)."""
+    weights = {}
+    for name in WEIGHTS:
+        k0, k1 = getattr(mix.at0, name), getattr(mix.at1, name)
+        if k0 != 0.0 or k1 != 0.0:
+            weights[name] = (dr.opaque(Float, k0), dr.opaque(Float, k1))
+    colours = None
+    if "kd" in weights and not colour_textured:
+        colours = tuple(dr.opaque(Color3f, tuple(s.kd * c for c in s.color))
+                        for s in (mix.at0, mix.at1))
+    return texture, weights, colours
+
+
+def _mixed(mix: tuple, uv, here: Bool, values: dict, color: Color3f) -> Color3f:
+    """Set the weights of a :func:`textured_mix` in ``values`` at ``uv`` (Mitsuba's
+    weight: the grey value clipped to [0, 1]); the colour ``C = k_d C / k_d`` of the
+    mixed diffuse lobes where they have weight (else ``color``)."""
+    texture, weights, colours = mix
+    w = dr.clip(texture.grey(uv, here), 0.0, 1.0)
+    for name, (k0, k1) in weights.items():
+        if name in values:
+            values[name] = dr.fma(w, k1 - k0, k0)
+    if colours is None or "kd" not in values:
+        return color
+    c0, c1 = colours
+    kd = values["kd"]
+    return dr.select(kd > 0, dr.fma(w, c1 - c0, c0) / dr.maximum(kd, 1e-30), color)

@@ -60,6 +60,7 @@ import numpy as np
 
 from rtref.core.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
 from rtref.scene.description import BumpMap, ImageMap
+from rtref.scene.textured import GreyMap
 
 __all__ = ["LUMINANCE", "ImageTexture", "as_rgb"]
 
@@ -158,9 +159,10 @@ class ImageTexture:
 
     @classmethod
     def from_map(cls, image_map: ImageMap) -> ImageTexture:
-        """The texture of a ``<texture>`` (RGB) or a ``<bumpmap>`` (grey, see module)."""
+        """The texture of a ``<texture>`` (RGB), or of a ``<bumpmap>`` or a
+        :class:`~rtref.scene.textured.GreyMap` (grey, see module)."""
         return cls(image_map.pixels, image_map.scale, image_map.offset,
-                   grey=isinstance(image_map, BumpMap),
+                   grey=isinstance(image_map, BumpMap | GreyMap),
                    filter=getattr(image_map, "filter", "bilinear"))
 
     # ---- Values ----

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from rtref.scene.mitsuba_materials import (
     RoughPlastic,
     Vec3,
 )
+
+if TYPE_CHECKING:
+    from rtref.scene.textured import ParamMap, TexturedMix
 
 __all__ = ["Background", "BumpMap", "CSG", "Camera", "Conductor", "Cylinder",
            "EnvironmentMap", "FilmCrop", "ImageMap", "LIGHT_KINDS", "Light", "Location",
@@ -166,6 +170,10 @@ class Surface:
     rough_dielectric: RoughDielectric | None = None
     kc: float = 0.0  # k_c, Mitsuba's rough plastic
     rough_plastic: RoughPlastic | None = None
+    # Values textures set at each hit (rtref.scene.textured): the weights of a textured
+    # blend or mask, and textured lobe parameters.
+    mix: TexturedMix | None = None
+    param_maps: tuple[ParamMap, ...] = ()
 
     @property
     def kd(self) -> float:

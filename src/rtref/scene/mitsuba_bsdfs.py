@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rtref.materials.texture import LUMINANCE
 from rtref.scene.description import (
     Conductor,
     ImageMap,
@@ -20,6 +21,7 @@ from rtref.scene.description import (
 )
 from rtref.scene.mitsuba_textures import TextureMapping
 from rtref.scene.mitsuba_values import arr, rgb
+from rtref.scene.textured import GreyMap, ParamMap, TexturedMix
 
 __all__ = ["BsdfMapping", "Lobes"]
 
@@ -46,6 +48,10 @@ class Lobes:
     rough_dielectric: RoughDielectric | None = None
     kc: float = 0.0
     rough_plastic: RoughPlastic | None = None
+    # A textured weight (rtref.scene.textured.TexturedMix): (weight, at w = 0, at w = 1);
+    # the fields above are then the mixture at the weight's mean.
+    mix: tuple[GreyMap, Lobes, Lobes] | None = None
+    maps: tuple[ParamMap, ...] = ()  # textured lobe parameters
 
     def scaled(self, w: float) -> Lobes:
         on = w > 0
@@ -56,7 +62,9 @@ class Lobes:
                      self.thin_eta if on else None, w * self.kg,
                      self.rough if on else None, w * self.kq,
                      self.rough_dielectric if on else None, w * self.kc,
-                     self.rough_plastic if on else None)
+                     self.rough_plastic if on else None,
+                     (self.mix[0], self.mix[1].scaled(w), self.mix[2].scaled(w))
+                     if on and self.mix else None, self.maps if on else ())
 
 
 class BsdfMapping(TextureMapping):
@@ -73,22 +81,34 @@ class BsdfMapping(TextureMapping):
             top, prefix = (kids[0] if kids else None), "nested_bsdf."
         lobes = self.lobes(top, params, prefix, False) or Lobes(kd=1.0,
                                                                  kd_color=np.full(3, 0.5))
+        s = self._surface_of(lobes, i, bump)
+        if lobes.mix is not None:
+            weight, at0, at1 = lobes.mix
+            s.mix = TexturedMix(weight, self._surface_of(at0, i, None),
+                                self._surface_of(at1, i, None))
+        delta = (lobes.kr > 0 or lobes.kt > 0 or lobes.kp > 0
+                 or (lobes.kh > 0 and lobes.thin_eta != 1.0))  # index 1: a mask's null
+        smooth = lobes.kg > 0 or lobes.kq > 0 or lobes.kc > 0 or (lobes.kd > 0 and (
+            np.any(np.asarray(s.color) != 1.0) or lobes.texture is not None))
+        if delta and smooth:
+            self.note(i, "a mirror, dielectric or plastic coat mixed with a smooth lobe "
+                         "other than a white diffuse one: Mitsuba 3.8 - 3.9.1's blendbsdf "
+                         "weights the delta lobe's sample with the smooth lobe's value, so "
+                         "Mitsuba's render is biased there; rtref renders the mixture")
+        return s, lobes
+
+    def _surface_of(self, lobes: Lobes, i: int | None, bump) -> Surface:
         color = lobes.kd_color / lobes.kd if lobes.kd > 0 and lobes.texture is None \
             else np.full(3, 0.8)
-        s = Surface(color=tuple(float(c) for c in np.clip(color, 0.0, 1.0)), kr=lobes.kr,
-                    kt=lobes.kt, ior=lobes.ior if lobes.ior is not None else 1.5,
-                    texture=lobes.texture, bumpmap=bump, location=self.loc(i),
-                    conductor=lobes.conductor, kp=lobes.kp, plastic=lobes.plastic,
-                    kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5, kg=lobes.kg,
-                    rough=lobes.rough, kq=lobes.kq, rough_dielectric=lobes.rough_dielectric,
-                    kc=lobes.kc, rough_plastic=lobes.rough_plastic)
-        if (lobes.kr > 0 or lobes.kt > 0 or lobes.kp > 0 or lobes.kh > 0) and lobes.kd > 0 and (
-                np.any(color != 1.0) or lobes.texture is not None):
-            self.note(i, "a mirror or dielectric mixed with a non-white diffuse lobe: "
-                         "Mitsuba 3.8 - 3.9.1's blendbsdf weights the delta lobe's sample "
-                         "with the diffuse value, so Mitsuba's render is tinted; rtref "
-                         "renders the mixture")
-        return s, lobes
+        return Surface(color=tuple(float(c) for c in np.clip(color, 0.0, 1.0)),
+                       kr=lobes.kr, kt=lobes.kt,
+                       ior=lobes.ior if lobes.ior is not None else 1.5,
+                       texture=lobes.texture, bumpmap=bump, location=self.loc(i),
+                       conductor=lobes.conductor, kp=lobes.kp, plastic=lobes.plastic,
+                       kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5, kg=lobes.kg,
+                       rough=lobes.rough, kq=lobes.kq,
+                       rough_dielectric=lobes.rough_dielectric, kc=lobes.kc,
+                       rough_plastic=lobes.rough_plastic, param_maps=lobes.maps)
 
     def lobes(self, i: int | None, params, prefix: str, twosided: bool) -> Lobes | None:
         """The mixture of BSDF node ``i`` (None: Mitsuba's default diffuse), values read
@@ -178,16 +198,38 @@ class BsdfMapping(TextureMapping):
                 return None
             return self.lobes(children[0], params, prefix + "brdf_0.", True)
         # blendbsdf: (1 - w) bsdf_0 + w bsdf_1
+        t = self.nodes.named(i, "weight")
         w = value("weight.value")
-        if w is None or w.size != 1 or not 0.0 <= w[0] <= 1.0:
-            self.problem(i, "'weight' must be a constant in [0, 1] (rtref's mixture "
-                            "weights are not textured)")
+        if not self.is_image(t) and (w is None or w.size != 1 or not 0.0 <= w[0] <= 1.0):
+            self.problem(i, "'weight' must be a constant in [0, 1], a bitmap or a "
+                            "checkerboard")
             return None
         a, b = (self.lobes(j, params, f"{prefix}bsdf_{n}.", twosided)
                 for n, j in enumerate(children))
         if a is None or b is None:
             return None
-        a, b = a.scaled(1.0 - w[0]), b.scaled(w[0])
+        if not self.is_image(t):
+            return self._combine(i, a.scaled(1.0 - w[0]), b.scaled(w[0]))
+        return self._textured(i, self.grey(t, params, prefix + "weight."), a, b)
+
+    def _textured(self, i: int, weight: GreyMap | None, a: Lobes, b: Lobes) -> Lobes | None:
+        """``(1 - w) a + w b`` for the grey texture ``weight`` (None: it was refused):
+        the mixture at the mean ``w``, with both ends (rtref.scene.textured)."""
+        if weight is None:
+            return None
+        if a.mix is not None or b.mix is not None:
+            self.problem(i, "a textured weight mixed with another textured weight: "
+                            "rtref's surface has one")
+            return None
+        m = _grey_mean(weight)
+        out = self._combine(i, a.scaled(1.0 - m), b.scaled(m))
+        if out is not None:
+            out.mix = (weight, a, b)
+        return out
+
+    def _combine(self, i: int, a: Lobes, b: Lobes) -> Lobes | None:
+        """The sum of two weighted mixtures (their weights sum to 1), or None after
+        recording why rtref's one surface cannot hold both."""
         if a.kt > 0 and b.kt > 0 and a.ior != b.ior:
             self.problem(i, "two dielectrics of different eta: rtref's surface has one")
             return None
@@ -223,13 +265,16 @@ class BsdfMapping(TextureMapping):
         if a.texture is not None and b.texture is not None:
             self.problem(i, "two textured lobes: rtref's surface has one texture")
             return None
-        return Lobes(a.kd + b.kd, a.kd_color + b.kd_color, a.kr + b.kr, a.kt + b.kt,
-                     a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
-                     a.texture or b.texture, a.conductor or b.conductor, a.kp + b.kp,
-                     a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta,
-                     a.kg + b.kg, a.rough or b.rough, a.kq + b.kq,
-                     a.rough_dielectric or b.rough_dielectric, a.kc + b.kc,
-                     a.rough_plastic or b.rough_plastic)
+        if a.mix is not None and b.mix is not None:
+            self.problem(i, "two textured weights: rtref's surface has one")
+            return None
+        maps = {(p.lobe, p.name): p for p in a.maps + b.maps}
+        out = _sum(a, b)
+        out.maps = tuple(maps.values())
+        if a.mix is not None or b.mix is not None:
+            (weight, at0, at1), other = (a.mix, b) if a.mix is not None else (b.mix, a)
+            out.mix = (weight, _sum(at0, other), _sum(at1, other))
+        return out
 
     def _microfacets(self, i: int, value, params, prefix: str, what: str):
         """The isotropic constant alpha and the distribution of a rough BSDF node, and
@@ -334,7 +379,8 @@ class BsdfMapping(TextureMapping):
             tuple(map(float, r))))
 
     def mask(self, i: int, value, params, prefix: str, twosided: bool) -> Lobes | None:
-        """``mask`` of constant ``opacity`` a: ``a`` times the nested BSDF plus ``1 - a``
+        """``mask`` of ``opacity`` a (a constant, or a grey texture read at each hit:
+        rtref.scene.textured): ``a`` times the nested BSDF plus ``1 - a``
         times a thin dielectric of relative index 1 (reflectance 0 at every angle: the
         ray goes straight on). Mitsuba samples the nested BSDF with probability ``a`` and
         else a null interaction of weight 1 (``src/bsdfs/mask.cpp``); its ``path``
@@ -344,11 +390,11 @@ class BsdfMapping(TextureMapping):
         mask, all as rtref's path tracer does at a thin dielectric. ``volpath`` does
         neither (null hits are free and its shadow rays pass masks): refused there. So is
         a one-sided nested BSDF: the mask shows the back of the shape."""
+        t = self.nodes.named(i, "opacity")
         a = value("opacity.value")
         kids = self.nodes.kids(i, "BSDF")
-        if a is None or a.size != 1 or not np.isfinite(a[0]):
-            self.problem(i, "'opacity' must be a constant (rtref's mixture weights are not "
-                            "textured)")
+        if not self.is_image(t) and (a is None or a.size != 1 or not np.isfinite(a[0])):
+            self.problem(i, "'opacity' must be a constant, a bitmap or a checkerboard")
             return None
         integrator = self.ms.integrator()
         if integrator is not None and integrator.class_name() != "PathIntegrator":
@@ -356,7 +402,6 @@ class BsdfMapping(TextureMapping):
                             "masks without a bounce and lets shadow rays through them; "
                             "rtref's mask is that of Mitsuba's 'path'")
             return None
-        a = float(np.clip(a[0], 0.0, 1.0))  # Mitsuba clips the opacity to [0, 1]
         inner = self.lobes(kids[0] if kids else None, params, prefix + "nested_bsdf.",
                            twosided)
         if inner is None:
@@ -374,9 +419,28 @@ class BsdfMapping(TextureMapping):
         if inner.kh > 0 and inner.thin_eta != 1.0:
             self.problem(i, "a mask around a thin dielectric: rtref's surface has one")
             return None
-        out = inner.scaled(a)
-        out.kh, out.thin_eta = out.kh + (1.0 - a), 1.0
-        return out
+        null = Lobes(kh=1.0, thin_eta=1.0)
+        if self.is_image(t):
+            return self._textured(i, self.grey(t, params, prefix + "opacity."), null, inner)
+        a = float(np.clip(a[0], 0.0, 1.0))  # Mitsuba clips the opacity to [0, 1]
+        return self._combine(i, null.scaled(1.0 - a), inner.scaled(a))
+
+
+def _sum(a: Lobes, b: Lobes) -> Lobes:
+    """``a + b`` lobe by lobe (no checks: :meth:`BsdfMapping._combine`)."""
+    return Lobes(a.kd + b.kd, a.kd_color + b.kd_color, a.kr + b.kr, a.kt + b.kt,
+                 a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
+                 a.texture or b.texture, a.conductor or b.conductor, a.kp + b.kp,
+                 a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta,
+                 a.kg + b.kg, a.rough or b.rough, a.kq + b.kq,
+                 a.rough_dielectric or b.rough_dielectric, a.kc + b.kc,
+                 a.rough_plastic or b.rough_plastic, maps=a.maps + b.maps)
+
+
+def _grey_mean(g: GreyMap) -> float:
+    """The mean grey value of ``g``'s texels (rtref.scene.textured)."""
+    px = np.asarray(g.pixels, np.float64)
+    return float(px.mean() if px.shape[-1] == 1 else (px.reshape(-1, 3) @ LUMINANCE).mean())
 
 
 def _conductor_problems(eta, k, r) -> list[str]:

@@ -19,6 +19,7 @@ import numpy as np
 from rtref.io.srgb import srgb_decode
 from rtref.scene.description import BumpMap, ImageMap, NormalMap
 from rtref.scene.mitsuba_values import arr, matrix, rgb
+from rtref.scene.textured import GreyMap
 
 __all__ = ["TextureMapping"]
 
@@ -30,6 +31,12 @@ class TextureMapping:
     def is_image(self, t: int | None) -> bool:
         """Whether texture node ``t`` becomes an image (a ``bitmap`` or ``checkerboard``)."""
         return t is not None and self.nodes.plugins[t] in ("bitmap", "checkerboard")
+
+    def grey(self, t: int, params, prefix: str) -> GreyMap | None:
+        """Texture node ``t`` (a ``bitmap`` or ``checkerboard``) read as Mitsuba's
+        ``eval_1`` reads it, a grey value per point (rtref.scene.textured), or None after
+        recording why not."""
+        return self.bitmap(t, params, prefix, GreyMap)
 
     def bitmap(self, t: int | None, params, prefix: str, kind: type[ImageMap]):
         """The ``bitmap`` (or ``checkerboard``) node ``t`` as ``kind`` (ImageMap or
@@ -82,8 +89,11 @@ class TextureMapping:
         ``bitmap`` read ``floor(2 frac)`` along each axis. The two differ on the cell
         edges only (Mitsuba's cell of ``frac = 1/2`` is the lower one, a floor's the
         upper), a set of zero area. Not as a bump height: Mitsuba's ``eval_1`` swaps
-        the two colours and its gradient is not defined."""
-        if kind is not ImageMap:
+        the two colours and its gradient is not defined. As a grey value
+        (:class:`GreyMap`) the image is that of ``eval_1``: ``color0`` where the two
+        halves differ, each colour's channel mean (Mitsuba's ``srgb`` ``eval_1`` in RGB
+        variants; a float's value)."""
+        if issubclass(kind, BumpMap):
             self.problem(t, "a checkerboard as a bump height: Mitsuba's checkerboard has "
                             "no gradient (eval_1_grad) and its eval_1 swaps color0 and "
                             "color1 (use a bitmap)")
@@ -104,6 +114,8 @@ class TextureMapping:
             self.problem(t, p)
         if problems:
             return None
+        if kind is GreyMap:  # eval_1 swaps the colours, and a colour's is its mean
+            c0, c1 = np.full(3, c1.mean()), np.full(3, c0.mean())
         data = np.array([[c0, c1], [c1, c0]], dtype=np.float32)  # row 0: v in [0, 1/2)
         return self._placed(kind, Path("checkerboard"), data, M, t, "nearest")
 

@@ -181,6 +181,17 @@ def _is_mitsuba_file(path: str) -> bool:
         return False
 
 
+def _tensors_copied(tree):
+    """``tree`` with a new handle on each tensor: ``mitsuba.load_dict`` moves a tensor
+    (a bitmap's data) out of the object it is given, so a dict loaded twice needs
+    one per load."""
+    import drjit as dr
+
+    if isinstance(tree, dict):
+        return {k: _tensors_copied(v) for k, v in tree.items()}
+    return type(tree)(tree) if dr.is_tensor_v(tree) else tree
+
+
 def _sphere_scene(tree: dict, fraction: float):
     """The scene with each point light a sphere of ``fraction`` times its clearance and
     the integrator that hides the spheres from the camera (:mod:`rtref.validation.
@@ -190,7 +201,7 @@ def _sphere_scene(tree: dict, fraction: float):
     from rtref.validation.caustic_refs import light_clearance
     from rtref.validation.sphere_path import SpherePath, sphere_emitters, substitute_point_lights
 
-    base = mi.load_dict(tree)
+    base = mi.load_dict(_tensors_copied(tree))
     lights = [v for v in tree.values() if isinstance(v, dict) and v.get("type") == "point"]
     radii = [fraction * light_clearance(base, v["position"]) for v in lights]
     sub, keys = substitute_point_lights(tree, radii)
