@@ -140,13 +140,29 @@ def test_outside_paths_are_refused_unless_allowed(tmp_path):
     assert scene.objects[0].triangle_count == 12
 
 
-def test_open_one_sided_shape_and_gaussian_filter_warn():
+def test_a_bsdf_outside_twosided_is_one_sided_and_a_gaussian_filter_warns():
+    """Mitsuba's opaque BSDFs are black from the back unless in a twosided (rendered
+    against Mitsuba in tests/test_mitsuba_wrappers.py, scenes/mitsuba/one-sided.xml);
+    a black diffuse is black from both sides."""
     xml = """<scene version="3.0.0"><shape type="rectangle"/>
+        <shape type="rectangle"><bsdf type="twosided"><bsdf type="diffuse"/></bsdf></shape>
+        <shape type="rectangle"><bsdf type="diffuse"><rgb name="reflectance"
+            value="0"/></bsdf></shape>
         <emitter type="constant"/>""" + SENSOR + "</scene>"
     with pytest.warns(SceneWarning) as w:
-        rtref.loads(xml, source_name="w.xml")
-    text = " ".join(str(x.message) for x in w)
-    assert "black seen from the back" in text and "GaussianFilter" in text
+        scene = rtref.loads(xml, source_name="w.xml")
+    assert [o.surface.one_sided for o in scene.objects] == [True, False, False]
+    assert "GaussianFilter" in " ".join(str(x.message) for x in w)
+
+
+def test_a_one_sided_lobe_mixed_with_a_two_sided_one_is_refused():
+    """rtref's surface is one-sided or two-sided as a whole."""
+    xml = """<scene version="3.0.0"><shape type="sphere"><bsdf type="blendbsdf">
+        <float name="weight" value="0.5"/><bsdf type="diffuse"/>
+        <bsdf type="twosided"><bsdf type="conductor"/></bsdf></bsdf></shape>
+        <emitter type="constant"/>""" + SENSOR + "</scene>"
+    with pytest.raises(SceneError, match=r"r.xml:1:.*shaded from the front only mixed"):
+        rtref.loads(xml, source_name="r.xml")
 
 
 def test_a_scene_without_a_sensor_is_refused():

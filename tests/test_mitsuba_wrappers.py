@@ -140,7 +140,8 @@ def test_a_checkerboard_is_refused_as_a_bump_height_or_with_textured_colours():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity", "normalmap-sphere",
-                                  "normalmap-mesh", "film-crop", "textured-weights"])
+                                  "normalmap-mesh", "film-crop", "textured-weights",
+                                  "one-sided"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
     """Fails for a checkerboard's colours swapped (relmse 0.29) or bilinear (0.04); a
     mask's opacity swapped with 1 - opacity (0.05) or rtref's max_depth one more or
@@ -148,7 +149,7 @@ def test_path_agrees_with_mitsuba_on_the_same_file(name):
     normal map's t = s x n (0.15) or x and y swapped (0.04), or on the smooth mesh its
     frame about the face normal (p 2e-5); a crop's offset negated or dropped; a
     textured weight's w taken as 1 - w (1.18) or a float checkerboard's grey value not
-    swapped (0.90)."""
+    swapped (0.90); one-sided BSDFs shaded from the back (0.20)."""
     path = SCENES / f"{name}.xml"
     test = render_estimate(load_quiet(path), seed=1, integrator="path", spp=256)
     c = compare(test, mitsuba_file_estimate(path, 32), alpha=ALPHA)
@@ -169,14 +170,11 @@ def test_a_mask_is_its_bsdf_times_opacity_plus_a_thin_dielectric_of_index_one():
 
 
 def test_a_mask_is_refused_where_it_would_not_be_exact():
-    """A one-sided nested BSDF (the mask shows its black back); a nested dielectric;
-    Mitsuba's volpath, whose null interactions are no bounces."""
-    diffuse = '<bsdf type="diffuse"/>'
-    two = f'<bsdf type="twosided">{diffuse}</bsdf>'
-    msg = refused(f"""<shape type="sphere"><bsdf type="mask">{diffuse}</bsdf></shape>
-        <shape type="sphere"><bsdf type="mask"><bsdf type="dielectric"/></bsdf></shape>""")
-    for line, what in [(3, "one-sided BSDF"), (4, "around a dielectric")]:
-        assert f"r.xml:{line}:" in msg and what in msg, (line, what, msg)
+    """A nested dielectric; Mitsuba's volpath, whose null interactions are no bounces."""
+    two = '<bsdf type="twosided"><bsdf type="diffuse"/></bsdf>'
+    msg = refused("""<shape type="sphere"><bsdf type="mask"><bsdf type="dielectric"/>
+        </bsdf></shape>""")
+    assert "r.xml:3:" in msg and "around a dielectric" in msg, msg
     msg = refused(f"""<integrator type="volpath"/><shape type="sphere"><bsdf type="mask">
         {two}</bsdf></shape>""")
     assert "r.xml:3:" in msg and "VolumetricPathIntegrator" in msg, msg

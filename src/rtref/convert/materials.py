@@ -50,7 +50,8 @@ k_q               ``alpha``, ``int_ior`` = eta, ``ext_ior`` =   the twosided opa
                   1, ``sample_visible``                         lobes)
 dielectric        ``dielectric``, ``int_ior`` = refraction,     yes
                   ``ext_ior`` = the background's refraction
-two-sided opaque  ``twosided`` around the opaque lobes          yes
+two-sided opaque  ``twosided`` around the opaque lobes          yes (none where the
+                                                                surface is one-sided)
 bump map          ``bumpmap``, ``scale`` = height, nested       yes (bump.py), on an
                   1-channel ``bitmap`` of the luminance,        analytic shape; on a
                   ``use_shadowing_function = false``            mesh dp/du is per face
@@ -315,7 +316,8 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         tree, biased = _blend(opaque, plugins)
         kinds = {d for *_, d in opaque}
         all_delta = "both" if "both" in kinds else kinds == {True}
-        parts.append((sum(w for w, *_ in opaque), {"type": "twosided", "bsdf": tree},
+        parts.append((sum(w for w, *_ in opaque),
+                      tree if s.one_sided else {"type": "twosided", "bsdf": tree},
                       all_delta))
     if kt > 0.0:
         parts.append((kt, {"type": "dielectric", "int_ior": float(s.ior),

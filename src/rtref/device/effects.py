@@ -37,6 +37,7 @@ class Effects:
     rough: bool = False  # a rough conductor (microfacets; smooth, glossy)
     rough_dielectric: bool = False  # a rough dielectric (smooth, glossy; transmits)
     rough_plastic: bool = False  # a rough plastic (smooth: a glossy coat, a diffuse base)
+    one_sided: bool = False  # opaque lobes black from the back (Mitsuba's, outside twosided)
 
     @property
     def specular(self) -> bool:
@@ -54,7 +55,7 @@ class Effects:
             ("schlick brdf", self.schlick), ("conductor", self.conductor),
             ("plastic", self.plastic), ("thin dielectric", self.thin),
             ("rough conductor", self.rough), ("rough dielectric", self.rough_dielectric),
-            ("rough plastic", self.rough_plastic)) if on]
+            ("rough plastic", self.rough_plastic), ("one-sided", self.one_sided)) if on]
         if self.point_lights:
             out.append(f"delta lights (point, spot, directional) x{self.point_lights}")
         return out
@@ -110,4 +111,6 @@ def analyse(scene: Scene, flat: Flat | None = None) -> Effects:
         rough=any(s.rough is not None and s.kg > 0 for s in surfaces),
         rough_dielectric=any(s.rough_dielectric is not None and s.kq > 0 for s in surfaces),
         rough_plastic=any(s.rough_plastic is not None and s.kc > 0 for s in surfaces),
+        one_sided=any(s.one_sided and s.kd + s.ks + s.kr + s.kp + s.kg + s.kc > 0
+                      for s in surfaces),
     )

@@ -73,6 +73,7 @@ def _material(surfaces: list[Surface], outside_ior: float) -> Material:
         emission=_array3(Color3f, [s.emission or (0, 0, 0) for s in surfaces]),
         schlick=f([1.0 if s.model == "schlick" else 0.0 for s in surfaces]),
         roughness=f([s.roughness for s in surfaces]),
+        front=f([1.0 if s.one_sided else 0.0 for s in surfaces]),
         **{name: _array3(Color3f, v) if isinstance(v[0], tuple) else f(v)
            for name, v in (mitsuba_lobes.rows(surfaces) | microfacet.rows(surfaces)
                            | rough_dielectric.rows(surfaces) | c_rows).items()},

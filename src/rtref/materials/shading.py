@@ -14,6 +14,16 @@ lobe's constant (``p_diffuse`` ``D``, a rough plastic's ``c_diffuse`` ``K``) bec
 Mitsuba's per-hit ``nonlinear`` and internal scattering term; ``C`` stays as it is.
 Everything after shading (both lobes' values, sampling, the photon maps' material)
 reads that row.
+
+A textured mixture weight ``w`` (rtref.scene.textured: Mitsuba's textured ``blendbsdf``
+weight or ``mask`` opacity) sets every lobe weight to ``k0 + w (k1 - k0)`` and the
+diffuse colour to the mixed ``k_d C`` over ``k_d`` (:func:`textured_mix`); a textured
+lobe parameter (a microfacet ``alpha``) is the texture's grey value. Both are looked up
+in the material's branch. Where the scene has one-sided surfaces (Mitsuba's BSDFs
+outside a ``twosided``), their opaque lobes' weights become zero where ``wo`` lies
+behind the shading normal, so that sampling, next-event estimation and the photon maps
+see only what the surface transmits there (a mask's null lobe), as Mitsuba's lobes
+return zero for ``cos theta_i <= 0``.
 """
 
 from __future__ import annotations
@@ -32,7 +42,10 @@ class Shading:
     lobe (a bumped mirror has none: nothing reads the photon maps there). A normal map
     is a bump map of height None (:func:`normal_map_normal`). ``bases``: the textured
     materials whose texture is a plastic's base, ``{material: (field, a, b, c)}``
-    (:func:`textured_bases`; the others' texture is ``C``)."""
+    (:func:`textured_bases`; the others' texture is ``C``). ``mixes``: the materials of
+    a textured weight, ``{material: textured_mix(...)}``; ``params``: their textured lobe
+    parameters, ``{material: [(grey texture, row field)]}`` (field from
+    :data:`PARAM_FIELDS`)."""
 
     def __init__(self, textures: list[tuple[int, ImageTexture]],
                  bumps: list[tuple[int, ImageTexture, object]],
@@ -58,7 +71,9 @@ class Shading:
         return bool(self.bumps)
 
     def apply(self, hit, m: Material, wo: Array3f, active: Bool) -> tuple[Material, Array3f]:
-        """The material with its texture's colour, and the shading normal.
+        """The material with its texture's colour, textured weights and parameters, and
+        one-sided lobes seen from the back turned off (module docstring); and the shading
+        normal.
 
         ``wo`` points toward the viewer (Mitsuba's ``si.wi``): a bumped normal that
         would face the other way is mirrored about the geometric one, as Mitsuba's
@@ -110,6 +125,14 @@ class Shading:
             m.color, ns = out[0], out[1]
             for f, v in zip(fields, out[2:], strict=True):
                 setattr(m, f, v)
+        if m.front is not None:
+            # Mitsuba's one-sided BSDFs: the opaque lobes need wo in front of the shading
+            # normal (cos theta_i > 0 in its shading frame); what is left is the
+            # surface's transmission (a mask's null lobe), or nothing.
+            back = (m.front > 0) & (dr.dot(ns, wo) <= 0)
+            for f in OPAQUE:
+                if getattr(m, f) is not None:
+                    setattr(m, f, dr.select(back, 0.0, getattr(m, f)))
         return m, ns
 
     def visible(self, hit, ns: Array3f, wi: Array3f) -> Bool:
@@ -146,8 +169,10 @@ def textured_bases(surfaces) -> dict[int, tuple]:
     return out
 
 
-# The lobe weights of the surface mixture (rtref.materials.surface.Material).
+# The lobe weights of the surface mixture (rtref.materials.surface.Material), and those
+# of its opaque lobes.
 WEIGHTS = ("kd", "ks", "kr", "kt", "kp", "kh", "kg", "kq", "kc")
+OPAQUE = ("kd", "ks", "kr", "kp", "kg", "kc")
 # The row a textured lobe parameter sets (rtref.scene.textured.ParamMap).
 PARAM_FIELDS = {("rough", "alpha"): "g_alpha", ("rough_dielectric", "alpha"): "q_alpha"}
 

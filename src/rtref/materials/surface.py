@@ -64,6 +64,7 @@ class Material:
     c_w: Float | None = None  # rough plastic: specular_sampling_weight
     c_base: Float | None = None  # rough plastic: the row's start in the table
     c_table: object | None = None  # rough plastic: every row's table (not gathered)
+    front: Float | None = None  # 1: the opaque lobes are black from the back (Mitsuba's)
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
@@ -76,6 +77,7 @@ LOBE_FIELDS = {
     "rough_dielectric": ("kq", "q_alpha", "q_beckmann", "q_visible", "q_eta"),
     "rough_plastic": ("kc", "c_alpha", "c_beckmann", "c_visible", "c_eta", "c_diffuse",
                       "c_spec", "c_w", "c_base", "c_table"),
+    "one_sided": ("front",),
 }
 
 

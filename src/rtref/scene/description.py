@@ -174,6 +174,11 @@ class Surface:
     # blend or mask, and textured lobe parameters.
     mix: TexturedMix | None = None
     param_maps: tuple[ParamMap, ...] = ()
+    # Mitsuba's opaque BSDFs outside a ``twosided``: the opaque lobes (k_d, k_s, k_r,
+    # k_p, k_g, k_c) are black where the side toward the viewer is the back, the side
+    # the normal does not point to (rtref.materials.shading). The scene format's
+    # surfaces are two-sided.
+    one_sided: bool = False
 
     @property
     def kd(self) -> float:

@@ -52,6 +52,7 @@ class Lobes:
     # the fields above are then the mixture at the weight's mean.
     mix: tuple[GreyMap, Lobes, Lobes] | None = None
     maps: tuple[ParamMap, ...] = ()  # textured lobe parameters
+    two_sided: bool = False  # an opaque lobe inside a ``twosided``
 
     def scaled(self, w: float) -> Lobes:
         on = w > 0
@@ -64,7 +65,8 @@ class Lobes:
                      self.rough_dielectric if on else None, w * self.kc,
                      self.rough_plastic if on else None,
                      (self.mix[0], self.mix[1].scaled(w), self.mix[2].scaled(w))
-                     if on and self.mix else None, self.maps if on else ())
+                     if on and self.mix else None, self.maps if on else (),
+                     self.two_sided and on)
 
 
 class BsdfMapping(TextureMapping):
@@ -108,7 +110,8 @@ class BsdfMapping(TextureMapping):
                        kh=lobes.kh, thin_eta=lobes.thin_eta or 1.5, kg=lobes.kg,
                        rough=lobes.rough, kq=lobes.kq,
                        rough_dielectric=lobes.rough_dielectric, kc=lobes.kc,
-                       rough_plastic=lobes.rough_plastic, param_maps=lobes.maps)
+                       rough_plastic=lobes.rough_plastic, param_maps=lobes.maps,
+                       one_sided=lobes.one_sided)
 
     def lobes(self, i: int | None, params, prefix: str, twosided: bool) -> Lobes | None:
         """The mixture of BSDF node ``i`` (None: Mitsuba's default diffuse), values read
@@ -124,14 +127,17 @@ class BsdfMapping(TextureMapping):
                 tex = self.bitmap(self.nodes.named(i, "reflectance"), params,
                                   prefix + "reflectance.", ImageMap)
                 return None if tex is None else Lobes(kd=1.0, kd_color=np.ones(3),
-                                                      one_sided=not twosided, texture=tex)
+                                                      one_sided=not twosided, texture=tex,
+                                                      two_sided=twosided)
             c = rgb(value("reflectance.value"))
             if c is None or c.size != 3 or not np.all(np.isfinite(c)) or np.any(c < 0) \
                     or np.any(c > 1):
                 self.problem(i, f"'reflectance': found {c}, expected an RGB colour with "
                                 "each channel in [0, 1]")
                 return None
-            return Lobes(kd=1.0, kd_color=c, one_sided=not twosided and bool(np.any(c > 0)))
+            lit = bool(np.any(c > 0))  # black is black from either side
+            return Lobes(kd=1.0, kd_color=c, one_sided=not twosided and lit,
+                         two_sided=twosided and lit)
         if plugin == "conductor":
             # eta and k as the instantiated object holds them (a named material's
             # values in this RGB variant), not from a table of rtref's.
@@ -143,8 +149,9 @@ class BsdfMapping(TextureMapping):
                                 "textured)")
                 return None
             if np.all(eta == 0) and np.all(k == 1) and np.all(r == 1):
-                return Lobes(kr=1.0, one_sided=not twosided)  # a perfect mirror
-            return Lobes(kr=1.0, one_sided=not twosided, conductor=Conductor(
+                # a perfect mirror
+                return Lobes(kr=1.0, one_sided=not twosided, two_sided=twosided)
+            return Lobes(kr=1.0, one_sided=not twosided, two_sided=twosided, conductor=Conductor(
                 tuple(map(float, eta)), tuple(map(float, k)), tuple(map(float, r))))
         if plugin == "roughconductor":
             return self.rough_conductor(i, value, params, prefix, twosided)
@@ -164,7 +171,8 @@ class BsdfMapping(TextureMapping):
             if bad:
                 return None
             nonlinear = bool(self.nodes.props[i].get("nonlinear", False))
-            return Lobes(kp=1.0, one_sided=not twosided, texture=tex, plastic=Plastic(
+            return Lobes(kp=1.0, one_sided=not twosided, two_sided=twosided, texture=tex,
+                         plastic=Plastic(
                 d, r, float(eta[0]), nonlinear, textured=tex is not None))
         if plugin == "thindielectric":
             eta = value("eta")
@@ -247,11 +255,10 @@ class BsdfMapping(TextureMapping):
             self.problem(i, "a perfect mirror mixed with a conductor: rtref's surface has "
                             "one mirror lobe")
             return None
-        if (a.kq > 0 and b.one_sided) or (b.kq > 0 and a.one_sided):
-            self.problem(i, "a rough dielectric mixed with an opaque lobe that Mitsuba "
-                            "shades from the front only: light through the dielectric sees "
-                            "its back, black in Mitsuba, lit in rtref (put the opaque lobe "
-                            "in a 'twosided')")
+        if (a.one_sided and b.two_sided) or (b.one_sided and a.two_sided):
+            self.problem(i, "an opaque lobe shaded from the front only mixed with one in a "
+                            "'twosided': rtref's surface is one-sided or two-sided (put "
+                            "both in the 'twosided', or neither)")
             return None
         if (a.kt > 0 or b.kt > 0) and (a.kh > 0 or b.kh > 0):
             self.problem(i, "a dielectric mixed with a thin dielectric: rtref's surface "
@@ -334,7 +341,8 @@ class BsdfMapping(TextureMapping):
         if bad:
             self.problem(i, "; ".join(bad))
             return None
-        return Lobes(kc=1.0, one_sided=not twosided, texture=tex, rough_plastic=RoughPlastic(
+        return Lobes(kc=1.0, one_sided=not twosided, two_sided=twosided, texture=tex,
+                     rough_plastic=RoughPlastic(
             d, r, float(eta[0]), bool(props.get("nonlinear", False)), float(alpha[0]), dist,
             bool(props.get("sample_visible", True)), textured=tex is not None))
 
@@ -374,7 +382,7 @@ class BsdfMapping(TextureMapping):
             self.problem(i, "; ".join(bad) + " (constants: rtref's rough conductor is not "
                             "textured)")
             return None
-        return Lobes(kg=1.0, one_sided=not twosided, rough=RoughConductor(
+        return Lobes(kg=1.0, one_sided=not twosided, two_sided=twosided, rough=RoughConductor(
             alpha, dist, tuple(map(float, eta)), tuple(map(float, k)),
             tuple(map(float, r))))
 
@@ -388,8 +396,7 @@ class BsdfMapping(TextureMapping):
         hit), treats it as a delta sample (``BSDFFlags::Delta`` includes ``Null``: no
         MIS weight when the ray then hits an emitter) and its shadow rays stop at the
         mask, all as rtref's path tracer does at a thin dielectric. ``volpath`` does
-        neither (null hits are free and its shadow rays pass masks): refused there. So is
-        a one-sided nested BSDF: the mask shows the back of the shape."""
+        neither (null hits are free and its shadow rays pass masks): refused there."""
         t = self.nodes.named(i, "opacity")
         a = value("opacity.value")
         kids = self.nodes.kids(i, "BSDF")
@@ -410,12 +417,6 @@ class BsdfMapping(TextureMapping):
             self.problem(i, "a mask around a dielectric: rtref's surface transmits along "
                             "one of them")
             return None
-        if inner.one_sided:
-            self.problem(i, "a mask around a one-sided BSDF: Mitsuba's is black from the "
-                            "back, which the mask shows (through it, the far side of the "
-                            "shape); rtref's opaque lobes are two-sided (wrap the BSDF in "
-                            "twosided)")
-            return None
         if inner.kh > 0 and inner.thin_eta != 1.0:
             self.problem(i, "a mask around a thin dielectric: rtref's surface has one")
             return None
@@ -434,7 +435,8 @@ def _sum(a: Lobes, b: Lobes) -> Lobes:
                  a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta,
                  a.kg + b.kg, a.rough or b.rough, a.kq + b.kq,
                  a.rough_dielectric or b.rough_dielectric, a.kc + b.kc,
-                 a.rough_plastic or b.rough_plastic, maps=a.maps + b.maps)
+                 a.rough_plastic or b.rough_plastic, maps=a.maps + b.maps,
+                 two_sided=a.two_sided or b.two_sided)
 
 
 def _grey_mean(g: GreyMap) -> float:

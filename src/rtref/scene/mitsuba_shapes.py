@@ -136,7 +136,7 @@ class ShapeMapping:
         kind = sh.class_name()
         if props.get("flip_normals", False):
             self.problem(i, "'flip_normals' true is not supported")
-        surface, lobes = self.surface(sh.bsdf())
+        surface, _ = self.surface(sh.bsdf())
         emitter = sh.emitter()
         if emitter is not None:
             surface.emission = self.color(emitter, "radiance", 1e30)
@@ -192,22 +192,4 @@ class ShapeMapping:
         name = str(props.get("filename", f"<{kind}>"))
         obj = mesh_from_arrays(P, F, N, UV, smooth=N is not None, file=Path(name),
                                surface=surface, location=loc)
-        if lobes.one_sided and not _closed(P, F):
-            self.note(i, "Mitsuba's diffuse and conductor are black seen from the back, "
-                         "rtref's opaque lobes are two-sided: the renders differ where the "
-                         "back of this open shape is seen (wrap the BSDF in twosided)")
         return obj
-
-
-def _closed(P: np.ndarray, F: np.ndarray) -> bool:
-    """Whether the triangles (positions welded) form closed, consistently wound surfaces:
-    each directed edge once, and its reverse once."""
-    _, weld = np.unique(P, axis=0, return_inverse=True)
-    f = weld.ravel()[F]
-    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    if np.any(e[:, 0] == e[:, 1]):
-        return False
-    key = e[:, 0] * (len(P) + 1) + e[:, 1]
-    rev = e[:, 1] * (len(P) + 1) + e[:, 0]
-    return len(np.unique(key)) == len(key) and bool(np.all(np.isin(rev, key)))
-
