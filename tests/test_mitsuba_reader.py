@@ -76,6 +76,31 @@ def test_camera_follows_mitsubas_axes_and_fov_axis():
     assert cam.fov == pytest.approx(expected, rel=1e-6)
 
 
+@pytest.mark.parametrize("fov", ['<float name="fov" value="35"/>',
+                                 *(f'<float name="fov" value="35"/><string name="fov_axis" '
+                                   f'value="{a}"/>' for a in ("y", "diagonal", "smaller",
+                                                             "larger")),
+                                 '<string name="focal_length" value="28mm"/>'],
+                         ids=["x", "y", "diagonal", "smaller", "larger", "focal_length"])
+def test_another_image_shape_keeps_the_files_fov_axis(fov):
+    """Rendered at another width and height than the file's 40 x 30, the camera keeps
+    the angle of the file's fov_axis, as Mitsuba's sensor does for a film of that size:
+    rtref's horizontal angle against Mitsuba's ``x_fov`` at 48 x 32, 30 x 40 and 40 x
+    30. Fails where the file's horizontal angle is kept whatever the shape (0.2 - 4
+    degrees off for the other axes)."""
+    import mitsuba as mi
+
+    xml = """<scene version="3.0.0"><sensor type="perspective">{fov}
+        <film type="hdrfilm"><integer name="width" value="{w}"/>
+        <integer name="height" value="{h}"/><rfilter type="box"/></film></sensor>
+        <emitter type="constant"/></scene>"""
+    cam = rtref.loads(xml.format(fov=fov, w=40, h=30)).camera
+    for w, h in ((48, 32), (30, 40), (40, 30)):
+        sensor = mi.load_string(xml.format(fov=fov, w=w, h=h)).sensors()[0]
+        x_fov = float(np.asarray(mi.traverse(sensor)["x_fov"]).ravel()[0])
+        assert cam.horizontal_fov(w, h) == pytest.approx(x_fov, abs=1e-4), (w, h)
+
+
 @pytest.mark.parametrize("turns", [(0.1, 0.2, 0.3), (0.0, 0.25, 0.4), (0.3, -0.25, 0.1),
                                    (-0.45, 0.05, -0.2)])
 def test_rotation_decomposition_rebuilds_the_matrix(turns):

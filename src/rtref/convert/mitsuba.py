@@ -6,7 +6,8 @@ Exact where Mitsuba has the same thing, approximate and saying so where it does 
 =====================  ==================================================  =============
 rtref                  Mitsuba                                             exact?
 =====================  ==================================================  =============
-camera                 ``perspective``, ``fov_axis = "x"``, ``to_world``   yes
+camera                 ``perspective``, ``fov_axis = "x"`` (a Mitsuba      yes
+                       file's axis and angle), ``to_world``
                        ``[R e_y, R e_z, R e_x | position]``
 film crop (Mitsuba     ``hdrfilm`` ``crop_*``, film and window scaled to    yes where the
 reader's FilmCrop)     the image's size (:func:`_crop`)                    scale is whole
@@ -217,7 +218,8 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
     def plane_info(p) -> dict:
         n = p.rotation[:, 2]
         h = float(n @ (cam_pos - p.position))
-        L = plane_half_size or shape_mod.plane_size(h, cam.fov, opts.width, extent)
+        L = plane_half_size or shape_mod.plane_size(
+            h, cam.horizontal_fov(opts.width, opts.height), opts.width, extent)
         return {"centre": cam_pos - h * n, "L": L, "inner": max(abs(h), 1e-3 * extent, 1e-3)}
 
     infos = {id(p): plane_info(p) for p in free if isinstance(p.obj, Plane)}
@@ -230,7 +232,11 @@ def convert(scene: Scene, *, csg_tolerance: float = DEFAULT_TOLERANCE,
         "type": "scene",
         "integrator": integrator,
         "sensor": {
-            "type": "perspective", "fov": float(cam.fov), "fov_axis": "x",
+            # A Mitsuba file's axis and angle, so that any film shape gets rtref's fov
+            "type": "perspective",
+            **({"fov": float(cam.fov), "fov_axis": "x"} if cam.axis_fov is None
+               or cam.crop is not None else {"fov": float(cam.axis_fov),
+                                             "fov_axis": cam.fov_axis}),
             "near_clip": 1e-5 * extent, "far_clip": 10.0 * (far + extent),
             "to_world": Transform4(camera_to_world(R_cam, cam_pos)),
             "film": {"type": "hdrfilm", "width": int(opts.width), "height": int(opts.height),

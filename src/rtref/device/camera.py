@@ -37,7 +37,7 @@ class Camera:
     @classmethod
     def from_description(cls, cam: CameraDescription, width: int, height: int) -> Camera:
         R = cam.transform.rotation_matrix().astype(NUMPY_FLOAT)
-        tan = math.tan(math.radians(cam.fov) / 2.0)
+        tan = math.tan(math.radians(cam.horizontal_fov(width, height)) / 2.0)
         scale, centre = 2.0 * tan / width, None
         c = cam.crop
         if c is not None:

@@ -384,12 +384,55 @@ class FilmCrop:
 @dataclass
 class Camera:
     """A pinhole looking along its local +x, +z up, ``fov`` horizontal degrees;
-    ``crop``: the image is a window of a larger film (None: the whole film)."""
+    ``crop``: the image is a window of a larger film (None: the whole film).
+
+    ``fov_axis`` (a Mitsuba file's; the scene format's is ``"x"``): the axis whose angle
+    ``axis_fov`` the file fixes, one of Mitsuba's ``x``, ``y``, ``diagonal``,
+    ``smaller``, ``larger``; an image of another shape than the file's film keeps that
+    angle, as Mitsuba's ``parse_fov`` does (:meth:`horizontal_fov`)."""
 
     fov: float = 45.0
     transform: Transform = field(default_factory=Transform)
     location: Location = field(default_factory=Location)
     crop: FilmCrop | None = None
+    fov_axis: str = "x"
+    axis_fov: float | None = None
+
+    def horizontal_fov(self, width: int, height: int) -> float:
+        """The horizontal field of view of a ``width x height`` image (degrees)."""
+        if self.axis_fov is None or self.crop is not None:
+            return self.fov  # a crop is a window of the file's own film
+        return horizontal_fov(self.axis_fov, self.fov_axis, width / height)
+
+
+def horizontal_fov(angle: float, axis: str, aspect: float) -> float:
+    """Mitsuba's ``parse_fov``: the horizontal angle of an image of ``aspect`` (width /
+    height) whose angle along ``axis`` is ``angle`` degrees."""
+    if axis in ("smaller", "larger"):
+        axis = "y" if (aspect > 1) == (axis == "smaller") else "x"
+    t = math.tan(0.5 * math.radians(angle))
+    if axis == "x":
+        return angle
+    if axis == "y":
+        return math.degrees(2.0 * math.atan(t * aspect))
+    if axis == "diagonal":
+        return math.degrees(2.0 * math.atan(t / math.sqrt(1.0 + 1.0 / (aspect * aspect))))
+    raise ValueError(f"fov axis {axis!r}, expected x, y, diagonal, smaller or larger")
+
+
+def axis_angle(x_fov: float, axis: str, aspect: float) -> float:
+    """The inverse of :func:`horizontal_fov`: the angle along ``axis`` of an image of
+    ``aspect`` whose horizontal angle is ``x_fov`` degrees."""
+    if axis in ("smaller", "larger"):
+        axis = "y" if (aspect > 1) == (axis == "smaller") else "x"
+    t = math.tan(0.5 * math.radians(x_fov))
+    if axis == "x":
+        return x_fov
+    if axis == "y":
+        return math.degrees(2.0 * math.atan(t / aspect))
+    if axis == "diagonal":
+        return math.degrees(2.0 * math.atan(t * math.sqrt(1.0 + 1.0 / (aspect * aspect))))
+    raise ValueError(f"fov axis {axis!r}, expected x, y, diagonal, smaller or larger")
 
 
 @dataclass

@@ -26,6 +26,7 @@ from rtref.scene.description import (
     RenderSettings,
     Scene,
     Transform,
+    axis_angle,
 )
 from rtref.scene.mitsuba_bsdfs import BsdfMapping
 from rtref.scene.mitsuba_shapes import ShapeMapping
@@ -118,9 +119,15 @@ class SceneMapper(ShapeMapping, BsdfMapping):
             self.note(i, "'near_clip' is ignored: rtref has no near clipping plane")
         crop = self.film(sensor.film())
         R = rigid[0] @ _CAMERA_AXES
+        # The axis the file fixes (Mitsuba's default x; a focal length is diagonal), its
+        # angle from Mitsuba's own horizontal one at the film's shape.
+        props = self.nodes.props[i] if i is not None else {}
+        axis = str(props.get("fov_axis", "x")).lower() if "fov" in props else "diagonal"
+        W, H = (int(v) for v in sensor.film().size())
         return Camera(fov=fov, transform=Transform(position=vec(M[:3, 3]),
                                                    rotate=rotation_turns(R)),
-                      location=self.loc(i), crop=crop)
+                      location=self.loc(i), crop=crop, fov_axis=axis,
+                      axis_fov=axis_angle(fov, axis, W / H))
 
     def film(self, film) -> FilmCrop | None:
         """The film's crop window (``crop_offset_x/y``, ``crop_width/height``), None for
