@@ -39,15 +39,17 @@ thin k_h          ``thindielectric``, ``int_ior`` = thin_eta,   yes
                   ``ext_ior`` = 1; of thin_eta 1: ``mask`` of
                   ``opacity`` 1 - k_h around the rest
 rough conductor   ``roughconductor``, ``distribution``,         yes
-k_g               ``alpha``, ``eta``, ``k``,
+k_g               ``alpha`` (or ``alpha_u``,
+                  ``alpha_v``), ``eta``, ``k``,
                   ``specular_reflectance`` (RGB)
 rough plastic     ``roughplastic``, ``distribution``,           yes (the same tables)
 k_c               ``alpha``, ``diffuse_reflectance``,
                   ``specular_reflectance``, ``int_ior`` = eta,
                   ``ext_ior`` = 1, ``nonlinear``, ``sample_visible``
 rough dielectric  ``roughdielectric``, ``distribution``,        yes (one-sided, outside
-k_q               ``alpha``, ``int_ior`` = eta, ``ext_ior`` =   the twosided opaque
-                  1, ``sample_visible``                         lobes)
+k_q               ``alpha`` (or ``alpha_u``,                    the twosided opaque
+                  ``alpha_v``), ``int_ior`` = eta,              lobes)
+                  ``ext_ior`` = 1, ``sample_visible``
 dielectric        ``dielectric``, ``int_ior`` = refraction,     yes
                   ``ext_ior`` = the background's refraction
 two-sided opaque  ``twosided`` around the opaque lobes          yes
@@ -106,6 +108,13 @@ __all__ = ["Images", "phong_alpha", "schlick_eta", "surface_bsdf", "texture_to_u
 
 # Schlick colours at or above this are treated as this (eta would be infinite at C = 1).
 SCHLICK_MAX_REFLECTANCE = 0.9999
+
+
+def _alphas(lobe) -> dict:
+    """A rough lobe's ``alpha``, or ``alpha_u`` and ``alpha_v`` where it is anisotropic."""
+    if lobe.alpha_v is None:
+        return {"alpha": float(lobe.alpha)}
+    return {"alpha_u": float(lobe.alpha), "alpha_v": float(lobe.alpha_v)}
 
 
 def phong_alpha(n: float) -> float:
@@ -284,7 +293,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kg > 0.0 and s.rough is not None:
         g = s.rough
         opaque.append((s.kg, {"type": "roughconductor", "distribution": g.distribution,
-                              "alpha": float(g.alpha), "eta": rgb(g.eta), "k": rgb(g.k),
+                              **_alphas(g), "eta": rgb(g.eta), "k": rgb(g.k),
                               "specular_reflectance": rgb(g.specular)}, False))
     if s.kc > 0.0 and s.rough_plastic is not None:
         c = s.rough_plastic
@@ -315,7 +324,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kq > 0.0 and s.rough_dielectric is not None:
         q = s.rough_dielectric
         parts.append((s.kq, {"type": "roughdielectric", "distribution": q.distribution,
-                             "alpha": float(q.alpha), "int_ior": float(q.eta),
+                             **_alphas(q), "int_ior": float(q.eta),
                              "ext_ior": 1.0, "sample_visible": bool(q.sample_visible)},
                       False))
     # A thin dielectric of index 1 reflects nothing: Mitsuba's mask (written by ``path``,

@@ -126,7 +126,8 @@ def _shading(surfaces: list[Surface]) -> Shading:
     smooth = tuple(k for k, _, _ in bumps
                    if surfaces[k].kd + surfaces[k].ks + surfaces[k].kp + surfaces[k].kg
                    + surfaces[k].kq + surfaces[k].kc > 0)
-    return Shading(textures, bumps, smooth, textured_bases(surfaces))
+    return Shading(textures, bumps, smooth, textured_bases(surfaces),
+                   anisotropic=microfacet.anisotropic(surfaces))
 
 
 def _by_kind(flat: Flat) -> list[tuple[str, list[Placed], int]]:
@@ -165,21 +166,28 @@ def _triangles(meshes: list[Placed], first_row: int, smooth: bool) -> TriangleGr
     their areas (for sampling the mesh by area, :func:`rtref.geometry.sampling.sample_area`)."""
     vertices, faces, normals, uvs, material, cdf, ranges = [], [], [], [], [], [], []
     offset = n_faces = 0
+    any_uv = any(p.obj.uvs is not None for p in meshes)
     for m, p in enumerate(meshes):
         v, f = p.world_vertices, p.obj.faces
+        n = p.obj.normals @ p.rotation.T if smooth else None
+        uv = p.obj.uvs
+        if any_uv and uv is None:
+            # Its own vertex per face corner, of the default UVs (0,0), (1,0), (1,1) that
+            # a group without UVs has: dp/du is then Mitsuba's (p1 - p0) there too.
+            v, n = v[f].reshape(-1, 3), None if n is None else n[f].reshape(-1, 3)
+            uv = np.tile([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], (len(f), 1))
+            f = np.arange(len(v), dtype=f.dtype).reshape(-1, 3)
         vertices.append(v)
         faces.append(f + offset)
         offset += len(v)
         material.append(np.full(len(f), first_row + m, np.uint32))
         if smooth:
-            n = p.obj.normals @ p.rotation.T
             normals.append(n / np.linalg.norm(n, axis=1, keepdims=True))
-        uvs.append(p.obj.uvs if p.obj.uvs is not None else np.zeros((len(v), 2)))
+        uvs.append(uv)
         a = triangle_areas(v, f)
         cdf.append(np.cumsum(a) / a.sum())
         ranges.append((n_faces, len(f)))
         n_faces += len(f)
-    any_uv = any(p.obj.uvs is not None for p in meshes)
     g = TriangleGroup.from_numpy(np.concatenate(vertices), np.concatenate(faces),
                                  np.concatenate(material),
                                  np.concatenate(normals) if smooth else None,

@@ -154,7 +154,8 @@ class SurfaceBSDF:
             pdf += m.kp * (1.0 - m.p_w) * INV_PI * cos_o
         if self.rough:
             v_g, p_g = microfacet.eval_pdf(m.g_alpha, m.g_beckmann > 0, m.g_eta, m.g_k,
-                                           m.g_spec, nf, wi, wo)
+                                           m.g_spec, nf, wi, wo,
+                                           microfacet.aniso(m.g_alpha_v, m.frame_s))
             v_g = v_g * m.kg
             value += v_g if lobes is None else dr.select(keep_g, v_g, 0.0)
             pdf += m.kg * p_g
@@ -165,7 +166,8 @@ class SurfaceBSDF:
         value, pdf = dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
         if self.rough_dielectric:
             v_q, p_q = rough_dielectric.eval_pdf(m.q_alpha, m.q_beckmann > 0,
-                                                 m.q_visible > 0, m.q_eta, n, wi, wo)
+                                                 m.q_visible > 0, m.q_eta, n, wi, wo,
+                                                 microfacet.aniso(m.q_alpha_v, m.frame_s))
             v_q = Color3f(v_q * m.kq)
             value += dr.select(active, v_q if lobes is None else dr.select(keep_g, v_q, 0.0),
                                0.0)
@@ -251,7 +253,8 @@ class SurfaceBSDF:
                 wo_p = from_frame(nf, square_to_cosine_hemisphere(u2))
                 wo = dr.select(u1 >= c_g, wo_p, wo) if self.diffuse or self.phong else wo_p
             if self.rough:
-                wo_q = microfacet.sample(m.g_alpha, m.g_beckmann > 0, nf, wi, u2)
+                wo_q = microfacet.sample(m.g_alpha, m.g_beckmann > 0, nf, wi, u2,
+                                         microfacet.aniso(m.g_alpha_v, m.frame_s))
                 wo = dr.select(u1 >= c_q, wo_q, wo) if (
                     self.diffuse or self.phong or self.plastic) else wo_q
             if self.rough_plastic:
@@ -263,8 +266,9 @@ class SurfaceBSDF:
             if self.rough_dielectric:
                 # Re-use u1 inside the lobe to choose reflection or refraction.
                 u = (u1 - c_k) / dr.maximum(m.kq, 1e-12)
-                wo_k, good = rough_dielectric.sample(m.q_alpha, m.q_beckmann > 0,
-                                                     m.q_visible > 0, m.q_eta, n, wi, u, u2)
+                wo_k, good = rough_dielectric.sample(
+                    m.q_alpha, m.q_beckmann > 0, m.q_visible > 0, m.q_eta, n, wi, u, u2,
+                    microfacet.aniso(m.q_alpha_v, m.frame_s))
                 pick &= (u1 < c_k) | good
                 wo = dr.select(u1 >= c_k, wo_k, wo) if (
                     self.diffuse or self.phong or self.plastic or self.rough

@@ -27,6 +27,11 @@ does, :mod:`rtref.materials.microfacet`), so the estimator stays unbiased agains
 lobe's value. Mitsuba 3's own ``sample`` weight without ``sample_visible``
 (``G (wi.m) / (c_i cos theta_m)``) leaves out the ratio ``D / D_scaled`` of the scaled
 sampler, so its weight differs from its ``eval / pdf`` there; rtref's is ``eval / pdf``.
+
+Anisotropic lobes (``aniso = (alpha_v, s)``, ``alpha`` then ``alpha_u``) use
+:mod:`rtref.materials.microfacet`'s anisotropic ``D``, ``G1`` and visible normals in the
+frame ``(s, n x s, n)``; they sample visible normals only (the reader refuses Walter's
+sampler for them).
 """
 
 from __future__ import annotations
@@ -36,8 +41,11 @@ from rtref.geometry.sampling import from_frame
 from rtref.materials.microfacet import (
     ALPHA_MIN,
     distribution,
+    distribution_aniso,
     smith_g1,
+    smith_g1_aniso,
     smith_g1_exact,
+    to_local,
     visible_normal,
 )
 from rtref.materials.surface import fresnel_dielectric, reflect, refract
@@ -48,8 +56,9 @@ def _sample_alpha(alpha: Float, visible: Bool, cos_i: Float) -> Float:
 
 
 def eval_pdf(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: Array3f,
-             wo: Array3f) -> tuple[Float, Float]:
-    """``f(wi, wo) |cos theta_o|`` (grey) and the sampling density (module docstring)."""
+             wo: Array3f, aniso=None) -> tuple[Float, Float]:
+    """``f(wi, wo) |cos theta_o|`` (grey) and the sampling density (module docstring);
+    ``aniso``: None, or ``(alpha_v, s)``."""
     alpha = dr.maximum(alpha, ALPHA_MIN)
     ci, co = dr.dot(n, wi), dr.dot(n, wo)
     refl = ci * co > 0
@@ -57,9 +66,16 @@ def eval_pdf(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: A
     m = dr.normalize(wi + wo * dr.select(refl, 1.0, e))
     m = dr.mulsign(m, dr.dot(n, m))
     cm, im, om = dr.dot(n, m), dr.dot(wi, m), dr.dot(wo, m)
-    D = distribution(alpha, beckmann, cm)
+    if aniso is None:
+        D = distribution(alpha, beckmann, cm)
+        G = smith_g1(alpha, beckmann, ci, im) * smith_g1(alpha, beckmann, co, om)
+    else:
+        av, s = dr.maximum(aniso[0], ALPHA_MIN), aniso[1]
+        li, lo = to_local(s, n, wi), to_local(s, n, wo)
+        D = distribution_aniso(alpha, av, beckmann, to_local(s, n, m))
+        G = smith_g1_aniso(alpha, av, beckmann, li, im) * \
+            smith_g1_aniso(alpha, av, beckmann, lo, om)
     F = fresnel_dielectric(im, eta)[0]
-    G = smith_g1(alpha, beckmann, ci, im) * smith_g1(alpha, beckmann, co, om)
     denom = im + e * om
     v_r = F * D * G / (4.0 * dr.abs(ci))
     v_t = dr.abs((1.0 - F) * D * G * im * om / (ci * denom * denom))
@@ -68,11 +84,16 @@ def eval_pdf(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: A
     # The density: Mitsuba's side tests, then the normal's density times the Jacobian.
     ok = active & (im * ci > 0) & (om * co > 0)
     dm_dwo = dr.select(refl, dr.rcp(4.0 * om), e * e * om / (denom * denom))
-    a_s = _sample_alpha(alpha, visible, ci)
     ci_up, im_up = dr.abs(ci), dr.abs(im)  # wi turned to n's side, as Mitsuba samples
-    p_vis = D * smith_g1_exact(alpha, beckmann, ci_up, im_up) * im_up / ci_up
-    p_walter = distribution(a_s, beckmann, cm) * cm
-    prob = dr.select(visible, p_vis, p_walter) * dr.select(refl, F, 1.0 - F)
+    if aniso is None:
+        a_s = _sample_alpha(alpha, visible, ci)
+        p_vis = D * smith_g1_exact(alpha, beckmann, ci_up, im_up) * im_up / ci_up
+        p_walter = distribution(a_s, beckmann, cm) * cm
+        p_m = dr.select(visible, p_vis, p_walter)
+    else:
+        # G1 is even in v (its sign test is on v.m v_z), so wi's own coordinates serve.
+        p_m = D * smith_g1_aniso(alpha, av, beckmann, li, im, exact=True) * im_up / ci_up
+    prob = p_m * dr.select(refl, F, 1.0 - F)
     pdf = dr.select(ok, prob * dr.abs(dm_dwo), 0.0)
     return dr.select(dr.isfinite(value), value, 0.0), dr.select(dr.isfinite(pdf), pdf, 0.0)
 
@@ -90,7 +111,7 @@ def _walter_normal(alpha: Float, beckmann: Bool, up: Array3f, u: Array2f) -> Arr
 
 
 def sample(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: Array3f,
-           u1: Float, u2: Array2f) -> tuple[Array3f, Bool]:
+           u1: Float, u2: Array2f, aniso=None) -> tuple[Array3f, Bool]:
     """A direction ``wo`` (module docstring), ``u1`` in [0, 1) choosing reflection; and
     whether it counts: a normal facing away from ``wi`` (Walter's sampler draws them),
     a reflection below or a refraction above the surface (about a steep normal) is
@@ -99,9 +120,11 @@ def sample(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: Arr
     alpha = dr.maximum(alpha, ALPHA_MIN)
     ci = dr.dot(n, wi)
     up = dr.mulsign(n, ci)  # the normal on wi's side
-    m_vis = visible_normal(alpha, beckmann, up, wi, u2)
-    m_w = _walter_normal(_sample_alpha(alpha, visible, ci), beckmann, up, u2)
-    m = dr.mulsign(dr.select(visible, m_vis, m_w), ci)  # turned to n's side
+    m_vis = visible_normal(alpha, beckmann, up, wi, u2, aniso=aniso)
+    if aniso is None:
+        m_w = _walter_normal(_sample_alpha(alpha, visible, ci), beckmann, up, u2)
+        m_vis = dr.select(visible, m_vis, m_w)
+    m = dr.mulsign(m_vis, ci)  # turned to n's side
     im = dr.dot(wi, m)
     F, cos_t, eta_it = fresnel_dielectric(im, eta)
     wo_t = refract(-wi, m, im, cos_t, eta_it)
@@ -122,4 +145,9 @@ def rows(surfaces) -> dict[str, list]:
         out["q_beckmann"].append(1.0 if q and q.distribution == "beckmann" else 0.0)
         out["q_visible"].append(1.0 if q is None or q.sample_visible else 0.0)
         out["q_eta"].append(float(q.eta) if q else 1.5)
+    # alpha_v only where a lobe is anisotropic: the other scenes' kernels stay as they were.
+    if any(s.kq > 0 and s.rough_dielectric.alpha_v is not None for s in surfaces):
+        out["q_alpha_v"] = [a if v is None else v for a, v in zip(
+            out["q_alpha"], (s.rough_dielectric.alpha_v if s.kq > 0 else None
+                             for s in surfaces), strict=True)]
     return out

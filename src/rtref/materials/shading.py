@@ -19,6 +19,7 @@ reads that row.
 from __future__ import annotations
 
 from rtref.core.backend import Array3f, Bool, Float, UInt32, dr
+from rtref.geometry.sampling import coordinate_system
 from rtref.materials.bump import light_mask, normal_map_normal, shading_normal
 from rtref.materials.mitsuba_lobes import plastic_terms
 from rtref.materials.rough_plastic import rough_plastic_terms
@@ -37,8 +38,9 @@ class Shading:
     def __init__(self, textures: list[tuple[int, ImageTexture]],
                  bumps: list[tuple[int, ImageTexture, object]],
                  smooth_bumps: tuple[int, ...] | None = None,
-                 bases: dict[int, tuple] | None = None):
+                 bases: dict[int, tuple] | None = None, anisotropic: bool = False):
         self.textures = textures
+        self.anisotropic = anisotropic  # a lobe needs the shading tangent (frame_s)
         self.bases = dict(bases or {})
         self.bumps = bumps
         self.normal_maps = tuple(m for m, _, h in bumps if h is None)
@@ -51,7 +53,7 @@ class Shading:
 
     @property
     def need_dp(self) -> bool:
-        return bool(self.bumps)
+        return bool(self.bumps) or self.anisotropic
 
     def apply(self, hit, m: Material, wo: Array3f, active: Bool) -> tuple[Material, Array3f]:
         """The material with its texture's colour, and the shading normal.
@@ -94,6 +96,8 @@ class Shading:
             m.color, ns = out[0], out[1]
             if base is not None:
                 setattr(m, base[0], out[2])
+        if self.anisotropic:
+            m.frame_s = shading_tangent(ns, hit.dp_du)
         return m, ns
 
     def visible(self, hit, ns: Array3f, wi: Array3f) -> Bool:
@@ -109,6 +113,16 @@ class Shading:
         for mat in self.normal_maps:
             mapped |= hit.material == UInt32(mat)
         return light_mask(dr.select(mapped, hit.ns, hit.n), ns, wi)
+
+
+def shading_tangent(ns: Array3f, dp_du: Array3f) -> Array3f:
+    """Mitsuba's ``sh_frame.s`` (``SurfaceInteraction::initialize_sh_frame``):
+    ``dp/du`` made normal to the shading normal, ``normalize(dp_du - ns (ns.dp_du))``.
+    Where that is undefined (``dp/du`` zero at a sphere's poles, or along ``ns``) any
+    tangent: a set of measure zero."""
+    s = dr.fma(ns, -dr.dot(ns, dp_du), dp_du)
+    n2 = dr.squared_norm(s)
+    return dr.select(n2 > 1e-30, s * dr.rsqrt(n2), coordinate_system(ns)[0])
 
 
 def textured_bases(surfaces) -> dict[int, tuple]:

@@ -44,13 +44,15 @@ class Material:
     kh: Float | None = None  # thin dielectric weight
     h_eta: Float | None = None  # thin dielectric: relative index
     kg: Float | None = None  # rough conductor weight (rtref.materials.microfacet)
-    g_alpha: Float | None = None  # rough conductor: alpha
+    g_alpha: Float | None = None  # rough conductor: alpha (alpha_u where anisotropic)
+    g_alpha_v: Float | None = None  # rough conductor: alpha_v (a scene with anisotropy)
     g_beckmann: Float | None = None  # rough conductor: 1 Beckmann, 0 GGX
     g_eta: Color3f | None = None  # rough conductor: eta (real part)
     g_k: Color3f | None = None  # rough conductor: k (imaginary part)
     g_spec: Color3f | None = None  # rough conductor: specular_reflectance
     kq: Float | None = None  # rough dielectric weight (rtref.materials.rough_dielectric)
-    q_alpha: Float | None = None  # rough dielectric: alpha
+    q_alpha: Float | None = None  # rough dielectric: alpha (alpha_u where anisotropic)
+    q_alpha_v: Float | None = None  # rough dielectric: alpha_v (a scene with anisotropy)
     q_beckmann: Float | None = None  # rough dielectric: 1 Beckmann, 0 GGX
     q_visible: Float | None = None  # rough dielectric: 1 visible normals sampled
     q_eta: Float | None = None  # rough dielectric: interior / exterior index
@@ -64,6 +66,9 @@ class Material:
     c_w: Float | None = None  # rough plastic: specular_sampling_weight
     c_base: Float | None = None  # rough plastic: the row's start in the table
     c_table: object | None = None  # rough plastic: every row's table (not gathered)
+    # The hit's shading tangent (Mitsuba's sh_frame.s), set by rtref.materials.shading
+    # where the scene has an anisotropic lobe; never a row.
+    frame_s: Array3f | None = None
 
 
 # The fields each lobe reads; a scene without that lobe never gathers them.
@@ -77,6 +82,8 @@ LOBE_FIELDS = {
     "rough_plastic": ("kc", "c_alpha", "c_beckmann", "c_visible", "c_eta", "c_diffuse",
                       "c_spec", "c_w", "c_base", "c_table"),
 }
+# Fields of a lobe that only some scenes have (rows None elsewhere): anisotropic alpha_v.
+OPTIONAL_FIELDS = {"rough": ("g_alpha_v",), "rough_dielectric": ("q_alpha_v",)}
 
 
 class Materials:
@@ -97,7 +104,21 @@ class Materials:
                     # A table object is shared by every row: it is read, not gathered.
                     setattr(m, name, arr if not dr.is_array_v(arr) else
                             dr.gather(type(arr), arr, index, active))
+        for lobe, names in OPTIONAL_FIELDS.items():
+            for name in names:
+                arr = getattr(self.rows, name)
+                if getattr(effects, lobe, False) and arr is not None:
+                    setattr(m, name, dr.gather(type(arr), arr, index, active))
+                    # Loop state of the same structure as the shaded row's (the
+                    # tangent itself is the hit's, set by rtref.materials.shading).
+                    m.frame_s = Array3f(dr.zeros(Float, dr.width(index)))
         return m
+
+    @property
+    def anisotropic(self) -> bool:
+        """Whether a lobe of the scene is anisotropic (its hits need a shading tangent)."""
+        return any(getattr(self.rows, n) is not None for ns in OPTIONAL_FIELDS.values()
+                   for n in ns)
 
 
 def reflect(d: Array3f, n: Array3f) -> Array3f:

@@ -232,32 +232,43 @@ class BsdfMapping(TextureMapping):
                      a.rough_plastic or b.rough_plastic)
 
     def _microfacets(self, i: int, value, params, prefix: str, what: str):
-        """The isotropic constant alpha and the distribution of a rough BSDF node, and
-        what is wrong with them (``what`` names the rtref lobe in the messages)."""
+        """The constant alpha (``alpha_u``), ``alpha_v`` (None where isotropic) and the
+        distribution of a rough BSDF node, and what is wrong with them (``what`` names
+        the rtref lobe in the messages)."""
         props = self.nodes.props[i]
         bad = []
+        alpha_v = None
         if any(prefix + key in params.keys() for key in ("alpha_u.value", "alpha_v.value")):
-            au, av = value("alpha_u.value"), value("alpha_v.value")
-            if au is None or av is None or au.size != 1 or av.size != 1 or au[0] != av[0]:
-                bad.append(f"'alpha_u' {au}, 'alpha_v' {av}: rtref's {what} is "
-                           "isotropic (expected one constant 'alpha')")
-            alpha = au
+            alpha, av = value("alpha_u.value"), value("alpha_v.value")
+            for name, a in (("alpha_u", alpha), ("alpha_v", av)):
+                if a is None or a.size != 1 or not np.isfinite(a[0]) or not a[0] > 0:
+                    bad.append(f"'{name}': found {a}, expected a constant > 0 (rtref's "
+                               f"{what} is not textured)")
+            if not bad and av[0] != alpha[0]:
+                alpha_v = float(av[0])
         else:
             alpha = value("alpha.value")
-        if not bad and (alpha is None or alpha.size != 1 or not np.isfinite(alpha[0])
-                        or not alpha[0] > 0):
-            bad.append(f"'alpha': found {alpha}, expected a constant > 0 (rtref's {what} "
-                       "is not textured)")
+            if alpha is None or alpha.size != 1 or not np.isfinite(alpha[0]) \
+                    or not alpha[0] > 0:
+                bad.append(f"'alpha': found {alpha}, expected a constant > 0 (rtref's "
+                           f"{what} is not textured)")
         dist = str(props.get("distribution", "beckmann"))
         if dist not in ("ggx", "beckmann"):
             bad.append(f"'distribution' {dist}: expected 'ggx' or 'beckmann'")
-        return (float(alpha[0]) if not bad else None), dist, bad
+        return (float(alpha[0]) if not bad else None), alpha_v, dist, bad
 
     def rough_dielectric(self, i: int, value, params, prefix: str,
                          twosided: bool) -> Lobes | None:
         """``roughdielectric`` as the lobe ``k_q`` (rtref.materials.rough_dielectric):
-        isotropic, of constant alpha, untinted (Mitsuba's ``twosided`` refuses it)."""
-        alpha, dist, bad = self._microfacets(i, value, params, prefix, "rough dielectric")
+        of constant alpha (or alpha_u, alpha_v), untinted (Mitsuba's ``twosided``
+        refuses it)."""
+        alpha, alpha_v, dist, bad = self._microfacets(i, value, params, prefix,
+                                                      "rough dielectric")
+        visible = bool(self.nodes.props[i].get("sample_visible", True))
+        if alpha_v is not None and not visible:
+            bad.append("'sample_visible' false with 'alpha_u' != 'alpha_v': rtref's "
+                       "anisotropic rough dielectric samples visible normals only "
+                       "(expected sample_visible true)")
         eta = value("eta")
         bad += [f"'{key}': rtref's rough dielectric is untinted (expected 1)"
                 for key in ("specular_reflectance", "specular_transmittance")
@@ -268,9 +279,8 @@ class BsdfMapping(TextureMapping):
         if bad:
             self.problem(i, "; ".join(bad))
             return None
-        visible = bool(self.nodes.props[i].get("sample_visible", True))
         return Lobes(kq=1.0, rough_dielectric=RoughDielectric(alpha, dist, float(eta[0]),
-                                                              visible))
+                                                              visible, alpha_v))
 
     def rough_plastic(self, i: int, value, params, prefix: str,
                       twosided: bool) -> Lobes | None:
@@ -320,8 +330,9 @@ class BsdfMapping(TextureMapping):
     def rough_conductor(self, i: int, value, params, prefix: str,
                         twosided: bool) -> Lobes | None:
         """``roughconductor`` as the lobe ``k_g`` (rtref.materials.microfacet):
-        isotropic, of constant alpha, eta, k and specular_reflectance."""
-        alpha, dist, bad = self._microfacets(i, value, params, prefix, "rough conductor")
+        of constant alpha (or alpha_u, alpha_v), eta, k and specular_reflectance."""
+        alpha, alpha_v, dist, bad = self._microfacets(i, value, params, prefix,
+                                                      "rough conductor")
         eta, k, r = (rgb(value(key + ".value", np.ones(1) if key[0] == "s" else None))
                      for key in ("eta", "k", "specular_reflectance"))
         bad += _conductor_problems(eta, k, r)
@@ -331,7 +342,7 @@ class BsdfMapping(TextureMapping):
             return None
         return Lobes(kg=1.0, one_sided=not twosided, rough=RoughConductor(
             alpha, dist, tuple(map(float, eta)), tuple(map(float, k)),
-            tuple(map(float, r))))
+            tuple(map(float, r)), alpha_v))
 
     def mask(self, i: int, value, params, prefix: str, twosided: bool) -> Lobes | None:
         """``mask`` of constant ``opacity`` a: ``a`` times the nested BSDF plus ``1 - a``

@@ -55,30 +55,35 @@ class Plastic:
 
 @dataclass
 class RoughConductor:
-    """Mitsuba's ``roughconductor``, isotropic: microfacets of roughness ``alpha`` with
+    """Mitsuba's ``roughconductor``: microfacets of roughness ``alpha`` with
     the ``distribution`` ``"ggx"`` or ``"beckmann"``, Smith's separable shadowing and
     masking, and ``specular * F_conductor(wi.h, eta + i k)`` per RGB channel
-    (rtref.materials.microfacet). Its lobe ``k_g`` is smooth (glossy)."""
+    (rtref.materials.microfacet). Its lobe ``k_g`` is smooth (glossy). Anisotropic where
+    ``alpha_v`` is set: ``alpha`` is then Mitsuba's ``alpha_u`` (along the shading
+    frame's tangent, ``dp/du`` made normal to ``n``), ``alpha_v`` across it."""
 
     alpha: float = 0.1
     distribution: str = "beckmann"
     eta: Vec3 = (0.0, 0.0, 0.0)
     k: Vec3 = (1.0, 1.0, 1.0)
     specular: Vec3 = (1.0, 1.0, 1.0)
+    alpha_v: float | None = None
 
 
 @dataclass
 class RoughDielectric:
-    """Mitsuba's ``roughdielectric``, isotropic: an interface of relative index ``eta``
+    """Mitsuba's ``roughdielectric``: an interface of relative index ``eta``
     (``int_ior / ext_ior``) with microfacets of roughness ``alpha`` (``"ggx"`` or
     ``"beckmann"``) that reflect and refract (Walter et al. 2007), its normals sampled
     visible or not (``sample_visible``; rtref.materials.rough_dielectric). Its lobe
-    ``k_q`` is smooth (glossy) and one-sided (the side decides the indices)."""
+    ``k_q`` is smooth (glossy) and one-sided (the side decides the indices). Anisotropic
+    where ``alpha_v`` is set, as :class:`RoughConductor` (visible normals only)."""
 
     alpha: float = 0.1
     distribution: str = "beckmann"
     eta: float = 1.5046 / 1.000277  # Mitsuba's defaults: bk7 in air
     sample_visible: bool = True
+    alpha_v: float | None = None
 
 
 @dataclass
