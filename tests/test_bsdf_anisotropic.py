@@ -344,12 +344,14 @@ SPHERE = (slice(18, 34), slice(6, 24))  # pixels on the aluminium sphere at 64 x
 
 @pytest.mark.slow
 def test_every_integrator_sees_the_anisotropy():
-    """Whitted's image of the aluminium sphere changes with alpha_u and alpha_v swapped
-    (far past its pixel noise); the photon mapper's and SPPM's agree with the path
-    tracer's over the sphere at least twice as well as with the lobes swapped (measured:
-    0.063 against 0.18, 0.053 against 0.16 mean absolute difference). Fails if an
-    integrator's lobes miss the tangent or alpha_v (the error test of the lobe raises
-    where the tangent is missing; an isotropic lobe would look the same swapped)."""
+    """Over the aluminium sphere, Whitted's image agrees with the path tracer's paths of
+    Whitted's kind (``subset``), the photon mapper's and SPPM's with the path tracer's,
+    at least twice as well as with the lobes' alpha_u and alpha_v swapped (measured mean
+    absolute differences: Whitted 0.0096 against 0.12, photon 0.063 against 0.18, SPPM
+    0.053 against 0.16). Fails if an integrator's eye-path lobes differ from the path
+    tracer's (which agrees with Mitsuba's, above), e.g. miss the tangent or alpha_v:
+    with the anisotropy dropped in the lobes (the path tracer keeping it) the photon
+    mapper's is 0.10 against 0.16."""
     from rtref.rendering.render import render_result
 
     kw = dict(width=64, height=48)
@@ -358,14 +360,13 @@ def test_every_integrator_sees_the_anisotropy():
         return np.asarray(render_result(scene, integrator=integrator, seed=seed, **kw,
                                         **extra).film.image)[SPHERE]
 
-    a, b = (img(_scene(swap), "whitted", 2, spp=4) for swap in (False, True))
-    noise = np.abs(a - img(_scene(), "whitted", 3, spp=4)).mean()
-    assert np.abs(a - b).mean() > 4 * noise
+    whitted = img(_scene(), "path", 1, spp=128, subset="whitted")
     ref = img(_scene(), "path", 1, spp=128)
-    for integrator, extra in (("photon", dict(spp=16, photons=200_000)),
-                              ("sppm", dict(spp=8, photons=100_000))):
-        good = np.abs(img(_scene(), integrator, 2, **extra) - ref).mean()
-        swapped = np.abs(img(_scene(True), integrator, 2, **extra) - ref).mean()
+    for integrator, extra, want in (("whitted", dict(spp=4), whitted),
+                                    ("photon", dict(spp=16, photons=200_000), ref),
+                                    ("sppm", dict(spp=8, photons=100_000), ref)):
+        good = np.abs(img(_scene(), integrator, 2, **extra) - want).mean()
+        swapped = np.abs(img(_scene(True), integrator, 2, **extra) - want).mean()
         assert good < 0.5 * swapped, (integrator, good, swapped)
 
 
