@@ -349,9 +349,9 @@ def test_every_integrator_sees_the_anisotropy():
     at least twice as well as with the lobes' alpha_u and alpha_v swapped (measured mean
     absolute differences: Whitted 0.0096 against 0.12, photon 0.063 against 0.18, SPPM
     0.053 against 0.16). Fails if an integrator's eye-path lobes differ from the path
-    tracer's (which agrees with Mitsuba's, above), e.g. miss the tangent or alpha_v:
-    with the anisotropy dropped in the lobes (the path tracer keeping it) the photon
-    mapper's is 0.10 against 0.16."""
+    tracer's (which agrees with Mitsuba's, above), e.g. take another tangent: with
+    coordinate_system(n) in Whitted's, SPPM's or the photon mapper's eye pass alone,
+    0.11, 0.18, 0.17 against 0.09, 0.15, 0.16 (measured)."""
     from rtref.rendering.render import render_result
 
     kw = dict(width=64, height=48)
