@@ -219,8 +219,9 @@ def test_path_agrees_with_mitsuba_on_the_same_file():
 
 
 def test_reader_values_and_refusals():
-    """The file's alpha, distribution, eta, k and tint are read; anisotropic alpha,
-    textured alpha and an unknown distribution are refused, each located."""
+    """The file's alpha, distribution, eta, k and tint are read; a non-positive alpha_v,
+    textured alpha and an unknown distribution are refused, each located (anisotropic
+    alpha: tests/test_bsdf_anisotropic.py)."""
     s = rtref.load(SCENES / "roughconductor.xml").objects[2].surface
     assert s.kg == 1.0 and s.kd == 0.0 and s.kr == 0.0
     assert s.rough.distribution == "beckmann" and s.rough.alpha == pytest.approx(0.35)
@@ -229,13 +230,13 @@ def test_reader_values_and_refusals():
           'value="bitmap-ramp.png"/></texture>'
     xml = f"""<scene version="3.0.0">
         <shape type="sphere"><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/>
-            <float name="alpha_v" value="0.3"/></bsdf></shape>
+            <float name="alpha_v" value="-0.3"/></bsdf></shape>
         <shape type="sphere"><bsdf type="roughconductor">{tex}</bsdf></shape>
         {SENSOR}</scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q-rough.xml")
     msg = str(e.value)
-    assert "q-rough.xml:2:" in msg and "isotropic" in msg, msg
+    assert "q-rough.xml:2:" in msg and "'alpha_v'" in msg, msg
     assert "q-rough.xml:4:" in msg and "'alpha'" in msg, msg
 
 

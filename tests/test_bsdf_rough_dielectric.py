@@ -188,7 +188,7 @@ def test_path_agrees_with_mitsuba_on_the_same_file():
 
 def test_reader_values_and_refusals():
     """The file's alpha, distribution, indices and sample_visible are read, and the blend
-    weighs the lobe; anisotropic alpha, a textured alpha, a tint, a mix with a diffuse
+    weighs the lobe; a non-positive alpha_v, a textured alpha, a tint, a mix with a diffuse
     lobe Mitsuba shades from the front only (light through the dielectric sees its back:
     rtref's render was brighter there by 2-4 standard errors per pixel at 2048 spp) and
     a mix with a rough conductor are refused, each located."""
@@ -204,7 +204,7 @@ def test_reader_values_and_refusals():
           'value="bitmap-ramp.png"/></texture>'
     xml = f"""<scene version="3.0.0">
         <shape type="sphere"><bsdf type="roughdielectric"><float name="alpha_u" value="0.1"/>
-            <float name="alpha_v" value="0.3"/></bsdf></shape>
+            <float name="alpha_v" value="0"/></bsdf></shape>
         <shape type="sphere"><bsdf type="roughdielectric">{tex}</bsdf></shape>
         <shape type="sphere"><bsdf type="roughdielectric">
             <rgb name="specular_transmittance" value="0.5, 1, 1"/></bsdf></shape>
@@ -214,7 +214,7 @@ def test_reader_values_and_refusals():
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q-rough.xml")
     msg = str(e.value)
-    assert "q-rough.xml:2:" in msg and "isotropic" in msg, msg
+    assert "q-rough.xml:2:" in msg and "'alpha_v'" in msg, msg
     assert "q-rough.xml:4:" in msg and "'alpha'" in msg, msg
     assert "q-rough.xml:5:" in msg and "specular_transmittance" in msg, msg
     assert "q-rough.xml:7:" in msg and "'twosided'" in msg, msg
