@@ -29,6 +29,7 @@ return zero for ``cos theta_i <= 0``.
 from __future__ import annotations
 
 from rtref.core.backend import Array3f, Bool, Color3f, Float, UInt32, dr
+from rtref.geometry.sampling import coordinate_system
 from rtref.materials.bump import light_mask, normal_map_normal, shading_normal
 from rtref.materials.mitsuba_lobes import plastic_terms
 from rtref.materials.rough_plastic import rough_plastic_terms
@@ -52,8 +53,10 @@ class Shading:
                  smooth_bumps: tuple[int, ...] | None = None,
                  bases: dict[int, tuple] | None = None,
                  mixes: dict[int, tuple] | None = None,
-                 params: dict[int, list[tuple[ImageTexture, str]]] | None = None):
+                 params: dict[int, list[tuple[ImageTexture, str]]] | None = None,
+                 anisotropic: bool = False):
         self.textures = textures
+        self.anisotropic = anisotropic  # a lobe needs the shading tangent (frame_s)
         self.bases = dict(bases or {})
         self.mixes = dict(mixes or {})
         self.params = dict(params or {})
@@ -68,7 +71,7 @@ class Shading:
 
     @property
     def need_dp(self) -> bool:
-        return bool(self.bumps)
+        return bool(self.bumps) or self.anisotropic
 
     def apply(self, hit, m: Material, wo: Array3f, active: Bool) -> tuple[Material, Array3f]:
         """The material with its texture's colour, textured weights and parameters, and
@@ -125,6 +128,8 @@ class Shading:
             m.color, ns = out[0], out[1]
             for f, v in zip(fields, out[2:], strict=True):
                 setattr(m, f, v)
+        if self.anisotropic:
+            m.frame_s = shading_tangent(ns, hit.dp_du)
         if m.front is not None:
             # Mitsuba's one-sided BSDFs: the opaque lobes need wo in front of the shading
             # normal (cos theta_i > 0 in its shading frame); what is left is the
@@ -148,6 +153,16 @@ class Shading:
         for mat in self.normal_maps:
             mapped |= hit.material == UInt32(mat)
         return light_mask(dr.select(mapped, hit.ns, hit.n), ns, wi)
+
+
+def shading_tangent(ns: Array3f, dp_du: Array3f) -> Array3f:
+    """Mitsuba's ``sh_frame.s`` (``SurfaceInteraction::initialize_sh_frame``):
+    ``dp/du`` made normal to the shading normal, ``normalize(dp_du - ns (ns.dp_du))``.
+    Where that is undefined (``dp/du`` zero at a sphere's poles, or along ``ns``) any
+    tangent: a set of measure zero."""
+    s = dr.fma(ns, -dr.dot(ns, dp_du), dp_du)
+    n2 = dr.squared_norm(s)
+    return dr.select(n2 > 1e-30, s * dr.rsqrt(n2), coordinate_system(ns)[0])
 
 
 def textured_bases(surfaces) -> dict[int, tuple]:
