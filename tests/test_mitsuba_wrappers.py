@@ -141,7 +141,7 @@ def test_a_checkerboard_is_refused_as_a_bump_height_or_with_textured_colours():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["checkerboard-floor", "mask-opacity", "normalmap-sphere",
                                   "normalmap-mesh", "film-crop", "textured-weights",
-                                  "one-sided"])
+                                  "one-sided", "textured-roughness"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
     """Fails for a checkerboard's colours swapped (relmse 0.29) or bilinear (0.04); a
     mask's opacity swapped with 1 - opacity (0.05) or rtref's max_depth one more or
@@ -149,7 +149,9 @@ def test_path_agrees_with_mitsuba_on_the_same_file(name):
     normal map's t = s x n (0.15) or x and y swapped (0.04), or on the smooth mesh its
     frame about the face normal (p 2e-5); a crop's offset negated or dropped; a
     textured weight's w taken as 1 - w (1.18) or a float checkerboard's grey value not
-    swapped (0.90); one-sided BSDFs shaded from the back (0.20)."""
+    swapped (0.90); one-sided BSDFs shaded from the back (0.20); textured alphas
+    ignored (0.025), alpha_u and alpha_v swapped (0.034) or an isotropic textured
+    alpha's alpha_v row left at its mean in a scene with anisotropy."""
     path = SCENES / f"{name}.xml"
     test = render_estimate(load_quiet(path), seed=1, integrator="path", spp=256)
     c = compare(test, mitsuba_file_estimate(path, 32), alpha=ALPHA)

@@ -151,3 +151,38 @@ def test_photon_mapping_reads_the_weights_at_the_hit():
     other = np.asarray(rtref.render(scene, integrator="photon", spp=64, seed=3),
                        np.float64)
     assert other.mean() == pytest.approx(ref.mean(), rel=0.03)
+
+
+# ---- textured microfacet roughness ----
+
+
+def test_a_textured_alpha_is_read_at_each_hit_and_its_mean_is_the_lobes():
+    """A textured ``alpha`` (isotropic) becomes a ParamMap of the lobe, the lobe's own
+    alpha the texels' mean; in a scene with an anisotropic lobe its grey value sets the
+    alpha_v row too (else the isotropic lobe turns anisotropic where the texture differs
+    from its mean: caught by the file's render, textured-roughness.xml). Fails for the
+    checkerboard's grey value not swapped or the mean taken from color0."""
+    from rtref.materials.shading import param_fields
+
+    s = read(f"""<shape type="sphere"><bsdf type="roughdielectric">
+        {CHECKER.format(name="alpha")}</bsdf></shape>""").objects[0].surface
+    (p,) = s.param_maps
+    assert (p.lobe, p.name) == ("rough_dielectric", "alpha")
+    assert s.rough_dielectric.alpha == pytest.approx((0.15 + 0.9) / 2)
+    assert s.rough_dielectric.alpha_v is None
+    assert param_fields(s, p) == ("q_alpha", "q_alpha_v")
+    assert np.asarray(p.map.pixels)[0, 0, 0] == pytest.approx(0.9)  # eval_1: swapped
+
+
+def test_textured_alpha_u_and_alpha_v_stay_anisotropic_with_equal_means():
+    """Mitsuba's textured carbon (docs scene bsdf_roughconductor_textured_carbon.xml):
+    two checkerboards with the colours swapped have the same mean, but the lobe is
+    anisotropic wherever they differ. Fails where alpha_v is left isotropic because the
+    means are equal."""
+    swapped = CHECKER.replace('"0.15"', '"x"').replace('"0.9"', '"0.15"').replace(
+        '"x"', '"0.9"')
+    s = read(f"""<shape type="sphere"><bsdf type="roughconductor">
+        {CHECKER.format(name="alpha_u")}{swapped.format(name="alpha_v")}</bsdf></shape>
+        """).objects[0].surface
+    assert s.rough.alpha == pytest.approx(s.rough.alpha_v)
+    assert sorted((p.name for p in s.param_maps)) == ["alpha", "alpha_v"]

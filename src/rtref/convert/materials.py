@@ -112,11 +112,15 @@ __all__ = ["Images", "phong_alpha", "schlick_eta", "surface_bsdf", "texture_to_u
 SCHLICK_MAX_REFLECTANCE = 0.9999
 
 
-def _alphas(lobe) -> dict:
-    """A rough lobe's ``alpha``, or ``alpha_u`` and ``alpha_v`` where it is anisotropic."""
+def _alphas(lobe, maps: dict, images: Images, uv_map) -> dict:
+    """A rough lobe's ``alpha``, or ``alpha_u`` and ``alpha_v`` where it is anisotropic;
+    each a grey ``bitmap`` where ``maps`` (its ParamMaps by name) has it textured."""
+    def one(name: str, v: float):
+        return bitmap(maps[name], images, uv_map, grey=True) if name in maps else float(v)
+
     if lobe.alpha_v is None:
-        return {"alpha": float(lobe.alpha)}
-    return {"alpha_u": float(lobe.alpha), "alpha_v": float(lobe.alpha_v)}
+        return {"alpha": one("alpha", lobe.alpha)}
+    return {"alpha_u": one("alpha", lobe.alpha), "alpha_v": one("alpha_v", lobe.alpha_v)}
 
 
 def phong_alpha(n: float) -> float:
@@ -264,6 +268,9 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     kd, ks, kr, kt = s.kd, s.ks, s.kr, s.kt
     opaque: list[tuple[float, dict, bool]] = []
 
+    def maps(lobe: str) -> dict:  # the lobe's textured parameters by name
+        return {p.name: p.map for p in s.param_maps if p.lobe == lobe}
+
     def base(p) -> dict:  # a plastic's base: the surface's texture where it is textured
         return bitmap(s.texture, images, uv_map) if p.textured else rgb(p.diffuse)
 
@@ -298,7 +305,8 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kg > 0.0 and s.rough is not None:
         g = s.rough
         opaque.append((s.kg, {"type": "roughconductor", "distribution": g.distribution,
-                              **_alphas(g), "eta": rgb(g.eta), "k": rgb(g.k),
+                              **_alphas(g, maps("rough"), images, uv_map), "eta": rgb(g.eta),
+                              "k": rgb(g.k),
                               "specular_reflectance": rgb(g.specular)}, False))
     if s.kc > 0.0 and s.rough_plastic is not None:
         c = s.rough_plastic
@@ -330,7 +338,8 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
     if s.kq > 0.0 and s.rough_dielectric is not None:
         q = s.rough_dielectric
         parts.append((s.kq, {"type": "roughdielectric", "distribution": q.distribution,
-                             **_alphas(q), "int_ior": float(q.eta),
+                             **_alphas(q, maps("rough_dielectric"), images, uv_map),
+                             "int_ior": float(q.eta),
                              "ext_ior": 1.0, "sample_visible": bool(q.sample_visible)},
                       False))
     # A thin dielectric of index 1 reflects nothing: Mitsuba's mask (written by ``path``,

@@ -33,7 +33,7 @@ from rtref.geometry.scene_geometry import SceneGeometry
 from rtref.geometry.shapes import GROUPS
 from rtref.geometry.triangles import TriangleGroup
 from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, rough_plastic
-from rtref.materials.shading import PARAM_FIELDS, Shading, textured_bases, textured_mix
+from rtref.materials.shading import Shading, param_fields, textured_bases, textured_mix
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
 from rtref.scene.description import NormalMap, Scene, Surface
@@ -131,7 +131,7 @@ def _shading(surfaces: list[Surface]) -> Shading:
     mixes = {k: textured_mix(s.mix, texture_of(s.mix.weight), s.texture is not None
                              and k not in bases)
              for k, s in enumerate(surfaces) if s.mix is not None}
-    params = {k: [(texture_of(p.map), PARAM_FIELDS[p.lobe, p.name]) for p in s.param_maps]
+    params = {k: [(texture_of(p.map), param_fields(s, p)) for p in s.param_maps]
               for k, s in enumerate(surfaces) if s.param_maps}
     return Shading(textures, bumps, smooth, bases, mixes, params,
                    anisotropic=microfacet.anisotropic(surfaces))

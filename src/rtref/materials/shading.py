@@ -45,15 +45,14 @@ class Shading:
     materials whose texture is a plastic's base, ``{material: (field, a, b, c)}``
     (:func:`textured_bases`; the others' texture is ``C``). ``mixes``: the materials of
     a textured weight, ``{material: textured_mix(...)}``; ``params``: their textured lobe
-    parameters, ``{material: [(grey texture, row field)]}`` (field from
-    :data:`PARAM_FIELDS`)."""
+    parameters, ``{material: [(grey texture, row fields)]}`` (:func:`param_fields`)."""
 
     def __init__(self, textures: list[tuple[int, ImageTexture]],
                  bumps: list[tuple[int, ImageTexture, object]],
                  smooth_bumps: tuple[int, ...] | None = None,
                  bases: dict[int, tuple] | None = None,
                  mixes: dict[int, tuple] | None = None,
-                 params: dict[int, list[tuple[ImageTexture, str]]] | None = None,
+                 params: dict[int, list[tuple[ImageTexture, tuple]]] | None = None,
                  anisotropic: bool = False):
         self.textures = textures
         self.anisotropic = anisotropic  # a lobe needs the shading tangent (frame_s)
@@ -98,7 +97,8 @@ class Shading:
             # sets them: the kernels of other scenes stay as they were.
             fields = ([base[0]] if base is not None else []) + (
                 [f for f in mix[1] if getattr(m, f) is not None] if mix else []) + [
-                f for _, f in self.params.get(mat, ())]
+                f for _, fs in self.params.get(mat, ()) for f in fs
+                if getattr(m, f) is not None]
 
             def look_up(color, ns, *values, mat=mat, here=here, base=base, mix=mix,
                         fields=fields):
@@ -112,8 +112,11 @@ class Shading:
                         values[base[0]] = d * c / (1.0 - dr.fma(a, d, b))
                 if mix is not None:
                     color = _mixed(mix, hit.uv, here, values, color)
-                for tex, f in self.params.get(mat, ()):
-                    values[f] = tex.grey(hit.uv, here)
+                for tex, fs in self.params.get(mat, ()):
+                    g = tex.grey(hit.uv, here)
+                    for f in fs:
+                        if f in values:
+                            values[f] = g
                 if mat in bumps:
                     tex, height = bumps[mat]
                     if height is None:
@@ -189,7 +192,19 @@ def textured_bases(surfaces) -> dict[int, tuple]:
 WEIGHTS = ("kd", "ks", "kr", "kt", "kp", "kh", "kg", "kq", "kc")
 OPAQUE = ("kd", "ks", "kr", "kp", "kg", "kc")
 # The row a textured lobe parameter sets (rtref.scene.textured.ParamMap).
-PARAM_FIELDS = {("rough", "alpha"): "g_alpha", ("rough_dielectric", "alpha"): "q_alpha"}
+PARAM_FIELDS = {("rough", "alpha"): "g_alpha", ("rough", "alpha_v"): "g_alpha_v",
+                ("rough_dielectric", "alpha"): "q_alpha",
+                ("rough_dielectric", "alpha_v"): "q_alpha_v"}
+
+
+def param_fields(surface, p) -> tuple[str, ...]:
+    """The rows a textured parameter ``p`` (rtref.scene.textured.ParamMap) of ``surface``
+    sets: its own, and ``alpha_v``'s too where the lobe is isotropic (a scene with an
+    anisotropic lobe has that row for every surface, equal to ``alpha`` elsewhere)."""
+    lobe = getattr(surface, p.lobe)
+    if p.name == "alpha" and lobe is not None and lobe.alpha_v is None:
+        return PARAM_FIELDS[p.lobe, "alpha"], PARAM_FIELDS[p.lobe, "alpha_v"]
+    return (PARAM_FIELDS[p.lobe, p.name],)
 
 
 def textured_mix(mix, texture: ImageTexture, colour_textured: bool) -> tuple:

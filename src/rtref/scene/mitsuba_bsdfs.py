@@ -283,39 +283,49 @@ class BsdfMapping(TextureMapping):
             out.mix = (weight, _sum(at0, other), _sum(at1, other))
         return out
 
-    def _microfacets(self, i: int, value, params, prefix: str, what: str):
-        """The constant alpha (``alpha_u``), ``alpha_v`` (None where isotropic) and the
-        distribution of a rough BSDF node, and what is wrong with them (``what`` names
-        the rtref lobe in the messages)."""
+    def _microfacets(self, i: int, value, params, prefix: str, lobe: str):
+        """The alpha (``alpha_u``), ``alpha_v`` (None where isotropic) and the
+        distribution of a rough BSDF node, each alpha a constant > 0 or a bitmap or
+        checkerboard (its grey value at each hit: a :class:`ParamMap` of ``lobe``, the
+        lobe's alpha then the texels' mean), and what is wrong with them."""
         props = self.nodes.props[i]
-        bad = []
+        bad, maps = [], []
+
+        def one(name: str, field: str) -> float | None:
+            t = self.nodes.named(i, name)
+            if self.is_image(t):
+                g = self.grey(t, params, f"{prefix}{name}.")
+                if g is None:  # the texture's own problems are recorded too
+                    bad.append(f"'{name}': an unusable texture")
+                    return None
+                maps.append(ParamMap(lobe, field, g))
+                return _grey_mean(g)
+            a = value(name + ".value")
+            if a is None or a.size != 1 or not np.isfinite(a[0]) or not a[0] > 0:
+                bad.append(f"'{name}': found {a}, expected a constant > 0, a bitmap or a "
+                           "checkerboard")
+                return None
+            return float(a[0])
+
         alpha_v = None
-        if any(prefix + key in params.keys() for key in ("alpha_u.value", "alpha_v.value")):
-            alpha, av = value("alpha_u.value"), value("alpha_v.value")
-            for name, a in (("alpha_u", alpha), ("alpha_v", av)):
-                if a is None or a.size != 1 or not np.isfinite(a[0]) or not a[0] > 0:
-                    bad.append(f"'{name}': found {a}, expected a constant > 0 (rtref's "
-                               f"{what} is not textured)")
-            if not bad and av[0] != alpha[0]:
-                alpha_v = float(av[0])
+        if any(k.startswith((prefix + "alpha_u.", prefix + "alpha_v.")) for k in params.keys()):
+            alpha, av = one("alpha_u", "alpha"), one("alpha_v", "alpha_v")
+            if alpha is not None and av is not None and (av != alpha or maps):
+                alpha_v = av  # a textured alpha_v is a row of its own
         else:
-            alpha = value("alpha.value")
-            if alpha is None or alpha.size != 1 or not np.isfinite(alpha[0]) \
-                    or not alpha[0] > 0:
-                bad.append(f"'alpha': found {alpha}, expected a constant > 0 (rtref's "
-                           f"{what} is not textured)")
+            alpha = one("alpha", "alpha")
         dist = str(props.get("distribution", "beckmann"))
         if dist not in ("ggx", "beckmann"):
             bad.append(f"'distribution' {dist}: expected 'ggx' or 'beckmann'")
-        return (float(alpha[0]) if not bad else None), alpha_v, dist, bad
+        return (alpha if not bad else None), alpha_v, dist, bad, tuple(maps)
 
     def rough_dielectric(self, i: int, value, params, prefix: str,
                          twosided: bool) -> Lobes | None:
         """``roughdielectric`` as the lobe ``k_q`` (rtref.materials.rough_dielectric):
-        of constant alpha (or alpha_u, alpha_v), untinted (Mitsuba's ``twosided``
-        refuses it)."""
-        alpha, alpha_v, dist, bad = self._microfacets(i, value, params, prefix,
-                                                      "rough dielectric")
+        of alpha (or alpha_u, alpha_v) constant or textured, untinted (Mitsuba's
+        ``twosided`` refuses it)."""
+        alpha, alpha_v, dist, bad, maps = self._microfacets(
+            i, value, params, prefix, "rough_dielectric")
         visible = bool(self.nodes.props[i].get("sample_visible", True))
         if alpha_v is not None and not visible:
             bad.append("'sample_visible' false with 'alpha_u' != 'alpha_v': rtref's "
@@ -332,7 +342,7 @@ class BsdfMapping(TextureMapping):
             self.problem(i, "; ".join(bad))
             return None
         return Lobes(kq=1.0, rough_dielectric=RoughDielectric(alpha, dist, float(eta[0]),
-                                                              visible, alpha_v))
+                                                              visible, alpha_v), maps=maps)
 
     def rough_plastic(self, i: int, value, params, prefix: str,
                       twosided: bool) -> Lobes | None:
@@ -383,19 +393,20 @@ class BsdfMapping(TextureMapping):
     def rough_conductor(self, i: int, value, params, prefix: str,
                         twosided: bool) -> Lobes | None:
         """``roughconductor`` as the lobe ``k_g`` (rtref.materials.microfacet):
-        of constant alpha (or alpha_u, alpha_v), eta, k and specular_reflectance."""
-        alpha, alpha_v, dist, bad = self._microfacets(i, value, params, prefix,
-                                                      "rough conductor")
+        of alpha (or alpha_u, alpha_v) constant or textured, of constant eta, k and
+        specular_reflectance."""
+        alpha, alpha_v, dist, bad, maps = self._microfacets(
+            i, value, params, prefix, "rough")
         eta, k, r = (rgb(value(key + ".value", np.ones(1) if key[0] == "s" else None))
                      for key in ("eta", "k", "specular_reflectance"))
         bad += _conductor_problems(eta, k, r)
         if bad:
-            self.problem(i, "; ".join(bad) + " (constants: rtref's rough conductor is not "
-                            "textured)")
+            self.problem(i, "; ".join(bad) + " (eta, k and specular_reflectance: constants "
+                            "in rtref's rough conductor)")
             return None
         return Lobes(kg=1.0, one_sided=not twosided, two_sided=twosided, rough=RoughConductor(
             alpha, dist, tuple(map(float, eta)), tuple(map(float, k)),
-            tuple(map(float, r)), alpha_v))
+            tuple(map(float, r)), alpha_v), maps=maps)
 
     def mask(self, i: int, value, params, prefix: str, twosided: bool) -> Lobes | None:
         """``mask`` of ``opacity`` a (a constant, or a grey texture read at each hit:

@@ -40,7 +40,8 @@ class TexturedMix:
 class ParamMap:
     """A lobe's parameter read from ``map`` at each hit: ``lobe`` ``"rough"`` (the rough
     conductor) or ``"rough_dielectric"``, ``name`` ``"alpha"`` (Mitsuba's textured
-    ``alpha``; Mitsuba clamps it to 1e-4 from below, as rtref's lobes do)."""
+    ``alpha`` or ``alpha_u``) or ``"alpha_v"``; Mitsuba clamps them to 1e-4 from below, as
+    rtref's lobes do."""
 
     lobe: str
     name: str
