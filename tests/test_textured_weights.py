@@ -185,4 +185,4 @@ def test_textured_alpha_u_and_alpha_v_stay_anisotropic_with_equal_means():
         {CHECKER.format(name="alpha_u")}{swapped.format(name="alpha_v")}</bsdf></shape>
         """).objects[0].surface
     assert s.rough.alpha == pytest.approx(s.rough.alpha_v)
-    assert sorted((p.name for p in s.param_maps)) == ["alpha", "alpha_v"]
+    assert sorted(p.name for p in s.param_maps) == ["alpha", "alpha_v"]
