@@ -275,9 +275,9 @@ def test_hit_tangents_are_mitsubas_sh_frame_s():
 
 
 def test_reader_values_and_refusals():
-    """alpha_u, alpha_v of the file are read (alpha_v None where they are equal); textured
-    alpha_u, a non-positive alpha_v and Walter's sampler on an anisotropic rough
-    dielectric are refused, each located. Fails if alpha_u and alpha_v are read swapped
+    """alpha_u, alpha_v of the file are read (alpha_v None where they are equal); Walter's
+    sampler on an anisotropic rough dielectric is refused, located (textured alphas:
+    tests/test_textured_weights.py). Fails if alpha_u and alpha_v are read swapped
     or the refusals go."""
     objs = rtref.load(FILE).objects
     assert (objs[1].surface.rough.alpha, objs[1].surface.rough.alpha_v) == \
@@ -292,11 +292,7 @@ def test_reader_values_and_refusals():
         type="roughconductor"><float name="alpha_u" value="0.2"/><float name="alpha_v"
         value="0.2"/></bsdf></shape>{SENSOR}</scene>""")
     assert same.objects[0].surface.rough.alpha_v is None
-    tex = '<texture type="bitmap" name="alpha_u"><string name="filename" ' \
-          'value="bitmap-ramp.png"/></texture>'
     xml = f"""<scene version="3.0.0">
-        <shape type="sphere"><bsdf type="roughconductor">{tex}
-            <float name="alpha_v" value="0.3"/></bsdf></shape>
         <shape type="sphere"><bsdf type="roughdielectric"><float name="alpha_u" value="0.1"/>
             <float name="alpha_v" value="0.3"/><boolean name="sample_visible" value="false"/>
             </bsdf></shape>
@@ -304,8 +300,7 @@ def test_reader_values_and_refusals():
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q-aniso.xml")
     msg = str(e.value)
-    assert "q-aniso.xml:2:" in msg and "'alpha_u'" in msg, msg
-    assert "q-aniso.xml:4:" in msg and "sample_visible" in msg, msg
+    assert "q-aniso.xml:2:" in msg and "sample_visible" in msg, msg
 
 
 def test_converter_writes_alpha_u_and_alpha_v_back(tmp_path):

@@ -219,25 +219,21 @@ def test_path_agrees_with_mitsuba_on_the_same_file():
 
 
 def test_reader_values_and_refusals():
-    """The file's alpha, distribution, eta, k and tint are read; a non-positive alpha_v,
-    textured alpha and an unknown distribution are refused, each located (anisotropic
-    alpha: tests/test_bsdf_anisotropic.py)."""
+    """The file's alpha, distribution, eta, k and tint are read; a non-positive alpha_v
+    and an unknown distribution are refused, each located (anisotropic alpha:
+    tests/test_bsdf_anisotropic.py; textured: tests/test_textured_weights.py)."""
     s = rtref.load(SCENES / "roughconductor.xml").objects[2].surface
     assert s.kg == 1.0 and s.kd == 0.0 and s.kr == 0.0
     assert s.rough.distribution == "beckmann" and s.rough.alpha == pytest.approx(0.35)
     assert s.rough.specular == pytest.approx((0.9, 0.8, 1.0))
-    tex = '<texture type="bitmap" name="alpha"><string name="filename" ' \
-          'value="bitmap-ramp.png"/></texture>'
     xml = f"""<scene version="3.0.0">
         <shape type="sphere"><bsdf type="roughconductor"><float name="alpha_u" value="0.1"/>
             <float name="alpha_v" value="-0.3"/></bsdf></shape>
-        <shape type="sphere"><bsdf type="roughconductor">{tex}</bsdf></shape>
         {SENSOR}</scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q-rough.xml")
     msg = str(e.value)
     assert "q-rough.xml:2:" in msg and "'alpha_v'" in msg, msg
-    assert "q-rough.xml:4:" in msg and "'alpha'" in msg, msg
 
 
 def test_converter_writes_it_back(tmp_path):
@@ -371,7 +367,7 @@ def test_converter_writes_a_mixture_back(tmp_path):
     out = tmp_path / "mix.xml"
     with pytest.warns(ConversionWarning, match="mirror reflections"):
         write_mitsuba_xml(scene, out)
-    with pytest.warns(SceneWarning, match="non-white diffuse"):
+    with pytest.warns(SceneWarning, match="smooth lobe other than a white diffuse"):
         b = rtref.load(out).objects[0].surface
     assert b.kg == pytest.approx(0.5) and b.kr == pytest.approx(0.2)
     assert b.kd == pytest.approx(0.3) and b.color == pytest.approx(s.color, rel=1e-6)

@@ -188,10 +188,9 @@ def test_path_agrees_with_mitsuba_on_the_same_file():
 
 def test_reader_values_and_refusals():
     """The file's alpha, distribution, indices and sample_visible are read, and the blend
-    weighs the lobe; a non-positive alpha_v, a textured alpha, a tint, a mix with a diffuse
-    lobe Mitsuba shades from the front only (light through the dielectric sees its back:
-    rtref's render was brighter there by 2-4 standard errors per pixel at 2048 spp) and
-    a mix with a rough conductor are refused, each located."""
+    weighs the lobe; a non-positive alpha_v, a tint and a mix with a rough conductor are
+    refused, each located (a mix with a one-sided diffuse lobe is exact now that the
+    lobe is black from the back: tests/test_mitsuba_wrappers.py, one-sided.xml)."""
     objs = rtref.load(FILE).objects
     s, w, b = objs[2].surface, objs[3].surface, objs[4].surface
     assert s.kq == 1.0 and s.kd == 0.0 and s.rough_dielectric == RoughDielectric(
@@ -200,24 +199,17 @@ def test_reader_values_and_refusals():
         .sample_visible and w.rough_dielectric.eta == pytest.approx(1.333, abs=1e-3)
     assert b.kq == pytest.approx(0.6) and b.kd == pytest.approx(0.4)
     assert b.rough_dielectric.eta == pytest.approx(1.5046 / 1.000277)  # bk7 in air
-    tex = '<texture type="bitmap" name="alpha"><string name="filename" ' \
-          'value="bitmap-ramp.png"/></texture>'
     xml = f"""<scene version="3.0.0">
         <shape type="sphere"><bsdf type="roughdielectric"><float name="alpha_u" value="0.1"/>
             <float name="alpha_v" value="0"/></bsdf></shape>
-        <shape type="sphere"><bsdf type="roughdielectric">{tex}</bsdf></shape>
         <shape type="sphere"><bsdf type="roughdielectric">
             <rgb name="specular_transmittance" value="0.5, 1, 1"/></bsdf></shape>
-        <shape type="sphere"><bsdf type="blendbsdf"><float name="weight" value="0.5"/>
-            <bsdf type="diffuse"/><bsdf type="roughdielectric"/></bsdf></shape>
         {SENSOR}</scene>"""
     with pytest.raises(SceneError) as e:
         rtref.loads(xml, base_dir=SCENES, source_name="q-rough.xml")
     msg = str(e.value)
     assert "q-rough.xml:2:" in msg and "'alpha_v'" in msg, msg
-    assert "q-rough.xml:4:" in msg and "'alpha'" in msg, msg
-    assert "q-rough.xml:5:" in msg and "specular_transmittance" in msg, msg
-    assert "q-rough.xml:7:" in msg and "'twosided'" in msg, msg
+    assert "q-rough.xml:4:" in msg and "specular_transmittance" in msg, msg
     mixed = f"""<scene version="3.0.0"><shape type="sphere"><bsdf type="blendbsdf">
         <float name="weight" value="0.5"/>
         <bsdf type="twosided"><bsdf type="roughconductor"/></bsdf>

@@ -110,7 +110,9 @@ def _differences(a, b, where: str) -> list[str]:
         return [d for f in dataclasses.fields(a) if f.name not in IGNORED
                 for d in _differences(getattr(a, f.name), getattr(b, f.name),
                                       f"{where}.{f.name}")]
-    if isinstance(a, list) and isinstance(b, list):
+    if (isinstance(a, list) and isinstance(b, list)) or (
+            isinstance(a, tuple) and isinstance(b, tuple)
+            and any(dataclasses.is_dataclass(x) for x in a + b)):
         if len(a) != len(b):
             return [f"{where}: {len(a)} != {len(b)} items"]
         return [d for i, (x, y) in enumerate(zip(a, b, strict=True))

@@ -25,9 +25,11 @@ from helpers import mitsuba_file_estimate
 from rtref.scene import SceneError, SceneWarning
 from rtref.scene.description import Mesh, Sphere
 from rtref.scene.mitsuba_shapes import (
+    DISK_RINGS,
     DISK_SEGMENTS,
     TUBE_SEGMENTS,
     disk_local,
+    disk_polar,
     outline_error,
     tube_local,
 )
@@ -47,7 +49,8 @@ def load_quiet(path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["instance-groups", "cylinder-tube", "disk-light",
-                                  "bitmap-textures", "bumpmap-sphere", "bumpmap-rectangle"])
+                                  "bitmap-textures", "bumpmap-sphere", "bumpmap-rectangle",
+                                  "disk-textured"])
 def test_path_agrees_with_mitsuba_on_the_same_file(name):
     path = SCENES / f"{name}.xml"
     scene = load_quiet(path)
@@ -163,6 +166,36 @@ def test_disk_and_tube_have_the_circles_area_and_lie_near_it():
                                                                       keepdims=True))
 
 
+def test_a_textured_disks_grid_interpolates_mitsubas_polar_uv():
+    """The polar grid of a textured disk (disk_polar): the fan's area, fronts toward +z,
+    and at 4e5 random points the interpolated uv against Mitsuba's ``(r, phi / 2 pi)``:
+    u within 1 - cos(pi / n), v within 1 / (4 n R r) outside the innermost of the R
+    rings and 1 / 2n inside it (the largest errors seen are within 1e-4 of these).
+    Fails for the centre's vertices at a segment's first angle (v off by 1 / n there)
+    or rings at other radii than their u. (disk-textured.xml against Mitsuba fails for
+    u and v swapped.)"""
+    P, F, UV = disk_polar()
+    assert _area(P, F) == pytest.approx(math.pi, rel=1e-9)
+    n = np.cross(P[F[:, 1]] - P[F[:, 0]], P[F[:, 2]] - P[F[:, 0]])
+    assert np.all(n[:, 2] > 0)
+    rng = np.random.default_rng(3)
+    k = rng.integers(0, len(F), 400_000)
+    a, b = rng.random(len(k)), rng.random(len(k))
+    flip = a + b > 1
+    a[flip], b[flip] = 1 - a[flip], 1 - b[flip]
+    w = np.stack([1 - a - b, a, b], axis=1)
+    p = np.einsum("ij,ijk->ik", w, P[F][k][:, :, :2])
+    uv = np.einsum("ij,ijk->ik", w, UV[F][k])
+    r = np.hypot(p[:, 0], p[:, 1])
+    v = (np.arctan2(p[:, 1], p[:, 0]) / (2 * math.pi)) % 1.0
+    dv = np.abs(uv[:, 1] - v)
+    dv = np.minimum(dv, 1 - dv)
+    inner = r < 1 / DISK_RINGS
+    assert np.abs(uv[:, 0] - r).max() <= 1 - math.cos(math.pi / DISK_SEGMENTS) + 1e-9
+    assert np.all(dv[~inner] * r[~inner] <= (1 + 1e-6) / (4 * DISK_SEGMENTS * DISK_RINGS))
+    assert dv[inner].max() < 0.5 / DISK_SEGMENTS
+
+
 def test_placed_disks_and_tubes_keep_the_area_of_mitsubas_shapes():
     scene = load_quiet(SCENES / "cylinder-tube.xml")
     tube = scene.objects[1]
@@ -233,6 +266,7 @@ def test_plugins_without_an_equivalent_are_listed_in_one_error():
 def test_values_without_an_equivalent_are_listed_in_one_error():
     tex = '<texture type="bitmap" name="reflectance"><string name="filename" ' \
           'value="bitmap-ramp.png"/>'
+    bump = tex.replace(' name="reflectance"', "") + "</texture>"
     xml = f"""<scene version="3.0.0">
         <shape type="sphere"><bsdf type="diffuse">{tex}
             <string name="wrap_mode" value="mirror"/></texture></bsdf></shape>
@@ -240,7 +274,7 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
             <string name="wrap_mode" value="clamp"/></texture></bsdf></shape>
         <shape type="sphere"><bsdf type="diffuse">{tex}<transform name="to_uv">
             <rotate z="1" angle="30"/></transform></texture></bsdf></shape>
-        <shape type="disk"><bsdf type="diffuse">{tex}</texture></bsdf></shape>
+        <shape type="disk"><bsdf type="bumpmap">{bump}<bsdf type="diffuse"/></bsdf></shape>
         <shape type="sphere"><bsdf type="blendbsdf"><float name="weight" value="0.5"/>
             <bsdf type="diffuse">{tex}</texture></bsdf><bsdf type="diffuse"/></bsdf></shape>
         <shape type="sphere"><bsdf type="twosided"><bsdf type="bumpmap">
@@ -254,7 +288,7 @@ def test_values_without_an_equivalent_are_listed_in_one_error():
         rtref.loads(xml, base_dir=SCENES, source_name="q.xml")
     msg = str(e.value)
     for line, what in [(2, "'wrap_mode' mirror"), (4, "'wrap_mode' clamp"),
-                       (6, "rotates, shears"), (8, "disk: Mitsuba's disk has polar"),
+                       (6, "rotates, shears"), (8, "bump or normal map on a disk"),
                        (9, "textured diffuse lobe mixed"), (11, "bumpmap inside another"),
                        (14, "principal_point_offset_x")]:
         assert f"q.xml:{line}:" in msg and what in msg, (line, what, msg)

@@ -73,7 +73,7 @@ def test_the_per_hit_constant_is_mitsubas_formula_on_the_texture():
     """``D`` at a hit of the textured sphere equals ``plastic_diffuse`` (the constant
     plastic's float64 formula, nonlinear) of the texture's value there; fails if the
     texture is ignored, goes to C only, or nonlinear is dropped."""
-    from rtref.core.backend import Array2f, Float, UInt32
+    from rtref.core.backend import Array2f, Array3f, Float, UInt32
     from rtref.device.scene import build
 
     scene = rtref.load(FILE)
@@ -92,9 +92,9 @@ def test_the_per_hit_constant_is_mitsubas_formula_on_the_texture():
 
     hit = Hit()
     hit.uv = hit.uv_
-    hit.ns = None
+    hit.ns = Array3f(0.0, 0.0, 1.0)  # seen from the front (one-sided plastics)
     m = dev.materials.at(hit.material, True, dev.effects)
-    m, _ = dev.shading.apply(hit, m, None, True)
+    m, _ = dev.shading.apply(hit, m, Array3f(0.0, 0.0, 1.0), True)
     got = np.asarray(m.p_diffuse).T
     d = np.asarray(textures[mat].lookup(hit.uv), np.float64).T
     p = scene.objects[1].surface.plastic

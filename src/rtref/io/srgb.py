@@ -9,6 +9,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+# Rec. 709 / sRGB luminance weights, as in Mitsuba 3's ``luminance()`` (spectrum.h).
+LUMINANCE = (0.212671, 0.715160, 0.072169)
+
 __all__ = ["srgb_decode", "srgb_encode"]
 
 _ENCODED_KNEE = 0.04045

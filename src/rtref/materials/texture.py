@@ -59,13 +59,12 @@ from __future__ import annotations
 import numpy as np
 
 from rtref.core.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
+from rtref.io.srgb import LUMINANCE
 from rtref.scene.description import BumpMap, ImageMap
 from rtref.scene.textured import GreyMap
 
 __all__ = ["LUMINANCE", "ImageTexture", "as_rgb"]
 
-# Rec. 709 / sRGB luminance weights, as in Mitsuba 3's ``luminance()`` (spectrum.h).
-LUMINANCE = (0.212671, 0.715160, 0.072169)
 
 
 def as_rgb(pixels: np.ndarray) -> np.ndarray:

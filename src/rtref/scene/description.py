@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,9 +26,6 @@ from rtref.scene.mitsuba_materials import (
     RoughPlastic,
     Vec3,
 )
-
-if TYPE_CHECKING:
-    from rtref.scene.textured import ParamMap, TexturedMix
 
 __all__ = ["Background", "BumpMap", "CSG", "Camera", "Conductor", "Cylinder",
            "EnvironmentMap", "FilmCrop", "ImageMap", "LIGHT_KINDS", "Light", "Location",
@@ -170,10 +166,11 @@ class Surface:
     rough_dielectric: RoughDielectric | None = None
     kc: float = 0.0  # k_c, Mitsuba's rough plastic
     rough_plastic: RoughPlastic | None = None
-    # Values textures set at each hit (rtref.scene.textured): the weights of a textured
-    # blend or mask, and textured lobe parameters.
-    mix: TexturedMix | None = None
-    param_maps: tuple[ParamMap, ...] = ()
+    # Values textures set at each hit (rtref.scene.textured, which imports this module):
+    # the weights of a textured blend or mask (a TexturedMix), and textured lobe
+    # parameters (ParamMaps).
+    mix: object | None = None
+    param_maps: tuple = ()
     # Mitsuba's opaque BSDFs outside a ``twosided``: the opaque lobes (k_d, k_s, k_r,
     # k_p, k_g, k_c) are black where the side toward the viewer is the back, the side
     # the normal does not point to (rtref.materials.shading). The scene format's

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rtref.materials.texture import LUMINANCE
+from rtref.io.srgb import LUMINANCE
 from rtref.scene.description import (
     Conductor,
     ImageMap,

@@ -32,10 +32,11 @@ from rtref.scene.mitsuba_values import (
     vec,
 )
 
-__all__ = ["DISK_SEGMENTS", "TUBE_SEGMENTS", "ShapeMapping", "disk_local", "outline_error",
-           "tube_local"]
+__all__ = ["DISK_SEGMENTS", "TUBE_SEGMENTS", "ShapeMapping", "disk_local", "disk_polar",
+           "outline_error", "tube_local"]
 
 DISK_SEGMENTS = 512
+DISK_RINGS = 16  # of a textured disk's polar grid (disk_polar)
 TUBE_SEGMENTS = 512
 
 
@@ -64,6 +65,35 @@ def disk_local(n: int = DISK_SEGMENTS) -> tuple[np.ndarray, np.ndarray]:
                    np.column_stack([rr * np.cos(phi), rr * np.sin(phi), np.zeros(n)])])
     j = np.arange(n)
     return P, np.column_stack([np.zeros(n, np.int64), 1 + j, 1 + (j + 1) % n])
+
+
+def disk_polar(n: int = DISK_SEGMENTS, rings: int = DISK_RINGS) -> tuple[np.ndarray, ...]:
+    """Mitsuba's unit disk as a polar grid of ``rings`` rings of ``n`` segments, the fan's
+    outline: positions, faces and Mitsuba's UVs ``(r, phi / 2 pi)`` at the vertices (the
+    seam doubled so that ``v`` runs to 1; the centre once per segment, at the segment's
+    mid angle). Linear between vertices, ``u`` is within ``1 - cos(pi / n)`` of ``r``,
+    and ``v`` of ``phi / 2 pi`` within ``1 / (4 n rings r)`` outside the innermost ring,
+    ``1 / 2n`` inside it (the largest errors on 4e5 random points;
+    tests/test_mitsuba_reader_plugins.py)."""
+    rr = _disk_radius(n)
+    phi = 2.0 * math.pi * np.arange(n + 1) / n
+    r = rr * np.arange(1, rings + 1) / rings
+    ring = np.stack([np.column_stack([ri * np.cos(phi), ri * np.sin(phi), np.zeros(n + 1)])
+                     for ri in r])  # (rings, n + 1, 3)
+    uv = np.stack([np.column_stack([np.full(n + 1, ri), np.arange(n + 1) / n]) for ri in r])
+    P = np.vstack([np.zeros((n, 3)), ring.reshape(-1, 3)])
+    UV = np.vstack([np.column_stack([np.zeros(n), (np.arange(n) + 0.5) / n]),
+                    uv.reshape(-1, 2)])
+    j = np.arange(n)
+
+    def at(i, k):  # vertex of ring i (0-based), segment corner k
+        return n + i * (n + 1) + k
+
+    faces = [np.column_stack([j, at(0, j), at(0, j + 1)])]
+    for i in range(rings - 1):
+        a0, a1, b0, b1 = at(i, j), at(i, j + 1), at(i + 1, j), at(i + 1, j + 1)
+        faces += [np.column_stack([a0, b0, b1]), np.column_stack([a0, b1, a1])]
+    return P, np.vstack(faces).astype(np.int64), UV
 
 
 def tube_local(n: int = TUBE_SEGMENTS) -> tuple[np.ndarray, ...]:
@@ -158,15 +188,25 @@ class ShapeMapping:
                             "Mitsuba's normals then disagree with its winding")
             return None
         if kind == "Disk":
-            if surface.texture is not None or surface.bumpmap is not None:
-                self.problem(i, "a texture or bump map on a disk: Mitsuba's disk has polar "
-                                "UVs, which rtref's meshes cannot interpolate")
+            if surface.bumpmap is not None:  # dp/du of the facets, not the disk's
+                self.problem(i, "a bump or normal map on a disk: rtref's facets have other "
+                                "tangents than Mitsuba's polar disk")
                 return None
-            P, F = disk_local()
-            N = UV = None
             gap = outline_error(_disk_radius(DISK_SEGMENTS), DISK_SEGMENTS)
-            self.note(i, f"a disk becomes a fan of {DISK_SEGMENTS} triangles of the same "
-                         f"area, its rim within {gap:.1e} of the radius")
+            N = None
+            if _textured(surface):
+                P, F, UV = disk_polar()
+                self.note(i, f"a textured disk becomes a polar grid of {len(F)} triangles "
+                             f"of the same area, its rim within {gap:.1e} of the radius, "
+                             "Mitsuba's uv (r, phi / 2 pi) at the vertices and within "
+                             f"{1.0 - math.cos(math.pi / DISK_SEGMENTS):.1e} in u between "
+                             f"them, in v within {0.25 / DISK_SEGMENTS / DISK_RINGS:.1e} / r "
+                             "(r the distance from the centre over the radius; "
+                             f"{0.5 / DISK_SEGMENTS:.1e} inside r < 1/{DISK_RINGS})")
+            else:
+                (P, F), UV = disk_local(), None
+                self.note(i, f"a disk becomes a fan of {DISK_SEGMENTS} triangles of the same "
+                             f"area, its rim within {gap:.1e} of the radius")
         elif kind == "Cylinder":
             if isinstance(surface.bumpmap, NormalMap):  # facets' dp/du, not the tube's
                 self.problem(i, "a normal map on a cylinder: rtref's tube of facets has "
@@ -193,3 +233,8 @@ class ShapeMapping:
         obj = mesh_from_arrays(P, F, N, UV, smooth=N is not None, file=Path(name),
                                surface=surface, location=loc)
         return obj
+
+
+def _textured(surface) -> bool:
+    """Whether anything of ``surface`` is looked up by uv."""
+    return surface.texture is not None or surface.mix is not None or bool(surface.param_maps)
