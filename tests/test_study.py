@@ -366,3 +366,32 @@ def test_a_scene_digest_skips_quoted_values_that_cannot_be_file_names(tmp_path):
     a = scene_digest(p)
     (tmp_path / "tex.png").write_bytes(b"two")
     assert scene_digest(p) != a  # the named file still counts
+
+
+def test_a_scene_digest_follows_includes_and_mitsubas_path_folders(tmp_path):
+    """Mitsuba's files share data through ``<path value="../common"/>`` and include each
+    other: a mesh named inside an included file and found in a ``<path>`` folder is
+    part of the scene. What would make it fail: names looked up beside the scene file
+    only (the mesh's change kept the old digest, and a study reused stale renders)."""
+    from rtref.study.jobs import scene_digest
+
+    common = tmp_path / "common"
+    (common / "meshes").mkdir(parents=True)
+    mesh = common / "meshes" / "m.ply"
+    mesh.write_bytes(b"one")
+    scenes = tmp_path / "scenes"
+    (scenes / "include").mkdir(parents=True)
+    (scenes / "include" / "part.xml").write_text(
+        '<scene version="3.0.0"><shape type="ply"><string name="filename" '
+        'value="meshes/m.ply"/></shape></scene>')
+    p = scenes / "s.xml"
+    p.write_text('<scene version="3.0.0"><path value="../common"/>'
+                 '<include filename="include/part.xml"/></scene>')
+    a = scene_digest(p)
+    mesh.write_bytes(b"two")
+    b = scene_digest(p)
+    assert b != a
+    (scenes / "include" / "part.xml").write_text(
+        '<scene version="3.0.0"><shape type="ply"><string name="filename" '
+        'value="meshes/m.ply"/><boolean name="face_normals" value="true"/></shape></scene>')
+    assert scene_digest(p) != b  # the included file itself counts too

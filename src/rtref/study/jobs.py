@@ -21,6 +21,7 @@ import functools
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import asdict, dataclass, field
@@ -206,24 +207,41 @@ def mitsuba_version() -> str:
 
 
 def scene_digest(path) -> str:
-    """A digest of a scene file and the files beside it that it names (meshes, images):
-    a change to any of them is a new scene. Files are found by their names appearing in
-    the scene's text, so the digest never misses one the scene reads by a plain name."""
+    """A digest of a scene file and the files it names (meshes, images, included scene
+    files, and theirs): a change to any of them is a new scene. Files are found by their
+    names appearing in the scene's text, beside the file or in a folder a Mitsuba file's
+    ``<path value="...">`` adds (Mitsuba's file resolver), so the digest never misses one
+    the scene reads by a plain name."""
     path = Path(path)
-    text = path.read_bytes()
-    h = hashlib.sha256(text)
-    base = path.parent
-    decoded = text.decode("utf-8", "replace")
-    for attr in sorted(set(_quoted(decoded))):
-        candidate = (base / attr)
-        try:
-            named = candidate.is_file() and candidate.resolve() != path.resolve()
-        except OSError:  # not a name at all (a sampled spectrum's "400:0.04, ..." list)
-            continue
-        if named:
-            h.update(attr.encode())
-            h.update(hashlib.sha256(candidate.read_bytes()).digest())
+    h = hashlib.sha256(path.read_bytes())
+    _named_files(path, [path.parent], h, {path.resolve()})
     return h.hexdigest()[:20]
+
+
+def _named_files(path: Path, folders: list[Path], h, seen: set[Path]) -> None:
+    """Hash into ``h`` the files named in ``path``'s text and found in ``folders`` (and
+    those its ``<path>`` elements add); an included ``.xml`` file's named files too."""
+    decoded = path.read_bytes().decode("utf-8", "replace")
+    folders = folders + [path.parent / v for v in _PATH_ELEMENT.findall(decoded)]
+    for attr in sorted(set(_quoted(decoded))):
+        for folder in folders:
+            candidate = folder / attr
+            try:
+                named = candidate.is_file()
+                where = candidate.resolve() if named else None
+            except OSError:  # not a name at all (a sampled spectrum's "400:0.04, ..." list)
+                break
+            if named:
+                if where not in seen:
+                    seen.add(where)
+                    h.update(attr.encode())
+                    h.update(hashlib.sha256(candidate.read_bytes()).digest())
+                    if candidate.suffix.lower() == ".xml":  # an include: its own names
+                        _named_files(candidate, folders + [candidate.parent], h, seen)
+                break
+
+
+_PATH_ELEMENT = re.compile(r"<path\s+value\s*=\s*[\"']([^\"']*)[\"']")
 
 
 def _quoted(text: str) -> list[str]:
