@@ -170,18 +170,49 @@ def test_sample_weight_is_eval_over_pdf_and_flux_is_kept(dist, alpha, visible, t
         assert abs(mw.mean() - w[:, 0].mean()) < 5 * (mw.std() + w[:, 0].std()) / math.sqrt(n)
 
 
+@pytest.mark.parametrize("dist,visible", [("beckmann", False), ("beckmann", True),
+                                           ("ggx", False)])
+@pytest.mark.parametrize("theta", [30.0, 150.0])
+def test_a_near_smooth_lobe_keeps_its_expectation(dist, visible, theta):
+    """At alpha 1e-4 (Mitsuba's clamp; a textured alpha of 0) rtref's mean sample weight
+    equals Mitsuba's with visible normals (whose weight has no D: a reference of the
+    lobe's albedo), within 5 standard errors. Fails for Walter's sampler where D is
+    evaluated from ``1 - cos^2 theta_m``, which float32 rounds in steps of 12 alpha^2
+    (10-15 % low); with visible normals D cancels in the weight (its coarse values in
+    next-event estimation and MIS are caught by the near-smooth file, below)."""
+    alpha = 1e-4
+    bsdf, m, _ = device(rough_surface(dist, alpha, 1.5, visible))
+    valid, w, _, _ = _sampled(bsdf, m, theta)
+    n = len(valid)
+    b = mi_rough(dist, alpha, 1.5, True)
+    rng = np.random.default_rng(7)
+    u = rng.random((3, n)).astype(np.float32)
+    si = mi.SurfaceInteraction3f()
+    si.wi = mi.Vector3f(*(np.repeat(directions([theta]), n, 0).T.astype(np.float32)))
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0, 0, 1))
+    _, mw = b.sample(mi.BSDFContext(), si, mi.Float(u[0]), mi.Point2f(u[1], u[2]))
+    mw = np.asarray(mw)[0] if np.asarray(mw).ndim == 2 else np.asarray(mw)
+    mw = np.where(np.isfinite(mw), mw, 0.0)
+    se = (mw.std() + w[:, 0].std()) / math.sqrt(n)
+    assert abs(w[:, 0].mean() - mw.mean()) < 5 * se + 1e-4, (w[:, 0].mean(), mw.mean())
+
+
 FILE = SCENES / "roughdielectric-spheres.xml"
 
 
 @pytest.mark.slow
-def test_path_agrees_with_mitsuba_on_the_same_file():
+@pytest.mark.parametrize("name", ["roughdielectric-spheres", "roughdielectric-near-smooth"])
+def test_path_agrees_with_mitsuba_on_the_same_file(name):
     """rtref's path tracer against Mitsuba's on scenes/mitsuba/roughdielectric-spheres.xml
     (GGX glass, Beckmann water sampled without visible normals, a blend with a diffuse
-    lobe), compare rejecting at alpha 1e-3. Fails if a value read from the file or the
-    lobe is wrong (the radiance scale dropped, the wrong side's index, G dropped, the
-    density off by the Jacobian: all rejected)."""
-    test = render_estimate(rtref.load(FILE), seed=1, integrator="path", spp=256)
-    ref = mitsuba_file_estimate(FILE, 32)
+    lobe) and on its near-smooth sibling (alpha 1e-4), compare rejecting at alpha 1e-3.
+    Fails if a value read from the file or the lobe is wrong (the radiance scale
+    dropped, the wrong side's index, G dropped, the density off by the Jacobian: all
+    rejected), or where D is evaluated from 1 - cos^2 theta_m (relmse 0.017 on the
+    near-smooth file)."""
+    path = SCENES / f"{name}.xml"
+    test = render_estimate(rtref.load(path), seed=1, integrator="path", spp=256)
+    ref = mitsuba_file_estimate(path, 32)
     c = compare(test, ref, alpha=1e-3)
     assert c.verdict == "same", (c.p_value, c.metrics)
 

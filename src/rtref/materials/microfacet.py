@@ -40,16 +40,24 @@ INV_SQRT_PI = 0.5641895835477563
 ALPHA_MIN = 1e-4  # Mitsuba clamps alpha to this
 
 
-def distribution(alpha: Float, beckmann: Bool, c: Float) -> Float:
-    """``D(m)`` for ``c = cos theta_m`` (module docstring)."""
+def distribution(alpha: Float, beckmann: Bool, c: Float, s2: Float | None = None) -> Float:
+    """``D(m)`` for ``c = cos theta_m`` (module docstring) and ``s2 = sin^2 theta_m``
+    (:func:`sin2`; None: ``1 - c^2``, which float32 rounds in steps of 1.2e-7, twelve
+    times alpha^2 at alpha 1e-4: a near-smooth lobe's D is then a few coarse values)."""
     a2 = alpha * alpha
     c2 = c * c
-    s2 = dr.maximum(1.0 - c2, 0.0)
+    s2 = dr.maximum(1.0 - c2, 0.0) if s2 is None else s2
     d_beck = dr.exp(-s2 / (a2 * c2)) / (dr.pi * a2 * c2 * c2)
     t = s2 / a2 + c2
     d_ggx = dr.rcp(dr.pi * a2 * t * t)
     d = dr.select(beckmann, d_beck, d_ggx)
     return dr.select((d * c > 1e-20) & (c > 0), d, 0.0)
+
+
+def sin2(n: Array3f, m: Array3f) -> Float:
+    """``sin^2`` of the angle between unit vectors ``n`` and ``m``, ``|n x m|^2``: precise
+    where they nearly agree (a microfacet normal of a near-smooth lobe)."""
+    return dr.squared_norm(dr.cross(n, m))
 
 
 def _tan_alpha2(alpha: Float, vz: Float) -> tuple[Float, Float]:
@@ -136,7 +144,7 @@ def eval_pdf(alpha, beckmann, eta: Color3f, k: Color3f, spec: Color3f, nf: Array
     h = dr.normalize(wi + wo)
     ch, ih, oh = dr.dot(nf, h), dr.dot(wi, h), dr.dot(wo, h)
     if aniso is None:
-        D = distribution(alpha, beckmann, ch)
+        D = distribution(alpha, beckmann, ch, sin2(nf, h))
         G = smith_g1(alpha, beckmann, ci, ih) * smith_g1(alpha, beckmann, co, oh)
         G1_exact = smith_g1_exact(alpha, beckmann, ci, ih)
     else:

@@ -42,6 +42,7 @@ from rtref.materials.microfacet import (
     ALPHA_MIN,
     distribution,
     distribution_aniso,
+    sin2,
     smith_g1,
     smith_g1_aniso,
     smith_g1_exact,
@@ -67,7 +68,7 @@ def eval_pdf(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: A
     m = dr.mulsign(m, dr.dot(n, m))
     cm, im, om = dr.dot(n, m), dr.dot(wi, m), dr.dot(wo, m)
     if aniso is None:
-        D = distribution(alpha, beckmann, cm)
+        D = distribution(alpha, beckmann, cm, sin2(n, m))
         G = smith_g1(alpha, beckmann, ci, im) * smith_g1(alpha, beckmann, co, om)
     else:
         av, s = dr.maximum(aniso[0], ALPHA_MIN), aniso[1]
@@ -88,7 +89,7 @@ def eval_pdf(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: A
     if aniso is None:
         a_s = _sample_alpha(alpha, visible, ci)
         p_vis = D * smith_g1_exact(alpha, beckmann, ci_up, im_up) * im_up / ci_up
-        p_walter = distribution(a_s, beckmann, cm) * cm
+        p_walter = distribution(a_s, beckmann, cm, sin2(n, m)) * cm
         p_m = dr.select(visible, p_vis, p_walter)
     else:
         # G1 is even in v (its sign test is on v.m v_z), so wi's own coordinates serve.
@@ -101,13 +102,16 @@ def eval_pdf(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: A
 def _walter_normal(alpha: Float, beckmann: Bool, up: Array3f, u: Array2f) -> Array3f:
     """A normal of density ``D(m) cos theta_m`` about ``up`` (Mitsuba's
     ``sample_visible = false``)."""
+    # tan^2 theta_m of each distribution's inverted CDF: the normal built from it keeps
+    # its angle where alpha is small. Through cos theta_m = 1 / sqrt(1 + tan^2), float32
+    # rounds cos to 1 or to its next value below for alpha ~ 1e-4 (angles of 0 or 3.5e-4
+    # only), a sampler whose density is not the one evaluated: 10-15 % too little light
+    # through Beckmann glass of alpha 1e-4.
     a2 = alpha * alpha
-    cos_beck = dr.rsqrt(1.0 - a2 * dr.log(1.0 - u.x))
-    cos_ggx = dr.rsqrt(1.0 + a2 * u.x / (1.0 - u.x))
-    c = dr.select(beckmann, cos_beck, cos_ggx)
-    s = dr.safe_sqrt(1.0 - c * c)
+    t2 = dr.select(beckmann, -a2 * dr.log(1.0 - u.x), a2 * u.x / (1.0 - u.x))
+    t = dr.sqrt(t2)
     sp, cp = dr.sincos(2.0 * dr.pi * u.y)
-    return from_frame(up, Array3f(cp * s, sp * s, c))
+    return from_frame(up, dr.normalize(Array3f(cp * t, sp * t, 1.0)))
 
 
 def sample(alpha, beckmann: Bool, visible: Bool, eta: Float, n: Array3f, wi: Array3f,

@@ -38,6 +38,7 @@ from rtref.geometry.sampling import from_frame, square_to_cosine_hemisphere
 from rtref.materials.microfacet import (
     ALPHA_MIN,
     distribution,
+    sin2,
     smith_g1,
     smith_g1_exact,
     visible_normal,
@@ -123,7 +124,7 @@ def eval_pdf(m, nf: Array3f, wi: Array3f, wo: Array3f, keep_d=True,
     ok = (ci > 0) & (co > 0)
     h = dr.normalize(wi + wo)
     ch, ih, oh = dr.dot(nf, h), dr.dot(wi, h), dr.dot(wo, h)
-    D = distribution(alpha, beck, ch)
+    D = distribution(alpha, beck, ch, sin2(nf, h))
     F = fresnel_dielectric(ih, m.c_eta)[0]
     G = smith_g1(alpha, beck, ci, ih) * smith_g1(alpha, beck, co, oh)
     t_i = m.c_table.lookup(m.c_base, ci, ok)
