@@ -261,3 +261,38 @@ def test_a_second_render_of_a_mesh_compiles_nothing(integrator):
     a = _kernel_hashes(scene, seed=0, spp=4, photons=3000, **opts)
     b = _kernel_hashes(scene, seed=5, spp=8, photons=4100, **opts)
     assert b <= a, f"{len(b - a)} of {len(b)} kernels are new"
+
+
+def _other_values(scene):
+    """``scene`` with other colours, and other weights at the ends of its textured
+    mixtures, of the same structure."""
+    import copy
+
+    s = copy.deepcopy(scene)
+    for o in s.objects:
+        mix = o.surface.mix
+        for x in (o.surface, *((mix.at0, mix.at1) if mix is not None else ())):
+            x.color = tuple(0.9 * c for c in x.color)
+            if mix is not None and x is not o.surface and 0 < x.kg:
+                x.kg *= 0.9  # the rest goes to k_d, a weight the mixture has already
+    return s
+
+
+@pytest.mark.parametrize("name", ["textured-weights", "textured-roughness", "one-sided"])
+@pytest.mark.parametrize("integrator", ["path", "photon"])
+def test_a_second_render_of_textured_weights_compiles_nothing(name, integrator):
+    """Textured mixture weights and roughness, one-sided surfaces (Mitsuba files): the
+    ends' weights and colours and a surface's sidedness are values, so other ones, and
+    another seed, sample and photon count, reuse every kernel. What would make it
+    fail: a weight or colour of either end reaching the kernel as a literal."""
+    import warnings
+
+    import rtref
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = rtref.load(Path(__file__).parent.parent / f"scenes/mitsuba/{name}.xml")
+    opts = dict(integrator=integrator)
+    a = _kernel_hashes(scene, seed=0, spp=4, photons=3000, **opts)
+    b = _kernel_hashes(_other_values(scene), seed=5, spp=8, photons=4100, **opts)
+    assert b <= a, f"{len(b - a)} of {len(b)} kernels are new"
