@@ -238,10 +238,11 @@ def test_spot_and_directional_values_reach_kernels_as_data():
         return s
 
     seen = []
-    for k in (1.0, 2.0):
+    # Loaded before recording: reading a Mitsuba file instantiates Mitsuba's own objects,
+    # whose kernels are not the render's.
+    for s in [scene(k) for k in (1.0, 2.0)]:
         with recorded_kernels() as hashes:
             for integrator, kw in (("path", {}), ("photon", dict(photons=20_000))):
-                render_result(scene(k), integrator=integrator, width=16, height=12, spp=2,
-                              **kw)
+                render_result(s, integrator=integrator, width=16, height=12, spp=2, **kw)
         seen.append(hashes)
     assert seen[1] <= seen[0], seen[1] - seen[0]

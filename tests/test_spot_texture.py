@@ -270,7 +270,11 @@ def test_spot_texture_values_reach_kernels_as_data():
     from rtref.core.backend import dr
 
     seen = []
-    for k in (1.0, 2.0):
+    # Loaded before recording: reading a Mitsuba file instantiates Mitsuba's own objects,
+    # whose kernels (and those of earlier tests' objects freed meanwhile) are not the
+    # render's.
+    scenes = [scene(k) for k in (1.0, 2.0)]
+    for s in scenes:
         # Work left pending by earlier tests (Mitsuba's objects among it) would otherwise
         # run inside the block and count as this scene's.
         gc.collect()
@@ -278,7 +282,6 @@ def test_spot_texture_values_reach_kernels_as_data():
         dr.sync_thread()
         with recorded_kernels() as hashes:
             for integrator, kw in (("path", {}), ("photon", dict(photons=20_000))):
-                render_result(scene(k), integrator=integrator, width=16, height=12, spp=2,
-                              **kw)
+                render_result(s, integrator=integrator, width=16, height=12, spp=2, **kw)
         seen.append(hashes)
     assert seen[1] <= seen[0], seen[1] - seen[0]
