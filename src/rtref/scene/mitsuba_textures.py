@@ -119,17 +119,21 @@ class TextureMapping:
         data = np.array([[c0, c1], [c1, c0]], dtype=np.float32)  # row 0: v in [0, 1/2)
         return self._placed(kind, Path("checkerboard"), data, M, t, "nearest")
 
-    def bump(self, i: int, params) -> BumpMap | None:
+    def _perturbed_normal_flags(self, i: int, what: str, measured: str) -> None:
+        """Refuse or note the flags Mitsuba's ``bumpmap`` and ``normalmap`` share."""
         props = self.nodes.props[i]
         if not props.get("flip_invalid_normals", True):
-            self.problem(i, "'flip_invalid_normals' false: rtref's bump map always "
+            self.problem(i, f"'flip_invalid_normals' false: rtref's {what} always "
                             "mirrors a normal that faces away from the viewer")
         if props.get("use_shadowing_function", True):
-            self.note(i, "'use_shadowing_function' true (Mitsuba's default): rtref's bump "
-                         "map has no shadowing term, so Mitsuba's render is darker toward "
-                         "the shadow terminator (measured on scenes/mitsuba/bumpmap-"
-                         "sphere.xml with it on: 1.9% less light over the image, about "
-                         "half in pixels at the terminator; set it false for equality)")
+            self.note(i, f"'use_shadowing_function' true (Mitsuba's default): rtref's {what} "
+                         "has no shadowing term, so Mitsuba's render is darker toward the "
+                         f"shadow terminator ({measured}; set it false for equality)")
+
+    def bump(self, i: int, params) -> BumpMap | None:
+        self._perturbed_normal_flags(
+            i, "bump map", "measured on scenes/mitsuba/bumpmap-sphere.xml with it on: 1.9% "
+            "less light over the image, about half in pixels at the terminator")
         kids = self.nodes.kids(i, "Texture")
         t = kids[0] if len(kids) == 1 else None
         if t is None or self.nodes.plugins[t] not in ("bitmap", "checkerboard"):
@@ -143,16 +147,9 @@ class TextureMapping:
     def normal_map(self, i: int, params) -> NormalMap | None:
         """``normalmap``: its bitmap as a :class:`NormalMap` (rtref.materials.bump,
         ``normal_map_normal``), refused where its normals can point below the surface."""
-        props = self.nodes.props[i]
-        if not props.get("flip_invalid_normals", True):
-            self.problem(i, "'flip_invalid_normals' false: rtref's normal map always "
-                            "mirrors a normal that faces away from the viewer")
-        if props.get("use_shadowing_function", True):
-            self.note(i, "'use_shadowing_function' true (Mitsuba's default): rtref's normal "
-                         "map has no shadowing term, so Mitsuba's render is darker toward "
-                         "the shadow terminator (measured on scenes/mitsuba/normalmap-"
-                         "sphere.xml with it on: 5.1% less light over the image; set it "
-                         "false for equality)")
+        self._perturbed_normal_flags(
+            i, "normal map", "measured on scenes/mitsuba/normalmap-sphere.xml with it on: "
+            "5.1% less light over the image")
         t = self.nodes.named(i, "normalmap")
         if t is None or self.nodes.plugins[t] != "bitmap":
             self.problem(i, "the normals must be a bitmap texture")
