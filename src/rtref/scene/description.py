@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rtref.scene.fov import horizontal_fov
+
 # Mitsuba's lobes, which a Surface may hold beside rtref's own (re-exported here).
 from rtref.scene.mitsuba_materials import (
     Conductor,
@@ -409,36 +411,6 @@ class Camera:
         if self.axis_fov is None or self.crop is not None:
             return self.fov  # a crop is a window of the file's own film
         return horizontal_fov(self.axis_fov, self.fov_axis, width / height)
-
-
-def horizontal_fov(angle: float, axis: str, aspect: float) -> float:
-    """Mitsuba's ``parse_fov``: the horizontal angle of an image of ``aspect`` (width /
-    height) whose angle along ``axis`` is ``angle`` degrees."""
-    if axis in ("smaller", "larger"):
-        axis = "y" if (aspect > 1) == (axis == "smaller") else "x"
-    t = math.tan(0.5 * math.radians(angle))
-    if axis == "x":
-        return angle
-    if axis == "y":
-        return math.degrees(2.0 * math.atan(t * aspect))
-    if axis == "diagonal":
-        return math.degrees(2.0 * math.atan(t / math.sqrt(1.0 + 1.0 / (aspect * aspect))))
-    raise ValueError(f"fov axis {axis!r}, expected x, y, diagonal, smaller or larger")
-
-
-def axis_angle(x_fov: float, axis: str, aspect: float) -> float:
-    """The inverse of :func:`horizontal_fov`: the angle along ``axis`` of an image of
-    ``aspect`` whose horizontal angle is ``x_fov`` degrees."""
-    if axis in ("smaller", "larger"):
-        axis = "y" if (aspect > 1) == (axis == "smaller") else "x"
-    t = math.tan(0.5 * math.radians(x_fov))
-    if axis == "x":
-        return x_fov
-    if axis == "y":
-        return math.degrees(2.0 * math.atan(t / aspect))
-    if axis == "diagonal":
-        return math.degrees(2.0 * math.atan(t * math.sqrt(1.0 + 1.0 / (aspect * aspect))))
-    raise ValueError(f"fov axis {axis!r}, expected x, y, diagonal, smaller or larger")
 
 
 @dataclass

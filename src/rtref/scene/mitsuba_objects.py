@@ -27,8 +27,8 @@ from rtref.scene.description import (
     RenderSettings,
     Scene,
     Transform,
-    axis_angle,
 )
+from rtref.scene.fov import axis_angle
 from rtref.scene.mitsuba_bsdfs import BsdfMapping
 from rtref.scene.mitsuba_shapes import ShapeMapping
 from rtref.scene.mitsuba_values import arr, fail, matrix, rgb, rotation_turns, similarity, vec
