@@ -129,11 +129,11 @@ class SceneGeometry:
     def _traverse(self, g: ShapeGroup, k: int, ray: Ray, active: Bool, frame,
                   best: _Best) -> _Best:
         bvh = self.bvh[k]
-        interval = self._slot_interval(g, bvh, ray, frame)
+        first_hit = self._slot_hit(g, bvh, ray, frame)
 
         # ``best.prim`` holds the leaf slot during the traversal, the primitive after.
         def consider(best, slot, m):
-            t, face, found = interval(slot, m).first_hit(best.t)
+            t, face, found = first_hit(slot, m, best.t)
             return _closer(best, found & m, t, k, slot, face, UInt32(AS_IS))
 
         best = bvh.closest(ray, active, best, lambda b: b.t, consider,
@@ -143,12 +143,13 @@ class SceneGeometry:
         return best
 
     @staticmethod
-    def _slot_interval(g: ShapeGroup, bvh: BVH, ray: Ray, frame):
-        """``interval(slot, active)``: the interval of the primitive in a leaf slot, from
-        the group's leaf-ordered copy where it has one, else through the slot's index."""
+    def _slot_hit(g: ShapeGroup, bvh: BVH, ray: Ray, frame):
+        """``first_hit(slot, active, tmax)``: the first hit in ``(0, tmax)`` on the
+        primitive in a leaf slot, ``(t, face, found)``, from the group's leaf-ordered copy
+        where it has one, else through the slot's index."""
         if bvh.leaves is not None:
-            return lambda slot, m: g.leaf_interval(bvh.leaves, slot, frame, m)
-        return lambda slot, m: _interval(g, bvh.prim(slot, m), ray, frame)
+            return lambda slot, m, tmax: g.leaf_hit(bvh.leaves, slot, frame, tmax, m)
+        return lambda slot, m, tmax: _interval(g, bvh.prim(slot, m), ray, frame).first_hit(tmax)
 
     @staticmethod
     def _loop(g: ShapeGroup, k: int, n: int, ray: Ray, best: _Best) -> _Best:
@@ -212,10 +213,10 @@ class SceneGeometry:
                 for i in range(n):
                     hit |= _interval(g, i, ray, frame).first_hit(ray.tmax)[2]
             elif self.bvh[k] is not None:
-                interval = self._slot_interval(g, self.bvh[k], ray, frame)
+                first_hit = self._slot_hit(g, self.bvh[k], ray, frame)
 
-                def test(slot, m, interval=interval):
-                    return interval(slot, m).first_hit(ray.tmax)[2]
+                def test(slot, m, first_hit=first_hit):
+                    return first_hit(slot, m, ray.tmax)[2]
 
                 hit |= self.bvh[k].any_hit(ray, active & ~hit, test,
                                            label=f"rtref.bvh_any_{g.kind}")

@@ -120,25 +120,29 @@ def watertight(p0: Array3f, p1: Array3f, p2: Array3f, f: RayFrame) -> tuple[Floa
     U = Cx * By - Cy * Bx
     V = Ax * Cy - Ay * Cx
     W = Bx * Ay - By * Ax
-    # The exact signs cost more than the rest of the test (float64 products in float32)
-    # and matter only where an edge function rounds to 0: a branch that the lanes of a
-    # SIMD packet skip together when none has a 0 (the same signs either way).
-    def exact(*args):
-        return tuple(_exact_sign(*args[5 * e:5 * e + 5]) for e in range(3))
+    # Where no edge function rounds to 0, the rounded signs are exact and none is 0: the
+    # line meets the triangle iff they agree. Exact signs cost more than the rest of the
+    # test (float64 products in float32) and, with the tie-break for an exact 0, matter
+    # only where one rounds to 0 (an exact 0 rounds to 0): a branch that the lanes of a
+    # SIMD packet skip together when none has a 0.
+    def exact(Ax, Ay, Bx, By, Cx, Cy, U, V, W):
+        signs = (_exact_sign(Cx, By, Cy, Bx, U), _exact_sign(Ax, Cy, Ay, Cx, V),
+                 _exact_sign(Bx, Ay, By, Ax, W))
+        pos = (signs[0] > 0) | (signs[1] > 0) | (signs[2] > 0)
+        neg = (signs[0] < 0) | (signs[1] < 0) | (signs[2] < 0)
+        # ---- Inside: one sign, zeros decided by their edge (U: C->B, V: A->C, W: B->A) ----
+        sigma = dr.select(pos, 1.0, -1.0)
+        inside = pos ^ neg
+        edges = ((Bx - Cx, By - Cy), (Cx - Ax, Cy - Ay), (Ax - Bx, Ay - By))
+        for s, (ex, ey) in zip(signs, edges, strict=True):
+            inside &= (s != 0) | _owns(sigma * ex, sigma * ey)
+        return inside
 
-    def rounded(*args):
-        return tuple(_sign(args[5 * e + 4]) for e in range(3))
+    def rounded(Ax, Ay, Bx, By, Cx, Cy, U, V, W):
+        return ((U > 0) & (V > 0) & (W > 0)) | ((U < 0) & (V < 0) & (W < 0))
 
-    sU, sV, sW = dr.if_stmt((Cx, By, Cy, Bx, U, Ax, Cy, Ay, Cx, V, Bx, Ay, By, Ax, W),
-                            (U == 0) | (V == 0) | (W == 0), exact, rounded,
-                            label="rtref.exact_sign")
-    pos = (sU > 0) | (sV > 0) | (sW > 0)
-    neg = (sU < 0) | (sV < 0) | (sW < 0)
-    # ---- Inside: one sign, zeros decided by their edge (U: C->B, V: A->C, W: B->A) ----
-    sigma = dr.select(pos, 1.0, -1.0)
-    inside = pos ^ neg
-    for s, ex, ey in ((sU, Bx - Cx, By - Cy), (sV, Cx - Ax, Cy - Ay), (sW, Ax - Bx, Ay - By)):
-        inside &= (s != 0) | _owns(sigma * ex, sigma * ey)
+    inside = dr.if_stmt((Ax, Ay, Bx, By, Cx, Cy, U, V, W), (U == 0) | (V == 0) | (W == 0),
+                        exact, rounded, label="rtref.exact_sign")
     # ---- Distance: the scaled z of the barycentric combination ----
     det = U + V + W
     T = f.S.z * (U * Az + V * Bz + W * Cz)
@@ -241,17 +245,17 @@ class TriangleGroup(ShapeGroup):
         dr.eval(out)
         return out
 
-    def leaf_interval(self, leaves: Float, slot: UInt32, frame: RayFrame,
-                      active: Bool) -> Interval:
-        """:meth:`interval` of the triangle in leaf slot ``slot`` of ``leaves``
-        (:meth:`leaf_data`): the same vertices, so bit for bit the same result."""
+    def leaf_hit(self, leaves: Float, slot: UInt32, frame: RayFrame, tmax: Float,
+                 active: Bool) -> tuple[Float, UInt32, Bool]:
+        """:meth:`interval`'s first hit in ``(0, tmax)`` for the triangle in leaf slot
+        ``slot`` of ``leaves`` (:meth:`leaf_data`): the same vertices, so bit for bit the
+        same result. ``(t, face, found)`` as :meth:`Interval.first_hit` gives them."""
         a = dr.gather(Array4f, leaves, 3 * slot, active)
         b = dr.gather(Array4f, leaves, 3 * slot + 1, active)
         c = dr.gather(Array4f, leaves, 3 * slot + 2, active)
         t, found = watertight(Array3f(a.x, a.y, a.z), Array3f(a.w, b.x, b.y),
                               Array3f(b.z, b.w, c.x), frame)
-        return Interval(dr.select(found, t, INF), dr.select(found, t, -INF),
-                        UInt32(0), UInt32(0))
+        return t, UInt32(0), found & (t > 0) & (t < tmax)
 
     # ---- Surface ----
     def surface(self, i, p, face, active, need_uv, need_dp=False, ray=None):
