@@ -113,12 +113,14 @@ def _second_difference_dof(lengths: list[int]) -> float:
 
 
 def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples, p: Pass,
-                diff: Differences | None, last: tuple[Color3f, Color3f]) -> tuple[Color3f, ...]:
+                diff: Differences | None, last: tuple[Color3f, Color3f],
+                merged: bool = True) -> tuple[Color3f, ...]:
     """Samples ``p.start .. p.start + p.count`` of every pixel: the sum of ``L``, the sum
     of squared deviations from their mean (Welford's update: ``E[L^2] - E[L]^2`` in
     float32 cancels to noise where the variance is below ~1e-7 of the squared mean), the
     sum of ``D^2`` of ``diff`` (:class:`Differences`), and the last two ``L``: ``last``
-    is ``(L_(start-1), L_(start-2))``, from the previous pass.
+    is ``(L_(start-1), L_(start-2))``, from the previous pass. ``merged``: later passes
+    merge the results (each channel then needs a variable of its own, :func:`_distinct`).
 
     One lane per pixel; a lane loops over its samples, so nothing is reduced across
     lanes (no atomics, no reduction kernels) and the pass is one kernel.
@@ -157,7 +159,8 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
                             labels=("j", "rng", "s1", "mean", "m2", "p1", "p2", "d2"),
                             label="rtref.samples", max_iterations=k)
     _, _, s1, _, m2, p1, p2, d2 = out
-    return tuple(_distinct(c) for c in (s1, m2, d2, p1, p2))
+    out = (s1, m2, d2, p1, p2)
+    return tuple(_distinct(c) for c in out) if merged else out
 
 
 def _distinct(c: Color3f) -> Color3f:
@@ -186,20 +189,25 @@ def render_film(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
 def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differences | None,
                 progress, pure: bool) -> tuple[TensorXf, TensorXf, float | None]:
     W, H, spp = scene.camera.width, scene.camera.height, samples.spp
-    # Five arrays, not one: a variable passed twice would make the first pass's kernels
-    # differ from the later ones'.
-    sum1, m2, d2, *last = (dr.opaque(Color3f, 0.0, W * H) for _ in range(5))
     done = 0
     passes = list(samples.passes())
     if len(passes) == 1:
         # One pass (one sample per pixel, or aa=none): its kernel is compiled once
         # either way, and it is the whole image; no rehearsal (its tracing would be a
-        # good share of a small render's time), no merge.
-        s1, m2, d2, *_ = _trace_pass(scene, radiance, samples, passes[0], diff, last)
+        # good share of a small render's time), no merge, and no earlier rays: zeros
+        # that the kernel folds (opaque zeros, here and for the merge, were 30 memsets,
+        # a seventh of a small Whitted render).
+        zero = dr.zeros(Color3f, W * H)
+        s1, m2, d2, *_ = _trace_pass(scene, radiance, samples, passes[0], diff, (zero, zero),
+                                     merged=False)
         dr.eval(s1, m2, d2)
         sum1, done, k = s1, spp, passes[0].count
         passes = []
-    elif pure:
+    else:
+        # Five arrays, not one: a variable passed twice would make the first pass's
+        # kernels differ from the later ones'.
+        sum1, m2, d2, *last = (dr.opaque(Color3f, 0.0, W * H) for _ in range(5))
+    if passes and pure:
         rehearse(lambda: _trace_pass(scene, radiance, samples, passes[0], diff, last))
     for p in passes:
         k = p.count
