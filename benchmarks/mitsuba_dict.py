@@ -56,7 +56,8 @@ import math
 
 import numpy as np
 
-from rtref.scene.description import Plane, Scene, Sphere, Surface
+from rtref.scene.description import Plane, Scene, Sphere
+from rtref.scene.surface import Surface
 
 PLANE_HALF_SIZE = 1e3  # scene units; the rectangle stands in for the infinite plane
 RR_DEPTH = 5  # Mitsuba's default rr_depth, the same as rtref's path tracer

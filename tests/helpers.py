@@ -6,15 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from rtref.core.backend import Array2f, Array3f, Float
-from rtref.scene.description import (
-    Background,
-    Camera,
-    Light,
-    Plane,
-    Scene,
-    Surface,
-    Transform,
-)
+from rtref.scene.description import Background, Camera, Light, Plane, Scene, Transform
+from rtref.scene.surface import Surface
 
 
 def scene_of(*objects, lights=(), background=(0, 0, 0), bg_ior=1.0, camera=None) -> Scene:

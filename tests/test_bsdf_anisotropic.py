@@ -15,7 +15,8 @@ import pytest
 import rtref
 from rtref.core.backend import Array2f, Array3f, Float, dr
 from rtref.scene import SceneError
-from rtref.scene.description import RoughConductor, RoughDielectric, Surface
+from rtref.scene.mitsuba_materials import RoughConductor, RoughDielectric
+from rtref.scene.surface import Surface
 from test_bsdf_mitsuba_lobes import GOLD, device, rgb_np
 from test_bsdf_mitsuba_render import SENSOR
 from test_mitsuba_reader import SCENES

@@ -19,8 +19,10 @@ from helpers import at, render_np, scene_of
 from rtref.core.backend import Array2f, Array3f, Color3f, Float, UInt32, dr
 from rtref.materials import mitsuba_lobes
 from rtref.materials.bsdf import SurfaceBSDF
-from rtref.scene.description import Conductor, Plastic, Sphere, Surface
+from rtref.scene.description import Sphere
 from rtref.scene.meshes import mesh_from_arrays
+from rtref.scene.mitsuba_materials import Conductor, Plastic
+from rtref.scene.surface import Surface
 
 # isort: split
 import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)

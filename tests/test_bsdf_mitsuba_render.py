@@ -133,7 +133,8 @@ def test_photon_caustic_of_a_gold_mirror_is_the_tinted_mirror_image_term():
     from tests.helpers import render_np
     from tests.test_lpe_render import LIGHT, MIRROR_Y, caustic_points
 
-    from rtref.scene.description import Conductor, Surface
+    from rtref.scene.mitsuba_materials import Conductor
+    from rtref.scene.surface import Surface
     from test_bsdf_mitsuba_lobes import GOLD, np_fresnel_conductor
 
     scene = rtref.load(SCENES.parent / "10-photon-caustic.xml")
@@ -159,7 +160,9 @@ def test_photon_caustic_of_a_gold_mirror_is_the_tinted_mirror_image_term():
 def _mixed_scene():
     """conductor-gold.xml with its mirror sphere made plastic and a thin sheet added."""
     scene = rtref.load(SCENES / "conductor-gold.xml")
-    from rtref.scene.description import Plastic, Sphere, Surface, Transform
+    from rtref.scene.description import Sphere, Transform
+    from rtref.scene.mitsuba_materials import Plastic
+    from rtref.scene.surface import Surface
 
     scene.objects[3].surface = Surface(kp=1.0, plastic=Plastic((0.2, 0.6, 0.3)))
     scene.objects.append(Sphere(radius=0.3, transform=Transform((0.0, -0.7, 0.6)),
@@ -217,7 +220,9 @@ def test_path_replay_gives_the_coat_no_derivative_of_the_dielectric():
     from rtref.device.scene import build
     from rtref.integrators.prb import event_value
     from rtref.materials.bsdf import SurfaceBSDF
-    from rtref.scene.description import Plastic, Sphere, Surface, Transform
+    from rtref.scene.description import Sphere, Transform
+    from rtref.scene.mitsuba_materials import Plastic
+    from rtref.scene.surface import Surface
 
     surface = Surface(color=(0.5, 0.5, 0.5), kp=0.4, kt=0.4, ior=1.5,
                       plastic=Plastic((0.2, 0.6, 0.3)))

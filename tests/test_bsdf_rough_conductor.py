@@ -17,7 +17,8 @@ import rtref
 from helpers import assert_primal_is_plain, mitsuba_file_estimate
 from rtref.core.backend import Array2f, Array3f, Float
 from rtref.scene import SceneError
-from rtref.scene.description import RoughConductor, Surface
+from rtref.scene.mitsuba_materials import RoughConductor
+from rtref.scene.surface import Surface
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import compare
 from test_bsdf_mitsuba_lobes import (
@@ -356,7 +357,8 @@ def test_converter_writes_a_mixture_back(tmp_path):
     blend bias of the mirror (a delta mixed with the smooth lobes)."""
     from helpers import at, scene_of
     from rtref.convert import ConversionWarning, write_mitsuba_xml
-    from rtref.scene.description import Conductor, Sphere
+    from rtref.scene.description import Sphere
+    from rtref.scene.mitsuba_materials import Conductor
     from rtref.scene.xml_reader import SceneWarning
 
     rough = RoughConductor(0.25, "beckmann", GOLD[0], GOLD[1], (0.9, 0.8, 1.0))

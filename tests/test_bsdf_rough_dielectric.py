@@ -18,7 +18,8 @@ import rtref
 from helpers import assert_primal_is_plain, mitsuba_file_estimate
 from rtref.core.backend import Array2f, Array3f, Float, dr
 from rtref.scene import SceneError
-from rtref.scene.description import RoughDielectric, Surface
+from rtref.scene.mitsuba_materials import RoughDielectric
+from rtref.scene.surface import Surface
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import compare
 from test_bsdf_mitsuba_lobes import N, device, rgb_np

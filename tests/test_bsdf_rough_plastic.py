@@ -15,7 +15,8 @@ from helpers import assert_primal_is_plain, mitsuba_file_estimate
 from rtref.core.backend import Array2f, Array3f, dr
 from rtref.materials import rough_plastic
 from rtref.scene import SceneError
-from rtref.scene.description import RoughPlastic, Surface
+from rtref.scene.mitsuba_materials import RoughPlastic
+from rtref.scene.surface import Surface
 from rtref.validation.rejection import render_estimate
 from rtref.validation.stats import compare
 from test_bsdf_mitsuba_lobes import N, device, rgb_np

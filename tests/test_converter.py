@@ -40,16 +40,8 @@ from rtref.convert import ConversionWarning, convert, convert_file, to_mitsuba
 from rtref.convert.materials import phong_alpha, surface_bsdf
 from rtref.convert.notes import Notes
 from rtref.rendering.render import render_result
-from rtref.scene.description import (
-    Background,
-    Camera,
-    Light,
-    Plane,
-    Scene,
-    Sphere,
-    Surface,
-    Transform,
-)
+from rtref.scene.description import Background, Camera, Light, Plane, Scene, Sphere, Transform
+from rtref.scene.surface import Surface
 
 # isort: split
 import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)

@@ -22,8 +22,9 @@ import numpy as np
 import pytest
 
 from helpers import at, render_np, scene_of, surface
-from rtref.scene.description import BumpMap, Camera, ImageMap, Plane, Sphere, Transform
+from rtref.scene.description import Camera, Plane, Sphere, Transform
 from rtref.scene.meshes import mesh_from_arrays
+from rtref.scene.surface import BumpMap, ImageMap
 
 ROOT = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location("make_meshes", ROOT / "scenes/make_meshes.py")

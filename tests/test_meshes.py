@@ -17,18 +17,10 @@ import pytest
 import rtref
 from rtref.device.effects import analyse
 from rtref.scene import SceneError, loads
-from rtref.scene.description import (
-    CSG,
-    Camera,
-    ImageMap,
-    Mesh,
-    Scene,
-    Sphere,
-    Surface,
-    Transform,
-)
+from rtref.scene.description import CSG, Camera, Mesh, Scene, Sphere, Transform
 from rtref.scene.flatten import flatten
 from rtref.scene.meshes import fan, mesh_from_arrays, read_mesh
+from rtref.scene.surface import ImageMap, Surface
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scenes"))

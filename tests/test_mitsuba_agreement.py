@@ -18,7 +18,8 @@ import pytest
 
 import rtref
 from rtref.rendering.render import render_result
-from rtref.scene.description import Camera, Light, Scene, Sphere, Surface, Transform
+from rtref.scene.description import Camera, Light, Scene, Sphere, Transform
+from rtref.scene.surface import Surface
 
 # isort: split
 import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)

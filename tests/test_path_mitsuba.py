@@ -57,16 +57,8 @@ from scipy.stats import t as student_t
 
 import rtref
 from rtref.rendering.render import render_result
-from rtref.scene.description import (
-    Background,
-    Camera,
-    Light,
-    Plane,
-    Scene,
-    Sphere,
-    Surface,
-    Transform,
-)
+from rtref.scene.description import Background, Camera, Light, Plane, Scene, Sphere, Transform
+from rtref.scene.surface import Surface
 
 # isort: split
 import mitsuba as mi  # noqa: E402  (after rtref, which chose a working libLLVM)

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from helpers import at, render_np, scene_of, surface
-from rtref.scene.description import BumpMap, Camera, ImageMap, Plane, Sphere, Transform
+from rtref.scene.description import Camera, Plane, Sphere, Transform
+from rtref.scene.surface import BumpMap, ImageMap
 
 W = H = 33
 C = (H // 2, W // 2)

@@ -25,7 +25,7 @@ from rtref.materials.bump import (
     sphere_dpdu_dpdv,
 )
 from rtref.materials.texture import LUMINANCE, ImageTexture, as_rgb
-from rtref.scene.description import BumpMap, ImageMap
+from rtref.scene.surface import BumpMap, ImageMap
 
 RNG_SEED = 4
 

@@ -104,7 +104,7 @@ import numpy as np
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import ImageData, Transform3, rgb
 from rtref.materials.texture import LUMINANCE
-from rtref.scene.description import BumpMap, ImageMap, NormalMap, Surface
+from rtref.scene.surface import BumpMap, ImageMap, NormalMap, Surface
 
 __all__ = ["Images", "phong_alpha", "schlick_eta", "surface_bsdf", "texture_to_uv"]
 

@@ -36,9 +36,10 @@ from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, rough_p
 from rtref.materials.shading import Shading, param_fields, textured_bases, textured_mix
 from rtref.materials.surface import Material, Materials
 from rtref.materials.texture import ImageTexture
-from rtref.scene.description import NormalMap, Scene, Surface
+from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
 from rtref.scene.flatten import Flat, Placed, flatten
+from rtref.scene.surface import NormalMap, Surface
 
 
 def _floats(values) -> Float:

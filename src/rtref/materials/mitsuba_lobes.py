@@ -87,7 +87,7 @@ def diffuse_terms(fdr: float, eta: float, nonlinear: bool) -> tuple[float, float
 
 
 def plastic_terms(p) -> tuple[float, float, float]:
-    """:func:`diffuse_terms` of a smooth plastic (rtref.scene.description.Plastic)."""
+    """:func:`diffuse_terms` of a smooth plastic (rtref.scene.mitsuba_materials.Plastic)."""
     return diffuse_terms(fresnel_diffuse_reflectance(1.0 / p.eta), p.eta, p.nonlinear)
 
 

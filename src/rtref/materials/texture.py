@@ -60,7 +60,7 @@ import numpy as np
 
 from rtref.core.backend import NUMPY_FLOAT, Array2f, Bool, Color3f, Float, TensorXf, UInt32, dr
 from rtref.io.srgb import LUMINANCE
-from rtref.scene.description import BumpMap, ImageMap
+from rtref.scene.surface import BumpMap, ImageMap
 from rtref.scene.textured import GreyMap
 
 __all__ = ["LUMINANCE", "ImageTexture", "as_rgb"]

@@ -8,23 +8,21 @@ and column, and doubtful but legal input warns with :class:`SceneWarning`.
 from rtref.scene.description import (
     CSG,
     Background,
-    BumpMap,
     Camera,
     Cylinder,
-    ImageMap,
     Light,
-    Location,
     Mesh,
     Object,
     Plane,
     RenderSettings,
     Scene,
     Sphere,
-    Surface,
     Transform,
     Vec3,
 )
 from rtref.scene.errors import SceneError
+from rtref.scene.location import Location
+from rtref.scene.surface import BumpMap, ImageMap, Surface
 from rtref.scene.xml_reader import SceneWarning, load, loads
 
 __all__ = [

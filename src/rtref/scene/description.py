@@ -1,7 +1,9 @@
 """The scene description: plain Python data, independent of Dr.Jit.
 
-Everything the XML reader (or a Python user) says about a scene lives here, with the
-source location of each element so that later stages can still report errors precisely.
+Everything the XML reader (or a Python user) says about a scene lives here or in the two
+modules this builds on: a surface's appearance (the mixture and its images) in
+:mod:`rtref.scene.surface`, and the source location that each element carries, so that
+later stages can still report errors precisely, in :mod:`rtref.scene.location`.
 Values are in the units of ``shared/spec/scene-format.md``: lengths in scene units,
 rotations in fractions of a full turn, colours linear Rec. 709 RGB.
 
@@ -18,34 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from rtref.scene.fov import horizontal_fov
+from rtref.scene.location import Location
+from rtref.scene.mitsuba_materials import Vec3
+from rtref.scene.surface import ImageMap, Surface
 
-# Mitsuba's lobes, which a Surface may hold beside rtref's own (re-exported here).
-from rtref.scene.mitsuba_materials import (
-    Conductor,
-    Plastic,
-    RoughConductor,
-    RoughDielectric,
-    RoughPlastic,
-    Vec3,
-)
-
-__all__ = ["Background", "BumpMap", "CSG", "Camera", "Conductor", "Cylinder",
-           "EnvironmentMap", "FilmCrop", "ImageMap", "LIGHT_KINDS", "Light", "Location",
-           "Mesh", "NormalMap", "Object", "Plane", "Plastic", "RenderSettings",
-           "RoughConductor", "RoughDielectric", "RoughPlastic", "Scene", "Sphere",
-           "Surface", "Transform", "Vec3"]
-
-
-@dataclass(frozen=True)
-class Location:
-    """Where an element was written: file, 1-based line and 1-based column."""
-
-    file: str = "<python>"
-    line: int = 0
-    column: int = 0
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.column}"
+__all__ = ["Background", "CSG", "Camera", "Cylinder", "EnvironmentMap", "FilmCrop",
+           "LIGHT_KINDS", "Light", "Mesh", "Object", "Plane", "RenderSettings", "Scene",
+           "Sphere", "Transform", "Vec3"]
 
 
 @dataclass
@@ -75,115 +56,6 @@ class Transform:
         m[:3, :3] = self.rotation_matrix()
         m[:3, 3] = self.position
         return m
-
-
-@dataclass
-class ImageMap:
-    """An image placed on a surface's UV: ``(s, t) = (u sx + ox, v sy + oy)``, repeated.
-
-    ``pixels`` is linear RGB, float32, shape (H, W, 3), row 0 the image's *top* row
-    (t = 0 is the bottom row, so lookups flip). Loaded when the scene is read, so that a
-    missing or broken file is reported with the element's location.
-
-    ``filter``: ``"bilinear"`` (the scene format's) or ``"nearest"`` (the texel that
-    contains the point; what Mitsuba's ``bitmap`` with ``filter_type="nearest"`` and its
-    ``checkerboard`` read into; rtref's own XML has no attribute for it).
-    """
-
-    file: Path
-    pixels: np.ndarray
-    scale: tuple[float, float] = (1.0, 1.0)
-    offset: tuple[float, float] = (0.0, 0.0)
-    location: Location = field(default_factory=Location)
-    filter: str = "bilinear"
-
-
-@dataclass
-class BumpMap(ImageMap):
-    """A grey-scale height field: height ``h = height * g`` along the normal, g in [0, 1]."""
-
-    height: float = 1.0
-
-
-@dataclass
-class NormalMap(ImageMap):
-    """Shading normals from an RGB image, Mitsuba's ``normalmap``: ``2 rgb - 1`` in the
-    hit's shading frame (:func:`rtref.materials.bump.normal_map_normal`). Not in the
-    scene format (the Mitsuba reader makes it); kept in :attr:`Surface.bumpmap`, the one
-    perturbation of the shading normal a surface has."""
-
-
-@dataclass
-class Surface:
-    """The surface mixture ``k_d C/pi + k_s Phong_n + k_r Mirror + k_t Dielectric(eta)``.
-
-    ``k_d = 1 - k_s - k_r - k_t``; the reader has already rescaled the three weights if
-    they summed to more than one (and warned). The fields are named for the formula's
-    symbols, as the device's material rows (:class:`rtref.materials.surface.Material`)
-    are; the scene file and the differentiable parameters use the scene format's names:
-
-    ====================  ============  ================================================
-    ``<surface>``         field         device row
-    ====================  ============  ================================================
-    ``color``             ``color``     ``color`` (C)
-    ``specularamount``    ``ks``        ``ks``; ``kd`` = 1 - ks - kr - kt
-    ``specularexp``       ``exponent``  ``exponent`` (n)
-    ``reflection``        ``kr``        ``kr``
-    ``refractionamount``  ``kt``        ``kt``
-    ``refraction``        ``ior``       ``eta`` = ior / ``<background refraction>``
-    ====================  ============  ================================================
-
-    Mitsuba's smooth BSDFs that have no scene-format syntax (they come from Mitsuba
-    files and Python): ``conductor`` tints the mirror lobe with a conductor's Fresnel
-    reflectance; ``kp`` weighs a ``plastic`` lobe; ``kh`` a thin dielectric sheet of
-    relative index ``thin_eta``, which reflects ``R' = 2R / (1 + R)`` (R: Fresnel at
-    the sheet's angle; the slab's internal reflections summed) and passes ``1 - R'``
-    straight through; ``kg`` a ``roughconductor`` lobe (``rough``); ``kq`` a
-    ``roughdielectric`` lobe (``rough_dielectric``); ``kc`` a ``roughplastic`` lobe
-    (``rough_plastic``). Then ``k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q - k_c``.
-    """
-
-    color: Vec3 = (0.8, 0.8, 0.8)
-    kr: float = 0.0  # k_r, perfect mirror
-    kt: float = 0.0  # k_t, smooth dielectric
-    ior: float = 1.5
-    ks: float = 0.0  # k_s, normalised modified Phong
-    exponent: float = 20.0  # Phong exponent n
-    # "schlick" (extension): the diffuse lobe k_d C/pi becomes k_d times Schlick's 1994
-    # BRDF with specular colour C and this roughness (rtref.materials.schlick).
-    model: str = "mixture"
-    roughness: float = 0.5
-    texture: ImageMap | None = None
-    bumpmap: BumpMap | NormalMap | None = None
-    emission: Vec3 | None = None  # emitted radiance (area light), extension
-    location: Location = field(default_factory=Location)
-    conductor: Conductor | None = None  # None: the mirror lobe is white and perfect
-    kp: float = 0.0  # k_p, Mitsuba's smooth plastic
-    plastic: Plastic | None = None
-    kh: float = 0.0  # k_h, Mitsuba's thin dielectric
-    thin_eta: float = 1.5
-    kg: float = 0.0  # k_g, Mitsuba's rough conductor
-    rough: RoughConductor | None = None
-    kq: float = 0.0  # k_q, Mitsuba's rough dielectric
-    rough_dielectric: RoughDielectric | None = None
-    kc: float = 0.0  # k_c, Mitsuba's rough plastic
-    rough_plastic: RoughPlastic | None = None
-    # Values textures set at each hit (rtref.scene.textured, which imports this module):
-    # the weights of a textured blend or mask (a TexturedMix), and textured lobe
-    # parameters (ParamMaps).
-    mix: object | None = None
-    param_maps: tuple = ()
-    # Mitsuba's opaque BSDFs outside a ``twosided``: the opaque lobes (k_d, k_s, k_r,
-    # k_p, k_g, k_c) are black where the side toward the viewer is the back, the side
-    # the normal does not point to (rtref.materials.shading). The scene format's
-    # surfaces are two-sided.
-    one_sided: bool = False
-
-    @property
-    def kd(self) -> float:
-        """k_d = 1 - k_s - k_r - k_t - k_p - k_h - k_g - k_q - k_c."""
-        return max(0.0, 1.0 - self.ks - self.kr - self.kt - self.kp - self.kh - self.kg
-                   - self.kq - self.kc)
 
 
 @dataclass

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rtref.scene.description import Location
+from rtref.scene.location import Location
 
 
 class SceneError(ValueError):

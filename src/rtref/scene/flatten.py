@@ -15,8 +15,9 @@ from functools import cached_property
 
 import numpy as np
 
-from rtref.scene.description import CSG, Mesh, Object, Scene, Surface
+from rtref.scene.description import CSG, Mesh, Object, Scene
 from rtref.scene.errors import SceneError
+from rtref.scene.surface import Surface
 
 __all__ = ["CSGTree", "Expr", "Flat", "Placed", "bounds", "flatten"]
 

@@ -37,8 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rtref.scene.description import Location, Mesh
+from rtref.scene.description import Mesh
 from rtref.scene.errors import SceneError
+from rtref.scene.location import Location
 
 __all__ = ["SUFFIXES", "MeshData", "check_mesh", "fan", "mesh_from_arrays", "read_mesh"]
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from rtref.scene.description import Surface
 from rtref.scene.mitsuba_leaf_bsdfs import LeafBsdfMapping, Lobes, grey_mean
 from rtref.scene.mitsuba_values import arr
+from rtref.scene.surface import Surface
 from rtref.scene.textured import GreyMap, TexturedMix
 
 __all__ = ["BsdfMapping", "Lobes"]

@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rtref.io.srgb import LUMINANCE
-from rtref.scene.description import ImageMap
 from rtref.scene.mitsuba_materials import (
     Conductor,
     Plastic,
@@ -23,6 +22,7 @@ from rtref.scene.mitsuba_materials import (
 )
 from rtref.scene.mitsuba_textures import TextureMapping
 from rtref.scene.mitsuba_values import rgb
+from rtref.scene.surface import ImageMap
 from rtref.scene.textured import GreyMap, ParamMap
 
 __all__ = ["LeafBsdfMapping", "Lobes", "grey_mean"]

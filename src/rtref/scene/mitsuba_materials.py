@@ -1,4 +1,4 @@
-"""Mitsuba's lobes in the scene description: what a :class:`rtref.scene.description.Surface`
+"""Mitsuba's lobes in the scene description: what a :class:`rtref.scene.surface.Surface`
 holds for a Mitsuba ``conductor``, ``plastic``, ``roughconductor``, ``roughdielectric`` or
 ``roughplastic`` (their weights are the surface's ``kr``, ``kp``, ``kg``, ``kq``, ``kc``).
 Plain Python data, like the rest of the description; the lobes themselves are

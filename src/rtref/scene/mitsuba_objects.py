@@ -21,17 +21,17 @@ from rtref.scene.description import (
     Camera,
     EnvironmentMap,
     FilmCrop,
-    ImageMap,
     Light,
-    Location,
     RenderSettings,
     Scene,
     Transform,
 )
 from rtref.scene.fov import axis_angle
+from rtref.scene.location import Location
 from rtref.scene.mitsuba_bsdfs import BsdfMapping
 from rtref.scene.mitsuba_shapes import ShapeMapping
 from rtref.scene.mitsuba_values import arr, fail, matrix, rgb, rotation_turns, similarity, vec
+from rtref.scene.surface import ImageMap
 from rtref.scene.xml_reader import SceneWarning, _warn_if_dark
 
 __all__ = ["INFINITE_DEPTH", "SceneMapper", "fail", "rotation_turns", "similarity"]

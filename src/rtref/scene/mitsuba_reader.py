@@ -32,11 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rtref.scene.description import (
-    Location,
-    Scene,
-)
+from rtref.scene.description import Scene
 from rtref.scene.errors import SceneError
+from rtref.scene.location import Location
 from rtref.scene.mitsuba_objects import INFINITE_DEPTH, SceneMapper, fail, rotation_turns
 
 __all__ = ["INFINITE_DEPTH", "is_mitsuba", "load", "loads", "mitsuba_scene", "rotation_turns"]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rtref.scene.description import NormalMap, Object, Sphere, Transform
+from rtref.scene.description import Object, Sphere, Transform
 from rtref.scene.meshes import mesh_from_arrays
 from rtref.scene.mitsuba_values import (
     arr,
@@ -31,6 +31,7 @@ from rtref.scene.mitsuba_values import (
     transform_mesh,
     vec,
 )
+from rtref.scene.surface import NormalMap
 
 __all__ = ["DISK_SEGMENTS", "TUBE_SEGMENTS", "ShapeMapping", "disk_local", "disk_polar",
            "outline_error", "tube_local"]

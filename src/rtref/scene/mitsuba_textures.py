@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from rtref.io.srgb import srgb_decode
-from rtref.scene.description import BumpMap, ImageMap, NormalMap
 from rtref.scene.mitsuba_values import arr, matrix, rgb
+from rtref.scene.surface import BumpMap, ImageMap, NormalMap
 from rtref.scene.textured import GreyMap
 
 __all__ = ["TextureMapping"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rtref.scene.description import ImageMap, Surface
+from rtref.scene.surface import ImageMap, Surface
 
 __all__ = ["GreyMap", "ParamMap", "TexturedMix"]
 

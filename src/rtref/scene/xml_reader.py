@@ -22,24 +22,22 @@ from rtref.scene import schema
 from rtref.scene.description import (
     CSG,
     Background,
-    BumpMap,
     Camera,
     Cylinder,
-    ImageMap,
     Light,
-    Location,
     Mesh,
     Object,
     Plane,
     RenderSettings,
     Scene,
     Sphere,
-    Surface,
     Transform,
     Vec3,
 )
 from rtref.scene.errors import SceneError, show
+from rtref.scene.location import Location
 from rtref.scene.meshes import read_mesh
+from rtref.scene.surface import BumpMap, ImageMap, Surface
 from rtref.scene.xml_tree import Node, parse
 
 

@@ -14,8 +14,8 @@ from typing import Any
 from xml.parsers import expat
 
 from rtref.scene import schema
-from rtref.scene.description import Location
 from rtref.scene.errors import SceneError, show
+from rtref.scene.location import Location
 
 
 @dataclass(eq=False)
