@@ -21,6 +21,7 @@ import pytest
 
 import rtref
 from rtref import cli
+from rtref.cli.parser import build_parser
 from rtref.device.camera import AA_MODES
 from rtref.integrators.registry import NAMES
 from rtref.rendering.options import (
@@ -59,7 +60,7 @@ READ_BY = {"photons": ("integrator", {"photon", "sppm"}),
 
 
 def _subparser(name: str) -> argparse.ArgumentParser:
-    (sub,) = [a for a in cli.build_parser()._actions
+    (sub,) = [a for a in build_parser()._actions
               if isinstance(a, argparse._SubParsersAction)]
     return sub.choices[name]
 
@@ -148,7 +149,7 @@ def test_an_ignored_option_warns_with_the_same_wording(name, scene_dir):
     choice = next(c for c in BY_NAME[chooser].choices if c not in readers and c != "auto")
     value = o.choices[0] if o.kind == "choice" else "1"
     flag, chooser_flag = "--" + name.replace("_", "-"), "--" + chooser
-    args = cli.build_parser().parse_args(
+    args = build_parser().parse_args(
         ["render", str(scene_dir / "s.xml"), chooser_flag, choice, flag, value])
     err = io.StringIO()
     with redirect_stderr(err):
@@ -157,7 +158,7 @@ def test_an_ignored_option_warns_with_the_same_wording(name, scene_dir):
     assert err.getvalue() == (f"rtref: warning: {flag} has no effect with {chooser_flag} "
                               f"{choice}: only {chooser_flag} {only} uses it\n")
     for fine in (*readers, *(["auto"] if chooser == "integrator" else [])):
-        args = cli.build_parser().parse_args(
+        args = build_parser().parse_args(
             ["render", str(scene_dir / "s.xml"), chooser_flag, fine, flag, value])
         err = io.StringIO()
         with redirect_stderr(err):
@@ -271,7 +272,7 @@ def test_the_render_docstring_lists_the_options():
 def test_the_table_loads_without_drjit():
     """The scene reader and the parser read the table before a render picks its precision
     (rtref.core.precision), so neither may load the backend."""
-    code = ("import sys, rtref, rtref.cli; rtref.cli.build_parser(); "
+    code = ("import sys, rtref, rtref.cli.parser; rtref.cli.parser.build_parser(); "
             "rtref.loads('<scene><camera/><render aa=\"none\"/></scene>'); "
             "import rtref.rendering.options; print('drjit' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

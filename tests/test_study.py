@@ -16,7 +16,8 @@ import pytest
 
 from helpers import STUDY_ARGS as ARGS
 from helpers import STUDY_SCENE as SCENE
-from rtref.cli import build_parser, main
+from rtref.cli import main
+from rtref.cli.parser import build_parser
 from rtref.study import changes as ch
 from rtref.study.execute import execute, planned_spp
 from rtref.study.jobs import Job, JobResult, JobStore
