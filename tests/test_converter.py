@@ -37,7 +37,8 @@ import pytest
 
 import rtref
 from rtref.convert import ConversionWarning, convert, convert_file, to_mitsuba
-from rtref.convert.materials import phong_alpha, surface_bsdf
+from rtref.convert.approximations import phong_alpha
+from rtref.convert.materials import surface_bsdf
 from rtref.convert.notes import Notes
 from rtref.rendering.render import render_result
 from rtref.scene.description import Background, Camera, Light, Plane, Scene, Sphere, Transform
@@ -160,7 +161,7 @@ def _lobe_weights(bsdf: dict, w: float = 1.0, out: dict | None = None) -> dict:
 def test_mixture_weights_multiply_out():
     s = Surface(color=(0.5, 0.4, 0.3), ks=0.2, kr=0.1,
                 kt=0.3)
-    from rtref.convert.materials import Images
+    from rtref.convert.textures import Images
 
     tree = surface_bsdf(s, 1.0, Notes(), "here", Images())
     assert _lobe_weights(tree) == pytest.approx(
@@ -256,7 +257,7 @@ def _lobe(alpha: float, theta_i: float, wo: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("n", [10, 20, 40, 100])
 def test_phong_substitute_error_is_as_documented(n):
-    """rtref.convert.materials: the Beckmann stand-in for the normalised Phong lobe is
+    """rtref.convert.approximations: the Beckmann stand-in for the normalised Phong lobe is
     within 1% (L1 of f cos over the hemisphere) at normal incidence, and at 60 degrees
     reflects about 1/cos(60) = 2 times the Phong lobe's energy."""
     wo, dw = _hemisphere_grid()

@@ -16,7 +16,8 @@ where it does not: every approximation is a line of :attr:`Conversion.warnings`,
 :class:`ConversionWarning` from :func:`to_mitsuba` and :func:`write_mitsuba_xml`, and a
 comment at the top of the XML. The mapping is in :mod:`rtref.convert.mitsuba` (scene,
 camera, lights, integrator), :mod:`rtref.convert.shapes`, :mod:`rtref.convert.csg_mesh`
-and :mod:`rtref.convert.materials`.
+and :mod:`rtref.convert.materials` (with :mod:`rtref.convert.textures` and
+:mod:`rtref.convert.approximations`).
 
 Mitsuba 3 has no normalised Phong BSDF, and its ``blendbsdf`` (3.8 - 3.9.1) weights
 delta samples of a mixture wrongly; ``plugins=True`` replaces both by Python BSDFs

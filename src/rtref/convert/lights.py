@@ -22,8 +22,8 @@ import hashlib
 
 import numpy as np
 
-from rtref.convert.materials import Images, bitmap
 from rtref.convert.plugins import ImageData, Point, Transform4, rgb
+from rtref.convert.textures import Images, bitmap
 from rtref.device.lights import unit_direction
 from rtref.materials.texture import as_rgb
 from rtref.scene.description import EnvironmentMap, Light

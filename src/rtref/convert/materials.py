@@ -67,31 +67,9 @@ Schlick (model)   ``roughconductor``, GGX, ``alpha = sqrt(r)``, no (below)
                   ``eta = (1 + sqrt C) / (1 - sqrt C)``, k = 0
 ================  ============================================  ======================
 
-Phong. Mitsuba 3 has no Phong BSDF. The nearest built-in lobe is a white microfacet
-mirror, ``roughconductor`` with reflectance 1. At normal incidence the modified Phong
-lobe ``(n+2)/(2 pi) cos^n(alpha)`` about the mirror direction is close to Gaussian in the
-half-vector angle with variance ``1 / (4 (n + 2))`` (``alpha = 2 theta_h``), which is
-Beckmann's with ``alpha_b^2 = 1 / (2 (n + 2))``; a least-squares fit confirms it (the
-fitted alpha is within 3% of the formula for n = 10 .. 100). Measured difference of
-``f cos theta_o`` integrated over the hemisphere (L1, tests/test_converter.py): below 1%
-of the lobe at normal incidence for n >= 10. It grows with the angle of incidence,
-because the normalised Phong lobe's albedo falls as ``cos theta_i`` (its lobe is cut by
-the horizon and keeps its normalisation) while the microfacet lobe's stays near 1: the
-highlight of the converted scene is too bright by about ``1/cos theta_i`` (15% at 30
-degrees, 2x at 60 degrees). No Mitsuba 3 plugin reproduces that falloff, so every
-surface with ``specularamount > 0`` is reported as approximate, unless ``plugins=True``
-puts rtref's own lobe in a Python BSDF (``rtref_phong``).
-
-Schlick. Schlick's distribution is GGX with ``alpha^2 = r`` (exact); its masking
-``v / (k - k v + v)`` with ``k = sqrt(r) / 2`` is an approximation of Smith's GGX masking,
-which Mitsuba uses; its Fresnel ``C + (1 - C)(1 - u)^5`` is Schlick's approximation of a
-dielectric's, which is what a conductor with ``k = 0`` and the real index whose
-normal-incidence reflectance is C computes exactly. Measured (directional albedo, C in
-{0.1, 0.45, 0.9}, r in {0.02, 0.15, 0.6}): within 4% at normal incidence, Mitsuba's
-1-9% brighter at 45 degrees and up to 30% brighter at 75 degrees for dark colours
-(L1 of the lobes 1-5%, 4-18% and 5-32%); reported as approximate. A textured Schlick
-colour cannot become an index of refraction: it goes to ``specular_reflectance`` of a
-``material = "none"`` conductor (no Fresnel rise at grazing), also reported.
+Phong and Schlick have no Mitsuba 3 plugin: their stand-ins, and the errors measured for
+them, are :mod:`rtref.convert.approximations`. Images become ``bitmap`` textures in
+:mod:`rtref.convert.textures`.
 """
 
 from __future__ import annotations
@@ -101,15 +79,13 @@ from dataclasses import replace
 
 import numpy as np
 
+from rtref.convert.approximations import phong_alpha, phong_bsdf, schlick_bsdf
 from rtref.convert.notes import Notes
-from rtref.convert.plugins import ImageData, Transform3, rgb
-from rtref.materials.texture import LUMINANCE
-from rtref.scene.surface import BumpMap, ImageMap, NormalMap, Surface
+from rtref.convert.plugins import rgb
+from rtref.convert.textures import Images, bitmap
+from rtref.scene.surface import BumpMap, NormalMap, Surface
 
-__all__ = ["Images", "phong_alpha", "schlick_eta", "surface_bsdf", "texture_to_uv"]
-
-# Schlick colours at or above this are treated as this (eta would be infinite at C = 1).
-SCHLICK_MAX_REFLECTANCE = 0.9999
+__all__ = ["surface_bsdf"]
 
 
 def _alphas(lobe, maps: dict, images: Images, uv_map) -> dict:
@@ -122,65 +98,6 @@ def _alphas(lobe, maps: dict, images: Images, uv_map) -> dict:
         return {"alpha": one("alpha", lobe.alpha)}
     return {"alpha_u": one("alpha", lobe.alpha), "alpha_v": one("alpha_v", lobe.alpha_v)}
 
-
-def phong_alpha(n: float) -> float:
-    """Beckmann roughness standing in for the normalised Phong exponent ``n`` (module
-    docstring): ``1 / sqrt(2 (n + 2))``."""
-    return 1.0 / math.sqrt(2.0 * (max(n, 0.0) + 2.0))
-
-
-def schlick_eta(color) -> list[float]:
-    """Real index of refraction whose normal-incidence Fresnel reflectance is ``color``:
-    ``F0 = ((eta - 1) / (eta + 1))^2``, so ``eta = (1 + sqrt F0) / (1 - sqrt F0)``."""
-    out = []
-    for c in color:
-        s = math.sqrt(min(max(float(c), 0.0), SCHLICK_MAX_REFLECTANCE))
-        out.append((1.0 + s) / (1.0 - s))
-    return out
-
-
-def texture_to_uv(image_map: ImageMap, uv_map: np.ndarray | None = None) -> np.ndarray:
-    """Mitsuba's ``to_uv`` for a ``<texture>`` or ``<bumpmap>`` (rtref.materials.texture):
-    ``[[sx, 0, ox], [0, -sy, 1 - oy], [0, 0, 1]] @ uv_map``, where ``uv_map`` takes the
-    Mitsuba shape's own uv to rtref's (u, v) (identity by default)."""
-    sx, sy = image_map.scale
-    ox, oy = image_map.offset
-    m = np.array([[sx, 0.0, ox], [0.0, -sy, 1.0 - oy], [0.0, 0.0, 1.0]])
-    return m @ uv_map if uv_map is not None else m
-
-
-class Images:
-    """One ImageData per distinct image (file and texels), shared by every shape and
-    surface that uses it, so that an image is written once."""
-
-    def __init__(self) -> None:
-        self.items: list[tuple[tuple[str, bool], np.ndarray, ImageData]] = []
-
-    def get(self, image_map: ImageMap, grey: bool) -> ImageData:
-        key = (str(image_map.file), grey)
-        for k, pixels, data in self.items:
-            if k == key and (pixels is image_map.pixels
-                             or np.array_equal(pixels, image_map.pixels)):
-                return data
-        from rtref.materials.texture import as_rgb
-
-        px = as_rgb(image_map.pixels)
-        if grey:
-            # The same rounding as rtref's ImageTexture: a float64 sum, rounded once.
-            px = (px.astype(np.float64) @ np.array(LUMINANCE))[..., None]
-        name = f"{'bump' if grey else 'tex'}{len(self.items)}_{image_map.file.stem}"
-        data = ImageData(name, np.ascontiguousarray(px, np.float32))
-        self.items.append((key, image_map.pixels, data))
-        return data
-
-
-def bitmap(image_map: ImageMap, images: Images, uv_map: np.ndarray | None,
-           grey: bool = False) -> dict:
-    # accel = false: exact float bilinear weights on CUDA too, as rtref (texture.py).
-    return {"type": "bitmap", "data": images.get(image_map, grey), "raw": True,
-            "filter_type": getattr(image_map, "filter", "bilinear"), "wrap_mode": "repeat",
-            "accel": False,
-            "to_uv": Transform3(texture_to_uv(image_map, uv_map))}
 
 
 def _blend(lobes: list[tuple[float, dict, bool]], plugins: bool) -> tuple[dict, bool]:
@@ -281,7 +198,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         colour = (bitmap(s.texture, images, uv_map)
                   if s.texture is not None and not plastic_texture else rgb(s.color))
         if s.model == "schlick":
-            opaque.append((kd, _schlick(s, colour, notes, where), False))
+            opaque.append((kd, schlick_bsdf(s, colour, notes, where), False))
         else:
             opaque.append((kd, {"type": "diffuse", "reflectance": colour}, False))
     if ks > 0.0:
@@ -289,14 +206,7 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
             opaque.append((ks, {"type": "rtref_phong", "exponent": float(s.exponent)},
                            False))
         else:
-            a = phong_alpha(s.exponent)
-            notes.warn(f"{where}: Phong highlight (specularamount {ks:g}, specularexp "
-                       f"{s.exponent:g}) approximated by a white Beckmann "
-                       f"roughconductor, alpha {a:.4f}: within 1% at normal incidence, "
-                       f"brighter by about 1/cos(incidence) at oblique incidence "
-                       f"(plugins=True: exact rtref_phong)")
-            opaque.append((ks, {"type": "roughconductor", "material": "none",
-                                "distribution": "beckmann", "alpha": a}, False))
+            opaque.append((ks, phong_bsdf(s, notes, where), False))
     if kr > 0.0:
         c = s.conductor
         opaque.append((kr, {"type": "conductor", "material": "none"} if c is None else {
@@ -396,19 +306,3 @@ def _bump(bump: BumpMap, nested: dict, images: Images, uv_map) -> dict:
     return {"type": "bumpmap", "scale": float(bump.height),
             "use_shadowing_function": False,
             "height": bitmap(bump, images, uv_map, grey=True), "bsdf": nested}
-
-
-def _schlick(s: Surface, colour, notes: Notes, where: str) -> dict:
-    alpha = math.sqrt(max(s.roughness, 1e-8))
-    if s.texture is not None:
-        notes.warn(f"{where}: Schlick BRDF with a texture: approximated by a GGX "
-                   f"roughconductor (alpha {alpha:.4f}) whose reflectance is the texture "
-                   f"at every angle (no Fresnel rise toward grazing)")
-        return {"type": "roughconductor", "material": "none", "distribution": "ggx",
-                "alpha": alpha, "specular_reflectance": colour}
-    notes.warn(f"{where}: Schlick BRDF (roughness {s.roughness:g}) approximated by a GGX "
-               f"roughconductor (alpha {alpha:.4f}, Smith masking and exact dielectric "
-               f"Fresnel in place of Schlick's approximations): albedo within 4% at normal "
-               f"incidence, up to 30% brighter at grazing angles")
-    return {"type": "roughconductor", "distribution": "ggx", "alpha": alpha,
-            "eta": rgb(schlick_eta(s.color)), "k": rgb((0.0, 0.0, 0.0))}

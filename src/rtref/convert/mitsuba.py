@@ -66,9 +66,10 @@ import numpy as np
 from rtref.convert import shapes as shape_mod
 from rtref.convert.csg_mesh import DEFAULT_TOLERANCE, csg_parts
 from rtref.convert.lights import envmap_emitter, light_emitter
-from rtref.convert.materials import Images, surface_bsdf
+from rtref.convert.materials import surface_bsdf
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import MeshData, Transform4, rgb
+from rtref.convert.textures import Images
 from rtref.device.effects import analyse
 from rtref.scene.description import CSG, Plane, Scene
 from rtref.scene.flatten import Flat, flatten
