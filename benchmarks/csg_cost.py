@@ -30,8 +30,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def without_csg(scene):
     """The scene with each CSG tree replaced by its placed leaves."""
-    from rtref.scene.flatten import flatten
     from rtref.scene.description import Transform
+    from rtref.scene.flatten import flatten
 
     flat = flatten(scene)
     free, trees = flat.free, flat.trees

@@ -25,8 +25,9 @@ At bc38082, on a quiet 2-core AMD EPYC without AVX-512: rtref 0.33 (cube) and 0.
 (floor) M queries/s in Morton order, 1.7 and 2.4 times SciPy's 0.19 and 0.24; the build
 1.55 s and 1.39 s, over the goal (at ff7bd3d, before nodes split along their points'
 extent, 0.89 s and 0.77 s; the queries were 0.31 and 0.67 M/s). Earlier in December 2026
-on a 2-core AVX-512 machine: 1.03 and 2.17 M/s, 3.7-4.3 times SciPy's 0.28 and 0.50. Switches in a copy of ``knn.py`` (floor,
-Morton): without the appends to the candidate buffer 4.2 M/s instead of 2.4 (the appends
+on a 2-core AVX-512 machine: 1.03 and 2.17 M/s, 3.7-4.3 times SciPy's 0.28 and 0.50.
+Switches in a copy of ``knn.py`` (floor, Morton): without the appends to the candidate
+buffer 4.2 M/s instead of 2.4 (the appends
 are scatters to lane-dependent local-memory slots), without the final squeeze 2.95, the
 traversal alone (no bottom subtrees tested) 6.6; appending 32-bit node indices instead
 of 64-bit keys made no difference.
