@@ -4,8 +4,9 @@ Mitsuba's own ``roughconductor`` and ``roughdielectric``: eval and pdf in a tilt
 frame of a given tangent, Beckmann's sampled directions against Mitsuba's for the same
 random numbers, a chi-square test of the anisotropic sampler, the shading tangent of
 rtref's hits against Mitsuba's ``sh_frame.s`` (sphere, rectangle, meshes with and without
-UVs), the isotropic case against the isotropic code, the reader, the converter, and the
-integrators on an anisotropic sphere. What would make each fail is in its docstring."""
+UVs) and under bump and normal maps, the isotropic case against the isotropic code, the
+reader, the converter, and the integrators on an anisotropic sphere. What would make
+each fail is in its docstring."""
 
 from __future__ import annotations
 
@@ -373,3 +374,68 @@ def test_the_primal_of_a_differentiable_render_is_the_plain_render():
     from helpers import assert_primal_is_plain
 
     assert_primal_is_plain(rtref.load(FILE))
+
+
+MAPS = SCENES / "maps-anisotropic.xml"
+
+
+def _mitsuba_bump_tangent(n0, s0, dp_du, ns):
+    """NumPy transcription of Mitsuba 3.9.1's ``BumpMap::frame`` tangent: the bumped
+    normal in the hit's frame ``(s0, n0 x s0, n0)``, then ``normalize(dp_du - n (n .
+    dp_du))`` with the world ``dp_du`` as it stands, back to world space."""
+    t0 = np.cross(n0, s0)
+    nl = np.array([ns @ s0, ns @ t0, ns @ n0])
+    sl = dp_du - nl * (nl @ dp_du)
+    sl /= np.linalg.norm(sl)
+    return sl[0] * s0 + sl[1] * t0 + sl[2] * n0
+
+
+def test_mapped_tangents_are_mitsubas_formulas():
+    """rtref.materials.shading.mapped_tangent against a NumPy transcription of Mitsuba
+    3.9.1's bumpmap tangent (random hit frames, dp/du off the shading plane as on a
+    smooth mesh, and bumped normals) and its normalmap tangent (s0 made normal to the
+    mapped normal). Fails if the bump tangent is dp/du made normal to the bumped normal
+    (max error 1.73) or the normal map's is built from dp/du instead of s0 (1.65)."""
+    from rtref.materials.shading import mapped_tangent, shading_tangent
+
+    rng = np.random.default_rng(5)
+    n = 64
+    n0 = rng.normal(size=(n, 3))
+    n0 /= np.linalg.norm(n0, axis=1, keepdims=True)
+    dp_du = rng.normal(size=(n, 3)) * [1.0, 2.0, 0.5]
+    ns = n0 + 0.4 * rng.normal(size=(n, 3))
+    ns /= np.linalg.norm(ns, axis=1, keepdims=True)
+
+    def vec(a):
+        return Array3f(*(Float(np.ascontiguousarray(a[:, k])) for k in range(3)))
+
+    s0 = shading_tangent(vec(n0), vec(dp_du))
+    s0_np = np.stack([np.asarray(c) for c in s0], axis=1)
+    bump = mapped_tangent(vec(n0), s0, vec(dp_du), vec(ns), False)
+    normal = mapped_tangent(vec(n0), s0, vec(dp_du), vec(ns), True)
+    want_bump = np.stack([_mitsuba_bump_tangent(n0[i], s0_np[i], dp_du[i], ns[i])
+                          for i in range(n)])
+    want_normal = s0_np - ns * np.sum(ns * s0_np, axis=1, keepdims=True)
+    want_normal /= np.linalg.norm(want_normal, axis=1, keepdims=True)
+    got_bump = np.stack([np.asarray(c) for c in bump], axis=1)
+    got_normal = np.stack([np.asarray(c) for c in normal], axis=1)
+    np.testing.assert_allclose(got_bump, want_bump, atol=2e-5)
+    np.testing.assert_allclose(got_normal, want_normal, atol=2e-5)
+
+
+@pytest.mark.slow
+def test_path_agrees_with_mitsuba_under_bump_and_normal_maps():
+    """rtref's path tracer against Mitsuba's on scenes/mitsuba/maps-anisotropic.xml
+    (anisotropic lobes under a bumpmap and a normalmap; compare at alpha 1e-3). Rejected
+    with the bump tangent dp/du made normal to the bumped normal (measured: p = 1e-48,
+    relative MSE 0.09). The normal map's tangent from dp/du instead of s0 is not
+    resolved here (p = 1.0: on this mesh the two differ little); the formula test above
+    guards it."""
+    from helpers import mitsuba_file_estimate
+    from rtref.validation.rejection import render_estimate
+    from rtref.validation.stats import compare
+    from test_mitsuba_reader import ALPHA
+
+    test = render_estimate(rtref.load(MAPS), seed=1, integrator="path", spp=256)
+    c = compare(test, mitsuba_file_estimate(MAPS, 32), alpha=ALPHA)
+    assert c.verdict == "same", (c.p_value, c.metrics)

@@ -132,7 +132,7 @@ class Shading:
             for f, v in zip(fields, out[2:], strict=True):
                 setattr(m, f, v)
         if self.anisotropic:
-            m.frame_s = shading_tangent(ns, hit.dp_du)
+            m.frame_s = self.tangent(hit, ns)
         if m.front is not None:
             # Mitsuba's one-sided BSDFs: the opaque lobes need wo in front of the shading
             # normal (cos theta_i > 0 in its shading frame); what is left is the
@@ -156,6 +156,46 @@ class Shading:
         for mat in self.normal_maps:
             mapped |= hit.material == UInt32(mat)
         return light_mask(dr.select(mapped, hit.ns, hit.n), ns, wi)
+
+
+    def tangent(self, hit, ns: Array3f) -> Array3f:
+        """The shading frame's tangent ``s`` at ``hit`` for the shading normal ``ns``
+        (an anisotropic lobe's ``alpha_u`` axis), as Mitsuba 3.9.1 builds it: without a
+        map :func:`shading_tangent`; under a map :func:`mapped_tangent`, from the hit's
+        own frame ``(s0, t0, n0)`` (``n0 = hit.ns``, before the map)."""
+        s = shading_tangent(ns, hit.dp_du)
+        if not self.bumps:
+            return s
+        s0 = shading_tangent(hit.ns, hit.dp_du)
+        for mat, _, height in self.bumps:
+            mine = hit.material == UInt32(mat)
+            s = dr.select(mine, mapped_tangent(hit.ns, s0, hit.dp_du, ns, height is None), s)
+        return s
+
+
+def mapped_tangent(n0: Array3f, s0: Array3f, dp_du: Array3f, ns: Array3f,
+                   normal_map: bool) -> Array3f:
+    """Mitsuba 3.9.1's tangent under a ``normalmap`` or a ``bumpmap`` whose shading normal
+    is ``ns``. ``(s0, t0 = n0 x s0, n0)`` is the hit's frame before the map.
+
+    - ``normalmap`` (``NormalMap::frame``): ``s0`` made normal to ``ns``.
+    - ``bumpmap`` (``BumpMap::frame``): the world vector ``dp_du``'s coordinates read as
+      coordinates in the frame ``(s0, t0, n0)``, made normal to ``ns`` there, and taken
+      back to world space. Mitsuba's code mixes the two spaces (``fnmadd(result.n,
+      dot(result.n, si.dp_du), si.dp_du)`` with ``result.n`` local); its comment asks
+      for dp/du made normal to the bumped normal, which :func:`shading_tangent` of
+      ``ns`` would be. Only an anisotropic lobe sees the tangent, and anisotropic lobes
+      come only from Mitsuba's files, so rtref renders what those files mean in Mitsuba
+      3.9.1: with dp/du made normal to ``ns`` an anisotropic aluminium sphere under a
+      bump map differed from Mitsuba's render by 17 % relative MSE (p = 0), and with
+      this tangent it agrees (``tests/test_bsdf_anisotropic.py``).
+    """
+    t0 = dr.cross(n0, s0)
+    if normal_map:
+        return shading_tangent(ns, s0)
+    nl = Array3f(dr.dot(ns, s0), dr.dot(ns, t0), dr.dot(ns, n0))
+    sl = shading_tangent(nl, dp_du)
+    return dr.fma(s0, sl.x, dr.fma(t0, sl.y, n0 * sl.z))
 
 
 def shading_tangent(ns: Array3f, dp_du: Array3f) -> Array3f:
