@@ -244,6 +244,33 @@ def test_a_bumpmap_height_is_mitsubas_scale_and_its_shadowing_term_warns():
         rtref.loads(text, base_dir=SCENES)
 
 
+def test_a_bumpmap_over_a_delta_lobe_warns_and_a_smooth_one_does_not():
+    """Mitsuba's bumpmap drops sampled directions on different sides of the geometric
+    and the bumped normal, delta ones included; rtref keeps its delta lobes' (measured:
+    a smooth plastic under these heights, p = 3e-271 against Mitsuba's render, a rough
+    plastic p = 1.0). The reader says so for a delta lobe only; so does the converter
+    for the scene format's bumped mirror."""
+    text = (SCENES / "bumpmap-rectangle.xml").read_text()
+    inner = ('<bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" '
+             'value="0.8, 0.5, 0.3"/></bsdf></bsdf>')
+    assert inner in text
+    plastic = text.replace(inner, '<bsdf type="plastic"/>')
+    with pytest.warns(SceneWarning, match="bumpmap drops sampled directions"):
+        rtref.loads(plastic, base_dir=SCENES)
+    rough = text.replace(inner, '<bsdf type="roughplastic"/>')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SceneWarning)
+        rtref.loads(rough, base_dir=SCENES)
+    from rtref.convert import to_mitsuba
+
+    mirror = rtref.loads("""<scene><camera><position x="-3" y="0" z="0"/></camera>
+        <light int="10"><position x="-2" y="1" z="2"/></light>
+        <sphere radius="1"><surface reflection="1"><bumpmap file="bumpmap-noise.png"
+        height="0.1"/></surface></sphere></scene>""", base_dir=SCENES)
+    with pytest.warns(UserWarning, match="bumpmap drops sampled directions"):
+        to_mitsuba(mirror, integrator="path")
+
+
 def test_plugins_without_an_equivalent_are_listed_in_one_error():
     xml = """<scene version="3.0.0">
         <shape type="sphere"><bsdf type="principled"/></shape>

@@ -53,6 +53,15 @@ class BumpMap(ImageMap):
     height: float = 1.0
 
 
+# Where a bump map differs from Mitsuba's ``bumpmap``: the reader and the converter warn.
+BUMPED_DELTA_NOTE = (
+    "a bump map over a mirror, dielectric or plastic coat: Mitsuba's bumpmap drops "
+    "sampled directions on different sides of the geometric and the bumped normal "
+    "(BumpMap::sample), rtref keeps such directions of its delta lobes (a smooth "
+    "plastic under bumpmap-rectangle.xml's heights: about 0.2 % relative MSE from "
+    "Mitsuba's image)")
+
+
 @dataclass
 class NormalMap(ImageMap):
     """Shading normals from an RGB image, Mitsuba's ``normalmap``: ``2 rgb - 1`` in the
@@ -126,6 +135,13 @@ class Surface:
     # the normal does not point to (rtref.materials.shading). The scene format's
     # surfaces are two-sided.
     one_sided: bool = False
+
+    @property
+    def delta(self) -> bool:
+        """Whether a delta lobe is in the mixture: a mirror, a dielectric, a plastic's
+        coat, or a thin dielectric other than a mask's straight-through one."""
+        return (self.kr > 0 or self.kt > 0 or self.kp > 0
+                or (self.kh > 0 and self.thin_eta != 1.0))
 
     @property
     def kd(self) -> float:
