@@ -271,6 +271,22 @@ def test_a_bumpmap_over_a_delta_lobe_warns_and_a_smooth_one_does_not():
         to_mitsuba(mirror, integrator="path")
 
 
+def test_a_normalmap_over_glass_warns_and_over_a_conductor_does_not():
+    """A dielectric or thin dielectric under a normalmap differs from Mitsuba's render of
+    the same file (measured: 5 % and 4 % relative MSE, p = 0), for a cause not yet found;
+    a conductor or a plastic there agrees (p = 1.0, 0.85). The reader says so for glass
+    only."""
+    text = (SCENES / "normalmap-sphere.xml").read_text()
+    inner = '<bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.5, 0.3"/></bsdf>'
+    assert inner in text
+    for glass in ('<bsdf type="dielectric"/>', '<bsdf type="thindielectric"/>'):
+        with pytest.warns(SceneWarning, match="normal map over a dielectric"):
+            rtref.loads(text.replace(inner, glass, 1), base_dir=SCENES)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SceneWarning)
+        rtref.loads(text.replace(inner, '<bsdf type="conductor"/>', 1), base_dir=SCENES)
+
+
 def test_plugins_without_an_equivalent_are_listed_in_one_error():
     xml = """<scene version="3.0.0">
         <shape type="sphere"><bsdf type="principled"/></shape>
