@@ -244,47 +244,41 @@ def test_a_bumpmap_height_is_mitsubas_scale_and_its_shadowing_term_warns():
         rtref.loads(text, base_dir=SCENES)
 
 
-def test_a_bumpmap_over_a_delta_lobe_warns_and_a_smooth_one_does_not():
-    """Mitsuba's bumpmap drops sampled directions on different sides of the geometric
-    and the bumped normal, delta ones included; rtref keeps its delta lobes' (measured:
-    a smooth plastic under these heights, p = 3e-271 against Mitsuba's render, a rough
-    plastic p = 1.0). The reader says so for a delta lobe only; so does the converter
-    for the scene format's bumped mirror."""
-    text = (SCENES / "bumpmap-rectangle.xml").read_text()
+@pytest.mark.slow
+def test_delta_lobes_under_bump_and_normal_maps_agree_with_mitsuba(tmp_path):
+    """Mitsuba's bumpmap and normalmap drop sampled directions on different sides of the
+    unmapped and the mapped normal, delta ones included, and so does rtref
+    (rtref.materials.shading.Shading.visible). Path against Mitsuba on the same file:
+    a smooth plastic under bumpmap-rectangle.xml's heights, and a dielectric rectangle
+    under normalmap-sphere.xml's normals seen from its back, where the refracted rays
+    leave the glass near grazing. With delta samples exempt from the mask (as rtref had
+    them) both fail: p = 1e-92 and p = 0 (relative MSE 0.2 % and 7 %)."""
+    import shutil
+
+    from helpers import mitsuba_file_estimate
+    from rtref.validation.rejection import render_estimate
+    from rtref.validation.stats import compare
+    from test_mitsuba_reader import ALPHA
+
+    for png in ("bumpmap-noise.png", "normalmap-waves.png"):
+        shutil.copy(SCENES / png, tmp_path / png)
+    bump = (SCENES / "bumpmap-rectangle.xml").read_text()
     inner = ('<bsdf type="twosided"><bsdf type="diffuse"><rgb name="reflectance" '
              'value="0.8, 0.5, 0.3"/></bsdf></bsdf>')
-    assert inner in text
-    plastic = text.replace(inner, '<bsdf type="plastic"/>')
-    with pytest.warns(SceneWarning, match="bumpmap drops sampled directions"):
-        rtref.loads(plastic, base_dir=SCENES)
-    rough = text.replace(inner, '<bsdf type="roughplastic"/>')
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", SceneWarning)
-        rtref.loads(rough, base_dir=SCENES)
-    from rtref.convert import to_mitsuba
-
-    mirror = rtref.loads("""<scene><camera><position x="-3" y="0" z="0"/></camera>
-        <light int="10"><position x="-2" y="1" z="2"/></light>
-        <sphere radius="1"><surface reflection="1"><bumpmap file="bumpmap-noise.png"
-        height="0.1"/></surface></sphere></scene>""", base_dir=SCENES)
-    with pytest.warns(UserWarning, match="bumpmap drops sampled directions"):
-        to_mitsuba(mirror, integrator="path")
-
-
-def test_a_normalmap_over_glass_warns_and_over_a_conductor_does_not():
-    """A dielectric or thin dielectric under a normalmap differs from Mitsuba's render of
-    the same file (measured: 5 % and 4 % relative MSE, p = 0), for a cause not yet found;
-    a conductor or a plastic there agrees (p = 1.0, 0.85). The reader says so for glass
-    only."""
-    text = (SCENES / "normalmap-sphere.xml").read_text()
-    inner = '<bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.5, 0.3"/></bsdf>'
-    assert inner in text
-    for glass in ('<bsdf type="dielectric"/>', '<bsdf type="thindielectric"/>'):
-        with pytest.warns(SceneWarning, match="normal map over a dielectric"):
-            rtref.loads(text.replace(inner, glass, 1), base_dir=SCENES)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", SceneWarning)
-        rtref.loads(text.replace(inner, '<bsdf type="conductor"/>', 1), base_dir=SCENES)
+    normal = (SCENES / "normalmap-sphere.xml").read_text()
+    rough = ('<bsdf type="twosided"><bsdf type="roughconductor"><float name="alpha" '
+             'value="0.3"/>\n                <string name="distribution" value="ggx"/>'
+             '</bsdf></bsdf>')
+    assert inner in bump and rough in normal and 'angle="-35"' in normal
+    files = {"plastic": bump.replace(inner, '<bsdf type="plastic"/>'),
+             "glass": normal.replace(rough, '<bsdf type="dielectric"/>').replace(
+                 'angle="-35"', 'angle="145"')}
+    for name, text in files.items():
+        path = tmp_path / f"{name}.xml"
+        path.write_text(text)
+        test = render_estimate(rtref.load(path), seed=1, integrator="path", spp=256)
+        c = compare(test, mitsuba_file_estimate(path, 32), alpha=ALPHA)
+        assert c.verdict == "same", (name, c.p_value, c.metrics)
 
 
 def test_plugins_without_an_equivalent_are_listed_in_one_error():

@@ -83,7 +83,7 @@ from rtref.convert.approximations import phong_alpha, phong_bsdf, schlick_bsdf
 from rtref.convert.notes import Notes
 from rtref.convert.plugins import rgb
 from rtref.convert.textures import Images, bitmap
-from rtref.scene.surface import BUMPED_DELTA_NOTE, BumpMap, NormalMap, Surface
+from rtref.scene.surface import BumpMap, NormalMap, Surface
 
 __all__ = ["surface_bsdf"]
 
@@ -269,8 +269,6 @@ def surface_bsdf(s: Surface, background_ior: float, notes: Notes, where: str,
         _delta_weight_note(s, background_ior, notes, where)
     if see_through:
         bsdf = {"type": "mask", "opacity": float(1.0 - see_through), "bsdf": bsdf}
-    if isinstance(s.bumpmap, BumpMap) and s.delta:
-        notes.warn(f"{where}: {BUMPED_DELTA_NOTE}")
     return _bump_of(s, bsdf, images, uv_map)
 
 

@@ -130,7 +130,7 @@ def radiance(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: B
         bs = bsdf.sample(m, ns, wi, rng.next_float32(),
                          Array2f(rng.next_float32(), rng.next_float32()), go_on)
         if sh.need_dp:
-            bs.valid &= sh.visible(hit, ns, bs.wo) | bs.delta
+            bs.valid &= sh.visible(hit, ns, bs.wo)
         cont = sub.continues(bs, go_on & bs.valid)
         s.q, cont, weight = pf.sampled(s.q, bsdf, m, ns, wi, bs, cont, rng)
         # ---- Update the loop state, then Russian roulette ----

@@ -166,7 +166,7 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
                                             opts.photon_filter == "cone", classes, room)
             s.L += dr.select(here, s.beta * Ls, 0.0)
         # ---- The delta part goes on: sample the mirror or the dielectric ----
-        _delta_step(s, bsdf, pf, hit, m, ns, wo, here, rng)
+        _delta_step(s, bsdf, pf, hit, m, ns, wo, here, rng, sh)
         return s, rng
 
     s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
@@ -180,7 +180,7 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
 
 
 def _delta_step(s, bsdf, pf: PathFilter, hit, m, ns: Array3f, wo: Array3f, go: Bool,
-                rng: PCG32) -> None:
+                rng: PCG32, sh) -> None:
     """Move ``s`` (an :class:`EyeState` or :class:`GatherState`) past ``hit`` along a
     sample of the delta lobes (mirror, dielectric: their share ``1 - c_s`` of the
     material) where ``go``, then Russian roulette: the eye pass and the gather chain end
@@ -191,6 +191,8 @@ def _delta_step(s, bsdf, pf: PathFilter, hit, m, ns: Array3f, wo: Array3f, go: B
     u1 = dr.fma(rng.next_float32(), share, c_s)  # a point in the delta lobes' range
     bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
     go &= bs.valid & bs.delta
+    if sh.need_dp:  # across a bump or normal map's planes: Mitsuba drops the sample
+        go &= sh.visible(hit, ns, bs.wo)
     if pf.on:
         s.q = pf.eye_step(s.q, S_)
         go &= pf.alive(s.q)
@@ -261,7 +263,7 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
                                             _classes(pf, g.q), room)
             g.L += dr.select(here, g.beta * Ly, 0.0)
         # ---- The delta part goes on, as in the eye pass ----
-        _delta_step(g, bsdf, pf, y, my, nsy, wy, here & (g.depth + 1 < max_depth), rng)
+        _delta_step(g, bsdf, pf, y, my, nsy, wy, here & (g.depth + 1 < max_depth), rng, sh)
         return g, rng
 
     def one_ray(i: UInt32, total: Color3f, rng: PCG32):

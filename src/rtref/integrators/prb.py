@@ -131,7 +131,7 @@ def replay(scene: DeviceScene, ray: Ray, rng: PCG32, max_depth: int, active: Boo
             u2 = Array2f(rng.next_float32(), rng.next_float32())
             bs = bsdf.sample(md, dr.detach(ns), wi, u1, u2, go_on)
             if sh.need_dp:
-                bs.valid &= sh.visible(hit, ns, bs.wo) | bs.delta
+                bs.valid &= sh.visible(hit, ns, bs.wo)
             cont = go_on & bs.valid
             value = event_value(bsdf, m, ns, wi, bs.wo, u1, bs.delta, cont)
             L_rest = s.L - dr.detach(Le) - dr.detach(Lr_dir)

@@ -140,6 +140,8 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
         u1 = dr.fma(rng.next_float32(), share, c_s)
         bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
         go &= bs.valid & bs.delta
+        if sh.need_dp:  # across a bump or normal map's planes: Mitsuba drops the sample
+            go &= sh.visible(hit, ns, bs.wo)
         s.q = pf.eye_step(s.q, S_)
         # A dead state ends the path only once it has its visible point: the radii
         # shrink with the photons found there, whatever the class (see the docstring).

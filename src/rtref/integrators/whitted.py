@@ -84,7 +84,7 @@ def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, ns: Arr
     in Mitsuba's ``dielectric``). Directions follow the shading normal ``ns``; origins
     are offset along the geometric one.
     """
-    fx = scene.effects
+    fx, sh = scene.effects, scene.shading
     d, n = br.d, ns
     w_r = m.kr if fx.mirror else Float(0.0)
     w_h = None  # Mitsuba's thin dielectric: straight through (rtref.materials.mitsuba_lobes)
@@ -94,9 +94,9 @@ def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, ns: Arr
     refl = Branch(offset_origin(hit.p, hit.n, d_r), d_r, br.beta * w_r, br.depth + 1, br.q)
     if not fx.dielectric:
         if w_h is not None:
-            return refl, Branch(offset_origin(hit.p, hit.n, d), d, br.beta * w_h,
-                                br.depth + 1, br.q)
-        return refl, None
+            return _masked(sh, hit, ns, refl), _masked(sh, hit, ns, Branch(
+                offset_origin(hit.p, hit.n, d), d, br.beta * w_h, br.depth + 1, br.q))
+        return _masked(sh, hit, ns, refl), None
     cos_i = -dr.dot(d, n)
     F, cos_t, eta_it = fresnel_dielectric(cos_i, m.eta)
     refl.beta = br.beta * (w_r + m.kt * F)
@@ -106,7 +106,16 @@ def continuations(scene: DeviceScene, br: Branch, hit: Hit, m: Material, ns: Arr
         d_t, scale = dr.select(m.kh > 0, d, d_t), scale + w_h
     trans = Branch(offset_origin(hit.p, hit.n, d_t), d_t, br.beta * scale, br.depth + 1,
                    br.q)
-    return refl, trans
+    return _masked(sh, hit, ns, refl), _masked(sh, hit, ns, trans)
+
+
+def _masked(sh, hit: Hit, ns: Array3f, br: Branch) -> Branch:
+    """``br`` with no weight where its direction lies on different sides of the hit's
+    unmapped and its bump- or normal-mapped normal (Mitsuba's bumpmap and normalmap drop
+    such samples, delta ones included; rtref.materials.shading.Shading.visible)."""
+    if sh.need_dp:
+        br.beta = dr.select(sh.visible(hit, ns, br.d), br.beta, 0.0)
+    return br
 
 
 def _important(br: Branch) -> Bool:

@@ -11,7 +11,7 @@ import numpy as np
 
 from rtref.scene.mitsuba_leaf_bsdfs import LeafBsdfMapping, Lobes, grey_mean
 from rtref.scene.mitsuba_values import arr
-from rtref.scene.surface import BUMPED_DELTA_NOTE, NORMAL_MAPPED_GLASS_NOTE, Surface
+from rtref.scene.surface import Surface
 from rtref.scene.textured import GreyMap, TexturedMix
 
 __all__ = ["BsdfMapping", "Lobes"]
@@ -45,12 +45,6 @@ class BsdfMapping(LeafBsdfMapping):
                          "other than a white diffuse one: Mitsuba 3.8 - 3.9.1's blendbsdf "
                          "weights the delta lobe's sample with the smooth lobe's value, so "
                          "Mitsuba's render is biased there; rtref renders the mixture")
-        if i is not None and self.nodes.plugins[i] == "bumpmap" and (delta or (
-                s.mix is not None and (s.mix.at0.delta or s.mix.at1.delta))):
-            self.note(i, BUMPED_DELTA_NOTE)
-        if i is not None and self.nodes.plugins[i] == "normalmap" and (
-                lobes.kt > 0 or (lobes.kh > 0 and lobes.thin_eta != 1.0)):
-            self.note(i, NORMAL_MAPPED_GLASS_NOTE)
         return s, lobes
 
     def _surface_of(self, lobes: Lobes, i: int | None, bump) -> Surface:

@@ -53,20 +53,6 @@ class BumpMap(ImageMap):
     height: float = 1.0
 
 
-# Where a bump map differs from Mitsuba's ``bumpmap``: the reader and the converter warn.
-BUMPED_DELTA_NOTE = (
-    "a bump map over a mirror, dielectric or plastic coat: Mitsuba's bumpmap drops "
-    "sampled directions on different sides of the geometric and the bumped normal "
-    "(BumpMap::sample), rtref keeps such directions of its delta lobes (a smooth "
-    "plastic under bumpmap-rectangle.xml's heights: about 0.2 % relative MSE from "
-    "Mitsuba's image)")
-NORMAL_MAPPED_GLASS_NOTE = (
-    "a normal map over a dielectric or thin dielectric: rtref's image differs from "
-    "Mitsuba's, for a cause not yet found (on normalmap-sphere.xml's sphere: a dielectric "
-    "5 % relative MSE, a thin dielectric 4 %, one of index 1.0001 0.1 %; a plastic's coat "
-    "and a conductor agree)")
-
-
 @dataclass
 class NormalMap(ImageMap):
     """Shading normals from an RGB image, Mitsuba's ``normalmap``: ``2 rgb - 1`` in the
