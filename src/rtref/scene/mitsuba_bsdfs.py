@@ -219,15 +219,3 @@ def _sum(a: Lobes, b: Lobes) -> Lobes:
                  a.rough_dielectric or b.rough_dielectric, a.kc + b.kc,
                  a.rough_plastic or b.rough_plastic, maps=a.maps + b.maps,
                  two_sided=a.two_sided or b.two_sided)
-
-
-def _sum(a: Lobes, b: Lobes) -> Lobes:
-    """``a + b`` lobe by lobe (no checks: :meth:`BsdfMapping._combine`)."""
-    return Lobes(a.kd + b.kd, a.kd_color + b.kd_color, a.kr + b.kr, a.kt + b.kt,
-                 a.ior if a.kt > 0 else b.ior, a.one_sided or b.one_sided,
-                 a.texture or b.texture, a.conductor or b.conductor, a.kp + b.kp,
-                 a.plastic or b.plastic, a.kh + b.kh, a.thin_eta or b.thin_eta,
-                 a.kg + b.kg, a.rough or b.rough, a.kq + b.kq,
-                 a.rough_dielectric or b.rough_dielectric, a.kc + b.kc,
-                 a.rough_plastic or b.rough_plastic, maps=a.maps + b.maps,
-                 two_sided=a.two_sided or b.two_sided)
