@@ -167,9 +167,13 @@ class Shading:
         if not self.bumps:
             return s
         s0 = shading_tangent(hit.ns, hit.dp_du)
-        for mat, _, height in self.bumps:
-            mine = hit.material == UInt32(mat)
-            s = dr.select(mine, mapped_tangent(hit.ns, s0, hit.dp_du, ns, height is None), s)
+        for normal_map in (False, True):  # each form once, whatever the maps' count
+            mine = Bool(False)
+            for mat, _, height in self.bumps:
+                if (height is None) == normal_map:
+                    mine |= hit.material == UInt32(mat)
+            if any((h is None) == normal_map for _, _, h in self.bumps):
+                s = dr.select(mine, mapped_tangent(hit.ns, s0, hit.dp_du, ns, normal_map), s)
         return s
 
 
