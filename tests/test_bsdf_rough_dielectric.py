@@ -338,6 +338,27 @@ def test_photon_estimates_agree_with_the_path_tracer_inside_it(integrator, extra
     assert a == pytest.approx(b, rel=0.08), (a, b, a / b)
 
 
+@pytest.mark.parametrize("integrator,extra", [
+    ("photon", dict(spp=16, photons=5_000)), ("sppm", dict(spp=16, photons=5_000)),
+    ("photon", dict(spp=16, photons=5_000, final_gather=4))])
+def test_photon_eye_paths_go_on_through_a_near_smooth_glass(integrator, extra):
+    """A white environment seen through a sphere of GGX rough glass with alpha 1e-3 and no
+    diffuse lobe: the eye paths of photon mapping and SPPM sample on through the glossy
+    lobe and see the environment, L = 1 (a white furnace: the lobe loses under 1e-3 at
+    this alpha; the path tracer gives 1.0004). Reading the photons on the glass through
+    the narrow lobe instead gave 0.035, 0.043 and 0.027 (measured), the environment's
+    Fresnel reflection alone. The mean over the sphere within 5 standard errors of the
+    pixels' spread and 1 %."""
+    from rtref.rendering.render import render_result
+
+    scene = furnace_sphere(kq=1.0, alpha=1e-3)
+    img = render_result(scene, integrator=integrator, seed=2, width=32, height=24,
+                        max_depth=64, **extra).film.image
+    inside = np.asarray(img)[8:16, 12:20]
+    se = inside.std() / math.sqrt(inside.size)
+    assert abs(inside.mean() - 1.0) < 5 * se + 0.01, (inside.mean(), se)
+
+
 def test_the_primal_of_a_differentiable_render_is_the_plain_render():
     """With a parameter's gradient on (the floor's colour), the path replay renders the
     plain image of the scene file with one sphere a blend of its rough dielectric (0.7)

@@ -18,6 +18,16 @@ too (mirror, dielectric, the delta part of a mixed surface, as the eye path does
 reads the global map at every smooth vertex it meets, so light that reaches the gather
 point through a mirror or glass (``L ... D S+ D S* E``) is not lost.
 
+A vertex whose smooth lobes are all glossy (Phong, Schlick's, the rough conductor and
+dielectric; no diffuse lobe) reads no map: its direct light is estimated as above and the
+path goes on along one sample of the whole material (as Jensen's eye pass traces glossy
+reflections, and pbrt's SPPM). Emission the path meets after a glossy sample was counted
+by that direct light estimate. A map read through a narrow lobe would reject almost every
+photon (a near-smooth rough glass stays dark); photons that reach a diffuse vertex
+through glossy bounces are in the global map (they are not ``L S+ D``). Where the next
+vertex could see no light (``max_depth``), a glossy vertex reads the maps as before.
+Gather rays still read the map at glossy vertices.
+
 Path length: ``max_depth`` counts every segment of the whole path, as Mitsuba's does (1:
 emitters seen directly, 2: direct light, ...). Each photon records its segments from the
 light, and an estimate at an eye vertex reached by ``e`` segments (camera, delta bounces,
@@ -121,8 +131,9 @@ class EyeState:
     beta: Color3f = field(default_factory=Color3f)
     L: Color3f = field(default_factory=Color3f)
     eta: Float = field(default_factory=Float)  # product of relative IORs crossed
-    depth: UInt32 = field(default_factory=UInt32)  # delta bounces so far
+    depth: UInt32 = field(default_factory=UInt32)  # delta and glossy bounces so far
     q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe.filter)
+    glossy: Bool = field(default_factory=Bool)  # the last bounce sampled a glossy lobe
     active: Bool = field(default_factory=Bool)
 
 
@@ -145,32 +156,42 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
     def body(s: EyeState, rng: PCG32):
         hit, wo, m = trace(scene, s.o, s.d, s.active)
         if emission:
-            s.L = emitted(scene, hit, m, wo, s.beta, s.active & pf.eye_accepts(s.q, "L"), s.L)
+            # after a glossy bounce, the direct light of the vertex before counted it
+            s.L = emitted(scene, hit, m, wo, s.beta,
+                          s.active & ~s.glossy & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = hit.valid & (s.depth + 1 < max_depth)
+        glossy = Bool(False)
         # ---- The smooth part ends the path: direct light and the two maps ----
         if bsdf.smooth:
             Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here,
                               pf.smooth_lobes(s.q, "L"), pruned=not direct)
+            # Glossy lobes alone (no diffuse one) are sampled on instead of read from the
+            # maps, unless the next vertex could see no light (the module docstring).
+            glossy = here & (bsdf.smooth_weight(m) > 0) & (bsdf.diffuse_weight(m) <= 0) & (
+                s.depth + 2 < max_depth)
+            maps_here = here & ~glossy
             classes = _classes(pf, s.q)
             # photon segments that fit: the eye side has s.depth + 1 of them
             room = max_depth - (s.depth + 1)
             if caustics:
-                Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                            opts.photon_filter == "cone", classes, room)
+                Ls += maps.caustic.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius,
+                                            maps_here, opts.photon_filter == "cone",
+                                            classes, room)
             if opts.final_gather:
-                Ls += _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, here, pf,
+                Ls += _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, maps_here, pf,
                               s.q, indirect, s.depth + 1)
             elif indirect:
-                Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius, here,
-                                            opts.photon_filter == "cone", classes, room)
+                Ls += maps.global_.radiance(bsdf, m, ns, hit.n, hit.p, wo, k, radius,
+                                            maps_here, opts.photon_filter == "cone",
+                                            classes, room)
             s.L += dr.select(here, s.beta * Ls, 0.0)
-        # ---- The delta part goes on: sample the mirror or the dielectric ----
-        _delta_step(s, bsdf, pf, hit, m, ns, wo, here, rng, sh)
+        # ---- The delta part goes on (and a glossy vertex's smooth part) ----
+        _delta_step(s, bsdf, pf, hit, m, ns, wo, here, rng, sh, glossy)
         return s, rng
 
     s = EyeState(ray.o, ray.d, Color3f(1.0), Color3f(0.0), Float(1.0), UInt32(0),
-                 pf.eye_start(), Bool(active))
+                 pf.eye_start(), Bool(False), Bool(active))
     start = UInt64(rng.state)
     s, rng = dr.while_loop((s, rng), lambda s, rng: s.active, body, labels=("state", "rng"),
                            label="rtref.photon_eye")
@@ -180,23 +201,31 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
 
 
 def _delta_step(s, bsdf, pf: PathFilter, hit, m, ns: Array3f, wo: Array3f, go: Bool,
-                rng: PCG32, sh) -> None:
+                rng: PCG32, sh, glossy: Bool | None = None) -> None:
     """Move ``s`` (an :class:`EyeState` or :class:`GatherState`) past ``hit`` along a
     sample of the delta lobes (mirror, dielectric: their share ``1 - c_s`` of the
     material) where ``go``, then Russian roulette: the eye pass and the gather chain end
-    their smooth part at a vertex and go on through its delta part alike."""
+    their smooth part at a vertex and go on through its delta part alike. Where
+    ``glossy`` (an eye vertex whose smooth lobes are glossy alone), the sample is of the
+    whole material instead, its smooth part too, and ``s.glossy`` tells which it was."""
     c_s = bsdf.smooth_weight(m)
-    go = go & (c_s < 1.0)
+    whole = Bool(False) if glossy is None else glossy
+    go = go & ((c_s < 1.0) | whole)
     share = 1.0 - c_s
-    u1 = dr.fma(rng.next_float32(), share, c_s)  # a point in the delta lobes' range
+    u = rng.next_float32()
+    u1 = dr.select(whole, u, dr.fma(u, share, c_s))  # the whole range or the delta lobes'
     bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
-    go &= bs.valid & bs.delta
+    go &= bs.valid & (bs.delta | whole)
     if sh.need_dp:  # across a bump or normal map's planes: Mitsuba drops the sample
         go &= sh.visible(hit, ns, bs.wo)
+    if glossy is not None:
+        s.glossy = whole & ~bs.delta
     if pf.on:
-        s.q = pf.eye_step(s.q, S_)
+        s.q = pf.eye_step(s.q, S_) if glossy is None else dr.select(
+            s.glossy, pf.eye_step(s.q, G_), pf.eye_step(s.q, S_))
         go &= pf.alive(s.q)
-    s.beta = dr.select(go, s.beta * bs.weight * share, s.beta)
+    # the whole material's f cos / pdf, or the delta part's times its share
+    s.beta = dr.select(go, s.beta * bs.weight * dr.select(whole, 1.0, share), s.beta)
     s.eta = dr.select(go, s.eta * bs.eta, s.eta)
     nxt = spawn_ray(hit.p, hit.n, bs.wo)
     s.o, s.d = nxt.o, nxt.d

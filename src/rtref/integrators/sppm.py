@@ -1,10 +1,16 @@
 """Stochastic progressive photon mapping (Hachisuka & Jensen 2009; pbrt-v4's SPPM).
 
-Consistent: every pass traces one camera path per pixel to its first smooth vertex (the
-visible point; delta bounces are followed, at a surface with smooth and delta lobes one
-of the two is chosen by weight, and direct light is estimated there by shadow rays),
-then shoots ``photons`` photons, and every visible point gathers the photons within its
-radius, skipping each photon path's first hit (direct light, already counted).
+Consistent: every pass traces one camera path per pixel to its first vertex with a
+diffuse lobe (the visible point; delta bounces are followed, at a surface with smooth and
+delta lobes one of the two is chosen by weight, and direct light is estimated there by
+shadow rays), then shoots ``photons`` photons, and every visible point gathers the
+photons within its radius, skipping each photon path's first hit (direct light, already
+counted). A vertex whose smooth lobes are all glossy (Phong, Schlick's, the rough
+conductor and dielectric) is no visible point: as in pbrt's SPPM, the path estimates its
+direct light there and samples on through the lobes (emission it then meets was counted
+by that estimate), since photons gathered through a narrow lobe would almost all be
+rejected (a near-smooth rough glass would stay dark). Where the path could not see light
+after one more bounce, a glossy vertex is the visible point.
 Per pixel, with ``M`` photons found and ``gamma = 2/3``::
 
     N' = N + gamma M,   r' = r sqrt(N' / (N + M)),   tau' = (tau + Phi) r'^2 / r^2
@@ -83,16 +89,17 @@ class CameraState:
     m_vp: Material = field(default_factory=Material)  # the visible point's material
     q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe.filter)
     depth: UInt32 = field(default_factory=UInt32)  # segments so far
+    glossy: Bool = field(default_factory=Bool)  # the last bounce sampled a glossy lobe
     active: Bool = field(default_factory=Bool)
 
 
 def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None = None):
-    """Follow delta bounces to the first smooth vertex chosen (at a surface with smooth and
-    delta lobes, one of them by weight); returns the light gathered on the way (emission,
-    direct light at that vertex), the visible point and its material (None for a scene
-    without smooth lobes). A symbolic loop over the vertices: the kernel's code is the
-    same for every ``max_depth`` (unrolled, it was ``max_depth`` copies of the
-    intersection and direct light, and most of SPPM's compile time)."""
+    """Follow delta and glossy bounces to the visible point (the module docstring; at a
+    surface with smooth and delta lobes, one of them by weight); returns the light gathered
+    on the way (emission, direct light at the smooth vertices), the visible point and its
+    material (None for a scene without smooth lobes). A symbolic loop over the vertices:
+    the kernel's code is the same for every ``max_depth`` (unrolled, it was ``max_depth``
+    copies of the intersection and direct light, and most of SPPM's compile time)."""
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
     pf = pf or PathFilter(None)
@@ -108,14 +115,16 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
     def body(s: CameraState, rng: PCG32):
         hit, wo, m = trace(dev, s.o, s.d, s.active)
         if emission:
-            s.L = emitted(dev, hit, m, wo, s.beta, s.active & pf.eye_accepts(s.q, "L"), s.L)
+            # after a glossy bounce, the direct light of the vertex before counted it
+            s.L = emitted(dev, hit, m, wo, s.beta,
+                          s.active & ~s.glossy & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = s.active & hit.valid & (s.depth + 1 < depth_cap)
         c_s = bsdf.smooth_weight(m)
         share = 1.0 - c_s  # the delta lobes' weight
-        # ---- The visible point, or a delta bounce ----
+        # ---- The visible point, a glossy bounce or a delta bounce ----
         # A surface with smooth and delta lobes (a mirror over a diffuse base) is one or
-        # the other for this path, chosen by weight: the visible point with probability
+        # the other for this path, chosen by weight: its smooth part with probability
         # c_s (weight 1 / c_s), else the delta bounce (weight 1 / share). Taking both
         # would leave what the delta lobe sees without a visible point (a pixel holds
         # one), dropping the diffuse light seen in a mixed mirror.
@@ -124,40 +133,58 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
         vp = s.vp
         smooth = here & (c_s > 0) & ~vp.valid & (~mixed | (u_lobe < c_s))
         w_smooth = dr.select(mixed, dr.rcp(dr.maximum(c_s, 1e-12)), 1.0)
+        glossy = Bool(False)
         if bsdf.smooth:
             Ld = direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth,
                               pf.smooth_lobes(s.q, "L"), pruned=not direct)
             s.L += dr.select(smooth, s.beta * w_smooth * Ld, 0.0)
-            s.vp = VisiblePoint(dr.select(smooth, hit.p, vp.p), dr.select(smooth, hit.n, vp.n),
-                                dr.select(smooth, ns, vp.ns), dr.select(smooth, wo, vp.wo),
-                                dr.select(smooth, s.beta * w_smooth, vp.beta),
-                                vp.valid | smooth,
-                                dr.select(smooth, pf.eye_step(s.q, D_), vp.q_d),
-                                dr.select(smooth, pf.eye_step(s.q, G_), vp.q_g),
-                                dr.select(smooth, s.depth + 1, vp.depth))
-            s.m_vp = dr.select(smooth, m, s.m_vp)
+            # Glossy lobes alone (no diffuse one) are sampled on, as pbrt's SPPM does:
+            # photons gathered through a narrow lobe would be almost all rejected.
+            # The last vertex that could still see light keeps its visible point.
+            glossy = smooth & (bsdf.diffuse_weight(m) <= 0) & (s.depth + 2 < depth_cap)
+            at = smooth & ~glossy
+            s.vp = VisiblePoint(dr.select(at, hit.p, vp.p), dr.select(at, hit.n, vp.n),
+                                dr.select(at, ns, vp.ns), dr.select(at, wo, vp.wo),
+                                dr.select(at, s.beta * w_smooth, vp.beta),
+                                vp.valid | at,
+                                dr.select(at, pf.eye_step(s.q, D_), vp.q_d),
+                                dr.select(at, pf.eye_step(s.q, G_), vp.q_g),
+                                dr.select(at, s.depth + 1, vp.depth))
+            s.m_vp = dr.select(at, m, s.m_vp)
         go = here & (share > 0) & ~smooth
-        u1 = dr.fma(rng.next_float32(), share, c_s)
-        bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()), go)
+        # one number for either range: the smooth lobes' [0, c_s), the delta lobes' rest
+        u = rng.next_float32()
+        u1 = dr.select(glossy, u * c_s, dr.fma(u, share, c_s))
+        bs = bsdf.sample(m, ns, wo, u1, Array2f(rng.next_float32(), rng.next_float32()),
+                         go | glossy)
         go &= bs.valid & bs.delta
+        glossy &= bs.valid & ~bs.delta
         if sh.need_dp:  # across a bump or normal map's planes: Mitsuba drops the sample
-            go &= sh.visible(hit, ns, bs.wo)
-        s.q = pf.eye_step(s.q, S_)
+            seen = sh.visible(hit, ns, bs.wo)
+            go &= seen
+            glossy &= seen
+        s.q = dr.select(glossy, pf.eye_step(s.q, G_), pf.eye_step(s.q, S_))
         # A dead state ends the path only once it has its visible point: the radii
         # shrink with the photons found there, whatever the class (see the docstring).
-        go &= pf.alive(s.q) | ~s.vp.valid
-        # weight share from the remapped u1, divided by the choice's probability share
-        s.beta = dr.select(go, s.beta * bs.weight * dr.select(mixed, 1.0, share), s.beta)
+        alive = pf.alive(s.q) | ~s.vp.valid
+        go &= alive
+        glossy &= alive
+        # The delta lobes: weight share from the remapped u1, divided by the choice's
+        # probability share; the smooth lobes: f cos / pdf of theirs, c_s bs.weight.
+        w = dr.select(glossy, bs.weight * (c_s * w_smooth),
+                      bs.weight * dr.select(mixed, 1.0, share))
+        s.beta = dr.select(go | glossy, s.beta * w, s.beta)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         s.o, s.d = nxt.o, nxt.d
         s.depth += 1
-        s.active = go
+        s.glossy = glossy
+        s.active = go | glossy
         return s, rng
 
     s = CameraState(Array3f(ray.o), Array3f(ray.d), Color3f(dr.full(Float, 1.0, width)),
                     Color3f(dr.zeros(Float, width)), vp, m_vp,
                     dr.zeros(UInt32, width) + pf.eye_start(), dr.zeros(UInt32, width),
-                    dr.full(Bool, True, width))
+                    dr.zeros(Bool, width), dr.full(Bool, True, width))
     s, rng_out = dr.while_loop((s, rng), lambda s, rng: s.active, body,
                                labels=("camera", "rng"), label="rtref.sppm_camera",
                                max_iterations=max(max_depth, 1))

@@ -113,6 +113,19 @@ class SurfaceBSDF:
             c += m.kq
         return c
 
+    def diffuse_weight(self, m: Material) -> Float:
+        """The part of :meth:`smooth_weight` with a diffuse lobe (Lambert's, the plastics'
+        bases); where it is 0 the smooth lobes are glossy alone (Phong, Schlick's, the
+        rough conductor and dielectric: the ``G`` of light path expressions)."""
+        c = Float(0.0)
+        if self.diffuse:
+            c += dr.select(m.schlick > 0, 0.0, m.kd) if self.schlick else m.kd
+        if self.plastic:
+            c += m.kp * (1.0 - m.p_w)
+        if self.rough_plastic:
+            c += m.kc
+        return c
+
     # ---- Smooth lobes: value and density ----
     def eval_pdf(self, m: Material, n: Array3f, wi: Array3f, wo: Array3f,
                  active: Bool = True, lobes=None) -> tuple[Color3f, Float]:
