@@ -359,6 +359,36 @@ def test_photon_eye_paths_go_on_through_a_near_smooth_glass(integrator, extra):
     assert abs(inside.mean() - 1.0) < 5 * se + 0.01, (inside.mean(), se)
 
 
+@pytest.mark.parametrize("integrator,extra", [
+    ("photon", dict(photons=400_000)), ("photon", dict(photons=400_000, final_gather=4)),
+    ("sppm", dict(photons=20_000, radius=0.05))])
+def test_photon_estimates_see_a_diffuse_sphere_inside_near_smooth_glass(integrator, extra):
+    """A white diffuse sphere inside a ball of GGX glass (alpha 1e-3, no diffuse lobe) in
+    a white environment: L = 1 everywhere (a furnace). Seen through the glass, the inner
+    sphere is the visible point, its light came through the glass (``L G+ D``): the
+    caustic map holds it, and gather rays go on through the glass to the inner sphere.
+    Measured at seeds 2, 3, 5 over the inner sphere: photon 1.036, 1.035, 0.976, with
+    final gathering 1.053, 1.047, 0.956, SPPM 0.966, 0.963, 1.058 (photon noise is shared
+    by neighbouring pixels; at 1.6 M photons the photon mapper gives 1.000 and 1.009).
+    Failing: 0.034 and 0.066 where the eye path ended at the glass, 0.10 with final
+    gathering where the gather rays read the photons on the glass and the caustic map
+    lacked ``L G+ D``. Within 0.12 of 1."""
+    from rtref.rendering.render import render_result
+
+    scene = rtref.loads(
+        '<scene><camera fov="30"><position x="-5" y="0" z="0"/></camera>'
+        '<background><color r="1" g="1" b="1"/></background>'
+        '<sphere radius="1"><surface><color r="1" g="1" b="1"/></surface></sphere>'
+        '<sphere radius="0.5"><surface><color r="1" g="1" b="1"/></surface></sphere>'
+        '</scene>')
+    glass = scene.objects[0].surface
+    glass.kq, glass.rough_dielectric = 1.0, RoughDielectric(1e-3, "ggx", 1.5)
+    img = render_result(scene, integrator=integrator, seed=2, spp=16, width=32, height=24,
+                        max_depth=64, **extra).film.image
+    inner = float(np.asarray(img)[9:15, 13:19].mean())
+    assert abs(inner - 1.0) < 0.12, inner
+
+
 def test_the_primal_of_a_differentiable_render_is_the_plain_render():
     """With a parameter's gradient on (the floor's colour), the path replay renders the
     plain image of the scene file with one sphere a blend of its rough dielectric (0.7)

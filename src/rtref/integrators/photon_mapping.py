@@ -5,7 +5,8 @@ vertex with a smooth lobe, adds:
 
 - direct light by next-event estimation (every point light, and one emitter strategy:
   an emitting sphere or cylinder, or the environment), never from a map;
-- caustics from the caustic map (photons that came through ``L S+``);
+- caustics from the caustic map (photons that came through ``L S+``; glossy-only
+  surfaces count as ``S`` there, see below);
 - indirect diffuse light from the global map's indirect photons (at least one smooth
   bounce before), or, with ``final_gather`` rays, by sampling the smooth lobes and reading
   the global map (all photons) where each gather ray lands on a smooth surface.
@@ -23,10 +24,11 @@ dielectric; no diffuse lobe) reads no map: its direct light is estimated as abov
 path goes on along one sample of the whole material (as Jensen's eye pass traces glossy
 reflections, and pbrt's SPPM). Emission the path meets after a glossy sample was counted
 by that direct light estimate. A map read through a narrow lobe would reject almost every
-photon (a near-smooth rough glass stays dark); photons that reach a diffuse vertex
-through glossy bounces are in the global map (they are not ``L S+ D``). Where the next
-vertex could see no light (``max_depth``), a glossy vertex reads the maps as before.
-Gather rays still read the map at glossy vertices.
+photon (a near-smooth rough glass stays dark). Where the next vertex could see no light
+(``max_depth``), a glossy vertex reads the maps as before. Gather rays go on through such
+vertices alike, and photons keep their caustic label through bounces off them
+(rtref.photon.trace): light that reaches a diffuse vertex through glass (``L G+ D``) is
+read from the caustic map there, since no gather ray reads it at the glass any more.
 
 Path length: ``max_depth`` counts every segment of the whole path, as Mitsuba's does (1:
 emitters seen directly, 2: direct light, ...). Each photon records its segments from the
@@ -245,6 +247,7 @@ class GatherState:
     depth: UInt32 = field(default_factory=UInt32)  # segments of the eye side so far
     q: UInt32 = field(default_factory=UInt32)  # reversed DFA state (rtref.lpe.filter)
     L: Color3f = field(default_factory=Color3f)  # the global map's light gathered
+    glossy: Bool = field(default_factory=Bool)  # the last bounce sampled a glossy lobe
     active: Bool = field(default_factory=Bool)
 
 
@@ -267,19 +270,24 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
     table = None if pf.on else maps.irradiance
 
     def chain(g: GatherState, rng: PCG32):
-        """One segment of the gather chain: the map at a smooth vertex, then a delta lobe."""
+        """One segment of the gather chain: the map at a smooth vertex, then a delta lobe
+        (at a vertex whose smooth lobes are glossy alone, a lobe of the whole material
+        instead of the map, as in the eye pass)."""
         y, wy, my = trace(scene, g.o, g.d, g.active)
         my, nsy = sh.apply(y, my, wy, y.valid)
         here = g.active & y.valid
+        glossy = here & (bsdf.smooth_weight(my) > 0) & (bsdf.diffuse_weight(my) <= 0) & (
+            g.depth + 1 < max_depth)
+        here_map = here & ~glossy
         if compiled:
             room = max_depth - g.depth
-            full = here
+            full = here_map
             Ly = Color3f(0.0)
             if table is not None:
                 # Lambert's lobe from the table; glossy lobes and bumped surfaces (whose
                 # sides follow the shading normal) by the full estimate; a surface with
                 # no smooth lobe (a mirror) reflects none of the map.
-                smooth = here & (bsdf.smooth_weight(my) > 0)
+                smooth = here_map & (bsdf.smooth_weight(my) > 0)
                 lambert = smooth & lambert_only(bsdf, my)
                 for mat in sh.smooth_bumps:
                     lambert &= y.material != UInt32(mat)
@@ -290,9 +298,10 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
                 Ly += maps.global_.radiance(bsdf, my, nsy, y.n, y.p, wy, opts.k,
                                             opts.radius, full, opts.photon_filter == "cone",
                                             _classes(pf, g.q), room)
-            g.L += dr.select(here, g.beta * Ly, 0.0)
+            g.L += dr.select(here_map, g.beta * Ly, 0.0)
         # ---- The delta part goes on, as in the eye pass ----
-        _delta_step(g, bsdf, pf, y, my, nsy, wy, here & (g.depth + 1 < max_depth), rng, sh)
+        _delta_step(g, bsdf, pf, y, my, nsy, wy, here & (g.depth + 1 < max_depth), rng, sh,
+                    glossy)
         return g, rng
 
     def one_ray(i: UInt32, total: Color3f, rng: PCG32):
@@ -311,7 +320,7 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
             ray = spawn_ray(hit.p, hit.n, bs.wo)
             # weight = f cos / pdf of the mixture; the smooth lobes were chosen with c_s.
             g = GatherState(ray.o, ray.d, weight * c_s, Float(1.0), eye_depth + 1, q1,
-                            Color3f(0.0), Bool(ok))
+                            Color3f(0.0), Bool(False), Bool(ok))
             g, rng = dr.while_loop((g, rng), lambda g, rng: g.active, chain,
                                    labels=("gather", "rng"), label="rtref.photon_gather_chain")
             total += g.L

@@ -237,22 +237,23 @@ class PathFilter:
 
     def photon_states(self, kind: str) -> set[int]:
         """Forward states a stored photon of ``kind`` can carry: ``"direct"`` (no bounce
-        before: ``L``), ``"caustic"`` (``L S+``), ``"indirect"`` (``L`` then at least one
-        smooth vertex), ``"all"``."""
+        before: ``L``), ``"caustic"`` (``L (S|G)+``: a glossy bounce keeps a photon
+        caustic where its surface has no diffuse lobe, rtref.photon.trace), ``"indirect"``
+        (``L`` then at least one smooth vertex), ``"all"`` (a superset for each kind)."""
         f = self.fwd
         p0 = f.trans[f.start][L]
-        # Breadth first over (state, bounced, smooth seen).
-        seen, todo = {(p0, False, False)}, [(p0, False, False)]
+        # Breadth first over (state, bounced, smooth seen, diffuse seen).
+        seen, todo = {(p0, False, False, False)}, [(p0, False, False, False)]
         while todo:
-            p, _, smooth = todo.pop()
+            p, _, smooth, diffuse = todo.pop()
             for sym in (D, G, S):
-                t = (f.trans[p][sym], True, smooth or sym != S)
+                t = (f.trans[p][sym], True, smooth or sym != S, diffuse or sym == D)
                 if t not in seen:
                     seen.add(t)
                     todo.append(t)
-        pick = {"direct": lambda b, sm: not b, "caustic": lambda b, sm: b and not sm,
-                "indirect": lambda b, sm: sm, "all": lambda b, sm: True}[kind]
-        return {p for p, b, sm in seen if pick(b, sm)}
+        pick = {"direct": lambda b, sm, d: not b, "caustic": lambda b, sm, d: b and not d,
+                "indirect": lambda b, sm, d: sm, "all": lambda b, sm, d: True}[kind]
+        return {p for p, b, sm, d in seen if pick(b, sm, d)}
 
     def joins(self, kind: str = "all", extra: int = 0) -> bool:
         """Whether some photon of ``kind`` can join some eye path at a smooth vertex

@@ -7,8 +7,10 @@ power.
 Each photon carries ``power / photons of its light``. At every hit on a surface with a
 smooth (diffuse or Phong) lobe the photon is stored with its incident power and the
 direction it came from, labelled by its path so far: ``DIRECT`` (no bounce before),
-``CAUSTIC`` (only specular bounces, at least one: ``L S+ D``), ``INDIRECT`` (at least one
-smooth bounce: ``L (S|D)* D D``). Then it scatters by sampling the mixture (so colour
+``CAUSTIC`` (at least one bounce, each a specular one or one off a surface whose smooth
+lobes are glossy alone: ``L S+ D``, Jensen's caustics through glossy surfaces too, whose
+eye paths the photon mappers sample on through), ``INDIRECT`` (at least one bounce off a
+surface with a diffuse lobe). Then it scatters by sampling the mixture (so colour
 filters its power, the report's bug), and Russian roulette on the ratio of its power
 after and before decides whether it goes on (reweighted) or is absorbed.
 
@@ -217,7 +219,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         q = dr.minimum(dr.max(new) / dr.maximum(dr.max(power), 1e-30), 1.0)
         alive = hit.valid & bs.valid & (rng.next_float32() < q) & (q > 0)
         new = dr.select(alive, new / q, 0.0)
-        specular_only &= bs.delta
+        specular_only &= bs.delta | (bsdf.diffuse_weight(m) <= 0)
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         # One kernel for the whole bounce: everything below reads these arrays.
         # segments up to this hit, as data (one kernel for every bounce's value)
