@@ -117,6 +117,33 @@ def test_photon_decomposition_and_pruning(integrator):
     assert np.array_equal(a, parts[PARTITION.index("LS+DE")])
 
 
+@pytest.mark.parametrize("integrator, final_gather", [("photon", 0), ("photon", 4),
+                                                        ("sppm", 0)])
+def test_pruning_keeps_caustics_through_glossy_glass(integrator, final_gather):
+    """A white diffuse sphere inside a ball of near-smooth rough glass (glossy alone), lit
+    by a white environment and seen through the glass: ``LG+DG+E`` reaches the eye
+    through photons that came through the glass, which the caustic map holds. Pruning
+    must still trace and read it: with the caustic photon states of ``L S+`` alone,
+    photon mapping's pruned image was black (measured, with and without final
+    gathering). SPPM, which reads caustic and indirect photons alike, guards its own
+    pruning here."""
+    from rtref.scene.mitsuba_materials import RoughDielectric
+
+    scene = rtref.loads(
+        '<scene><camera fov="30"><position x="-5" y="0" z="0"/></camera>'
+        '<background><color r="1" g="1" b="1"/></background>'
+        '<sphere radius="1"><surface><color r="1" g="1" b="1"/></surface></sphere>'
+        '<sphere radius="0.5"><surface><color r="1" g="1" b="1"/></surface></sphere>'
+        '</scene>')
+    glass = scene.objects[0].surface
+    glass.kq, glass.rough_dielectric = 1.0, RoughDielectric(1e-3, "ggx", 1.5)
+    opts = dict(integrator=integrator, width=16, height=12, spp=4, seed=3, photons=20000,
+                max_depth=8, paths="LG+DG+E", final_gather=final_gather)
+    a = render_np(scene, **opts)
+    assert a.max() > 0
+    assert np.array_equal(a, render_np(scene, prune=False, **opts))
+
+
 def test_path_cannot_compute_point_light_caustic():
     scene = rtref.load(SCENES / "10-photon-caustic.xml")
     with pytest.raises(rtref.SceneError, match="cannot sample a point light.*photon"):
