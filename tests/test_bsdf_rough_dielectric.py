@@ -359,10 +359,13 @@ def test_photon_eye_paths_go_on_through_a_near_smooth_glass(integrator, extra):
     assert abs(inside.mean() - 1.0) < 5 * se + 0.01, (inside.mean(), se)
 
 
-@pytest.mark.parametrize("integrator,extra", [
-    ("photon", dict(photons=400_000)), ("photon", dict(photons=400_000, final_gather=4)),
-    ("sppm", dict(photons=20_000, radius=0.05))])
-def test_photon_estimates_see_a_diffuse_sphere_inside_near_smooth_glass(integrator, extra):
+@pytest.mark.parametrize("integrator,extra,max_depth", [
+    ("photon", dict(photons=400_000), 64),
+    ("photon", dict(photons=400_000, final_gather=4), 64),
+    ("sppm", dict(photons=20_000, radius=0.05), 64),
+    ("photon", dict(photons=400_000, final_gather=8), 4)])
+def test_photon_estimates_see_a_diffuse_sphere_inside_near_smooth_glass(integrator, extra,
+                                                                        max_depth):
     """A white diffuse sphere inside a ball of GGX glass (alpha 1e-3, no diffuse lobe) in
     a white environment: L = 1 everywhere (a furnace). Seen through the glass, the inner
     sphere is the visible point, its light came through the glass (``L G+ D``): the
@@ -372,7 +375,10 @@ def test_photon_estimates_see_a_diffuse_sphere_inside_near_smooth_glass(integrat
     by neighbouring pixels; at 1.6 M photons the photon mapper gives 1.000 and 1.009).
     Failing: 0.034 and 0.066 where the eye path ended at the glass, 0.10 with final
     gathering where the gather rays read the photons on the glass and the caustic map
-    lacked ``L G+ D``. Within 0.12 of 1."""
+    lacked ``L G+ D``. Within 0.12 of 1. At ``max_depth`` 4 the reference is the path
+    tracer's 0.959 (measured; photon mapping gives 0.995 there): final gathering gave
+    2.906 where a gather ray at the depth limit read the direct photons on the glass,
+    which the caustic map at the inner sphere counts too."""
     from rtref.rendering.render import render_result
 
     scene = rtref.loads(
@@ -383,10 +389,14 @@ def test_photon_estimates_see_a_diffuse_sphere_inside_near_smooth_glass(integrat
         '</scene>')
     glass = scene.objects[0].surface
     glass.kq, glass.rough_dielectric = 1.0, RoughDielectric(1e-3, "ggx", 1.5)
-    img = render_result(scene, integrator=integrator, seed=2, spp=16, width=32, height=24,
-                        max_depth=64, **extra).film.image
-    inner = float(np.asarray(img)[9:15, 13:19].mean())
-    assert abs(inner - 1.0) < 0.12, inner
+    kw = dict(width=32, height=24, max_depth=max_depth)
+    img = render_result(scene, integrator=integrator, seed=2, spp=16, **kw, **extra)
+    inner = float(np.asarray(img.film.image)[9:15, 13:19].mean())
+    want = 1.0
+    if max_depth < 64:  # a truncated sum: the path tracer's
+        ref = render_result(scene, integrator="path", seed=1, spp=256, **kw).film.image
+        want = float(np.asarray(ref)[9:15, 13:19].mean())
+    assert abs(inner - want) < 0.12, (inner, want)
 
 
 def test_the_primal_of_a_differentiable_render_is_the_plain_render():

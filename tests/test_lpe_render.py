@@ -144,6 +144,25 @@ def test_pruning_keeps_caustics_through_glossy_glass(integrator, final_gather):
     assert np.array_equal(a, render_np(scene, prune=False, **opts))
 
 
+@pytest.mark.parametrize("integrator", ["photon", "sppm"])
+def test_point_light_caustic_on_a_glossy_floor(integrator):
+    """The caustic scene with its floor a rough conductor (glossy alone): the mirror's
+    caustic on it, ``LS+GE``, is found only by the photons stored on the floor, so the
+    eye paths must read them there instead of sampling on (which they do where no delta
+    light meets a delta lobe, rtref.photon.trace.glossy_through). Sampling on here, the
+    class was black (measured)."""
+    from rtref.scene.mitsuba_materials import RoughConductor
+
+    scene = rtref.load(SCENES / "10-photon-caustic.xml")
+    floor = next(o for o in scene.objects if o.name == "floor").surface
+    floor.kg = 1.0  # k_d = 1 - the others: 0
+    floor.rough = RoughConductor(0.3, "ggx", (0.2, 0.4, 1.4), (3.9, 2.4, 1.8))
+    assert floor.kd == 0.0
+    img = render_np(scene, integrator=integrator, paths="LS+GE", width=16, height=12,
+                    spp=2, photons=20000, seed=1)
+    assert img.max() > 0
+
+
 def test_path_cannot_compute_point_light_caustic():
     scene = rtref.load(SCENES / "10-photon-caustic.xml")
     with pytest.raises(rtref.SceneError, match="cannot sample a point light.*photon"):

@@ -22,13 +22,16 @@ point through a mirror or glass (``L ... D S+ D S* E``) is not lost.
 A vertex whose smooth lobes are all glossy (Phong, Schlick's, the rough conductor and
 dielectric; no diffuse lobe) reads no map: its direct light is estimated as above and the
 path goes on along one sample of the whole material (as Jensen's eye pass traces glossy
-reflections, and pbrt's SPPM). Emission the path meets after a glossy sample was counted
-by that direct light estimate. A map read through a narrow lobe would reject almost every
-photon (a near-smooth rough glass stays dark). Where the next vertex could see no light
-(``max_depth``), a glossy vertex reads the maps as before. Gather rays go on through such
-vertices alike, and photons keep their caustic label through bounces off them
-(rtref.photon.trace): light that reaches a diffuse vertex through glass (``L G+ D``) is
-read from the caustic map there, since no gather ray reads it at the glass any more.
+reflections, and pbrt's SPPM), or ends there where the next vertex could see no light
+(``max_depth``: only a direct photon would fit). Emission the path meets after a glossy
+sample was counted by that direct light estimate. A map read through a narrow lobe would
+reject almost every photon (a near-smooth rough glass stays dark). Gather rays go on
+through such vertices alike, and photons keep their caustic label through bounces off
+them (rtref.photon.trace): light that reaches a diffuse vertex through glass
+(``L G+ D``) is read from the caustic map there, since no gather ray reads it at the
+glass any more. All this holds except in scenes with delta lights and delta lobes
+(:func:`rtref.photon.trace.glossy_through`), whose ``L S+ G E`` only photons on the
+glossy surface find: there a glossy vertex is read from the maps like any smooth one.
 
 Path length: ``max_depth`` counts every segment of the whole path, as Mitsuba's does (1:
 emitters seen directly, 2: direct light, ...). Each photon records its segments from the
@@ -83,6 +86,8 @@ from rtref.photon.trace import (
     INDIRECT,
     PhotonStats,
     empty_photons,
+    glossy_only,
+    glossy_through,
     trace_photons,
 )
 from rtref.rendering.options import Options
@@ -155,6 +160,8 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
     caustics = pf.joins("caustic")
     indirect = pf.joins("all", 1) if opts.final_gather else pf.joins("indirect")
 
+    through = glossy_through(fx)
+
     def body(s: EyeState, rng: PCG32):
         hit, wo, m = trace(scene, s.o, s.d, s.active)
         if emission:
@@ -163,16 +170,18 @@ def radiance(scene, maps: PhotonMaps, opts: Options, ray: Ray, rng: PCG32,
                           s.active & ~s.glossy & pf.eye_accepts(s.q, "L"), s.L)
         m, ns = sh.apply(hit, m, wo, hit.valid)
         here = hit.valid & (s.depth + 1 < max_depth)
-        glossy = Bool(False)
+        glossy = None
         # ---- The smooth part ends the path: direct light and the two maps ----
         if bsdf.smooth:
             Ls = direct_light(scene, bsdf, hit, m, ns, wo, rng, here,
                               pf.smooth_lobes(s.q, "L"), pruned=not direct)
-            # Glossy lobes alone (no diffuse one) are sampled on instead of read from the
-            # maps, unless the next vertex could see no light (the module docstring).
-            glossy = here & (bsdf.smooth_weight(m) > 0) & (bsdf.diffuse_weight(m) <= 0) & (
-                s.depth + 2 < max_depth)
-            maps_here = here & ~glossy
+            maps_here = here
+            if through:
+                # Glossy lobes alone (no diffuse one) are sampled on, not read from the
+                # maps, where the next vertex could still see light (module docstring).
+                g_only = here & glossy_only(bsdf, m)
+                maps_here = here & ~g_only
+                glossy = g_only & (s.depth + 2 < max_depth)
             classes = _classes(pf, s.q)
             # photon segments that fit: the eye side has s.depth + 1 of them
             room = max_depth - (s.depth + 1)
@@ -269,6 +278,8 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
     q0 = q if q is not None else UInt32(0)
     table = None if pf.on else maps.irradiance
 
+    through = glossy_through(scene.effects)
+
     def chain(g: GatherState, rng: PCG32):
         """One segment of the gather chain: the map at a smooth vertex, then a delta lobe
         (at a vertex whose smooth lobes are glossy alone, a lobe of the whole material
@@ -276,9 +287,11 @@ def _gather(scene, maps, opts, bsdf, hit, m, ns, wo, rng, active, pf=None, q=Non
         y, wy, my = trace(scene, g.o, g.d, g.active)
         my, nsy = sh.apply(y, my, wy, y.valid)
         here = g.active & y.valid
-        glossy = here & (bsdf.smooth_weight(my) > 0) & (bsdf.diffuse_weight(my) <= 0) & (
-            g.depth + 1 < max_depth)
-        here_map = here & ~glossy
+        here_map, glossy = here, None
+        if through:  # as in the eye pass, and never read: see the module docstring
+            g_only = here & glossy_only(bsdf, my)
+            here_map = here & ~g_only
+            glossy = g_only & (g.depth + 1 < max_depth)
         if compiled:
             room = max_depth - g.depth
             full = here_map

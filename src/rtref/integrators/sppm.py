@@ -8,9 +8,11 @@ photons within its radius, skipping each photon path's first hit (direct light, 
 counted). A vertex whose smooth lobes are all glossy (Phong, Schlick's, the rough
 conductor and dielectric) is no visible point: as in pbrt's SPPM, the path estimates its
 direct light there and samples on through the lobes (emission it then meets was counted
-by that estimate), since photons gathered through a narrow lobe would almost all be
-rejected (a near-smooth rough glass would stay dark). Where the path could not see light
-after one more bounce, a glossy vertex is the visible point.
+by that estimate), or ends there where the next vertex could see no light (only a direct
+photon would fit), since photons gathered through a narrow lobe would almost all be
+rejected (a near-smooth rough glass would stay dark). Except in scenes with delta lights
+and delta lobes (:func:`rtref.photon.trace.glossy_through`): there such a vertex is a
+visible point like any smooth one, as ``L S+ G E`` is found only by its photons.
 Per pixel, with ``M`` photons found and ``gamma = 2/3``::
 
     N' = N + gamma M,   r' = r sqrt(N' / (N + M)),   tau' = (tau + Phi) r'^2 / r^2
@@ -57,7 +59,7 @@ from rtref.lpe.filter import PathFilter
 from rtref.materials.bsdf import SurfaceBSDF
 from rtref.materials.surface import Material
 from rtref.photon.grid import HashGrid
-from rtref.photon.trace import DIRECT, NORMAL_COS, trace_photons
+from rtref.photon.trace import DIRECT, NORMAL_COS, glossy_only, glossy_through, trace_photons
 from rtref.rendering.driver import CameraSamples, Timing, pass_seed, rehearse, timed
 from rtref.rendering.film import FilmResult
 
@@ -111,6 +113,7 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
                       dr.zeros(UInt32, width))
     m_vp = dev.materials.at(dr.zeros(UInt32, width), dr.zeros(Bool, width), fx)
     depth_cap = dr.opaque(UInt32, max_depth)  # opaque: one kernel for every max_depth
+    through = glossy_through(fx)
 
     def body(s: CameraState, rng: PCG32):
         hit, wo, m = trace(dev, s.o, s.d, s.active)
@@ -138,11 +141,14 @@ def camera_pass(dev, ray: Ray, rng: PCG32, max_depth: int, pf: PathFilter | None
             Ld = direct_light(dev, bsdf, hit, m, ns, wo, rng, smooth,
                               pf.smooth_lobes(s.q, "L"), pruned=not direct)
             s.L += dr.select(smooth, s.beta * w_smooth * Ld, 0.0)
-            # Glossy lobes alone (no diffuse one) are sampled on, as pbrt's SPPM does:
-            # photons gathered through a narrow lobe would be almost all rejected.
-            # The last vertex that could still see light keeps its visible point.
-            glossy = smooth & (bsdf.diffuse_weight(m) <= 0) & (s.depth + 2 < depth_cap)
-            at = smooth & ~glossy
+            at = smooth
+            if through:
+                # Glossy lobes alone (no diffuse one) are sampled on, as pbrt's SPPM
+                # does: photons gathered through a narrow lobe would be almost all
+                # rejected. At the depth limit none but a direct photon would fit.
+                g_only = smooth & glossy_only(bsdf, m)
+                glossy = g_only & (s.depth + 2 < depth_cap)
+                at = smooth & ~g_only
             s.vp = VisiblePoint(dr.select(at, hit.p, vp.p), dr.select(at, hit.n, vp.n),
                                 dr.select(at, ns, vp.ns), dr.select(at, wo, vp.wo),
                                 dr.select(at, s.beta * w_smooth, vp.beta),

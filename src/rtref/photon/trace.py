@@ -7,10 +7,10 @@ power.
 Each photon carries ``power / photons of its light``. At every hit on a surface with a
 smooth (diffuse or Phong) lobe the photon is stored with its incident power and the
 direction it came from, labelled by its path so far: ``DIRECT`` (no bounce before),
-``CAUSTIC`` (at least one bounce, each a specular one or one off a surface whose smooth
-lobes are glossy alone: ``L S+ D``, Jensen's caustics through glossy surfaces too, whose
-eye paths the photon mappers sample on through), ``INDIRECT`` (at least one bounce off a
-surface with a diffuse lobe). Then it scatters by sampling the mixture (so colour
+``CAUSTIC`` (``L S+ D``: at least one bounce, each a specular one, or one off a surface
+whose smooth lobes are glossy alone where the eye paths sample on through such surfaces,
+:func:`glossy_through`: Jensen's caustics through glossy surfaces), ``INDIRECT`` (the
+others). Then it scatters by sampling the mixture (so colour
 filters its power, the report's bug), and Russian roulette on the ratio of its power
 after and before decides whether it goes on (reweighted) or is absorbed.
 
@@ -69,6 +69,23 @@ from rtref.photon.emission import check_emitters, emit, light_powers
 DIRECT, CAUSTIC, INDIRECT = 0, 1, 2
 # A photon belongs to a query's surface if their normals are this close (cos).
 NORMAL_COS = 0.9
+
+
+def glossy_through(effects) -> bool:
+    """Whether the photon mappers' eye paths and gather rays sample on through a surface
+    whose smooth lobes are all glossy (:func:`glossy_only`) instead of reading photons
+    there: everywhere but in scenes with delta lights and delta lobes. There, light from
+    a point light through a mirror or glass onto such a surface (``L S+ G ... E``) is
+    found only by the photons stored on it, which a path that samples on never reads.
+    Photon labels follow the same rule (a bounce off a glossy-only surface keeps a photon
+    caustic only where the eye samples through such surfaces), so that every path is
+    counted once."""
+    return not (effects.point_lights and effects.specular)
+
+
+def glossy_only(bsdf, m) -> Bool:
+    """Where ``m`` has smooth lobes and all of them are glossy (no diffuse lobe)."""
+    return (bsdf.smooth_weight(m) > 0) & (bsdf.diffuse_weight(m) <= 0)
 
 
 @dataclass
@@ -184,6 +201,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
     stats = PhotonStats(_sum(power), np.zeros(3), np.zeros(3), np.zeros(3), shot=n)
     fx, sh = dev.effects, dev.shading
     bsdf = SurfaceBSDF(fx)
+    through = glossy_through(fx)
     specular_only = Bool(True)
     state = dr.full(UInt32, pf.light_start()[0], n)
     stored = []
@@ -219,7 +237,7 @@ def trace_photons(dev, n_photons: int, seed: int = 0, max_depth: int = 8, paths=
         q = dr.minimum(dr.max(new) / dr.maximum(dr.max(power), 1e-30), 1.0)
         alive = hit.valid & bs.valid & (rng.next_float32() < q) & (q > 0)
         new = dr.select(alive, new / q, 0.0)
-        specular_only &= bs.delta | (bsdf.diffuse_weight(m) <= 0)
+        specular_only &= (bs.delta | glossy_only(bsdf, m)) if through else bs.delta
         nxt = spawn_ray(hit.p, hit.n, bs.wo)
         # One kernel for the whole bounce: everything below reads these arrays.
         # segments up to this hit, as data (one kernel for every bounce's value)
