@@ -163,6 +163,19 @@ def test_point_light_caustic_on_a_glossy_floor(integrator):
     assert img.max() > 0
 
 
+def test_pruning_keeps_gather_rays_through_mirrors():
+    """Final gathering on the Cornell box, ``--paths LDSDE``: the light reaches the eye's
+    vertex by a gather ray through the mirror sphere, so the global map must be read.
+    When the filter's join check ignored the gather ray's delta bounces, the pruned
+    image was black (measured) and the unpruned one was not."""
+    scene = rtref.load(SCENES / "11-cornell-area.xml")
+    opts = dict(integrator="photon", width=16, height=12, spp=4, seed=2, photons=10000,
+                final_gather=4, paths="LDSDE")
+    a = render_np(scene, **opts)
+    assert a.max() > 0
+    assert np.array_equal(a, render_np(scene, prune=False, **opts))
+
+
 def test_path_cannot_compute_point_light_caustic():
     scene = rtref.load(SCENES / "10-photon-caustic.xml")
     with pytest.raises(rtref.SceneError, match="cannot sample a point light.*photon"):

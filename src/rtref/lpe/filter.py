@@ -257,14 +257,18 @@ class PathFilter:
 
     def joins(self, kind: str = "all", extra: int = 0) -> bool:
         """Whether some photon of ``kind`` can join some eye path at a smooth vertex
-        (``extra`` smooth vertices more on the eye side: final gathering), else that map
-        need not be read (nor the photons traced)."""
+        (``extra`` smooth vertices more on the eye side: final gathering, whose rays pass
+        mirrors, glass and glossy-only surfaces before the vertex they read), else that
+        map need not be read (nor the photons traced)."""
         if not self.on or not self.prune:
             return True
         table = join_table(self.fwd, self.rev)
+        trans = self.rev.trans
         qs = {q for q in self.rev.reachable if q != self.rev.dead}
-        for _ in range(1 + extra):  # the gather vertex (and the final-gather vertex)
-            qs = {self.rev.trans[q][t] for q in qs for t in (D, G)}
+        for i in range(1 + extra):  # the gather vertex (and the final-gather vertex)
+            while i and (more := {trans[q][t] for q in qs for t in (S, G)} - qs):
+                qs |= more  # the gather ray's chain of delta and glossy bounces
+            qs = {trans[q][t] for q in qs for t in (D, G)}
         return any(table[p][q] for p in self.photon_states(kind) for q in qs)
 
     def join(self, p: UInt32, q: UInt32, active: Bool) -> Bool:
