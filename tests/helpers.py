@@ -33,6 +33,23 @@ def render_np(scene: Scene, **options) -> np.ndarray:
     return np.asarray(render_result(scene, **options).film.image)
 
 
+def glass_ball_furnace():
+    """A white diffuse sphere (radius 0.5) inside a ball of GGX glass (radius 1, alpha
+    1e-3, no diffuse lobe) in a white environment, seen from x = -5: a furnace, L = 1."""
+    import rtref
+    from rtref.scene.mitsuba_materials import RoughDielectric
+
+    scene = rtref.loads(
+        '<scene><camera fov="30"><position x="-5" y="0" z="0"/></camera>'
+        '<background><color r="1" g="1" b="1"/></background>'
+        '<sphere radius="1"><surface><color r="1" g="1" b="1"/></surface></sphere>'
+        '<sphere radius="0.5"><surface><color r="1" g="1" b="1"/></surface></sphere>'
+        '</scene>')
+    glass = scene.objects[0].surface
+    glass.kq, glass.rough_dielectric = 1.0, RoughDielectric(1e-3, "ggx", 1.5)
+    return scene
+
+
 def np2(a) -> np.ndarray:
     """A Dr.Jit array (N-vector of lanes) as numpy (lanes, N)."""
     return np.asarray(a).T if np.asarray(a).ndim == 2 else np.asarray(a)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import rtref
-from helpers import assert_primal_is_plain, mitsuba_file_estimate
+from helpers import assert_primal_is_plain, glass_ball_furnace, mitsuba_file_estimate
 from rtref.core.backend import Array2f, Array3f, Float, dr
 from rtref.scene import SceneError
 from rtref.scene.mitsuba_materials import RoughDielectric
@@ -381,14 +381,7 @@ def test_photon_estimates_see_a_diffuse_sphere_inside_near_smooth_glass(integrat
     which the caustic map at the inner sphere counts too."""
     from rtref.rendering.render import render_result
 
-    scene = rtref.loads(
-        '<scene><camera fov="30"><position x="-5" y="0" z="0"/></camera>'
-        '<background><color r="1" g="1" b="1"/></background>'
-        '<sphere radius="1"><surface><color r="1" g="1" b="1"/></surface></sphere>'
-        '<sphere radius="0.5"><surface><color r="1" g="1" b="1"/></surface></sphere>'
-        '</scene>')
-    glass = scene.objects[0].surface
-    glass.kq, glass.rough_dielectric = 1.0, RoughDielectric(1e-3, "ggx", 1.5)
+    scene = glass_ball_furnace()
     kw = dict(width=32, height=24, max_depth=max_depth)
     img = render_result(scene, integrator=integrator, seed=2, spp=16, **kw, **extra)
     inner = float(np.asarray(img.film.image)[9:15, 13:19].mean())

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.helpers import render_np
+from tests.helpers import glass_ball_furnace, render_np
 
 import rtref
 from rtref.lpe import compile_lpe, intersect_empty
@@ -127,16 +127,7 @@ def test_pruning_keeps_caustics_through_glossy_glass(integrator, final_gather):
     photon mapping's pruned image was black (measured, with and without final
     gathering). SPPM, which reads caustic and indirect photons alike, guards its own
     pruning here."""
-    from rtref.scene.mitsuba_materials import RoughDielectric
-
-    scene = rtref.loads(
-        '<scene><camera fov="30"><position x="-5" y="0" z="0"/></camera>'
-        '<background><color r="1" g="1" b="1"/></background>'
-        '<sphere radius="1"><surface><color r="1" g="1" b="1"/></surface></sphere>'
-        '<sphere radius="0.5"><surface><color r="1" g="1" b="1"/></surface></sphere>'
-        '</scene>')
-    glass = scene.objects[0].surface
-    glass.kq, glass.rough_dielectric = 1.0, RoughDielectric(1e-3, "ggx", 1.5)
+    scene = glass_ball_furnace()
     opts = dict(integrator=integrator, width=16, height=12, spp=4, seed=3, photons=20000,
                 max_depth=8, paths="LG+DG+E", final_gather=final_gather)
     a = render_np(scene, **opts)
