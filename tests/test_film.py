@@ -143,3 +143,64 @@ def test_a_renders_timing_includes_its_preparation(monkeypatch):
     monkeypatch.setattr(PathIntegrator, "prepare", lambda self, dev: time.sleep(0.3))
     t = render_result(scene, integrator="path", spp=1, width=8, height=6).film.timing
     assert t.wall >= 0.3 and t.execute >= 0.3 - t.compile
+
+
+# ---- Frozen passes ----
+def _film(scene_file, integrator, spp, freeze, calls=None, **options):
+    """The film of ``scene_file`` rendered through ``render_film`` directly, the
+    integrator's estimator counted into ``calls`` each time it is traced."""
+    from pathlib import Path
+
+    import rtref
+    from rtref.integrators import registry
+    from rtref.rendering.options import resolve_options
+
+    scene = rtref.load(Path(__file__).parent.parent / "scenes" / scene_file)
+    opts = resolve_options(scene, None, integrator=integrator, spp=spp, width=12, height=9,
+                           seed=3, **options)
+    dev = build(scene, opts.width, opts.height)
+    integ = registry.get(integrator)(opts, None)
+    integ.prepare(dev)
+
+    def radiance(*args):
+        if calls is not None:
+            calls.append(1)
+        return integ.sample(*args)
+
+    return render_film(dev, radiance, CameraSamples.of(dev, integ.options, integ.spp),
+                       freeze=freeze)
+
+
+@pytest.mark.parametrize("scene_file, integrator, spp, options", [
+    ("bench-path.xml", "path", 9, {}),  # passes of 2, 2, 2, 2, 1 samples
+    ("bench-path.xml", "path", 17, {"aa": "stochastic"}),  # 3 x 5, then 2
+    ("11-cornell-area.xml", "photon", 11, {"photons": 2000}),  # 2 x 5, then 1
+    ("meshes/cornell-mesh.xml", "path", 10, {}),
+    ("2-mirror.xml", "whitted", 16, {}),
+])
+def test_frozen_passes_render_what_traced_passes_render(scene_file, integrator, spp,
+                                                        options):
+    """Later passes replay the kernels the first pass of their sample count recorded
+    (``dr.freeze``); the image and variance are bit for bit those of passes traced one by
+    one. Fails where a value that differs between passes reaches a recording as a
+    Python number (it replays with the first pass's value): with the pass's end made
+    opaque inside the recording, the last, shorter pass traced the first one's count
+    of samples and these images differed in almost every pixel."""
+    frozen = _film(scene_file, integrator, spp, True, **options)
+    traced = _film(scene_file, integrator, spp, False, **options)
+    assert np.any(np.asarray(frozen.image) != 0)
+    for a, b in ((frozen.image, traced.image), (frozen.variance, traced.variance)):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_frozen_passes_trace_the_estimator_once_per_sample_count():
+    """A render of 17 samples per pixel in six passes (3 x 5, then 2) traces its
+    estimator as often as three passes traced one by one would: the rehearsal, and a
+    recording for each sample count; the other four passes replay. Fails where
+    freezing is off, or where a per-pass value (the pass's index, its seed) is part of
+    what the frozen pass is keyed on, so that every pass records anew."""
+    frozen, traced = [], []
+    _film("4-diffuse.xml", "path", 17, True, frozen)
+    _film("4-diffuse.xml", "path", 17, False, traced)
+    per_pass = len(traced) / 7  # a symbolic loop may trace its body twice
+    assert len(frozen) == 3 * per_pass

@@ -98,7 +98,7 @@ class Job:
         self.params.apply(dev, values)
         samples = CameraSamples.of(dev, integ.options, integ.spp)
         if mode is None:
-            return render_film(dev, integ.sample, samples)
+            return render_film(dev, integ.sample, samples, freeze=False)
         if mode == "forward":
             return _tangent_film(dev, self._forward_sample(), samples)
         dL = Color3f(*(dr.ravel(adjoint)[c::3] for c in range(3))) / samples.spp
@@ -118,7 +118,7 @@ class Job:
         def adjoint_sample(scene_dev, ray, rng, active):
             return integ.sample_adjoint(scene_dev, ray, rng, active, dL)
 
-        film = render_film(dev, adjoint_sample, samples, pure=False)
+        film = render_film(dev, adjoint_sample, samples, pure=False, freeze=False)
         dr.eval([dr.grad(v) for v in values])
         return film
 
@@ -140,7 +140,7 @@ def _tangent_film(dev, radiance, samples: CameraSamples):
     """The film of an attached render with its image replaced by the image's tangent
     (forward mode: the parameters' copies carry the incoming tangents)."""
     with dr.resume_grad():
-        film = render_film(dev, radiance, samples)
+        film = render_film(dev, radiance, samples, freeze=False)
         dr.forward_to(film.image)
         film.image = dr.grad(film.image)
     return film

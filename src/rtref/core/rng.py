@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from rtref.core.backend import PCG32, UInt32, UInt64, dr
 
-__all__ = ["lane_streams", "tea32"]
+__all__ = ["lane_streams", "pass_state", "seeded_streams", "tea32"]
 
 # TEA's key schedule constant (2^32 / golden ratio) and the fixed 128-bit key Mitsuba's
 # sample_tea_32 uses (any fixed key works: TEA is a permutation for each key).
@@ -64,9 +64,19 @@ def lane_streams(n: int, state: int) -> PCG32:
         ``(v0, v1) = tea32(lo, i)`` and ``lo``, ``hi`` are the halves of ``state``
         (Mitsuba's ``independent`` sampler with the high half added; module docstring).
     """
+    lo, hi = pass_state(state)
+    return seeded_streams(n, lo, hi)
+
+
+def pass_state(state: int) -> tuple[UInt32, UInt32]:
+    """The halves ``(lo, hi)`` of a pass's 64-bit ``state`` as opaque values, the inputs
+    of :func:`seeded_streams`."""
     state = int(state) % 2**64
-    lo = dr.opaque(UInt32, state & 0xFFFFFFFF)
-    hi = dr.opaque(UInt32, state >> 32)
+    return dr.opaque(UInt32, state & 0xFFFFFFFF), dr.opaque(UInt32, state >> 32)
+
+
+def seeded_streams(n: int, lo: UInt32, hi: UInt32) -> PCG32:
+    """:func:`lane_streams` from the halves of the state (:func:`pass_state`)."""
     v0, v1 = tea32(lo, dr.arange(UInt32, n))  # lo broadcasts to the n lanes
     rng = PCG32(n)
     rng.seed(UInt64(v0) | (UInt64(hi) << 32), UInt64(v1))

@@ -3,7 +3,10 @@
 A pass traces ``k`` samples of every pixel (:mod:`rtref.rendering.driver` decides which
 rays, with which random numbers), one lane per pixel looping over its samples, so memory
 is bounded by the resolution for any sample count, and every full pass runs the same
-compiled kernel.
+compiled kernel. Later passes replay the kernels the first one recorded, without
+tracing the integrator again (``dr.freeze``, :func:`_pass_step`): at the validation
+suite's 48 x 32 and 16 samples, tracing was two thirds of a path-traced Cornell box's
+time (``benchmarks/frozen_passes.py``).
 
 The variance of a pixel's mean. Where the camera rays are stratified over the pixel
 (``super``, ``stochastic``: ray ``j`` in cell ``j`` of a g x g grid, row by row), the
@@ -33,15 +36,19 @@ freedom are the differences' (the uniform rays' sample variance has more).
 
 from __future__ import annotations
 
+import gc
+import inspect
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from rtref.core.backend import PCG32, Bool, Color3f, Float, TensorXf, UInt32, dr
+from rtref.core.rng import pass_state, seeded_streams
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import Ray
-from rtref.rendering.driver import CameraSamples, Pass, Timing, rehearse, timed
+from rtref.rendering.driver import CameraSamples, Pass, Timing, pass_seed, rehearse, timed
 
 # radiance(scene, rays, sampler, active) -> Color3f
 Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
@@ -112,29 +119,55 @@ def _second_difference_dof(lengths: list[int]) -> float:
     return tr * tr / tr2 if tr2 > 0 else 0.0
 
 
-def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples, p: Pass,
-                diff: Differences | None, last: tuple[Color3f, Color3f],
+@dataclass
+class PassInputs:
+    """What differs between the passes of a film, as opaque Dr.Jit values, so that every
+    pass runs (and a frozen pass replays) the same kernels: as literals, each would
+    compile a kernel per pass. The pass's random streams (the halves of its state,
+    :func:`rtref.core.rng.seeded_streams`), its samples ``first .. end``, and the merge's
+    weights (:func:`_pass_step`)."""
+
+    lo: UInt32
+    hi: UInt32
+    first: UInt32
+    end: UInt32
+    inv_k: Float
+    inv_done: Float
+    w: Float
+
+    @staticmethod
+    def of(samples: CameraSamples, p: Pass, done: int) -> PassInputs:
+        """Pass ``p`` of ``samples``, after ``done`` samples per pixel."""
+        k = p.count
+        lo, hi = pass_state(pass_seed(samples.seed, p.index))
+        u32 = (dr.opaque(UInt32, v) for v in (p.start, p.start + k))
+        f32 = (dr.opaque(Float, v) for v in (1 / k, 1 / done if done else 0.0,
+                                             done * k / (done + k)))
+        return PassInputs(lo, hi, *u32, *f32)
+
+
+def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples, k: int,
+                inputs: PassInputs, diff: Differences | None, last: tuple[Color3f, Color3f],
                 merged: bool = True) -> tuple[Color3f, ...]:
-    """Samples ``p.start .. p.start + p.count`` of every pixel: the sum of ``L``, the sum
+    """Samples ``first .. first + k`` of every pixel (``inputs``): the sum of ``L``, the sum
     of squared deviations from their mean (Welford's update: ``E[L^2] - E[L]^2`` in
     float32 cancels to noise where the variance is below ~1e-7 of the squared mean), the
     sum of ``D^2`` of ``diff`` (:class:`Differences`), and the last two ``L``: ``last``
-    is ``(L_(start-1), L_(start-2))``, from the previous pass. ``merged``: later passes
+    is ``(L_(first-1), L_(first-2))``, from the previous pass. ``merged``: later passes
     merge the results (each channel then needs a variable of its own, :func:`_distinct`).
 
     One lane per pixel; a lane loops over its samples, so nothing is reduced across
     lanes (no atomics, no reduction kernels) and the pass is one kernel.
     """
     corner = samples.corners()
-    rng = samples.streams(p.index)
-    start, k = p.start, p.count
+    rng = seeded_streams(samples.pixels, inputs.lo, inputs.hi)
+    first = inputs.first
     d = diff or Differences(0.0, 0.0, 1, 1, False, 0, 1.0, 0, 1.0)
     # Opaque: every layout and pass reuses the kernel.
     ca, cb = dr.opaque(Float, d.a), dr.opaque(Float, d.b)
     period, first_d = dr.opaque(UInt32, d.period), dr.opaque(UInt32, d.start)
     parity = dr.opaque(UInt32, int(d.odd))
     stratified = dr.opaque(UInt32, d.stratified)
-    first = dr.opaque(UInt32, start)
     n_pix = samples.pixels
 
     def step(j, rng, s1, mean, m2, p1, p2, d2):
@@ -149,12 +182,12 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
 
     zero = dr.zeros(Color3f, n_pix)
     # Widened: an estimator with nothing to add (no light at all) returns a literal.
-    state0 = (dr.opaque(UInt32, start), rng, zero, zero, zero, last[0] + zero,
+    state0 = (first + 0, rng, zero, zero, zero, last[0] + zero,
               last[1] + zero, zero)
     if k == 1:
         out = step(*state0)
     else:
-        end = dr.opaque(UInt32, start + k)  # opaque: the last, shorter pass reuses the kernel
+        end = inputs.end  # opaque: the last, shorter pass reuses the kernel
         out = dr.while_loop(state0, lambda j, *_: j < end, step,
                             labels=("j", "rng", "s1", "mean", "m2", "p1", "p2", "d2"),
                             label="rtref.samples", max_iterations=k)
@@ -171,23 +204,27 @@ def _distinct(c: Color3f) -> Color3f:
 
 
 def render_film(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
-                progress=None, pure: bool = True) -> FilmResult:
+                progress=None, pure: bool = True, freeze: bool = True) -> FilmResult:
     """Average ``samples.spp`` camera samples per pixel through ``radiance``. ``pure``:
     tracing ``radiance`` has no side effects, so the first pass may be rehearsed
-    (:func:`rtref.rendering.driver.rehearse`); an adjoint pass that scatters gradients
-    as it is traced is not (the rehearsal's scatters would run)."""
+    (:func:`rtref.rendering.driver.rehearse`) and, where ``freeze``, later passes
+    replay the first one's kernels (:func:`_pass_step`); an adjoint pass that scatters
+    gradients as it is traced is not pure (the rehearsal's scatters would run). Renders
+    whose values carry derivatives are not frozen (``freeze=False``): a frozen pass
+    would replay kernels, not record the derivative graph."""
     W, H = scene.camera.width, scene.camera.height
     spp = samples.spp
     diff = Differences.of(samples.aa, samples.plots, samples.rays, spp)
     timing = Timing()
     with timed(timing):
-        image, variance, dof = _accumulate(scene, radiance, samples, diff, progress, pure)
+        image, variance, dof = _accumulate(scene, radiance, samples, diff, progress, pure,
+                                           pure and freeze)
     timing.samples = W * H * spp
     return FilmResult(image, variance, spp, timing, dof)
 
 
 def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differences | None,
-                progress, pure: bool) -> tuple[TensorXf, TensorXf, float | None]:
+                progress, pure: bool, frozen: bool) -> tuple[TensorXf, TensorXf, float | None]:
     W, H, spp = scene.camera.width, scene.camera.height, samples.spp
     done = 0
     passes = list(samples.passes())
@@ -198,38 +235,26 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
         # that the kernel folds (opaque zeros, here and for the merge, were 30 memsets,
         # a seventh of a small Whitted render).
         zero = dr.zeros(Color3f, W * H)
-        s1, m2, d2, *_ = _trace_pass(scene, radiance, samples, passes[0], diff, (zero, zero),
+        p = passes[0]
+        s1, m2, d2, *_ = _trace_pass(scene, radiance, samples, p.count,
+                                     PassInputs.of(samples, p, 0), diff, (zero, zero),
                                      merged=False)
         dr.eval(s1, m2, d2)
-        sum1, done, k = s1, spp, passes[0].count
+        sum1, done, k = s1, spp, p.count
         passes = []
     else:
         # Five arrays, not one: a variable passed twice would make the first pass's
         # kernels differ from the later ones'.
         sum1, m2, d2, *last = (dr.opaque(Color3f, 0.0, W * H) for _ in range(5))
     if passes and pure:
-        rehearse(lambda: _trace_pass(scene, radiance, samples, passes[0], diff, last))
+        p = passes[0]
+        rehearse(lambda: _trace_pass(scene, radiance, samples, p.count,
+                                     PassInputs.of(samples, p, 0), diff, last))
+    step = _pass_step(scene, radiance, samples, diff, frozen)
     for p in passes:
         k = p.count
-        s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, samples, p, diff, last)
-        # The pass is its own kernel, the same for every pass: fused with the merge
-        # below, it was compiled four times (first pass, second, the others, the last,
-        # each merging differently), and an eye pass of photon mapping compiles in
-        # seconds.
-        dr.eval(s1, m2_k, d2_k, *last)
-        # Chan et al.'s pairwise update: the passes' deviations about their own means,
-        # plus what the difference of the means contributes. Every pass merges, the first
-        # into zeros (weight 0), and is evaluated: one merge kernel for every pass and
-        # sample count. The counts are opaque: as literals they would compile a kernel
-        # per pass.
-        inv_k, inv_done, w = (dr.opaque(Float, v)
-                              for v in (1 / k, 1 / done if done else 0.0, done * k / (done + k)))
-        delta = s1 * inv_k - sum1 * inv_done
-        m2 = m2 + m2_k + delta * delta * w
-        sum1 = sum1 + s1
-        d2 = d2 + d2_k
+        sum1, m2, d2, *last = step(k, PassInputs.of(samples, p, done), sum1, m2, d2, *last)
         done += k
-        dr.eval(sum1, m2, d2)
         if done < spp and progress is not None:
             dr.sync_thread()  # the bar reports finished work, not queued kernels
             progress(k)
@@ -255,6 +280,115 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
         dr.sync_thread()
         progress(k)
     return image, variance, dof
+
+
+def _pass_step(scene, radiance: Estimator, samples: CameraSamples, diff: Differences | None,
+               frozen: bool):
+    """``step(k, inputs, sum1, m2, d2, *last)``: a pass of ``k`` samples per pixel of a
+    multi-pass film, merged into the sums so far. Where ``frozen``, the step is frozen
+    (``dr.freeze``), one frozen function per ``k``: the first pass of each ``k`` records
+    its kernels, and later ones replay them without tracing the estimator again
+    (tracing a path tracer's pass took a few milliseconds of Python, a third of a small
+    mesh render's time). Everything that differs between passes of one ``k`` comes in
+    ``inputs`` (:class:`PassInputs`). ``k`` has a function of its own because Dr.Jit
+    1.5 did not always record anew for another ``k`` passed as an argument: with the
+    path tracer's estimator, a last pass of 2 samples replayed the recording of 3.
+    Not for a pass whose tracing has side effects of its own (an adjoint's scatters)."""
+
+    def step(k: int, inputs: PassInputs, sum1, m2, d2, *last):
+        s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, samples, k, inputs, diff,
+                                            tuple(last))
+        # The pass is its own kernel, the same for every pass: fused with the merge
+        # below, it was compiled four times (first pass, second, the others, the last,
+        # each merging differently), and an eye pass of photon mapping compiles in
+        # seconds.
+        dr.eval(s1, m2_k, d2_k, *last)
+        # Chan et al.'s pairwise update: the passes' deviations about their own means,
+        # plus what the difference of the means contributes. Every pass merges, the first
+        # into zeros (weight 0), and is evaluated: one merge kernel for every pass and
+        # sample count.
+        delta = s1 * inputs.inv_k - sum1 * inputs.inv_done
+        m2 = m2 + m2_k + delta * delta * inputs.w
+        sum1 = sum1 + s1
+        d2 = d2 + d2_k
+        dr.eval(sum1, m2, d2)
+        return (sum1, m2, d2, *last)
+
+    if not frozen:
+        return step
+    recordings = {}
+
+    def of_count(k: int):
+        def step_k(inputs: PassInputs, sum1, m2, d2, *last):
+            return step(k, inputs, sum1, m2, d2, *last)
+
+        # Every Dr.Jit value the pass may read (the scene's, the estimator's, what an
+        # earlier recording cached on them) must be an input of the frozen function, or
+        # recording refuses it.
+        reachable = _jit_values((scene, radiance, samples))
+        return dr.freeze(step_k, state_fn=lambda *args: reachable)
+
+    def frozen_step(k: int, inputs: PassInputs, sum1, m2, d2, *last):
+        if k not in recordings:
+            recordings[k] = of_count(k)
+        with _no_collection():
+            return recordings[k](inputs, sum1, m2, d2, *last)
+
+    return frozen_step
+
+
+@contextmanager
+def _no_collection():
+    """The block without Python's cyclic garbage collector. Freeing some Dr.Jit arrays
+    (memory mapped from NumPy, released by a host callback) is refused while a frozen
+    function records, and aborts the process: the collector, run by chance inside a
+    recording, freed an earlier render's arrays there. What it would have collected
+    waits until the block ends."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _jit_values(root) -> list:
+    """The Dr.Jit arrays reachable from ``root`` through dataclass fields, attributes,
+    containers, bound methods and closures (each object once)."""
+    seen, out, todo = set(), [], [root]
+    while todo:
+        x = todo.pop()
+        if id(x) in seen or x is None or isinstance(x, (str, bytes, int, float, bool,
+                                                         type, np.ndarray)):
+            continue
+        seen.add(id(x))
+        if dr.is_tensor_v(x):
+            todo.append(x.array)
+        elif dr.is_array_v(x) and dr.depth_v(x) > 1:
+            todo.extend(x)
+        elif dr.is_array_v(x):
+            if x.index:  # an empty array (variable 0) is no input: recording aborts on it
+                out.append(x)
+        elif getattr(x, "IsTexture", False):
+            out.append(x)  # Dr.Jit traverses its own textures
+        elif isinstance(x, (list, tuple, set, frozenset)):
+            todo.extend(x)
+        elif isinstance(x, dict):
+            todo.extend(x.values())
+        elif inspect.ismethod(x):
+            todo.extend((x.__self__, x.__func__))
+        elif inspect.isfunction(x):
+            todo.extend(c.cell_contents for c in (x.__closure__ or ()))
+        elif inspect.ismodule(x) or callable(x) and not hasattr(x, "__dict__"):
+            continue
+        else:
+            if hasattr(x, "__dict__"):
+                todo.extend(vars(x).values())
+            # Slots, and the fields of a Dr.Jit struct (PCG32's state), hold no __dict__.
+            for name in (*getattr(type(x), "__slots__", ()), *getattr(x, "DRJIT_STRUCT", ())):
+                todo.append(getattr(x, name, None))
+    return out
 
 
 def as_numpy(t: TensorXf) -> np.ndarray:
