@@ -177,6 +177,8 @@ def _film(scene_file, integrator, spp, freeze, calls=None, **options):
     ("11-cornell-area.xml", "photon", 11, {"photons": 2000}),  # 2 x 5, then 1
     ("meshes/cornell-mesh.xml", "path", 10, {}),
     ("2-mirror.xml", "whitted", 16, {}),
+    # No caustic photon: an empty map, whose arrays as inputs aborted the recording.
+    ("3-highlight.xml", "photon", 5, {"photons": 5000}),
 ])
 def test_frozen_passes_render_what_traced_passes_render(scene_file, integrator, spp,
                                                         options):
@@ -204,3 +206,30 @@ def test_frozen_passes_trace_the_estimator_once_per_sample_count():
     _film("4-diffuse.xml", "path", 17, False, traced)
     per_pass = len(traced) / 7  # a symbolic loop may trace its body twice
     assert len(frozen) == 3 * per_pass
+
+
+def test_a_collection_during_a_recording_does_not_abort():
+    """Python's cyclic garbage collector, run inside a recording, freed an earlier
+    render's arrays there (a photon map's); Dr.Jit refuses the host callback that
+    releases them while it records, and aborted the process. A child process renders
+    with photon mapping, then with Whitted in passes, at Python's own collection
+    thresholds: the collector's turn came inside the Whitted render's first recording
+    in 5 runs of 5. It must finish. Fails (the child aborts, 5 runs of 5) where the
+    frozen pass runs with the collector on."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    child = r"""
+import sys
+import rtref
+from rtref.rendering.render import render_result
+scene = rtref.load(sys.argv[1])
+render_result(scene, integrator="photon", photons=5000, spp=2, width=24, height=18)
+render_result(scene, integrator="whitted", spp=10, width=24, height=18)
+print("finished")
+"""
+    scene = Path(__file__).parent.parent / "scenes" / "1-transmission.xml"
+    out = subprocess.run([sys.executable, "-c", child, str(scene)], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0 and "finished" in out.stdout, out.stderr[-2000:]
