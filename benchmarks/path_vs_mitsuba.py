@@ -29,7 +29,7 @@ By default Dr.Jit's on-disk kernel cache is pointed at a fresh temporary folder 
 is set before Dr.Jit starts), so that "compile" is real compilation and not a cache load;
 ``--disk-cache`` keeps the user's ``~/.drjit`` instead.
 
-Goal: rtref path / Mitsuba path samples/s >= 1; target 1.5.
+Goal: rtref path / Mitsuba path samples/s >= 2.5.
 """
 
 from __future__ import annotations
@@ -44,8 +44,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENE = ROOT / "scenes" / "bench-path.xml"
-GOAL_RATIO = 1.0
-TARGET_RATIO = 1.5
+GOAL_RATIO = 2.5
 
 
 @dataclass
@@ -166,10 +165,8 @@ def run(args: argparse.Namespace, cache_dir: str | None) -> int:
     ratio = rtref_row.samples_per_second / mitsuba_row.samples_per_second
     print(f"\nrtref first render_result call: {rtref_first_wall:.3f} s wall (device build "
           f"included), of which {rtref_row.compile:.3f} s compiling")
-    verdict = ("TARGET MET" if ratio >= TARGET_RATIO else
-               "GOAL MET, target not met" if ratio >= GOAL_RATIO else "NOT MET")
-    print(f"rtref / Mitsuba samples/s: {ratio:.2f} (goal >= {GOAL_RATIO:g}, target >= "
-          f"{TARGET_RATIO:g}): {verdict}")
+    verdict = "MET" if ratio >= GOAL_RATIO else "NOT MET"
+    print(f"rtref / Mitsuba samples/s: {ratio:.2f} (goal >= {GOAL_RATIO:g}): {verdict}")
 
     fmt = lambda v: " ".join(f"{x:.5f}" for x in v)  # noqa: E731
     print(f"\nsanity check, the warm-up images (seed 0, {spp} spp each):")
