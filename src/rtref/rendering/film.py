@@ -131,19 +131,22 @@ class PassInputs:
     hi: UInt32
     first: UInt32
     end: UInt32
-    inv_k: Float
-    inv_done: Float
-    w: Float
+    inv_k: Float | None = None
+    inv_done: Float | None = None
+    w: Float | None = None
 
     @staticmethod
-    def of(samples: CameraSamples, p: Pass, done: int) -> PassInputs:
-        """Pass ``p`` of ``samples``, after ``done`` samples per pixel."""
+    def of(samples: CameraSamples, p: Pass, done: int | None = None) -> PassInputs:
+        """Pass ``p`` of ``samples``, to be merged after ``done`` samples per pixel
+        (None: the only pass, merged into nothing)."""
         k = p.count
         lo, hi = pass_state(pass_seed(samples.seed, p.index))
-        u32 = (dr.opaque(UInt32, v) for v in (p.start, p.start + k))
-        f32 = (dr.opaque(Float, v) for v in (1 / k, 1 / done if done else 0.0,
-                                             done * k / (done + k)))
-        return PassInputs(lo, hi, *u32, *f32)
+        first, end = (dr.opaque(UInt32, v) for v in (p.start, p.start + k))
+        if done is None:
+            return PassInputs(lo, hi, first, end)
+        weights = (dr.opaque(Float, v) for v in (1 / k, 1 / done if done else 0.0,
+                                                 done * k / (done + k)))
+        return PassInputs(lo, hi, first, end, *weights)
 
 
 def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples, k: int,
@@ -237,7 +240,7 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
         zero = dr.zeros(Color3f, W * H)
         p = passes[0]
         s1, m2, d2, *_ = _trace_pass(scene, radiance, samples, p.count,
-                                     PassInputs.of(samples, p, 0), diff, (zero, zero),
+                                     PassInputs.of(samples, p), diff, (zero, zero),
                                      merged=False)
         dr.eval(s1, m2, d2)
         sum1, done, k = s1, spp, p.count
@@ -249,7 +252,7 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
     if passes and pure:
         p = passes[0]
         rehearse(lambda: _trace_pass(scene, radiance, samples, p.count,
-                                     PassInputs.of(samples, p, 0), diff, last))
+                                     PassInputs.of(samples, p), diff, last))
     step = _pass_step(scene, radiance, samples, diff, frozen)
     for p in passes:
         k = p.count
