@@ -4,9 +4,8 @@ A pass traces ``k`` samples of every pixel (:mod:`rtref.rendering.driver` decide
 rays, with which random numbers), one lane per pixel looping over its samples, so memory
 is bounded by the resolution for any sample count, and every full pass runs the same
 compiled kernel. Later passes replay the kernels the first one recorded, without
-tracing the integrator again (``dr.freeze``, :func:`_pass_step`): at the validation
-suite's 48 x 32 and 16 samples, tracing was two thirds of a path-traced Cornell box's
-time (``benchmarks/frozen_passes.py``).
+tracing the integrator again (``dr.freeze``, :func:`_pass_step`): tracing was most of
+a small render's time (``benchmarks/frozen_passes.py``).
 
 The variance of a pixel's mean. Where the camera rays are stratified over the pixel
 (``super``, ``stochastic``: ray ``j`` in cell ``j`` of a g x g grid, row by row), the
@@ -291,8 +290,7 @@ def _pass_step(scene, radiance: Estimator, samples: CameraSamples, diff: Differe
     multi-pass film, merged into the sums so far. Where ``frozen``, the step is frozen
     (``dr.freeze``), one frozen function per ``k``: the first pass of each ``k`` records
     its kernels, and later ones replay them without tracing the estimator again
-    (tracing a path tracer's pass took a few milliseconds of Python, a third of a small
-    mesh render's time). Everything that differs between passes of one ``k`` comes in
+    (milliseconds of Python a pass). Everything that differs between passes of one ``k`` comes in
     ``inputs`` (:class:`PassInputs`). ``k`` has a function of its own because Dr.Jit
     1.5 did not always record anew for another ``k`` passed as an argument: with the
     path tracer's estimator, a last pass of 2 samples replayed the recording of 3.
