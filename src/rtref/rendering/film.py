@@ -290,11 +290,12 @@ def _pass_step(scene, radiance: Estimator, samples: CameraSamples, diff: Differe
     multi-pass film, merged into the sums so far. Where ``frozen``, the step is frozen
     (``dr.freeze``), one frozen function per ``k``: the first pass of each ``k`` records
     its kernels, and later ones replay them without tracing the estimator again
-    (milliseconds of Python a pass). Everything that differs between passes of one ``k`` comes in
-    ``inputs`` (:class:`PassInputs`). ``k`` has a function of its own because Dr.Jit
-    1.5 did not always record anew for another ``k`` passed as an argument: with the
-    path tracer's estimator, a last pass of 2 samples replayed the recording of 3.
-    Not for a pass whose tracing has side effects of its own (an adjoint's scatters)."""
+    (milliseconds of Python a pass). Everything that differs between passes of one
+    ``k`` comes in ``inputs`` (:class:`PassInputs`). ``k`` has a function of its own
+    because Dr.Jit 1.5 did not always record anew for another ``k`` passed as an
+    argument: with the path tracer's estimator, a last pass of 2 samples replayed the
+    recording of 3. Not for a pass whose tracing has side effects of its own (an
+    adjoint's scatters)."""
 
     def step(k: int, inputs: PassInputs, sum1, m2, d2, *last):
         s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, samples, k, inputs, diff,
