@@ -21,8 +21,11 @@ from rtref.geometry.shapes import ShapeGroup, _gather
 # Kinds with at most this many primitives are unrolled; a bounded kind with more is
 # searched through a BVH (rtref.geometry.bvh), an unbounded one (planes) by a loop.
 # The switch point, measured (path, spheres on a floor, 128x96, 16 spp, depth 4, LLVM,
-# 2 cores; ns/sample unrolled vs BVH): N=8 321 vs 373, N=16 612 vs 694, N=32 1068 vs 577.
-UNROLL_LIMIT = 16
+# 2 cores of a Zen 5 machine, frozen passes; ns/sample unrolled vs BVH, two runs):
+# N=8 92-100 vs 111-116, N=12 115-125 vs 121-132, N=16 136-147 vs 131-136, N=24
+# 195-218 vs 156-165. (Before passes were frozen, on an AVX2 machine, N=16 was 612 vs
+# 694: each pass's tracing, larger for the BVH's loops, had moved it up.)
+UNROLL_LIMIT = 12
 
 
 @dataclass
