@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from helpers import scene_of
-from rtref.core.backend import Color3f
+from rtref.core.backend import Color3f, UInt32, dr
 from rtref.device.scene import build
 from rtref.rendering.driver import CameraSamples
 from rtref.rendering.film import render_film
@@ -233,3 +233,29 @@ print("finished")
     out = subprocess.run([sys.executable, "-c", child, str(scene)], capture_output=True,
                          text=True, timeout=300)
     assert out.returncode == 0 and "finished" in out.stdout, out.stderr[-2000:]
+
+
+def test_a_refused_recording_traces_the_passes_instead():
+    """An estimator whose arrays the walk for the recording's inputs cannot reach (one
+    bound in a ``functools.partial``) makes Dr.Jit refuse the recording. The film warns
+    once and traces its passes, with the image traced passes give. Fails where the
+    refusal escapes (the render raises) or the fallback returns another image."""
+    import functools
+
+    from rtref.core.backend import Float
+
+    dev = build(scene_of(), 8, 6)
+    hidden = Float(0.25, 0.5)
+
+    def glow(values, scene, ray, rng, active):
+        return Color3f(dr.gather(Float, values, UInt32(1)) * rng.next_float32())
+
+    radiance = functools.partial(glow, hidden)
+    samples = CameraSamples(dev.camera, "stochastic", 4, 1, 16, 1)
+    with pytest.warns(RuntimeWarning, match="could not record") as caught:
+        frozen = render_film(dev, radiance, samples)
+    assert len(caught) == 1
+    traced = render_film(dev, radiance, samples, freeze=False)
+    assert np.any(np.asarray(frozen.image) != 0)
+    assert np.array_equal(np.asarray(frozen.image), np.asarray(traced.image))
+    assert np.array_equal(np.asarray(frozen.variance), np.asarray(traced.variance))

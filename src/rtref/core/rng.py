@@ -41,9 +41,11 @@ def tea32(v0: UInt32, v1: UInt32, rounds: int = 4) -> tuple[UInt32, UInt32]:
     k0, k1, k2, k3 = (UInt32(k) for k in _KEY)
     total = UInt32(0)
     for _ in range(rounds):
-        total += UInt32(_DELTA)
-        v0 += ((v1 << 4) + k0) ^ (v1 + total) ^ ((v1 >> 5) + k1)
-        v1 += ((v0 << 4) + k2) ^ (v0 + total) ^ ((v0 >> 5) + k3)
+        # Not ``+=``: on a Dr.Jit array it rebinds the caller's array (a pass's stream
+        # state, which a refused recording then hands to the traced pass) to the sum.
+        total = total + UInt32(_DELTA)
+        v0 = v0 + (((v1 << 4) + k0) ^ (v1 + total) ^ ((v1 >> 5) + k1))
+        v1 = v1 + (((v0 << 4) + k2) ^ (v0 + total) ^ ((v0 >> 5) + k3))
     return v0, v1
 
 

@@ -35,10 +35,7 @@ freedom are the differences' (the uniform rays' sample variance has more).
 
 from __future__ import annotations
 
-import gc
-import inspect
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +45,7 @@ from rtref.core.rng import pass_state, seeded_streams
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import Ray
 from rtref.rendering.driver import CameraSamples, Pass, Timing, pass_seed, rehearse, timed
+from rtref.rendering.frozen import FrozenSteps
 
 # radiance(scene, rays, sampler, active) -> Color3f
 Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
@@ -288,14 +286,12 @@ def _pass_step(scene, radiance: Estimator, samples: CameraSamples, diff: Differe
                frozen: bool):
     """``step(k, inputs, sum1, m2, d2, *last)``: a pass of ``k`` samples per pixel of a
     multi-pass film, merged into the sums so far. Where ``frozen``, the step is frozen
-    (``dr.freeze``), one frozen function per ``k``: the first pass of each ``k`` records
-    its kernels, and later ones replay them without tracing the estimator again
-    (milliseconds of Python a pass). Everything that differs between passes of one
-    ``k`` comes in ``inputs`` (:class:`PassInputs`). ``k`` has a function of its own
-    because Dr.Jit 1.5 did not always record anew for another ``k`` passed as an
-    argument: with the path tracer's estimator, a last pass of 2 samples replayed the
-    recording of 3. Not for a pass whose tracing has side effects of its own (an
-    adjoint's scatters)."""
+    per ``k`` (:class:`rtref.rendering.frozen.FrozenSteps`): the first pass of each
+    ``k`` records its kernels, and later ones replay them without tracing the estimator
+    again (milliseconds of Python a pass). Everything that differs between passes of one
+    ``k`` comes in ``inputs`` (:class:`PassInputs`). Not for a pass whose tracing has
+    side effects of its own (an adjoint's scatters).
+    """
 
     def step(k: int, inputs: PassInputs, sum1, m2, d2, *last):
         s1, m2_k, d2_k, *last = _trace_pass(scene, radiance, samples, k, inputs, diff,
@@ -316,81 +312,7 @@ def _pass_step(scene, radiance: Estimator, samples: CameraSamples, diff: Differe
         dr.eval(sum1, m2, d2)
         return (sum1, m2, d2, *last)
 
-    if not frozen:
-        return step
-    recordings = {}
-
-    def of_count(k: int):
-        def step_k(inputs: PassInputs, sum1, m2, d2, *last):
-            return step(k, inputs, sum1, m2, d2, *last)
-
-        # Every Dr.Jit value the pass may read (the scene's, the estimator's, what an
-        # earlier recording cached on them) must be an input of the frozen function, or
-        # recording refuses it.
-        reachable = _jit_values((scene, radiance, samples))
-        return dr.freeze(step_k, state_fn=lambda *args: reachable)
-
-    def frozen_step(k: int, inputs: PassInputs, sum1, m2, d2, *last):
-        if k not in recordings:
-            recordings[k] = of_count(k)
-        with _no_collection():
-            return recordings[k](inputs, sum1, m2, d2, *last)
-
-    return frozen_step
-
-
-@contextmanager
-def _no_collection():
-    """The block without Python's cyclic garbage collector. Freeing some Dr.Jit arrays
-    (memory mapped from NumPy, released by a host callback) is refused while a frozen
-    function records, and aborts the process: the collector, run by chance inside a
-    recording, freed an earlier render's arrays there. What it would have collected
-    waits until the block ends."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
-
-
-def _jit_values(root) -> list:
-    """The Dr.Jit arrays reachable from ``root`` through dataclass fields, attributes,
-    containers, bound methods and closures (each object once)."""
-    seen, out, todo = set(), [], [root]
-    while todo:
-        x = todo.pop()
-        if id(x) in seen or x is None or isinstance(x, (str, bytes, int, float, bool,
-                                                         type, np.ndarray)):
-            continue
-        seen.add(id(x))
-        if dr.is_tensor_v(x):
-            todo.append(x.array)
-        elif dr.is_array_v(x) and dr.depth_v(x) > 1:
-            todo.extend(x)
-        elif dr.is_array_v(x):
-            if x.index:  # an empty array (variable 0) is no input: recording aborts on it
-                out.append(x)
-        elif getattr(x, "IsTexture", False):
-            out.append(x)  # Dr.Jit traverses its own textures
-        elif isinstance(x, (list, tuple, set, frozenset)):
-            todo.extend(x)
-        elif isinstance(x, dict):
-            todo.extend(x.values())
-        elif inspect.ismethod(x):
-            todo.extend((x.__self__, x.__func__))
-        elif inspect.isfunction(x):
-            todo.extend(c.cell_contents for c in (x.__closure__ or ()))
-        elif inspect.ismodule(x) or callable(x) and not hasattr(x, "__dict__"):
-            continue
-        else:
-            if hasattr(x, "__dict__"):
-                todo.extend(vars(x).values())
-            # Slots, and the fields of a Dr.Jit struct (PCG32's state), hold no __dict__.
-            for name in (*getattr(type(x), "__slots__", ()), *getattr(x, "DRJIT_STRUCT", ())):
-                todo.append(getattr(x, name, None))
-    return out
+    return FrozenSteps(step, (scene, radiance, samples)) if frozen else step
 
 
 def as_numpy(t: TensorXf) -> np.ndarray:
