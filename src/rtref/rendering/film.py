@@ -182,7 +182,7 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
 
     zero = dr.zeros(Color3f, n_pix)
     # Widened: an estimator with nothing to add (no light at all) returns a literal.
-    state0 = (first + 0, rng, zero, zero, zero, last[0] + zero,
+    state0 = (first, rng, zero, zero, zero, last[0] + zero,
               last[1] + zero, zero)
     if k == 1:
         out = step(*state0)
