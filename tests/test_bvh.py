@@ -12,9 +12,9 @@ import pytest
 
 from rtref.core.backend import Array3f, Bool, Float, Matrix3f, UInt32, dr, from_numpy
 from rtref.geometry.bvh_build import LEAF_MAX, build_host
+from rtref.geometry.quadrics import SphereGroup
 from rtref.geometry.ray import Ray
 from rtref.geometry.scene_geometry import SceneGeometry
-from rtref.geometry.shapes import SphereGroup
 from rtref.geometry.triangles import TriangleGroup
 
 

@@ -35,8 +35,8 @@ def test_far_sphere_normals():
     (it was 1.5e-4 rad mean, 5.1e-4 max from ray(t) - c), against float64 NumPy for the
     same float32 rays."""
     from rtref.core.backend import Array3f, Float, UInt32, dr
+    from rtref.geometry.quadrics import SphereGroup
     from rtref.geometry.ray import Ray
-    from rtref.geometry.shapes import SphereGroup
 
     rng = np.random.default_rng(1)
     D = 1e4

@@ -20,7 +20,7 @@ import pytest
 import rtref
 from helpers import mitsuba_file_estimate, np2, v2, v3
 from rtref.core.backend import Float
-from rtref.geometry.shapes import _sphere_uv
+from rtref.geometry.quadrics import _sphere_uv
 from rtref.materials.bump import normal_map_normal, sphere_dpdu_dpdv
 from rtref.materials.texture import ImageTexture
 from rtref.scene import SceneError, SceneWarning

@@ -14,7 +14,8 @@ from PIL import Image
 
 from helpers import np2, v2, v3
 from rtref.core.backend import Array2f, Array3f, Float, TensorXf, UInt32, dr
-from rtref.geometry.shapes import BOTTOM, SIDE, TOP, _sphere_uv
+from rtref.geometry.derivatives import BOTTOM, SIDE, TOP
+from rtref.geometry.quadrics import _sphere_uv
 from rtref.io.images import read_image, srgb_decode
 from rtref.materials.bump import (
     bump_normal,

@@ -10,7 +10,8 @@ import pytest
 
 from helpers import np2, v2, v3
 from rtref.core.backend import Array3f, Float, UInt32, dr
-from rtref.geometry.shapes import SIDE, TOP, _sphere_uv
+from rtref.geometry.derivatives import SIDE, TOP
+from rtref.geometry.quadrics import _sphere_uv
 from rtref.io.images import read_image
 from rtref.materials.bump import (
     cylinder_dpdu_dpdv,

@@ -28,9 +28,9 @@ from rtref.device.emitters import Emitters
 from rtref.device.environment import EnvironmentMap, device_envmap
 from rtref.device.lights import PointLights
 from rtref.geometry.csg import CSGSolid
+from rtref.geometry.quadrics import GROUPS
 from rtref.geometry.sampling import area, triangle_areas
 from rtref.geometry.scene_geometry import SceneGeometry
-from rtref.geometry.shapes import GROUPS
 from rtref.geometry.triangles import TriangleGroup
 from rtref.materials import microfacet, mitsuba_lobes, rough_dielectric, rough_plastic
 from rtref.materials.shading import Shading, param_fields, textured_bases, textured_mix

@@ -62,7 +62,7 @@ def cylinder_dpdu_dpdv(p: Array3f, r: Float | float, h: Float | float,
 
     (outward cross product), as Mitsuba's ``cylinder`` (its local z runs over [0, 1],
     the same v). Caps (``u = x / (2 r) + 1/2``, ``v = y / (2 r) + 1/2``, ``face`` TOP or
-    BOTTOM of :mod:`rtref.geometry.shapes`)::
+    BOTTOM, above)::
 
         dp/du = (2 r, 0, 0),            dp/dv = (0, 2 r, 0)
 
