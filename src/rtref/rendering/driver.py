@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rtref.core.backend import PCG32, Array2f, Float, UInt32, dr, from_numpy
-from rtref.core.rng import lane_streams
+from rtref.core.rng import pass_state, seeded_streams
 from rtref.device.camera import pixel_coords, sample_offsets
 from rtref.geometry.ray import Ray
 
@@ -90,8 +90,13 @@ class CameraSamples:
 
     def streams(self, index: int, lanes: int | None = None) -> PCG32:
         """Pass ``index``'s random streams, one per lane (default: per pixel)."""
-        return lane_streams(self.pixels if lanes is None else lanes,
-                            pass_seed(self.seed, index))
+        return seeded_streams(self.pixels if lanes is None else lanes,
+                              *self.stream_state(index))
+
+    def stream_state(self, index: int) -> tuple[UInt32, UInt32]:
+        """Pass ``index``'s stream state as the opaque halves
+        :func:`rtref.core.rng.seeded_streams` takes (a frozen pass's inputs)."""
+        return pass_state(pass_seed(self.seed, index))
 
     def corners(self) -> Array2f:
         """The film position of every pixel's top-left corner, one lane per pixel."""

@@ -41,10 +41,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rtref.core.backend import PCG32, Bool, Color3f, Float, TensorXf, UInt32, dr
-from rtref.core.rng import pass_state, seeded_streams
+from rtref.core.rng import seeded_streams
 from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import Ray
-from rtref.rendering.driver import CameraSamples, Pass, Timing, pass_seed, rehearse, timed
+from rtref.rendering.driver import CameraSamples, Pass, Timing, rehearse, timed
 from rtref.rendering.frozen import FrozenSteps
 
 # radiance(scene, rays, sampler, active) -> Color3f
@@ -137,7 +137,7 @@ class PassInputs:
         """Pass ``p`` of ``samples``, to be merged after ``done`` samples per pixel
         (None: the only pass, merged into nothing)."""
         k = p.count
-        lo, hi = pass_state(pass_seed(samples.seed, p.index))
+        lo, hi = samples.stream_state(p.index)
         first, end = (dr.opaque(UInt32, v) for v in (p.start, p.start + k))
         if done is None:
             return PassInputs(lo, hi, first, end)
