@@ -114,3 +114,43 @@ def test_build_invariants(n):
             assert right < miss[i] and miss[right] == miss[i]
             for c in (left, right):
                 assert np.all(h.lo[i] <= h.lo[c]) and np.all(h.hi[i] >= h.hi[c])
+
+
+def test_step_counts_are_the_walk_of_the_tree():
+    """``count=True`` gives each lane its traversal's iterations: one a box test, a hit
+    leaf's first slot sharing its box's iteration, one for each further slot. Checked
+    against that walk of the same tree on the host, with the kernel's arithmetic (its
+    precision, the widened far distance), for shadow rays that every primitive lets
+    through (so every box the ray meets is visited). Fails if the counter misses
+    iterations or counts a lane's idle ones (the benchmarks' figures of work per ray)."""
+    from rtref.core.backend import NUMPY_FLOAT
+    from rtref.geometry.bvh import _WIDEN, BVH, END
+
+    rng = np.random.default_rng(7)
+    c = rng.uniform(-4, 4, (300, 3))
+    half = rng.uniform(0.05, 0.4, (300, 3))
+    bvh = BVH.build(c - half, c + half)
+    ray = _rays(rng, 500)
+    active = Bool(from_numpy(UInt32, (rng.random(500) < 0.8).astype(np.uint32)) != 0)
+    found, steps = bvh.any_hit(ray, active, lambda slot, m: Bool(False), "test.steps",
+                               count=True)
+    assert not np.asarray(found).any()
+    h = bvh.host
+    lo, hi = h.lo.astype(NUMPY_FLOAT), h.hi.astype(NUMPY_FLOAT)
+    o, d = (np.asarray(v, NUMPY_FLOAT).T for v in (ray.o, ray.d))
+    tmax, live = np.asarray(ray.tmax, NUMPY_FLOAT), np.asarray(active)
+    want = np.zeros(500, np.int64)
+    for j in np.flatnonzero(live):
+        inv = NUMPY_FLOAT(1) / d[j]
+        node = 0
+        while node != END:
+            t0, t1 = (lo[node] - o[j]) * inv, (hi[node] - o[j]) * inv
+            near = np.minimum(t0, t1).max()
+            far = np.maximum(t0, t1).min() * NUMPY_FLOAT(_WIDEN)
+            hit = near <= far and far > 0 and near < tmax[j]
+            leaf = hit and h.count[node] > 0
+            want[j] += h.count[node] if leaf else 1
+            node = node + 1 if hit and not leaf else h.miss[node]
+    got = np.asarray(steps)
+    assert want[live].mean() > 10  # the rays cross the tree
+    assert np.array_equal(got, want)

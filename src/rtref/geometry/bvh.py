@@ -11,9 +11,12 @@ branch that a SIMD packet skips when none of its lanes needs it. A leaf slot ind
 the group's leaf-ordered copy where it keeps one (triangles), else ``order``. Visiting
 the nearer child first (miss links per ray octant, 64-byte nodes) was measured 10-20 %
 slower on the displaced sphere seen along +x, 37 % faster seen along -x (closest hits,
-10^6 triangles), and over the memory goal. No per-lane stack, which
-Dr.Jit's LLVM backend has mishandled in loops (masked writes to local memory), and the
-loop body is the same for every tree: the kernel depends on the scene's structure only.
+10^6 triangles), and over the memory goal. No per-lane stack: in Dr.Jit 1.5's LLVM
+backend a write to local memory (``dr.alloc_local``) inside a loop, at an index that is
+a loop variable the same iteration then updates, lands at the updated index (masked or
+not), and a stack traversal measured slower (README, "Meshes and the BVH"). The loop
+body is the same for every tree: the kernel depends on the scene's structure only.
+``benchmarks/bvh_traversal.py`` counts the iterations per ray (``count``).
 Bounds are float32, rounded outwards, in both precisions; the slab test widens its far
 distance by ``1 + 2 gamma_3`` (Ize, "Robust BVH ray traversal", JCGT 2013) so that
 rounding never culls a box the ray touches.
@@ -91,11 +94,13 @@ class BVH:
         return dr.if_stmt((cursor, t_best), at_node, box, lambda cursor, t_best: cursor,
                           arg_labels=("cursor", "t_best"), label="rtref.bvh_box")
 
-    def closest(self, ray: Ray, active: Bool, best, t_of, consider, label: str):
+    def closest(self, ray: Ray, active: Bool, best, t_of, consider, label: str,
+                count: bool = False):
         """Closest hit for the lanes in ``active``: ``consider(best, slot, active)``
         tests the primitive in leaf slot ``slot`` (a per-lane index; its primitive is
         :meth:`prim`) and returns the updated ``best``; ``t_of(best)`` is its distance,
-        which culls farther boxes.
+        which culls farther boxes. ``count``: return ``(best, steps)`` instead, with
+        each lane's number of iterations (benchmarks; the kernel differs).
 
         Each iteration is one box test (lanes between leaves) and one primitive test
         (lanes inside a leaf), each skipped when no lane of the SIMD packet needs it:
@@ -103,7 +108,7 @@ class BVH:
         every node paying for ``LEAF_MAX`` masked primitive tests."""
         inv_d = _inverse(ray.d)
 
-        def body(cursor, best):
+        def body(cursor, best, steps):
             cursor = self._walk(ray, inv_d, t_of(best), cursor)
             pending = cursor.slot < cursor.end
             best = dr.if_stmt((best, cursor.slot), pending,
@@ -111,19 +116,21 @@ class BVH:
                               lambda best, slot: best, arg_labels=("best", "slot"),
                               label=f"{label}_prim")
             cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
-            return cursor, best
+            return cursor, best, _step(steps)
 
-        _, best = dr.while_loop((_Cursor.start(active, ray), best),
-                                lambda cursor, best: cursor.busy(), body,
-                                labels=("cursor", "best"), label=label)
-        return best
+        _, best, steps = dr.while_loop(
+            (_Cursor.start(active, ray), best, _steps(count, ray)),
+            lambda cursor, best, steps: cursor.busy(), body,
+            labels=("cursor", "best", "steps"), label=label)
+        return (best, steps) if count else best
 
-    def any_hit(self, ray: Ray, active: Bool, test, label: str) -> Bool:
+    def any_hit(self, ray: Ray, active: Bool, test, label: str, count: bool = False):
         """Whether ``test(slot, active)`` is true for any leaf slot whose box the ray
-        (``(0, ray.tmax)``) meets; stops a lane at its first."""
+        (``(0, ray.tmax)``) meets; stops a lane at its first. ``count``: as for
+        :meth:`closest`."""
         inv_d = _inverse(ray.d)
 
-        def body(cursor, found):
+        def body(cursor, found, steps):
             cursor = self._walk(ray, inv_d, ray.tmax, cursor)
             pending = cursor.slot < cursor.end
             found = dr.if_stmt((found, cursor.slot), pending,
@@ -131,12 +138,13 @@ class BVH:
                                lambda found, slot: found, arg_labels=("found", "slot"),
                                label=f"{label}_prim")
             cursor.slot += dr.select(pending, UInt32(1), UInt32(0))
-            return cursor, found
+            return cursor, found, _step(steps)
 
-        _, found = dr.while_loop((_Cursor.start(active, ray), Bool(False)),
-                                 lambda cursor, found: cursor.busy() & ~found, body,
-                                 labels=("cursor", "found"), label=label)
-        return found & active
+        _, found, steps = dr.while_loop(
+            (_Cursor.start(active, ray), Bool(False), _steps(count, ray)),
+            lambda cursor, found, steps: cursor.busy() & ~found, body,
+            labels=("cursor", "found", "steps"), label=label)
+        return (found & active, steps) if count else found & active
 
     def prim(self, slot: UInt32, active: Bool) -> UInt32:
         """The primitive in leaf slot ``slot``."""
@@ -161,6 +169,16 @@ class _Cursor:
 
     def busy(self) -> Bool:
         return (self.node != END) | (self.slot < self.end)
+
+
+def _steps(count: bool, ray: Ray):
+    """A loop's iteration counter where ``count``, else None (no loop variable: the
+    kernel is the one without the counter)."""
+    return dr.zeros(UInt32, dr.width(ray)) if count else None
+
+
+def _step(steps):
+    return None if steps is None else steps + 1
 
 
 # (1 + 2 gamma_3), gamma_n = n u / (1 - n u) with u the unit roundoff: the far distance's
