@@ -5,12 +5,14 @@ Usage::
 
     .venv/bin/python benchmarks/mesh_scaling.py [--triangles 1000,100000,1000000]
         [--width 128] [--height 96] [--spp 16] [--max-depth 4] [--repeats 3]
+        [--view=-x]
 
 The scene: the closed displaced sphere of ``scenes/make_meshes.py`` (written to a
 temporary folder as a binary PLY), diffuse, smooth, under a uniform white environment,
-seen whole by the camera; the path tracer at ``--max-depth``. Mitsuba renders the
-converted scene (``rtref.to_mitsuba``: its ``ply`` shape of the same triangles, Embree on
-the CPU) with ``path`` at the same size, samples and depth.
+seen whole by the camera from ``--view`` (:data:`VIEWS`); the path tracer at ``--max-
+depth``. Mitsuba renders the converted scene (``rtref.to_mitsuba``: its ``ply`` shape of
+the same triangles, Embree on the CPU) with ``path`` at the same size, samples and
+depth.
 
 Printed per triangle count: the PLY load (``rtref.load``), the device build (the BVH's
 build included), rtref's device memory per triangle (the triangle group's arrays and the
@@ -33,12 +35,31 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
+# Where the camera stands (4 units out on an axis, looking at the centre): position and
+# rotation (fractions of a turn). The BVH's fixed order of children (lower first along
+# the split axis) is the nearer-first order for rays running up an axis, so a view
+# changes its camera rays' work (``benchmarks/bvh_traversal.py``).
+VIEWS = {
+    "-x": ((-4, 0, 0), (0, 0, 0)),
+    "+x": ((4, 0, 0), (0, 0, 0.5)),
+    "-y": ((0, -4, 0), (0, 0, 0.25)),
+    "+y": ((0, 4, 0), (0, 0, -0.25)),
+    "-z": ((0, 0, -4), (0, -0.25, 0)),
+    "+z": ((0, 0, 4), (0, 0.25, 0)),
+}
+
 SCENE = """<scene>
-  <camera fov="40"><position x="-4" y="0" z="0"/></camera>
+  <camera fov="40"><position x="{x}" y="{y}" z="{z}"/><rotate x="{rx}" y="{ry}" z="{rz}"/></camera>
   <background><color r="1" g="1" b="1"/></background>
   <mesh file="{file}"><surface><color r="0.7" g="0.6" b="0.5"/></surface></mesh>
 </scene>
 """
+
+
+def scene_xml(ply: str, view: str = "-x") -> str:
+    """The benchmark's scene around the mesh file ``ply``, seen from ``view``."""
+    (x, y, z), (rx, ry, rz) = VIEWS[view]
+    return SCENE.format(file=ply, x=x, y=y, z=z, rx=rx, ry=ry, rz=rz)
 
 
 def _make_meshes():
@@ -100,6 +121,8 @@ def main(argv=None) -> None:
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--max-depth", type=int, default=4)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--view", choices=sorted(VIEWS), default="-x",
+                    help="the camera's side of the mesh (default -x; write --view=+x)")
     args = ap.parse_args(argv)
 
     import rtref
@@ -114,7 +137,7 @@ def main(argv=None) -> None:
             ply = Path(tmp) / f"sphere-{len(f)}.ply"
             mm.write_ply(ply, v, f, n)
             xml = Path(tmp) / f"sphere-{len(f)}.xml"
-            xml.write_text(SCENE.format(file=ply.name))
+            xml.write_text(scene_xml(ply.name, args.view))
             t0 = time.perf_counter()
             scene = rtref.load(xml)
             load_s = time.perf_counter() - t0

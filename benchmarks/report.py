@@ -33,6 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 BENCHMARKS = {
     "spheres_scaling": (["spheres_scaling.py"], "N spheres: growth and ratio to Mitsuba"),
     "mesh_scaling": (["mesh_scaling.py"], "meshes of 10^3 to 10^6 triangles"),
+    "bvh_traversal": (["bvh_traversal.py"], "work per ray in the BVH, by view"),
     "path_vs_mitsuba": (["path_vs_mitsuba.py"], "path tracer against Mitsuba's path"),
     "whitted_vs_mitsuba": (["whitted_vs_mitsuba.py"], "Whitted against Mitsuba's direct"),
     "photon_startup": (["photon_startup.py"], "start-up, warm kernel cache"),
