@@ -5,7 +5,7 @@ import pytest
 
 from helpers import at, render_np, scene_of, surface
 from rtref.core.backend import Array2f, Float, UInt32
-from rtref.device.camera import grid_size, sample_offsets
+from rtref.device.camera import TILE, grid_size, lane_pixels, pixel_lanes, sample_offsets
 from rtref.rendering.options import resolve_options
 from rtref.scene.description import Camera, Scene, Sphere, Transform
 
@@ -131,3 +131,21 @@ def test_stochastic_offsets_are_uniform_over_the_pixel_for_any_spp(spp, plots):
     top = (np.asarray(o.y) < 0.5).mean()
     se = 0.5 / np.sqrt(n * spp)
     assert abs(left - 0.5) < 5 * se and abs(top - 0.5) < 5 * se
+
+
+@pytest.mark.parametrize("w,h", [(40, 30), (24, 18), (7, 5), (1, 1), (5, 3), (3, 9)])
+def test_lanes_cover_every_pixel_once_in_squares(w, h):
+    """The lanes' pixels are a permutation of the film's, ``pixel_lanes`` is its
+    inverse, and every ``TILE^2`` lanes of a full band on a film whose width TILE
+    divides form a ``TILE`` x ``TILE`` square. Fails if a size leaves a pixel out or
+    renders one twice (its image would have a hole and a doubled sample)."""
+    lane = UInt32(np.arange(w * h, dtype=np.uint32))
+    x, y = (np.asarray(c) for c in lane_pixels(lane, w, h))
+    assert x.max() < w and y.max() < h
+    assert np.array_equal(np.sort(y * w + x), np.arange(w * h))
+    back = np.asarray(pixel_lanes(UInt32(x), UInt32(y), w, h))
+    assert np.array_equal(back, np.arange(w * h))
+    if w % TILE == 0 and h >= TILE:
+        for first in range(0, TILE * w, TILE * TILE):
+            xs, ys = x[first:first + TILE * TILE], y[first:first + TILE * TILE]
+            assert np.ptp(xs) == TILE - 1 and np.ptp(ys) == TILE - 1

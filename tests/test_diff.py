@@ -145,6 +145,32 @@ def test_reverse_equals_forward_and_central_differences(name, key, integrator, e
     assert rev[0] == pytest.approx(fd, rel=2e-3, abs=1e-8)
 
 
+@pytest.mark.parametrize("name,key,integrator,extra", [
+    ("cornell-diffuse.xml", "left.surface.color", "path", {"max_depth": 3, "spp": 2}),
+    ("2-mirror.xml", "mirror.surface.color", "whitted", {"spp": 2}),
+])
+def test_reverse_mode_weighs_each_pixel_by_its_own_adjoint(name, key, integrator, extra):
+    """A loss that weighs the pixels unevenly (a ramp across the image and down it):
+    reverse mode against forward mode's per-pixel tangents under the same weights.
+    Fails if the adjoint image reaches the wrong samples (another pixel's weight), which
+    a loss that weighs every pixel alike, like the mean, cannot see."""
+    scene = _load(name)
+    kw = dict(integrator=integrator, **SMALL, **extra)
+    H, W = SMALL["height"], SMALL["width"]
+    weight = (np.add.outer(np.arange(H) * 7.0, np.arange(W) * 1.0) % 5.0)[:, :, None] + 0.1
+    weight = np.repeat(weight, 3, axis=2) * np.array([1.0, 0.5, 2.0])
+    params = rtref.traverse(scene)
+    dr.enable_grad(params[key])
+    img = rtref.render(scene, **kw)
+    dr.backward(dr.sum(dr.ravel(img) * Float(weight.astype(np.float32).ravel())))
+    rev = np.asarray(dr.grad(params[key]), dtype=np.float64).ravel().copy()
+    dr.disable_grad(params[key])
+    for i in range(3):
+        fwd = _forward(scene, key, Color3f(*map(float, np.eye(3)[i])), **kw)
+        assert np.abs(fwd).sum() > 0  # the parameter reaches the image
+        assert rev[i] == pytest.approx(float((weight * fwd).sum()), rel=1e-4, abs=1e-9)
+
+
 def test_texture_gradient_along_the_texture_itself():
     scene = _load("8-texture.xml")
     kw = dict(integrator="path", spp=2, max_depth=3, **SMALL)

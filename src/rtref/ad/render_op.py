@@ -101,7 +101,8 @@ class Job:
             return render_film(dev, integ.sample, samples, freeze=False)
         if mode == "forward":
             return _tangent_film(dev, self._forward_sample(), samples)
-        dL = Color3f(*(dr.ravel(adjoint)[c::3] for c in range(3))) / samples.spp
+        dL = samples.to_lanes(Color3f(*(dr.ravel(adjoint)[c::3] for c in range(3)))
+                              ) / samples.spp
         if integ.adjoint_by_loop_ad:
             # One camera sample at a time, the integrator's loop in evaluated mode (its
             # loop AD records each branch), with the primal's sample positions.

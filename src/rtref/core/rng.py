@@ -77,9 +77,10 @@ def pass_state(state: int) -> tuple[UInt32, UInt32]:
     return dr.opaque(UInt32, state & 0xFFFFFFFF), dr.opaque(UInt32, state >> 32)
 
 
-def seeded_streams(n: int, lo: UInt32, hi: UInt32) -> PCG32:
-    """:func:`lane_streams` from the halves of the state (:func:`pass_state`)."""
-    v0, v1 = tea32(lo, dr.arange(UInt32, n))  # lo broadcasts to the n lanes
+def seeded_streams(n: int, lo: UInt32, hi: UInt32, ids: UInt32 | None = None) -> PCG32:
+    """:func:`lane_streams` from the halves of the state (:func:`pass_state`); stream
+    ``ids[i]`` on lane ``i`` where ``ids`` is given, else stream ``i``."""
+    v0, v1 = tea32(lo, dr.arange(UInt32, n) if ids is None else ids)  # lo broadcasts
     rng = PCG32(n)
     rng.seed(UInt64(v0) | (UInt64(hi) << 32), UInt64(v1))
     return rng

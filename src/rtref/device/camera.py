@@ -95,8 +95,30 @@ def sample_offsets(mode: str, j: UInt32, plots: int, rays: int, u: Array2f,
     return o
 
 
-def pixel_coords(index: UInt32, width: int) -> Array2f:
-    """Film position of the top-left corner of pixel ``index`` (row-major)."""
-    return Array2f(Float(index % width), Float(index // width))
+# Lanes run through the image in bands of this many rows, a band's column at a time.
+TILE = 4
+
+
+def lane_pixels(lane: UInt32, width: int, height: int) -> tuple[UInt32, UInt32]:
+    """The pixel ``(x, y)`` that lane ``lane`` of a ``width`` x ``height`` film renders.
+
+    Lanes run through bands of :data:`TILE` rows, column by column within a band (the
+    last band may be lower), so that ``TILE^2`` consecutive lanes, an AVX-512 packet,
+    are a square of pixels rather than a run of one row: their rays, and the bounces
+    from where those land, take more nearly the same way through a BVH, and a packet
+    waits less for its slowest lane (about 6 % less time a sample on a mesh and on
+    spheres, README "Meshes and the BVH"). A bijection onto the pixels for every size;
+    :func:`pixel_lanes` inverts it."""
+    band = lane // (TILE * width)
+    rows = dr.minimum(height - band * TILE, TILE)
+    i = lane - band * (TILE * width)
+    return i // rows, band * TILE + i % rows
+
+
+def pixel_lanes(x: UInt32, y: UInt32, width: int, height: int) -> UInt32:
+    """The lane that renders pixel ``(x, y)`` (the inverse of :func:`lane_pixels`)."""
+    band = y // TILE
+    rows = dr.minimum(height - band * TILE, TILE)
+    return band * (TILE * width) + x * rows + (y - band * TILE)
 
 

@@ -285,7 +285,7 @@ def _passes(dev, opts, samples: CameraSamples, corner: Array2f, bsdf: SurfaceBSD
             progress(1)
     inv_n = dr.opaque(Float, 1 / opts.spp)  # opaque: one kernel for every pass count
     mean = Ld * inv_n + tau * inv_n / (dr.pi * r * r)
-    image = TensorXf(dr.ravel(mean), (H, W, 3))
+    image = TensorXf(dr.ravel(samples.to_pixels(mean)), (H, W, 3))
     dr.eval(image)
     return image
 

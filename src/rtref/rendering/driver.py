@@ -8,11 +8,15 @@ render re-traces the primal's rays exactly, and two integrators at one seed see 
 sample positions.
 
 A render of ``spp`` samples per pixel is cut into passes (:func:`pass_sizes`). Pass
-``index`` draws from its own PCG32 streams, one per lane, seeded from ``(seed, index)``
-(:func:`pass_seed`, :func:`rtref.core.rng.lane_streams`), so pixels, passes and seeds are
-independent and a render is reproducible. Sample ``j`` of a pixel first draws two numbers
-for its position inside the pixel (:func:`rtref.device.camera.sample_offsets`, laid out
-by the antialiasing mode), then the integrator draws what it needs from the same stream.
+``index`` draws from its own PCG32 streams, one per pixel, seeded from ``(seed, index)``
+(:func:`pass_seed`, :func:`rtref.core.rng.lane_streams`), so pixels, passes and seeds
+are independent and a render is reproducible. A pass has one lane per pixel, in the
+order of :func:`rtref.device.camera.lane_pixels` (squares of pixels, not rows); the
+pixel's stream goes with it, so the order changes no pixel's samples, and
+:meth:`CameraSamples.to_pixels` puts the lanes' results back in the image's order.
+Sample ``j`` of a pixel first draws two numbers for its position inside the pixel
+(:func:`rtref.device.camera.sample_offsets`, laid out by the antialiasing mode), then
+the integrator draws what it needs from the same stream.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import numpy as np
 
 from rtref.core.backend import PCG32, Array2f, Float, UInt32, dr, from_numpy
 from rtref.core.rng import pass_state, seeded_streams
-from rtref.device.camera import pixel_coords, sample_offsets
+from rtref.device.camera import lane_pixels, pixel_lanes, sample_offsets
 from rtref.geometry.ray import Ray
 
 MAX_LANES = 1 << 22  # rays traced at once where rays are listed (adaptive AA)
@@ -89,18 +93,41 @@ class CameraSamples:
             start += count
 
     def streams(self, index: int, lanes: int | None = None) -> PCG32:
-        """Pass ``index``'s random streams, one per lane (default: per pixel)."""
-        return seeded_streams(self.pixels if lanes is None else lanes,
-                              *self.stream_state(index))
+        """Pass ``index``'s random streams: by default one per pixel, on the lane that
+        renders it (:meth:`lane_pixels`); with ``lanes``, stream ``i`` on lane ``i``."""
+        if lanes is not None:
+            return seeded_streams(lanes, *self.stream_state(index))
+        return seeded_streams(self.pixels, *self.stream_state(index), self.lane_pixels())
 
     def stream_state(self, index: int) -> tuple[UInt32, UInt32]:
         """Pass ``index``'s stream state as the opaque halves
         :func:`rtref.core.rng.seeded_streams` takes (a frozen pass's inputs)."""
         return pass_state(pass_seed(self.seed, index))
 
+    # ---- One lane per pixel, in the order of rtref.device.camera.lane_pixels ----
+    def _lane_xy(self) -> tuple[UInt32, UInt32]:
+        return lane_pixels(dr.arange(UInt32, self.pixels), self.camera.width,
+                           self.camera.height)
+
+    def lane_pixels(self) -> UInt32:
+        """The pixel each lane renders, as a row-major index."""
+        x, y = self._lane_xy()
+        return y * self.camera.width + x
+
     def corners(self) -> Array2f:
-        """The film position of every pixel's top-left corner, one lane per pixel."""
-        return pixel_coords(dr.arange(UInt32, self.pixels), self.camera.width)
+        """The film position of the top-left corner of each lane's pixel."""
+        x, y = self._lane_xy()
+        return Array2f(Float(x), Float(y))
+
+    def to_pixels(self, values):
+        """Per-lane ``values`` (one an image's pixel) in row-major pixel order."""
+        W, H = self.camera.width, self.camera.height
+        i = dr.arange(UInt32, self.pixels)
+        return dr.gather(type(values), values, pixel_lanes(i % W, i // W, W, H))
+
+    def to_lanes(self, values):
+        """Row-major per-pixel ``values`` on the lanes that render their pixels."""
+        return dr.gather(type(values), values, self.lane_pixels())
 
     def ray(self, corner: Array2f, j: UInt32, rng: PCG32) -> Ray:
         """Sample ``j`` of the pixels at ``corner``: two numbers from ``rng`` place it

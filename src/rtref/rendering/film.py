@@ -160,7 +160,7 @@ def _trace_pass(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
     lanes (no atomics, no reduction kernels) and the pass is one kernel.
     """
     corner = samples.corners()
-    rng = seeded_streams(samples.pixels, inputs.lo, inputs.hi)
+    rng = seeded_streams(samples.pixels, inputs.lo, inputs.hi, samples.lane_pixels())
     first = inputs.first
     d = diff or Differences(0.0, 0.0, 1, 1, False, 0, 1.0, 0, 1.0)
     # Opaque: every layout and pass reuses the kernel.
@@ -259,8 +259,12 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
             dr.sync_thread()  # the bar reports finished work, not queued kernels
             progress(k)
     shape = (H, W, 3)
+
+    def tensor(c: Color3f) -> TensorXf:  # lanes to the image's pixels
+        return TensorXf(dr.ravel(samples.to_pixels(c)), shape)
+
     mean = sum1 * dr.opaque(Float, 1 / spp)
-    image = TensorXf(dr.ravel(mean), shape)
+    image = tensor(mean)
     dof = None
     if diff is not None:
         # The stratified rays' share from the differences, the rest's from the sample
@@ -268,11 +272,11 @@ def _accumulate(scene, radiance: Estimator, samples: CameraSamples, diff: Differ
         tail = spp - diff.stratified
         var = (d2 * dr.opaque(Float, diff.stratified / (diff.divisor * diff.count * spp * spp))
                + dr.maximum(m2, 0.0) * dr.opaque(Float, tail / ((spp - 1) * spp * spp)))
-        variance, dof = TensorXf(dr.ravel(var), shape), diff.dof
+        variance, dof = tensor(var), diff.dof
     elif spp > 1:
         # Variance of the mean: the sample variance over spp, divided by spp.
         var = dr.maximum(m2, 0.0) * dr.opaque(Float, 1 / ((spp - 1) * spp))
-        variance = TensorXf(dr.ravel(var), shape)
+        variance = tensor(var)
     else:
         variance = dr.zeros(TensorXf, shape)
     dr.eval(image, variance)
