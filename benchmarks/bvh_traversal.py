@@ -3,15 +3,15 @@
 Usage::
 
     .venv/bin/python benchmarks/bvh_traversal.py [--triangles 1000000]
-        [--views=-x,+x,+y,-z] [--width 512] [--height 384] [--simulate 1000]
+        [--views=-x,+x,+y,-z] [--width 512] [--height 384] [--simulate 1000] [--rows]
 
 The scene of ``benchmarks/mesh_scaling.py`` (a closed displaced sphere), seen from each
 of ``--views`` (its ``VIEWS``: a camera 4 units out on that axis, looking at the
-centre). Per view, three sets of rays, in the lane order of rtref's passes (one lane per
-pixel, rows): the camera's rays through the pixel centres (``closest``), and from each
-camera hit one ray in a uniform direction of the outer hemisphere, traced for its
-closest hit (``bounce``) and as a shadow ray to infinity (``shadow``, any hit). Printed
-per set:
+centre). Per view, three sets of rays, a lane a pixel in the order of rtref's passes
+(:func:`rtref.device.camera.lane_pixels`: squares of 4 x 4 pixels; ``--rows``: row by
+row): the camera's rays through the pixel centres (``closest``), and from each camera
+hit one ray in a uniform direction of the outer hemisphere, traced for its closest hit
+(``bounce``) and as a shadow ray to infinity (``shadow``, any hit). Printed per set:
 
 - ``ns/ray``: wall time of the query over the rays (the shortest of three), kernel
   included, on Dr.Jit's LLVM backend;
@@ -97,14 +97,17 @@ class _Queries:
         return min(times[1:]) / dr.width(ray)  # the first compiles
 
 
-def _rays(dev, width: int, height: int, seed: int = 1):
-    """Camera rays through pixel centres, row by row; the bounce rays from their hits."""
+def _rays(dev, width: int, height: int, rows: bool, seed: int = 1):
+    """Camera rays through pixel centres, a lane a pixel in the passes' order (row by
+    row where ``rows``); the bounce rays from their hits."""
     from rtref.core.backend import Array2f, Array3f, Bool, Float, UInt32, dr
+    from rtref.device.camera import lane_pixels
     from rtref.geometry.ray import Ray, offset_origin
 
     i = dr.arange(UInt32, width * height)
+    x, y = (i % width, i // width) if rows else lane_pixels(i, width, height)
     scale = dev.camera.width / width  # the device camera's pixels are coarser
-    film = Array2f((Float(i % width) + 0.5) * scale, (Float(i // width) + 0.5) * scale)
+    film = Array2f((Float(x) + 0.5) * scale, (Float(y) + 0.5) * scale)
     cam = dev.camera.ray(film)
     hit = dev.geometry.intersect(cam, Bool(True))
     rng = np.random.default_rng(seed)
@@ -216,6 +219,8 @@ def main(argv=None) -> None:
     ap.add_argument("--height", type=int, default=384)
     ap.add_argument("--simulate", type=int, default=1000)
     ap.add_argument("--packet", type=int, default=_packet_width())
+    ap.add_argument("--rows", action="store_true",
+                    help="lanes row by row, the passes' order before squares of pixels")
     args = ap.parse_args(argv)
 
     from mesh_scaling import _make_meshes
@@ -236,7 +241,7 @@ def main(argv=None) -> None:
             dev = build(_scene(folder, "sphere.ply", view), 128, 96)
             q = _Queries(dev)
             model = model or (_HostModel(q.bvh, q.group) if args.simulate else None)
-            cam, bounce, shadow, valid = _rays(dev, args.width, args.height)
+            cam, bounce, shadow, valid = _rays(dev, args.width, args.height, args.rows)
             for name, rays, active, is_shadow in (("closest", cam, Bool(True), False),
                                                   ("bounce", bounce, valid, False),
                                                   ("shadow", shadow, valid, True)):
