@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from helpers import at, render_np, scene_of, surface
-from rtref.core.backend import Array2f, Float, UInt32
+from rtref.core.backend import Array2f, Float, UInt32, dr
 from rtref.device.camera import TILE, grid_size, lane_pixels, pixel_lanes, sample_offsets
 from rtref.rendering.options import resolve_options
 from rtref.scene.description import Camera, Scene, Sphere, Transform
@@ -133,14 +133,18 @@ def test_stochastic_offsets_are_uniform_over_the_pixel_for_any_spp(spp, plots):
     assert abs(left - 0.5) < 5 * se and abs(top - 0.5) < 5 * se
 
 
-@pytest.mark.parametrize("w,h", [(40, 30), (24, 18), (7, 5), (1, 1), (5, 3), (3, 9)])
+@pytest.mark.parametrize("w,h", [(40, 30), (24, 18), (7, 5), (1, 1), (5, 3), (3, 9),
+                                 (10, 4), (5, 8)])
 def test_lanes_cover_every_pixel_once_in_squares(w, h):
     """The lanes' pixels are a permutation of the film's, ``pixel_lanes`` is its
     inverse, and every ``TILE^2`` lanes of a full band on a film whose width TILE
     divides form a ``TILE`` x ``TILE`` square. Fails if a size leaves a pixel out or
-    renders one twice (its image would have a hole and a doubled sample)."""
-    lane = UInt32(np.arange(w * h, dtype=np.uint32))
-    x, y = (np.asarray(c) for c in lane_pixels(lane, w, h))
+    renders one twice (its image would have a hole and a doubled sample). Sizes whose
+    last SIMD packet reaches past the image by a whole band (10 x 4, 5 x 8) crashed the
+    process with a division by 0 in the padding lanes."""
+    # Lanes numbered in the kernel, as a pass numbers them (an array read from memory
+    # would give the padding lanes 0).
+    x, y = (np.asarray(c) for c in lane_pixels(dr.arange(UInt32, w * h), w, h))
     assert x.max() < w and y.max() < h
     assert np.array_equal(np.sort(y * w + x), np.arange(w * h))
     back = np.asarray(pixel_lanes(UInt32(x), UInt32(y), w, h))

@@ -110,7 +110,7 @@ def lane_pixels(lane: UInt32, width: int, height: int) -> tuple[UInt32, UInt32]:
     spheres, README "Meshes and the BVH"). A bijection onto the pixels for every size;
     :func:`pixel_lanes` inverts it."""
     band = lane // (TILE * width)
-    rows = dr.minimum(height - band * TILE, TILE)
+    rows = _rows(band, height)
     i = lane - band * (TILE * width)
     return i // rows, band * TILE + i % rows
 
@@ -118,7 +118,14 @@ def lane_pixels(lane: UInt32, width: int, height: int) -> tuple[UInt32, UInt32]:
 def pixel_lanes(x: UInt32, y: UInt32, width: int, height: int) -> UInt32:
     """The lane that renders pixel ``(x, y)`` (the inverse of :func:`lane_pixels`)."""
     band = y // TILE
-    rows = dr.minimum(height - band * TILE, TILE)
-    return band * (TILE * width) + x * rows + (y - band * TILE)
+    return band * (TILE * width) + x * _rows(band, height) + (y - band * TILE)
+
+
+def _rows(band: UInt32, height: int) -> UInt32:
+    """The rows of band ``band``: TILE, fewer in the last. Never 0, not even past the
+    last band, where the lanes that pad a SIMD packet beyond the image land: a vector
+    division by 0 there traps (SIGFPE) although the lane is masked."""
+    left = height - band * TILE  # wraps past the last band
+    return dr.select(left - 1 < TILE, left, TILE)
 
 
