@@ -208,6 +208,21 @@ def test_frozen_passes_trace_the_estimator_once_per_sample_count():
     assert len(frozen) == 3 * per_pass
 
 
+def test_rtref_freeze_0_traces_every_pass(monkeypatch):
+    """``RTREF_FREEZE=0`` in the environment (the way out where a recording fails in a
+    way Dr.Jit does not refuse): a film asked to freeze traces its estimator as often
+    as one that is not, and renders the same image. Fails if the variable is not read,
+    or read once at import (a process could not turn it off for its later renders)."""
+    frozen, off, traced = [], [], []
+    a = _film("4-diffuse.xml", "path", 17, True, frozen)
+    monkeypatch.setenv("RTREF_FREEZE", "0")
+    b = _film("4-diffuse.xml", "path", 17, True, off)
+    monkeypatch.delenv("RTREF_FREEZE")
+    _film("4-diffuse.xml", "path", 17, False, traced)
+    assert len(off) == len(traced) > len(frozen)
+    np.testing.assert_array_equal(np.asarray(a.image), np.asarray(b.image))
+
+
 def test_a_collection_during_a_recording_does_not_abort():
     """Python's cyclic garbage collector, run inside a recording, freed an earlier
     render's arrays there (a photon map's); Dr.Jit refuses the host callback that

@@ -46,6 +46,7 @@ from rtref.device.scene import DeviceScene
 from rtref.geometry.ray import Ray
 from rtref.rendering.driver import CameraSamples, Pass, Timing, rehearse, timed
 from rtref.rendering.frozen import FrozenSteps
+from rtref.rendering.frozen import enabled as freezing_enabled
 
 # radiance(scene, rays, sampler, active) -> Color3f
 Estimator = Callable[[DeviceScene, Ray, PCG32, Bool], Color3f]
@@ -211,14 +212,16 @@ def render_film(scene: DeviceScene, radiance: Estimator, samples: CameraSamples,
     replay the first one's kernels (:func:`_pass_step`); an adjoint pass that scatters
     gradients as it is traced is not pure (the rehearsal's scatters would run). Renders
     whose values carry derivatives are not frozen (``freeze=False``): a frozen pass
-    would replay kernels, not record the derivative graph."""
+    would replay kernels, not record the derivative graph. ``RTREF_FREEZE=0`` in the
+    environment turns freezing off for every render
+    (:func:`rtref.rendering.frozen.enabled`)."""
     W, H = scene.camera.width, scene.camera.height
     spp = samples.spp
     diff = Differences.of(samples.aa, samples.plots, samples.rays, spp)
     timing = Timing()
     with timed(timing):
         image, variance, dof = _accumulate(scene, radiance, samples, diff, progress, pure,
-                                           pure and freeze)
+                                           pure and freeze and freezing_enabled())
     timing.samples = W * H * spp
     return FilmResult(image, variance, spp, timing, dof)
 

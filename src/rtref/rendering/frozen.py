@@ -20,13 +20,16 @@ What a recording needs, and Dr.Jit 1.5 does not check for itself:
 
 Where Dr.Jit refuses a recording anyway (an array the walk cannot reach, such as one
 bound in a ``functools.partial``), the step warns once and runs traced from then on:
-the same values, without the saving.
+the same values, without the saving. Where a recording fails in a way Dr.Jit does not
+refuse (an abort), ``RTREF_FREEZE=0`` in the environment turns freezing off
+(:func:`enabled`): every pass is traced, with the same images.
 """
 
 from __future__ import annotations
 
 import gc
 import inspect
+import os
 import warnings
 from collections.abc import Callable
 from contextlib import contextmanager
@@ -35,7 +38,13 @@ import numpy as np
 
 from rtref.core.backend import dr
 
-__all__ = ["FrozenSteps", "jit_values", "no_collection"]
+__all__ = ["FrozenSteps", "enabled", "jit_values", "no_collection"]
+
+
+def enabled() -> bool:
+    """Whether passes may be frozen: not where ``RTREF_FREEZE`` is ``0`` (read at each
+    render, so that a process can turn it off for the renders that follow)."""
+    return os.environ.get("RTREF_FREEZE", "1").strip() != "0"
 
 
 class FrozenSteps:
