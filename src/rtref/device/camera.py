@@ -106,8 +106,8 @@ def lane_pixels(lane: UInt32, width: int, height: int) -> tuple[UInt32, UInt32]:
     last band may be lower), so that ``TILE^2`` consecutive lanes, an AVX-512 packet,
     are a square of pixels rather than a run of one row: their rays, and the bounces
     from where those land, take more nearly the same way through a BVH, and a packet
-    waits less for its slowest lane (about 6 % less time a sample on a mesh and on
-    spheres, README "Meshes and the BVH"). A bijection onto the pixels for every size;
+    waits less for its slowest lane (3-20 % less time a sample in the mesh and sphere
+    benchmarks, README "Meshes and the BVH"). A bijection onto the pixels for every size;
     :func:`pixel_lanes` inverts it."""
     band = lane // (TILE * width)
     rows = _rows(band, height)
