@@ -32,7 +32,7 @@ def _mesh(mi, d: dict):
     props = mi.Properties()
     for slot in ("bsdf", "emitter"):
         if slot in d:
-            props[slot] = mi.load_dict(_plugin(mi, d[slot], {}))
+            props[slot] = mi.load_dict(_plugin(mi, d[slot]))
     mesh = mi.Mesh(data.name, data.vertex_count, data.face_count, props,
                    has_vertex_normals=data.normals is not None,
                    has_vertex_texcoords=data.uvs is not None)
@@ -47,9 +47,9 @@ def _mesh(mi, d: dict):
     return mesh
 
 
-def _value(mi, v, tensors: dict):
+def _value(mi, v):
     if isinstance(v, dict):
-        return _plugin(mi, v, tensors)
+        return _plugin(mi, v)
     if isinstance(v, RGB):
         return {"type": "rgb", "value": list(v.value)}
     if isinstance(v, Point):
@@ -59,22 +59,23 @@ def _value(mi, v, tensors: dict):
     if isinstance(v, Transform3):
         return mi.ScalarTransform3f(v.matrix.tolist())
     if isinstance(v, ImageData):
-        if id(v) not in tensors:
-            tensors[id(v)] = mi.TensorXf(v.pixels)
-        return tensors[id(v)]
+        # A tensor of its own for every bitmap that uses the image: Mitsuba's bitmap
+        # takes the tensor it is given (it is empty afterwards), so a second bitmap
+        # given the same one failed ("raw tensor has dimension 0").
+        return mi.TensorXf(v.pixels)
     return v
 
 
-def _plugin(mi, d: dict, tensors: dict):
+def _plugin(mi, d: dict):
     if d["type"] == "mesh":
         return _mesh(mi, d)
     if d["type"] == "envmap":  # an envmap takes its texels as a Bitmap, not a tensor
-        return {k: mi.Bitmap(v.pixels) if isinstance(v, ImageData) else _value(mi, v, tensors)
+        return {k: mi.Bitmap(v.pixels) if isinstance(v, ImageData) else _value(mi, v)
                 for k, v in d.items()}
-    return {k: _value(mi, v, tensors) for k, v in d.items()}
+    return {k: _value(mi, v) for k, v in d.items()}
 
 
 def materialize(tree: dict) -> dict:
     """The ``mitsuba.load_dict`` form of ``tree`` (module docstring)."""
     mi = mitsuba_module()
-    return _plugin(mi, tree, {})
+    return _plugin(mi, tree)
