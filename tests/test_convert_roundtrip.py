@@ -161,3 +161,25 @@ def test_rtref_convert_writes_a_mitsuba_file_back(tmp_path, capsys):
     assert main(["convert", str(SCENES / "cornell.xml"), "-o", str(out)]) == 0
     assert "(exact;" in capsys.readouterr().err
     assert _differences(_load(SCENES / "cornell.xml"), _load(out), "scene") == []
+
+
+MITSUBA_FILES = [p for p in FILES if p.stem != "mesh-materials"]  # an include file
+
+
+@pytest.mark.parametrize("path", MITSUBA_FILES, ids=[p.stem for p in MITSUBA_FILES])
+def test_every_mitsuba_file_converts_back_and_loads(path):
+    """The Mitsuba files rtref reads, converted back, load from the dictionary (as the
+    validation suite's references load them), twice in one process. Fails where two
+    bitmaps share one image: Mitsuba's bitmap takes the tensor it is given, and a second
+    bitmap given the same one was refused (``plastic-textured.xml``: two spheres, one
+    PNG)."""
+    import mitsuba as mi
+
+    from rtref.convert import convert
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = rtref.load(path)
+        conversion = convert(scene, width=16, height=12, spp=2)
+    for _ in range(2):
+        assert len(mi.load_dict(conversion.to_dict()).shapes()) > 0

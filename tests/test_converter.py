@@ -87,25 +87,6 @@ def test_every_scene_converts_and_loads(path, tmp_path):
         assert message.replace("--", "- -") in text
 
 
-MITSUBA_FILES = sorted(p for p in (ROOT / "scenes" / "mitsuba").glob("*.xml")
-                       if p.stem != "mesh-materials")  # an include file, not a scene
-
-
-@pytest.mark.parametrize("path", MITSUBA_FILES, ids=[p.stem for p in MITSUBA_FILES])
-def test_every_mitsuba_file_converts_back_and_loads(path):
-    """The Mitsuba files rtref reads, converted back, load from the dictionary (as the
-    validation suite's references load them), twice in one process. Fails where two
-    bitmaps share one image: Mitsuba's bitmap takes the tensor it is given, and a second
-    bitmap given the same one was refused (``plastic-textured.xml``: two spheres, one
-    PNG)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        scene = rtref.load(path)
-        conversion = convert(scene, width=16, height=12, spp=2)
-    for _ in range(2):
-        assert len(mi.load_dict(conversion.to_dict()).shapes()) > 0
-
-
 # ---- Structure ----
 
 
